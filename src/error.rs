@@ -1,0 +1,111 @@
+//! The crate's error type: one variant per pipeline stage, each naming what
+//! was wrong and where, so that the binary can print it and exit non-zero.
+
+use std::path::PathBuf;
+
+/// A problem in an input file's content: the dotted field path and a message.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct SpecError {
+    /// Dotted path of the offending field, e.g. `structure.Bd` or `faults[2].sensor`.
+    pub field: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+impl SpecError {
+    /// A new error for `field`.
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Failures of the model stage (linearisation, discretisation).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// The requested operating point does not satisfy f(x, 0) = 0.
+    #[error("operating point is not an equilibrium: |f(x_e, 0)| = {residual:e}")]
+    NotAnEquilibrium {
+        /// Euclidean norm of f(x_e, 0).
+        residual: f64,
+    },
+    /// A matrix that must be finite is not.
+    #[error("{what} has a non-finite entry")]
+    NonFinite {
+        /// Which matrix.
+        what: &'static str,
+    },
+}
+
+/// Failures of the closed-loop simulation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The state left the finite numbers: the run stops here.
+    #[error("simulation diverged at t = {time} s: state {state:?} is not finite")]
+    NonFinite {
+        /// Simulation time of the first non-finite state.
+        time: f64,
+        /// The state at that time.
+        state: [f64; 4],
+    },
+}
+
+/// The top-level error of the library.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A file could not be read.
+    #[error("cannot read `{}`: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A file could not be written.
+    #[error("cannot write `{}`: {source}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A file is not valid YAML for its schema (message carries line and column).
+    #[error("`{}`: {source}", path.display())]
+    Yaml {
+        /// The file.
+        path: PathBuf,
+        /// The parser's error, with its location.
+        source: serde_yaml::Error,
+    },
+    /// A file parsed but its content is invalid.
+    #[error("`{}`: {source}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        source: SpecError,
+    },
+    /// Model stage.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// Simulation stage.
+    #[error(transparent)]
+    Simulation(#[from] SimError),
+}
+
+impl Error {
+    /// The process exit code for this error: 2 for bad input, 1 for a
+    /// computation that failed on valid input.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Error::Read { .. } | Error::Yaml { .. } | Error::Invalid { .. } => 2,
+            Error::Write { .. } | Error::Model(_) | Error::Simulation(_) => 1,
+        }
+    }
+}
+
+/// Result alias with the crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

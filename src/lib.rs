@@ -1,0 +1,33 @@
+//! # uio-fdi
+//!
+//! Design and evaluation of unknown input observers (UIO) for sensor fault
+//! detection and isolation (FDI) on robot manipulators, after
+//! *Fault Detection and Isolation for Manipulator Robot Using Optimal Unknown
+//! Input Observer* (the paper in `shared/paper.txt`).
+//!
+//! ## The pipeline
+//!
+//! 1. [`spec`]: the plant as a file — the 2-DOF arm's parameters (Table 1),
+//!    PID gains (Table 2), the reference q_d(t) = 1.5 sin(1.75 t), sampling
+//!    and the fault / disturbance structure (B_f, D_f, B_d, D_d) of eq. (10).
+//! 2. [`model`]: the nonlinear dynamics M(q) q̈ + C(q, q̇) = τ (eq. 1-4), the
+//!    linear model at rest ẋ = A_c x + B_c u (eq. 5-6) and its discretisation
+//!    x(k+1) = A x(k) + B u(k), y = C x (eq. 7-9).
+//! 3. [`scenario`]: the true robot in closed loop with faults
+//!    y = x + f + noise and disturbances, integrated with RK4.
+//!
+//! Later stages (observer design against conditions (16)-(23) and the
+//! fitness (24), thresholds (26)-(29), metrics and reports) build on these.
+//!
+//! ## Conventions
+//!
+//! State x = [q1, q2, dq1, dq2] (rad, rad/s), input u = [τ1, τ2] (N m),
+//! every state measured (C = I4). Matrices in files are lists of rows.
+
+pub mod error;
+pub mod files;
+pub mod model;
+pub mod scenario;
+pub mod spec;
+
+pub use error::{Error, Result};

@@ -1,0 +1,213 @@
+//! The true nonlinear robot under PID control, integrated with RK4.
+
+use super::spec::{Entry, Scenario};
+use crate::error::{Result, SimError};
+use crate::files;
+use crate::model::{Coulomb, Dynamics, Input, State};
+use nalgebra::{Vector2, Vector4};
+use rand::SeedableRng;
+use rand::rngs::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use std::io::Write;
+use std::path::Path;
+
+/// One sampling instant of a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Time (s).
+    pub t: f64,
+    /// True state.
+    pub x: State,
+    /// Measurement y = x + f + noise.
+    pub y: Vector4<f64>,
+    /// Control input applied over [t, t + Δt).
+    pub u: Input,
+    /// Fault values.
+    pub f: Vector4<f64>,
+    /// Disturbance values per joint (whatever their entry).
+    pub d: Vector2<f64>,
+}
+
+/// One RK4 step of length h of dx/dt = g(t, x).
+#[inline]
+pub fn rk4_step(x: &State, t: f64, h: f64, g: impl Fn(f64, &State) -> State) -> State {
+    let k1 = g(t, x);
+    let k2 = g(t + 0.5 * h, &(x + k1 * (0.5 * h)));
+    let k3 = g(t + 0.5 * h, &(x + k2 * (0.5 * h)));
+    let k4 = g(t + h, &(x + k3 * h));
+    x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+}
+
+/// The closed loop of a scenario, one sample per call of `next`.
+///
+/// At each sample t_k = k Δt the sensors read y = x + f + v with Gaussian v;
+/// the PID computes u = K_p e + K_d ė + K_i ∫e from e = q_d − y_q and
+/// ė = dq_d/dt − y_dq (from the faulty y when `faults_in_loop`, else from
+/// x + v); u is held over [t_k, t_k+1) while the true robot, with the exact
+/// Coulomb sign and the scenario's disturbances, is integrated with
+/// `substeps` RK4 steps. Nothing is allocated per step.
+///
+/// The noise of run `run` comes from ChaCha8 seeded with the scenario's seed
+/// on stream `run`, so each (seed, run) pair has its own reproducible stream,
+/// independent of how runs are spread over threads.
+pub struct ClosedLoop<'a> {
+    scenario: &'a Scenario,
+    rng: ChaCha8Rng,
+    x: State,
+    integral: Vector2<f64>,
+    k: usize,
+    n: usize,
+    failed: bool,
+}
+
+impl<'a> ClosedLoop<'a> {
+    /// Start run number `run` of `scenario`.
+    pub fn new(scenario: &'a Scenario, run: u64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(scenario.seed);
+        rng.set_stream(run);
+        Self {
+            scenario,
+            rng,
+            x: State::from(scenario.initial_state),
+            integral: Vector2::zeros(),
+            k: 0,
+            n: scenario.n_samples(),
+            failed: false,
+        }
+    }
+
+    /// Disturbances at t split by entry: (state-rate part, torque part).
+    #[inline]
+    fn disturbances(&self, t: f64) -> (Vector2<f64>, Vector2<f64>) {
+        let mut rate = Vector2::zeros();
+        let mut torque = Vector2::zeros();
+        for d in &self.scenario.disturbances {
+            let v = d.value(t);
+            match d.entry {
+                Entry::State => rate[d.channel] += v,
+                Entry::Torque => torque[d.channel] += v,
+            }
+        }
+        (rate, torque)
+    }
+}
+
+impl Iterator for ClosedLoop<'_> {
+    type Item = Result<Sample, SimError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.failed || self.k >= self.n {
+            return None;
+        }
+        let sc = self.scenario;
+        let plant = &sc.plant;
+        let dt = plant.dt;
+        let t = self.k as f64 * dt;
+
+        let mut f = Vector4::zeros();
+        for fault in &sc.faults {
+            f[fault.sensor] += fault.value(t);
+        }
+        let mut noise = Vector4::zeros();
+        for (i, std) in sc.noise_std.iter().enumerate() {
+            let z: f64 = StandardNormal.sample(&mut self.rng);
+            noise[i] = std * z;
+        }
+        let y = self.x + f + noise;
+        let seen = if sc.faults_in_loop { y } else { self.x + noise };
+
+        let (qd, dqd) = plant.reference_at(t);
+        let e = Vector2::new(qd - seen[0], qd - seen[1]);
+        let de = Vector2::new(dqd - seen[2], dqd - seen[3]);
+        self.integral += e * dt;
+        let pid = &plant.pid;
+        let u = pid.kp.component_mul(&e)
+            + pid.kd.component_mul(&de)
+            + pid.ki.component_mul(&self.integral);
+
+        let (rate0, torque0) = self.disturbances(t);
+        let sample = Sample {
+            t,
+            x: self.x,
+            y,
+            u,
+            f,
+            d: rate0 + torque0,
+        };
+
+        let h = dt / sc.substeps as f64;
+        let arm = &plant.arm;
+        let mut x = self.x;
+        for s in 0..sc.substeps {
+            x = rk4_step(&x, t + s as f64 * h, h, |tau, x| {
+                let (rate, torque) = self.disturbances(tau);
+                let mut dx = arm.derivative(x, &(u + torque), Coulomb::Sign);
+                dx[0] += rate.x;
+                dx[1] += rate.y;
+                dx
+            });
+        }
+        if x.iter().any(|v| !v.is_finite()) {
+            self.failed = true;
+            return Some(Err(SimError::NonFinite {
+                time: t + dt,
+                state: [x[0], x[1], x[2], x[3]],
+            }));
+        }
+        self.x = x;
+        self.k += 1;
+        Some(Ok(sample))
+    }
+}
+
+/// A whole run, kept in memory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trace {
+    /// The samples, in time order.
+    pub samples: Vec<Sample>,
+}
+
+/// Simulate run `run` of `scenario` to the end.
+pub fn simulate(scenario: &Scenario, run: u64) -> Result<Trace, SimError> {
+    let mut samples = Vec::with_capacity(scenario.n_samples());
+    for s in ClosedLoop::new(scenario, run) {
+        samples.push(s?);
+    }
+    Ok(Trace { samples })
+}
+
+/// Column names of [`Trace::write_csv`].
+pub const CSV_HEADER: &str = "t,q1,q2,dq1,dq2,y1,y2,y3,y4,u1,u2,f1,f2,f3,f4,d1,d2";
+
+impl Trace {
+    /// Write the run as CSV ([`CSV_HEADER`]), atomically.
+    pub fn write_csv(&self, path: &Path) -> Result<()> {
+        files::write_atomic(path, |w| self.write_csv_to(w))
+    }
+
+    /// Write the CSV text to any writer.
+    pub fn write_csv_to(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        writeln!(w, "{CSV_HEADER}")?;
+        for s in &self.samples {
+            write!(w, "{}", s.t)?;
+            for v in s.x.iter().chain(&s.y).chain(&s.u).chain(&s.f).chain(&s.d) {
+                write!(w, ",{v}")?;
+            }
+            writeln!(w)?;
+        }
+        Ok(())
+    }
+
+    /// RMS over the run of the tracking error q − q_d per joint (true angles).
+    pub fn rms_tracking_error(&self, scenario: &Scenario) -> [f64; 2] {
+        let mut sum = [0.0; 2];
+        for s in &self.samples {
+            let (qd, _) = scenario.plant.reference_at(s.t);
+            for (j, acc) in sum.iter_mut().enumerate() {
+                *acc += (s.x[j] - qd).powi(2);
+            }
+        }
+        let n = self.samples.len().max(1) as f64;
+        sum.map(|v| (v / n).sqrt())
+    }
+}

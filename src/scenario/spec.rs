@@ -1,0 +1,540 @@
+//! Scenario files (`designs/scenarios/*.yaml`): which plant, how long, what
+//! noise, which faults and disturbances, and how the controller sees them.
+
+use crate::error::{Error, Result, SpecError};
+use crate::files;
+use crate::spec::{DesignSpec, N_INPUTS, N_OUTPUTS, Plant, check_finite, check_non_negative};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Default number of RK4 substeps per sampling period; chosen by the
+/// convergence test `substeps_default_is_converged` in `tests/simulate.rs`.
+pub const DEFAULT_SUBSTEPS: usize = 10;
+
+/// The raw scenario file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Path of the design spec, relative to the scenario file.
+    pub spec: PathBuf,
+    /// Length of the run (s).
+    pub duration: f64,
+    /// Seed of the measurement noise.
+    pub seed: u64,
+    /// Variance of the zero-mean Gaussian noise of each sensor.
+    pub noise_variance: [f64; N_OUTPUTS],
+    /// Sensor faults.
+    #[serde(default)]
+    pub faults: Vec<FaultSpec>,
+    /// Disturbances.
+    #[serde(default)]
+    pub disturbances: Vec<DisturbanceSpec>,
+    /// Whether the controller acts on the faulty measurements (as a real
+    /// sensor fault would) or on fault-free ones.
+    #[serde(default = "default_true")]
+    pub faults_in_loop: bool,
+    /// RK4 substeps per sampling period for the true robot.
+    #[serde(default = "default_substeps")]
+    pub substeps: usize,
+    /// Initial state [q1, q2, dq1, dq2] of the true robot.
+    #[serde(default)]
+    pub initial_state: [f64; 4],
+}
+
+fn default_true() -> bool {
+    true
+}
+fn default_substeps() -> usize {
+    DEFAULT_SUBSTEPS
+}
+
+/// Time profile of a fault.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Shape {
+    /// Jumps to `magnitude` at `start`.
+    #[default]
+    Step,
+    /// Rises linearly to `magnitude` (at `rate`, or over `rise_time`), then holds.
+    Ramp,
+    /// Switches between `magnitude` and 0: on for `duty · period` of every `period`.
+    Intermittent,
+    /// Grows linearly without bound (at `rate`, or reaching `magnitude` after
+    /// `rise_time`), like a drifting sensor bias.
+    Drift,
+}
+
+/// One sensor fault as written in the file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultSpec {
+    /// Faulty sensor, 1..=4 (y1 = q1, y2 = q2, y3 = dq1, y4 = dq2).
+    pub sensor: usize,
+    /// Size of the fault (rad or rad/s, the sensor's unit).
+    pub magnitude: f64,
+    /// Onset time (s).
+    pub start: f64,
+    /// End time (s); absent means until the end of the run.
+    #[serde(default)]
+    pub end: Option<f64>,
+    /// Time profile.
+    #[serde(default)]
+    pub shape: Shape,
+    /// Slope (unit/s, its sign taken from `magnitude`) for `ramp` and `drift`.
+    #[serde(default)]
+    pub rate: Option<f64>,
+    /// Time to reach `magnitude` (s) for `ramp` and `drift`.
+    #[serde(default)]
+    pub rise_time: Option<f64>,
+    /// Period (s) of an `intermittent` fault.
+    #[serde(default)]
+    pub period: Option<f64>,
+    /// Fraction of each period an `intermittent` fault is on, in (0, 1].
+    #[serde(default)]
+    pub duty: Option<f64>,
+}
+
+/// Where a disturbance enters the true robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Entry {
+    /// As B_d of eq. (30) does: an extra rate d_i on joint angle i, dq_i/dt += d_i.
+    #[default]
+    State,
+    /// A load torque d_i (N m) on joint i.
+    Torque,
+}
+
+/// One disturbance as written in the file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceSpec {
+    /// Joint, 1 or 2.
+    pub channel: usize,
+    /// Size (rad/s for `state`, N m for `torque`).
+    pub magnitude: f64,
+    /// Onset (s).
+    pub start: f64,
+    /// End (s); absent means until the end of the run.
+    #[serde(default)]
+    pub end: Option<f64>,
+    /// Entry point.
+    #[serde(default)]
+    pub entry: Entry,
+}
+
+/// A validated fault profile.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fault {
+    /// Sensor index, 0-based.
+    pub sensor: usize,
+    /// Magnitude.
+    pub magnitude: f64,
+    /// Onset (s).
+    pub start: f64,
+    /// End (s), `f64::INFINITY` when it lasts to the end.
+    pub end: f64,
+    /// Profile.
+    pub profile: Profile,
+}
+
+/// The validated time profile of a fault.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Profile {
+    /// Constant.
+    Step,
+    /// Linear rise with `slope` (signed), saturating at the magnitude.
+    Ramp {
+        /// unit/s, same sign as the magnitude.
+        slope: f64,
+    },
+    /// On for `on` seconds of every `period`.
+    Intermittent {
+        /// Period (s).
+        period: f64,
+        /// On-time per period (s).
+        on: f64,
+    },
+    /// Linear growth with `slope`, unbounded.
+    Drift {
+        /// unit/s.
+        slope: f64,
+    },
+}
+
+impl Fault {
+    /// Whether the fault is active (inside [start, end)) at t.
+    #[inline]
+    pub fn active(&self, t: f64) -> bool {
+        t >= self.start && t < self.end
+    }
+
+    /// The fault's value at time t.
+    #[inline]
+    pub fn value(&self, t: f64) -> f64 {
+        if !self.active(t) {
+            return 0.0;
+        }
+        let tau = t - self.start;
+        match self.profile {
+            Profile::Step => self.magnitude,
+            Profile::Ramp { slope } => {
+                let v = slope * tau;
+                if v.abs() >= self.magnitude.abs() {
+                    self.magnitude
+                } else {
+                    v
+                }
+            }
+            Profile::Intermittent { period, on } => {
+                if tau % period < on {
+                    self.magnitude
+                } else {
+                    0.0
+                }
+            }
+            Profile::Drift { slope } => slope * tau,
+        }
+    }
+}
+
+/// A validated disturbance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Disturbance {
+    /// Joint, 0-based.
+    pub channel: usize,
+    /// Magnitude.
+    pub magnitude: f64,
+    /// Onset (s).
+    pub start: f64,
+    /// End (s), `f64::INFINITY` for none.
+    pub end: f64,
+    /// Entry point.
+    pub entry: Entry,
+}
+
+impl Disturbance {
+    /// Whether it acts at t.
+    #[inline]
+    pub fn active(&self, t: f64) -> bool {
+        t >= self.start && t < self.end
+    }
+    /// Its value at t.
+    #[inline]
+    pub fn value(&self, t: f64) -> f64 {
+        if self.active(t) { self.magnitude } else { 0.0 }
+    }
+}
+
+/// A validated scenario together with the plant it runs on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Where the scenario came from (for messages and reports).
+    pub path: PathBuf,
+    /// Path of the design spec as resolved.
+    pub spec_path: PathBuf,
+    /// The plant.
+    pub plant: Plant,
+    /// Duration (s).
+    pub duration: f64,
+    /// Noise seed.
+    pub seed: u64,
+    /// Noise standard deviation per sensor.
+    pub noise_std: [f64; N_OUTPUTS],
+    /// Faults.
+    pub faults: Vec<Fault>,
+    /// Disturbances.
+    pub disturbances: Vec<Disturbance>,
+    /// Whether the controller sees the faults.
+    pub faults_in_loop: bool,
+    /// RK4 substeps per sample.
+    pub substeps: usize,
+    /// Initial state.
+    pub initial_state: [f64; 4],
+}
+
+impl Scenario {
+    /// Read a scenario file and the design spec it names.
+    pub fn load(path: &Path) -> Result<Scenario> {
+        let text = files::read_to_string(path)?;
+        let file: ScenarioFile = files::parse_yaml(&text, path)?;
+        let spec_path = match path.parent() {
+            Some(dir) => dir.join(&file.spec),
+            None => file.spec.clone(),
+        };
+        let plant = DesignSpec::load(&spec_path)?;
+        file.validate(plant, path, spec_path)
+            .map_err(|source| Error::Invalid {
+                path: path.to_path_buf(),
+                source,
+            })
+    }
+
+    /// Number of samples of a run: t = k Δt for k = 0 ..= duration / Δt.
+    pub fn n_samples(&self) -> usize {
+        (self.duration / self.plant.dt + 1e-9).floor() as usize + 1
+    }
+}
+
+fn check_interval(field: &str, start: f64, end: Option<f64>) -> Result<f64, SpecError> {
+    check_non_negative(&format!("{field}.start"), &[start])?;
+    match end {
+        None => Ok(f64::INFINITY),
+        Some(e) => {
+            check_finite(&format!("{field}.end"), &[e])?;
+            if e <= start {
+                Err(SpecError::new(
+                    format!("{field}.end"),
+                    format!("must be after start ({start} s), got {e} s"),
+                ))
+            } else {
+                Ok(e)
+            }
+        }
+    }
+}
+
+fn positive(field: String, v: f64) -> Result<f64, SpecError> {
+    check_finite(&field, &[v])?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(SpecError::new(field, format!("must be positive, got {v}")))
+    }
+}
+
+impl FaultSpec {
+    fn validate(&self, field: &str) -> Result<Fault, SpecError> {
+        if !(1..=N_OUTPUTS).contains(&self.sensor) {
+            return Err(SpecError::new(
+                format!("{field}.sensor"),
+                format!(
+                    "must be a sensor from 1 to {N_OUTPUTS} (y1 = q1, y2 = q2, y3 = dq1, y4 = dq2), got {}",
+                    self.sensor
+                ),
+            ));
+        }
+        check_finite(&format!("{field}.magnitude"), &[self.magnitude])?;
+        let end = check_interval(field, self.start, self.end)?;
+        let unused = |name: &str, present: bool| {
+            if present {
+                Err(SpecError::new(
+                    format!("{field}.{name}"),
+                    format!("is not used by shape {:?}", self.shape).to_lowercase(),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let slope = || -> Result<f64, SpecError> {
+            match (self.rate, self.rise_time) {
+                (Some(r), None) => {
+                    Ok(positive(format!("{field}.rate"), r)?.copysign(self.magnitude))
+                }
+                (None, Some(t)) => Ok(self.magnitude / positive(format!("{field}.rise_time"), t)?),
+                _ => Err(SpecError::new(
+                    field,
+                    "a ramp or drift fault needs exactly one of `rate` (unit/s) or `rise_time` (s)",
+                )),
+            }
+        };
+        let profile = match self.shape {
+            Shape::Step => {
+                unused("rate", self.rate.is_some())?;
+                unused("rise_time", self.rise_time.is_some())?;
+                unused("period", self.period.is_some())?;
+                unused("duty", self.duty.is_some())?;
+                Profile::Step
+            }
+            Shape::Ramp | Shape::Drift => {
+                unused("period", self.period.is_some())?;
+                unused("duty", self.duty.is_some())?;
+                let slope = slope()?;
+                if self.shape == Shape::Ramp {
+                    Profile::Ramp { slope }
+                } else {
+                    Profile::Drift { slope }
+                }
+            }
+            Shape::Intermittent => {
+                unused("rate", self.rate.is_some())?;
+                unused("rise_time", self.rise_time.is_some())?;
+                let (Some(period), Some(duty)) = (self.period, self.duty) else {
+                    return Err(SpecError::new(
+                        field,
+                        "an intermittent fault needs `period` (s) and `duty` (fraction of the period it is on)",
+                    ));
+                };
+                let period = positive(format!("{field}.period"), period)?;
+                let duty = positive(format!("{field}.duty"), duty)?;
+                if duty > 1.0 {
+                    return Err(SpecError::new(
+                        format!("{field}.duty"),
+                        format!("is a fraction of the period and must be in (0, 1], got {duty}"),
+                    ));
+                }
+                Profile::Intermittent {
+                    period,
+                    on: duty * period,
+                }
+            }
+        };
+        Ok(Fault {
+            sensor: self.sensor - 1,
+            magnitude: self.magnitude,
+            start: self.start,
+            end,
+            profile,
+        })
+    }
+}
+
+impl ScenarioFile {
+    /// Check every number against the plant and build the [`Scenario`].
+    pub fn validate(
+        &self,
+        plant: Plant,
+        path: &Path,
+        spec_path: PathBuf,
+    ) -> Result<Scenario, SpecError> {
+        check_finite("duration", &[self.duration])?;
+        if self.duration < plant.dt {
+            return Err(SpecError::new(
+                "duration",
+                format!(
+                    "{} s is shorter than the sampling period dt = {} s of the spec",
+                    self.duration, plant.dt
+                ),
+            ));
+        }
+        check_non_negative("noise_variance", &self.noise_variance)?;
+        check_finite("initial_state", &self.initial_state)?;
+        if self.substeps == 0 {
+            return Err(SpecError::new("substeps", "must be at least 1"));
+        }
+        let faults = self
+            .faults
+            .iter()
+            .enumerate()
+            .map(|(i, f)| f.validate(&format!("faults[{i}]")))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut disturbances = Vec::with_capacity(self.disturbances.len());
+        for (i, d) in self.disturbances.iter().enumerate() {
+            let field = format!("disturbances[{i}]");
+            if !(1..=N_INPUTS).contains(&d.channel) {
+                return Err(SpecError::new(
+                    format!("{field}.channel"),
+                    format!("must be a joint, 1 or {N_INPUTS}, got {}", d.channel),
+                ));
+            }
+            check_finite(&format!("{field}.magnitude"), &[d.magnitude])?;
+            let end = check_interval(&field, d.start, d.end)?;
+            disturbances.push(Disturbance {
+                channel: d.channel - 1,
+                magnitude: d.magnitude,
+                start: d.start,
+                end,
+                entry: d.entry,
+            });
+        }
+        Ok(Scenario {
+            path: path.to_path_buf(),
+            spec_path,
+            plant,
+            duration: self.duration,
+            seed: self.seed,
+            noise_std: self.noise_variance.map(f64::sqrt),
+            faults,
+            disturbances,
+            faults_in_loop: self.faults_in_loop,
+            substeps: self.substeps,
+            initial_state: self.initial_state,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fault(shape: Shape) -> FaultSpec {
+        FaultSpec {
+            sensor: 1,
+            magnitude: -0.4,
+            start: 1.0,
+            end: Some(9.0),
+            shape,
+            rate: None,
+            rise_time: None,
+            period: None,
+            duty: None,
+        }
+    }
+
+    #[test]
+    fn profiles_have_their_shape() {
+        let step = fault(Shape::Step).validate("f").unwrap();
+        assert_eq!(step.value(0.99), 0.0);
+        assert_eq!(step.value(1.0), -0.4);
+        assert_eq!(step.value(9.0), 0.0);
+
+        let ramp = FaultSpec {
+            rise_time: Some(2.0),
+            ..fault(Shape::Ramp)
+        }
+        .validate("f")
+        .unwrap();
+        assert!((ramp.value(2.0) + 0.2).abs() < 1e-15);
+        assert_eq!(ramp.value(5.0), -0.4);
+
+        let drift = FaultSpec {
+            rate: Some(0.1),
+            ..fault(Shape::Drift)
+        }
+        .validate("f")
+        .unwrap();
+        assert!(
+            (drift.value(6.0) + 0.5).abs() < 1e-15,
+            "unbounded, sign of magnitude"
+        );
+
+        let int = FaultSpec {
+            period: Some(2.0),
+            duty: Some(0.25),
+            ..fault(Shape::Intermittent)
+        }
+        .validate("f")
+        .unwrap();
+        assert_eq!(int.value(1.4), -0.4);
+        assert_eq!(int.value(1.6), 0.0);
+        assert_eq!(int.value(3.2), -0.4);
+    }
+
+    #[test]
+    fn shape_parameters_are_checked() {
+        let e = fault(Shape::Ramp).validate("faults[0]").unwrap_err();
+        assert!(e.message.contains("rate"), "{e}");
+        let e = FaultSpec {
+            period: Some(1.0),
+            ..fault(Shape::Step)
+        }
+        .validate("faults[0]")
+        .unwrap_err();
+        assert_eq!(e.field, "faults[0].period");
+        let e = FaultSpec {
+            period: Some(1.0),
+            duty: Some(1.5),
+            ..fault(Shape::Intermittent)
+        }
+        .validate("faults[0]")
+        .unwrap_err();
+        assert_eq!(e.field, "faults[0].duty");
+        let e = FaultSpec {
+            end: Some(0.5),
+            ..fault(Shape::Step)
+        }
+        .validate("faults[0]")
+        .unwrap_err();
+        assert_eq!(e.field, "faults[0].end");
+    }
+}

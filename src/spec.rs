@@ -1,0 +1,422 @@
+//! The design spec file (`designs/*.yaml`): the plant as the paper states it —
+//! robot parameters (Table 1), PID gains (Table 2), reference, sampling and the
+//! fault / disturbance structure of eq. (10) and (30).
+//!
+//! Parsing is strict (`deny_unknown_fields`) and [`DesignSpec::validate`] turns
+//! the raw file into a [`Plant`] whose every number is finite and every matrix
+//! has the shape its role requires; errors name the field.
+
+#![allow(non_snake_case)]
+
+use crate::error::{Error, Result, SpecError};
+use crate::files;
+use crate::model::{Coulomb, TwoLinkArm};
+use nalgebra::{DMatrix, Vector2};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Number of states of the 2-DOF arm, x = [q1, q2, dq1, dq2].
+pub const N_STATES: usize = 4;
+/// Number of inputs (joint torques).
+pub const N_INPUTS: usize = 2;
+/// Number of sensors: every state is measured (C = I4, eq. 9).
+pub const N_OUTPUTS: usize = 4;
+
+/// The raw design spec as written in YAML.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DesignSpec {
+    /// Robot parameters (Table 1).
+    pub robot: RobotSpec,
+    /// PID gains (Table 2).
+    pub controller: ControllerSpec,
+    /// Joint reference q_d(t) = amplitude · sin(omega · t) for both joints.
+    pub reference: ReferenceSpec,
+    /// Sampling period and discretisation method (eq. 7-9).
+    pub sampling: SamplingSpec,
+    /// Fault and disturbance structure (eq. 10, 30).
+    pub structure: StructureSpec,
+    /// Operating point of the linearisation (default: the rest pose q = 0).
+    #[serde(default)]
+    pub linearization: LinearizationSpec,
+}
+
+/// Robot parameters of eq. (2) and Table 1.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    /// Inertia parameters p1, p2, p3 (kg m²).
+    pub p: [f64; 3],
+    /// Viscous friction coefficients f_d1, f_d2 (N m s).
+    pub fd: [f64; 2],
+    /// Coulomb friction levels f_s1, f_s2 (N m).
+    pub fs: [f64; 2],
+    /// Width ε (rad/s) of the smoothed Coulomb term tanh(dq/ε) used by model-based
+    /// observers such as the EKF. The simulated "true" robot always uses sgn(dq).
+    #[serde(default = "default_coulomb_smoothing")]
+    pub coulomb_smoothing: f64,
+}
+
+fn default_coulomb_smoothing() -> f64 {
+    0.01
+}
+
+/// Gains of the two joint PID controllers (Table 2).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// Proportional gains K_p1, K_p2.
+    pub kp: [f64; 2],
+    /// Derivative gains K_d1, K_d2.
+    pub kd: [f64; 2],
+    /// Integral gains K_i1, K_i2.
+    pub ki: [f64; 2],
+}
+
+/// The sinusoidal joint reference.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSpec {
+    /// Amplitude (rad).
+    pub amplitude: f64,
+    /// Angular frequency (rad/s).
+    pub omega: f64,
+}
+
+/// How the continuous linear model is discretised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Discretization {
+    /// Forward Euler, eq. (7)-(8): A = I + A_c Δt, B = B_c Δt.
+    Euler,
+    /// Exact zero-order hold through the exponential of [[A_c, B_c], [0, 0]] Δt.
+    Zoh,
+}
+
+impl std::fmt::Display for Discretization {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Discretization::Euler => "euler",
+            Discretization::Zoh => "zoh",
+        })
+    }
+}
+
+/// Sampling settings.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SamplingSpec {
+    /// Sampling period Δt (s) of controller, sensors and observers.
+    pub dt: f64,
+    /// Discretisation of the linear model.
+    #[serde(default = "default_discretization")]
+    pub discretization: Discretization,
+}
+
+fn default_discretization() -> Discretization {
+    Discretization::Euler
+}
+
+/// Fault and disturbance matrices of eq. (10), as lists of rows.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StructureSpec {
+    /// Fault entry into the state equation (n × r).
+    #[serde(rename = "Bf")]
+    pub bf: Vec<Vec<f64>>,
+    /// Fault entry into the output equation (l × r).
+    #[serde(rename = "Df")]
+    pub df: Vec<Vec<f64>>,
+    /// Disturbance entry into the state equation (n × j).
+    #[serde(rename = "Bd")]
+    pub bd: Vec<Vec<f64>>,
+    /// Disturbance entry into the output equation (l × j).
+    #[serde(rename = "Dd")]
+    pub dd: Vec<Vec<f64>>,
+}
+
+/// Operating point of the linearisation: joint angles; velocities are zero.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinearizationSpec {
+    /// Joint angles q (rad) of the rest pose to linearise at.
+    #[serde(default)]
+    pub q: [f64; 2],
+}
+
+/// PID gains, validated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PidGains {
+    /// Proportional gains.
+    pub kp: Vector2<f64>,
+    /// Derivative gains.
+    pub kd: Vector2<f64>,
+    /// Integral gains.
+    pub ki: Vector2<f64>,
+}
+
+/// The fault / disturbance structure of eq. (10), validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Structure {
+    /// n × r.
+    pub Bf: DMatrix<f64>,
+    /// l × r.
+    pub Df: DMatrix<f64>,
+    /// n × j.
+    pub Bd: DMatrix<f64>,
+    /// l × j.
+    pub Dd: DMatrix<f64>,
+}
+
+impl Structure {
+    /// Number of faults r.
+    pub fn n_faults(&self) -> usize {
+        self.Df.ncols()
+    }
+    /// Number of disturbances j.
+    pub fn n_disturbances(&self) -> usize {
+        self.Bd.ncols()
+    }
+}
+
+/// A validated plant: everything the model, simulator and observers need.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plant {
+    /// The nonlinear arm of eq. (1)-(4).
+    pub arm: TwoLinkArm,
+    /// Smoothing width for model-based observers.
+    pub coulomb_smoothing: f64,
+    /// Controller gains.
+    pub pid: PidGains,
+    /// Reference amplitude and frequency.
+    pub reference: ReferenceSpec,
+    /// Sampling period (s).
+    pub dt: f64,
+    /// Discretisation method.
+    pub discretization: Discretization,
+    /// Fault / disturbance structure.
+    pub structure: Structure,
+    /// Joint angles of the linearisation point.
+    pub operating_q: Vector2<f64>,
+}
+
+impl Plant {
+    /// The Coulomb model an observer should use (smoothed sign).
+    pub fn observer_coulomb(&self) -> Coulomb {
+        Coulomb::Smooth {
+            eps: self.coulomb_smoothing,
+        }
+    }
+
+    /// Reference angle and rate at time t.
+    pub fn reference_at(&self, t: f64) -> (f64, f64) {
+        let ReferenceSpec { amplitude, omega } = self.reference;
+        (
+            amplitude * (omega * t).sin(),
+            amplitude * omega * (omega * t).cos(),
+        )
+    }
+}
+
+/// Reject non-finite numbers, naming the field.
+pub fn check_finite(field: &str, values: &[f64]) -> Result<(), SpecError> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) if values.len() == 1 => Err(SpecError::new(
+            field,
+            format!("must be a finite number, got {}", values[i]),
+        )),
+        Some(i) => Err(SpecError::new(
+            format!("{field}[{i}]"),
+            format!("must be a finite number, got {}", values[i]),
+        )),
+    }
+}
+
+/// Reject negative (or non-finite) numbers, naming the field.
+pub fn check_non_negative(field: &str, values: &[f64]) -> Result<(), SpecError> {
+    check_finite(field, values)?;
+    match values.iter().position(|v| *v < 0.0) {
+        None => Ok(()),
+        Some(i) => Err(SpecError::new(
+            if values.len() == 1 {
+                field.to_string()
+            } else {
+                format!("{field}[{i}]")
+            },
+            format!("must not be negative, got {}", values[i]),
+        )),
+    }
+}
+
+/// Turn a list of rows into a matrix of the expected shape.
+///
+/// `rows_role` / `cols_role` describe where the expected dimensions come from,
+/// so that the message says why the shape is required.
+pub fn matrix_from_rows(
+    field: &str,
+    rows: &[Vec<f64>],
+    expected: (usize, Option<usize>),
+    role: &str,
+) -> Result<DMatrix<f64>, SpecError> {
+    let nrows = rows.len();
+    let ncols = rows.first().map_or(0, Vec::len);
+    if let Some((i, r)) = rows.iter().enumerate().find(|(_, r)| r.len() != ncols) {
+        return Err(SpecError::new(
+            field,
+            format!(
+                "row {} has {} entries but row 1 has {ncols}: a matrix is a list of rows of equal length",
+                i + 1,
+                r.len()
+            ),
+        ));
+    }
+    let (er, ec) = expected;
+    let shape_ok = nrows == er && ec.is_none_or(|c| c == ncols) && ncols > 0;
+    if !shape_ok {
+        let want = match ec {
+            Some(c) => format!("{er}x{c}"),
+            None => format!("{er}xk with k >= 1"),
+        };
+        return Err(SpecError::new(
+            field,
+            format!("has shape {nrows}x{ncols} but must be {want} ({role})"),
+        ));
+    }
+    for (i, r) in rows.iter().enumerate() {
+        for (j, v) in r.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(SpecError::new(
+                    format!("{field}[{}][{}]", i + 1, j + 1),
+                    format!("must be a finite number, got {v}"),
+                ));
+            }
+        }
+    }
+    Ok(DMatrix::from_fn(nrows, ncols, |i, j| rows[i][j]))
+}
+
+impl DesignSpec {
+    /// Read and validate a design spec file.
+    pub fn load(path: &Path) -> Result<Plant> {
+        let text = files::read_to_string(path)?;
+        let spec: DesignSpec = files::parse_yaml(&text, path)?;
+        spec.validate().map_err(|source| Error::Invalid {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
+    /// Check every number and shape and build the [`Plant`].
+    pub fn validate(&self) -> Result<Plant, SpecError> {
+        let r = &self.robot;
+        check_non_negative("robot.p", &r.p)?;
+        check_non_negative("robot.fd", &r.fd)?;
+        check_non_negative("robot.fs", &r.fs)?;
+        check_finite("robot.coulomb_smoothing", &[r.coulomb_smoothing])?;
+        if r.coulomb_smoothing <= 0.0 {
+            return Err(SpecError::new(
+                "robot.coulomb_smoothing",
+                format!("must be positive, got {}", r.coulomb_smoothing),
+            ));
+        }
+        let [p1, p2, p3] = r.p;
+        // det M(q) = p1 p2 - p2² - p3² cos²(q2): positive for every q iff this is.
+        let det_min = p1 * p2 - p2 * p2 - p3 * p3;
+        if p2 <= 0.0 || det_min <= 0.0 {
+            return Err(SpecError::new(
+                "robot.p",
+                format!(
+                    "the inertia matrix M(q) is not positive definite for every q: need p2 > 0 and p1·p2 − p2² − p3² > 0, got p2 = {p2}, p1·p2 − p2² − p3² = {det_min}"
+                ),
+            ));
+        }
+        let c = &self.controller;
+        check_non_negative("controller.kp", &c.kp)?;
+        check_non_negative("controller.kd", &c.kd)?;
+        check_non_negative("controller.ki", &c.ki)?;
+        check_finite("reference.amplitude", &[self.reference.amplitude])?;
+        check_finite("reference.omega", &[self.reference.omega])?;
+        check_finite("sampling.dt", &[self.sampling.dt])?;
+        if self.sampling.dt <= 0.0 {
+            return Err(SpecError::new(
+                "sampling.dt",
+                format!("must be positive, got {}", self.sampling.dt),
+            ));
+        }
+        check_finite("linearization.q", &self.linearization.q)?;
+
+        let s = &self.structure;
+        let Df = matrix_from_rows(
+            "structure.Df",
+            &s.df,
+            (N_OUTPUTS, None),
+            "l x r: l = 4 sensors, r faults",
+        )?;
+        let r_faults = Df.ncols();
+        let Bf = matrix_from_rows(
+            "structure.Bf",
+            &s.bf,
+            (N_STATES, Some(r_faults)),
+            &format!("n x r: n = 4 states, r = {r_faults} faults from Df"),
+        )?;
+        let Bd = matrix_from_rows(
+            "structure.Bd",
+            &s.bd,
+            (N_STATES, None),
+            "n x j: n = 4 states, j disturbances",
+        )?;
+        let j = Bd.ncols();
+        let Dd = matrix_from_rows(
+            "structure.Dd",
+            &s.dd,
+            (N_OUTPUTS, Some(j)),
+            &format!("l x j: l = 4 sensors, j = {j} disturbances from Bd"),
+        )?;
+
+        Ok(Plant {
+            arm: TwoLinkArm::new(r.p, r.fd, r.fs),
+            coulomb_smoothing: r.coulomb_smoothing,
+            pid: PidGains {
+                kp: Vector2::from(c.kp),
+                kd: Vector2::from(c.kd),
+                ki: Vector2::from(c.ki),
+            },
+            reference: self.reference,
+            dt: self.sampling.dt,
+            discretization: self.sampling.discretization,
+            structure: Structure { Bf, Df, Bd, Dd },
+            operating_q: Vector2::from(self.linearization.q),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ragged_matrix_is_rejected_with_row_number() {
+        let rows = vec![vec![1.0, 0.0], vec![1.0]];
+        let e = matrix_from_rows("structure.Bd", &rows, (2, None), "x").unwrap_err();
+        assert_eq!(e.field, "structure.Bd");
+        assert!(e.message.contains("row 2 has 1 entries"), "{e}");
+    }
+
+    #[test]
+    fn wrong_shape_names_both_shapes() {
+        let rows = vec![vec![1.0, 0.0]; 3];
+        let e = matrix_from_rows("structure.Bd", &rows, (4, Some(2)), "n x j").unwrap_err();
+        assert!(
+            e.message.contains("3x2") && e.message.contains("4x2"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn non_finite_entry_is_located() {
+        let rows = vec![vec![1.0, f64::NAN], vec![0.0, 1.0]];
+        let e = matrix_from_rows("structure.Df", &rows, (2, None), "x").unwrap_err();
+        assert_eq!(e.field, "structure.Df[1][2]");
+    }
+}
