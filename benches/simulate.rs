@@ -1,1 +1,27 @@
-fn main() {}
+//! One closed-loop run of the 100 s paper scenario at the default substeps.
+//! Throughput is reported in simulated seconds per second (criterion's
+//! "elem/s" with one element per simulated second).
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use std::hint::black_box;
+use std::path::Path;
+use uio_fdi::scenario::{ClosedLoop, Scenario};
+
+fn paper_run(c: &mut Criterion) {
+    let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).expect("paper scenario");
+    let mut g = c.benchmark_group("simulate");
+    g.throughput(Throughput::Elements(sc.duration as u64));
+    g.bench_function("paper_100s", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for s in ClosedLoop::new(black_box(&sc), 0) {
+                acc += s.expect("finite run").y[0];
+            }
+            black_box(acc)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, paper_run);
+criterion_main!(benches);

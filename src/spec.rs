@@ -276,6 +276,7 @@ pub fn matrix_from_rows(
     if !shape_ok {
         let want = match ec {
             Some(c) => format!("{er}x{c}"),
+            None if ncols > 0 => format!("{er}x{ncols}"),
             None => format!("{er}xk with k >= 1"),
         };
         return Err(SpecError::new(

@@ -58,9 +58,24 @@ impl TwoLinkArm {
 impl Dynamics for TwoLinkArm {
     #[inline]
     fn derivative(&self, x: &State, u: &Input, coulomb: Coulomb) -> State {
-        let dq = Vector2::new(x[2], x[3]);
-        let qdd = self.mass_inverse(x[1]) * (u - self.bias(x[1], &dq, coulomb));
-        State::new(x[2], x[3], qdd.x, qdd.y)
+        // The hot path of every simulation: one sin_cos, M⁻¹ in closed form.
+        let [p1, p2, p3] = self.p;
+        let (dq1, dq2) = (x[2], x[3]);
+        let (s, c) = x[1].sin_cos();
+        let (sg1, _) = coulomb.eval(dq1);
+        let (sg2, _) = coulomb.eval(dq2);
+        let r1 =
+            u.x - (-p3 * s * (2.0 * dq1 * dq2 + dq2 * dq2) + self.fd[0] * dq1 + self.fs[0] * sg1);
+        let r2 = u.y - (p3 * s * dq1 * dq1 + self.fd[1] * dq2 + self.fs[1] * sg2);
+        let m11 = p1 + 2.0 * p3 * c;
+        let m12 = p2 + p3 * c;
+        let inv_det = 1.0 / (m11 * p2 - m12 * m12);
+        State::new(
+            dq1,
+            dq2,
+            (p2 * r1 - m12 * r2) * inv_det,
+            (m11 * r2 - m12 * r1) * inv_det,
+        )
     }
 
     fn jacobians(&self, x: &State, u: &Input, coulomb: Coulomb) -> (Matrix4<f64>, Matrix4x2<f64>) {
@@ -162,7 +177,7 @@ mod tests {
         // dqᵀ (½ dM/dt dq − C_coriolis) = 0: the skew-symmetry property, so the
         // Coriolis/centrifugal forces do no work.
         let frictionless = TwoLinkArm::new([3.473, 0.193, 0.242], [0.0; 2], [0.0; 2]);
-        let (q2, dq) = (0.9, Vector2::new(1.3, -2.1));
+        let (q2, dq): (f64, _) = (0.9, Vector2::new(1.3, -2.1));
         let dm_dt = {
             let s = q2.sin();
             let p3 = 0.242;

@@ -11,6 +11,9 @@ use rand_distr::{Distribution, StandardNormal};
 use std::io::Write;
 use std::path::Path;
 
+/// How much finer the substeps containing a velocity zero crossing are integrated.
+pub const CROSSING_REFINE: usize = 8;
+
 /// One sampling instant of a run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
@@ -138,14 +141,28 @@ impl Iterator for ClosedLoop<'_> {
         let h = dt / sc.substeps as f64;
         let arm = &plant.arm;
         let mut x = self.x;
+        let rhs = |tau: f64, x: &State| {
+            let (rate, torque) = self.disturbances(tau);
+            let mut dx = arm.derivative(x, &(u + torque), Coulomb::Sign);
+            dx[0] += rate.x;
+            dx[1] += rate.y;
+            dx
+        };
         for s in 0..sc.substeps {
-            x = rk4_step(&x, t + s as f64 * h, h, |tau, x| {
-                let (rate, torque) = self.disturbances(tau);
-                let mut dx = arm.derivative(x, &(u + torque), Coulomb::Sign);
-                dx[0] += rate.x;
-                dx[1] += rate.y;
-                dx
-            });
+            let t0 = t + s as f64 * h;
+            let next = rk4_step(&x, t0, h, rhs);
+            // The Coulomb sign jumps where a joint velocity crosses zero, and
+            // RK4 across a jump is only first-order accurate. Crossings are
+            // rare, so the substeps that contain one are redone on a grid
+            // CROSSING_REFINE times finer, which shrinks that error as much
+            // at almost no cost.
+            let crossed = (0..2).any(|j| x[2 + j].signum() != next[2 + j].signum());
+            x = if crossed {
+                let hf = h / CROSSING_REFINE as f64;
+                (0..CROSSING_REFINE).fold(x, |xf, i| rk4_step(&xf, t0 + i as f64 * hf, hf, rhs))
+            } else {
+                next
+            };
         }
         if x.iter().any(|v| !v.is_finite()) {
             self.failed = true;

@@ -1,0 +1,307 @@
+//! The binary, driven as a user would: good runs and every kind of bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_uio-fdi"))
+}
+
+fn repo(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().unwrap()
+}
+
+/// Assert a clean failure: exit code 2, no panic, stderr containing every `needle`.
+fn assert_fails(out: &Output, needles: &[&str]) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "missing {n:?} in: {err}");
+    }
+}
+
+const SPEC: &str = include_str!("../designs/manipulator-2dof.yaml");
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// A scenario in `dir` pointing at the shipped spec, with `extra` appended.
+fn scenario(dir: &Path, body: &str) -> PathBuf {
+    let spec = repo("designs/manipulator-2dof.yaml");
+    write(dir, "s.yaml", &format!("spec: {}\n{body}", spec.display()))
+}
+
+const OK_BODY: &str = "duration: 1.0\nseed: 1\nnoise_variance: [0.01, 0.01, 0.01, 0.01]\n";
+
+#[test]
+fn help_on_every_command() {
+    for args in [
+        &["--help"][..],
+        &["linearize", "--help"],
+        &["simulate", "--help"],
+    ] {
+        let out = run(args);
+        assert!(out.status.success());
+        assert!(String::from_utf8_lossy(&out.stdout).contains("Usage"));
+    }
+}
+
+#[test]
+fn linearize_prints_the_model() {
+    let out = run(&[
+        "linearize",
+        repo("designs/manipulator-2dof.yaml").to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let v: serde_yaml::Value = serde_yaml::from_slice(&out.stdout).unwrap();
+    for key in ["Ac", "Bc", "A", "B", "C", "dt", "discretization"] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(
+        v["A"][2][2].as_f64().unwrap(),
+        1.0 - 0.01 * 0.4367458344647993
+    );
+    assert_eq!(v["discretization"].as_str(), Some("euler"));
+}
+
+#[test]
+fn simulate_writes_the_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("out.csv");
+    let out = run(&[
+        "simulate",
+        repo("designs/scenarios/paper.yaml").to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("t,q1,q2,dq1,dq2,y1,y2,y3,y4,u1,u2,f1,f2,f3,f4,d1,d2")
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 10_001);
+    assert!(rows.iter().all(|r| r.len() == 17));
+    let last = rows.last().unwrap();
+    assert_eq!(last[0], 100.0);
+    assert_eq!(&last[11..15], &[0.2, 0.1, 0.25, 0.35]);
+    // Only the CSV is left in the folder: no temporary file.
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}
+
+#[test]
+fn missing_file_names_the_path() {
+    assert_fails(
+        &run(&["linearize", "no/such/spec.yaml"]),
+        &["no/such/spec.yaml", "cannot read"],
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let sc = write(
+        dir.path(),
+        "s.yaml",
+        &format!("spec: missing.yaml\n{OK_BODY}"),
+    );
+    let csv = dir.path().join("o.csv");
+    assert_fails(
+        &run(&[
+            "simulate",
+            sc.to_str().unwrap(),
+            "--csv",
+            csv.to_str().unwrap(),
+        ]),
+        &["missing.yaml"],
+    );
+    assert!(!csv.exists(), "nothing is written on failure");
+}
+
+#[test]
+fn malformed_yaml_gives_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(dir.path(), "bad.yaml", "robot:\n  p: [3.4, 0.1\n  fd: ]\n");
+    assert_fails(
+        &run(&["linearize", p.to_str().unwrap()]),
+        &["bad.yaml", "line", "column"],
+    );
+}
+
+#[test]
+fn unknown_field_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(
+        dir.path(),
+        "x.yaml",
+        &SPEC.replace("  omega: 1.75", "  omega: 1.75\n  phase: 0.3"),
+    );
+    assert_fails(
+        &run(&["linearize", p.to_str().unwrap()]),
+        &["unknown field `phase`", "line"],
+    );
+    let sc = scenario(dir.path(), &format!("{OK_BODY}noise: 3\n"));
+    assert_fails(
+        &run(&["simulate", sc.to_str().unwrap(), "--csv", "/dev/null"]),
+        &["unknown field `noise`"],
+    );
+}
+
+#[test]
+fn wrong_matrix_shape_names_matrix_and_shapes() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = SPEC.replace(
+        "  Bd: [[1, 0],\n       [0, 1],\n       [0, 0],\n       [0, 0]]",
+        "  Bd: [[1, 0],\n       [0, 1],\n       [0, 0]]",
+    );
+    assert_ne!(bad, SPEC);
+    let p = write(dir.path(), "x.yaml", &bad);
+    assert_fails(
+        &run(&["linearize", p.to_str().unwrap()]),
+        &["structure.Bd", "3x2", "4x2"],
+    );
+    let dd = "  Dd: [[0, 0],\n       [0, 0],\n       [0, 0],\n       [0, 0]]";
+    assert!(SPEC.contains(dd));
+    let bad = SPEC.replace(dd, "  Dd: [[0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0]]");
+    let p = write(dir.path(), "y.yaml", &bad);
+    assert_fails(
+        &run(&["linearize", p.to_str().unwrap()]),
+        &["structure.Dd", "4x3", "4x2"],
+    );
+}
+
+#[test]
+fn negative_variance_is_rejected() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(
+        dir.path(),
+        "duration: 1.0\nseed: 1\nnoise_variance: [0.01, -0.01, 0.01, 0.01]\n",
+    );
+    assert_fails(
+        &run(&["simulate", sc.to_str().unwrap(), "--csv", "/dev/null"]),
+        &["noise_variance[1]", "negative"],
+    );
+}
+
+#[test]
+fn fault_on_sensor_7_is_rejected() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(
+        dir.path(),
+        &format!("{OK_BODY}faults:\n  - {{sensor: 7, magnitude: 0.2, start: 0.5}}\n"),
+    );
+    assert_fails(
+        &run(&["simulate", sc.to_str().unwrap(), "--csv", "/dev/null"]),
+        &["faults[0].sensor", "got 7"],
+    );
+}
+
+#[test]
+fn nan_and_infinite_numbers_are_rejected() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(dir.path(), "x.yaml", &SPEC.replace("dt: 0.01", "dt: .nan"));
+    assert_fails(
+        &run(&["linearize", p.to_str().unwrap()]),
+        &["sampling.dt", "finite"],
+    );
+    let p = write(
+        dir.path(),
+        "y.yaml",
+        &SPEC.replace("kp: [100, 80]", "kp: [100, .inf]"),
+    );
+    assert_fails(
+        &run(&["linearize", p.to_str().unwrap()]),
+        &["controller.kp[1]", "finite"],
+    );
+    let p = write(
+        dir.path(),
+        "z.yaml",
+        &SPEC.replace("  Bd: [[1, 0],", "  Bd: [[1, .nan],"),
+    );
+    assert_fails(
+        &run(&["linearize", p.to_str().unwrap()]),
+        &["structure.Bd[1][2]", "finite"],
+    );
+    let sc = scenario(
+        dir.path(),
+        &format!("{OK_BODY}faults:\n  - {{sensor: 1, magnitude: .inf, start: 0.5}}\n"),
+    );
+    assert_fails(
+        &run(&["simulate", sc.to_str().unwrap(), "--csv", "/dev/null"]),
+        &["faults[0].magnitude", "finite"],
+    );
+}
+
+#[test]
+fn duration_shorter_than_dt_is_rejected() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(
+        dir.path(),
+        "duration: 0.005\nseed: 1\nnoise_variance: [0.01, 0.01, 0.01, 0.01]\n",
+    );
+    assert_fails(
+        &run(&["simulate", sc.to_str().unwrap(), "--csv", "/dev/null"]),
+        &["duration", "shorter", "dt = 0.01"],
+    );
+}
+
+#[test]
+fn other_bad_values_are_located() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(
+        dir.path(),
+        "x.yaml",
+        &SPEC.replace("discretization: euler", "discretization: tustin"),
+    );
+    assert_fails(
+        &run(&["linearize", p.to_str().unwrap()]),
+        &["unknown variant `tustin`"],
+    );
+    let p = write(
+        dir.path(),
+        "y.yaml",
+        &SPEC.replace("p: [3.473, 0.193, 0.242]", "p: [0.1, 0.193, 0.242]"),
+    );
+    assert_fails(
+        &run(&["linearize", p.to_str().unwrap()]),
+        &["robot.p", "positive definite"],
+    );
+    let sc = scenario(
+        dir.path(),
+        &format!("{OK_BODY}faults:\n  - {{sensor: 1, magnitude: 0.2, start: 0.5, shape: ramp}}\n"),
+    );
+    assert_fails(
+        &run(&["simulate", sc.to_str().unwrap(), "--csv", "/dev/null"]),
+        &["faults[0]", "rise_time"],
+    );
+    let sc = scenario(
+        dir.path(),
+        &format!("{OK_BODY}disturbances:\n  - {{channel: 3, magnitude: 0.2, start: 0.5}}\n"),
+    );
+    assert_fails(
+        &run(&["simulate", sc.to_str().unwrap(), "--csv", "/dev/null"]),
+        &["disturbances[0].channel"],
+    );
+}
+
+#[test]
+fn bad_flags_are_usage_errors() {
+    let out = run(&["simulate", "x.yaml", "--csv"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = run(&["frobnicate"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = run(&["simulate", "x.yaml", "--csv", "o.csv", "--run", "-3"]);
+    assert_eq!(out.status.code(), Some(2));
+}

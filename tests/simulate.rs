@@ -1,0 +1,213 @@
+//! The closed-loop simulator: integration accuracy, physics, determinism.
+
+use std::path::Path;
+use uio_fdi::error::SimError;
+use uio_fdi::model::{Coulomb, Dynamics, Input, State, TwoLinkArm};
+use uio_fdi::scenario::{DEFAULT_SUBSTEPS, Scenario, Trace, rk4_step, simulate};
+
+fn load(name: &str) -> Scenario {
+    Scenario::load(Path::new(&format!("designs/scenarios/{name}.yaml"))).unwrap()
+}
+
+/// Largest deviation (angles, velocities) of `a` from `b` at the samples.
+fn max_error(a: &Trace, b: &Trace) -> (f64, f64) {
+    a.samples
+        .iter()
+        .zip(&b.samples)
+        .fold((0.0, 0.0), |(eq, edq), (s, r)| {
+            let d = s.x - r.x;
+            (
+                eq.max(d[0].abs().max(d[1].abs())),
+                edq.max(d[2].abs().max(d[3].abs())),
+            )
+        })
+}
+
+/// Tolerances the default substeps must meet against a 1000-substep run:
+/// angles to 5e-5 rad (a twentieth of a 1e-3 rad encoder noise) and rates
+/// to 5e-3 rad/s. The Coulomb sign makes RK4 first-order where a joint
+/// sticks (the sign model chatters with amplitude ~ h f_s / M there), which
+/// is what limits the rate error.
+const Q_TOL: f64 = 5e-5;
+const DQ_TOL: f64 = 5e-3;
+
+#[test]
+fn substeps_default_is_converged() {
+    for name in ["nominal", "paper"] {
+        let mut sc = load(name);
+        sc.duration = 20.0;
+        sc.substeps = 1000;
+        let reference = simulate(&sc, 0).unwrap();
+        let mut errors = Vec::new();
+        let mut chosen = None;
+        for n in [1, 2, 4, 5, 10, 20, 50] {
+            sc.substeps = n;
+            let (eq, edq) = max_error(&simulate(&sc, 0).unwrap(), &reference);
+            errors.push((n, eq, edq));
+            if chosen.is_none() && eq <= Q_TOL && edq <= DQ_TOL {
+                chosen = Some(n);
+            }
+        }
+        // The default is the coarsest candidate that meets the tolerances on
+        // the noise-free run; on the noisy run it meets them too.
+        if name == "nominal" {
+            assert_eq!(chosen, Some(DEFAULT_SUBSTEPS), "{name}: {errors:?}");
+        } else {
+            assert!(
+                chosen.is_some_and(|n| n <= DEFAULT_SUBSTEPS),
+                "{name}: {errors:?}"
+            );
+        }
+        // And the error keeps shrinking with finer steps (convergence).
+        let (_, q10, _) = errors.iter().find(|e| e.0 == 10).unwrap();
+        let (_, q50, _) = errors.iter().find(|e| e.0 == 50).unwrap();
+        assert!(q50 < q10, "{name}: {errors:?}");
+    }
+}
+
+#[test]
+fn rk4_is_fourth_order_on_smooth_dynamics() {
+    let arm = TwoLinkArm::new([3.473, 0.193, 0.242], [1.3, 0.88], [1.519, 0.932]);
+    let coulomb = Coulomb::Smooth { eps: 0.5 };
+    let u = Input::new(2.0, -1.0);
+    let x0 = State::new(0.2, -0.4, 1.0, -0.5);
+    let run = |n: usize| {
+        let h = 1.0 / n as f64;
+        (0..n).fold(x0, |x, k| {
+            rk4_step(&x, k as f64 * h, h, |_, x| arm.derivative(x, &u, coulomb))
+        })
+    };
+    let reference = run(20_000);
+    let e1 = (run(100) - reference).norm();
+    let e2 = (run(200) - reference).norm();
+    let order = (e1 / e2).log2();
+    assert!((3.7..4.3).contains(&order), "observed order {order}");
+}
+
+#[test]
+fn kinetic_energy_does_not_grow_without_input() {
+    let x0 = State::new(0.3, -0.8, 2.0, -3.0);
+    let u = Input::zeros();
+    let h = 1e-3;
+    // Frictionless: the Coriolis forces do no work and energy is conserved.
+    let free = TwoLinkArm::new([3.473, 0.193, 0.242], [0.0; 2], [0.0; 2]);
+    let e0 = free.kinetic_energy(&x0);
+    let x = (0..5000).fold(x0, |x, k| {
+        rk4_step(&x, k as f64 * h, h, |_, x| {
+            free.derivative(x, &u, Coulomb::Off)
+        })
+    });
+    assert!((free.kinetic_energy(&x) - e0).abs() < 1e-8 * e0);
+
+    // With the paper's friction (smoothed, and the exact sign) it only decreases.
+    let arm = TwoLinkArm::new([3.473, 0.193, 0.242], [1.3, 0.88], [1.519, 0.932]);
+    for (coulomb, slack) in [
+        (Coulomb::Smooth { eps: 0.05 }, 1e-12),
+        (Coulomb::Sign, 1e-9),
+    ] {
+        let mut x = x0;
+        let mut e = arm.kinetic_energy(&x);
+        let mut peak_after_rise: f64 = 0.0;
+        for k in 0..5000 {
+            x = rk4_step(&x, k as f64 * h, h, |_, x| arm.derivative(x, &u, coulomb));
+            let next = arm.kinetic_energy(&x);
+            // The exact sign chatters at dq ≈ 0 with energy ~ (h f_s/M)² p2;
+            // away from that the energy is strictly non-increasing.
+            if next > e + slack {
+                peak_after_rise = peak_after_rise.max(next);
+            }
+            e = next;
+        }
+        assert!(
+            peak_after_rise < 1e-5,
+            "{coulomb:?}: energy rose to {peak_after_rise}"
+        );
+        assert!(
+            e < 1e-5 * arm.kinetic_energy(&x0),
+            "{coulomb:?}: the arm comes to rest"
+        );
+    }
+}
+
+fn csv_bytes(t: &Trace) -> Vec<u8> {
+    let mut v = Vec::new();
+    t.write_csv_to(&mut v).unwrap();
+    v
+}
+
+#[test]
+fn same_seed_same_bytes_across_threads() {
+    let sc = load("paper");
+    let mut short = sc.clone();
+    short.duration = 10.0;
+    let here = csv_bytes(&simulate(&short, 3).unwrap());
+    let there: Vec<Vec<u8>> = std::thread::scope(|s| {
+        let hs: Vec<_> = (0..2)
+            .map(|_| s.spawn(|| csv_bytes(&simulate(&short, 3).unwrap())))
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert!(there.iter().all(|b| *b == here));
+    // Another run index or seed is another noise stream.
+    assert_ne!(csv_bytes(&simulate(&short, 4).unwrap()), here);
+    let mut other_seed = short.clone();
+    other_seed.seed += 1;
+    assert_ne!(csv_bytes(&simulate(&other_seed, 3).unwrap()), here);
+}
+
+#[test]
+fn faults_add_to_measurements_and_in_loop_moves_the_robot() {
+    let mut sc = load("paper");
+    sc.duration = 20.0;
+    sc.noise_std = [0.0; 4];
+    let in_loop = simulate(&sc, 0).unwrap();
+    sc.faults_in_loop = false;
+    let open = simulate(&sc, 0).unwrap();
+    for (a, b) in in_loop.samples.iter().zip(&open.samples) {
+        // Noise-free: y = x + f exactly.
+        assert_eq!(b.y, b.x + b.f);
+        if b.t < 15.0 {
+            assert_eq!(a.x, b.x, "identical before the first fault");
+        }
+    }
+    let s = in_loop.samples.iter().find(|s| s.t >= 16.0).unwrap();
+    assert!((s.f[0] - 0.2).abs() < 1e-15);
+    // The controller chases the faulty angle, so the true q1 departs.
+    let o = open.samples.iter().find(|o| o.t >= 16.0).unwrap();
+    assert!((s.x[0] - o.x[0]).abs() > 0.05, "{} vs {}", s.x[0], o.x[0]);
+}
+
+#[test]
+fn disturbance_columns_and_entries() {
+    let mut sc = load("paper");
+    sc.duration = 12.0;
+    let tr = simulate(&sc, 0).unwrap();
+    let at = |t: f64| tr.samples.iter().find(|s| (s.t - t).abs() < 1e-9).unwrap();
+    assert_eq!(at(4.99).d[0], 0.0);
+    assert_eq!(at(5.0).d[0], 0.25);
+    assert_eq!(at(10.0).d[0], 0.0);
+    let torque = load("torque-low-noise");
+    let tr = simulate(&torque, 0).unwrap();
+    assert_eq!(tr.samples.iter().find(|s| s.t >= 6.0).unwrap().d[0], 2.0);
+}
+
+#[test]
+fn noise_free_closed_loop_tracks_the_reference() {
+    let sc = load("nominal");
+    let tr = simulate(&sc, 0).unwrap();
+    assert_eq!(tr.samples.len(), 10_001);
+    let [e1, e2] = tr.rms_tracking_error(&sc);
+    // Ziegler-Nichols PID on a 1.5 rad, 1.75 rad/s sine: tracked within a
+    // tenth of the amplitude (joint 1) and a fortieth (joint 2).
+    assert!(e1 < 0.15 && e2 < 0.04, "{e1} {e2}");
+}
+
+#[test]
+fn divergence_names_the_time() {
+    let mut sc = load("nominal");
+    sc.plant.pid.kd = nalgebra::Vector2::new(1e6, 1e6);
+    let err = simulate(&sc, 0).unwrap_err();
+    let SimError::NonFinite { time, .. } = err;
+    assert!(time > 0.0 && time < 1.0, "{time}");
+    assert!(err.to_string().contains(&format!("t = {time} s")));
+}
