@@ -24,9 +24,13 @@
 //! State x = [q1, q2, dq1, dq2] (rad, rad/s), input u = [τ1, τ2] (N m),
 //! every state measured (C = I4). Matrices in files are lists of rows.
 
+pub mod analysis;
+pub mod conditions;
 pub mod error;
 pub mod files;
+pub mod linalg;
 pub mod model;
+pub mod qp;
 pub mod scenario;
 pub mod spec;
 

@@ -1,0 +1,346 @@
+//! The convex stages of the design, solved with clarabel.
+//!
+//! With F fixed, (T, G) solve a constrained least-squares problem: the hard
+//! conditions among (18), (20) are equality constraints, the soft ones and
+//! the fault term ‖G D_f − T B_f − I‖² are weighted squares (weights of (24)),
+//! plus ε‖θ‖² so that the minimiser is unique; J = T B makes (17) exact.
+//! With T then fixed, (L1, L2) solve the same kind of problem for (19),
+//! (21) and ‖L2 D_f − I‖². This is the only module that uses clarabel.
+//!
+//! Every clarabel status is mapped to a [`QpStatus`]; only `Solved` counts
+//! as success. Equality constraints are first reduced to an orthonormal
+//! basis of their row space (they are often redundant, e.g. (21) is empty
+//! when D_d = 0), and a solved point is projected onto their null space, so
+//! that hard conditions hold to rounding; the residual is measured and
+//! reported, and a residual above [`HARD_TOL`] is a failure, not a success.
+
+#![allow(non_snake_case)]
+
+use crate::conditions::stages::{self, Term};
+use crate::conditions::{System, UioParams, Weights};
+use crate::linalg::{self, Affine, LinalgError};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+/// A hard condition must hold to this (max-abs entry) after a solve.
+pub const HARD_TOL: f64 = 1e-8;
+
+/// Settings of the QP stages.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct QpSettings {
+    /// ε of the regulariser ε‖θ‖² that makes the minimiser unique.
+    pub regularization: f64,
+    /// clarabel's gap and feasibility tolerances.
+    pub tolerance: f64,
+    /// clarabel's iteration limit.
+    pub max_iter: u32,
+}
+
+impl Default for QpSettings {
+    fn default() -> Self {
+        Self {
+            regularization: 1e-8,
+            tolerance: 1e-10,
+            max_iter: 200,
+        }
+    }
+}
+
+impl QpSettings {
+    /// Check the settings; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.regularization.is_finite() && self.regularization > 0.0) {
+            return Err(format!(
+                "qp.regularization must be positive, got {}",
+                self.regularization
+            ));
+        }
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0 && self.tolerance < 1e-3) {
+            return Err(format!(
+                "qp.tolerance must be in (0, 1e-3), got {}",
+                self.tolerance
+            ));
+        }
+        if self.max_iter == 0 {
+            return Err("qp.max_iter must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// The outcome of one QP, our own reading of clarabel's status.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum QpStatus {
+    /// Solved to tolerance and the hard conditions hold to [`HARD_TOL`].
+    Solved,
+    /// clarabel's `AlmostSolved`: reduced accuracy, not a success.
+    ReducedAccuracy,
+    /// Primal infeasible (or almost).
+    Infeasible,
+    /// Dual infeasible (or almost): the objective is unbounded.
+    Unbounded,
+    /// Iteration or time limit.
+    IterationLimit,
+    /// Numerical error or insufficient progress.
+    NumericalError,
+    /// Solved, but the hard conditions are violated beyond [`HARD_TOL`].
+    ConstraintViolation,
+    /// Not run, or stopped by a callback.
+    Failed,
+}
+
+impl QpStatus {
+    fn from_clarabel(s: SolverStatus) -> Self {
+        match s {
+            SolverStatus::Solved => QpStatus::Solved,
+            SolverStatus::AlmostSolved => QpStatus::ReducedAccuracy,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                QpStatus::Infeasible
+            }
+            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+                QpStatus::Unbounded
+            }
+            SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::IterationLimit,
+            SolverStatus::NumericalError | SolverStatus::InsufficientProgress => {
+                QpStatus::NumericalError
+            }
+            SolverStatus::Unsolved | SolverStatus::CallbackTerminated => QpStatus::Failed,
+        }
+    }
+
+    /// Whether this outcome is a usable solution.
+    pub fn is_success(self) -> bool {
+        self == QpStatus::Solved
+    }
+}
+
+/// Errors before a solve could run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum QpError {
+    /// clarabel refused the problem data or settings.
+    #[error("clarabel setup failed: {0}")]
+    Setup(String),
+    /// A decomposition failed.
+    #[error(transparent)]
+    Linalg(#[from] LinalgError),
+    /// The problem data is not finite.
+    #[error("QP data has non-finite entries (F or T not finite?)")]
+    NonFinite,
+}
+
+/// The solution of one stage.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageSolution {
+    /// The unknowns θ.
+    pub theta: Vec<f64>,
+    /// Outcome.
+    pub status: QpStatus,
+    /// clarabel iterations.
+    pub iterations: u32,
+    /// Largest |entry| of the hard conditions at θ.
+    pub hard_residual: f64,
+}
+
+fn dense_upper_csc(p: &DMatrix<f64>) -> CscMatrix<f64> {
+    let n = p.ncols();
+    let mut colptr = Vec::with_capacity(n + 1);
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    colptr.push(0);
+    for j in 0..n {
+        for i in 0..=j {
+            let v = p[(i, j)];
+            if v != 0.0 {
+                rowval.push(i);
+                nzval.push(v);
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    CscMatrix::new(n, n, colptr, rowval, nzval)
+}
+
+fn dense_csc(a: &DMatrix<f64>) -> CscMatrix<f64> {
+    let (m, n) = a.shape();
+    let mut colptr = Vec::with_capacity(n + 1);
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    colptr.push(0);
+    for j in 0..n {
+        for i in 0..m {
+            let v = a[(i, j)];
+            if v != 0.0 {
+                rowval.push(i);
+                nzval.push(v);
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    CscMatrix::new(m, n, colptr, rowval, nzval)
+}
+
+/// minimise Σ w_k ‖M_k θ + c_k‖² + ε‖θ‖² subject to M_h θ = 0 for the hard
+/// (homogeneous) maps.
+pub fn constrained_least_squares(
+    soft: &[(f64, &Affine)],
+    hard: &[&Affine],
+    n_params: usize,
+    settings: &QpSettings,
+) -> Result<StageSolution, QpError> {
+    let mut P = DMatrix::identity(n_params, n_params) * (2.0 * settings.regularization);
+    let mut q = DMatrix::zeros(n_params, 1);
+    for (w, a) in soft {
+        if *w == 0.0 {
+            continue;
+        }
+        let c = DMatrix::from_column_slice(a.c.len(), 1, &a.c);
+        P += a.M.tr_mul(&a.M) * (2.0 * w);
+        q += a.M.tr_mul(&c) * (2.0 * w);
+    }
+    if P.iter().chain(q.iter()).any(|v| !v.is_finite()) {
+        return Err(QpError::NonFinite);
+    }
+    let hard_map = Affine::stack(n_params, hard.iter().copied());
+    debug_assert!(
+        hard_map.c.iter().all(|&v| v == 0.0),
+        "hard conditions are homogeneous"
+    );
+    let (rows, null) = linalg::row_and_null_space(&hard_map.M)?;
+    let k = rows.nrows();
+
+    let clarabel_settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .tol_gap_abs(settings.tolerance)
+        .tol_gap_rel(settings.tolerance)
+        .tol_feas(settings.tolerance)
+        .max_iter(settings.max_iter)
+        .build()
+        .map_err(|e| QpError::Setup(format!("{e:?}")))?;
+    let Pc = dense_upper_csc(&P);
+    let Ac = dense_csc(&rows);
+    let b = vec![0.0; k];
+    let cones = if k > 0 {
+        vec![SupportedConeT::ZeroConeT(k)]
+    } else {
+        vec![]
+    };
+    let mut solver = DefaultSolver::new(&Pc, q.as_slice(), &Ac, &b, &cones, clarabel_settings)
+        .map_err(|e| QpError::Setup(e.to_string()))?;
+    solver.solve();
+    let sol = &solver.solution;
+    let mut status = QpStatus::from_clarabel(sol.status);
+    let mut theta = sol.x.clone();
+    if status.is_success() && k > 0 {
+        // Project onto the constraint null space: hard conditions to rounding.
+        let t = DMatrix::from_column_slice(n_params, 1, &theta);
+        theta = (&null * null.tr_mul(&t)).iter().copied().collect();
+    }
+    let hard_residual = hard_map
+        .eval(&theta)
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    if status.is_success() && !(hard_residual <= HARD_TOL) {
+        status = QpStatus::ConstraintViolation;
+    }
+    if theta.iter().any(|v| !v.is_finite()) {
+        status = if status.is_success() {
+            QpStatus::NumericalError
+        } else {
+            status
+        };
+    }
+    Ok(StageSolution {
+        theta,
+        status,
+        iterations: sol.iterations,
+        hard_residual,
+    })
+}
+
+fn weight_of(condition: u8, w: &Weights) -> f64 {
+    match condition {
+        18 => w.w2,
+        19 => w.w3,
+        20 => w.w4,
+        21 => w.w5,
+        22 => w.w6,
+        23 => w.w7,
+        _ => 0.0,
+    }
+}
+
+fn solve_terms(
+    terms: &[Term],
+    hard: &[u8],
+    w: &Weights,
+    len: usize,
+    s: &QpSettings,
+) -> Result<StageSolution, QpError> {
+    let soft: Vec<(f64, &Affine)> = terms
+        .iter()
+        .filter(|t| !hard.contains(&t.condition))
+        .map(|t| (weight_of(t.condition, w), &t.map))
+        .collect();
+    let hard_maps: Vec<&Affine> = terms
+        .iter()
+        .filter(|t| hard.contains(&t.condition))
+        .map(|t| &t.map)
+        .collect();
+    constrained_least_squares(&soft, &hard_maps, len, s)
+}
+
+/// The two QP stages for a fixed F.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QpDesign {
+    /// The observer.
+    pub params: UioParams,
+    /// Stage 1 (T, G).
+    pub stage1: StageSolution,
+    /// Stage 2 (L1, L2).
+    pub stage2: StageSolution,
+}
+
+impl QpDesign {
+    /// Both stages solved.
+    pub fn is_success(&self) -> bool {
+        self.stage1.status.is_success() && self.stage2.status.is_success()
+    }
+}
+
+/// Solve stage 1 for F, then stage 2 for the resulting T. `hard` lists the
+/// conditions (18-21) imposed exactly; (22)/(23) are always soft.
+pub fn design_for_f(
+    sys: &System,
+    F: &DMatrix<f64>,
+    hard: &[u8],
+    w: &Weights,
+    s: &QpSettings,
+) -> Result<QpDesign, QpError> {
+    let stage1 = solve_terms(
+        &stages::stage1_terms(sys, F),
+        hard,
+        w,
+        stages::stage1_len(sys),
+        s,
+    )?;
+    let (T, _) = stages::unpack_stage1(sys, &stage1.theta);
+    let stage2 = solve_terms(
+        &stages::stage2_terms(sys, &T),
+        hard,
+        w,
+        stages::stage2_len(sys),
+        s,
+    )?;
+    let params = stages::assemble(sys, F, &stage1.theta, &stage2.theta);
+    Ok(QpDesign {
+        params,
+        stage1,
+        stage2,
+    })
+}

@@ -1,0 +1,54 @@
+//! Detectability and isolability on structures whose answer is derived by hand.
+
+mod common;
+use common::*;
+use nalgebra::DMatrix;
+use uio_fdi::analysis::{analyze, select_feasible};
+
+#[test]
+fn paper_structure_hides_position_sensor_faults() {
+    // Without gravity the q-columns of A are those of the identity, so a bias
+    // on a q sensor is exactly an extra rate B_d d on q for one sample: under
+    // exact decoupling of B_d, f1 and f2 cannot be seen. Velocity sensor
+    // faults enter through the A22 block, which B_d does not span, and with
+    // rank [B_d, (A − zI)[e3 e4]] = 4 they are isolable from each other.
+    let a = analyze(&paper_system()).unwrap();
+    assert_eq!(a.base_rank, 6);
+    assert_eq!(a.detectable, vec![false, false, true, true]);
+    assert!(a.isolable[2][3] && a.isolable[3][2]);
+    assert!(!a.isolable[0][1] && !a.isolable[0][2] && !a.isolable[1][3]);
+    assert_eq!(a.rank_with_all_faults, 8);
+    // (17)-(21) hold together with a non-zero response, to f3 and f4 only.
+    assert!(a.conditions_17_21_with_fault_response);
+    assert_eq!(a.visible_under_17_21, vec![false, false, true, true]);
+    let sel = select_feasible(&paper_system()).unwrap();
+    assert_eq!(sel.hard, vec![17, 18, 19, 20, 21]);
+    assert!(sel.dropped.is_empty());
+}
+
+#[test]
+fn input_disturbances_leave_every_fault_detectable() {
+    // B_d = B spans only the velocity rows; each (A − zI) e_i has a component
+    // outside it (e1, e2 directly; e3, e4 through the dt entries), so every
+    // fault is detectable, but [B_d, (A − zI) E] has only 4 rows: 2 more
+    // faults at most can be told apart at once. Pairs (1,2) and (3,4) are.
+    let a = analyze(&input_disturbance_system()).unwrap();
+    assert_eq!(a.detectable, vec![true; 4]);
+    assert_eq!(a.rank_with_all_faults, a.base_rank + 2);
+    assert!(a.isolable[0][1] && a.isolable[2][3]);
+    assert_eq!(a.visible_under_17_21, vec![true; 4]);
+}
+
+#[test]
+fn output_disturbance_masks_its_own_sensor() {
+    // A disturbance on the output of sensor 1 (D_d = e1, B_d = 0) is
+    // indistinguishable from f1; base rank 4 + 1, each other fault adds 1.
+    let mut s = paper_system();
+    s.Bd = DMatrix::zeros(4, 1);
+    s.Dd = DMatrix::from_row_slice(4, 1, &[1.0, 0.0, 0.0, 0.0]);
+    let a = analyze(&s).unwrap();
+    assert_eq!(a.detectable, vec![false, true, true, true]);
+    assert_eq!(a.visible_under_17_21, vec![false, true, true, true]);
+    // The other three against each other: rank rises by 2 for each pair.
+    assert!(a.isolable[1][2] && a.isolable[1][3] && a.isolable[2][3]);
+}

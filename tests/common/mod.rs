@@ -1,0 +1,30 @@
+//! Shared fixtures of the integration tests.
+#![allow(dead_code, non_snake_case)]
+
+use nalgebra::DMatrix;
+use std::path::Path;
+use uio_fdi::conditions::System;
+use uio_fdi::model::linear_models;
+use uio_fdi::spec::{DesignSpec, Plant};
+
+/// The shipped plant.
+pub fn paper_plant() -> Plant {
+    DesignSpec::load(Path::new("designs/manipulator-2dof.yaml")).unwrap()
+}
+
+/// The paper's system (eq. 9, 30).
+pub fn paper_system() -> System {
+    let p = paper_plant();
+    let (_, disc) = linear_models(&p).unwrap();
+    System::new(&disc, &p.structure)
+}
+
+/// The paper's plant with disturbances entering through the input matrix
+/// (B_d = B, D_d = 0): a structure where (17)-(21) can hold with every fault
+/// visible.
+pub fn input_disturbance_system() -> System {
+    let mut s = paper_system();
+    s.Bd = s.B.clone();
+    s.Dd = DMatrix::zeros(4, 2);
+    s
+}
