@@ -149,15 +149,20 @@ pub fn analyze(sys: &System) -> Result<Analysis, LinalgError> {
         .map(|i| normal_rank(sys, &[i]))
         .collect::<Result<Vec<_>, _>>()?;
     let detectable: Vec<bool> = rank_with_fault.iter().map(|&k| k > base_rank).collect();
-    let mut isolable = vec![vec![false; r]; r];
-    for i in 0..r {
-        isolable[i][i] = detectable[i];
-        for k in i + 1..r {
-            let both = normal_rank(sys, &[i, k])? == base_rank + 2;
-            isolable[i][k] = both;
-            isolable[k][i] = both;
-        }
-    }
+    // A pair is isolable when both columns together raise the rank by 2.
+    let isolable = (0..r)
+        .map(|i| {
+            (0..r)
+                .map(|k| {
+                    if i == k {
+                        Ok(detectable[i])
+                    } else {
+                        Ok(normal_rank(sys, &[i.min(k), i.max(k)])? == base_rank + 2)
+                    }
+                })
+                .collect::<Result<Vec<bool>, LinalgError>>()
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let all: Vec<usize> = (0..r).collect();
     let visible = visible_faults(sys, &generic_F(sys.n()), &DECOUPLING)?;
     Ok(Analysis {

@@ -94,6 +94,15 @@ pub enum Error {
     /// Simulation stage.
     #[error(transparent)]
     Simulation(#[from] SimError),
+    /// Design stage.
+    #[error(transparent)]
+    Design(#[from] crate::design::DesignError),
+    /// Conditions could not be evaluated.
+    #[error(transparent)]
+    Conditions(#[from] crate::conditions::ConditionsError),
+    /// Analysis failed numerically.
+    #[error(transparent)]
+    Linalg(#[from] crate::linalg::LinalgError),
 }
 
 impl Error {
@@ -102,7 +111,14 @@ impl Error {
     pub fn exit_code(&self) -> u8 {
         match self {
             Error::Read { .. } | Error::Yaml { .. } | Error::Invalid { .. } => 2,
-            Error::Write { .. } | Error::Model(_) | Error::Simulation(_) => 1,
+            Error::Design(crate::design::DesignError::Structure(_))
+            | Error::Design(crate::design::DesignError::Analytic(_)) => 2,
+            Error::Write { .. }
+            | Error::Model(_)
+            | Error::Simulation(_)
+            | Error::Design(_)
+            | Error::Conditions(_)
+            | Error::Linalg(_) => 1,
         }
     }
 }

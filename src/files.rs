@@ -52,6 +52,27 @@ pub fn write_atomic(
     Ok(())
 }
 
+/// `target` relative to the directory `base` (both made absolute first), for
+/// recording one file's path inside another; falls back to the absolute path.
+pub fn relative_path(target: &Path, base: &Path) -> std::path::PathBuf {
+    let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let (t, b) = (abs(target), abs(base));
+    let tc: Vec<_> = t.components().collect();
+    let bc: Vec<_> = b.components().collect();
+    let common = tc.iter().zip(&bc).take_while(|(x, y)| x == y).count();
+    if common == 0 {
+        return t;
+    }
+    let mut out = std::path::PathBuf::new();
+    for _ in common..bc.len() {
+        out.push("..");
+    }
+    for c in &tc[common..] {
+        out.push(c);
+    }
+    out
+}
+
 /// Serialise `value` as YAML with every sequence of scalars in flow style, so
 /// that a matrix reads as one `[a, b, c]` line per row.
 pub fn to_yaml<T: serde::Serialize>(value: &T) -> std::result::Result<String, serde_yaml::Error> {

@@ -16,8 +16,14 @@
 //! 3. [`scenario`]: the true robot in closed loop with faults
 //!    y = x + f + noise and disturbances, integrated with RK4.
 //!
-//! Later stages (observer design against conditions (16)-(23) and the
-//! fitness (24), thresholds (26)-(29), metrics and reports) build on these.
+//! 4. [`conditions`]: for the observer z(k+1) = F z + G y + J u,
+//!    r = L1 z + L2 y (eq. 11), the conditions (16)-(23) and the fitness (24);
+//!    [`analysis`]: what any UIO can achieve for a structure (normal rank).
+//! 5. [`qp`] (clarabel) solves the convex stages for fixed F / T, [`ga`] the
+//!    genetic algorithm, [`design`] orchestrates the methods (hybrid, ga, qp,
+//!    Chen–Patton analytic) and [`observer`] reads and writes observer files.
+//!
+//! Later stages (thresholds (26)-(29), metrics and reports) build on these.
 //!
 //! ## Conventions
 //!
@@ -26,10 +32,13 @@
 
 pub mod analysis;
 pub mod conditions;
+pub mod design;
 pub mod error;
 pub mod files;
+pub mod ga;
 pub mod linalg;
 pub mod model;
+pub mod observer;
 pub mod qp;
 pub mod scenario;
 pub mod spec;

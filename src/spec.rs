@@ -8,9 +8,12 @@
 
 #![allow(non_snake_case)]
 
+use crate::conditions::Weights;
 use crate::error::{Error, Result, SpecError};
 use crate::files;
+use crate::ga::GaSettings;
 use crate::model::{Coulomb, TwoLinkArm};
+use crate::qp::QpSettings;
 use nalgebra::{DMatrix, Vector2};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -39,6 +42,226 @@ pub struct DesignSpec {
     /// Operating point of the linearisation (default: the rest pose q = 0).
     #[serde(default)]
     pub linearization: LinearizationSpec,
+    /// Observer design settings (all optional).
+    #[serde(default)]
+    pub design: DesignSection,
+}
+
+/// Observer design method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// GA over F only; each member's T, G, J, L1, L2 from the QP stages.
+    #[default]
+    Hybrid,
+    /// The paper's GA over F, T, G, L1, L2 (J = T B), every term soft.
+    Ga,
+    /// The QP stages for one F (the spec's `design.F`, else ρ* I).
+    Qp,
+    /// The classical Chen–Patton UIO with the spec's poles.
+    Analytic,
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Method::Hybrid => "hybrid",
+            Method::Ga => "ga",
+            Method::Qp => "qp",
+            Method::Analytic => "analytic",
+        })
+    }
+}
+
+/// Which conditions the QP imposes exactly.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum HardSpec {
+    /// Every condition of (17)-(21) that can hold with a fault response.
+    #[default]
+    Feasible,
+    /// None: every term of (24) is weighted least squares ((17) still holds through J = T B).
+    None,
+    /// An explicit list of condition numbers from 17-21.
+    List(Vec<u8>),
+}
+
+impl Serialize for HardSpec {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        match self {
+            HardSpec::Feasible => s.serialize_str("feasible"),
+            HardSpec::None => s.serialize_str("none"),
+            HardSpec::List(v) => v.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for HardSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Name(String),
+            List(Vec<u8>),
+        }
+        let want = "`feasible`, `none` or a list of condition numbers from 17 to 21";
+        match Raw::deserialize(d)
+            .map_err(|_| serde::de::Error::custom(format!("hard must be {want}")))?
+        {
+            Raw::Name(n) if n == "feasible" => Ok(HardSpec::Feasible),
+            Raw::Name(n) if n == "none" => Ok(HardSpec::None),
+            Raw::Name(n) => Err(serde::de::Error::custom(format!(
+                "hard must be {want}, got `{n}`"
+            ))),
+            Raw::List(v) => Ok(HardSpec::List(v)),
+        }
+    }
+}
+
+impl std::str::FromStr for HardSpec {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "feasible" => Ok(HardSpec::Feasible),
+            "none" => Ok(HardSpec::None),
+            list => list
+                .split(',')
+                .map(|c| {
+                    c.trim().parse::<u8>().map_err(|_| {
+                        format!("`{list}` is not feasible, none or a list like 17,20,21")
+                    })
+                })
+                .collect::<std::result::Result<Vec<_>, _>>()
+                .map(HardSpec::List),
+        }
+    }
+}
+
+/// The `design:` section of a spec.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DesignSection {
+    /// Design method.
+    pub method: Method,
+    /// Hard conditions of the QP stages.
+    pub hard: HardSpec,
+    /// Weights of the fitness (24).
+    pub weights: Weights,
+    /// Target eigenvalue modulus ρ* of the fitness's eigenvalue term.
+    pub rho_star: f64,
+    /// F for the `qp` method and the first seed of the GAs (default ρ* I).
+    #[serde(rename = "F", skip_serializing_if = "Option::is_none")]
+    pub f: Option<Vec<Vec<f64>>>,
+    /// Poles of the `analytic` method (default ρ* for each state).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub poles: Option<Vec<f64>>,
+    /// Seed of the GA.
+    pub seed: u64,
+    /// QP stage settings.
+    pub qp: QpSettings,
+    /// GA settings.
+    pub ga: GaSettings,
+}
+
+impl Default for DesignSection {
+    fn default() -> Self {
+        Self {
+            method: Method::default(),
+            hard: HardSpec::default(),
+            weights: Weights::default(),
+            rho_star: 0.5,
+            f: None,
+            poles: None,
+            seed: 1,
+            qp: QpSettings::default(),
+            ga: GaSettings::default(),
+        }
+    }
+}
+
+impl DesignSection {
+    /// Check every field (prefix `design.` in messages).
+    pub fn validate(&self) -> Result<(), SpecError> {
+        let w = self.weights.to_array();
+        for (i, v) in w.iter().enumerate() {
+            check_non_negative(&format!("design.weights.w{}", i + 1), &[*v])?;
+        }
+        check_finite("design.rho_star", &[self.rho_star])?;
+        if !(0.0..1.0).contains(&self.rho_star) {
+            return Err(SpecError::new(
+                "design.rho_star",
+                format!(
+                    "must be in [0, 1) (a stable eigenvalue modulus), got {}",
+                    self.rho_star
+                ),
+            ));
+        }
+        if let HardSpec::List(l) = &self.hard
+            && let Some(c) = l.iter().find(|c| !(17..=21).contains(*c))
+        {
+            {
+                return Err(SpecError::new(
+                    "design.hard",
+                    format!(
+                        "condition {c} cannot be hard: only (17)-(21) are equalities; (22)/(23) ask for a non-zero fault response, which the fitness pursues softly"
+                    ),
+                ));
+            }
+        }
+        if let Some(f) = &self.f {
+            let m = matrix_from_rows(
+                "design.F",
+                f,
+                (N_STATES, Some(N_STATES)),
+                "n x n: n = 4 states",
+            )?;
+            let eigs = crate::conditions::eigenvalues(&m)
+                .map_err(|e| SpecError::new("design.F", e.to_string()))?;
+            let rho = crate::conditions::spectral_radius(&eigs);
+            if rho >= 1.0 {
+                return Err(SpecError::new(
+                    "design.F",
+                    format!("has spectral radius {rho:.4} >= 1: the observer would be unstable"),
+                ));
+            }
+        }
+        if let Some(p) = &self.poles {
+            check_finite("design.poles", p)?;
+            if p.len() != N_STATES {
+                return Err(SpecError::new(
+                    "design.poles",
+                    format!("needs one pole per state ({N_STATES}), got {}", p.len()),
+                ));
+            }
+            if let Some(x) = p.iter().find(|x| x.abs() >= 1.0) {
+                return Err(SpecError::new(
+                    "design.poles",
+                    format!("{x} is not inside the unit circle"),
+                ));
+            }
+        }
+        self.qp
+            .validate()
+            .map_err(|m| SpecError::new("design.qp", m))?;
+        self.ga
+            .validate()
+            .map_err(|m| SpecError::new("design.ga", m))?;
+        Ok(())
+    }
+
+    /// The F of the `qp` method and first GA seed: `F` if given, else ρ* I.
+    pub fn initial_f(&self) -> DMatrix<f64> {
+        match &self.f {
+            Some(rows) => DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j]),
+            None => DMatrix::identity(N_STATES, N_STATES) * self.rho_star,
+        }
+    }
+
+    /// The poles of the `analytic` method.
+    pub fn poles(&self) -> Vec<f64> {
+        self.poles
+            .clone()
+            .unwrap_or_else(|| vec![self.rho_star; N_STATES])
+    }
 }
 
 /// Robot parameters of eq. (2) and Table 1.
@@ -198,6 +421,8 @@ pub struct Plant {
     pub structure: Structure,
     /// Joint angles of the linearisation point.
     pub operating_q: Vector2<f64>,
+    /// Observer design settings.
+    pub design: DesignSection,
 }
 
 impl Plant {
@@ -346,6 +571,7 @@ impl DesignSpec {
             ));
         }
         check_finite("linearization.q", &self.linearization.q)?;
+        self.design.validate()?;
 
         let s = &self.structure;
         let Df = matrix_from_rows(
@@ -388,6 +614,7 @@ impl DesignSpec {
             discretization: self.sampling.discretization,
             structure: Structure { Bf, Df, Bd, Dd },
             operating_q: Vector2::from(self.linearization.q),
+            design: self.design.clone(),
         })
     }
 }

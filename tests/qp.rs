@@ -1,5 +1,7 @@
 //! The QP stages: status first, then tolerance (as clarabel's own tests do).
 
+#![allow(non_snake_case)]
+
 mod common;
 use common::*;
 use nalgebra::DMatrix;

@@ -245,7 +245,7 @@ pub fn constrained_least_squares(
         .eval(&theta)
         .iter()
         .fold(0.0f64, |m, v| m.max(v.abs()));
-    if status.is_success() && !(hard_residual <= HARD_TOL) {
+    if status.is_success() && (hard_residual.is_nan() || hard_residual > HARD_TOL) {
         status = QpStatus::ConstraintViolation;
     }
     if theta.iter().any(|v| !v.is_finite()) {

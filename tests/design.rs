@@ -1,0 +1,236 @@
+//! Designs: every method, the hard conditions, determinism, stability.
+
+#![allow(non_snake_case)]
+
+mod common;
+use common::*;
+use nalgebra::DMatrix;
+use std::path::Path;
+use uio_fdi::conditions::{ConditionReport, UioParams, fitness};
+use uio_fdi::design::{self, analytic::chen_patton, system_of};
+use uio_fdi::observer::ObserverFile;
+use uio_fdi::qp::{QpSettings, design_for_f};
+use uio_fdi::spec::{DesignSection, HardSpec, Method};
+
+fn settings(method: Method, hard: HardSpec) -> DesignSection {
+    DesignSection {
+        method,
+        hard,
+        ..paper_plant().design
+    }
+}
+
+fn run(method: Method, hard: HardSpec) -> design::Design {
+    design::design(&paper_plant(), &settings(method, hard), &|_, _| {}).unwrap()
+}
+
+fn assert_hard_hold(name: &str, sys: &uio_fdi::conditions::System, p: &UioParams, hard: &[u8]) {
+    let rep = ConditionReport::evaluate(sys, p).unwrap();
+    for &k in hard {
+        assert!(
+            rep.residual(k) < 1e-8,
+            "{name}: ({k}) = {:e}",
+            rep.residual(k)
+        );
+    }
+}
+
+#[test]
+fn analytic_and_qp_hold_17_to_21_when_disturbance_enters_through_b() {
+    let sys = input_disturbance_system();
+    let cp = chen_patton(&sys, &[0.5, 0.4, 0.3, 0.6]).unwrap();
+    assert_hard_hold("analytic", &sys, &cp, &[17, 18, 19, 20, 21]);
+    let rep = ConditionReport::evaluate(&sys, &cp).unwrap();
+    assert!((rep.spectral_radius - 0.6).abs() < 1e-12);
+    let qp = design_for_f(
+        &sys,
+        &cp.F,
+        &[17, 18, 19, 20, 21],
+        &Default::default(),
+        &QpSettings::default(),
+    )
+    .unwrap();
+    assert!(qp.is_success());
+    assert_hard_hold("qp", &sys, &qp.params, &[17, 18, 19, 20, 21]);
+}
+
+#[test]
+fn analytic_fails_clearly_when_rank_condition_fails() {
+    let mut sys = paper_system();
+    // A disturbance in an unmeasured direction: C B_d loses rank.
+    sys.C = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![0.0, 1.0, 1.0, 1.0]));
+    let e = chen_patton(&sys, &[0.5; 4]).unwrap_err();
+    assert!(e.to_string().contains("rank(C B_d) = rank(B_d)"), "{e}");
+    let mut sys = paper_system();
+    sys.Bd = DMatrix::from_row_slice(4, 2, &[1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let e = chen_patton(&sys, &[0.5; 4]).unwrap_err();
+    assert!(e.to_string().contains("singular"), "{e}");
+}
+
+#[test]
+fn reported_hard_conditions_hold_on_the_paper_structure() {
+    let sys = system_of(&paper_plant()).unwrap();
+    for method in [Method::Qp, Method::Hybrid, Method::Analytic] {
+        let d = run(method, HardSpec::Feasible);
+        assert_eq!(d.record.hard, vec![17, 18, 19, 20, 21], "{method}");
+        assert_hard_hold(&method.to_string(), &sys, &d.params, &d.record.hard);
+        assert!(d.conditions.spectral_radius < 1.0);
+    }
+}
+
+#[test]
+fn qp_equalities_hold_whenever_reported_hard() {
+    // Many F (stable, random) and hard sets, on two structures.
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(7);
+    let hard_sets: [&[u8]; 4] = [
+        &[17, 18, 19, 20, 21],
+        &[17, 20, 21],
+        &[17, 18, 20],
+        &[17, 19],
+    ];
+    for sys in [paper_system(), input_disturbance_system()] {
+        for _ in 0..10 {
+            let F = DMatrix::from_fn(4, 4, |i, j| {
+                let z: f64 = StandardNormal.sample(&mut rng);
+                0.2 * z + if i == j { 0.4 } else { 0.0 }
+            });
+            for hard in hard_sets {
+                let d = design_for_f(&sys, &F, hard, &Default::default(), &QpSettings::default())
+                    .unwrap();
+                if d.is_success() {
+                    assert!(d.stage1.hard_residual <= 1e-8 && d.stage2.hard_residual <= 1e-8);
+                    assert_hard_hold("qp", &sys, &d.params, hard);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn hybrid_with_hard_none_beats_the_published_matrices() {
+    let plant = paper_plant();
+    let sys = system_of(&plant).unwrap();
+    let file = ObserverFile::load(Path::new("designs/paper-published.observer.yaml")).unwrap();
+    let paper = file.params(&sys).unwrap();
+    let s = plant.design.clone();
+    let published = fitness(&sys, &paper, &s.weights, s.rho_star).unwrap().total;
+    let hybrid = run(Method::Hybrid, HardSpec::None);
+    assert!(
+        hybrid.fitness.total <= published,
+        "{} > {published}",
+        hybrid.fitness.total
+    );
+    // And it is a real improvement, not a tie.
+    assert!(hybrid.fitness.total < 0.5 * published);
+}
+
+fn file_without_wall_time(d: &design::Design) -> String {
+    let mut f = d.to_file(None);
+    f.design.as_mut().unwrap().wall_time_s = 0.0;
+    uio_fdi::files::to_yaml(&f).unwrap()
+}
+
+#[test]
+fn ga_methods_are_deterministic_across_thread_counts() {
+    for method in [Method::Hybrid, Method::Ga] {
+        let mut s = settings(method, HardSpec::None);
+        s.ga.generations = 15;
+        let once = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                file_without_wall_time(&design::design(&paper_plant(), &s, &|_, _| {}).unwrap())
+            })
+        };
+        let (one, two) = (once(1), once(2));
+        assert_eq!(one, two, "{method}");
+        s.seed += 1;
+        let other =
+            file_without_wall_time(&design::design(&paper_plant(), &s, &|_, _| {}).unwrap());
+        if method == Method::Hybrid {
+            assert_ne!(one, other, "another seed explores differently");
+        }
+    }
+}
+
+#[test]
+fn no_design_is_unstable() {
+    // ρ* near 1 pulls eigenvalues towards the unit circle; the GA must still
+    // return a member strictly inside it.
+    for method in [Method::Hybrid, Method::Ga] {
+        for seed in 0..3 {
+            let mut s = settings(method, HardSpec::None);
+            s.rho_star = 0.98;
+            s.seed = seed;
+            s.ga.generations = 20;
+            s.ga.mutation_sigma = 0.2;
+            let d = design::design(&paper_plant(), &s, &|_, _| {}).unwrap();
+            assert!(
+                d.conditions.spectral_radius < 1.0,
+                "{method} seed {seed}: {}",
+                d.conditions.spectral_radius
+            );
+        }
+    }
+}
+
+#[test]
+fn observer_file_round_trips() {
+    let dir = tempfile::tempdir().unwrap();
+    let sys = system_of(&paper_plant()).unwrap();
+    for method in [Method::Hybrid, Method::Analytic] {
+        let d = run(method, HardSpec::Feasible);
+        let path = dir.path().join(format!("{method}.yaml"));
+        d.to_file(None).save(&path).unwrap();
+        let back = ObserverFile::load(&path).unwrap();
+        assert_eq!(back.params(&sys).unwrap(), d.params, "{method}");
+        assert_eq!(back, d.to_file(None));
+        let h = back.history.as_ref();
+        assert_eq!(h.is_some(), method == Method::Hybrid);
+    }
+}
+
+#[test]
+fn hard_setting_parses() {
+    assert_eq!("feasible".parse::<HardSpec>().unwrap(), HardSpec::Feasible);
+    assert_eq!(
+        "17,20, 21".parse::<HardSpec>().unwrap(),
+        HardSpec::List(vec![17, 20, 21])
+    );
+    assert!("some".parse::<HardSpec>().is_err());
+    let s = DesignSection {
+        hard: HardSpec::List(vec![17, 22]),
+        ..DesignSection::default()
+    };
+    assert!(
+        s.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("condition 22 cannot be hard")
+    );
+}
+
+#[test]
+fn hybrid_beats_ga_at_an_equal_budget() {
+    // Same population and generations (so the same number of fitness
+    // evaluations, plus the ga's one QP seed) and the same `hard: none`.
+    for seed in [1, 2] {
+        let mut s = settings(Method::Hybrid, HardSpec::None);
+        s.seed = seed;
+        s.ga.stall_generations = s.ga.generations;
+        let hybrid = design::design(&paper_plant(), &s, &|_, _| {}).unwrap();
+        s.method = Method::Ga;
+        let ga = design::design(&paper_plant(), &s, &|_, _| {}).unwrap();
+        assert!(hybrid.record.evaluations <= ga.record.evaluations);
+        assert!(
+            hybrid.fitness.total < ga.fitness.total,
+            "seed {seed}: hybrid {} vs ga {}",
+            hybrid.fitness.total,
+            ga.fitness.total
+        );
+    }
+}
