@@ -103,6 +103,9 @@ pub enum Error {
     /// Analysis failed numerically.
     #[error(transparent)]
     Linalg(#[from] crate::linalg::LinalgError),
+    /// Evaluation stage.
+    #[error(transparent)]
+    Evaluation(#[from] crate::evaluate::EvalError),
 }
 
 impl Error {
@@ -112,13 +115,16 @@ impl Error {
         match self {
             Error::Read { .. } | Error::Yaml { .. } | Error::Invalid { .. } => 2,
             Error::Design(crate::design::DesignError::Structure(_))
-            | Error::Design(crate::design::DesignError::Analytic(_)) => 2,
+            | Error::Design(crate::design::DesignError::Analytic(_))
+            | Error::Evaluation(crate::evaluate::EvalError::Settings(_))
+            | Error::Evaluation(crate::evaluate::EvalError::Mismatch { .. }) => 2,
             Error::Write { .. }
             | Error::Model(_)
             | Error::Simulation(_)
             | Error::Design(_)
             | Error::Conditions(_)
-            | Error::Linalg(_) => 1,
+            | Error::Linalg(_)
+            | Error::Evaluation(_) => 1,
         }
     }
 }

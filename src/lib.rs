@@ -34,13 +34,16 @@ pub mod analysis;
 pub mod conditions;
 pub mod design;
 pub mod error;
+pub mod evaluate;
 pub mod files;
 pub mod ga;
 pub mod linalg;
+pub mod metrics;
 pub mod model;
 pub mod observer;
 pub mod qp;
 pub mod scenario;
 pub mod spec;
+pub mod threshold;
 
 pub use error::{Error, Result};

@@ -45,6 +45,9 @@ pub struct DesignSpec {
     /// Observer design settings (all optional).
     #[serde(default)]
     pub design: DesignSection,
+    /// Settings of the EKF baseline (all optional).
+    #[serde(default)]
+    pub ekf: crate::observer::EkfSettings,
 }
 
 /// Observer design method.
@@ -423,6 +426,8 @@ pub struct Plant {
     pub operating_q: Vector2<f64>,
     /// Observer design settings.
     pub design: DesignSection,
+    /// EKF baseline settings.
+    pub ekf: crate::observer::EkfSettings,
 }
 
 impl Plant {
@@ -572,6 +577,7 @@ impl DesignSpec {
         }
         check_finite("linearization.q", &self.linearization.q)?;
         self.design.validate()?;
+        self.ekf.validate().map_err(|m| SpecError::new("ekf", m))?;
 
         let s = &self.structure;
         let Df = matrix_from_rows(
@@ -615,6 +621,7 @@ impl DesignSpec {
             structure: Structure { Bf, Df, Bd, Dd },
             operating_q: Vector2::from(self.linearization.q),
             design: self.design.clone(),
+            ekf: self.ekf,
         })
     }
 }

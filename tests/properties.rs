@@ -29,6 +29,7 @@ fn validated(f: FaultSpec) -> uio_fdi::scenario::Fault {
         faults_in_loop: true,
         substeps: 10,
         initial_state: [0.0; 4],
+        truth: Default::default(),
     };
     let plant =
         uio_fdi::spec::DesignSpec::load(std::path::Path::new("designs/manipulator-2dof.yaml"))

@@ -12,11 +12,13 @@ use std::path::{Path, PathBuf};
 use uio_fdi::analysis;
 use uio_fdi::design::{self, system_of};
 use uio_fdi::error::{Error, Result};
+use uio_fdi::evaluate::{self, EvaluationSettings, GeneratorSpec};
 use uio_fdi::files;
 use uio_fdi::model::{linear_models, rows};
 use uio_fdi::observer::ObserverFile;
 use uio_fdi::scenario::{Scenario, simulate};
 use uio_fdi::spec::{DesignSpec, HardSpec, Method};
+use uio_fdi::threshold::{Spread, ThresholdSettings};
 
 /// Output format of the reporting commands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -25,6 +27,13 @@ enum Format {
     Table,
     /// YAML for programs.
     Yaml,
+}
+
+/// Spread of the threshold band.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum SpreadArg {
+    Std,
+    Variance,
 }
 
 /// Design method (overrides the spec's `design.method`).
@@ -106,6 +115,63 @@ enum Command {
         /// Output format.
         #[arg(long, value_enum, default_value_t = Format::Table)]
         format: Format,
+    },
+    /// Evaluate observers and the EKF on scenarios: detection, delays, isolation, false alarms.
+    Evaluate {
+        /// Scenario files (one or more).
+        #[arg(long = "scenario", required = true, num_args = 1..)]
+        scenarios: Vec<PathBuf>,
+        /// Observer files (zero or more).
+        #[arg(long = "observer", num_args = 1..)]
+        observers: Vec<PathBuf>,
+        /// Also evaluate the EKF baseline.
+        #[arg(long)]
+        ekf: bool,
+        /// Monte Carlo runs per scenario.
+        #[arg(long, default_value_t = 100)]
+        runs: usize,
+        /// Override the scenarios' seeds.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Threshold kind.
+        #[arg(long, default_value = "adaptive")]
+        threshold: uio_fdi::threshold::ThresholdKind,
+        /// t_beta of the band m ± t_beta s.
+        #[arg(long, default_value_t = 3.0)]
+        t_beta: f64,
+        /// Window of the adaptive/online band (samples).
+        #[arg(long, default_value_t = 100)]
+        window: usize,
+        /// Blend weight xi of eq. (29).
+        #[arg(long, default_value_t = 0.8)]
+        xi: f64,
+        /// Spread in the band: std (default) or variance (as the paper writes it).
+        #[arg(long, value_enum, default_value_t = SpreadArg::Std)]
+        spread: SpreadArg,
+        /// Consecutive samples outside the band before an alarm.
+        #[arg(long, default_value_t = 1)]
+        debounce: usize,
+        /// Detection horizon after onset (s).
+        #[arg(long, default_value_t = 5.0)]
+        horizon: f64,
+        /// Ignore the first seconds of each run (observer start-up).
+        #[arg(long, default_value_t = 2.0)]
+        settle: f64,
+        /// Fault-free calibration runs.
+        #[arg(long, default_value_t = 20)]
+        calibration_runs: usize,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Table)]
+        format: Format,
+        /// Write the output to this file instead of stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Write run 0's residuals, bands and alarms per (generator, scenario) as CSV here.
+        #[arg(long)]
+        csv_dir: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// What any UIO can achieve for the spec's structure: detectability, isolability, feasible conditions.
     Analyze {
@@ -209,6 +275,57 @@ pub fn run(cli: Cli) -> Result<()> {
                 Format::Table => print_stdout(&tables::check(&observer, &spec_path, &report)),
             }
         }
+        Command::Evaluate {
+            scenarios,
+            observers,
+            ekf,
+            runs,
+            seed,
+            threshold,
+            t_beta,
+            window,
+            xi,
+            spread,
+            debounce,
+            horizon,
+            settle,
+            calibration_runs,
+            format,
+            output,
+            csv_dir,
+            quiet,
+        } => {
+            let settings = EvaluationSettings {
+                runs,
+                seed,
+                threshold: ThresholdSettings {
+                    kind: threshold,
+                    t_beta,
+                    window,
+                    xi,
+                    spread: match spread {
+                        SpreadArg::Std => Spread::Std,
+                        SpreadArg::Variance => Spread::Variance,
+                    },
+                    debounce,
+                    ..ThresholdSettings::default()
+                },
+                calibration_runs,
+                horizon,
+                settle,
+                keep_trace: csv_dir.is_some(),
+            };
+            run_evaluate(
+                &scenarios,
+                &observers,
+                ekf,
+                &settings,
+                format,
+                output.as_deref(),
+                csv_dir.as_deref(),
+                quiet,
+            )
+        }
         Command::Analyze { spec, format } => {
             let plant = DesignSpec::load(&spec)?;
             let sys = system_of(&plant)?;
@@ -229,6 +346,104 @@ pub fn run(cli: Cli) -> Result<()> {
             }
         }
     }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_evaluate(
+    scenarios: &[PathBuf],
+    observers: &[PathBuf],
+    ekf: bool,
+    settings: &EvaluationSettings,
+    format: Format,
+    output: Option<&Path>,
+    csv_dir: Option<&Path>,
+    quiet: bool,
+) -> Result<()> {
+    if observers.is_empty() && !ekf {
+        return Err(Error::Invalid {
+            path: PathBuf::from("<command line>"),
+            source: uio_fdi::error::SpecError::new(
+                "--observer / --ekf",
+                "nothing to evaluate: give at least one --observer or --ekf",
+            ),
+        });
+    }
+    let loaded: Vec<Scenario> = scenarios
+        .iter()
+        .map(|p| Scenario::load(p))
+        .collect::<Result<_>>()?;
+    let files: Vec<(PathBuf, ObserverFile)> = observers
+        .iter()
+        .map(|p| Ok((p.clone(), ObserverFile::load(p)?)))
+        .collect::<Result<_>>()?;
+    let bar = if quiet || !std::io::stderr().is_terminal() {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new((settings.runs * loaded.len()) as u64);
+        b.set_style(
+            ProgressStyle::with_template(
+                "evaluate [{bar:30}] run {pos}/{len} ({elapsed}, eta {eta})",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        b
+    };
+    let mut results = Vec::new();
+    for sc in &loaded {
+        let sys = system_of(&sc.plant)?;
+        let mut gens = Vec::new();
+        for (path, file) in &files {
+            let params = file.params(&sys).map_err(|source| Error::Invalid {
+                path: path.clone(),
+                source: uio_fdi::error::SpecError::new(
+                    source.field.clone(),
+                    format!("{} (scenario {})", source.message, sc.path.display()),
+                ),
+            })?;
+            gens.push(GeneratorSpec::Uio {
+                name: observer_name(path),
+                params,
+            });
+        }
+        if ekf {
+            gens.push(GeneratorSpec::Ekf {
+                name: "ekf".into(),
+                settings: sc.plant.ekf,
+            });
+        }
+        let pairs = evaluate::evaluate_scenario(sc, &gens, settings, &|| bar.inc(1))?;
+        if let Some(dir) = csv_dir {
+            for p in &pairs {
+                if let Some(tr) = &p.trace {
+                    tr.write_csv(&dir.join(format!("{}__{}.csv", p.generator, p.scenario)))?;
+                }
+            }
+        }
+        results.extend(pairs);
+    }
+    bar.finish_and_clear();
+    let text = match format {
+        Format::Yaml => to_yaml(&tables::EvaluationOutput::new(settings, &results)),
+        Format::Table => tables::evaluation(settings, &results),
+    };
+    match output {
+        Some(path) => files::write_atomic(path, |w| w.write_all(text.as_bytes())),
+        None => print_stdout(&text),
+    }
+}
+
+/// An observer's name in results: its file name without `.yaml` and `.observer`.
+fn observer_name(path: &Path) -> String {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = name
+        .strip_suffix(".yaml")
+        .or_else(|| name.strip_suffix(".yml"))
+        .unwrap_or(&name);
+    name.strip_suffix(".observer").unwrap_or(name).to_string()
 }
 
 fn to_yaml<T: Serialize>(v: &T) -> String {

@@ -4,6 +4,112 @@ use std::fmt::Write;
 use std::path::Path;
 use uio_fdi::analysis::{Analysis, FeasibleSelection};
 use uio_fdi::design::CheckReport;
+use uio_fdi::evaluate::{EvaluationSettings, PairResult};
+use uio_fdi::metrics::{FaultSummary, Summary};
+
+/// The YAML of `evaluate`.
+#[derive(serde::Serialize)]
+pub struct EvaluationOutput<'a> {
+    settings: &'a EvaluationSettings,
+    results: Vec<ResultRow<'a>>,
+}
+
+#[derive(serde::Serialize)]
+struct ResultRow<'a> {
+    generator: &'a str,
+    scenario: &'a str,
+    runs: u64,
+    false_alarms_per_min: f64,
+    false_alarm_run_fraction: f64,
+    disturbance_alarms_per_min: f64,
+    fault_free_time_s: f64,
+    disturbance_time_s: f64,
+    faults: &'a [FaultSummary],
+    signature: &'a [Vec<f64>],
+}
+
+impl<'a> EvaluationOutput<'a> {
+    /// Rows of the results.
+    pub fn new(settings: &'a EvaluationSettings, results: &'a [PairResult]) -> Self {
+        Self {
+            settings,
+            results: results
+                .iter()
+                .map(|p| {
+                    let s: &Summary = &p.summary;
+                    ResultRow {
+                        generator: &p.generator,
+                        scenario: &p.scenario,
+                        runs: s.runs,
+                        false_alarms_per_min: s.false_alarms_per_min,
+                        false_alarm_run_fraction: s.false_alarm_run_fraction,
+                        disturbance_alarms_per_min: s.disturbance_alarms_per_min,
+                        fault_free_time_s: s.fault_free_time_s,
+                        disturbance_time_s: s.disturbance_time_s,
+                        faults: &s.faults,
+                        signature: &s.signature,
+                    }
+                })
+                .collect(),
+        }
+    }
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or("-".into(), |x| format!("{x:.2}"))
+}
+
+/// The `evaluate` table: one row per (generator, scenario).
+pub fn evaluation(settings: &EvaluationSettings, results: &[PairResult]) -> String {
+    let mut s = String::new();
+    let t = &settings.threshold;
+    let _ = writeln!(
+        s,
+        "threshold {} (t_beta {}, window {}, xi {}, spread {:?}, debounce {}), horizon {} s, settle {} s, {} calibration runs",
+        t.kind,
+        t.t_beta,
+        t.window,
+        t.xi,
+        t.spread,
+        t.debounce,
+        settings.horizon,
+        settings.settle,
+        settings.calibration_runs
+    );
+    let _ = writeln!(
+        s,
+        "{:<18}{:<18}{:>5}{:>9}{:>9}{:>9}  per fault: detected / median delay s / isolated",
+        "generator", "scenario", "runs", "FA/min", "FA runs", "dist/min"
+    );
+    for p in results {
+        let m = &p.summary;
+        let faults: Vec<String> = m
+            .faults
+            .iter()
+            .map(|f| {
+                format!(
+                    "f{} {:.2}/{}/{:.2}",
+                    f.sensor,
+                    f.detection_rate,
+                    opt(f.median_delay_s),
+                    f.isolation_rate
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "{:<18}{:<18}{:>5}{:>9.2}{:>9.2}{:>9.2}  {}",
+            p.generator,
+            p.scenario,
+            m.runs,
+            m.false_alarms_per_min,
+            m.false_alarm_run_fraction,
+            m.disturbance_alarms_per_min,
+            faults.join("  ")
+        );
+    }
+    s
+}
 
 const CONDITIONS: [(&str, &str, &str); 7] = [
     ("17", "J - T B", "= 0  input decoupled"),

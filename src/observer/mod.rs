@@ -1,6 +1,13 @@
 //! Observers: the observer file format (eq. 11 parameters plus how they were
-//! obtained). Residual generators and the EKF baseline build on it.
+//! obtained), the residual-generator trait, the UIO of eq. (11) and the EKF
+//! baseline.
 
+mod ekf;
 mod file;
+mod generator;
+mod uio;
 
+pub use ekf::{Ekf, EkfResidual, EkfSettings};
 pub use file::{DesignRecord, FitnessRecord, ObserverFile, StageRecord};
+pub use generator::ResidualGenerator;
+pub use uio::Uio;

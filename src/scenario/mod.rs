@@ -5,11 +5,24 @@
 //! (so that Monte Carlo evaluation can stream them), and [`simulate`] collects
 //! a whole run into a [`Trace`].
 
+mod linear;
 mod simulate;
 mod spec;
 
-pub use simulate::{ClosedLoop, Sample, Trace, rk4_step, simulate};
+pub use linear::LinearLoop;
+pub use simulate::{ClosedLoop, Pid, Sample, Sensors, Trace, disturbances, rk4_step, simulate};
 pub use spec::{
     DEFAULT_SUBSTEPS, Disturbance, DisturbanceSpec, Entry, Fault, FaultSpec, Profile, Scenario,
-    ScenarioFile, Shape,
+    ScenarioFile, Shape, Truth,
 };
+
+/// The samples of run `run` of a scenario, whatever plays the robot.
+pub fn samples(
+    scenario: &Scenario,
+    run: u64,
+) -> Box<dyn Iterator<Item = Result<Sample, crate::error::SimError>> + Send + '_> {
+    match LinearLoop::new(scenario, run) {
+        Some(l) => Box::new(l),
+        None => Box::new(ClosedLoop::new(scenario, run)),
+    }
+}

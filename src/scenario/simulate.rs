@@ -55,9 +55,9 @@ pub fn rk4_step(x: &State, t: f64, h: f64, g: impl Fn(f64, &State) -> State) -> 
 /// independent of how runs are spread over threads.
 pub struct ClosedLoop<'a> {
     scenario: &'a Scenario,
-    rng: ChaCha8Rng,
+    sensors: Sensors,
+    pid: Pid,
     x: State,
-    integral: Vector2<f64>,
     k: usize,
     n: usize,
     failed: bool,
@@ -66,33 +66,90 @@ pub struct ClosedLoop<'a> {
 impl<'a> ClosedLoop<'a> {
     /// Start run number `run` of `scenario`.
     pub fn new(scenario: &'a Scenario, run: u64) -> Self {
-        let mut rng = ChaCha8Rng::seed_from_u64(scenario.seed);
-        rng.set_stream(run);
         Self {
             scenario,
-            rng,
+            sensors: Sensors::new(scenario, run),
+            pid: Pid::new(&scenario.plant),
             x: State::from(scenario.initial_state),
-            integral: Vector2::zeros(),
             k: 0,
             n: scenario.n_samples(),
             failed: false,
         }
     }
+}
 
-    /// Disturbances at t split by entry: (state-rate part, torque part).
-    #[inline]
-    fn disturbances(&self, t: f64) -> (Vector2<f64>, Vector2<f64>) {
-        let mut rate = Vector2::zeros();
-        let mut torque = Vector2::zeros();
-        for d in &self.scenario.disturbances {
-            let v = d.value(t);
-            match d.entry {
-                Entry::State => rate[d.channel] += v,
-                Entry::Torque => torque[d.channel] += v,
-            }
+/// The joint PID controllers with their integral state.
+#[derive(Debug, Clone)]
+pub struct Pid {
+    gains: crate::spec::PidGains,
+    integral: Vector2<f64>,
+    dt: f64,
+}
+
+impl Pid {
+    /// A controller for `plant` at rest.
+    pub fn new(plant: &crate::spec::Plant) -> Self {
+        Self {
+            gains: plant.pid,
+            integral: Vector2::zeros(),
+            dt: plant.dt,
         }
-        (rate, torque)
     }
+
+    /// u = K_p e + K_d ė + K_i ∫e with e = q_d − y_q, ė = dq_d/dt − y_dq.
+    #[inline]
+    pub fn control(&mut self, reference: (f64, f64), seen: &Vector4<f64>) -> Input {
+        let (qd, dqd) = reference;
+        let e = Vector2::new(qd - seen[0], qd - seen[1]);
+        let de = Vector2::new(dqd - seen[2], dqd - seen[3]);
+        self.integral += e * self.dt;
+        let g = &self.gains;
+        g.kp.component_mul(&e) + g.kd.component_mul(&de) + g.ki.component_mul(&self.integral)
+    }
+}
+
+/// Sensor faults and noise of a scenario.
+pub struct Sensors {
+    rng: ChaCha8Rng,
+}
+
+impl Sensors {
+    /// The noise stream of run `run` (see [`ClosedLoop`]).
+    pub fn new(scenario: &Scenario, run: u64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(scenario.seed);
+        rng.set_stream(run);
+        Self { rng }
+    }
+
+    /// Fault values f(t) and noise v for one sample.
+    #[inline]
+    pub fn read(&mut self, scenario: &Scenario, t: f64) -> (Vector4<f64>, Vector4<f64>) {
+        let mut f = Vector4::zeros();
+        for fault in &scenario.faults {
+            f[fault.sensor] += fault.value(t);
+        }
+        let mut noise = Vector4::zeros();
+        for (i, std) in scenario.noise_std.iter().enumerate() {
+            let z: f64 = StandardNormal.sample(&mut self.rng);
+            noise[i] = std * z;
+        }
+        (f, noise)
+    }
+}
+
+/// Disturbances at t split by entry: (state-rate part, torque part).
+#[inline]
+pub fn disturbances(scenario: &Scenario, t: f64) -> (Vector2<f64>, Vector2<f64>) {
+    let mut rate = Vector2::zeros();
+    let mut torque = Vector2::zeros();
+    for d in &scenario.disturbances {
+        let v = d.value(t);
+        match d.entry {
+            Entry::State => rate[d.channel] += v,
+            Entry::Torque => torque[d.channel] += v,
+        }
+    }
+    (rate, torque)
 }
 
 impl Iterator for ClosedLoop<'_> {
@@ -107,28 +164,12 @@ impl Iterator for ClosedLoop<'_> {
         let dt = plant.dt;
         let t = self.k as f64 * dt;
 
-        let mut f = Vector4::zeros();
-        for fault in &sc.faults {
-            f[fault.sensor] += fault.value(t);
-        }
-        let mut noise = Vector4::zeros();
-        for (i, std) in sc.noise_std.iter().enumerate() {
-            let z: f64 = StandardNormal.sample(&mut self.rng);
-            noise[i] = std * z;
-        }
+        let (f, noise) = self.sensors.read(sc, t);
         let y = self.x + f + noise;
         let seen = if sc.faults_in_loop { y } else { self.x + noise };
+        let u = self.pid.control(plant.reference_at(t), &seen);
 
-        let (qd, dqd) = plant.reference_at(t);
-        let e = Vector2::new(qd - seen[0], qd - seen[1]);
-        let de = Vector2::new(dqd - seen[2], dqd - seen[3]);
-        self.integral += e * dt;
-        let pid = &plant.pid;
-        let u = pid.kp.component_mul(&e)
-            + pid.kd.component_mul(&de)
-            + pid.ki.component_mul(&self.integral);
-
-        let (rate0, torque0) = self.disturbances(t);
+        let (rate0, torque0) = disturbances(sc, t);
         let sample = Sample {
             t,
             x: self.x,
@@ -142,7 +183,7 @@ impl Iterator for ClosedLoop<'_> {
         let arm = &plant.arm;
         let mut x = self.x;
         let rhs = |tau: f64, x: &State| {
-            let (rate, torque) = self.disturbances(tau);
+            let (rate, torque) = disturbances(sc, tau);
             let mut dx = arm.derivative(x, &(u + torque), Coulomb::Sign);
             dx[0] += rate.x;
             dx[1] += rate.y;
@@ -187,7 +228,7 @@ pub struct Trace {
 /// Simulate run `run` of `scenario` to the end.
 pub fn simulate(scenario: &Scenario, run: u64) -> Result<Trace, SimError> {
     let mut samples = Vec::with_capacity(scenario.n_samples());
-    for s in ClosedLoop::new(scenario, run) {
+    for s in super::samples(scenario, run) {
         samples.push(s?);
     }
     Ok(Trace { samples })

@@ -39,6 +39,25 @@ pub struct ScenarioFile {
     /// Initial state [q1, q2, dq1, dq2] of the true robot.
     #[serde(default)]
     pub initial_state: [f64; 4],
+    /// What plays the robot: the nonlinear arm (default) or the spec's own
+    /// discrete linear model, eq. (10).
+    #[serde(default)]
+    pub truth: Truth,
+}
+
+/// What plays the true robot in a scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Truth {
+    /// The nonlinear arm with exact Coulomb friction, RK4.
+    #[default]
+    Nonlinear,
+    /// x(k+1) = A x + B u + B_f f + B_d d, y = C x + D_f f + D_d d with the
+    /// spec's linear model and structure: fault k is column k of B_f / D_f
+    /// (the scenario's `sensor: k`), disturbance c is column c of B_d / D_d
+    /// (`entry: torque` enters through B instead). For testing observers on
+    /// the model they were designed for.
+    Linear,
 }
 
 fn default_true() -> bool {
@@ -251,6 +270,10 @@ pub struct Scenario {
     pub substeps: usize,
     /// Initial state.
     pub initial_state: [f64; 4],
+    /// What plays the robot.
+    pub truth: Truth,
+    /// The discrete linear model, for `truth: linear`.
+    pub linear: Option<crate::model::DiscreteModel>,
 }
 
 impl Scenario {
@@ -412,6 +435,39 @@ impl ScenarioFile {
         if self.substeps == 0 {
             return Err(SpecError::new("substeps", "must be at least 1"));
         }
+        let linear = match self.truth {
+            Truth::Nonlinear => None,
+            Truth::Linear => {
+                let r = plant.structure.n_faults();
+                let j = plant.structure.n_disturbances();
+                if let Some((i, f)) = self.faults.iter().enumerate().find(|(_, f)| f.sensor > r) {
+                    return Err(SpecError::new(
+                        format!("faults[{i}].sensor"),
+                        format!(
+                            "with truth: linear, fault k is column k of Bf/Df; the spec has {r} faults, got {}",
+                            f.sensor
+                        ),
+                    ));
+                }
+                if let Some((i, d)) = self
+                    .disturbances
+                    .iter()
+                    .enumerate()
+                    .find(|(_, d)| d.entry == Entry::State && d.channel > j)
+                {
+                    return Err(SpecError::new(
+                        format!("disturbances[{i}].channel"),
+                        format!(
+                            "with truth: linear, channel c is column c of Bd/Dd; the spec has {j}, got {}",
+                            d.channel
+                        ),
+                    ));
+                }
+                let (_, disc) = crate::model::linear_models(&plant)
+                    .map_err(|e| SpecError::new("truth", e.to_string()))?;
+                Some(disc)
+            }
+        };
         let faults = self
             .faults
             .iter()
@@ -449,6 +505,8 @@ impl ScenarioFile {
             faults_in_loop: self.faults_in_loop,
             substeps: self.substeps,
             initial_state: self.initial_state,
+            truth: self.truth,
+            linear,
         })
     }
 }

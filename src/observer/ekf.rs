@@ -1,0 +1,194 @@
+//! The extended Kalman filter baseline of section 5.1.
+
+#![allow(non_snake_case)]
+
+use super::ResidualGenerator;
+use crate::model::{Coulomb, Dynamics, State, TwoLinkArm};
+use nalgebra::{Matrix4, Vector2, Vector4};
+use serde::{Deserialize, Serialize};
+
+/// Which difference the EKF reports as its residual.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EkfResidual {
+    /// The innovation y(k) − C x̂(k|k−1).
+    #[default]
+    Innovation,
+    /// The a-posteriori difference y(k) − C x̂(k|k).
+    Posterior,
+}
+
+/// EKF settings (the spec's `ekf:` section).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EkfSettings {
+    /// Diagonal of the process-noise covariance Q per sample.
+    pub process_noise: [f64; 4],
+    /// Residual kind.
+    pub residual: EkfResidual,
+    /// RK4 substeps of the prediction over one sampling period (the smoothed
+    /// Coulomb term is stiff: f_s/ε M⁻¹ ≈ 640 1/s for ε = 0.01).
+    pub substeps: usize,
+    /// Initial covariance P(0) = p0 I.
+    pub initial_covariance: f64,
+    /// Floor on the measurement-noise variances (keeps R invertible).
+    pub min_measurement_variance: f64,
+}
+
+impl Default for EkfSettings {
+    fn default() -> Self {
+        Self {
+            // Unmodelled Coulomb torque (up to 1.5 N m) moves the velocity by
+            // ~M⁻¹ f_s Δt ≈ 0.07 rad/s per sample at worst: the rate states
+            // get most of the process noise.
+            process_noise: [1e-6, 1e-6, 1e-3, 1e-3],
+            residual: EkfResidual::Innovation,
+            substeps: 8,
+            initial_covariance: 1e-2,
+            min_measurement_variance: 1e-12,
+        }
+    }
+}
+
+impl EkfSettings {
+    /// Check every field; the message names it.
+    pub fn validate(&self) -> Result<(), String> {
+        if self
+            .process_noise
+            .iter()
+            .any(|q| !(q.is_finite() && *q >= 0.0))
+        {
+            return Err(format!(
+                "ekf.process_noise must be non-negative, got {:?}",
+                self.process_noise
+            ));
+        }
+        if self.substeps == 0 {
+            return Err("ekf.substeps must be at least 1".into());
+        }
+        if !(self.initial_covariance.is_finite() && self.initial_covariance > 0.0) {
+            return Err(format!(
+                "ekf.initial_covariance must be positive, got {}",
+                self.initial_covariance
+            ));
+        }
+        if !(self.min_measurement_variance.is_finite() && self.min_measurement_variance > 0.0) {
+            return Err("ekf.min_measurement_variance must be positive".into());
+        }
+        Ok(())
+    }
+}
+
+/// A discrete EKF on the nonlinear arm (eq. 4) with the smoothed Coulomb
+/// term: the prediction integrates the model over Δt with RK4 substeps and
+/// propagates P with Φ = Π (I + h ∂f/∂x) (analytic Jacobians); the update is
+/// the Joseph form. Every state is measured (C = I). It knows nothing of the
+/// disturbances, which is the paper's point of comparison.
+#[derive(Debug, Clone)]
+pub struct Ekf {
+    arm: TwoLinkArm,
+    coulomb: Coulomb,
+    dt: f64,
+    settings: EkfSettings,
+    Q: Matrix4<f64>,
+    R: Matrix4<f64>,
+    x: State,
+    P: Matrix4<f64>,
+    started: bool,
+}
+
+impl Ekf {
+    /// An EKF for `arm` sampled at `dt` with measurement variances `noise_variance`.
+    pub fn new(
+        arm: TwoLinkArm,
+        coulomb: Coulomb,
+        dt: f64,
+        noise_variance: [f64; 4],
+        settings: EkfSettings,
+    ) -> Self {
+        let R = Matrix4::from_diagonal(&Vector4::from(
+            noise_variance.map(|v| v.max(settings.min_measurement_variance)),
+        ));
+        Self {
+            arm,
+            coulomb,
+            dt,
+            Q: Matrix4::from_diagonal(&Vector4::from(settings.process_noise)),
+            R,
+            x: State::zeros(),
+            P: Matrix4::identity() * settings.initial_covariance,
+            settings,
+            started: false,
+        }
+    }
+
+    /// The current estimate x̂(k+1|k) (after the last step's prediction).
+    pub fn estimate(&self) -> State {
+        self.x
+    }
+
+    /// Start from the estimate `x0` instead of the first measurement.
+    pub fn start_at(&mut self, x0: State) {
+        self.x = x0;
+        self.started = true;
+    }
+
+    fn predict(&mut self, u: &Vector2<f64>) {
+        let h = self.dt / self.settings.substeps as f64;
+        let mut phi = Matrix4::identity();
+        let mut x = self.x;
+        for _ in 0..self.settings.substeps {
+            let (a, _) = self.arm.jacobians(&x, u, self.coulomb);
+            phi = (Matrix4::identity() + a * h) * phi;
+            x = crate::scenario::rk4_step(&x, 0.0, h, |_, x| {
+                self.arm.derivative(x, u, self.coulomb)
+            });
+        }
+        self.x = x;
+        self.P = phi * self.P * phi.transpose() + self.Q;
+    }
+}
+
+impl ResidualGenerator for Ekf {
+    fn n_residuals(&self) -> usize {
+        4
+    }
+
+    fn reset(&mut self) {
+        self.x = State::zeros();
+        self.P = Matrix4::identity() * self.settings.initial_covariance;
+        self.started = false;
+    }
+
+    fn step(&mut self, y: &Vector4<f64>, u: &Vector2<f64>, r: &mut [f64]) {
+        if !self.started {
+            self.x = *y;
+            self.started = true;
+        }
+        let innovation = y - self.x;
+        let S = self.P + self.R;
+        // S is symmetric positive definite (P ⪰ 0, R ≻ 0); a failed
+        // factorisation means P has lost definiteness: restart the filter.
+        let K = match S.cholesky() {
+            Some(ch) => self.P * ch.inverse(),
+            None => {
+                self.reset();
+                self.x = *y;
+                self.started = true;
+                Matrix4::zeros()
+            }
+        };
+        self.x += K * innovation;
+        let ikc = Matrix4::identity() - K;
+        self.P = ikc * self.P * ikc.transpose() + K * self.R * K.transpose();
+        let res = match self.settings.residual {
+            EkfResidual::Innovation => innovation,
+            EkfResidual::Posterior => y - self.x,
+        };
+        r.copy_from_slice(res.as_slice());
+        self.predict(u);
+        if self.x.iter().any(|v| !v.is_finite()) {
+            self.reset();
+        }
+    }
+}

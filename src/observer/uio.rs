@@ -1,0 +1,77 @@
+//! The observer of eq. (11) as a residual generator.
+
+#![allow(non_snake_case)]
+
+use super::ResidualGenerator;
+use crate::conditions::UioParams;
+use nalgebra::{DMatrix, DVector, Vector2, Vector4};
+
+/// z(k+1) = F z(k) + G y(k) + J u(k), r(k) = L1 z(k) + L2 y(k).
+///
+/// The state starts at z(0) = T C⁺ y(0), the value that makes the error
+/// e(0) = z(0) − T x(0) zero for noise-free y(0) (C⁺ is the pseudo-inverse;
+/// here C = I), so no start-up transient is mistaken for a fault. Stepping
+/// allocates nothing.
+#[derive(Debug, Clone)]
+pub struct Uio {
+    p: UioParams,
+    z0_map: DMatrix<f64>,
+    z: DVector<f64>,
+    z_next: DVector<f64>,
+    y: DVector<f64>,
+    u: DVector<f64>,
+    r: DVector<f64>,
+    started: bool,
+}
+
+impl Uio {
+    /// A generator for `p` with output matrix `C`.
+    pub fn new(p: UioParams, C: &DMatrix<f64>) -> Self {
+        let n = p.F.nrows();
+        let c_pinv = C
+            .clone()
+            .pseudo_inverse(1e-12)
+            .unwrap_or_else(|_| DMatrix::zeros(C.ncols(), C.nrows()));
+        Self {
+            z0_map: &p.T * c_pinv,
+            z: DVector::zeros(n),
+            z_next: DVector::zeros(n),
+            y: DVector::zeros(p.G.ncols()),
+            u: DVector::zeros(p.J.ncols()),
+            r: DVector::zeros(p.L1.nrows()),
+            started: false,
+            p,
+        }
+    }
+}
+
+impl ResidualGenerator for Uio {
+    fn n_residuals(&self) -> usize {
+        self.p.L1.nrows()
+    }
+
+    fn reset(&mut self) {
+        self.z.fill(0.0);
+        self.started = false;
+    }
+
+    fn step(&mut self, y: &Vector4<f64>, u: &Vector2<f64>, r: &mut [f64]) {
+        for (d, s) in self.y.iter_mut().zip(y.iter()) {
+            *d = *s;
+        }
+        for (d, s) in self.u.iter_mut().zip(u.iter()) {
+            *d = *s;
+        }
+        if !self.started {
+            self.z.gemv(1.0, &self.z0_map, &self.y, 0.0);
+            self.started = true;
+        }
+        self.r.gemv(1.0, &self.p.L1, &self.z, 0.0);
+        self.r.gemv(1.0, &self.p.L2, &self.y, 1.0);
+        r.copy_from_slice(self.r.as_slice());
+        self.z_next.gemv(1.0, &self.p.F, &self.z, 0.0);
+        self.z_next.gemv(1.0, &self.p.G, &self.y, 1.0);
+        self.z_next.gemv(1.0, &self.p.J, &self.u, 1.0);
+        std::mem::swap(&mut self.z, &mut self.z_next);
+    }
+}

@@ -1,0 +1,225 @@
+//! Evaluation: residual generators on simulated robots, Monte Carlo.
+
+#![allow(non_snake_case)]
+
+mod common;
+use common::*;
+use nalgebra::Vector4;
+use std::path::Path;
+use uio_fdi::conditions::Transfers;
+use uio_fdi::design::{self, system_of};
+use uio_fdi::evaluate::{EvaluationSettings, GeneratorSpec, evaluate_scenario};
+use uio_fdi::observer::{Ekf, ResidualGenerator, Uio};
+use uio_fdi::scenario::{ClosedLoop, Scenario, samples};
+use uio_fdi::spec::{HardSpec, Method};
+
+fn scenario_file(dir: &Path, body: &str) -> Scenario {
+    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("designs/manipulator-2dof.yaml");
+    let p = dir.join("s.yaml");
+    std::fs::write(&p, format!("spec: {}\n{body}", spec.display())).unwrap();
+    Scenario::load(&p).unwrap()
+}
+
+fn exact_design() -> uio_fdi::conditions::UioParams {
+    let plant = paper_plant();
+    let s = uio_fdi::spec::DesignSection {
+        method: Method::Qp,
+        hard: HardSpec::Feasible,
+        ..plant.design.clone()
+    };
+    design::design(&plant, &s, &|_, _| {}).unwrap().params
+}
+
+/// Largest |r_c| over a run, per channel.
+fn max_residuals(sc: &Scenario, p: &uio_fdi::conditions::UioParams) -> Vec<f64> {
+    let sys = system_of(&sc.plant).unwrap();
+    let mut g = Uio::new(p.clone(), &sys.C);
+    let mut r = vec![0.0; 4];
+    let mut peak = vec![0.0f64; 4];
+    for s in samples(sc, 0) {
+        let s = s.unwrap();
+        g.step(&s.y, &s.u, &mut r);
+        for (m, v) in peak.iter_mut().zip(&r) {
+            *m = m.max(v.abs());
+        }
+    }
+    peak
+}
+
+#[test]
+fn exact_design_on_the_linear_plant() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = exact_design();
+    let base = "duration: 20.0\nseed: 1\nnoise_variance: [0, 0, 0, 0]\ntruth: linear\n";
+    // Fault-free but disturbed (B_d entry) and driven by the PID: r ≡ 0.
+    let dist = "disturbances:\n  - {channel: 1, magnitude: 0.3, start: 2, end: 8}\n  - {channel: 2, magnitude: -0.2, start: 5, end: 15}\n";
+    let sc = scenario_file(dir.path(), &format!("{base}{dist}"));
+    let peak = max_residuals(&sc, &p);
+    assert!(
+        peak.iter().all(|v| *v < 1e-9),
+        "fault-free residual {peak:?}"
+    );
+
+    // Each fault alone moves exactly the residuals its transfer column reaches.
+    let sys = system_of(&paper_plant()).unwrap();
+    let tr = Transfers::at(&sys, &p, 1.7).unwrap();
+    let analysis = uio_fdi::analysis::analyze(&sys).unwrap();
+    for sensor in 1..=4 {
+        let sc = scenario_file(
+            dir.path(),
+            &format!(
+                "{base}{dist}faults:\n  - {{sensor: {sensor}, magnitude: 0.2, start: 10, shape: ramp, rise_time: 1}}\n"
+            ),
+        );
+        let peak = max_residuals(&sc, &p);
+        let moved: Vec<bool> = peak.iter().map(|v| *v > 1e-6).collect();
+        let reachable: Vec<bool> = (0..4)
+            .map(|c| tr.faults[(c, sensor - 1)].abs() > 1e-9)
+            .collect();
+        assert_eq!(moved, reachable, "f{sensor}: peaks {peak:?}");
+        // And that is what the analysis says: f1, f2 invisible, f3, f4 seen.
+        assert_eq!(
+            moved.iter().any(|m| *m),
+            analysis.visible_under_17_21[sensor - 1],
+            "f{sensor}"
+        );
+        assert!(
+            peak.iter().all(|v| *v < 1e-9 || *v > 1e-4),
+            "f{sensor}: no half-visible channel {peak:?}"
+        );
+    }
+}
+
+#[test]
+fn ekf_estimation_error_converges_on_noise_free_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario_file(
+        dir.path(),
+        "duration: 10.0\nseed: 1\nnoise_variance: [0, 0, 0, 0]\n",
+    );
+    let plant = &sc.plant;
+    // R = 0.01 (the paper's noise level) so that the filter converges over
+    // many samples instead of jumping to the first measurement.
+    let mut ekf = Ekf::new(
+        plant.arm,
+        plant.observer_coulomb(),
+        plant.dt,
+        [1e-2; 4],
+        plant.ekf,
+    );
+    let x0 = Vector4::new(0.3, -0.2, 1.0, -1.0);
+    ekf.start_at(x0);
+    let mut r = [0.0; 4];
+    let mut errors = Vec::new();
+    let mut x_true_next = None;
+    for s in ClosedLoop::new(&sc, 0) {
+        let s = s.unwrap();
+        if let Some(pred) = x_true_next.take() {
+            let e: Vector4<f64> = s.x - pred;
+            errors.push((s.t, e.norm()));
+        }
+        ekf.step(&s.y, &s.u, &mut r);
+        x_true_next = Some(ekf.estimate());
+    }
+    let initial = x0.norm();
+    let early = errors
+        .iter()
+        .filter(|(t, _)| *t < 0.2)
+        .map(|(_, e)| *e)
+        .fold(0.0, f64::max);
+    let late = errors
+        .iter()
+        .filter(|(t, _)| *t > 5.0)
+        .map(|(_, e)| *e)
+        .fold(0.0, f64::max);
+    assert!(
+        early > 0.1 * initial,
+        "the error is still visible early: {early}"
+    );
+    // The one-step prediction error settles to the model mismatch of the
+    // smoothed Coulomb term: a small fraction of the initial error.
+    assert!(
+        late < 0.01 * initial,
+        "late prediction error {late} vs initial {initial}"
+    );
+}
+
+#[test]
+fn monte_carlo_is_deterministic_across_threads() {
+    let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).unwrap();
+    let mut short = sc.clone();
+    short.duration = 30.0;
+    let gens = vec![
+        GeneratorSpec::Uio {
+            name: "qp".into(),
+            params: exact_design(),
+        },
+        GeneratorSpec::Ekf {
+            name: "ekf".into(),
+            settings: short.plant.ekf,
+        },
+    ];
+    let s = EvaluationSettings {
+        runs: 6,
+        calibration_runs: 3,
+        ..Default::default()
+    };
+    let once = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| evaluate_scenario(&short, &gens, &s, &|| {}).unwrap())
+    };
+    let (a, b) = (once(1), once(2));
+    assert_eq!(a, b);
+    assert_eq!(a[0].summary.runs, 6);
+    // The metrics are not trivially empty: the EKF reacts to f1 at 15 s.
+    assert!(a[1].summary.faults[0].detection_rate > 0.0);
+}
+
+#[test]
+fn evaluation_settings_are_checked() {
+    let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).unwrap();
+    let gens = vec![GeneratorSpec::Ekf {
+        name: "ekf".into(),
+        settings: sc.plant.ekf,
+    }];
+    let e = evaluate_scenario(
+        &sc,
+        &gens,
+        &EvaluationSettings {
+            runs: 0,
+            ..Default::default()
+        },
+        &|| {},
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("runs must be at least 1"), "{e}");
+    let mut short = sc.clone();
+    short.duration = 0.5;
+    let e = evaluate_scenario(
+        &short,
+        &gens,
+        &EvaluationSettings {
+            settle: 0.1,
+            ..Default::default()
+        },
+        &|| {},
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("longer than the run"), "{e}");
+    let mut p = exact_design();
+    p.L1 = nalgebra::DMatrix::zeros(3, 4);
+    let e = evaluate_scenario(
+        &sc,
+        &[GeneratorSpec::Uio {
+            name: "bad".into(),
+            params: p,
+        }],
+        &EvaluationSettings::default(),
+        &|| {},
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("L1 has shape 3x4"), "{e}");
+}
