@@ -23,7 +23,10 @@
 //!    genetic algorithm, [`design`] orchestrates the methods (hybrid, ga, qp,
 //!    Chen–Patton analytic) and [`observer`] reads and writes observer files.
 //!
-//! Later stages (thresholds (26)-(29), metrics and reports) build on these.
+//! 6. [`observer`] also holds the residual generators (the UIO and the EKF
+//!    baseline); [`threshold`] the bands of eq. (26)-(29) and alarms;
+//!    [`metrics`] detection, delays, isolation and false alarms; and
+//!    [`evaluate`] the calibration and Monte Carlo runs.
 //!
 //! ## Conventions
 //!
