@@ -106,6 +106,9 @@ pub enum Error {
     /// Evaluation stage.
     #[error(transparent)]
     Evaluation(#[from] crate::evaluate::EvalError),
+    /// Some figures of a report failed (the others were written).
+    #[error("{0} figure(s) failed; the others were written")]
+    Report(usize),
 }
 
 impl Error {
@@ -124,7 +127,8 @@ impl Error {
             | Error::Design(_)
             | Error::Conditions(_)
             | Error::Linalg(_)
-            | Error::Evaluation(_) => 1,
+            | Error::Evaluation(_)
+            | Error::Report(_) => 1,
         }
     }
 }

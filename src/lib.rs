@@ -45,8 +45,10 @@ pub mod metrics;
 pub mod model;
 pub mod observer;
 pub mod qp;
+pub mod report;
 pub mod scenario;
 pub mod spec;
+pub mod study;
 pub mod threshold;
 
 pub use error::{Error, Result};

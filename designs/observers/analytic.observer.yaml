@@ -106,4 +106,4 @@ design:
   seed: 1
   solver: []
   evaluations: 0
-  wall_time_s: 0.000069103
+  wall_time_s: 0.000064135

@@ -114,4 +114,4 @@ design:
       iterations: 0
       hard_residual: 1.355022796864358e-16
   evaluations: 1
-  wall_time_s: 0.000983361
+  wall_time_s: 0.000872326

@@ -18,6 +18,7 @@ use uio_fdi::model::{linear_models, rows};
 use uio_fdi::observer::ObserverFile;
 use uio_fdi::scenario::{Scenario, simulate};
 use uio_fdi::spec::{DesignSpec, HardSpec, Method};
+use uio_fdi::study;
 use uio_fdi::threshold::{Spread, ThresholdSettings};
 
 /// Output format of the reporting commands.
@@ -169,6 +170,24 @@ enum Command {
         /// Write run 0's residuals, bands and alarms per (generator, scenario) as CSV here.
         #[arg(long)]
         csv_dir: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// The whole study: design with each method, evaluate every design and the EKF on every shipped scenario, draw figures, write an index.
+    Report {
+        /// Output folder.
+        #[arg(long, default_value = "reports")]
+        out: PathBuf,
+        /// Folder with the spec, the published observer and scenarios/.
+        #[arg(long, default_value = "designs")]
+        designs: PathBuf,
+        /// Monte Carlo runs per scenario (default 100, 8 with --quick).
+        #[arg(long)]
+        runs: Option<usize>,
+        /// Fewer runs and generations (tests, CI).
+        #[arg(long)]
+        quick: bool,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
@@ -325,6 +344,60 @@ pub fn run(cli: Cli) -> Result<()> {
                 csv_dir.as_deref(),
                 quiet,
             )
+        }
+        Command::Report {
+            out,
+            designs,
+            runs,
+            quick,
+            quiet,
+        } => {
+            if runs == Some(0) {
+                return Err(Error::Invalid {
+                    path: PathBuf::from("<command line>"),
+                    source: uio_fdi::error::SpecError::new("--runs", "must be at least 1"),
+                });
+            }
+            let settings = study::StudySettings::new(designs, out, runs, quick);
+            let stages = [
+                "designs",
+                "analysis",
+                "evaluation",
+                "roc",
+                "figures",
+                "index",
+            ];
+            let bar = if quiet || !std::io::stderr().is_terminal() {
+                ProgressBar::hidden()
+            } else {
+                let b = ProgressBar::new(stages.len() as u64);
+                b.set_style(
+                    ProgressStyle::with_template("report [{bar:20}] {pos}/{len} {msg} ({elapsed})")
+                        .expect("valid template")
+                        .progress_chars("=> "),
+                );
+                b
+            };
+            let start = std::time::Instant::now();
+            let outcome = study::run(&settings, &|stage| {
+                bar.set_position(stages.iter().position(|s| *s == stage).unwrap_or(0) as u64);
+                bar.set_message(stage.to_string());
+            })?;
+            bar.finish_and_clear();
+            eprintln!(
+                "wrote {} figures and {} in {:.1} s",
+                outcome.figures.len(),
+                outcome.index.display(),
+                start.elapsed().as_secs_f64()
+            );
+            if outcome.failed.is_empty() {
+                Ok(())
+            } else {
+                for (f, e) in &outcome.failed {
+                    eprintln!("figure {f} failed: {e}");
+                }
+                Err(Error::Report(outcome.failed.len()))
+            }
         }
         Command::Analyze { spec, format } => {
             let plant = DesignSpec::load(&spec)?;

@@ -51,12 +51,13 @@ pub enum Termination {
 }
 
 /// Best and mean cost of the population per generation (generation 0 is the
-/// initial population). The mean is over members with a finite cost.
+/// initial population). The mean is over admissible members with a finite
+/// cost (an unstable F's penalty would swamp it).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct History {
     /// Best admissible cost per generation.
     pub best: Vec<f64>,
-    /// Mean finite cost per generation.
+    /// Mean cost of the admissible members per generation.
     pub mean: Vec<f64>,
 }
 

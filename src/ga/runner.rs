@@ -35,6 +35,7 @@ fn stats(costs: &[Cost]) -> (f64, f64) {
         .fold(f64::INFINITY, f64::min);
     let finite: Vec<f64> = costs
         .iter()
+        .filter(|c| c.admissible)
         .map(|c| c.value)
         .filter(|v| v.is_finite())
         .collect();
