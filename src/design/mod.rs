@@ -164,6 +164,25 @@ fn unstable_cost(rho: f64) -> Cost {
     }
 }
 
+/// A member that could not be evaluated.
+const FAILED: Cost = Cost {
+    value: f64::INFINITY,
+    admissible: false,
+};
+
+/// The GA cost of a fitness evaluation: inadmissible when unstable or not
+/// evaluable, else the fitness (24).
+fn fitness_cost(f: Result<Fitness, ConditionsError>) -> Cost {
+    match f {
+        Ok(f) if f.spectral_radius >= 1.0 => unstable_cost(f.spectral_radius),
+        Ok(f) if f.total.is_finite() => Cost {
+            value: f.total,
+            admissible: true,
+        },
+        _ => FAILED,
+    }
+}
+
 /// The `hybrid` problem: genes = vec F.
 struct HybridProblem<'a> {
     sys: &'a System,
@@ -188,31 +207,20 @@ impl CostFunction for HybridProblem<'_> {
     fn cost(&self, genes: &[f64]) -> Cost {
         let F = f_from_genes(self.sys.n(), genes);
         let Ok(eigs) = eigenvalues(&F) else {
-            return Cost {
-                value: f64::INFINITY,
-                admissible: false,
-            };
+            return FAILED;
         };
         let rho = spectral_radius(&eigs);
         if rho >= 1.0 {
             return unstable_cost(rho);
         }
         match self.solve(&F) {
-            Some(d) => match conditions::fitness(self.sys, &d.params, &self.weights, self.rho_star)
-            {
-                Ok(f) if f.total.is_finite() => Cost {
-                    value: f.total,
-                    admissible: true,
-                },
-                _ => Cost {
-                    value: f64::INFINITY,
-                    admissible: false,
-                },
-            },
-            None => Cost {
-                value: f64::INFINITY,
-                admissible: false,
-            },
+            Some(d) => fitness_cost(conditions::fitness(
+                self.sys,
+                &d.params,
+                &self.weights,
+                self.rho_star,
+            )),
+            None => FAILED,
         }
     }
 }
@@ -248,17 +256,12 @@ impl CostFunction for FullProblem<'_> {
         self.sys.n() * self.sys.n() + stages::stage1_len(self.sys) + stages::stage2_len(self.sys)
     }
     fn cost(&self, genes: &[f64]) -> Cost {
-        match conditions::fitness(self.sys, &self.params(genes), &self.weights, self.rho_star) {
-            Ok(f) if f.spectral_radius >= 1.0 => unstable_cost(f.spectral_radius),
-            Ok(f) if f.total.is_finite() => Cost {
-                value: f.total,
-                admissible: true,
-            },
-            _ => Cost {
-                value: f64::INFINITY,
-                admissible: false,
-            },
-        }
+        fitness_cost(conditions::fitness(
+            self.sys,
+            &self.params(genes),
+            &self.weights,
+            self.rho_star,
+        ))
     }
 }
 

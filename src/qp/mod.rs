@@ -147,33 +147,17 @@ pub struct StageSolution {
     pub hard_residual: f64,
 }
 
-fn dense_upper_csc(p: &DMatrix<f64>) -> CscMatrix<f64> {
-    let n = p.ncols();
-    let mut colptr = Vec::with_capacity(n + 1);
-    let mut rowval = Vec::new();
-    let mut nzval = Vec::new();
-    colptr.push(0);
-    for j in 0..n {
-        for i in 0..=j {
-            let v = p[(i, j)];
-            if v != 0.0 {
-                rowval.push(i);
-                nzval.push(v);
-            }
-        }
-        colptr.push(rowval.len());
-    }
-    CscMatrix::new(n, n, colptr, rowval, nzval)
-}
-
-fn dense_csc(a: &DMatrix<f64>) -> CscMatrix<f64> {
+/// A dense matrix as CSC; with `upper`, only the upper triangle (clarabel's
+/// form for the symmetric P).
+fn dense_csc(a: &DMatrix<f64>, upper: bool) -> CscMatrix<f64> {
     let (m, n) = a.shape();
     let mut colptr = Vec::with_capacity(n + 1);
     let mut rowval = Vec::new();
     let mut nzval = Vec::new();
     colptr.push(0);
     for j in 0..n {
-        for i in 0..m {
+        let rows = if upper { j + 1 } else { m };
+        for i in 0..rows {
             let v = a[(i, j)];
             if v != 0.0 {
                 rowval.push(i);
@@ -222,8 +206,8 @@ pub fn constrained_least_squares(
         .max_iter(settings.max_iter)
         .build()
         .map_err(|e| QpError::Setup(format!("{e:?}")))?;
-    let Pc = dense_upper_csc(&P);
-    let Ac = dense_csc(&rows);
+    let Pc = dense_csc(&P, true);
+    let Ac = dense_csc(&rows, false);
     let b = vec![0.0; k];
     let cones = if k > 0 {
         vec![SupportedConeT::ZeroConeT(k)]

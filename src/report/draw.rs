@@ -63,6 +63,28 @@ fn draw_err<E: std::fmt::Debug>(figure: &str) -> impl Fn(E) -> FigureError + '_ 
     }
 }
 
+/// The legend box every chart uses.
+fn legend<'a, 'b, X, Y>(
+    figure: &str,
+    chart: &mut ChartContext<'a, BitMapBackend<'b>, Cartesian2d<X, Y>>,
+    position: SeriesLabelPosition,
+    size: u32,
+) -> Result<(), FigureError>
+where
+    X: Ranged,
+    Y: Ranged,
+    'b: 'a,
+{
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.5))
+        .label_font((FONT, size))
+        .draw()
+        .map_err(draw_err(figure))
+}
+
 fn render(
     figure: &str,
     size: (u32, u32),
@@ -271,14 +293,7 @@ pub fn line_panels(
                         Rectangle::new([(x, y - 5), (x + 18, y + 5)], RED.mix(0.3).filled())
                     });
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK.mix(0.5))
-                .label_font((FONT, 13))
-                .draw()
-                .map_err(draw_err(figure))?;
+            legend(figure, &mut chart, SeriesLabelPosition::UpperLeft, 13)?;
         }
         Ok(())
     })
@@ -381,14 +396,7 @@ pub fn lines(
                             .map_err(draw_err(figure))?;
                     }
                 }
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperRight)
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK.mix(0.5))
-                    .label_font((FONT, 14))
-                    .draw()
-                    .map_err(draw_err(figure))?;
+                legend(figure, &mut chart, SeriesLabelPosition::UpperRight, 14)?;
             }};
         }
         match scale {
@@ -596,14 +604,7 @@ pub fn box_plot(
                     Rectangle::new([(x, y - 5), (x + 18, y + 5)], col.mix(0.5).filled())
                 });
         }
-        inner
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.5))
-            .label_font((FONT, 14))
-            .draw()
-            .map_err(draw_err(figure))?;
+        legend(figure, &mut inner, SeriesLabelPosition::UpperRight, 14)?;
         Ok(())
     })
 }
@@ -639,14 +640,7 @@ where
             .label(&data.series[s])
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 18, y + 5)], col.filled()));
     }
-    inner
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.5))
-        .label_font((FONT, 14))
-        .draw()
-        .map_err(draw_err(figure))?;
+    legend(figure, inner, SeriesLabelPosition::UpperLeft, 14)?;
     Ok(())
 }
 

@@ -28,3 +28,29 @@ pub fn input_disturbance_system() -> System {
     s.Dd = DMatrix::zeros(4, 2);
     s
 }
+
+/// Run the binary with `args`.
+pub fn run(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_uio-fdi"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// A path in the repository, as a string.
+pub fn repo(p: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(p)
+        .display()
+        .to_string()
+}
+
+/// Assert a clean failure: exit code 2, no panic, stderr containing every `needle`.
+pub fn assert_fails(out: &std::process::Output, needles: &[&str]) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "missing {n:?} in: {err}");
+    }
+}
