@@ -125,3 +125,26 @@ fn bad_evaluation_inputs_are_named() {
         &["bad.observer.yaml", "J", "3x2", "4x2"],
     );
 }
+
+#[test]
+fn bad_report_inputs_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    assert_fails(
+        &run(&[
+            "report",
+            "--designs",
+            "no/such/dir",
+            "--out",
+            out.to_str().unwrap(),
+            "--quick",
+        ]),
+        &["no/such/dir"],
+    );
+    assert_fails(
+        &run(&["report", "--runs", "0", "--out", out.to_str().unwrap()]),
+        &["--runs", "at least 1"],
+    );
+    let out = run(&["report", "--quick", "--frobnicate"]);
+    assert_eq!(out.status.code(), Some(2));
+}
