@@ -479,7 +479,6 @@ fn fig_convergence(designs: &[NamedDesign]) -> std::result::Result<Image, Figure
 fn box_of(hist: &[u64], dt: f64) -> Option<BoxStats> {
     let q = |p: f64| quantile(hist, p).map(|d| d as f64 * dt);
     Some(BoxStats {
-        label: "",
         low: q(0.0)?,
         q1: q(0.25)?,
         median: q(0.5)?,

@@ -29,7 +29,6 @@ fn every_figure_kind_renders_and_decodes() {
         "f1".to_string(),
         vec![
             Some(BoxStats {
-                label: "",
                 low: 0.0,
                 q1: 0.1,
                 median: 0.2,

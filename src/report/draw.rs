@@ -504,8 +504,6 @@ pub fn heatmap(
 /// Five numbers of a box: whisker low, q1, median, q3, whisker high.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BoxStats {
-    /// Label of the box.
-    pub label: &'static str,
     /// Lower whisker.
     pub low: f64,
     /// First quartile.
