@@ -232,13 +232,14 @@ fn fault_windows(sc: &Scenario) -> Vec<FaultWindow> {
         .collect()
 }
 
-/// Feed one run to every generator; `per_sample(k, t, faults_active, disturbed, generator, r)`.
+/// Feed one run to every generator; `per_sample(k, t, faults_active,
+/// disturbed, generator, r)`. Returns each generator's restart count.
 fn run_generators(
     sc: &Scenario,
     run: u64,
     gens: &[GeneratorSpec],
     mut per_sample: impl FnMut(usize, f64, &[bool], bool, usize, &[f64]) -> Result<(), EvalError>,
-) -> Result<(), EvalError> {
+) -> Result<Vec<u64>, EvalError> {
     let name = scenario_name(sc);
     let mut built = gens
         .iter()
@@ -268,7 +269,7 @@ fn run_generators(
             per_sample(k, s.t, &active, disturbed, g, rg)?;
         }
     }
-    Ok(())
+    Ok(built.iter().map(|g| g.restarts()).collect())
 }
 
 fn validate(
@@ -390,7 +391,7 @@ pub fn evaluate_scenario(
                     })
                 })
                 .collect();
-            run_generators(&sc, run, gens, |k, t, active, disturbed, g, r| {
+            let restarts = run_generators(&sc, run, gens, |k, t, active, disturbed, g, r| {
                 let (lo, hi) = &mut bands[g];
                 evals[g].step(k, r, lo, hi);
                 let alarms = evals[g].alarms();
@@ -406,7 +407,13 @@ pub fn evaluate_scenario(
             })?;
             on_run();
             Ok((
-                accs.into_iter().map(RunAccumulator::finish).collect(),
+                accs.into_iter()
+                    .zip(restarts)
+                    .map(|(a, r)| Aggregate {
+                        restarts: r,
+                        ..a.finish()
+                    })
+                    .collect(),
                 traces,
             ))
         };

@@ -147,6 +147,7 @@ impl RunAccumulator {
             ff_runs_with_alarm: u64::from(self.ff_starts > 0),
             dist_samples: self.dist_samples,
             dist_starts: self.dist_starts,
+            restarts: 0,
             faults: self
                 .faults
                 .into_iter()
@@ -203,6 +204,9 @@ pub struct Aggregate {
     pub dist_samples: u64,
     /// Alarm starts in them.
     pub dist_starts: u64,
+    /// Restarts of the generator after numerical failures (see
+    /// [`crate::observer::ResidualGenerator::restarts`]).
+    pub restarts: u64,
     /// Per scenario fault.
     pub faults: Vec<FaultAggregate>,
 }
@@ -216,6 +220,7 @@ impl Aggregate {
         self.ff_runs_with_alarm += other.ff_runs_with_alarm;
         self.dist_samples += other.dist_samples;
         self.dist_starts += other.dist_starts;
+        self.restarts += other.restarts;
         for (a, b) in self.faults.iter_mut().zip(other.faults) {
             a.detected += b.detected;
             a.isolated += b.isolated;
@@ -247,6 +252,7 @@ impl Aggregate {
             fault_free_time_s: self.ff_samples as f64 * dt / runs,
             disturbance_alarms_per_min: per_min(self.dist_starts, self.dist_samples),
             disturbance_time_s: self.dist_samples as f64 * dt / runs,
+            generator_restarts: self.restarts,
             faults: self
                 .faults
                 .iter()
@@ -343,6 +349,8 @@ pub struct Summary {
     pub disturbance_alarms_per_min: f64,
     /// Disturbed, fault-free time per run (s).
     pub disturbance_time_s: f64,
+    /// Numerical restarts of the generator over all runs (0 for a healthy one).
+    pub generator_restarts: u64,
     /// Per scenario fault.
     pub faults: Vec<FaultSummary>,
     /// Fault × residual: fraction of the fault's active time in alarm.

@@ -223,3 +223,25 @@ fn evaluation_settings_are_checked() {
     .unwrap_err();
     assert!(e.to_string().contains("L1 has shape 3x4"), "{e}");
 }
+
+#[test]
+fn ekf_restart_after_a_numerical_failure_is_counted() {
+    let plant = paper_plant();
+    let mut ekf = Ekf::new(
+        plant.arm,
+        plant.observer_coulomb(),
+        plant.dt,
+        [1e-2; 4],
+        plant.ekf,
+    );
+    let mut r = [0.0; 4];
+    let u = nalgebra::Vector2::zeros();
+    ekf.step(&Vector4::zeros(), &u, &mut r);
+    assert_eq!(ekf.restarts(), 0);
+    // A NaN measurement poisons the state; the filter restarts and says so.
+    ekf.step(&Vector4::new(f64::NAN, 0.0, 0.0, 0.0), &u, &mut r);
+    assert_eq!(ekf.restarts(), 1);
+    ekf.step(&Vector4::new(0.1, 0.0, 0.0, 0.0), &u, &mut r);
+    assert!(ekf.estimate().iter().all(|v| v.is_finite()));
+    assert!(r.iter().all(|v| v.is_finite()));
+}

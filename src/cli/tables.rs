@@ -24,6 +24,7 @@ struct ResultRow<'a> {
     disturbance_alarms_per_min: f64,
     fault_free_time_s: f64,
     disturbance_time_s: f64,
+    generator_restarts: u64,
     faults: &'a [FaultSummary],
     signature: &'a [Vec<f64>],
 }
@@ -46,6 +47,7 @@ impl<'a> EvaluationOutput<'a> {
                         disturbance_alarms_per_min: s.disturbance_alarms_per_min,
                         fault_free_time_s: s.fault_free_time_s,
                         disturbance_time_s: s.disturbance_time_s,
+                        generator_restarts: s.generator_restarts,
                         faults: &s.faults,
                         signature: &s.signature,
                     }
@@ -106,6 +108,13 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[PairResult]) -> Stri
             m.false_alarm_run_fraction,
             m.disturbance_alarms_per_min,
             faults.join("  ")
+        );
+    }
+    for p in results.iter().filter(|p| p.summary.generator_restarts > 0) {
+        let _ = writeln!(
+            s,
+            "note: `{}` restarted {} time(s) after a numerical failure on `{}`",
+            p.generator, p.summary.generator_restarts, p.scenario
         );
     }
     s

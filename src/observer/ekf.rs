@@ -95,6 +95,7 @@ pub struct Ekf {
     x: State,
     P: Matrix4<f64>,
     started: bool,
+    restarts: u64,
 }
 
 impl Ekf {
@@ -119,6 +120,7 @@ impl Ekf {
             P: Matrix4::identity() * settings.initial_covariance,
             settings,
             started: false,
+            restarts: 0,
         }
     }
 
@@ -173,6 +175,7 @@ impl ResidualGenerator for Ekf {
             Some(ch) => self.P * ch.inverse(),
             None => {
                 self.reset();
+                self.restarts += 1;
                 self.x = *y;
                 self.started = true;
                 Matrix4::zeros()
@@ -189,6 +192,11 @@ impl ResidualGenerator for Ekf {
         self.predict(u);
         if self.x.iter().any(|v| !v.is_finite()) {
             self.reset();
+            self.restarts += 1;
         }
+    }
+
+    fn restarts(&self) -> u64 {
+        self.restarts
     }
 }

@@ -11,4 +11,9 @@ pub trait ResidualGenerator: Send {
     fn reset(&mut self);
     /// Feed y(k) and u(k); write r(k) into `r` (length `n_residuals`).
     fn step(&mut self, y: &Vector4<f64>, u: &Vector2<f64>, r: &mut [f64]);
+    /// How often the generator had to restart itself since it was built
+    /// (a numerical failure it recovered from; reported in the metrics).
+    fn restarts(&self) -> u64 {
+        0
+    }
 }
