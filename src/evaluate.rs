@@ -15,13 +15,14 @@
 
 #![allow(non_snake_case)]
 
-use crate::conditions::UioParams;
+use crate::conditions::{System, UioParams};
 use crate::design::system_of;
 use crate::error::{ModelError, SimError};
 use crate::metrics::{Aggregate, FaultWindow, RunAccumulator, Summary};
 use crate::observer::{Ekf, EkfSettings, ResidualGenerator, Uio};
 use crate::scenario::{Scenario, samples};
 use crate::threshold::{Calibration, Calibrator, Evaluator, ThresholdSettings};
+use nalgebra::DMatrix;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -55,12 +56,10 @@ impl GeneratorSpec {
         }
     }
 
-    fn build(&self, sc: &Scenario) -> Result<Box<dyn ResidualGenerator>, EvalError> {
-        Ok(match self {
-            GeneratorSpec::Uio { params, .. } => {
-                let sys = system_of(&sc.plant)?;
-                Box::new(Uio::new(params.clone(), &sys.C))
-            }
+    /// A fresh generator for one run; `C` is the plant's output matrix.
+    fn build(&self, sc: &Scenario, C: &DMatrix<f64>) -> Box<dyn ResidualGenerator> {
+        match self {
+            GeneratorSpec::Uio { params, .. } => Box::new(Uio::new(params.clone(), C)),
             GeneratorSpec::Ekf { settings, .. } => Box::new(Ekf::new(
                 sc.plant.arm,
                 sc.plant.observer_coulomb(),
@@ -68,7 +67,7 @@ impl GeneratorSpec {
                 sc.noise_std.map(|s| s * s),
                 *settings,
             )),
-        })
+        }
     }
 }
 
@@ -238,13 +237,11 @@ fn run_generators(
     sc: &Scenario,
     run: u64,
     gens: &[GeneratorSpec],
+    C: &DMatrix<f64>,
     mut per_sample: impl FnMut(usize, f64, &[bool], bool, usize, &[f64]) -> Result<(), EvalError>,
 ) -> Result<Vec<u64>, EvalError> {
     let name = scenario_name(sc);
-    let mut built = gens
-        .iter()
-        .map(|g| g.build(sc))
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut built: Vec<_> = gens.iter().map(|g| g.build(sc, C)).collect();
     let mut r: Vec<Vec<f64>> = built.iter().map(|g| vec![0.0; g.n_residuals()]).collect();
     let mut active = vec![false; sc.faults.len()];
     for (k, s) in samples(sc, run).enumerate() {
@@ -272,11 +269,13 @@ fn run_generators(
     Ok(built.iter().map(|g| g.restarts()).collect())
 }
 
+/// Check the settings and that every generator fits the scenario's system,
+/// which is returned.
 fn validate(
     sc: &Scenario,
     gens: &[GeneratorSpec],
     s: &EvaluationSettings,
-) -> Result<(), EvalError> {
+) -> Result<System, EvalError> {
     let bad = |m: String| Err(EvalError::Settings(m));
     if s.runs == 0 {
         return bad("runs must be at least 1".into());
@@ -306,7 +305,7 @@ fn validate(
             })?;
         }
     }
-    Ok(())
+    Ok(sys)
 }
 
 /// Calibrate every generator on fault-free runs of `sc`.
@@ -314,6 +313,16 @@ pub fn calibrate(
     sc: &Scenario,
     gens: &[GeneratorSpec],
     s: &EvaluationSettings,
+) -> Result<Vec<Calibration>, EvalError> {
+    let sys = validate(sc, gens, s)?;
+    calibrate_with(sc, gens, s, &sys.C)
+}
+
+fn calibrate_with(
+    sc: &Scenario,
+    gens: &[GeneratorSpec],
+    s: &EvaluationSettings,
+    C: &DMatrix<f64>,
 ) -> Result<Vec<Calibration>, EvalError> {
     let mut clean = sc.clone();
     clean.faults.clear();
@@ -326,10 +335,16 @@ pub fn calibrate(
         .map(|i| {
             let mut per_gen: Vec<Vec<Vec<f64>>> =
                 gens.iter().map(|_| Vec::with_capacity(n)).collect();
-            run_generators(&clean, CALIBRATION_STREAM + i, gens, |_, _, _, _, g, r| {
-                per_gen[g].push(r.to_vec());
-                Ok(())
-            })?;
+            run_generators(
+                &clean,
+                CALIBRATION_STREAM + i,
+                gens,
+                C,
+                |_, _, _, _, g, r| {
+                    per_gen[g].push(r.to_vec());
+                    Ok(())
+                },
+            )?;
             Ok(per_gen)
         })
         .collect::<Result<_, EvalError>>()?;
@@ -346,21 +361,60 @@ pub fn calibrate(
     Ok(cals.into_iter().map(Calibrator::finish).collect())
 }
 
-/// Evaluate `gens` on `sc`; `on_run` is called as each run finishes.
+fn seeded(scenario: &Scenario, s: &EvaluationSettings) -> Scenario {
+    let mut sc = scenario.clone();
+    if let Some(seed) = s.seed {
+        sc.seed = seed;
+    }
+    sc
+}
+
+/// Evaluate `gens` on `sc`: calibrate, then run the Monte Carlo; `on_run`
+/// is called as each run finishes.
 pub fn evaluate_scenario(
     scenario: &Scenario,
     gens: &[GeneratorSpec],
     s: &EvaluationSettings,
     on_run: &(dyn Fn() + Sync),
 ) -> Result<Vec<PairResult>, EvalError> {
-    let mut sc = scenario.clone();
-    if let Some(seed) = s.seed {
-        sc.seed = seed;
+    let sc = seeded(scenario, s);
+    let sys = validate(&sc, gens, s)?;
+    let cals = calibrate_with(&sc, gens, s, &sys.C)?;
+    monte_carlo(&sc, gens, s, &sys.C, cals, on_run)
+}
+
+/// The Monte Carlo runs of [`evaluate_scenario`] with calibrations made
+/// earlier (one per generator, e.g. another run's, with another t_β); the
+/// thresholds come from the calibrations, `s.threshold` is not used.
+pub fn evaluate_with_calibration(
+    scenario: &Scenario,
+    gens: &[GeneratorSpec],
+    s: &EvaluationSettings,
+    cals: Vec<Calibration>,
+    on_run: &(dyn Fn() + Sync),
+) -> Result<Vec<PairResult>, EvalError> {
+    if cals.len() != gens.len() {
+        return Err(EvalError::Settings(format!(
+            "{} calibrations for {} generators",
+            cals.len(),
+            gens.len()
+        )));
     }
-    validate(&sc, gens, s)?;
-    let cals = calibrate(&sc, gens, s)?;
+    let sc = seeded(scenario, s);
+    let sys = validate(&sc, gens, s)?;
+    monte_carlo(&sc, gens, s, &sys.C, cals, on_run)
+}
+
+fn monte_carlo(
+    sc: &Scenario,
+    gens: &[GeneratorSpec],
+    s: &EvaluationSettings,
+    C: &DMatrix<f64>,
+    cals: Vec<Calibration>,
+    on_run: &(dyn Fn() + Sync),
+) -> Result<Vec<PairResult>, EvalError> {
     let dt = sc.plant.dt;
-    let windows = fault_windows(&sc);
+    let windows = fault_windows(sc);
     let settle = (s.settle / dt).round() as usize;
     let horizon = (s.horizon / dt).round() as usize;
     let one_run =
@@ -391,7 +445,7 @@ pub fn evaluate_scenario(
                     })
                 })
                 .collect();
-            let restarts = run_generators(&sc, run, gens, |k, t, active, disturbed, g, r| {
+            let restarts = run_generators(sc, run, gens, C, |k, t, active, disturbed, g, r| {
                 let (lo, hi) = &mut bands[g];
                 evals[g].step(k, r, lo, hi);
                 let alarms = evals[g].alarms();
@@ -437,7 +491,7 @@ pub fn evaluate_scenario(
             .map(|(x, y)| x.merge(y))
             .collect()
     };
-    let name = scenario_name(&sc);
+    let name = scenario_name(sc);
     Ok(gens
         .iter()
         .zip(totals)

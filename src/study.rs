@@ -4,6 +4,7 @@
 //! Every number in the index comes from this run.
 
 use crate::analysis::{self, Analysis};
+use crate::conditions::System;
 use crate::design::{self, CheckReport, system_of};
 use crate::error::{Error, Result, SpecError};
 use crate::evaluate::{self, EvaluationSettings, GeneratorSpec, PairResult};
@@ -114,7 +115,7 @@ pub fn run(s: &StudySettings, stage: &(dyn Fn(&str) + Sync)) -> Result<StudyOutc
     })?;
 
     stage("designs");
-    let designs = make_designs(s, &plant, &spec_path)?;
+    let designs = make_designs(s, &plant, &sys, &spec_path)?;
 
     stage("analysis");
     let analysis = analysis::analyze(&sys)?;
@@ -165,16 +166,27 @@ pub fn run(s: &StudySettings, stage: &(dyn Fn(&str) + Sync)) -> Result<StudyOutc
             y: vec![],
         })
         .collect();
+    // The band is centre ± t_β · spread: the paper scenario's calibrations
+    // from the evaluation above serve every t_β.
+    let paper_name = evaluate::scenario_name(paper);
+    let paper_cals: Vec<_> = results
+        .iter()
+        .filter(|p| p.scenario == paper_name)
+        .map(|p| &p.calibration)
+        .collect();
+    let e = EvaluationSettings {
+        runs: s.roc_runs(),
+        ..base
+    };
     for tb in s.roc_t_betas() {
-        let mut e = EvaluationSettings {
-            runs: s.roc_runs(),
-            ..base
-        };
-        e.threshold.t_beta = tb;
-        for (c, p) in roc
-            .iter_mut()
-            .zip(evaluate::evaluate_scenario(paper, &gens, &e, &|| {})?)
-        {
+        let cals = paper_cals.iter().map(|c| c.with_t_beta(tb)).collect();
+        for (c, p) in roc.iter_mut().zip(evaluate::evaluate_with_calibration(
+            paper,
+            &gens,
+            &e,
+            cals,
+            &|| {},
+        )?) {
             let det = p
                 .summary
                 .faults
@@ -204,7 +216,6 @@ pub fn run(s: &StudySettings, stage: &(dyn Fn(&str) + Sync)) -> Result<StudyOutc
     };
     let truth = simulate(paper, 0).map_err(Error::from)?;
     emit("faults_disturbances.png".into(), fig_truth(paper, &truth));
-    let paper_name = evaluate::scenario_name(paper);
     for p in results.iter().filter(|p| p.scenario == paper_name) {
         if let Some(tr) = &p.trace {
             emit(
@@ -256,19 +267,23 @@ pub fn run(s: &StudySettings, stage: &(dyn Fn(&str) + Sync)) -> Result<StudyOutc
     })
 }
 
-fn make_designs(s: &StudySettings, plant: &Plant, spec_path: &Path) -> Result<Vec<NamedDesign>> {
-    let sys = system_of(plant)?;
+fn make_designs(
+    s: &StudySettings,
+    plant: &Plant,
+    sys: &System,
+    spec_path: &Path,
+) -> Result<Vec<NamedDesign>> {
     let mut out = Vec::new();
     let published_path = s.designs.join("paper-published.observer.yaml");
     let published = ObserverFile::load(&published_path)?;
-    let params = published.params(&sys).map_err(|source| Error::Invalid {
+    let params = published.params(sys).map_err(|source| Error::Invalid {
         path: published_path.clone(),
         source,
     })?;
     out.push(NamedDesign {
         name: "published".into(),
         method: "printed in the paper".into(),
-        check: design::check(&sys, &params, &plant.design)?,
+        check: design::check(sys, &params, &plant.design)?,
         file: published,
         history: None,
     });
@@ -300,7 +315,7 @@ fn make_designs(s: &StudySettings, plant: &Plant, spec_path: &Path) -> Result<Ve
                     HardSpec::List(l) => format!("{l:?}"),
                 }
             ),
-            check: design::check(&sys, &d.params, &plant.design)?,
+            check: design::check(sys, &d.params, &plant.design)?,
             history: d.history.clone(),
             file,
         });

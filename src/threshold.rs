@@ -269,6 +269,20 @@ pub struct Calibration {
     pub settle: usize,
 }
 
+impl Calibration {
+    /// The same calibration with another t_β (the band is centre ± t_β ·
+    /// spread, so calibrating again would give the same centre and spread).
+    pub fn with_t_beta(&self, t_beta: f64) -> Calibration {
+        Calibration {
+            settings: ThresholdSettings {
+                t_beta,
+                ..self.settings
+            },
+            ..self.clone()
+        }
+    }
+}
+
 /// Accumulates fault-free residual traces into a [`Calibration`].
 #[derive(Debug, Clone)]
 pub struct Calibrator {
