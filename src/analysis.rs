@@ -100,10 +100,15 @@ fn constraint_matrix(terms: &[Term], hard: &[u8], len: usize) -> Affine {
 }
 
 /// A random member of the null space of `a`.
-fn random_member(a: &Affine, rng: &mut ChaCha8Rng) -> Result<Vec<f64>, LinalgError> {
-    let (_, null) = linalg::row_and_null_space(&a.M)?;
+/// Orthonormal basis of the solutions of the (homogeneous) constraints.
+fn null_basis(a: &Affine) -> Result<DMatrix<f64>, LinalgError> {
+    Ok(linalg::row_and_null_space(&a.M)?.1)
+}
+
+/// A random member of the span of `null`'s columns.
+fn random_member(null: &DMatrix<f64>, rng: &mut ChaCha8Rng) -> Vec<f64> {
     let xi = DMatrix::from_fn(null.ncols(), 1, |_, _| StandardNormal.sample(rng));
-    Ok((null * xi).iter().copied().collect())
+    (null * xi).iter().copied().collect()
 }
 
 /// Which faults reach the residual of a generic observer for which the
@@ -115,17 +120,22 @@ pub fn visible_faults(
 ) -> Result<Vec<bool>, LinalgError> {
     let mut rng = ChaCha8Rng::seed_from_u64(0x715_1b1e);
     let mut visible = vec![false; sys.r()];
+    // Stage 1 depends on F only; stage 2 on each draw's T.
+    let null1 = null_basis(&constraint_matrix(
+        &stages::stage1_terms(sys, F),
+        hard,
+        stages::stage1_len(sys),
+    ))?;
     // Two independent generic members guard against an unlucky draw.
     for _ in 0..2 {
-        let t1 = constraint_matrix(&stages::stage1_terms(sys, F), hard, stages::stage1_len(sys));
-        let th1 = random_member(&t1, &mut rng)?;
+        let th1 = random_member(&null1, &mut rng);
         let (T, _) = stages::unpack_stage1(sys, &th1);
-        let t2 = constraint_matrix(
+        let null2 = null_basis(&constraint_matrix(
             &stages::stage2_terms(sys, &T),
             hard,
             stages::stage2_len(sys),
-        );
-        let th2 = random_member(&t2, &mut rng)?;
+        ))?;
+        let th2 = random_member(&null2, &mut rng);
         let p = stages::assemble(sys, F, &th1, &th2);
         for z in GENERIC_Z {
             let Some(tr) = Transfers::at(sys, &p, z) else {
