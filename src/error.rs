@@ -118,6 +118,7 @@ impl Error {
         match self {
             Error::Read { .. } | Error::Yaml { .. } | Error::Invalid { .. } => 2,
             Error::Design(crate::design::DesignError::Structure(_))
+            | Error::Design(crate::design::DesignError::Settings(_))
             | Error::Design(crate::design::DesignError::Analytic(_))
             | Error::Evaluation(crate::evaluate::EvalError::Settings(_))
             | Error::Evaluation(crate::evaluate::EvalError::Mismatch { .. }) => 2,

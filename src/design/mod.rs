@@ -67,6 +67,9 @@ pub enum DesignError {
     /// The structure cannot be designed for.
     #[error("structure: {0}")]
     Structure(String),
+    /// The design settings are invalid (the message names the field).
+    #[error("design settings: {0}")]
+    Settings(String),
     /// The result would be unstable.
     #[error("the design has spectral radius {0} >= 1")]
     Unstable(f64),
@@ -304,7 +307,7 @@ pub fn design(
     on_generation: &(dyn Fn(usize, f64) + Sync),
 ) -> Result<Design, DesignError> {
     s.validate()
-        .map_err(|e| DesignError::Structure(e.to_string()))?;
+        .map_err(|e| DesignError::Settings(e.to_string()))?;
     let start = Instant::now();
     let sys = system_of(plant)?;
     check_structure(&sys)?;
