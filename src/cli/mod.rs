@@ -570,6 +570,8 @@ fn run_design(
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
+    // The folder must exist before the spec path is made relative to it
+    // (relative_path canonicalises both).
     std::fs::create_dir_all(&out_dir).map_err(|source| Error::Write {
         path: out_dir.clone(),
         source,
