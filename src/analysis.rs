@@ -33,13 +33,30 @@ pub const GENERIC_Z: [f64; 3] = [1.723_805_1, -1.913_114_7, 2.618_033_9];
 /// Conditions that decouple the residual from inputs, states and disturbance.
 pub const DECOUPLING: [u8; 5] = [17, 18, 19, 20, 21];
 
+/// A "yes" whose margin (relative singular value) is below this rests on
+/// terms so small against the rest of the model (O(Δt²) discretisation
+/// terms, say) that no noise level seen in practice lets a test use it: a
+/// fault must be roughly 1/margin times the noise to be told apart from
+/// what the answer separates it from. On the 2-DOF arm at Δt = 0.01, the
+/// zero-order-hold artefacts that make (f1, f3) "isolable" under B_d ∝ B
+/// have margins near 2e-5, the genuine O(Δt) answers 5e-3 and more.
+pub const WEAK_MARGIN: f64 = 1e-4;
+
 /// The result of [`analyze`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Analysis {
     /// Per fault: detectable under exact disturbance decoupling.
     pub detectable: Vec<bool>,
+    /// Per fault: the margin of that answer, σ_{base+1} / σ_1 of the
+    /// equilibrated Rosenbrock matrix with the fault's column appended (the
+    /// relative distance to a matrix on which the fault is not detectable;
+    /// at or below the rank tolerance 1e-10 for a "no").
+    pub detectable_margin: Vec<f64>,
     /// r × r: pair (i, k) isolable (diagonal: the fault is detectable).
     pub isolable: Vec<Vec<bool>>,
+    /// r × r: the margin of each pair's answer, σ_{base+2} / σ_1 with both
+    /// columns appended (diagonal: the detectability margin).
+    pub isolable_margin: Vec<Vec<f64>>,
     /// Normal rank of [[A − zI, B_d], [C, D_d]].
     pub base_rank: usize,
     /// Normal rank with each fault's columns appended.
@@ -52,29 +69,58 @@ pub struct Analysis {
     pub visible_under_17_21: Vec<bool>,
     /// Whether (17)-(21) can hold with a non-zero fault response.
     pub conditions_17_21_with_fault_response: bool,
+    /// "Yes" answers whose margin is below [`WEAK_MARGIN`]: mathematically
+    /// right, useless against noise.
+    pub weak: Vec<String>,
 }
 
-/// Normal rank of [[A − zI, B_d, B_f,S], [C, D_d, D_f,S]] for faults S.
-pub fn normal_rank(sys: &System, faults: &[usize]) -> Result<usize, LinalgError> {
+/// The equilibrated Rosenbrock matrix [[A − zI, B_d, B_f,S], [C, D_d, D_f,S]]
+/// at z, for faults S (see [`linalg::equilibrate`]: the answer does not
+/// depend on the units of faults, disturbances or equations).
+fn rosenbrock(sys: &System, faults: &[usize], z: f64) -> DMatrix<f64> {
     let (n, l, j) = (sys.n(), sys.l(), sys.j());
     let cols = n + j + faults.len();
-    let mut best = 0;
-    for z in GENERIC_Z {
-        let mut m = DMatrix::zeros(n + l, cols);
-        m.view_mut((0, 0), (n, n))
-            .copy_from(&(&sys.A - DMatrix::identity(n, n) * z));
-        m.view_mut((n, 0), (l, n)).copy_from(&sys.C);
-        m.view_mut((0, n), (n, j)).copy_from(&sys.Bd);
-        m.view_mut((n, n), (l, j)).copy_from(&sys.Dd);
-        for (k, &f) in faults.iter().enumerate() {
-            m.view_mut((0, n + j + k), (n, 1))
-                .copy_from(&sys.Bf.column(f));
-            m.view_mut((n, n + j + k), (l, 1))
-                .copy_from(&sys.Df.column(f));
-        }
-        best = best.max(linalg::rank(&m)?);
+    let mut m = DMatrix::zeros(n + l, cols);
+    m.view_mut((0, 0), (n, n))
+        .copy_from(&(&sys.A - DMatrix::identity(n, n) * z));
+    m.view_mut((n, 0), (l, n)).copy_from(&sys.C);
+    m.view_mut((0, n), (n, j)).copy_from(&sys.Bd);
+    m.view_mut((n, n), (l, j)).copy_from(&sys.Dd);
+    for (k, &f) in faults.iter().enumerate() {
+        m.view_mut((0, n + j + k), (n, 1))
+            .copy_from(&sys.Bf.column(f));
+        m.view_mut((n, n + j + k), (l, 1))
+            .copy_from(&sys.Df.column(f));
     }
-    Ok(best)
+    linalg::equilibrate(&m)
+}
+
+/// Normal rank of the Rosenbrock matrix for faults S, and per index i the
+/// largest relative singular value σ_{i+1} / σ_1 over the generic points.
+fn rank_and_margins(sys: &System, faults: &[usize]) -> Result<(usize, Vec<f64>), LinalgError> {
+    let mut best = 0;
+    let mut margins: Vec<f64> = vec![];
+    for z in GENERIC_Z {
+        let sv = linalg::singular_values(&rosenbrock(sys, faults, z))?;
+        let top = sv.first().copied().unwrap_or(0.0);
+        if top == 0.0 {
+            continue;
+        }
+        best = best.max(sv.iter().filter(|s| **s > linalg::RANK_RTOL * top).count());
+        if margins.len() < sv.len() {
+            margins.resize(sv.len(), 0.0);
+        }
+        for (m, s) in margins.iter_mut().zip(&sv) {
+            *m = m.max(s / top);
+        }
+    }
+    Ok((best, margins))
+}
+
+/// Normal rank of [[A − zI, B_d, B_f,S], [C, D_d, D_f,S]] for faults S,
+/// decided on the equilibrated matrix.
+pub fn normal_rank(sys: &System, faults: &[usize]) -> Result<usize, LinalgError> {
+    Ok(rank_and_margins(sys, faults)?.0)
 }
 
 /// A fixed, generic stable F (n × n): ρ* I plus a deterministic random
@@ -99,10 +145,10 @@ fn constraint_matrix(terms: &[Term], hard: &[u8], len: usize) -> Affine {
     )
 }
 
-/// A random member of the null space of `a`.
-/// Orthonormal basis of the solutions of the (homogeneous) constraints.
+/// Orthonormal basis of the solutions of the (homogeneous) constraints,
+/// decided on unit rows (each equation's scale does not matter).
 fn null_basis(a: &Affine) -> Result<DMatrix<f64>, LinalgError> {
-    Ok(linalg::row_and_null_space(&a.M)?.1)
+    Ok(linalg::row_and_null_space(&linalg::normalize_rows(&a.M))?.1)
 }
 
 /// A random member of the span of `null`'s columns.
@@ -141,10 +187,18 @@ pub fn visible_faults(
             let Some(tr) = Transfers::at(sys, &p, z) else {
                 continue;
             };
-            // Zero up to rounding relative to the observer's own gain.
-            let scale = 1e-9 * tr.outputs.norm() * (sys.Df.norm() + sys.Bf.norm()).max(1.0);
+            // Zero up to rounding: the fault's response relative to the
+            // observer's gain times the fault's effect on y, which does
+            // not depend on the units the fault is written in.
+            let n = sys.n();
+            let Some(ra) = (DMatrix::identity(n, n) * z - &sys.A).try_inverse() else {
+                continue;
+            };
+            let pf = &sys.C * ra * &sys.Bf + &sys.Df;
+            let w = tr.outputs.norm();
             for (i, v) in visible.iter_mut().enumerate() {
-                *v |= tr.faults.column(i).norm() > scale;
+                let scale = 1e-9 * w * pf.column(i).norm();
+                *v |= scale > 0.0 && tr.faults.column(i).norm() > scale;
             }
         }
     }
@@ -155,34 +209,62 @@ pub fn visible_faults(
 pub fn analyze(sys: &System) -> Result<Analysis, LinalgError> {
     let r = sys.r();
     let base_rank = normal_rank(sys, &[])?;
-    let rank_with_fault = (0..r)
-        .map(|i| normal_rank(sys, &[i]))
-        .collect::<Result<Vec<_>, _>>()?;
+    let margin_at = |m: &[f64], i: usize| m.get(i).copied().unwrap_or(0.0);
+    let mut rank_with_fault = Vec::with_capacity(r);
+    let mut detectable_margin = Vec::with_capacity(r);
+    for i in 0..r {
+        let (rank, m) = rank_and_margins(sys, &[i])?;
+        rank_with_fault.push(rank);
+        detectable_margin.push(margin_at(&m, base_rank));
+    }
     let detectable: Vec<bool> = rank_with_fault.iter().map(|&k| k > base_rank).collect();
     // A pair is isolable when both columns together raise the rank by 2.
-    let isolable = (0..r)
-        .map(|i| {
-            (0..r)
-                .map(|k| {
-                    if i == k {
-                        Ok(detectable[i])
-                    } else {
-                        Ok(normal_rank(sys, &[i.min(k), i.max(k)])? == base_rank + 2)
-                    }
-                })
-                .collect::<Result<Vec<bool>, LinalgError>>()
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut isolable = vec![vec![false; r]; r];
+    let mut isolable_margin = vec![vec![0.0; r]; r];
+    for i in 0..r {
+        isolable[i][i] = detectable[i];
+        isolable_margin[i][i] = detectable_margin[i];
+        for k in i + 1..r {
+            let (rank, m) = rank_and_margins(sys, &[i, k])?;
+            isolable[i][k] = rank == base_rank + 2;
+            isolable[k][i] = isolable[i][k];
+            isolable_margin[i][k] = margin_at(&m, base_rank + 1);
+            isolable_margin[k][i] = isolable_margin[i][k];
+        }
+    }
+    let mut weak = Vec::new();
+    for i in 0..r {
+        if detectable[i] && detectable_margin[i] < WEAK_MARGIN {
+            weak.push(format!(
+                "f{} detectable with margin {:.1e} only",
+                i + 1,
+                detectable_margin[i]
+            ));
+        }
+        for k in i + 1..r {
+            if isolable[i][k] && isolable_margin[i][k] < WEAK_MARGIN {
+                weak.push(format!(
+                    "(f{}, f{}) isolable with margin {:.1e} only",
+                    i + 1,
+                    k + 1,
+                    isolable_margin[i][k]
+                ));
+            }
+        }
+    }
     let all: Vec<usize> = (0..r).collect();
     let visible = visible_faults(sys, &generic_F(sys.n()), &DECOUPLING)?;
     Ok(Analysis {
         detectable,
+        detectable_margin,
         isolable,
+        isolable_margin,
         base_rank,
         rank_with_fault,
         rank_with_all_faults: normal_rank(sys, &all)?,
         conditions_17_21_with_fault_response: visible.iter().any(|&v| v),
         visible_under_17_21: visible,
+        weak,
     })
 }
 

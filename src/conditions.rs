@@ -256,9 +256,10 @@ impl ConditionReport {
     }
 }
 
-/// Weights w1 … w7 of the fitness (24).
+/// Weights w1 … w7 of the fitness (24); each one left out of a file keeps
+/// its default.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Weights {
     /// Eigenvalue placement Σ(|λ_i| − ρ*)².
     pub w1: f64,

@@ -40,11 +40,17 @@ pub enum ModelError {
     },
 }
 
+/// A sample time for messages: k·Δt computed in floating point prints as
+/// 2.1599999999999997; rounded to the nanosecond it reads 2.16.
+pub fn show_time(t: f64) -> f64 {
+    (t * 1e9).round() / 1e9
+}
+
 /// Failures of the closed-loop simulation.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimError {
     /// The state left the finite numbers: the run stops here.
-    #[error("simulation diverged at t = {time} s: state {state:?} is not finite")]
+    #[error("simulation diverged at t = {} s: state {state:?} is not finite", show_time(*.time))]
     NonFinite {
         /// Simulation time of the first non-finite state.
         time: f64,
@@ -106,24 +112,28 @@ pub enum Error {
     /// Evaluation stage.
     #[error(transparent)]
     Evaluation(#[from] crate::evaluate::EvalError),
-    /// Some figures of a report failed (the others were written).
-    #[error("{0} figure(s) failed; the others were written")]
-    Report(usize),
+    /// Some figures of a report failed; nothing was written.
+    #[error("{} figure(s) failed, so the report was not written: {}", .0.len(), .0.iter().map(|(f, e)| format!("{f}: {e}")).collect::<Vec<_>>().join("; "))]
+    Report(Vec<(String, String)>),
 }
 
 impl Error {
-    /// The process exit code for this error: 2 for bad input, 1 for a
+    /// The process exit code for this error: 2 for bad input (a file,
+    /// field or flag, or an output path that cannot be written), 1 for a
     /// computation that failed on valid input.
     pub fn exit_code(&self) -> u8 {
         match self {
-            Error::Read { .. } | Error::Yaml { .. } | Error::Invalid { .. } => 2,
+            Error::Read { .. }
+            | Error::Write { .. }
+            | Error::Yaml { .. }
+            | Error::Invalid { .. } => 2,
             Error::Design(crate::design::DesignError::Structure(_))
             | Error::Design(crate::design::DesignError::Settings(_))
             | Error::Design(crate::design::DesignError::Analytic(_))
             | Error::Evaluation(crate::evaluate::EvalError::Settings(_))
-            | Error::Evaluation(crate::evaluate::EvalError::Mismatch { .. }) => 2,
-            Error::Write { .. }
-            | Error::Model(_)
+            | Error::Evaluation(crate::evaluate::EvalError::Mismatch { .. })
+            | Error::Evaluation(crate::evaluate::EvalError::Unstable { .. }) => 2,
+            Error::Model(_)
             | Error::Simulation(_)
             | Error::Design(_)
             | Error::Conditions(_)

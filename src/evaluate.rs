@@ -5,7 +5,9 @@
 //! 1. **Calibration**: `calibration_runs` runs of the scenario with its
 //!    faults and disturbances removed, on noise streams 2³² + i (disjoint
 //!    from the evaluation streams 0 … runs − 1), give each generator its
-//!    threshold [`Calibration`].
+//!    threshold [`Calibration`]. Each run is streamed through a
+//!    [`crate::threshold::RunCalibrator`] (no trace is stored) and the runs
+//!    are added in run order.
 //! 2. **Monte Carlo**: run i (stream i of the scenario's seed) is simulated
 //!    once and fed to every generator; each sample's alarms go to a
 //!    [`RunAccumulator`]; runs are spread over threads by rayon and merged
@@ -15,13 +17,14 @@
 
 #![allow(non_snake_case)]
 
-use crate::conditions::{System, UioParams};
+use crate::conditions::{System, UioParams, eigenvalues, spectral_radius};
 use crate::design::system_of;
 use crate::error::{ModelError, SimError};
+use crate::limits::{MAX_ADAPTIVE_SAMPLES, MAX_CALIBRATION_RUNS, MAX_EVALUATION_STEPS, MAX_RUNS};
 use crate::metrics::{Aggregate, FaultWindow, RunAccumulator, Summary};
-use crate::observer::{Ekf, EkfSettings, ResidualGenerator, Uio};
+use crate::observer::{Ekf, EkfSettings, Measurement, ResidualGenerator, Uio};
 use crate::scenario::{Scenario, samples};
-use crate::threshold::{Calibration, Calibrator, Evaluator, ThresholdSettings};
+use crate::threshold::{Calibration, Calibrator, Evaluator, ThresholdKind, ThresholdSettings};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -53,6 +56,33 @@ impl GeneratorSpec {
     pub fn name(&self) -> &str {
         match self {
             GeneratorSpec::Uio { name, .. } | GeneratorSpec::Ekf { name, .. } => name,
+        }
+    }
+
+    /// What kind of generator it is, in one line (tables say which residual
+    /// the EKF reports).
+    pub fn kind(&self) -> String {
+        match self {
+            GeneratorSpec::Uio { .. } => "UIO".into(),
+            GeneratorSpec::Ekf { settings, .. } => {
+                format!("EKF with the {} residual", settings.residual)
+            }
+        }
+    }
+
+    /// Number of residuals it produces.
+    pub fn n_residuals(&self) -> usize {
+        match self {
+            GeneratorSpec::Uio { params, .. } => params.L1.nrows(),
+            GeneratorSpec::Ekf { .. } => crate::spec::N_OUTPUTS,
+        }
+    }
+
+    /// Integration substeps it spends per sample (for the work bound).
+    fn substeps(&self) -> u64 {
+        match self {
+            GeneratorSpec::Uio { .. } => 0,
+            GeneratorSpec::Ekf { settings, .. } => settings.substeps as u64,
         }
     }
 
@@ -121,19 +151,30 @@ pub enum EvalError {
         /// What is wrong.
         message: String,
     },
+    /// An observer is unstable: its residual would diverge.
+    #[error(
+        "generator `{name}`: F has spectral radius {rho} >= 1, so the observer is unstable and its residual would diverge"
+    )]
+    Unstable {
+        /// Generator.
+        name: String,
+        /// ρ(F).
+        rho: f64,
+    },
     /// Simulation failed.
-    #[error("scenario `{scenario}` run {run}: {source}")]
+    #[error("scenario `{scenario}` {run}: {source}")]
     Simulation {
         /// Scenario.
         scenario: String,
-        /// Run index.
-        run: u64,
+        /// Which run.
+        run: RunId,
         /// Cause.
         source: SimError,
     },
     /// A residual was not finite.
     #[error(
-        "generator `{name}` produced a non-finite residual at t = {time} s (scenario `{scenario}`)"
+        "generator `{name}` produced a non-finite residual at t = {} s (scenario `{scenario}`)",
+        crate::error::show_time(*.time)
     )]
     NonFinite {
         /// Generator.
@@ -146,6 +187,36 @@ pub enum EvalError {
     /// The model stage failed.
     #[error(transparent)]
     Model(#[from] ModelError),
+}
+
+/// Which run of a scenario: its kind and index. Each kind has its own
+/// block of noise streams, so calibration and evaluation runs never share
+/// noise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunId {
+    /// Monte Carlo run i: noise stream i.
+    Evaluation(u64),
+    /// Calibration run i: noise stream [`CALIBRATION_STREAM`] + i.
+    Calibration(u64),
+}
+
+impl RunId {
+    /// The noise stream of this run.
+    pub fn stream(self) -> u64 {
+        match self {
+            RunId::Evaluation(i) => i,
+            RunId::Calibration(i) => CALIBRATION_STREAM + i,
+        }
+    }
+}
+
+impl std::fmt::Display for RunId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunId::Evaluation(i) => write!(f, "run {i}"),
+            RunId::Calibration(i) => write!(f, "calibration run {i}"),
+        }
+    }
 }
 
 /// Run 0's residuals, bands and alarms, for plots and CSV.
@@ -166,25 +237,28 @@ pub struct ResidualTrace {
 impl ResidualTrace {
     /// Write as CSV: t, r1.., lo1.., hi1.., alarm1.. (atomically).
     pub fn write_csv(&self, path: &std::path::Path) -> crate::Result<()> {
+        crate::files::write_atomic(path, |w| self.write_csv_to(w))
+    }
+
+    /// Write the CSV text to any writer.
+    pub fn write_csv_to(&self, w: &mut dyn std::io::Write) -> std::io::Result<()> {
         let c = self.r.first().map_or(0, Vec::len);
-        crate::files::write_atomic(path, |w| {
-            let mut head = vec!["t".to_string()];
-            for p in ["r", "lo", "hi", "alarm"] {
-                head.extend((1..=c).map(|i| format!("{p}{i}")));
+        let mut head = vec!["t".to_string()];
+        for p in ["r", "lo", "hi", "alarm"] {
+            head.extend((1..=c).map(|i| format!("{p}{i}")));
+        }
+        writeln!(w, "{}", head.join(","))?;
+        for k in 0..self.t.len() {
+            write!(w, "{}", self.t[k])?;
+            for v in self.r[k].iter().chain(&self.lo[k]).chain(&self.hi[k]) {
+                write!(w, ",{v}")?;
             }
-            writeln!(w, "{}", head.join(","))?;
-            for k in 0..self.t.len() {
-                write!(w, "{}", self.t[k])?;
-                for v in self.r[k].iter().chain(&self.lo[k]).chain(&self.hi[k]) {
-                    write!(w, ",{v}")?;
-                }
-                for a in &self.alarm[k] {
-                    write!(w, ",{}", u8::from(*a))?;
-                }
-                writeln!(w)?;
+            for a in &self.alarm[k] {
+                write!(w, ",{}", u8::from(*a))?;
             }
-            Ok(())
-        })
+            writeln!(w)?;
+        }
+        Ok(())
     }
 }
 
@@ -193,6 +267,8 @@ impl ResidualTrace {
 pub struct PairResult {
     /// Generator name.
     pub generator: String,
+    /// Generator kind ([`GeneratorSpec::kind`]).
+    pub kind: String,
     /// Scenario name.
     pub scenario: String,
     /// Metrics.
@@ -235,7 +311,7 @@ fn fault_windows(sc: &Scenario) -> Vec<FaultWindow> {
 /// disturbed, generator, r)`. Returns each generator's restart count.
 fn run_generators(
     sc: &Scenario,
-    run: u64,
+    run: RunId,
     gens: &[GeneratorSpec],
     C: &DMatrix<f64>,
     mut per_sample: impl FnMut(usize, f64, &[bool], bool, usize, &[f64]) -> Result<(), EvalError>,
@@ -244,7 +320,7 @@ fn run_generators(
     let mut built: Vec<_> = gens.iter().map(|g| g.build(sc, C)).collect();
     let mut r: Vec<Vec<f64>> = built.iter().map(|g| vec![0.0; g.n_residuals()]).collect();
     let mut active = vec![false; sc.faults.len()];
-    for (k, s) in samples(sc, run).enumerate() {
+    for (k, s) in samples(sc, run.stream()).enumerate() {
         let s = s.map_err(|source| EvalError::Simulation {
             scenario: name.clone(),
             run,
@@ -254,8 +330,13 @@ fn run_generators(
             *a = f.active(s.t);
         }
         let disturbed = sc.disturbances.iter().any(|d| d.active(s.t));
+        let m = Measurement {
+            y: s.y.as_slice(),
+            u: s.u.as_slice(),
+            truth: Some(s.x.as_slice()),
+        };
         for (g, (generator, rg)) in built.iter_mut().zip(r.iter_mut()).enumerate() {
-            generator.step(&s.y, &s.u, rg);
+            generator.step(&m, rg);
             if rg.iter().any(|v| !v.is_finite()) {
                 return Err(EvalError::NonFinite {
                     name: gens[g].name().to_string(),
@@ -269,19 +350,45 @@ fn run_generators(
     Ok(built.iter().map(|g| g.restarts()).collect())
 }
 
-/// Check the settings and that every generator fits the scenario's system,
-/// which is returned.
-fn validate(
+/// Check the settings and that every generator fits the scenario's system
+/// (shapes, a stable F), which is returned: everything that can be checked
+/// before a run starts.
+pub fn check_inputs(
     sc: &Scenario,
     gens: &[GeneratorSpec],
     s: &EvaluationSettings,
 ) -> Result<System, EvalError> {
     let bad = |m: String| Err(EvalError::Settings(m));
-    if s.runs == 0 {
-        return bad("runs must be at least 1".into());
+    if s.runs == 0 || s.runs > MAX_RUNS {
+        return bad(format!(
+            "runs must be between 1 and {MAX_RUNS}, got {}",
+            s.runs
+        ));
     }
-    if s.calibration_runs == 0 {
-        return bad("calibration_runs must be at least 1".into());
+    if s.calibration_runs == 0 || s.calibration_runs > MAX_CALIBRATION_RUNS {
+        return bad(format!(
+            "calibration_runs must be between 1 and {MAX_CALIBRATION_RUNS}, got {}",
+            s.calibration_runs
+        ));
+    }
+    let n = sc.n_samples() as u64;
+    let truth_steps = if sc.linear.is_some() {
+        1
+    } else {
+        sc.substeps as u64
+    };
+    let per_sample: u64 = truth_steps + gens.iter().map(GeneratorSpec::substeps).sum::<u64>();
+    let work = (s.runs + s.calibration_runs) as u64 * n * per_sample;
+    if work > MAX_EVALUATION_STEPS {
+        return bad(format!(
+            "{} runs + {} calibration runs of {n} samples with {per_sample} integration steps each is {work:e} steps; at most {MAX_EVALUATION_STEPS:e} are allowed",
+            s.runs, s.calibration_runs
+        ));
+    }
+    if s.threshold.kind == ThresholdKind::Adaptive && n > MAX_ADAPTIVE_SAMPLES {
+        return bad(format!(
+            "the adaptive band stores one band per sample; runs of {n} samples exceed its limit of {MAX_ADAPTIVE_SAMPLES}: use --threshold fixed or online"
+        ));
     }
     if !(s.horizon.is_finite() && s.horizon > 0.0) {
         return bad(format!("horizon must be positive, got {}", s.horizon));
@@ -303,9 +410,45 @@ fn validate(
                 scenario: scenario_name(sc),
                 message: e.to_string(),
             })?;
+            let rho = eigenvalues(&params.F)
+                .map(|e| spectral_radius(&e))
+                .map_err(|e| EvalError::Mismatch {
+                    name: name.clone(),
+                    scenario: scenario_name(sc),
+                    message: e.to_string(),
+                })?;
+            if rho.is_nan() || rho >= 1.0 {
+                return Err(EvalError::Unstable {
+                    name: name.clone(),
+                    rho,
+                });
+            }
         }
     }
     Ok(sys)
+}
+
+/// Run `f` on the runs `0..runs` in parallel, handing the results to `fold`
+/// in run order. Runs are taken in batches of twice the thread count, so at
+/// most that many results are held at once; the fold order, and therefore
+/// the result, does not depend on the thread count.
+fn in_run_order<T: Send>(
+    runs: u64,
+    f: impl Fn(u64) -> Result<T, EvalError> + Sync,
+    mut fold: impl FnMut(T),
+) -> Result<(), EvalError> {
+    let batch = (2 * rayon::current_num_threads()).max(1) as u64;
+    let mut start = 0;
+    while start < runs {
+        let end = (start + batch).min(runs);
+        let results: Vec<T> = (start..end)
+            .into_par_iter()
+            .map(&f)
+            .collect::<Result<_, _>>()?;
+        results.into_iter().for_each(&mut fold);
+        start = end;
+    }
+    Ok(())
 }
 
 /// Calibrate every generator on fault-free runs of `sc`.
@@ -314,7 +457,7 @@ pub fn calibrate(
     gens: &[GeneratorSpec],
     s: &EvaluationSettings,
 ) -> Result<Vec<Calibration>, EvalError> {
-    let sys = validate(sc, gens, s)?;
+    let sys = check_inputs(sc, gens, s)?;
     calibrate_with(sc, gens, s, &sys.C)
 }
 
@@ -329,35 +472,33 @@ fn calibrate_with(
     clean.disturbances.clear();
     let n = clean.n_samples();
     let settle = (s.settle / sc.plant.dt).round() as usize;
-    // Traces are computed in parallel and added in run order (bit-identical).
-    let traces: Vec<Vec<Vec<Vec<f64>>>> = (0..s.calibration_runs as u64)
-        .into_par_iter()
-        .map(|i| {
-            let mut per_gen: Vec<Vec<Vec<f64>>> =
-                gens.iter().map(|_| Vec::with_capacity(n)).collect();
+    let mut cals: Vec<Calibrator> = gens
+        .iter()
+        .map(|g| Calibrator::new(s.threshold, g.n_residuals(), n, settle))
+        .collect();
+    let template = cals.clone();
+    in_run_order(
+        s.calibration_runs as u64,
+        |i| {
+            let mut runs: Vec<_> = template.iter().map(Calibrator::run).collect();
             run_generators(
                 &clean,
-                CALIBRATION_STREAM + i,
+                RunId::Calibration(i),
                 gens,
                 C,
                 |_, _, _, _, g, r| {
-                    per_gen[g].push(r.to_vec());
+                    runs[g].push(r);
                     Ok(())
                 },
             )?;
-            Ok(per_gen)
-        })
-        .collect::<Result<_, EvalError>>()?;
-    let mut cals: Vec<Calibrator> = gens
-        .iter()
-        .zip(traces.first().into_iter().flatten())
-        .map(|(_, t)| Calibrator::new(s.threshold, t.first().map_or(0, Vec::len), n, settle))
-        .collect();
-    for run in &traces {
-        for (c, t) in cals.iter_mut().zip(run) {
-            c.add_run(t);
-        }
-    }
+            Ok(runs.into_iter().map(|r| r.finish()).collect::<Vec<_>>())
+        },
+        |stats| {
+            for (c, st) in cals.iter_mut().zip(stats) {
+                c.add(st);
+            }
+        },
+    )?;
     Ok(cals.into_iter().map(Calibrator::finish).collect())
 }
 
@@ -378,7 +519,7 @@ pub fn evaluate_scenario(
     on_run: &(dyn Fn() + Sync),
 ) -> Result<Vec<PairResult>, EvalError> {
     let sc = seeded(scenario, s);
-    let sys = validate(&sc, gens, s)?;
+    let sys = check_inputs(&sc, gens, s)?;
     let cals = calibrate_with(&sc, gens, s, &sys.C)?;
     monte_carlo(&sc, gens, s, &sys.C, cals, on_run)
 }
@@ -401,7 +542,7 @@ pub fn evaluate_with_calibration(
         )));
     }
     let sc = seeded(scenario, s);
-    let sys = validate(&sc, gens, s)?;
+    let sys = check_inputs(&sc, gens, s)?;
     monte_carlo(&sc, gens, s, &sys.C, cals, on_run)
 }
 
@@ -445,20 +586,26 @@ fn monte_carlo(
                     })
                 })
                 .collect();
-            let restarts = run_generators(sc, run, gens, C, |k, t, active, disturbed, g, r| {
-                let (lo, hi) = &mut bands[g];
-                evals[g].step(k, r, lo, hi);
-                let alarms = evals[g].alarms();
-                accs[g].observe(k, active, disturbed, alarms);
-                if let Some(tr) = traces[g].as_mut() {
-                    tr.t.push(t);
-                    tr.r.push(r.to_vec());
-                    tr.lo.push(lo.clone());
-                    tr.hi.push(hi.clone());
-                    tr.alarm.push(alarms.to_vec());
-                }
-                Ok(())
-            })?;
+            let restarts = run_generators(
+                sc,
+                RunId::Evaluation(run),
+                gens,
+                C,
+                |k, t, active, disturbed, g, r| {
+                    let (lo, hi) = &mut bands[g];
+                    evals[g].step(k, r, lo, hi);
+                    let alarms = evals[g].alarms();
+                    accs[g].observe(k, active, disturbed, alarms);
+                    if let Some(tr) = traces[g].as_mut() {
+                        tr.t.push(t);
+                        tr.r.push(r.to_vec());
+                        tr.lo.push(lo.clone());
+                        tr.hi.push(hi.clone());
+                        tr.alarm.push(alarms.to_vec());
+                    }
+                    Ok(())
+                },
+            )?;
             on_run();
             Ok((
                 accs.into_iter()
@@ -497,13 +644,20 @@ fn monte_carlo(
         .zip(totals)
         .zip(cals)
         .zip(traces)
-        .map(|(((g, agg), cal), trace)| PairResult {
-            generator: g.name().to_string(),
-            scenario: name.clone(),
-            summary: agg.summary(dt),
-            aggregate: agg,
-            calibration: cal,
-            trace,
+        .map(|(((g, agg), cal), trace)| {
+            let mut summary = agg.summary(dt);
+            for (i, f) in summary.faults.iter_mut().enumerate() {
+                f.label = sc.fault_label(i);
+            }
+            PairResult {
+                generator: g.name().to_string(),
+                kind: g.kind(),
+                scenario: name.clone(),
+                summary,
+                aggregate: agg,
+                calibration: cal,
+                trace,
+            }
         })
         .collect())
 }

@@ -40,6 +40,7 @@ pub mod error;
 pub mod evaluate;
 pub mod files;
 pub mod ga;
+pub mod limits;
 pub mod linalg;
 pub mod metrics;
 pub mod model;

@@ -63,6 +63,60 @@ pub fn rank(a: &DMatrix<f64>) -> Result<usize, LinalgError> {
     Ok(numerical_rank(&sv, RANK_RTOL))
 }
 
+/// Singular values of `a`, largest first.
+pub fn singular_values(a: &DMatrix<f64>) -> Result<Vec<f64>, LinalgError> {
+    if a.is_empty() {
+        return Ok(vec![]);
+    }
+    if a.iter().any(|v| !v.is_finite()) {
+        return Err(LinalgError::NonFinite);
+    }
+    let (m, n) = a.shape();
+    let svd = SVD::try_new(a.clone(), false, false, f64::EPSILON, SVD_MAX_ITER)
+        .ok_or(LinalgError::SvdNotConverged(m, n))?;
+    let mut sv: Vec<f64> = svd.singular_values.iter().copied().collect();
+    sv.sort_by(|x, y| y.total_cmp(x));
+    Ok(sv)
+}
+
+/// Each non-zero row scaled to unit Euclidean norm (zero rows dropped).
+///
+/// Rank decisions with a tolerance relative to the largest singular value
+/// are not invariant to the scale of individual rows: a block of equations
+/// written in large units would push a block in small units below the
+/// tolerance. Normalising each row first makes the decision independent of
+/// how each equation is scaled.
+pub fn normalize_rows(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let keep: Vec<(usize, f64)> = (0..a.nrows())
+        .map(|i| (i, a.row(i).norm()))
+        .filter(|(_, n)| *n > 0.0)
+        .collect();
+    DMatrix::from_fn(keep.len(), a.ncols(), |r, j| {
+        let (i, n) = keep[r];
+        a[(i, j)] / n
+    })
+}
+
+/// `a` with each non-zero column, then each non-zero row, scaled to unit
+/// Euclidean norm: the same rank, decided independently of the units of
+/// the columns (faults, disturbances) and of the equations.
+pub fn equilibrate(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut m = a.clone();
+    for mut c in m.column_iter_mut() {
+        let n = c.norm();
+        if n > 0.0 {
+            c /= n;
+        }
+    }
+    for mut r in m.row_iter_mut() {
+        let n = r.norm();
+        if n > 0.0 {
+            r /= n;
+        }
+    }
+    m
+}
+
 /// Orthonormal bases of the row space (as rows) and of the null space (as
 /// columns) of `a`.
 pub fn row_and_null_space(a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), LinalgError> {
@@ -149,6 +203,24 @@ mod tests {
         assert_eq!(rank(&a).unwrap(), 2);
         let dup = DMatrix::from_row_slice(3, 2, &[1.0, 2.0, 2.0, 4.0, -1.0, -2.0]);
         assert_eq!(rank(&dup).unwrap(), 1);
+    }
+
+    #[test]
+    fn equilibrated_rank_ignores_column_and_row_units() {
+        // Column 2 in huge units, row 3 in tiny ones: rank 3 either way.
+        let a = DMatrix::from_row_slice(3, 3, &[1.0, 1e20, 0.0, 0.0, 2e20, 1.0, 1e-15, 0.0, 0.0]);
+        assert_eq!(rank(&a).unwrap(), 1, "the unscaled test misses two ranks");
+        assert_eq!(rank(&equilibrate(&a)).unwrap(), 3);
+        let sv = singular_values(&equilibrate(&a)).unwrap();
+        assert!(sv.windows(2).all(|w| w[0] >= w[1]));
+        assert!(sv[2] / sv[0] > 1e-3, "{sv:?}");
+        let n = normalize_rows(&DMatrix::from_row_slice(
+            3,
+            2,
+            &[3.0, 4.0, 0.0, 0.0, 0.0, 1e-30],
+        ));
+        assert_eq!(n.nrows(), 2);
+        assert!((n[(0, 1)] - 0.8).abs() < 1e-15 && (n[(1, 1)] - 1.0).abs() < 1e-15);
     }
 
     #[test]

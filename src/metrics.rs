@@ -259,6 +259,7 @@ impl Aggregate {
                 .map(|f| {
                     let q = |p: f64| quantile(&f.delays, p).map(|d| d as f64 * dt);
                     FaultSummary {
+                        label: format!("f{}", f.residual + 1),
                         sensor: f.residual + 1,
                         detection_rate: f.detected as f64 / runs,
                         mean_delay_s: mean(&f.delays).map(|d| d * dt),
@@ -320,6 +321,9 @@ pub fn quantile(hist: &[u64], p: f64) -> Option<usize> {
 /// Metrics of one fault over the runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FaultSummary {
+    /// The fault's label: `f<sensor>`, or `f<sensor>@<onset>s` when the
+    /// scenario has several faults on that sensor.
+    pub label: String,
     /// Sensor (1-based) = its residual.
     pub sensor: usize,
     /// Fraction of runs detected within the horizon.

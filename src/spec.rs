@@ -210,6 +210,12 @@ impl DesignSection {
                 ));
             }
         }
+        if self.method == Method::Analytic && self.hard != HardSpec::Feasible {
+            return Err(SpecError::new(
+                "design.hard",
+                "does not apply to method analytic: the Chen–Patton construction satisfies (17)-(21) by design; remove `hard` or choose hybrid, ga or qp",
+            ));
+        }
         if let Some(f) = &self.f {
             let m = matrix_from_rows(
                 "design.F",
@@ -448,17 +454,27 @@ impl Plant {
     }
 }
 
+/// A number for a message: as written for ordinary sizes, in scientific
+/// notation when it would take dozens of digits (1e308, 1e-300).
+pub fn num(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e9).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// Reject non-finite numbers, naming the field.
 pub fn check_finite(field: &str, values: &[f64]) -> Result<(), SpecError> {
     match values.iter().position(|v| !v.is_finite()) {
         None => Ok(()),
         Some(i) if values.len() == 1 => Err(SpecError::new(
             field,
-            format!("must be a finite number, got {}", values[i]),
+            format!("must be a finite number, got {}", num(values[i])),
         )),
         Some(i) => Err(SpecError::new(
             format!("{field}[{i}]"),
-            format!("must be a finite number, got {}", values[i]),
+            format!("must be a finite number, got {}", num(values[i])),
         )),
     }
 }
@@ -474,7 +490,7 @@ pub fn check_non_negative(field: &str, values: &[f64]) -> Result<(), SpecError> 
             } else {
                 format!("{field}[{i}]")
             },
-            format!("must not be negative, got {}", values[i]),
+            format!("must not be negative, got {}", num(values[i])),
         )),
     }
 }
@@ -553,12 +569,15 @@ impl DesignSpec {
         }
         let [p1, p2, p3] = r.p;
         // det M(q) = p1 p2 - p2² - p3² cos²(q2): positive for every q iff this is.
+        // Written so that an overflow (NaN or ∞) fails the test too.
         let det_min = p1 * p2 - p2 * p2 - p3 * p3;
-        if p2 <= 0.0 || det_min <= 0.0 {
+        if !(p2 > 0.0 && det_min > 0.0 && det_min.is_finite()) {
             return Err(SpecError::new(
                 "robot.p",
                 format!(
-                    "the inertia matrix M(q) is not positive definite for every q: need p2 > 0 and p1·p2 − p2² − p3² > 0, got p2 = {p2}, p1·p2 − p2² − p3² = {det_min}"
+                    "the inertia matrix M(q) is not positive definite for every q: need p2 > 0 and p1·p2 − p2² − p3² > 0 (and finite), got p2 = {}, p1·p2 − p2² − p3² = {}",
+                    num(p2),
+                    num(det_min)
                 ),
             ));
         }
@@ -607,7 +626,16 @@ impl DesignSpec {
             &format!("l x j: l = 4 sensors, j = {j} disturbances from Bd"),
         )?;
 
-        Ok(Plant {
+        for (field, m) in [
+            ("structure.Bf", &Bf),
+            ("structure.Df", &Df),
+            ("structure.Bd", &Bd),
+            ("structure.Dd", &Dd),
+        ] {
+            check_squares(field, m)?;
+        }
+
+        let plant = Plant {
             arm: TwoLinkArm::new(r.p, r.fd, r.fs),
             coulomb_smoothing: r.coulomb_smoothing,
             pid: PidGains {
@@ -622,7 +650,42 @@ impl DesignSpec {
             operating_q: Vector2::from(self.linearization.q),
             design: self.design.clone(),
             ekf: self.ekf,
-        })
+        };
+        // Derived quantities must be finite too: huge but finite parameters
+        // can overflow in M(q)⁻¹, A_c or the discretisation.
+        let (cont, disc) = crate::model::linear_models(&plant)
+            .map_err(|e| SpecError::new("robot", format!("the linear model is unusable: {e}")))?;
+        for (what, m) in [
+            ("A_c", &cont.Ac),
+            ("B_c", &cont.Bc),
+            ("A", &disc.A),
+            ("B", &disc.B),
+        ] {
+            check_squares("robot", m).map_err(|e| {
+                SpecError::new(
+                    "robot",
+                    format!("{what} of the linear model: {}", e.message),
+                )
+            })?;
+        }
+        Ok(plant)
+    }
+}
+
+/// Reject a matrix whose squared entries overflow: the design squares them
+/// (least squares, ranks), so ‖M‖²_F must be a finite number.
+pub fn check_squares(field: &str, m: &DMatrix<f64>) -> Result<(), SpecError> {
+    let sq = m.iter().map(|v| v * v).sum::<f64>();
+    if sq.is_finite() {
+        Ok(())
+    } else {
+        Err(SpecError::new(
+            field,
+            format!(
+                "has entries too large to compute with (largest |entry| {:e}; their squares overflow)",
+                m.amax()
+            ),
+        ))
     }
 }
 

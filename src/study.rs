@@ -61,11 +61,33 @@ impl StudySettings {
 pub struct StudyOutcome {
     /// Figures written (file names in the output folder).
     pub figures: Vec<String>,
-    /// Figures that failed, with the reason.
-    pub failed: Vec<(String, String)>,
     /// The index page.
     pub index: PathBuf,
 }
+
+/// What [`run`] reports as it goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Progress<'a> {
+    /// A stage starts: designs, analysis, evaluation, roc, figures, index.
+    Stage(&'a str),
+    /// Within the evaluation stage: Monte Carlo runs finished of all.
+    Runs {
+        /// Runs finished.
+        done: usize,
+        /// Runs in the stage.
+        total: usize,
+    },
+}
+
+/// The stages of [`run`], in order.
+pub const STAGES: [&str; 6] = [
+    "designs",
+    "analysis",
+    "evaluation",
+    "roc",
+    "figures",
+    "index",
+];
 
 struct NamedDesign {
     name: String,
@@ -104,18 +126,29 @@ pub fn shipped_scenarios(designs: &Path) -> Result<Vec<PathBuf>> {
     Ok(v)
 }
 
-/// Run the study; `stage(name)` is called as each stage starts.
-pub fn run(s: &StudySettings, stage: &(dyn Fn(&str) + Sync)) -> Result<StudyOutcome> {
+/// Run the study; `progress` is told as each stage starts and as runs
+/// finish. Every input (spec, published observer, scenarios) is read and
+/// checked first, and every output file is staged and lands only at the
+/// end: a failure anywhere leaves the previous report as it was.
+pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Result<StudyOutcome> {
+    let stage = |name: &str| progress(Progress::Stage(name));
     let spec_path = s.designs.join("manipulator-2dof.yaml");
     let plant = DesignSpec::load(&spec_path)?;
     let sys = system_of(&plant)?;
-    std::fs::create_dir_all(s.out.join("observers")).map_err(|source| Error::Write {
-        path: s.out.clone(),
-        source,
-    })?;
+    let scenarios: Vec<Scenario> = shipped_scenarios(&s.designs)?
+        .iter()
+        .map(|p| Scenario::load(p))
+        .collect::<Result<_>>()?;
+    let published_path = s.designs.join("paper-published.observer.yaml");
+    let published = ObserverFile::load(&published_path)?;
+    for sc in &scenarios {
+        let sc_sys = system_of(&sc.plant)?;
+        published.generator_params(&published_path, &sc.plant, &sc_sys, false)?;
+    }
+    let mut out = files::OutputSet::new();
 
     stage("designs");
-    let designs = make_designs(s, &plant, &sys, &spec_path)?;
+    let designs = make_designs(s, &plant, &sys, &spec_path, published, &mut out)?;
 
     stage("analysis");
     let analysis = analysis::analyze(&sys)?;
@@ -138,14 +171,19 @@ pub fn run(s: &StudySettings, stage: &(dyn Fn(&str) + Sync)) -> Result<StudyOutc
         name: "ekf".into(),
         settings: plant.ekf,
     });
-    let scenarios: Vec<Scenario> = shipped_scenarios(&s.designs)?
-        .iter()
-        .map(|p| Scenario::load(p))
-        .collect::<Result<_>>()?;
     let base = EvaluationSettings {
         runs: s.runs,
         calibration_runs: s.calibration_runs(),
         ..EvaluationSettings::default()
+    };
+    for sc in &scenarios {
+        evaluate::check_inputs(sc, &gens, &base)?;
+    }
+    let total = s.runs * scenarios.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let on_run = || {
+        let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress(Progress::Runs { done: d, total });
     };
     let mut results: Vec<PairResult> = Vec::new();
     for (i, sc) in scenarios.iter().enumerate() {
@@ -153,7 +191,7 @@ pub fn run(s: &StudySettings, stage: &(dyn Fn(&str) + Sync)) -> Result<StudyOutc
             keep_trace: i == 0,
             ..base
         };
-        results.extend(evaluate::evaluate_scenario(sc, &gens, &e, &|| {})?);
+        results.extend(evaluate::evaluate_scenario(sc, &gens, &e, &on_run)?);
     }
 
     stage("roc");
@@ -203,14 +241,17 @@ pub fn run(s: &StudySettings, stage: &(dyn Fn(&str) + Sync)) -> Result<StudyOutc
     stage("figures");
     let mut figures = Vec::new();
     let mut failed = Vec::new();
+    let mut pngs: Vec<(String, Vec<u8>)> = Vec::new();
     let mut emit = |file: String, img: std::result::Result<Image, FigureError>| {
-        let path = s.out.join(&file);
         let r = img
-            .and_then(|im| im.save(&path, &file))
             .map_err(|e| e.to_string())
-            .and_then(|_| report::verify_png(&path).map(|_| ()));
+            .and_then(|im| im.to_png())
+            .and_then(|bytes| report::verify_png_bytes(&bytes, &file).map(|_| bytes));
         match r {
-            Ok(()) => figures.push(file),
+            Ok(bytes) => {
+                figures.push(file.clone());
+                pngs.push((file, bytes));
+            }
             Err(e) => failed.push((file, e)),
         }
     };
@@ -247,6 +288,13 @@ pub fn run(s: &StudySettings, stage: &(dyn Fn(&str) + Sync)) -> Result<StudyOutc
     );
     emit("conditions.png".into(), fig_conditions(&designs));
 
+    if !failed.is_empty() {
+        return Err(Error::Report(failed));
+    }
+    for (file, bytes) in &pngs {
+        out.add_bytes(&s.out.join(file), bytes)?;
+    }
+
     stage("index");
     let index = s.out.join("README.md");
     let text = index_page(
@@ -256,15 +304,11 @@ pub fn run(s: &StudySettings, stage: &(dyn Fn(&str) + Sync)) -> Result<StudyOutc
         &feasible.note,
         &results,
         &figures,
-        &failed,
         &roc,
     );
-    files::write_atomic(&index, |w| w.write_all(text.as_bytes()))?;
-    Ok(StudyOutcome {
-        figures,
-        failed,
-        index,
-    })
+    out.add_bytes(&index, text.as_bytes())?;
+    out.commit()?;
+    Ok(StudyOutcome { figures, index })
 }
 
 fn make_designs(
@@ -272,10 +316,11 @@ fn make_designs(
     plant: &Plant,
     sys: &System,
     spec_path: &Path,
+    published: ObserverFile,
+    files_out: &mut files::OutputSet,
 ) -> Result<Vec<NamedDesign>> {
     let mut out = Vec::new();
     let published_path = s.designs.join("paper-published.observer.yaml");
-    let published = ObserverFile::load(&published_path)?;
     let params = published.params(sys).map_err(|source| Error::Invalid {
         path: published_path.clone(),
         source,
@@ -304,7 +349,12 @@ fn make_designs(
         }
         let d = design::design(plant, &st, &|_, _| {})?;
         let file = d.to_file(Some(files::relative_path(spec_path, &obs_dir)));
-        file.save(&obs_dir.join(format!("{name}.observer.yaml")))?;
+        let path = obs_dir.join(format!("{name}.observer.yaml"));
+        let text = files::to_yaml(&file).map_err(|source| Error::Yaml {
+            path: path.clone(),
+            source,
+        })?;
+        files_out.add_bytes(&path, text.as_bytes())?;
         out.push(NamedDesign {
             name: name.into(),
             method: format!(
@@ -346,7 +396,8 @@ fn fig_truth(
     let markers: Vec<(f64, String)> = sc
         .faults
         .iter()
-        .map(|f| (f.start, format!("f{}", f.sensor + 1)))
+        .enumerate()
+        .map(|(i, f)| (f.start, sc.fault_label(i)))
         .collect();
     report::line_panels(
         "faults_disturbances",
@@ -401,7 +452,8 @@ fn fig_residuals(
             let markers = sc
                 .faults
                 .iter()
-                .map(|f| (f.start, format!("f{}", f.sensor + 1)))
+                .enumerate()
+                .map(|(i, f)| (f.start, sc.fault_label(i)))
                 .collect();
             Panel {
                 title: format!("residual r{} (meant for f{})", i + 1, i + 1),
@@ -435,12 +487,7 @@ fn fig_residuals(
 
 fn fig_signature(p: &PairResult) -> std::result::Result<Image, FigureError> {
     let h = Heatmap {
-        rows: p
-            .summary
-            .faults
-            .iter()
-            .map(|f| format!("f{}", f.sensor))
-            .collect(),
+        rows: p.summary.faults.iter().map(|f| f.label.clone()).collect(),
         cols: (1..=p.summary.signature.first().map_or(0, Vec::len))
             .map(|i| format!("r{i}"))
             .collect(),
@@ -512,7 +559,7 @@ fn fig_delays(
     let n_faults = pairs.first().map_or(0, |p| p.aggregate.faults.len());
     let groups: Vec<(String, Vec<Option<BoxStats>>)> = (0..n_faults)
         .map(|f| {
-            let label = format!("f{}", pairs[0].aggregate.faults[f].residual + 1);
+            let label = pairs[0].summary.faults[f].label.clone();
             (
                 label,
                 pairs
@@ -615,7 +662,6 @@ fn index_page(
     feasible_note: &str,
     results: &[PairResult],
     figures: &[String],
-    failed: &[(String, String)],
     roc: &[Curve],
 ) -> String {
     let mut o = String::new();
@@ -724,9 +770,17 @@ fn index_page(
         let mut cells: Vec<String> = m
             .faults
             .iter()
-            .map(|f| {
+            .enumerate()
+            .map(|(i, f)| {
+                // The column is fault i; name it in the cell when it is not
+                // simply the fault on sensor i + 1.
+                let name = if f.label == format!("f{}", i + 1) {
+                    String::new()
+                } else {
+                    format!("{}: ", f.label)
+                };
                 format!(
-                    "{:.2} / {} / {:.2}",
+                    "{name}{:.2} / {} / {:.2}",
                     f.detection_rate,
                     opt(f.median_delay_s),
                     f.isolation_rate
@@ -790,9 +844,6 @@ fn index_page(
     };
     for f in figures {
         let _ = writeln!(o, "- [{f}]({f}): {}.", caption(f));
-    }
-    for (f, e) in failed {
-        let _ = writeln!(o, "- {f}: **failed**: {e}");
     }
     o
 }

@@ -283,7 +283,10 @@ impl Calibration {
     }
 }
 
-/// Accumulates fault-free residual traces into a [`Calibration`].
+/// Accumulates fault-free runs into a [`Calibration`]: each run is streamed
+/// through a [`RunCalibrator`], and the runs' statistics are added with
+/// [`Calibrator::add`] in run order (which makes the result bit-identical
+/// whatever the thread count that produced the runs).
 #[derive(Debug, Clone)]
 pub struct Calibrator {
     settings: ThresholdSettings,
@@ -293,9 +296,95 @@ pub struct Calibrator {
     count: u64,
     sum: Vec<f64>,
     sumsq: Vec<f64>,
-    adaptive_centre: Vec<Vec<f64>>,
-    adaptive_spread: Vec<Vec<f64>>,
+    /// Per sample and channel (row-major, `n_samples × channels`), summed over runs.
+    adaptive_centre: Vec<f64>,
+    adaptive_spread: Vec<f64>,
     runs: usize,
+}
+
+/// One run's contribution to a [`Calibration`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunStats {
+    count: u64,
+    sum: Vec<f64>,
+    sumsq: Vec<f64>,
+    adaptive_centre: Vec<f64>,
+    adaptive_spread: Vec<f64>,
+}
+
+/// Streams one fault-free run, sample by sample, into its [`RunStats`].
+///
+/// For the `adaptive` band, sample k's statistics are those of the centred
+/// window [k − w/2, k − w/2 + w), clipped to the run; they are known once
+/// sample k − w/2 + w − 1 has arrived, so the calibrator lags by w − w/2
+/// samples and finishes the last ones at the end of the run. Memory is the
+/// window plus, for `adaptive`, the per-sample band itself.
+#[derive(Debug, Clone)]
+pub struct RunCalibrator {
+    settings: ThresholdSettings,
+    settle: usize,
+    channels: usize,
+    n_samples: usize,
+    k: usize,
+    windows: Vec<Window>,
+    blends: Vec<Blend>,
+    next_done: usize,
+    stats: RunStats,
+}
+
+impl RunCalibrator {
+    fn adaptive(&self) -> bool {
+        self.settings.kind == ThresholdKind::Adaptive
+    }
+
+    /// Add sample k (samples must come in order 0, 1, 2, …).
+    pub fn push(&mut self, r: &[f64]) {
+        let k = self.k;
+        self.k += 1;
+        if k >= self.settle {
+            self.stats.count += 1;
+            for ((s, q), v) in self.stats.sum.iter_mut().zip(&mut self.stats.sumsq).zip(r) {
+                *s += v;
+                *q += v * v;
+            }
+        }
+        if !self.adaptive() || k >= self.n_samples {
+            return;
+        }
+        for (w, v) in self.windows.iter_mut().zip(r) {
+            w.push(*v);
+        }
+        // Sample j's window ends (exclusive) at j + w − w/2.
+        let lag = self.settings.window - self.settings.window / 2;
+        while self.next_done + lag <= self.k {
+            self.record();
+        }
+    }
+
+    /// Record the band of sample `next_done` from the windows as they are.
+    fn record(&mut self) {
+        let j = self.next_done;
+        for c in 0..self.channels {
+            let (m, v) = self.blends[c].apply(
+                self.windows[c].mean(),
+                self.settings.spread_of(self.windows[c].variance()),
+            );
+            self.stats.adaptive_centre[j * self.channels + c] = m;
+            self.stats.adaptive_spread[j * self.channels + c] = v;
+        }
+        self.next_done += 1;
+    }
+
+    /// The run's statistics (the last samples' windows end at the run's end).
+    pub fn finish(mut self) -> RunStats {
+        if self.adaptive() {
+            let n = self.k.min(self.n_samples);
+            while self.next_done < n {
+                self.record();
+            }
+        }
+        self.stats
+    }
 }
 
 impl Calibrator {
@@ -306,8 +395,11 @@ impl Calibrator {
         n_samples: usize,
         settle: usize,
     ) -> Self {
-        let adaptive = settings.kind == ThresholdKind::Adaptive;
-        let per_sample = if adaptive { n_samples } else { 0 };
+        let per_sample = if settings.kind == ThresholdKind::Adaptive {
+            n_samples * channels
+        } else {
+            0
+        };
         Self {
             settings,
             settle,
@@ -316,46 +408,67 @@ impl Calibrator {
             count: 0,
             sum: vec![0.0; channels],
             sumsq: vec![0.0; channels],
-            adaptive_centre: vec![vec![0.0; channels]; per_sample],
-            adaptive_spread: vec![vec![0.0; channels]; per_sample],
+            adaptive_centre: vec![0.0; per_sample],
+            adaptive_spread: vec![0.0; per_sample],
             runs: 0,
         }
     }
 
-    /// Add one fault-free run: `trace[k][c]` is residual c at sample k.
-    /// Runs must be added in a fixed order for bit-identical results.
-    pub fn add_run(&mut self, trace: &[Vec<f64>]) {
+    /// A streaming accumulator for one more run.
+    pub fn run(&self) -> RunCalibrator {
+        let adaptive = self.settings.kind == ThresholdKind::Adaptive;
+        let per_sample = self.adaptive_centre.len();
+        RunCalibrator {
+            settings: self.settings,
+            settle: self.settle,
+            channels: self.channels,
+            n_samples: self.n_samples,
+            k: 0,
+            windows: if adaptive {
+                (0..self.channels)
+                    .map(|_| Window::new(self.settings.window))
+                    .collect()
+            } else {
+                vec![]
+            },
+            blends: vec![Blend::new(self.settings.xi); self.channels],
+            next_done: 0,
+            stats: RunStats {
+                count: 0,
+                sum: vec![0.0; self.channels],
+                sumsq: vec![0.0; self.channels],
+                adaptive_centre: vec![0.0; per_sample],
+                adaptive_spread: vec![0.0; per_sample],
+            },
+        }
+    }
+
+    /// Add one run's statistics. Runs must be added in a fixed order for
+    /// bit-identical results.
+    pub fn add(&mut self, run: RunStats) {
         self.runs += 1;
-        for row in trace.iter().skip(self.settle) {
-            self.count += 1;
-            for ((s, q), v) in self.sum.iter_mut().zip(self.sumsq.iter_mut()).zip(row) {
-                *s += v;
-                *q += v * v;
-            }
+        self.count += run.count;
+        for (a, b) in self.sum.iter_mut().zip(&run.sum) {
+            *a += b;
         }
-        if self.settings.kind != ThresholdKind::Adaptive {
-            return;
+        for (a, b) in self.sumsq.iter_mut().zip(&run.sumsq) {
+            *a += b;
         }
-        let w = self.settings.window;
-        let half = w / 2;
-        let n = trace.len().min(self.n_samples);
-        #[allow(clippy::needless_range_loop)] // c indexes both the trace rows and the sums
-        for c in 0..self.channels {
-            let mut win = Window::new(w);
-            let mut blend = Blend::new(self.settings.xi);
-            // Centred window: sample k sees [k − half, k − half + w).
-            let mut next = 0;
-            for k in 0..n {
-                let end = (k + w - half).min(n);
-                while next < end {
-                    win.push(trace[next][c]);
-                    next += 1;
-                }
-                let (m, v) = blend.apply(win.mean(), self.settings.spread_of(win.variance()));
-                self.adaptive_centre[k][c] += m;
-                self.adaptive_spread[k][c] += v;
-            }
+        for (a, b) in self.adaptive_centre.iter_mut().zip(&run.adaptive_centre) {
+            *a += b;
         }
+        for (a, b) in self.adaptive_spread.iter_mut().zip(&run.adaptive_spread) {
+            *a += b;
+        }
+    }
+
+    /// Add one whole fault-free run: `trace[k][c]` is residual c at sample k.
+    pub fn add_run(&mut self, trace: &[Vec<f64>]) {
+        let mut run = self.run();
+        for row in trace {
+            run.push(row);
+        }
+        self.add(run.finish());
     }
 
     /// The calibration.
@@ -369,10 +482,11 @@ impl Calibrator {
             .map(|(q, m)| self.settings.spread_of((q / n - m * m).max(0.0)))
             .collect();
         let runs = self.runs.max(1) as f64;
+        let c = self.channels.max(1);
         let adaptive = self
             .adaptive_centre
-            .iter()
-            .zip(&self.adaptive_spread)
+            .chunks(c)
+            .zip(self.adaptive_spread.chunks(c))
             .map(|(m, v)| Band {
                 centre: m.iter().map(|x| x / runs).collect(),
                 spread: v.iter().map(|x| x / runs).collect(),

@@ -1,17 +1,32 @@
 //! The simulator's step loop allocates nothing (checked with a counting allocator).
+//!
+//! The count is kept per thread: the test harness runs other tests (and its
+//! own bookkeeping) on other threads at the same time, and their allocations
+//! must not land in the measured section. Only allocations made by the
+//! thread that runs the loop are counted.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::hint::black_box;
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use uio_fdi::scenario::{ClosedLoop, Scenario};
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // `const` initialisation with a `Copy` value: reading it never allocates
+    // and it has no destructor, so it is safe to use inside the allocator.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
@@ -21,20 +36,43 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// Allocations made by this thread while `f` runs.
+fn allocations_in<T>(f: impl FnOnce() -> T) -> (usize, T) {
+    let before = ALLOCS.with(Cell::get);
+    let out = f();
+    (ALLOCS.with(Cell::get) - before, out)
+}
+
 #[test]
 fn step_loop_does_not_allocate() {
     let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).unwrap();
     let mut sim = ClosedLoop::new(&sc, 0);
     let first = sim.next().unwrap().unwrap();
-    let before = ALLOCS.load(Ordering::Relaxed);
-    let mut n = 1;
-    let mut checksum = first.x.sum();
-    for s in sim.by_ref() {
-        checksum += s.unwrap().x.sum();
-        n += 1;
-    }
-    let after = ALLOCS.load(Ordering::Relaxed);
+    let (allocs, (n, checksum)) = allocations_in(|| {
+        let mut n = 1;
+        let mut checksum = first.x.sum();
+        for s in sim.by_ref() {
+            checksum += s.unwrap().x.sum();
+            n += 1;
+        }
+        (n, checksum)
+    });
     assert_eq!(n, sc.n_samples());
     assert!(checksum.is_finite());
-    assert_eq!(after - before, 0, "allocations inside the step loop");
+    assert_eq!(allocs, 0, "allocations inside the step loop");
+}
+
+#[test]
+fn the_counter_sees_an_allocation_on_this_thread() {
+    // The canary: the same measurement around a loop that does allocate
+    // must count it, or the test above would pass for the wrong reason.
+    let (allocs, v) = allocations_in(|| {
+        let mut total = 0usize;
+        for k in 0..10 {
+            total += black_box(vec![k; 3]).len();
+        }
+        total
+    });
+    assert_eq!(v, 30);
+    assert!(allocs >= 10, "counted {allocs} allocations for 10 vectors");
 }

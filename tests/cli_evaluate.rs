@@ -64,7 +64,7 @@ fn bad_evaluation_inputs_are_named() {
     let published = repo("designs/paper-published.observer.yaml");
     assert_fails(
         &run(&["evaluate", "--scenario", &paper, "--ekf", "--runs", "0"]),
-        &["runs must be at least 1"],
+        &["runs must be between 1 and"],
     );
     assert_fails(
         &run(&[

@@ -188,7 +188,12 @@ fn observer_file_round_trips() {
         d.to_file(None).save(&path).unwrap();
         let back = ObserverFile::load(&path).unwrap();
         assert_eq!(back.params(&sys).unwrap(), d.params, "{method}");
-        assert_eq!(back, d.to_file(None));
+        // Everything round-trips but the wall time, which is never written.
+        let mut want = d.to_file(None);
+        want.design.as_mut().unwrap().wall_time_s = 0.0;
+        assert_eq!(back, want);
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(!text.contains("wall_time"), "{text}");
         let h = back.history.as_ref();
         assert_eq!(h.is_some(), method == Method::Hybrid);
     }

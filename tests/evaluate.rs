@@ -9,9 +9,17 @@ use std::path::Path;
 use uio_fdi::conditions::Transfers;
 use uio_fdi::design::{self, system_of};
 use uio_fdi::evaluate::{EvaluationSettings, GeneratorSpec, evaluate_scenario};
-use uio_fdi::observer::{Ekf, ResidualGenerator, Uio};
+use uio_fdi::observer::{Ekf, Measurement, ResidualGenerator, Uio};
 use uio_fdi::scenario::{ClosedLoop, Scenario, samples};
 use uio_fdi::spec::{HardSpec, Method};
+
+fn meas<'a>(y: &'a Vector4<f64>, u: &'a nalgebra::Vector2<f64>) -> Measurement<'a> {
+    Measurement {
+        y: y.as_slice(),
+        u: u.as_slice(),
+        truth: None,
+    }
+}
 
 fn scenario_file(dir: &Path, body: &str) -> Scenario {
     let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("designs/manipulator-2dof.yaml");
@@ -38,7 +46,7 @@ fn max_residuals(sc: &Scenario, p: &uio_fdi::conditions::UioParams) -> Vec<f64> 
     let mut peak = vec![0.0f64; 4];
     for s in samples(sc, 0) {
         let s = s.unwrap();
-        g.step(&s.y, &s.u, &mut r);
+        g.step(&meas(&s.y, &s.u), &mut r);
         for (m, v) in peak.iter_mut().zip(&r) {
             *m = m.max(v.abs());
         }
@@ -118,7 +126,7 @@ fn ekf_estimation_error_converges_on_noise_free_data() {
             let e: Vector4<f64> = s.x - pred;
             errors.push((s.t, e.norm()));
         }
-        ekf.step(&s.y, &s.u, &mut r);
+        ekf.step(&meas(&s.y, &s.u), &mut r);
         x_true_next = Some(ekf.estimate());
     }
     let initial = x0.norm();
@@ -195,7 +203,7 @@ fn evaluation_settings_are_checked() {
         &|| {},
     )
     .unwrap_err();
-    assert!(e.to_string().contains("runs must be at least 1"), "{e}");
+    assert!(e.to_string().contains("runs must be between 1 and"), "{e}");
     let mut short = sc.clone();
     short.duration = 0.5;
     let e = evaluate_scenario(
@@ -236,12 +244,12 @@ fn ekf_restart_after_a_numerical_failure_is_counted() {
     );
     let mut r = [0.0; 4];
     let u = nalgebra::Vector2::zeros();
-    ekf.step(&Vector4::zeros(), &u, &mut r);
+    ekf.step(&meas(&Vector4::zeros(), &u), &mut r);
     assert_eq!(ekf.restarts(), 0);
     // A NaN measurement poisons the state; the filter restarts and says so.
-    ekf.step(&Vector4::new(f64::NAN, 0.0, 0.0, 0.0), &u, &mut r);
+    ekf.step(&meas(&Vector4::new(f64::NAN, 0.0, 0.0, 0.0), &u), &mut r);
     assert_eq!(ekf.restarts(), 1);
-    ekf.step(&Vector4::new(0.1, 0.0, 0.0, 0.0), &u, &mut r);
+    ekf.step(&meas(&Vector4::new(0.1, 0.0, 0.0, 0.0), &u), &mut r);
     assert!(ekf.estimate().iter().all(|v| v.is_finite()));
     assert!(r.iter().all(|v| v.is_finite()));
 }

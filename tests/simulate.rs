@@ -211,3 +211,21 @@ fn divergence_names_the_time() {
     assert!(time > 0.0 && time < 1.0, "{time}");
     assert!(err.to_string().contains(&format!("t = {time} s")));
 }
+
+#[test]
+fn streamed_csv_is_the_trace_csv() {
+    // `simulate` writes sample by sample; the bytes are those of the whole
+    // trace written at once.
+    let sc =
+        uio_fdi::scenario::Scenario::load(std::path::Path::new("designs/scenarios/incipient.yaml"))
+            .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let streamed = dir.path().join("streamed.csv");
+    let err = uio_fdi::scenario::simulate_to_csv(&sc, 3, &streamed).unwrap();
+    let trace = uio_fdi::scenario::simulate(&sc, 3).unwrap();
+    let mut whole = Vec::new();
+    trace.write_csv_to(&mut whole).unwrap();
+    assert_eq!(std::fs::read(&streamed).unwrap(), whole);
+    assert_eq!(err.samples() as usize, trace.samples.len());
+    assert_eq!(err.rms(), trace.rms_tracking_error(&sc));
+}

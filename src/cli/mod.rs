@@ -16,7 +16,7 @@ use uio_fdi::evaluate::{self, EvaluationSettings, GeneratorSpec};
 use uio_fdi::files;
 use uio_fdi::model::{linear_models, rows};
 use uio_fdi::observer::ObserverFile;
-use uio_fdi::scenario::{Scenario, simulate};
+use uio_fdi::scenario::{Scenario, simulate_to_csv};
 use uio_fdi::spec::{DesignSpec, HardSpec, Method};
 use uio_fdi::study;
 use uio_fdi::threshold::{Spread, ThresholdSettings};
@@ -65,14 +65,19 @@ pub struct Cli {
     command: Command,
 }
 
+// Every subcommand accepts negative numbers as values (`--t-beta -1`), so
+// that the range check names the problem instead of clap's "unexpected
+// argument".
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Linearise the plant of a design spec at rest and discretise it (eq. 5-9); prints YAML.
+    #[command(allow_negative_numbers = true)]
     Linearize {
         /// Design spec file (e.g. designs/manipulator-2dof.yaml).
         spec: PathBuf,
     },
     /// Simulate a scenario on the true nonlinear robot and write the run as CSV.
+    #[command(allow_negative_numbers = true)]
     Simulate {
         /// Scenario file (e.g. designs/scenarios/paper.yaml).
         scenario: PathBuf,
@@ -87,6 +92,7 @@ enum Command {
         seed: Option<u64>,
     },
     /// Design an observer (eq. 11) for a spec and write it as YAML.
+    #[command(allow_negative_numbers = true)]
     Design {
         /// Design spec file.
         spec: PathBuf,
@@ -102,11 +108,21 @@ enum Command {
         /// GA seed (default: the spec's design.seed).
         #[arg(long)]
         seed: Option<u64>,
-        /// No progress bar.
+        /// GA population (default: the spec's design.ga.population, else 32).
+        #[arg(long)]
+        population: Option<usize>,
+        /// GA generation budget (default: the spec's design.ga.generations, else 60).
+        #[arg(long)]
+        generations: Option<usize>,
+        /// Stop after this many generations without improvement (default: the spec's design.ga.stall_generations, else 20).
+        #[arg(long)]
+        stall_generations: Option<usize>,
+        /// No progress bar and no summary line.
         #[arg(long, short)]
         quiet: bool,
     },
     /// Evaluate conditions (16)-(23), the fitness (24) and the transfer gains of an observer file.
+    #[command(allow_negative_numbers = true)]
     Check {
         /// Observer file.
         observer: PathBuf,
@@ -118,6 +134,7 @@ enum Command {
         format: Format,
     },
     /// Evaluate observers and the EKF on scenarios: detection, delays, isolation, false alarms.
+    #[command(allow_negative_numbers = true)]
     Evaluate {
         /// Scenario files (one or more).
         #[arg(long = "scenario", required = true, num_args = 1..)]
@@ -170,11 +187,15 @@ enum Command {
         /// Write run 0's residuals, bands and alarms per (generator, scenario) as CSV here.
         #[arg(long)]
         csv_dir: Option<PathBuf>,
+        /// Run observers on scenarios whose plant (dt, dimensions, structure, model) differs from the one they were designed for.
+        #[arg(long)]
+        allow_spec_mismatch: bool,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
     },
     /// The whole study: design with each method, evaluate every design and the EKF on every shipped scenario, draw figures, write an index.
+    #[command(allow_negative_numbers = true)]
     Report {
         /// Output folder.
         #[arg(long, default_value = "reports")]
@@ -188,11 +209,12 @@ enum Command {
         /// Fewer runs and generations (tests, CI).
         #[arg(long)]
         quick: bool,
-        /// No progress bar.
+        /// Print nothing but errors (no progress bar, stage lines or summary).
         #[arg(long, short)]
         quiet: bool,
     },
     /// What any UIO can achieve for the spec's structure: detectability, isolability, feasible conditions.
+    #[command(allow_negative_numbers = true)]
     Analyze {
         /// Design spec file.
         spec: PathBuf,
@@ -243,12 +265,11 @@ pub fn run(cli: Cli) -> Result<()> {
             if let Some(seed) = seed {
                 sc.seed = seed;
             }
-            let trace = simulate(&sc, run)?;
-            trace.write_csv(&csv)?;
-            let [e1, e2] = trace.rms_tracking_error(&sc);
+            let err = simulate_to_csv(&sc, run, &csv)?;
+            let [e1, e2] = err.rms();
             eprintln!(
                 "wrote {} samples ({} s, seed {}, run {run}) to {}",
-                trace.samples.len(),
+                err.samples(),
                 sc.duration,
                 sc.seed,
                 csv.display()
@@ -262,8 +283,23 @@ pub fn run(cli: Cli) -> Result<()> {
             method,
             hard,
             seed,
+            population,
+            generations,
+            stall_generations,
             quiet,
-        } => run_design(&spec, &output, method, hard, seed, quiet),
+        } => run_design(
+            &spec,
+            &output,
+            DesignOverrides {
+                method,
+                hard,
+                seed,
+                population,
+                generations,
+                stall_generations,
+            },
+            quiet,
+        ),
         Command::Check {
             observer,
             spec,
@@ -312,6 +348,7 @@ pub fn run(cli: Cli) -> Result<()> {
             format,
             output,
             csv_dir,
+            allow_spec_mismatch,
             quiet,
         } => {
             let settings = EvaluationSettings {
@@ -335,9 +372,12 @@ pub fn run(cli: Cli) -> Result<()> {
                 keep_trace: csv_dir.is_some(),
             };
             run_evaluate(
-                &scenarios,
-                &observers,
-                ekf,
+                &EvaluateInputs {
+                    scenarios: &scenarios,
+                    observers: &observers,
+                    ekf,
+                    allow_spec_mismatch,
+                },
                 &settings,
                 format,
                 output.as_deref(),
@@ -353,24 +393,14 @@ pub fn run(cli: Cli) -> Result<()> {
             quiet,
         } => {
             if runs == Some(0) {
-                return Err(Error::Invalid {
-                    path: PathBuf::from("<command line>"),
-                    source: uio_fdi::error::SpecError::new("--runs", "must be at least 1"),
-                });
+                return Err(command_line("--runs", "must be at least 1"));
             }
             let settings = study::StudySettings::new(designs, out, runs, quick);
-            let stages = [
-                "designs",
-                "analysis",
-                "evaluation",
-                "roc",
-                "figures",
-                "index",
-            ];
-            let bar = if quiet || !std::io::stderr().is_terminal() {
+            let terminal = std::io::stderr().is_terminal();
+            let bar = if quiet || !terminal {
                 ProgressBar::hidden()
             } else {
-                let b = ProgressBar::new(stages.len() as u64);
+                let b = ProgressBar::new(study::STAGES.len() as u64);
                 b.set_style(
                     ProgressStyle::with_template("report [{bar:20}] {pos}/{len} {msg} ({elapsed})")
                         .expect("valid template")
@@ -379,25 +409,39 @@ pub fn run(cli: Cli) -> Result<()> {
                 b
             };
             let start = std::time::Instant::now();
-            let outcome = study::run(&settings, &|stage| {
-                bar.set_position(stages.iter().position(|s| *s == stage).unwrap_or(0) as u64);
-                bar.set_message(stage.to_string());
+            // Without a terminal (CI logs, pipes) one line per stage, and
+            // within the evaluation stage one per tenth of the runs.
+            let lines = !quiet && !terminal;
+            let outcome = study::run(&settings, &|p| match p {
+                study::Progress::Stage(stage) => {
+                    bar.set_position(
+                        study::STAGES.iter().position(|s| *s == stage).unwrap_or(0) as u64
+                    );
+                    bar.set_message(stage.to_string());
+                    if lines {
+                        say(&format!(
+                            "report: {stage} ({:.1} s)",
+                            start.elapsed().as_secs_f64()
+                        ));
+                    }
+                }
+                study::Progress::Runs { done, total } => {
+                    bar.set_message(format!("evaluation: run {done}/{total}"));
+                    if lines && (done * 10 / total.max(1) != (done - 1) * 10 / total.max(1)) {
+                        say(&format!("report: evaluation: run {done}/{total}"));
+                    }
+                }
             })?;
             bar.finish_and_clear();
-            eprintln!(
-                "wrote {} figures and {} in {:.1} s",
-                outcome.figures.len(),
-                outcome.index.display(),
-                start.elapsed().as_secs_f64()
-            );
-            if outcome.failed.is_empty() {
-                Ok(())
-            } else {
-                for (f, e) in &outcome.failed {
-                    eprintln!("figure {f} failed: {e}");
-                }
-                Err(Error::Report(outcome.failed.len()))
+            if !quiet {
+                say(&format!(
+                    "wrote {} figures and {} in {:.1} s",
+                    outcome.figures.len(),
+                    outcome.index.display(),
+                    start.elapsed().as_secs_f64()
+                ));
             }
+            Ok(())
         }
         Command::Analyze { spec, format } => {
             let plant = DesignSpec::load(&spec)?;
@@ -421,38 +465,85 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn run_evaluate(
-    scenarios: &[PathBuf],
-    observers: &[PathBuf],
+/// What `evaluate` runs.
+struct EvaluateInputs<'a> {
+    scenarios: &'a [PathBuf],
+    observers: &'a [PathBuf],
     ekf: bool,
+    allow_spec_mismatch: bool,
+}
+
+/// Load every scenario and observer and check every (observer, scenario)
+/// pair and the settings, before any run: a bad input found late would
+/// otherwise waste the runs before it (and, without staging, leave some
+/// outputs behind).
+fn plan_evaluation(
+    inputs: &EvaluateInputs<'_>,
+    settings: &EvaluationSettings,
+) -> Result<Vec<(Scenario, Vec<GeneratorSpec>)>> {
+    if inputs.observers.is_empty() && !inputs.ekf {
+        return Err(command_line(
+            "--observer / --ekf",
+            "nothing to evaluate: give at least one --observer or --ekf",
+        ));
+    }
+    let loaded: Vec<Scenario> = inputs
+        .scenarios
+        .iter()
+        .map(|p| Scenario::load(p))
+        .collect::<Result<_>>()?;
+    let files: Vec<(PathBuf, ObserverFile)> = inputs
+        .observers
+        .iter()
+        .map(|p| Ok((p.clone(), ObserverFile::load(p)?)))
+        .collect::<Result<_>>()?;
+    let mut plan = Vec::new();
+    for sc in loaded {
+        let sys = system_of(&sc.plant)?;
+        let mut gens = Vec::new();
+        for (path, file) in &files {
+            let params = file
+                .generator_params(path, &sc.plant, &sys, inputs.allow_spec_mismatch)
+                .map_err(|e| match e {
+                    Error::Invalid { path, source } => Error::Invalid {
+                        path,
+                        source: uio_fdi::error::SpecError::new(
+                            source.field.clone(),
+                            format!("{} (scenario {})", source.message, sc.path.display()),
+                        ),
+                    },
+                    other => other,
+                })?;
+            gens.push(GeneratorSpec::Uio {
+                name: observer_name(path),
+                params,
+            });
+        }
+        if inputs.ekf {
+            gens.push(GeneratorSpec::Ekf {
+                name: "ekf".into(),
+                settings: sc.plant.ekf,
+            });
+        }
+        evaluate::check_inputs(&sc, &gens, settings)?;
+        plan.push((sc, gens));
+    }
+    Ok(plan)
+}
+
+fn run_evaluate(
+    inputs: &EvaluateInputs<'_>,
     settings: &EvaluationSettings,
     format: Format,
     output: Option<&Path>,
     csv_dir: Option<&Path>,
     quiet: bool,
 ) -> Result<()> {
-    if observers.is_empty() && !ekf {
-        return Err(Error::Invalid {
-            path: PathBuf::from("<command line>"),
-            source: uio_fdi::error::SpecError::new(
-                "--observer / --ekf",
-                "nothing to evaluate: give at least one --observer or --ekf",
-            ),
-        });
-    }
-    let loaded: Vec<Scenario> = scenarios
-        .iter()
-        .map(|p| Scenario::load(p))
-        .collect::<Result<_>>()?;
-    let files: Vec<(PathBuf, ObserverFile)> = observers
-        .iter()
-        .map(|p| Ok((p.clone(), ObserverFile::load(p)?)))
-        .collect::<Result<_>>()?;
+    let plan = plan_evaluation(inputs, settings)?;
     let bar = if quiet || !std::io::stderr().is_terminal() {
         ProgressBar::hidden()
     } else {
-        let b = ProgressBar::new((settings.runs * loaded.len()) as u64);
+        let b = ProgressBar::new((settings.runs * plan.len()) as u64);
         b.set_style(
             ProgressStyle::with_template(
                 "evaluate [{bar:30}] run {pos}/{len} ({elapsed}, eta {eta})",
@@ -462,34 +553,17 @@ fn run_evaluate(
         );
         b
     };
+    // Every output file lands at the end, together: a failure on a later
+    // scenario leaves the previous outputs as they were.
+    let mut out = files::OutputSet::new();
     let mut results = Vec::new();
-    for sc in &loaded {
-        let sys = system_of(&sc.plant)?;
-        let mut gens = Vec::new();
-        for (path, file) in &files {
-            let params = file.params(&sys).map_err(|source| Error::Invalid {
-                path: path.clone(),
-                source: uio_fdi::error::SpecError::new(
-                    source.field.clone(),
-                    format!("{} (scenario {})", source.message, sc.path.display()),
-                ),
-            })?;
-            gens.push(GeneratorSpec::Uio {
-                name: observer_name(path),
-                params,
-            });
-        }
-        if ekf {
-            gens.push(GeneratorSpec::Ekf {
-                name: "ekf".into(),
-                settings: sc.plant.ekf,
-            });
-        }
-        let pairs = evaluate::evaluate_scenario(sc, &gens, settings, &|| bar.inc(1))?;
+    for (sc, gens) in &plan {
+        let pairs = evaluate::evaluate_scenario(sc, gens, settings, &|| bar.inc(1))?;
         if let Some(dir) = csv_dir {
             for p in &pairs {
                 if let Some(tr) = &p.trace {
-                    tr.write_csv(&dir.join(format!("{}__{}.csv", p.generator, p.scenario)))?;
+                    let path = dir.join(format!("{}__{}.csv", p.generator, p.scenario));
+                    out.add(&path, |w| tr.write_csv_to(w))?;
                 }
             }
         }
@@ -501,8 +575,14 @@ fn run_evaluate(
         Format::Table => tables::evaluation(settings, &results),
     };
     match output {
-        Some(path) => files::write_atomic(path, |w| w.write_all(text.as_bytes())),
-        None => print_stdout(&text),
+        Some(path) => {
+            out.add_bytes(path, text.as_bytes())?;
+            out.commit()
+        }
+        None => {
+            out.commit()?;
+            print_stdout(&text)
+        }
     }
 }
 
@@ -523,24 +603,49 @@ fn to_yaml<T: Serialize>(v: &T) -> String {
     files::to_yaml(v).expect("plain data serialises")
 }
 
-fn run_design(
-    spec: &Path,
-    output: &Path,
+/// Command-line settings laid over the spec's `design:` section.
+struct DesignOverrides {
     method: Option<MethodArg>,
     hard: Option<HardSpec>,
     seed: Option<u64>,
-    quiet: bool,
-) -> Result<()> {
+    population: Option<usize>,
+    generations: Option<usize>,
+    stall_generations: Option<usize>,
+}
+
+fn command_line(field: &str, message: impl Into<String>) -> Error {
+    Error::Invalid {
+        path: PathBuf::from("<command line>"),
+        source: uio_fdi::error::SpecError::new(field, message),
+    }
+}
+
+fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Result<()> {
     let plant = DesignSpec::load(spec)?;
     let mut settings = plant.design.clone();
-    if let Some(m) = method {
+    if let Some(m) = o.method {
         settings.method = m.into();
     }
-    if let Some(h) = hard {
+    if let Some(h) = o.hard {
+        if settings.method == Method::Analytic {
+            return Err(command_line(
+                "--hard",
+                "does not apply to --method analytic: the Chen–Patton construction satisfies (17)-(21) by design",
+            ));
+        }
         settings.hard = h;
     }
-    if let Some(s) = seed {
+    if let Some(s) = o.seed {
         settings.seed = s;
+    }
+    if let Some(p) = o.population {
+        settings.ga.population = p;
+    }
+    if let Some(g) = o.generations {
+        settings.ga.generations = g;
+    }
+    if let Some(g) = o.stall_generations {
+        settings.ga.stall_generations = g;
     }
     settings.validate().map_err(|source| Error::Invalid {
         path: PathBuf::from("<command line>"),
@@ -570,36 +675,38 @@ fn run_design(
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    // The folder must exist before the spec path is made relative to it
-    // (relative_path canonicalises both).
-    std::fs::create_dir_all(&out_dir).map_err(|source| Error::Write {
-        path: out_dir.clone(),
-        source,
-    })?;
     let file = d.to_file(Some(files::relative_path(spec, &out_dir)));
     file.save(output)?;
     if !quiet {
-        eprintln!(
-            "{}: method {}, hard {:?}, fitness {:.6e}, spectral radius {:.4}, {} evaluations, {:.2} s",
+        say(&format!(
+            "{}: method {}, hard {:?}, fitness {:.6e}, spectral radius {:.4}, {} evaluations, {:.2} s\n  {}",
             output.display(),
             d.record.method,
             d.record.hard,
             d.fitness.total,
             d.conditions.spectral_radius,
             d.record.evaluations,
-            d.record.wall_time_s
-        );
-        eprintln!("  {}", d.record.hard_note);
+            d.record.wall_time_s,
+            d.record.hard_note
+        ));
     }
     Ok(())
 }
 
+/// One line (or several) to stderr. A closed stderr is not worth a panic.
+pub fn say(text: &str) {
+    let _ = writeln!(std::io::stderr().lock(), "{text}");
+}
+
+/// Write to stdout. A reader that has gone away (`uio-fdi … | head -1`)
+/// ends the output quietly, as other Unix tools do.
 fn print_stdout(text: &str) -> Result<()> {
     let mut out = std::io::stdout().lock();
-    out.write_all(text.as_bytes())
-        .and_then(|_| out.flush())
-        .map_err(|source| Error::Write {
+    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => r.map_err(|source| Error::Write {
             path: PathBuf::from("<stdout>"),
             source,
-        })
+        }),
+    }
 }

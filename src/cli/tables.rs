@@ -17,6 +17,7 @@ pub struct EvaluationOutput<'a> {
 #[derive(serde::Serialize)]
 struct ResultRow<'a> {
     generator: &'a str,
+    kind: &'a str,
     scenario: &'a str,
     runs: u64,
     false_alarms_per_min: f64,
@@ -40,6 +41,7 @@ impl<'a> EvaluationOutput<'a> {
                     let s: &Summary = &p.summary;
                     ResultRow {
                         generator: &p.generator,
+                        kind: &p.kind,
                         scenario: &p.scenario,
                         runs: s.runs,
                         false_alarms_per_min: s.false_alarms_per_min,
@@ -90,8 +92,8 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[PairResult]) -> Stri
             .iter()
             .map(|f| {
                 format!(
-                    "f{} {:.2}/{}/{:.2}",
-                    f.sensor,
+                    "{} {:.2}/{}/{:.2}",
+                    f.label,
                     f.detection_rate,
                     opt(f.median_delay_s),
                     f.isolation_rate
@@ -109,6 +111,15 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[PairResult]) -> Stri
             m.disturbance_alarms_per_min,
             faults.join("  ")
         );
+    }
+    let mut kinds: Vec<(&str, &str)> = Vec::new();
+    for p in results.iter().filter(|p| p.kind != "UIO") {
+        if !kinds.contains(&(p.generator.as_str(), p.kind.as_str())) {
+            kinds.push((&p.generator, &p.kind));
+        }
+    }
+    for (g, k) in kinds {
+        let _ = writeln!(s, "note: `{g}` is the {k}");
     }
     for p in results.iter().filter(|p| p.summary.generator_restarts > 0) {
         let _ = writeln!(
@@ -208,30 +219,48 @@ pub fn analysis(spec: &Path, a: &Analysis, f: &FeasibleSelection) -> String {
     );
     let _ = writeln!(
         s,
-        "{:<8}{:>6}{:>12}{:>22}",
-        "fault", "rank", "detectable", "reaches r under 17-21"
+        "ranks are decided on the equilibrated matrix (unit columns and rows); margin = the singular value the answer rests on, relative to the largest"
+    );
+    let _ = writeln!(
+        s,
+        "{:<8}{:>6}{:>12}{:>10}{:>22}",
+        "fault", "rank", "detectable", "margin", "reaches r under 17-21"
     );
     for i in 0..r {
         let _ = writeln!(
             s,
-            "f{:<7}{:>6}{:>12}{:>22}",
+            "f{:<7}{:>6}{:>12}{:>10.1e}{:>22}",
             i + 1,
             a.rank_with_fault[i],
             yes(a.detectable[i]),
+            a.detectable_margin[i],
             yes(a.visible_under_17_21[i])
         );
     }
-    let _ = write!(s, "isolable pairs:");
+    let _ = write!(s, "isolable pairs (margin):");
     let mut any = false;
     for i in 0..r {
         for k in i + 1..r {
             if a.isolable[i][k] {
-                let _ = write!(s, " (f{}, f{})", i + 1, k + 1);
+                let _ = write!(
+                    s,
+                    " (f{}, f{}) {:.1e}",
+                    i + 1,
+                    k + 1,
+                    a.isolable_margin[i][k]
+                );
                 any = true;
             }
         }
     }
     let _ = writeln!(s, "{}", if any { "" } else { " none" });
+    for w in &a.weak {
+        let _ = writeln!(
+            s,
+            "warning: {w}: mathematically a yes, but it rests on terms below {:.0e} of the model's scale (O(dt^2) terms, say): a fault would have to be about 1/margin times the noise to be told apart, so it is useless against noise",
+            uio_fdi::analysis::WEAK_MARGIN
+        );
+    }
     let _ = writeln!(
         s,
         "(17)-(21) can hold with a non-zero fault response: {}",

@@ -26,7 +26,7 @@ use crate::error::ModelError;
 use crate::ga::{self, Cost, CostFunction, GaError, History};
 use crate::linalg::LinalgError;
 use crate::model::linear_models;
-use crate::observer::{DesignRecord, FitnessRecord, ObserverFile, StageRecord};
+use crate::observer::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 use crate::qp::{self, QpDesign, QpError, QpSettings, QpStatus};
 use crate::spec::{DesignSection, HardSpec, Method, Plant};
 use nalgebra::DMatrix;
@@ -88,6 +88,8 @@ pub struct Design {
     pub record: DesignRecord,
     /// GA history, for GA methods.
     pub history: Option<History>,
+    /// The plant it was designed for.
+    pub designed_for: PlantRecord,
 }
 
 /// The linear system of a plant (eq. 9, 10).
@@ -421,6 +423,7 @@ pub fn design(
             termination,
         },
         history,
+        designed_for: PlantRecord::new(&sys, plant.dt, plant.discretization),
     })
 }
 
@@ -430,6 +433,7 @@ impl Design {
     pub fn to_file(&self, spec: Option<PathBuf>) -> ObserverFile {
         let mut f = ObserverFile::from_params(&self.params);
         f.spec = spec;
+        f.designed_for = Some(self.designed_for.clone());
         f.eigenvalues = Some(self.conditions.eigenvalues.clone());
         f.conditions = Some(self.conditions.clone());
         f.fitness = Some(FitnessRecord {

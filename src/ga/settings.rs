@@ -1,5 +1,6 @@
 //! GA settings with defaults and validation.
 
+use crate::limits::{MAX_GA_EVALUATIONS, MAX_GA_GENERATIONS, MAX_GA_POPULATION};
 use serde::{Deserialize, Serialize};
 
 /// Crossover operator.
@@ -78,6 +79,24 @@ impl GaSettings {
             return Err(format!(
                 "ga.population must be at least 2, got {}",
                 self.population
+            ));
+        }
+        if self.population > MAX_GA_POPULATION {
+            return Err(format!(
+                "ga.population must be at most {MAX_GA_POPULATION}, got {}",
+                self.population
+            ));
+        }
+        if self.generations > MAX_GA_GENERATIONS {
+            return Err(format!(
+                "ga.generations must be at most {MAX_GA_GENERATIONS}, got {}",
+                self.generations
+            ));
+        }
+        let evaluations = self.population as u64 * (self.generations as u64 + 1);
+        if evaluations > MAX_GA_EVALUATIONS {
+            return Err(format!(
+                "ga.population × (ga.generations + 1) = {evaluations} fitness evaluations; at most {MAX_GA_EVALUATIONS} are allowed"
             ));
         }
         if self.tournament == 0 || self.tournament > self.population {

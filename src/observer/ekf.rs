@@ -2,7 +2,7 @@
 
 #![allow(non_snake_case)]
 
-use super::ResidualGenerator;
+use super::{Measurement, ResidualGenerator};
 use crate::model::{Coulomb, Dynamics, State, TwoLinkArm};
 use nalgebra::{Matrix4, Vector2, Vector4};
 use serde::{Deserialize, Serialize};
@@ -16,6 +16,21 @@ pub enum EkfResidual {
     Innovation,
     /// The a-posteriori difference y(k) − C x̂(k|k).
     Posterior,
+    /// The paper's residual (Fig. 9-12): the true state minus the estimate,
+    /// x(k) − x̂(k|k). Only a simulation knows x, so this is refused by
+    /// anything that runs on recorded data.
+    #[serde(rename = "state_error")]
+    StateError,
+}
+
+impl std::fmt::Display for EkfResidual {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            EkfResidual::Innovation => "innovation",
+            EkfResidual::Posterior => "posterior",
+            EkfResidual::StateError => "state_error",
+        })
+    }
 }
 
 /// EKF settings (the spec's `ekf:` section).
@@ -63,8 +78,12 @@ impl EkfSettings {
                 self.process_noise
             ));
         }
-        if self.substeps == 0 {
-            return Err("ekf.substeps must be at least 1".into());
+        if self.substeps == 0 || self.substeps > crate::limits::MAX_EKF_SUBSTEPS {
+            return Err(format!(
+                "ekf.substeps must be between 1 and {}, got {}",
+                crate::limits::MAX_EKF_SUBSTEPS,
+                self.substeps
+            ));
         }
         if !(self.initial_covariance.is_finite() && self.initial_covariance > 0.0) {
             return Err(format!(
@@ -162,7 +181,9 @@ impl ResidualGenerator for Ekf {
         self.started = false;
     }
 
-    fn step(&mut self, y: &Vector4<f64>, u: &Vector2<f64>, r: &mut [f64]) {
+    fn step(&mut self, m: &Measurement<'_>, r: &mut [f64]) {
+        let y = &Vector4::from_column_slice(m.y);
+        let u = &Vector2::from_column_slice(m.u);
         if !self.started {
             self.x = *y;
             self.started = true;
@@ -187,6 +208,12 @@ impl ResidualGenerator for Ekf {
         let res = match self.settings.residual {
             EkfResidual::Innovation => innovation,
             EkfResidual::Posterior => y - self.x,
+            EkfResidual::StateError => match m.truth {
+                Some(x) => Vector4::from_column_slice(x) - self.x,
+                // Refused before any run on recorded data; NaN is caught
+                // as a non-finite residual if it ever got here.
+                None => Vector4::repeat(f64::NAN),
+            },
         };
         r.copy_from_slice(res.as_slice());
         self.predict(u);
@@ -198,5 +225,9 @@ impl ResidualGenerator for Ekf {
 
     fn restarts(&self) -> u64 {
         self.restarts
+    }
+
+    fn needs_truth(&self) -> bool {
+        self.settings.residual == EkfResidual::StateError
     }
 }

@@ -3,13 +3,15 @@
 
 #![allow(non_snake_case)]
 
-use crate::conditions::{ConditionReport, System, UioParams, Weights};
+use crate::conditions::{
+    ConditionReport, System, UioParams, Weights, eigenvalues, spectral_radius,
+};
 use crate::error::{Error, Result, SpecError};
 use crate::files;
 use crate::ga::{History, Termination};
 use crate::model::rows;
 use crate::qp::QpStatus;
-use crate::spec::{DesignSection, matrix_from_rows};
+use crate::spec::{DesignSection, Discretization, Plant, matrix_from_rows};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -60,11 +62,108 @@ pub struct DesignRecord {
     pub solver: Vec<StageRecord>,
     /// Number of fitness evaluations.
     pub evaluations: usize,
-    /// Wall time of the design (s).
+    /// Wall time of the design (s): printed by `design`, never written, so
+    /// that a file is byte-identical each time the same design is made
+    /// (files written by earlier versions may still carry it).
+    #[serde(default, skip_serializing)]
     pub wall_time_s: f64,
     /// Why the GA stopped, for GA methods.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub termination: Option<Termination>,
+}
+
+/// The plant an observer was designed for: sampling and the matrices of
+/// eq. (10) it was designed against.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantRecord {
+    /// Sampling period (s).
+    pub dt: f64,
+    /// Discretisation of the linear model.
+    pub discretization: Discretization,
+    /// n × n.
+    pub A: Vec<Vec<f64>>,
+    /// n × m.
+    pub B: Vec<Vec<f64>>,
+    /// l × n.
+    pub C: Vec<Vec<f64>>,
+    /// n × r.
+    pub Bf: Vec<Vec<f64>>,
+    /// l × r.
+    pub Df: Vec<Vec<f64>>,
+    /// n × j.
+    pub Bd: Vec<Vec<f64>>,
+    /// l × j.
+    pub Dd: Vec<Vec<f64>>,
+}
+
+impl PlantRecord {
+    /// The record of a system sampled at `dt` with `discretization`.
+    pub fn new(sys: &System, dt: f64, discretization: Discretization) -> Self {
+        Self {
+            dt,
+            discretization,
+            A: rows(&sys.A),
+            B: rows(&sys.B),
+            C: rows(&sys.C),
+            Bf: rows(&sys.Bf),
+            Df: rows(&sys.Df),
+            Bd: rows(&sys.Bd),
+            Dd: rows(&sys.Dd),
+        }
+    }
+
+    /// Whether `other` is the same plant; else what differs, saying both
+    /// values (`self` is the observer's, `other` the one it would run on).
+    pub fn compare(&self, other: &PlantRecord) -> Result<(), String> {
+        if (self.dt - other.dt).abs() > 1e-12 * self.dt.abs().max(other.dt.abs()) {
+            return Err(format!(
+                "sampling period: the observer was designed for dt = {} s, this plant has dt = {} s",
+                self.dt, other.dt
+            ));
+        }
+        if self.discretization != other.discretization {
+            return Err(format!(
+                "discretization: the observer was designed for {}, this plant uses {}",
+                self.discretization, other.discretization
+            ));
+        }
+        let shape = |m: &[Vec<f64>]| (m.len(), m.first().map_or(0, Vec::len));
+        for (name, a, b) in [
+            ("A", &self.A, &other.A),
+            ("B", &self.B, &other.B),
+            ("C", &self.C, &other.C),
+            ("Bf", &self.Bf, &other.Bf),
+            ("Df", &self.Df, &other.Df),
+            ("Bd", &self.Bd, &other.Bd),
+            ("Dd", &self.Dd, &other.Dd),
+        ] {
+            let (sa, sb) = (shape(a), shape(b));
+            if sa != sb {
+                return Err(format!(
+                    "{name}: the observer was designed for a {}x{} {name}, this plant's is {}x{}",
+                    sa.0, sa.1, sb.0, sb.1
+                ));
+            }
+            let scale = a
+                .iter()
+                .chain(b.iter())
+                .flatten()
+                .fold(1.0f64, |m, v| m.max(v.abs()));
+            for (i, (ra, rb)) in a.iter().zip(b).enumerate() {
+                for (j, (x, y)) in ra.iter().zip(rb).enumerate() {
+                    if (x - y).abs() > 1e-9 * scale {
+                        return Err(format!(
+                            "{name}[{}][{}]: the observer was designed for {x}, this plant has {y}",
+                            i + 1,
+                            j + 1
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// An observer file.
@@ -77,6 +176,10 @@ pub struct ObserverFile {
     /// Free text.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub notes: Option<String>,
+    /// The plant the observer was designed for, so that it is not run
+    /// silently on another one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub designed_for: Option<PlantRecord>,
     /// n × n.
     pub F: Vec<Vec<f64>>,
     /// n × l.
@@ -112,6 +215,7 @@ impl ObserverFile {
         Self {
             spec: None,
             notes: None,
+            designed_for: None,
             F: rows(&p.F),
             G: rows(&p.G),
             J: rows(&p.J),
@@ -147,6 +251,72 @@ impl ObserverFile {
             Some(dir) => dir.join(s),
             None => s.clone(),
         })
+    }
+
+    /// The parameters for running this observer as a residual generator on
+    /// `plant`: shapes checked against `sys`, F stable, and the plant the
+    /// observer was designed for (its `designed_for` record, else the
+    /// `spec` it names) the same as `plant`, unless `allow_mismatch`.
+    /// Errors name this file (`path`) and the field.
+    pub fn generator_params(
+        &self,
+        path: &Path,
+        plant: &Plant,
+        sys: &System,
+        allow_mismatch: bool,
+    ) -> Result<UioParams> {
+        let invalid = |field: &str, message: String| Error::Invalid {
+            path: path.to_path_buf(),
+            source: SpecError::new(field, message),
+        };
+        let params = self.params(sys).map_err(|source| Error::Invalid {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let rho = eigenvalues(&params.F)
+            .map(|e| spectral_radius(&e))
+            .map_err(|e| invalid("F", e.to_string()))?;
+        if rho.is_nan() || rho >= 1.0 {
+            return Err(invalid(
+                "F",
+                format!(
+                    "spectral radius {rho} >= 1: the observer is unstable (condition 16) and its residual would diverge"
+                ),
+            ));
+        }
+        if allow_mismatch {
+            return Ok(params);
+        }
+        let actual = PlantRecord::new(sys, plant.dt, plant.discretization);
+        let (recorded, source) = match (&self.designed_for, self.spec_path(path)) {
+            (Some(r), _) => (r.clone(), "designed_for".to_string()),
+            (None, Some(spec)) => {
+                let p = crate::spec::DesignSpec::load(&spec).map_err(|e| {
+                    invalid(
+                        "spec",
+                        format!(
+                            "the spec this observer names cannot be read ({e}); pass --allow-spec-mismatch to run it anyway"
+                        ),
+                    )
+                })?;
+                let (_, disc) =
+                    crate::model::linear_models(&p).map_err(|e| invalid("spec", e.to_string()))?;
+                let s = System::new(&disc, &p.structure);
+                (
+                    PlantRecord::new(&s, p.dt, p.discretization),
+                    format!("spec ({})", spec.display()),
+                )
+            }
+            // A bare set of matrices: nothing recorded to compare with.
+            (None, None) => return Ok(params),
+        };
+        recorded.compare(&actual).map_err(|m| {
+            invalid(
+                &source,
+                format!("{m}; pass --allow-spec-mismatch if you mean to run it on this plant"),
+            )
+        })?;
+        Ok(params)
     }
 
     /// The parameters, with every shape checked against `sys`.

@@ -1,7 +1,17 @@
 //! Residual generators: anything fed (y(k), u(k)) sample by sample that
 //! returns a residual vector r(k).
 
-use nalgebra::{Vector2, Vector4};
+/// What a generator is fed at one sample.
+#[derive(Debug, Clone, Copy)]
+pub struct Measurement<'a> {
+    /// Measurements y(k).
+    pub y: &'a [f64],
+    /// Inputs u(k) applied over [t_k, t_k+1).
+    pub u: &'a [f64],
+    /// The true state x(k): known in a simulation only, `None` on recorded
+    /// data. Only generators with [`ResidualGenerator::needs_truth`] use it.
+    pub truth: Option<&'a [f64]>,
+}
 
 /// A residual generator, fed one sample at a time.
 pub trait ResidualGenerator: Send {
@@ -9,11 +19,16 @@ pub trait ResidualGenerator: Send {
     fn n_residuals(&self) -> usize;
     /// Back to the initial state (before the first sample).
     fn reset(&mut self);
-    /// Feed y(k) and u(k); write r(k) into `r` (length `n_residuals`).
-    fn step(&mut self, y: &Vector4<f64>, u: &Vector2<f64>, r: &mut [f64]);
+    /// Feed one sample; write r(k) into `r` (length `n_residuals`).
+    fn step(&mut self, m: &Measurement<'_>, r: &mut [f64]);
     /// How often the generator had to restart itself since it was built
     /// (a numerical failure it recovered from; reported in the metrics).
     fn restarts(&self) -> u64 {
         0
+    }
+    /// Whether the residual needs the true state (simulation only): such a
+    /// generator cannot run on recorded data.
+    fn needs_truth(&self) -> bool {
+        false
     }
 }

@@ -8,6 +8,6 @@ mod generator;
 mod uio;
 
 pub use ekf::{Ekf, EkfResidual, EkfSettings};
-pub use file::{DesignRecord, FitnessRecord, ObserverFile, StageRecord};
-pub use generator::ResidualGenerator;
+pub use file::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
+pub use generator::{Measurement, ResidualGenerator};
 pub use uio::Uio;

@@ -2,9 +2,9 @@
 
 #![allow(non_snake_case)]
 
-use super::ResidualGenerator;
+use super::{Measurement, ResidualGenerator};
 use crate::conditions::UioParams;
-use nalgebra::{DMatrix, DVector, Vector2, Vector4};
+use nalgebra::{DMatrix, DVector};
 
 /// z(k+1) = F z(k) + G y(k) + J u(k), r(k) = L1 z(k) + L2 y(k).
 ///
@@ -55,13 +55,9 @@ impl ResidualGenerator for Uio {
         self.started = false;
     }
 
-    fn step(&mut self, y: &Vector4<f64>, u: &Vector2<f64>, r: &mut [f64]) {
-        for (d, s) in self.y.iter_mut().zip(y.iter()) {
-            *d = *s;
-        }
-        for (d, s) in self.u.iter_mut().zip(u.iter()) {
-            *d = *s;
-        }
+    fn step(&mut self, m: &Measurement<'_>, r: &mut [f64]) {
+        self.y.as_mut_slice().copy_from_slice(m.y);
+        self.u.as_mut_slice().copy_from_slice(m.u);
         if !self.started {
             self.z.gemv(1.0, &self.z0_map, &self.y, 0.0);
             self.started = true;

@@ -26,7 +26,9 @@ use clarabel::solver::{
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
-/// A hard condition must hold to this (max-abs entry) after a solve.
+/// A hard condition must hold to this after a solve: the largest |entry|
+/// of its left-hand side, each divided by the norm of its row of
+/// coefficients (so that the test does not depend on units).
 pub const HARD_TOL: f64 = 1e-8;
 
 /// Settings of the QP stages.
@@ -66,8 +68,12 @@ impl QpSettings {
                 self.tolerance
             ));
         }
-        if self.max_iter == 0 {
-            return Err("qp.max_iter must be at least 1".into());
+        if self.max_iter == 0 || self.max_iter > crate::limits::MAX_QP_ITERATIONS {
+            return Err(format!(
+                "qp.max_iter must be between 1 and {}, got {}",
+                crate::limits::MAX_QP_ITERATIONS,
+                self.max_iter
+            ));
         }
         Ok(())
     }
@@ -195,7 +201,10 @@ pub fn constrained_least_squares(
         hard_map.c.iter().all(|&v| v == 0.0),
         "hard conditions are homogeneous"
     );
-    let (rows, null) = linalg::row_and_null_space(&hard_map.M)?;
+    // Unit rows first: the rank of the constraints must not depend on the
+    // units each condition is written in (a B_d in large units would
+    // otherwise push the (18) rows below the rank tolerance).
+    let (rows, null) = linalg::row_and_null_space(&linalg::normalize_rows(&hard_map.M))?;
     let k = rows.nrows();
 
     let clarabel_settings = DefaultSettingsBuilder::default()
@@ -225,10 +234,20 @@ pub fn constrained_least_squares(
         let t = DMatrix::from_column_slice(n_params, 1, &theta);
         theta = (&null * null.tr_mul(&t)).iter().copied().collect();
     }
+    // Measured per unit row, like the rank decision: each condition's
+    // residual relative to the size of its own coefficients.
     let hard_residual = hard_map
         .eval(&theta)
         .iter()
-        .fold(0.0f64, |m, v| m.max(v.abs()));
+        .enumerate()
+        .fold(0.0f64, |m, (i, v)| {
+            let scale = hard_map.M.row(i).norm();
+            if scale > 0.0 {
+                m.max(v.abs() / scale)
+            } else {
+                m.max(v.abs())
+            }
+        });
     if status.is_success() && (hard_residual.is_nan() || hard_residual > HARD_TOL) {
         status = QpStatus::ConstraintViolation;
     }

@@ -103,15 +103,21 @@ pub struct PngInfo {
 
 /// Decode a PNG file and check it is not blank (more than one colour).
 pub fn verify_png(path: &Path) -> Result<PngInfo, String> {
-    let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let decoder = png::Decoder::new(std::io::BufReader::new(file));
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    verify_png_bytes(&bytes, &path.display().to_string())
+}
+
+/// Decode PNG bytes (named `name` in messages) and check the image is not
+/// blank (more than one colour).
+pub fn verify_png_bytes(png_bytes: &[u8], name: &str) -> Result<PngInfo, String> {
+    let decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
     let mut reader = decoder
         .read_info()
-        .map_err(|e| format!("{}: not a PNG: {e}", path.display()))?;
+        .map_err(|e| format!("{name}: not a PNG: {e}"))?;
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader
         .next_frame(&mut buf)
-        .map_err(|e| format!("{}: cannot decode: {e}", path.display()))?;
+        .map_err(|e| format!("{name}: cannot decode: {e}"))?;
     let bytes = &buf[..info.buffer_size()];
     let px = info.color_type.samples();
     let mut colours = std::collections::HashSet::new();
@@ -122,7 +128,7 @@ pub fn verify_png(path: &Path) -> Result<PngInfo, String> {
         }
     }
     if colours.len() < 2 {
-        return Err(format!("{}: blank image (one colour)", path.display()));
+        return Err(format!("{name}: blank image (one colour)"));
     }
     Ok(PngInfo {
         width: info.width,

@@ -10,7 +10,10 @@ mod simulate;
 mod spec;
 
 pub use linear::LinearLoop;
-pub use simulate::{ClosedLoop, Pid, Sample, Sensors, Trace, disturbances, rk4_step, simulate};
+pub use simulate::{
+    CSV_HEADER, ClosedLoop, Pid, Sample, Sensors, Trace, TrackingError, disturbances, rk4_step,
+    simulate, simulate_to_csv,
+};
 pub use spec::{
     DEFAULT_SUBSTEPS, Disturbance, DisturbanceSpec, Entry, Fault, FaultSpec, Profile, Scenario,
     ScenarioFile, Shape, Truth,

@@ -237,6 +237,41 @@ pub fn simulate(scenario: &Scenario, run: u64) -> Result<Trace, SimError> {
 /// Column names of [`Trace::write_csv`].
 pub const CSV_HEADER: &str = "t,q1,q2,dq1,dq2,y1,y2,y3,y4,u1,u2,f1,f2,f3,f4,d1,d2";
 
+fn write_row(w: &mut dyn Write, s: &Sample) -> std::io::Result<()> {
+    write!(w, "{}", s.t)?;
+    for v in s.x.iter().chain(&s.y).chain(&s.u).chain(&s.f).chain(&s.d) {
+        write!(w, ",{v}")?;
+    }
+    writeln!(w)
+}
+
+/// Running RMS of the tracking error q − q_d per joint (true angles).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TrackingError {
+    sum: [f64; 2],
+    n: u64,
+}
+
+impl TrackingError {
+    /// Add one sample.
+    pub fn add(&mut self, scenario: &Scenario, s: &Sample) {
+        let (qd, _) = scenario.plant.reference_at(s.t);
+        for (j, acc) in self.sum.iter_mut().enumerate() {
+            *acc += (s.x[j] - qd).powi(2);
+        }
+        self.n += 1;
+    }
+    /// RMS per joint so far.
+    pub fn rms(&self) -> [f64; 2] {
+        let n = self.n.max(1) as f64;
+        self.sum.map(|v| (v / n).sqrt())
+    }
+    /// Samples seen.
+    pub fn samples(&self) -> u64 {
+        self.n
+    }
+}
+
 impl Trace {
     /// Write the run as CSV ([`CSV_HEADER`]), atomically.
     pub fn write_csv(&self, path: &Path) -> Result<()> {
@@ -247,25 +282,46 @@ impl Trace {
     pub fn write_csv_to(&self, w: &mut dyn Write) -> std::io::Result<()> {
         writeln!(w, "{CSV_HEADER}")?;
         for s in &self.samples {
-            write!(w, "{}", s.t)?;
-            for v in s.x.iter().chain(&s.y).chain(&s.u).chain(&s.f).chain(&s.d) {
-                write!(w, ",{v}")?;
-            }
-            writeln!(w)?;
+            write_row(w, s)?;
         }
         Ok(())
     }
 
     /// RMS over the run of the tracking error q − q_d per joint (true angles).
     pub fn rms_tracking_error(&self, scenario: &Scenario) -> [f64; 2] {
-        let mut sum = [0.0; 2];
+        let mut e = TrackingError::default();
         for s in &self.samples {
-            let (qd, _) = scenario.plant.reference_at(s.t);
-            for (j, acc) in sum.iter_mut().enumerate() {
-                *acc += (s.x[j] - qd).powi(2);
+            e.add(scenario, s);
+        }
+        e.rms()
+    }
+}
+
+/// Simulate run `run` of `scenario` straight into a CSV file ([`CSV_HEADER`]),
+/// sample by sample: memory does not grow with the duration. The file is
+/// written atomically; a run that fails (diverges) leaves no file.
+pub fn simulate_to_csv(scenario: &Scenario, run: u64, path: &Path) -> Result<TrackingError> {
+    let mut failure: Option<SimError> = None;
+    let mut err = TrackingError::default();
+    let written = files::write_atomic(path, |w| {
+        writeln!(w, "{CSV_HEADER}")?;
+        for s in super::samples(scenario, run) {
+            match s {
+                Ok(s) => {
+                    err.add(scenario, &s);
+                    write_row(w, &s)?;
+                }
+                Err(e) => {
+                    failure = Some(e);
+                    return Err(std::io::Error::other("the simulation failed"));
+                }
             }
         }
-        let n = self.samples.len().max(1) as f64;
-        sum.map(|v| (v / n).sqrt())
+        Ok(())
+    });
+    match (failure, written) {
+        (Some(e), _) => Err(e.into()),
+        (None, Err(e)) => Err(e),
+        (None, Ok(())) => Ok(err),
     }
 }

@@ -3,7 +3,8 @@
 
 use crate::error::{Error, Result, SpecError};
 use crate::files;
-use crate::spec::{DesignSpec, N_INPUTS, N_OUTPUTS, Plant, check_finite, check_non_negative};
+use crate::limits::{MAX_SAMPLES_PER_RUN, MAX_STEPS_PER_RUN, MAX_SUBSTEPS};
+use crate::spec::{DesignSpec, N_INPUTS, N_OUTPUTS, Plant, check_finite, check_non_negative, num};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -293,9 +294,23 @@ impl Scenario {
             })
     }
 
-    /// Number of samples of a run: t = k Δt for k = 0 ..= duration / Δt.
+    /// Number of samples of a run: t = k Δt for k = 0 ..= duration / Δt
+    /// (at most [`MAX_SAMPLES_PER_RUN`], checked when the file is read).
     pub fn n_samples(&self) -> usize {
         (self.duration / self.plant.dt + 1e-9).floor() as usize + 1
+    }
+
+    /// The label of fault `i` in tables, files and figures: `f<sensor>`,
+    /// or `f<sensor>@<onset>s` when the scenario has several (necessarily
+    /// successive) faults on that sensor.
+    pub fn fault_label(&self, i: usize) -> String {
+        let f = &self.faults[i];
+        let shared = self.faults.iter().filter(|g| g.sensor == f.sensor).count() > 1;
+        if shared {
+            format!("f{}@{}s", f.sensor + 1, f.start)
+        } else {
+            format!("f{}", f.sensor + 1)
+        }
     }
 }
 
@@ -426,14 +441,45 @@ impl ScenarioFile {
                 "duration",
                 format!(
                     "{} s is shorter than the sampling period dt = {} s of the spec",
-                    self.duration, plant.dt
+                    num(self.duration),
+                    num(plant.dt)
+                ),
+            ));
+        }
+        // The sample count is computed in floating point first, so that a
+        // huge duration or tiny dt cannot wrap it to 0.
+        let samples = (self.duration / plant.dt + 1e-9).floor() + 1.0;
+        if !(samples.is_finite() && samples <= MAX_SAMPLES_PER_RUN as f64) {
+            return Err(SpecError::new(
+                "duration",
+                format!(
+                    "{} s at dt = {} s is {} samples per run; at most {MAX_SAMPLES_PER_RUN} are allowed",
+                    num(self.duration),
+                    num(plant.dt),
+                    num(samples)
                 ),
             ));
         }
         check_non_negative("noise_variance", &self.noise_variance)?;
         check_finite("initial_state", &self.initial_state)?;
-        if self.substeps == 0 {
-            return Err(SpecError::new("substeps", "must be at least 1"));
+        if self.substeps == 0 || self.substeps > MAX_SUBSTEPS {
+            return Err(SpecError::new(
+                "substeps",
+                format!(
+                    "must be between 1 and {MAX_SUBSTEPS}, got {}",
+                    self.substeps
+                ),
+            ));
+        }
+        let steps = samples as u64 * self.substeps as u64;
+        if steps > MAX_STEPS_PER_RUN {
+            return Err(SpecError::new(
+                "substeps",
+                format!(
+                    "{} substeps × {samples} samples = {steps} integration steps per run; at most {MAX_STEPS_PER_RUN} are allowed",
+                    self.substeps
+                ),
+            ));
         }
         let linear = match self.truth {
             Truth::Nonlinear => None,
@@ -474,6 +520,36 @@ impl ScenarioFile {
             .enumerate()
             .map(|(i, f)| f.validate(&format!("faults[{i}]")))
             .collect::<Result<Vec<_>, _>>()?;
+        for (i, f) in faults.iter().enumerate() {
+            if f.start >= self.duration {
+                return Err(SpecError::new(
+                    format!("faults[{i}].start"),
+                    format!(
+                        "{} s is not before the end of the run (duration {} s): the fault would never act",
+                        num(f.start),
+                        num(self.duration)
+                    ),
+                ));
+            }
+            // Faults on one sensor add up; two at once could not be scored
+            // apart (whose alarm is it?), so they must not overlap.
+            if let Some(k) = (0..i).find(|&k| {
+                let g = &faults[k];
+                g.sensor == f.sensor && g.start < f.end && f.start < g.end
+            }) {
+                return Err(SpecError::new(
+                    format!("faults[{i}]"),
+                    format!(
+                        "overlaps faults[{k}] on the same sensor {} ([{}, {}) s and [{}, {}) s): faults on one sensor must not overlap",
+                        f.sensor + 1,
+                        faults[k].start,
+                        faults[k].end,
+                        f.start,
+                        f.end
+                    ),
+                ));
+            }
+        }
         let mut disturbances = Vec::with_capacity(self.disturbances.len());
         for (i, d) in self.disturbances.iter().enumerate() {
             let field = format!("disturbances[{i}]");
@@ -485,6 +561,16 @@ impl ScenarioFile {
             }
             check_finite(&format!("{field}.magnitude"), &[d.magnitude])?;
             let end = check_interval(&field, d.start, d.end)?;
+            if d.start >= self.duration {
+                return Err(SpecError::new(
+                    format!("{field}.start"),
+                    format!(
+                        "{} s is not before the end of the run (duration {} s)",
+                        num(d.start),
+                        num(self.duration)
+                    ),
+                ));
+            }
             disturbances.push(Disturbance {
                 channel: d.channel - 1,
                 magnitude: d.magnitude,
