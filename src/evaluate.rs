@@ -20,7 +20,9 @@
 use crate::conditions::{System, UioParams, eigenvalues, spectral_radius};
 use crate::design::system_of;
 use crate::error::{ModelError, SimError};
-use crate::limits::{MAX_ADAPTIVE_SAMPLES, MAX_CALIBRATION_RUNS, MAX_EVALUATION_STEPS, MAX_RUNS};
+use crate::limits::{
+    MAX_ADAPTIVE_SAMPLES, MAX_CALIBRATION_RUNS, MAX_EVALUATION_STEPS, MAX_RUNS, MAX_TRACE_SAMPLES,
+};
 use crate::metrics::{Aggregate, FaultWindow, RunAccumulator, Summary};
 use crate::observer::{Ekf, EkfSettings, Measurement, ResidualGenerator, Uio};
 use crate::scenario::{Scenario, samples};
@@ -385,13 +387,22 @@ pub fn check_inputs(
             s.runs, s.calibration_runs
         ));
     }
+    if s.keep_trace && n > MAX_TRACE_SAMPLES {
+        return bad(format!(
+            "run 0's residual trace (--csv-dir) is kept in memory; runs of {n} samples exceed its limit of {MAX_TRACE_SAMPLES}"
+        ));
+    }
     if s.threshold.kind == ThresholdKind::Adaptive && n > MAX_ADAPTIVE_SAMPLES {
         return bad(format!(
             "the adaptive band stores one band per sample; runs of {n} samples exceed its limit of {MAX_ADAPTIVE_SAMPLES}: use --threshold fixed or online"
         ));
     }
-    if !(s.horizon.is_finite() && s.horizon > 0.0) {
-        return bad(format!("horizon must be positive, got {}", s.horizon));
+    if !(s.horizon.is_finite() && s.horizon > 0.0 && s.horizon <= sc.duration) {
+        return bad(format!(
+            "horizon must be in (0, duration = {} s], got {}",
+            crate::spec::num(sc.duration),
+            crate::spec::num(s.horizon)
+        ));
     }
     if !(s.settle.is_finite() && s.settle >= 0.0 && s.settle < sc.duration) {
         return bad(format!(

@@ -43,6 +43,10 @@ pub const MAX_EVALUATION_STEPS: u64 = 100_000_000_000;
 /// refused: about 5.5 h at 100 Hz, 16 bytes per residual and sample.
 pub const MAX_ADAPTIVE_SAMPLES: u64 = 2_000_000;
 
+/// Samples per run beyond which a residual trace is not kept in memory
+/// (`evaluate --csv-dir`, the report's residual figures).
+pub const MAX_TRACE_SAMPLES: u64 = 2_000_000;
+
 /// Largest GA population.
 pub const MAX_GA_POPULATION: usize = 10_000;
 

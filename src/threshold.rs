@@ -121,6 +121,13 @@ impl ThresholdSettings {
                 self.window
             ));
         }
+        if self.window > crate::limits::MAX_WINDOW {
+            return Err(format!(
+                "window must be at most {} samples, got {}",
+                crate::limits::MAX_WINDOW,
+                self.window
+            ));
+        }
         if self.window > n_samples {
             return Err(format!(
                 "window of {} samples is longer than the run ({n_samples} samples)",

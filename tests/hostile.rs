@@ -147,7 +147,31 @@ fn absurd_sizes_are_refused_naming_the_field() {
         ],
         &["calibration_runs must be between 1 and 100000"],
     );
+    refused(
+        &[
+            "evaluate",
+            "--scenario",
+            &paper,
+            "--ekf",
+            "--horizon",
+            "1e12",
+        ],
+        &["horizon must be in (0, duration = 100 s], got 1e12"],
+    );
     let long = scenario(dir.path(), &format!("duration: 30000\n{NOISE}"));
+    refused(
+        &[
+            "evaluate",
+            "--scenario",
+            &long,
+            "--ekf",
+            "--threshold",
+            "online",
+            "--window",
+            "2000000",
+        ],
+        &["window must be at most 1000000"],
+    );
     refused(
         &["evaluate", "--scenario", &long, "--ekf", "--runs", "1"],
         &["adaptive band", "--threshold fixed or online"],
