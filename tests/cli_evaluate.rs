@@ -100,6 +100,8 @@ fn bad_evaluation_inputs_are_named() {
             "--ekf",
             "--settle",
             "0",
+            "--horizon",
+            "0.5",
             "--window",
             "100",
         ]),

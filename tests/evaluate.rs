@@ -211,6 +211,7 @@ fn evaluation_settings_are_checked() {
         &gens,
         &EvaluationSettings {
             settle: 0.1,
+            horizon: 0.5,
             ..Default::default()
         },
         &|| {},
