@@ -1,14 +1,18 @@
-//! Monte Carlo throughput on the paper scenario with one UIO and the EKF:
-//! simulation, both generators, thresholds and metrics. Throughput is in
+//! Monte Carlo throughput on the paper scenario with the published UIO and
+//! the EKF, each under the GLR test at a budget of 1 false alarm per hour:
+//! simulation, both generators, tests, diagnoses and metrics (the
+//! calibration is made once, outside the timed loop). Throughput is in
 //! simulated seconds per second (criterion's elem/s, one element per
-//! simulated second, calibration runs included); run with
-//! RAYON_NUM_THREADS=1 for the per-CPU figure.
+//! simulated second); run with RAYON_NUM_THREADS=1 for the per-CPU figure.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::path::Path;
 use uio_fdi::design::system_of;
-use uio_fdi::evaluate::{EvaluationSettings, GeneratorSpec, evaluate_scenario};
-use uio_fdi::observer::ObserverFile;
+use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
+use uio_fdi::evaluate::{
+    CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate, evaluate,
+};
+use uio_fdi::observer::{GeneratorSpec, ObserverFile};
 use uio_fdi::scenario::Scenario;
 
 fn monte_carlo(c: &mut Criterion) {
@@ -20,24 +24,42 @@ fn monte_carlo(c: &mut Criterion) {
         GeneratorSpec::Uio {
             name: "published".into(),
             params: file.params(&sys).expect("params"),
+            C: sys.C.clone(),
         },
         GeneratorSpec::Ekf {
             name: "ekf".into(),
+            arm: sc.plant.arm,
+            coulomb_smoothing: sc.plant.coulomb_smoothing,
+            dt: sc.plant.dt,
+            noise_variance: sc.noise_std.map(|v| v * v),
             settings: sc.plant.ekf,
         },
     ];
+    let plans: Vec<DetectorPlan> = gens
+        .iter()
+        .enumerate()
+        .map(|(g, spec)| DetectorPlan {
+            name: format!("{}/glr", spec.name()),
+            generators: vec![g],
+            test: TestSettings::of(TestKind::Glr),
+            isolation: IsolationSettings::default(),
+        })
+        .collect();
     let s = EvaluationSettings {
         runs: 20,
-        calibration_runs: 4,
+        calibration: CalibrationSettings {
+            hours: Some(0.5),
+            held_out_hours: Some(0.1),
+            ..Default::default()
+        },
         ..Default::default()
     };
+    let cal = calibrate(&sc, &gens, &plans, &s, &|_, _| {}).expect("calibration");
     let mut g = c.benchmark_group("evaluate");
     g.sample_size(10);
-    g.throughput(Throughput::Elements(
-        ((s.runs + s.calibration_runs) as f64 * sc.duration) as u64,
-    ));
-    g.bench_function("paper_uio_ekf_24_runs", |b| {
-        b.iter(|| evaluate_scenario(&sc, &gens, &s, &|| {}).expect("evaluation"))
+    g.throughput(Throughput::Elements((s.runs as f64 * sc.duration) as u64));
+    g.bench_function("paper_uio_ekf_glr_20_runs", |b| {
+        b.iter(|| evaluate(&sc, &cal, &s, &|| {}).expect("evaluation"))
     });
     g.finish();
 }

@@ -36,12 +36,14 @@
 pub mod analysis;
 pub mod conditions;
 pub mod design;
+pub mod detection;
 pub mod error;
 pub mod evaluate;
 pub mod files;
 pub mod ga;
 pub mod limits;
 pub mod linalg;
+pub mod logs;
 pub mod metrics;
 pub mod model;
 pub mod observer;
@@ -50,6 +52,5 @@ pub mod report;
 pub mod scenario;
 pub mod spec;
 pub mod study;
-pub mod threshold;
 
 pub use error::{Error, Result};

@@ -1,45 +1,67 @@
 //! Detection metrics from the scenario's ground truth.
 //!
-//! Per run, sample by sample (after the settling time), for one residual
-//! generator whose residual k is meant for the fault on sensor k:
-//! - **detection** of a fault: its own residual is in alarm within
-//!   `horizon` after onset (and before the fault ends); the delay is the
-//!   first such sample minus the onset;
-//! - **isolation**: within that horizon the first alarm to start is on the
-//!   fault's own residual (or it is already in alarm at onset) and no other
-//!   residual starts an alarm — a residual still in alarm for an earlier
-//!   fault does not count against it;
-//! - **false alarms**: alarm starts (rising edges, any residual) while no
-//!   fault and no disturbance is active, per minute of that time, and
-//!   whether the run had any; alarm starts while a disturbance (and no
-//!   fault) is active are counted separately;
+//! Per run, sample by sample (after the settling time), for one detector:
+//! - each fault's **window** runs from its onset for `horizon` samples, cut
+//!   at the fault's end and at the next fault's onset (any sensor), so that
+//!   a detector catching the next fault at once is not scored against the
+//!   previous one;
+//! - **detection**: an alarm starts (a rising edge on any residual) inside
+//!   the window; the delay is that sample minus the onset. A residual still
+//!   in alarm from before the onset does not count;
+//! - **isolation**: the diagnosis that the first alarm in the window
+//!   triggered (decided `isolation.window` samples later) names the
+//!   fault's sensor; the **confusion** matrix counts, per fault, the sensor
+//!   declared (or none: no alarm, or no hypothesis fitted), and the
+//!   estimated sizes of the correct declarations are summed;
+//! - **false alarms**: alarm starts (per residual) while no fault and no
+//!   disturbance acts, outside the `horizon` after a fault ends (the
+//!   change back is a real change, not a false alarm); alarm starts while a
+//!   disturbance (and no fault) acts are counted apart;
 //! - **signature**: per fault, the fraction of its active samples in which
 //!   each residual is in alarm.
 //!
 //! Everything is kept as integer counts (and a histogram of delays in
-//! samples, exact for quantiles at the sampling resolution), so merging runs
-//! is associative and commutative: the same numbers whatever the order or
+//! samples, exact for quantiles at the sampling resolution) or sums merged
+//! in a fixed order, so merging runs gives the same numbers whatever the
 //! thread count, in memory that does not grow with the number of runs.
 
+use crate::detection::Diagnosis;
 use serde::{Deserialize, Serialize};
 
 /// Ground truth of one scenario fault, in samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FaultWindow {
-    /// Residual meant for it (its sensor, 0-based).
-    pub residual: usize,
+    /// Its sensor (0-based).
+    pub sensor: usize,
     /// First active sample.
     pub onset: usize,
     /// First inactive sample after onset (n_samples if it lasts).
     pub end: usize,
+    /// Its size (sensor units; the magnitude of the scenario's fault).
+    pub magnitude: f64,
+}
+
+impl FaultWindow {
+    /// The samples in which this fault's detection is scored:
+    /// [onset, min(onset + horizon + 1, end, next onset)).
+    pub fn scored(&self, horizon: usize, next_onset: Option<usize>) -> (usize, usize) {
+        let mut to = (self.onset + horizon + 1).min(self.end);
+        if let Some(n) = next_onset {
+            to = to.min(n);
+        }
+        (self.onset, to.max(self.onset))
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
 struct FaultRun {
     window: FaultWindow,
+    from: usize,
+    to: usize,
     detected_at: Option<usize>,
-    first_start: Option<usize>,
-    other_start: bool,
+    alarm_k: Option<usize>,
+    declared: Option<Option<usize>>,
+    size: f64,
     active: u64,
     alarm: Vec<u64>,
 }
@@ -49,6 +71,7 @@ struct FaultRun {
 pub struct RunAccumulator {
     settle: usize,
     horizon: usize,
+    sensors: usize,
     prev: Vec<bool>,
     faults: Vec<FaultRun>,
     ff_samples: u64,
@@ -58,21 +81,38 @@ pub struct RunAccumulator {
 }
 
 impl RunAccumulator {
-    /// For `channels` residuals; `settle` and `horizon` in samples.
-    pub fn new(channels: usize, faults: &[FaultWindow], settle: usize, horizon: usize) -> Self {
+    /// For `channels` residuals and `sensors` sensors; `settle` and `horizon`
+    /// in samples.
+    pub fn new(
+        channels: usize,
+        sensors: usize,
+        faults: &[FaultWindow],
+        settle: usize,
+        horizon: usize,
+    ) -> Self {
+        let mut onsets: Vec<usize> = faults.iter().map(|f| f.onset).collect();
+        onsets.sort_unstable();
         Self {
             settle,
             horizon,
+            sensors,
             prev: vec![false; channels],
             faults: faults
                 .iter()
-                .map(|w| FaultRun {
-                    window: *w,
-                    detected_at: None,
-                    first_start: None,
-                    other_start: false,
-                    active: 0,
-                    alarm: vec![0; channels],
+                .map(|w| {
+                    let next = onsets.iter().copied().find(|&o| o > w.onset);
+                    let (from, to) = w.scored(horizon, next);
+                    FaultRun {
+                        window: *w,
+                        from: from.max(settle),
+                        to,
+                        detected_at: None,
+                        alarm_k: None,
+                        declared: None,
+                        size: 0.0,
+                        active: 0,
+                        alarm: vec![0; channels],
+                    }
                 })
                 .collect(),
             ff_samples: 0,
@@ -82,9 +122,24 @@ impl RunAccumulator {
         }
     }
 
-    /// Observe sample k: which faults are active (by index into the fault
-    /// list), whether a disturbance is active, and the alarm states.
-    pub fn observe(&mut self, k: usize, fault_active: &[bool], disturbance: bool, alarm: &[bool]) {
+    /// Observe sample k: which faults are active, whether a disturbance is
+    /// active, the alarm states, and a diagnosis decided at this sample.
+    pub fn observe(
+        &mut self,
+        k: usize,
+        fault_active: &[bool],
+        disturbance: bool,
+        alarm: &[bool],
+        diagnosis: Option<&Diagnosis>,
+    ) {
+        if let Some(d) = diagnosis {
+            for f in &mut self.faults {
+                if f.alarm_k == Some(d.alarm_k) && f.declared.is_none() {
+                    f.declared = Some(d.sensor);
+                    f.size = d.size;
+                }
+            }
+        }
         if k < self.settle {
             self.prev.copy_from_slice(alarm);
             return;
@@ -95,7 +150,12 @@ impl RunAccumulator {
             .filter(|(a, p)| **a && !**p)
             .count() as u64;
         let any_fault = fault_active.iter().any(|a| *a);
-        if !any_fault {
+        // After a fault ends, its own change back is not a false alarm.
+        let recovering = self
+            .faults
+            .iter()
+            .any(|f| f.window.end <= k && k < f.window.end + self.horizon);
+        if !any_fault && !recovering {
             if disturbance {
                 self.dist_samples += 1;
                 self.dist_starts += starts;
@@ -111,35 +171,20 @@ impl RunAccumulator {
                     f.alarm[c] += u64::from(*a);
                 }
             }
-            let w = f.window;
-            let from = w.onset.max(self.settle);
-            let to = (w.onset + self.horizon + 1).min(w.end);
-            if k < from || k >= to {
+            if k < f.from || k >= f.to || f.detected_at.is_some() {
                 continue;
             }
-            let own = w.residual;
-            if f.detected_at.is_none() && alarm.get(own).copied().unwrap_or(false) {
-                f.detected_at = Some(k - w.onset);
-            }
-            for (c, a) in alarm.iter().enumerate() {
-                // An alarm "starts" on a rising edge, or — for the fault's
-                // own residual — if it is already on at the window's start.
-                let started = *a && (!self.prev[c] || (k == from && c == own));
-                if started {
-                    if f.first_start.is_none() {
-                        f.first_start = Some(c);
-                    }
-                    if c != own {
-                        f.other_start = true;
-                    }
-                }
+            if starts > 0 {
+                f.detected_at = Some(k - f.window.onset);
+                f.alarm_k = Some(k);
             }
         }
         self.prev.copy_from_slice(alarm);
     }
 
-    /// The integer summary of the run.
+    /// The summary of the run.
     pub fn finish(self) -> Aggregate {
+        let sensors = self.sensors;
         Aggregate {
             runs: 1,
             ff_samples: self.ff_samples,
@@ -156,15 +201,25 @@ impl RunAccumulator {
                     if let Some(d) = f.detected_at {
                         delays[d] += 1;
                     }
+                    // Confusion: declared sensor, or "none" (last column).
+                    let mut confusion = vec![0; sensors + 1];
+                    let col = match f.declared {
+                        Some(Some(s)) if s < sensors => s,
+                        _ => sensors,
+                    };
+                    confusion[col] += 1;
+                    let correct = f.declared == Some(Some(f.window.sensor));
                     FaultAggregate {
-                        residual: f.window.residual,
+                        sensor: f.window.sensor,
+                        magnitude: f.window.magnitude,
                         detected: u64::from(f.detected_at.is_some()),
-                        isolated: u64::from(
-                            f.first_start == Some(f.window.residual) && !f.other_start,
-                        ),
+                        isolated: u64::from(correct),
                         delays,
                         active: f.active,
                         alarm: f.alarm,
+                        confusion,
+                        size_sum: if correct { f.size } else { 0.0 },
+                        size_sumsq: if correct { f.size * f.size } else { 0.0 },
                     }
                 })
                 .collect(),
@@ -175,11 +230,13 @@ impl RunAccumulator {
 /// Counts of one fault over runs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FaultAggregate {
-    /// Its residual (sensor, 0-based).
-    pub residual: usize,
+    /// Its sensor (0-based).
+    pub sensor: usize,
+    /// Its true size.
+    pub magnitude: f64,
     /// Runs in which it was detected.
     pub detected: u64,
-    /// Runs in which it was isolated.
+    /// Runs in which it was isolated (its sensor declared).
     pub isolated: u64,
     /// Histogram of detection delays in samples (index = delay).
     pub delays: Vec<u64>,
@@ -187,6 +244,12 @@ pub struct FaultAggregate {
     pub active: u64,
     /// Per residual: active samples in alarm.
     pub alarm: Vec<u64>,
+    /// Runs per declared sensor, and "none" last.
+    pub confusion: Vec<u64>,
+    /// Sum of the estimated sizes of correct declarations.
+    pub size_sum: f64,
+    /// Sum of their squares.
+    pub size_sumsq: f64,
 }
 
 /// Counts over runs; merge with [`Aggregate::merge`].
@@ -204,15 +267,23 @@ pub struct Aggregate {
     pub dist_samples: u64,
     /// Alarm starts in them.
     pub dist_starts: u64,
-    /// Restarts of the generator after numerical failures (see
-    /// [`crate::observer::ResidualGenerator::restarts`]).
+    /// Restarts of the generators after numerical failures.
     pub restarts: u64,
     /// Per scenario fault.
     pub faults: Vec<FaultAggregate>,
 }
 
 impl Aggregate {
-    /// Add another aggregate (of the same scenario and generator).
+    /// No run yet, for `channels` residuals.
+    pub fn empty(channels: usize) -> Aggregate {
+        let mut a = RunAccumulator::new(channels, 0, &[], 0, 0).finish();
+        a.runs = 0;
+        a.ff_runs_with_alarm = 0;
+        a
+    }
+
+    /// Add another aggregate (of the same scenario and detector), merged
+    /// in run order.
     pub fn merge(mut self, other: Aggregate) -> Aggregate {
         self.runs += other.runs;
         self.ff_samples += other.ff_samples;
@@ -225,47 +296,66 @@ impl Aggregate {
             a.detected += b.detected;
             a.isolated += b.isolated;
             a.active += b.active;
+            a.size_sum += b.size_sum;
+            a.size_sumsq += b.size_sumsq;
             for (x, y) in a.delays.iter_mut().zip(&b.delays) {
                 *x += y;
             }
             for (x, y) in a.alarm.iter_mut().zip(&b.alarm) {
                 *x += y;
             }
+            for (x, y) in a.confusion.iter_mut().zip(&b.confusion) {
+                *x += y;
+            }
         }
         self
     }
 
-    /// Rates and delays with sampling period `dt`.
-    pub fn summary(&self, dt: f64) -> Summary {
+    /// Rates and delays with sampling period `dt`; `labels` names the faults.
+    pub fn summary(&self, dt: f64, labels: &[String]) -> Summary {
         let runs = self.runs.max(1) as f64;
-        let per_min = |starts: u64, samples: u64| {
+        let per_hour = |starts: u64, samples: u64| {
             if samples == 0 {
                 0.0
             } else {
-                starts as f64 / (samples as f64 * dt / 60.0)
+                starts as f64 / (samples as f64 * dt / 3600.0)
             }
         };
         Summary {
             runs: self.runs,
-            false_alarms_per_min: per_min(self.ff_starts, self.ff_samples),
+            false_alarms_per_hour: per_hour(self.ff_starts, self.ff_samples),
             false_alarm_run_fraction: self.ff_runs_with_alarm as f64 / runs,
             fault_free_time_s: self.ff_samples as f64 * dt / runs,
-            disturbance_alarms_per_min: per_min(self.dist_starts, self.dist_samples),
+            false_alarms: self.ff_starts,
+            disturbance_alarms_per_min: per_hour(self.dist_starts, self.dist_samples) / 60.0,
             disturbance_time_s: self.dist_samples as f64 * dt / runs,
             generator_restarts: self.restarts,
             faults: self
                 .faults
                 .iter()
-                .map(|f| {
+                .enumerate()
+                .map(|(i, f)| {
                     let q = |p: f64| quantile(&f.delays, p).map(|d| d as f64 * dt);
+                    let n = f.isolated as f64;
                     FaultSummary {
-                        label: format!("f{}", f.residual + 1),
-                        sensor: f.residual + 1,
+                        label: labels
+                            .get(i)
+                            .cloned()
+                            .unwrap_or_else(|| format!("f{}", f.sensor + 1)),
+                        sensor: f.sensor + 1,
+                        magnitude: f.magnitude,
                         detection_rate: f.detected as f64 / runs,
                         mean_delay_s: mean(&f.delays).map(|d| d * dt),
                         median_delay_s: q(0.5),
                         p95_delay_s: q(0.95),
                         isolation_rate: f.isolated as f64 / runs,
+                        confusion: f.confusion.clone(),
+                        mean_estimated_size: (n > 0.0).then(|| f.size_sum / n),
+                        estimated_size_std: (n > 1.0).then(|| {
+                            ((f.size_sumsq - f.size_sum * f.size_sum / n) / (n - 1.0))
+                                .max(0.0)
+                                .sqrt()
+                        }),
                     }
                 })
                 .collect(),
@@ -324,8 +414,10 @@ pub struct FaultSummary {
     /// The fault's label: `f<sensor>`, or `f<sensor>@<onset>s` when the
     /// scenario has several faults on that sensor.
     pub label: String,
-    /// Sensor (1-based) = its residual.
+    /// Sensor (1-based).
     pub sensor: usize,
+    /// True size.
+    pub magnitude: f64,
     /// Fraction of runs detected within the horizon.
     pub detection_rate: f64,
     /// Mean delay of detected runs (s).
@@ -334,17 +426,25 @@ pub struct FaultSummary {
     pub median_delay_s: Option<f64>,
     /// 95th percentile delay (s).
     pub p95_delay_s: Option<f64>,
-    /// Fraction of runs isolated.
+    /// Fraction of runs in which the fault's sensor was declared.
     pub isolation_rate: f64,
+    /// Runs per declared sensor (1, 2, …), then "none".
+    pub confusion: Vec<u64>,
+    /// Mean estimated size of the correct declarations.
+    pub mean_estimated_size: Option<f64>,
+    /// Their standard deviation.
+    pub estimated_size_std: Option<f64>,
 }
 
-/// Metrics of one generator on one scenario.
+/// Metrics of one detector on one scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Runs.
     pub runs: u64,
-    /// Alarm starts per minute of fault- and disturbance-free time.
-    pub false_alarms_per_min: f64,
+    /// Alarm starts per hour of fault- and disturbance-free time.
+    pub false_alarms_per_hour: f64,
+    /// Those alarm starts.
+    pub false_alarms: u64,
     /// Fraction of runs with any such alarm.
     pub false_alarm_run_fraction: f64,
     /// Fault- and disturbance-free time per run (s).
@@ -353,7 +453,7 @@ pub struct Summary {
     pub disturbance_alarms_per_min: f64,
     /// Disturbed, fault-free time per run (s).
     pub disturbance_time_s: f64,
-    /// Numerical restarts of the generator over all runs (0 for a healthy one).
+    /// Numerical restarts of the generators over all runs (0 for a healthy one).
     pub generator_restarts: u64,
     /// Per scenario fault.
     pub faults: Vec<FaultSummary>,
@@ -364,126 +464,136 @@ pub struct Summary {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::detection::hypothesis::Shape;
 
     fn feed(
         acc: &mut RunAccumulator,
         alarms: &[[bool; 2]],
         fault: &dyn Fn(usize) -> Vec<bool>,
         dist: &dyn Fn(usize) -> bool,
+        diag: &dyn Fn(usize) -> Option<Diagnosis>,
     ) {
         for (k, a) in alarms.iter().enumerate() {
-            acc.observe(k, &fault(k), dist(k), a);
+            acc.observe(k, &fault(k), dist(k), a, diag(k).as_ref());
+        }
+    }
+
+    fn diagnosis(alarm_k: usize, decided_k: usize, sensor: Option<usize>) -> Diagnosis {
+        Diagnosis {
+            alarm_k,
+            decided_k,
+            sensor,
+            shape: Shape::Step,
+            size: 0.5,
+            onset_k: alarm_k,
+            gain: 100.0,
+        }
+    }
+
+    fn window(sensor: usize, onset: usize, end: usize) -> FaultWindow {
+        FaultWindow {
+            sensor,
+            onset,
+            end,
+            magnitude: 0.4,
         }
     }
 
     #[test]
     fn delay_isolation_and_false_alarms_by_hand() {
-        // Two residuals, one fault on sensor 1 (residual 0) from sample 5.
-        let w = [FaultWindow {
-            residual: 0,
-            onset: 5,
-            end: 100,
-        }];
-        let mut acc = RunAccumulator::new(2, &w, 1, 4);
+        let w = [window(0, 5, 100)];
+        let mut acc = RunAccumulator::new(2, 2, &w, 1, 4);
         let (f, t) = (false, true);
         let alarms = [
             [t, f], // k0: settling, ignored
             [f, f],
-            [f, t], // k2: false alarm start (fault-free, no disturbance)
+            [f, t], // k2: false alarm start
             [f, f],
             [f, f],
             [f, f], // k5 onset
             [f, f],
-            [t, f], // k7: own residual, delay 2
-            [t, f],
-            [t, f],
+            [f, t], // k7: an alarm starts (on the other residual): delay 2
+            [f, t],
+            [f, t],
         ];
-        feed(&mut acc, &alarms, &|k| vec![k >= 5], &|_| false);
+        feed(&mut acc, &alarms, &|k| vec![k >= 5], &|_| false, &|k| {
+            (k == 9).then(|| diagnosis(7, 9, Some(0)))
+        });
         let a = acc.finish();
-        assert_eq!(a.ff_samples, 4); // k1..k4
+        assert_eq!(a.ff_samples, 4);
         assert_eq!(a.ff_starts, 1);
-        assert_eq!(a.ff_runs_with_alarm, 1);
-        let s = a.summary(0.5);
+        let s = a.summary(0.5, &[]);
         assert_eq!(s.faults[0].detection_rate, 1.0);
         assert_eq!(s.faults[0].mean_delay_s, Some(1.0));
         assert_eq!(s.faults[0].isolation_rate, 1.0);
-        // 1 start in 4 samples of 0.5 s = 2 s: 30 per minute.
-        assert!((s.false_alarms_per_min - 30.0).abs() < 1e-12);
-        // Signature: fault active k5..k9 (5 samples), residual 0 on 3 of them.
-        assert!((s.signature[0][0] - 0.6).abs() < 1e-12);
-        assert_eq!(s.signature[0][1], 0.0);
+        assert_eq!(s.faults[0].confusion, vec![1, 0, 0]);
+        assert_eq!(s.faults[0].mean_estimated_size, Some(0.5));
+        // 1 start in 4 samples of 0.5 s = 2 s: 1800 per hour.
+        assert!((s.false_alarms_per_hour - 1800.0).abs() < 1e-9);
+        assert!((s.signature[0][1] - 0.6).abs() < 1e-12);
     }
 
     #[test]
-    fn other_residual_first_breaks_isolation_and_late_alarm_misses() {
-        let w = [FaultWindow {
-            residual: 1,
-            onset: 2,
-            end: 100,
-        }];
+    fn windows_are_cut_at_the_next_onset_and_a_wrong_declaration_is_confused() {
+        // f3 at 2 and f4 at 4: an alarm at 4 belongs to f4, not to f3.
+        let w = [window(0, 2, 100), window(1, 4, 100)];
         let (f, t) = (false, true);
-        let mut acc = RunAccumulator::new(2, &w, 0, 3);
+        let mut acc = RunAccumulator::new(2, 2, &w, 0, 10);
         feed(
             &mut acc,
-            &[[f, f], [f, f], [t, f], [t, t], [t, t]],
-            &|k| vec![k >= 2],
+            &[[f, f], [f, f], [f, f], [f, f], [f, t], [f, t]],
+            &|k| vec![k >= 2, k >= 4],
             &|_| false,
+            &|k| (k == 5).then(|| diagnosis(4, 5, Some(0))),
         );
-        let s = acc.finish().summary(1.0);
-        assert_eq!(s.faults[0].detection_rate, 1.0);
-        assert_eq!(s.faults[0].mean_delay_s, Some(1.0));
-        assert_eq!(s.faults[0].isolation_rate, 0.0);
-        // Alarm only after the horizon (onset 2 + 3 = 5): not detected.
-        let mut acc = RunAccumulator::new(2, &w, 0, 3);
-        feed(
-            &mut acc,
-            &[[f, f]; 6]
-                .iter()
-                .copied()
-                .chain([[f, t]])
-                .collect::<Vec<_>>(),
-            &|k| vec![k >= 2],
-            &|_| false,
-        );
-        assert_eq!(acc.finish().summary(1.0).faults[0].detection_rate, 0.0);
+        let s = acc.finish().summary(1.0, &["f1".into(), "f2".into()]);
+        assert_eq!(s.faults[0].detection_rate, 0.0);
+        assert_eq!(s.faults[0].confusion, vec![0, 0, 1], "missed: none");
+        assert_eq!(s.faults[1].detection_rate, 1.0);
+        assert_eq!(s.faults[1].median_delay_s, Some(0.0));
+        assert_eq!(s.faults[1].isolation_rate, 0.0);
+        assert_eq!(s.faults[1].confusion, vec![1, 0, 0], "declared sensor 1");
     }
 
     #[test]
-    fn persistent_alarm_of_an_earlier_fault_does_not_break_isolation() {
-        let w = [
-            FaultWindow {
-                residual: 0,
-                onset: 1,
-                end: 100,
-            },
-            FaultWindow {
-                residual: 1,
-                onset: 4,
-                end: 100,
-            },
-        ];
+    fn an_alarm_already_on_does_not_detect_and_recovery_is_not_false() {
+        let w = [window(0, 3, 5)];
         let (f, t) = (false, true);
-        let mut acc = RunAccumulator::new(2, &w, 0, 3);
+        let mut acc = RunAccumulator::new(2, 2, &w, 0, 2);
         feed(
             &mut acc,
-            &[[f, f], [t, f], [t, f], [t, f], [t, f], [t, t], [t, t]],
-            &|k| vec![k >= 1, k >= 4],
+            // On since k1 (a false alarm), still on at the onset: not a detection.
+            &[
+                [f, f],
+                [t, f],
+                [t, f],
+                [t, f],
+                [t, f],
+                [f, f],
+                [f, t],
+                [f, f],
+                [f, t],
+            ],
+            &|k| vec![(3..5).contains(&k)],
             &|_| false,
+            &|_| None,
         );
-        let s = acc.finish().summary(1.0);
-        assert_eq!(s.faults[1].isolation_rate, 1.0);
-        assert_eq!(s.faults[1].median_delay_s, Some(1.0));
+        let a = acc.finish();
+        // k6 is within 2 samples of the end (5): recovery, not counted; k8 is.
+        assert_eq!(a.ff_starts, 2);
+        assert_eq!(a.faults[0].detected, 0);
     }
 
     #[test]
     fn disturbance_alarms_are_counted_apart() {
-        let mut acc = RunAccumulator::new(2, &[], 0, 3);
+        let mut acc = RunAccumulator::new(2, 2, &[], 0, 3);
         let (f, t) = (false, true);
         feed(
             &mut acc,
             &[[f, f], [t, f], [f, f], [t, t]],
             &|_| vec![],
             &|k| k >= 2,
+            &|_| None,
         );
         let a = acc.finish();
         assert_eq!((a.ff_starts, a.dist_starts, a.dist_samples), (1, 2, 2));
@@ -491,15 +601,11 @@ mod tests {
 
     #[test]
     fn merge_and_quantiles() {
-        let w = [FaultWindow {
-            residual: 0,
-            onset: 0,
-            end: 100,
-        }];
+        let w = [window(0, 1, 100)];
         let one = |d: usize| {
-            let mut acc = RunAccumulator::new(1, &w, 0, 10);
+            let mut acc = RunAccumulator::new(1, 1, &w, 0, 10);
             for k in 0..12 {
-                acc.observe(k, &[true], false, &[k >= d]);
+                acc.observe(k, &[k >= 1], false, &[k > d], None);
             }
             acc.finish()
         };
@@ -508,7 +614,7 @@ mod tests {
             .map(|d| one(*d))
             .reduce(Aggregate::merge)
             .unwrap();
-        let s = all.summary(1.0);
+        let s = all.summary(1.0, &[]);
         assert_eq!(s.runs, 5);
         assert_eq!(s.faults[0].median_delay_s, Some(1.0));
         assert_eq!(s.faults[0].p95_delay_s, Some(9.0));

@@ -3,27 +3,51 @@
 mod common;
 use common::{assert_fails, repo, run};
 
+/// Arguments for a quick evaluation: short calibration and held-out runs.
+pub fn quick(extra: &[&str]) -> Vec<String> {
+    let mut v: Vec<String> = [
+        "--runs",
+        "3",
+        "--stats-runs",
+        "2",
+        "--calibration-hours",
+        "0.03",
+        "--held-out-hours",
+        "0.03",
+        "--signature-runs",
+        "1",
+        "--quiet",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    v.extend(extra.iter().map(|s| s.to_string()));
+    v
+}
+
 #[test]
 fn yaml_results_and_csv_traces() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("csv");
-    let out = run(&[
-        "evaluate",
-        "--scenario",
-        &repo("designs/scenarios/paper.yaml"),
-        "--observer",
-        &repo("designs/paper-published.observer.yaml"),
-        "--ekf",
-        "--runs",
-        "3",
-        "--calibration-runs",
-        "2",
-        "--format",
-        "yaml",
-        "--csv-dir",
-        csv.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let alarms = dir.path().join("alarms");
+    let mut args = vec![
+        "evaluate".to_string(),
+        "--scenario".into(),
+        repo("designs/scenarios/paper.yaml"),
+        "--observer".into(),
+        repo("designs/paper-published.observer.yaml"),
+        "--ekf".into(),
+        "--test".into(),
+        "glr,adaptive".into(),
+        "--format".into(),
+        "yaml".into(),
+        "--csv-dir".into(),
+        csv.display().to_string(),
+        "--alarms-dir".into(),
+        alarms.display().to_string(),
+    ];
+    args.extend(quick(&[]));
+    let out = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(
         out.status.success(),
         "{}",
@@ -31,14 +55,19 @@ fn yaml_results_and_csv_traces() {
     );
     let v: serde_yaml::Value = serde_yaml::from_slice(&out.stdout).unwrap();
     let results = v["results"].as_sequence().unwrap();
-    assert_eq!(results.len(), 2);
+    assert_eq!(results.len(), 4, "2 generators x 2 tests x 1 budget");
     for r in results {
         for key in [
-            "generator",
+            "detector",
+            "generators",
+            "test",
             "scenario",
             "runs",
-            "false_alarms_per_min",
-            "false_alarm_run_fraction",
+            "held_out",
+            "thresholds",
+            "lag1_autocorrelation_before",
+            "lag1_autocorrelation_after",
+            "false_alarms_per_hour",
             "disturbance_alarms_per_min",
             "faults",
             "signature",
@@ -47,15 +76,27 @@ fn yaml_results_and_csv_traces() {
         }
         assert_eq!(r["runs"].as_u64(), Some(3));
         let f = &r["faults"][0];
-        for key in ["sensor", "detection_rate", "mean_delay_s", "isolation_rate"] {
+        for key in [
+            "label",
+            "sensor",
+            "detection_rate",
+            "mean_delay_s",
+            "p95_delay_s",
+            "isolation_rate",
+            "confusion",
+        ] {
             assert!(f.get(key).is_some(), "missing faults[0].{key}");
         }
-        assert_eq!(r["signature"].as_sequence().unwrap().len(), 4);
+        assert_eq!(f["confusion"].as_sequence().unwrap().len(), 5);
+        let h = &r["held_out"]["false_alarms"];
+        assert!(h["upper_95_per_hour"].as_f64().unwrap() >= h["per_hour"].as_f64().unwrap());
     }
-    assert_eq!(results[0]["generator"].as_str(), Some("paper-published"));
-    let text = std::fs::read_to_string(csv.join("ekf__paper.csv")).unwrap();
-    assert!(text.starts_with("t,r1,r2,r3,r4,lo1,"));
+    assert_eq!(results[0]["detector"].as_str(), Some("paper-published/glr"));
+    let text = std::fs::read_to_string(csv.join("ekf-glr@1__paper.csv")).unwrap();
+    assert!(text.starts_with("t,r1,r2,r3,r4,stat1,"), "{}", &text[..60]);
     assert_eq!(text.lines().count(), 10_002);
+    let text = std::fs::read_to_string(alarms.join("ekf-glr@1__paper.csv")).unwrap();
+    assert!(text.starts_with("run,start,end,residual,sensor,size\n"));
 }
 
 #[test]
@@ -72,14 +113,25 @@ fn bad_evaluation_inputs_are_named() {
             "--scenario",
             &paper,
             "--ekf",
-            "--threshold",
+            "--test",
             "sometimes",
         ]),
-        &["unknown threshold kind `sometimes`"],
+        &["unknown test `sometimes`"],
     );
     assert_fails(
         &run(&["evaluate", "--scenario", &paper]),
         &["nothing to evaluate"],
+    );
+    assert_fails(
+        &run(&[
+            "evaluate",
+            "--scenario",
+            &paper,
+            "--ekf",
+            "--false-alarm-rate",
+            "0",
+        ]),
+        &["false-alarm rate must be in (0, 3600000] per hour, got 0"],
     );
     // Window longer than the run.
     let dir = tempfile::tempdir().unwrap();
@@ -102,6 +154,8 @@ fn bad_evaluation_inputs_are_named() {
             "0",
             "--horizon",
             "0.5",
+            "--test",
+            "adaptive",
             "--window",
             "100",
         ]),

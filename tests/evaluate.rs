@@ -8,7 +8,11 @@ use nalgebra::Vector4;
 use std::path::Path;
 use uio_fdi::conditions::Transfers;
 use uio_fdi::design::{self, system_of};
-use uio_fdi::evaluate::{EvaluationSettings, GeneratorSpec, evaluate_scenario};
+use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
+use uio_fdi::evaluate::{
+    CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate, check_inputs, evaluate,
+};
+use uio_fdi::observer::GeneratorSpec;
 use uio_fdi::observer::{Ekf, Measurement, ResidualGenerator, Uio};
 use uio_fdi::scenario::{ClosedLoop, Scenario, samples};
 use uio_fdi::spec::{HardSpec, Method};
@@ -152,85 +156,123 @@ fn ekf_estimation_error_converges_on_noise_free_data() {
     );
 }
 
+fn ekf(sc: &Scenario) -> GeneratorSpec {
+    GeneratorSpec::Ekf {
+        name: "ekf".into(),
+        arm: sc.plant.arm,
+        coulomb_smoothing: sc.plant.coulomb_smoothing,
+        dt: sc.plant.dt,
+        noise_variance: sc.noise_std.map(|v| v * v),
+        settings: sc.plant.ekf,
+    }
+}
+
+fn uio(name: &str, params: uio_fdi::conditions::UioParams) -> GeneratorSpec {
+    GeneratorSpec::Uio {
+        name: name.into(),
+        params,
+        C: nalgebra::DMatrix::identity(4, 4),
+    }
+}
+
+fn plans(gens: &[GeneratorSpec], kinds: &[TestKind]) -> Vec<DetectorPlan> {
+    gens.iter()
+        .enumerate()
+        .flat_map(|(g, spec)| {
+            kinds.iter().map(move |&k| DetectorPlan {
+                name: format!("{}/{k}", spec.name()),
+                generators: vec![g],
+                test: TestSettings::of(k),
+                isolation: IsolationSettings::default(),
+            })
+        })
+        .collect()
+}
+
+fn small() -> EvaluationSettings {
+    EvaluationSettings {
+        runs: 6,
+        calibration: CalibrationSettings {
+            stats_runs: 3,
+            hours: Some(0.05),
+            min_runs: 3,
+            held_out_hours: Some(0.05),
+            signature_runs: 2,
+            roc_rates: vec![10.0, 100.0],
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
 #[test]
-fn monte_carlo_is_deterministic_across_threads() {
+fn calibration_and_monte_carlo_are_deterministic_across_threads() {
     let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).unwrap();
     let mut short = sc.clone();
     short.duration = 30.0;
-    let gens = vec![
-        GeneratorSpec::Uio {
-            name: "qp".into(),
-            params: exact_design(),
-        },
-        GeneratorSpec::Ekf {
-            name: "ekf".into(),
-            settings: short.plant.ekf,
-        },
-    ];
-    let s = EvaluationSettings {
-        runs: 6,
-        calibration_runs: 3,
-        ..Default::default()
-    };
+    let gens = vec![uio("qp", exact_design()), ekf(&short)];
+    let pl = plans(&gens, &[TestKind::Adaptive, TestKind::Glr]);
+    let s = small();
     let once = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap();
-        pool.install(|| evaluate_scenario(&short, &gens, &s, &|| {}).unwrap())
+        pool.install(|| {
+            let cal = calibrate(&short, &gens, &pl, &s, &|_, _| {}).unwrap();
+            let res = evaluate(&short, &cal, &s, &|| {}).unwrap();
+            (cal, res)
+        })
     };
     let (a, b) = (once(1), once(2));
-    assert_eq!(a, b);
-    assert_eq!(a[0].summary.runs, 6);
-    // The metrics are not trivially empty: the EKF reacts to f1 at 15 s.
-    assert!(a[1].summary.faults[0].detection_rate > 0.0);
+    assert_eq!(a.0, b.0, "calibrations differ");
+    assert_eq!(a.1, b.1, "results differ");
+    assert_eq!(a.1[0].summary.runs, 6);
+    // Not trivially empty: the EKF's GLR reacts to f1 at 15 s.
+    let ekf_glr = a.1.iter().find(|r| r.detector == "ekf/glr").unwrap();
+    assert!(ekf_glr.summary.faults[0].detection_rate > 0.0);
+    assert!(ekf_glr.held_out.is_some());
+    assert_eq!(ekf_glr.roc.len(), 2);
 }
 
 #[test]
 fn evaluation_settings_are_checked() {
     let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).unwrap();
-    let gens = vec![GeneratorSpec::Ekf {
-        name: "ekf".into(),
-        settings: sc.plant.ekf,
-    }];
-    let e = evaluate_scenario(
+    let gens = vec![ekf(&sc)];
+    let pl = plans(&gens, &[TestKind::Adaptive]);
+    let e = check_inputs(
         &sc,
         &gens,
+        &pl,
         &EvaluationSettings {
             runs: 0,
             ..Default::default()
         },
-        &|| {},
     )
     .unwrap_err();
     assert!(e.to_string().contains("runs must be between 1 and"), "{e}");
     let mut short = sc.clone();
     short.duration = 0.5;
-    let e = evaluate_scenario(
+    let e = check_inputs(
         &short,
         &gens,
+        &pl,
         &EvaluationSettings {
             settle: 0.1,
             horizon: 0.5,
             ..Default::default()
         },
-        &|| {},
     )
     .unwrap_err();
     assert!(e.to_string().contains("longer than the run"), "{e}");
     let mut p = exact_design();
     p.L1 = nalgebra::DMatrix::zeros(3, 4);
-    let e = evaluate_scenario(
-        &sc,
-        &[GeneratorSpec::Uio {
-            name: "bad".into(),
-            params: p,
-        }],
-        &EvaluationSettings::default(),
-        &|| {},
-    )
-    .unwrap_err();
-    assert!(e.to_string().contains("L1 has shape 3x4"), "{e}");
+    let e = check_inputs(&sc, &[uio("bad", p)], &[], &EvaluationSettings::default()).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("L2 has shape 4x4 but the plant needs 3x4"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -4,7 +4,7 @@ use std::path::Path;
 use uio_fdi::report::{
     self, BarGroups, BoxStats, Curve, FigureError, Heatmap, Panel, Scale, verify_png,
 };
-use uio_fdi::study::{StudySettings, run};
+use uio_fdi::study::{StudySettings, run, write};
 
 fn curve(name: &str, y: Vec<f64>) -> Curve {
     Curve {
@@ -24,6 +24,7 @@ fn every_figure_kind_renders_and_decodes() {
         band: Some((vec![0.0, 3.0], vec![-1.0, -1.0], vec![1.0, 1.0])),
         shaded: vec![(1.0, 2.0)],
         markers: vec![(1.5, "f1".into())],
+        note: None,
     };
     let boxes = vec![(
         "f1".to_string(),
@@ -226,7 +227,8 @@ fn quick_study_writes_every_figure_and_the_index() {
         Some(3),
         true,
     );
-    let out = run(&s, &|_| {}).unwrap();
+    let results = run(&s, &|_| {}).unwrap();
+    let out = write(&results, &|_| {}).unwrap();
     let generators = [
         "published",
         "hybrid",
@@ -241,12 +243,16 @@ fn quick_study_writes_every_figure_and_the_index() {
         ("ga_convergence.png".into(), (1100, 800)),
         ("delays.png".into(), (1300, 800)),
         ("false_alarms.png".into(), (1300, 800)),
-        ("roc.png".into(), (1100, 800)),
+        ("sizes.png".into(), (1300, 800)),
         ("conditions.png".into(), (1400, 800)),
     ];
     for g in generators {
         expected.push((format!("residuals_{g}.png"), (1300, 1300)));
-        expected.push((format!("signature_{g}.png"), (900, 750)));
+        expected.push((format!("confusion_{g}.png"), (1000, 750)));
+    }
+    for t in ["fixed", "adaptive", "online", "cusum", "glr"] {
+        expected.push((format!("statistics_{t}.png"), (1300, 220 * 7 + 80)));
+        expected.push((format!("roc_{t}.png"), (1500, 700)));
     }
     assert_eq!(out.figures.len(), expected.len(), "{:?}", out.figures);
     let index = std::fs::read_to_string(&out.index).unwrap();
@@ -259,12 +265,13 @@ fn quick_study_writes_every_figure_and_the_index() {
             "index does not link {f}"
         );
     }
-    assert!(index.contains("| hybrid | paper |"), "comparison table");
     assert!(
-        index.contains(
-            "Detectable under exact disturbance decoupling: f1 no, f2 no, f3 yes, f4 yes"
-        )
+        index.contains("| hybrid | glr (trend) |"),
+        "comparison table"
     );
+    assert!(index.contains("Detectable under exact disturbance decoupling: f1 no"));
+    // The settings text comes from the settings used.
+    assert!(index.contains(&format!("- {} Monte Carlo runs per scenario", 3)));
     for g in ["hybrid", "qp", "ga", "analytic", "hybrid-none"] {
         assert!(
             dir.path()
@@ -272,4 +279,12 @@ fn quick_study_writes_every_figure_and_the_index() {
                 .exists()
         );
     }
+    // The numbers without the drawing.
+    let yaml = uio_fdi::files::to_yaml(&results).unwrap();
+    let v: serde_yaml::Value = serde_yaml::from_str(&yaml).unwrap();
+    assert_eq!(
+        v["results"].as_sequence().unwrap().len(),
+        results.results.len()
+    );
+    assert!(results.results.iter().any(|r| r.detector == "ekf/glr"));
 }

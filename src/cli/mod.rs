@@ -2,6 +2,7 @@
 
 #![allow(non_snake_case)]
 
+mod detect;
 mod tables;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -12,29 +13,20 @@ use std::path::{Path, PathBuf};
 use uio_fdi::analysis;
 use uio_fdi::design::{self, system_of};
 use uio_fdi::error::{Error, Result};
-use uio_fdi::evaluate::{self, EvaluationSettings, GeneratorSpec};
 use uio_fdi::files;
 use uio_fdi::model::{linear_models, rows};
 use uio_fdi::observer::ObserverFile;
 use uio_fdi::scenario::{Scenario, simulate_to_csv};
 use uio_fdi::spec::{DesignSpec, HardSpec, Method};
 use uio_fdi::study;
-use uio_fdi::threshold::{Spread, ThresholdSettings};
 
 /// Output format of the reporting commands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum Format {
+pub(crate) enum Format {
     /// Aligned text for people.
     Table,
     /// YAML for programs.
     Yaml,
-}
-
-/// Spread of the threshold band.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum SpreadArg {
-    Std,
-    Variance,
 }
 
 /// Design method (overrides the spec's `design.method`).
@@ -133,67 +125,15 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Format::Table)]
         format: Format,
     },
-    /// Evaluate observers and the EKF on scenarios: detection, delays, isolation, false alarms.
+    /// Evaluate detectors (observers and the EKF under each test, or calibrated detector files) on scenarios at a false-alarm budget: held-out false alarms, detection, delays, isolation.
     #[command(allow_negative_numbers = true)]
-    Evaluate {
-        /// Scenario files (one or more).
-        #[arg(long = "scenario", required = true, num_args = 1..)]
-        scenarios: Vec<PathBuf>,
-        /// Observer files (zero or more).
-        #[arg(long = "observer", num_args = 1..)]
-        observers: Vec<PathBuf>,
-        /// Also evaluate the EKF baseline.
-        #[arg(long)]
-        ekf: bool,
-        /// Monte Carlo runs per scenario.
-        #[arg(long, default_value_t = 100)]
-        runs: usize,
-        /// Override the scenarios' seeds.
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Threshold kind.
-        #[arg(long, default_value = "adaptive")]
-        threshold: uio_fdi::threshold::ThresholdKind,
-        /// t_beta of the band m ± t_beta s.
-        #[arg(long, default_value_t = 3.0)]
-        t_beta: f64,
-        /// Window of the adaptive/online band (samples).
-        #[arg(long, default_value_t = 100)]
-        window: usize,
-        /// Blend weight xi of eq. (29).
-        #[arg(long, default_value_t = 0.8)]
-        xi: f64,
-        /// Spread in the band: std (default) or variance (as the paper writes it).
-        #[arg(long, value_enum, default_value_t = SpreadArg::Std)]
-        spread: SpreadArg,
-        /// Consecutive samples outside the band before an alarm.
-        #[arg(long, default_value_t = 1)]
-        debounce: usize,
-        /// Detection horizon after onset (s).
-        #[arg(long, default_value_t = 5.0)]
-        horizon: f64,
-        /// Ignore the first seconds of each run (observer start-up).
-        #[arg(long, default_value_t = 2.0)]
-        settle: f64,
-        /// Fault-free calibration runs.
-        #[arg(long, default_value_t = 20)]
-        calibration_runs: usize,
-        /// Output format.
-        #[arg(long, value_enum, default_value_t = Format::Table)]
-        format: Format,
-        /// Write the output to this file instead of stdout.
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        /// Write run 0's residuals, bands and alarms per (generator, scenario) as CSV here.
-        #[arg(long)]
-        csv_dir: Option<PathBuf>,
-        /// Run observers on scenarios whose plant (dt, dimensions, structure, model) differs from the one they were designed for.
-        #[arg(long)]
-        allow_spec_mismatch: bool,
-        /// No progress bar.
-        #[arg(long, short)]
-        quiet: bool,
-    },
+    Evaluate(detect::EvaluateArgs),
+    /// Calibrate a detector (residual generators and a test) on a scenario's fault-free runs or on recorded logs, and write it as a detector file.
+    #[command(allow_negative_numbers = true)]
+    Calibrate(detect::CalibrateArgs),
+    /// Run a detector file on a recorded log: alarm intervals with the declared sensor and size, and a figure.
+    #[command(allow_negative_numbers = true)]
+    Detect(detect::DetectArgs),
     /// The whole study: design with each method, evaluate every design and the EKF on every shipped scenario, draw figures, write an index.
     #[command(allow_negative_numbers = true)]
     Report {
@@ -212,6 +152,9 @@ enum Command {
         /// Print nothing but errors (no progress bar, stage lines or summary).
         #[arg(long, short)]
         quiet: bool,
+        /// `table` writes the figures and index; `yaml` prints the numbers and writes nothing.
+        #[arg(long, value_enum, default_value_t = Format::Table)]
+        format: Format,
     },
     /// What any UIO can achieve for the spec's structure: detectability, isolability, feasible conditions.
     #[command(allow_negative_numbers = true)]
@@ -330,67 +273,16 @@ pub fn run(cli: Cli) -> Result<()> {
                 Format::Table => print_stdout(&tables::check(&observer, &spec_path, &report)),
             }
         }
-        Command::Evaluate {
-            scenarios,
-            observers,
-            ekf,
-            runs,
-            seed,
-            threshold,
-            t_beta,
-            window,
-            xi,
-            spread,
-            debounce,
-            horizon,
-            settle,
-            calibration_runs,
-            format,
-            output,
-            csv_dir,
-            allow_spec_mismatch,
-            quiet,
-        } => {
-            let settings = EvaluationSettings {
-                runs,
-                seed,
-                threshold: ThresholdSettings {
-                    kind: threshold,
-                    t_beta,
-                    window,
-                    xi,
-                    spread: match spread {
-                        SpreadArg::Std => Spread::Std,
-                        SpreadArg::Variance => Spread::Variance,
-                    },
-                    debounce,
-                    ..ThresholdSettings::default()
-                },
-                calibration_runs,
-                horizon,
-                settle,
-                keep_trace: csv_dir.is_some(),
-            };
-            run_evaluate(
-                &EvaluateInputs {
-                    scenarios: &scenarios,
-                    observers: &observers,
-                    ekf,
-                    allow_spec_mismatch,
-                },
-                &settings,
-                format,
-                output.as_deref(),
-                csv_dir.as_deref(),
-                quiet,
-            )
-        }
+        Command::Evaluate(a) => detect::run_evaluate(&a),
+        Command::Calibrate(a) => detect::run_calibrate(&a),
+        Command::Detect(a) => detect::run_detect(&a),
         Command::Report {
             out,
             designs,
             runs,
             quick,
             quiet,
+            format,
         } => {
             if runs == Some(0) {
                 return Err(command_line("--runs", "must be at least 1"));
@@ -412,7 +304,7 @@ pub fn run(cli: Cli) -> Result<()> {
             // Without a terminal (CI logs, pipes) one line per stage, and
             // within the evaluation stage one per tenth of the runs.
             let lines = !quiet && !terminal;
-            let outcome = study::run(&settings, &|p| match p {
+            let progress = |p: study::Progress<'_>| match p {
                 study::Progress::Stage(stage) => {
                     bar.set_position(
                         study::STAGES.iter().position(|s| *s == stage).unwrap_or(0) as u64
@@ -431,7 +323,13 @@ pub fn run(cli: Cli) -> Result<()> {
                         say(&format!("report: evaluation: run {done}/{total}"));
                     }
                 }
-            })?;
+            };
+            let results = study::run(&settings, &progress)?;
+            if format == Format::Yaml {
+                bar.finish_and_clear();
+                return print_stdout(&to_yaml(&results));
+            }
+            let outcome = study::write(&results, &progress)?;
             bar.finish_and_clear();
             if !quiet {
                 say(&format!(
@@ -465,129 +363,8 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
-/// What `evaluate` runs.
-struct EvaluateInputs<'a> {
-    scenarios: &'a [PathBuf],
-    observers: &'a [PathBuf],
-    ekf: bool,
-    allow_spec_mismatch: bool,
-}
-
-/// Load every scenario and observer and check every (observer, scenario)
-/// pair and the settings, before any run: a bad input found late would
-/// otherwise waste the runs before it (and, without staging, leave some
-/// outputs behind).
-fn plan_evaluation(
-    inputs: &EvaluateInputs<'_>,
-    settings: &EvaluationSettings,
-) -> Result<Vec<(Scenario, Vec<GeneratorSpec>)>> {
-    if inputs.observers.is_empty() && !inputs.ekf {
-        return Err(command_line(
-            "--observer / --ekf",
-            "nothing to evaluate: give at least one --observer or --ekf",
-        ));
-    }
-    let loaded: Vec<Scenario> = inputs
-        .scenarios
-        .iter()
-        .map(|p| Scenario::load(p))
-        .collect::<Result<_>>()?;
-    let files: Vec<(PathBuf, ObserverFile)> = inputs
-        .observers
-        .iter()
-        .map(|p| Ok((p.clone(), ObserverFile::load(p)?)))
-        .collect::<Result<_>>()?;
-    let mut plan = Vec::new();
-    for sc in loaded {
-        let sys = system_of(&sc.plant)?;
-        let mut gens = Vec::new();
-        for (path, file) in &files {
-            let params = file
-                .generator_params(path, &sc.plant, &sys, inputs.allow_spec_mismatch)
-                .map_err(|e| match e {
-                    Error::Invalid { path, source } => Error::Invalid {
-                        path,
-                        source: uio_fdi::error::SpecError::new(
-                            source.field.clone(),
-                            format!("{} (scenario {})", source.message, sc.path.display()),
-                        ),
-                    },
-                    other => other,
-                })?;
-            gens.push(GeneratorSpec::Uio {
-                name: observer_name(path),
-                params,
-            });
-        }
-        if inputs.ekf {
-            gens.push(GeneratorSpec::Ekf {
-                name: "ekf".into(),
-                settings: sc.plant.ekf,
-            });
-        }
-        evaluate::check_inputs(&sc, &gens, settings)?;
-        plan.push((sc, gens));
-    }
-    Ok(plan)
-}
-
-fn run_evaluate(
-    inputs: &EvaluateInputs<'_>,
-    settings: &EvaluationSettings,
-    format: Format,
-    output: Option<&Path>,
-    csv_dir: Option<&Path>,
-    quiet: bool,
-) -> Result<()> {
-    let plan = plan_evaluation(inputs, settings)?;
-    let bar = if quiet || !std::io::stderr().is_terminal() {
-        ProgressBar::hidden()
-    } else {
-        let b = ProgressBar::new((settings.runs * plan.len()) as u64);
-        b.set_style(
-            ProgressStyle::with_template(
-                "evaluate [{bar:30}] run {pos}/{len} ({elapsed}, eta {eta})",
-            )
-            .expect("valid template")
-            .progress_chars("=> "),
-        );
-        b
-    };
-    // Every output file lands at the end, together: a failure on a later
-    // scenario leaves the previous outputs as they were.
-    let mut out = files::OutputSet::new();
-    let mut results = Vec::new();
-    for (sc, gens) in &plan {
-        let pairs = evaluate::evaluate_scenario(sc, gens, settings, &|| bar.inc(1))?;
-        if let Some(dir) = csv_dir {
-            for p in &pairs {
-                if let Some(tr) = &p.trace {
-                    let path = dir.join(format!("{}__{}.csv", p.generator, p.scenario));
-                    out.add(&path, |w| tr.write_csv_to(w))?;
-                }
-            }
-        }
-        results.extend(pairs);
-    }
-    bar.finish_and_clear();
-    let text = match format {
-        Format::Yaml => to_yaml(&tables::EvaluationOutput::new(settings, &results)),
-        Format::Table => tables::evaluation(settings, &results),
-    };
-    match output {
-        Some(path) => {
-            out.add_bytes(path, text.as_bytes())?;
-            out.commit()
-        }
-        None => {
-            out.commit()?;
-            print_stdout(&text)
-        }
-    }
-}
-
 /// An observer's name in results: its file name without `.yaml` and `.observer`.
-fn observer_name(path: &Path) -> String {
+pub(crate) fn observer_name(path: &Path) -> String {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -599,7 +376,7 @@ fn observer_name(path: &Path) -> String {
     name.strip_suffix(".observer").unwrap_or(name).to_string()
 }
 
-fn to_yaml<T: Serialize>(v: &T) -> String {
+pub(crate) fn to_yaml<T: Serialize>(v: &T) -> String {
     files::to_yaml(v).expect("plain data serialises")
 }
 
@@ -613,7 +390,7 @@ struct DesignOverrides {
     stall_generations: Option<usize>,
 }
 
-fn command_line(field: &str, message: impl Into<String>) -> Error {
+pub(crate) fn command_line(field: &str, message: impl Into<String>) -> Error {
     Error::Invalid {
         path: PathBuf::from("<command line>"),
         source: uio_fdi::error::SpecError::new(field, message),
@@ -700,7 +477,7 @@ pub fn say(text: &str) {
 
 /// Write to stdout. A reader that has gone away (`uio-fdi … | head -1`)
 /// ends the output quietly, as other Unix tools do.
-fn print_stdout(text: &str) -> Result<()> {
+pub(crate) fn print_stdout(text: &str) -> Result<()> {
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),

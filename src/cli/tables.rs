@@ -4,7 +4,7 @@ use std::fmt::Write;
 use std::path::Path;
 use uio_fdi::analysis::{Analysis, FeasibleSelection};
 use uio_fdi::design::CheckReport;
-use uio_fdi::evaluate::{EvaluationSettings, PairResult};
+use uio_fdi::evaluate::{DetectorResult, EvaluationSettings, HeldOut, RocPoint};
 use uio_fdi::metrics::{FaultSummary, Summary};
 
 /// The YAML of `evaluate`.
@@ -16,11 +16,23 @@ pub struct EvaluationOutput<'a> {
 
 #[derive(serde::Serialize)]
 struct ResultRow<'a> {
-    generator: &'a str,
-    kind: &'a str,
+    detector: &'a str,
+    generators: &'a [String],
+    kinds: &'a [String],
+    test: &'a str,
+    false_alarm_budget_per_hour: Option<f64>,
+    t_beta: Option<f64>,
     scenario: &'a str,
+    held_out: Option<HeldOut>,
+    thresholds: &'a [f64],
+    zero_by_design: &'a [bool],
+    lag1_autocorrelation_before: &'a [f64],
+    lag1_autocorrelation_after: &'a [f64],
+    calibration_hours: f64,
+    calibration_extrapolated: bool,
+    calibration_source: &'a str,
     runs: u64,
-    false_alarms_per_min: f64,
+    false_alarms_per_hour: f64,
     false_alarm_run_fraction: f64,
     disturbance_alarms_per_min: f64,
     fault_free_time_s: f64,
@@ -28,11 +40,13 @@ struct ResultRow<'a> {
     generator_restarts: u64,
     faults: &'a [FaultSummary],
     signature: &'a [Vec<f64>],
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    roc: &'a [RocPoint],
 }
 
 impl<'a> EvaluationOutput<'a> {
     /// Rows of the results.
-    pub fn new(settings: &'a EvaluationSettings, results: &'a [PairResult]) -> Self {
+    pub fn new(settings: &'a EvaluationSettings, results: &'a [DetectorResult]) -> Self {
         Self {
             settings,
             results: results
@@ -40,11 +54,23 @@ impl<'a> EvaluationOutput<'a> {
                 .map(|p| {
                     let s: &Summary = &p.summary;
                     ResultRow {
-                        generator: &p.generator,
-                        kind: &p.kind,
+                        detector: &p.detector,
+                        generators: &p.generators,
+                        kinds: &p.kinds,
+                        test: &p.test,
+                        false_alarm_budget_per_hour: p.rate,
+                        t_beta: p.t_beta,
                         scenario: &p.scenario,
+                        held_out: p.held_out,
+                        thresholds: &p.thresholds,
+                        zero_by_design: &p.zero_by_design,
+                        lag1_autocorrelation_before: &p.lag1_before,
+                        lag1_autocorrelation_after: &p.lag1_after,
+                        calibration_hours: p.calibration_hours,
+                        calibration_extrapolated: p.extrapolated,
+                        calibration_source: &p.calibration_source,
                         runs: s.runs,
-                        false_alarms_per_min: s.false_alarms_per_min,
+                        false_alarms_per_hour: s.false_alarms_per_hour,
                         false_alarm_run_fraction: s.false_alarm_run_fraction,
                         disturbance_alarms_per_min: s.disturbance_alarms_per_min,
                         fault_free_time_s: s.fault_free_time_s,
@@ -52,6 +78,7 @@ impl<'a> EvaluationOutput<'a> {
                         generator_restarts: s.generator_restarts,
                         faults: &s.faults,
                         signature: &s.signature,
+                        roc: &p.roc,
                     }
                 })
                 .collect(),
@@ -63,27 +90,31 @@ fn opt(v: Option<f64>) -> String {
     v.map_or("-".into(), |x| format!("{x:.2}"))
 }
 
-/// The `evaluate` table: one row per (generator, scenario).
-pub fn evaluation(settings: &EvaluationSettings, results: &[PairResult]) -> String {
+/// The `evaluate` table: one row per (detector, budget, scenario).
+pub fn evaluation(settings: &EvaluationSettings, results: &[DetectorResult]) -> String {
     let mut s = String::new();
-    let t = &settings.threshold;
+    let c = &settings.calibration;
     let _ = writeln!(
         s,
-        "threshold {} (t_beta {}, window {}, xi {}, spread {:?}, debounce {}), horizon {} s, settle {} s, {} calibration runs",
-        t.kind,
-        t.t_beta,
-        t.window,
-        t.xi,
-        t.spread,
-        t.debounce,
+        "{} runs per scenario, horizon {} s, settle {} s; thresholds for {} false alarms per hour{} ({} statistics runs, aiming at {} x the budget)",
+        settings.runs,
         settings.horizon,
         settings.settle,
-        settings.calibration_runs
+        c.false_alarm_rates
+            .iter()
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        c.t_beta
+            .map(|t| format!(", bands at t_beta {t}"))
+            .unwrap_or_default(),
+        c.stats_runs,
+        c.safety
     );
     let _ = writeln!(
         s,
-        "{:<18}{:<18}{:>5}{:>9}{:>9}{:>9}  per fault: detected / median delay s / isolated",
-        "generator", "scenario", "runs", "FA/min", "FA runs", "dist/min"
+        "{:<22}{:>8}{:<1} {:<18}{:>5}{:>20}{:>9}{:>9}  per fault: detected / mean delay s / isolated",
+        "detector", "FA/h", "", "scenario", "runs", "held-out FA/h [UB]", "FA/h", "dist/min"
     );
     for p in results {
         let m = &p.summary;
@@ -95,37 +126,61 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[PairResult]) -> Stri
                     "{} {:.2}/{}/{:.2}",
                     f.label,
                     f.detection_rate,
-                    opt(f.median_delay_s),
+                    opt(f.mean_delay_s),
                     f.isolation_rate
                 )
             })
             .collect();
+        let budget = match (p.rate, p.t_beta) {
+            (Some(r), _) => format!("{r}"),
+            (None, Some(t)) => format!("tb{t}"),
+            _ => "-".into(),
+        };
+        let held = p
+            .held_out
+            .map(|h| {
+                format!(
+                    "{:.2} [{:.2}]",
+                    h.false_alarms.per_hour, h.false_alarms.upper_95_per_hour
+                )
+            })
+            .unwrap_or_else(|| "-".into());
         let _ = writeln!(
             s,
-            "{:<18}{:<18}{:>5}{:>9.2}{:>9.2}{:>9.2}  {}",
-            p.generator,
+            "{:<22}{:>8}  {:<18}{:>5}{:>20}{:>9.2}{:>9.2}  {}",
+            p.detector,
+            budget,
             p.scenario,
             m.runs,
-            m.false_alarms_per_min,
-            m.false_alarm_run_fraction,
+            held,
+            m.false_alarms_per_hour,
             m.disturbance_alarms_per_min,
             faults.join("  ")
         );
     }
-    let mut kinds: Vec<(&str, &str)> = Vec::new();
-    for p in results.iter().filter(|p| p.kind != "UIO") {
-        if !kinds.contains(&(p.generator.as_str(), p.kind.as_str())) {
-            kinds.push((&p.generator, &p.kind));
+    let mut kinds: Vec<(String, String)> = Vec::new();
+    for p in results {
+        for (g, k) in p.generators.iter().zip(&p.kinds) {
+            if k != "UIO" && !kinds.contains(&(g.clone(), k.clone())) {
+                kinds.push((g.clone(), k.clone()));
+            }
         }
     }
     for (g, k) in kinds {
         let _ = writeln!(s, "note: `{g}` is the {k}");
     }
+    for p in results.iter().filter(|p| p.extrapolated) {
+        let _ = writeln!(
+            s,
+            "note: `{}` was calibrated on {:.2} h of fault-free data, less than 10 / budget: its thresholds extrapolate",
+            p.detector, p.calibration_hours
+        );
+    }
     for p in results.iter().filter(|p| p.summary.generator_restarts > 0) {
         let _ = writeln!(
             s,
             "note: `{}` restarted {} time(s) after a numerical failure on `{}`",
-            p.generator, p.summary.generator_restarts, p.scenario
+            p.detector, p.summary.generator_restarts, p.scenario
         );
     }
     s

@@ -5,9 +5,11 @@
 mod ekf;
 mod file;
 mod generator;
+mod spec;
 mod uio;
 
 pub use ekf::{Ekf, EkfResidual, EkfSettings};
 pub use file::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 pub use generator::{Measurement, ResidualGenerator};
+pub use spec::{GeneratorRecord, GeneratorSpec};
 pub use uio::Uio;

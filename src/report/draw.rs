@@ -165,6 +165,9 @@ pub struct Panel {
     pub shaded: Vec<(f64, f64)>,
     /// Vertical markers (fault onsets) with a label.
     pub markers: Vec<(f64, String)>,
+    /// Drawn instead of the chart (e.g. "zero by design"): for a panel whose
+    /// data would only give a degenerate axis.
+    pub note: Option<String>,
 }
 
 fn check_curves(figure: &str, curves: &[Curve]) -> Result<(), FigureError> {
@@ -190,7 +193,7 @@ pub fn line_panels(
     size: (u32, u32),
 ) -> Result<Image, FigureError> {
     check_nonempty(figure, "the list of panels", panels.len())?;
-    for p in panels {
+    for p in panels.iter().filter(|p| p.note.is_none()) {
         check_curves(figure, &p.curves)?;
         if let Some((x, lo, hi)) = &p.band {
             check_finite(figure, "band", x)?;
@@ -202,6 +205,25 @@ pub fn line_panels(
         let body = root.titled(title, (FONT, 26)).map_err(draw_err(figure))?;
         let areas = body.split_evenly((panels.len(), 1));
         for (area, p) in areas.iter().zip(panels) {
+            if let Some(note) = &p.note {
+                let (w, h) = area.dim_in_pixel();
+                let inner = area
+                    .titled(&p.title, (FONT, 18))
+                    .map_err(draw_err(figure))?;
+                inner
+                    .draw(&Text::new(
+                        note.clone(),
+                        (w as i32 / 2, h as i32 / 3),
+                        (FONT, 18).into_font().color(&BLACK.mix(0.7)).pos(
+                            plotters::style::text_anchor::Pos::new(
+                                plotters::style::text_anchor::HPos::Center,
+                                plotters::style::text_anchor::VPos::Center,
+                            ),
+                        ),
+                    ))
+                    .map_err(draw_err(figure))?;
+                continue;
+            }
             let xs = p.curves.iter().flat_map(|c| c.x.iter().copied());
             let (x0, x1) = range(figure, xs, false)?;
             let x1 = x1.max(x0 + 1e-9);
@@ -310,6 +332,21 @@ pub enum Scale {
     LogX,
 }
 
+/// One chart of [`lines_grid`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinePanel {
+    /// Title of the chart.
+    pub title: String,
+    /// Axis labels with units.
+    pub labels: (String, String),
+    /// Curves.
+    pub curves: Vec<Curve>,
+    /// Axis scales.
+    pub scale: Scale,
+    /// A fixed x range (values outside are clamped to it).
+    pub x_range: Option<(f64, f64)>,
+}
+
 /// A line chart of several curves with point markers on short curves.
 pub fn lines(
     figure: &str,
@@ -319,96 +356,136 @@ pub fn lines(
     scale: Scale,
     size: (u32, u32),
 ) -> Result<Image, FigureError> {
-    check_curves(figure, curves)?;
-    let log_y = scale == Scale::LogY;
-    let log_x = scale == Scale::LogX;
-    if log_y && curves.iter().all(|c| c.y.iter().all(|v| *v <= 0.0)) {
-        return Err(FigureError::Empty {
-            figure: figure.into(),
-            what: "the positive data of the log axis".into(),
-        });
+    let panel = LinePanel {
+        title: String::new(),
+        labels: (x_label.into(), y_label.into()),
+        curves: curves.to_vec(),
+        scale,
+        x_range: None,
+    };
+    lines_grid(figure, title, &[panel], (1, 1), size)
+}
+
+/// Several line charts in a grid of (rows, columns) under one title.
+pub fn lines_grid(
+    figure: &str,
+    title: &str,
+    panels: &[LinePanel],
+    (rows, cols): (usize, usize),
+    size: (u32, u32),
+) -> Result<Image, FigureError> {
+    check_nonempty(figure, "the list of charts", panels.len())?;
+    for p in panels {
+        check_curves(figure, &p.curves)?;
+        if p.scale == Scale::LogY && p.curves.iter().all(|c| c.y.iter().all(|v| *v <= 0.0)) {
+            return Err(FigureError::Empty {
+                figure: figure.into(),
+                what: "the positive data of the log axis".into(),
+            });
+        }
     }
     render(figure, size, |root| {
-        let (x0, x1) = range(
-            figure,
-            curves.iter().flat_map(|c| c.x.iter().copied()),
-            log_x,
-        )?;
-        let (y0, y1) = range(
-            figure,
-            curves.iter().flat_map(|c| c.y.iter().copied()),
-            log_y,
-        )?;
-        let mut b = ChartBuilder::on(root);
-        b.caption(title, (FONT, 24))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(80);
-        macro_rules! finish {
-            ($chart:expr) => {{
-                let mut chart = $chart.map_err(draw_err(figure))?;
-                let xs = x1 - x0;
-                let integer_x = curves.iter().all(|c| c.x.iter().all(|v| v.fract() == 0.0));
-                chart
-                    .configure_mesh()
-                    .x_desc(x_label)
-                    .y_desc(y_label)
-                    .x_label_formatter(&|v| {
-                        if log_x {
-                            log_tick(v)
-                        } else if integer_x {
-                            format!("{v:.0}")
-                        } else {
-                            tick(*v, xs)
-                        }
-                    })
-                    .y_label_formatter(&|v| {
-                        if log_y {
-                            log_tick(v)
-                        } else {
-                            tick(*v, y1 - y0)
-                        }
-                    })
-                    .label_style((FONT, 15))
-                    .axis_desc_style((FONT, 16))
-                    .draw()
-                    .map_err(draw_err(figure))?;
-                for (i, c) in curves.iter().enumerate() {
-                    let col = colour(i);
-                    let width = if c.name.ends_with(" mean") { 1 } else { 3 };
-                    let pts: Vec<(f64, f64)> =
-                        c.x.iter()
-                            .copied()
-                            .zip(c.y.iter().copied())
-                            .filter(|(_, y)| !log_y || *y > 0.0)
-                            .map(|(x, y)| (if log_x { x.max(x0) } else { x }, y))
-                            .collect();
-                    chart
-                        .draw_series(LineSeries::new(pts.clone(), col.stroke_width(width)))
-                        .map_err(draw_err(figure))?
-                        .label(&c.name)
-                        .legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(width))
-                        });
-                    if pts.len() <= 30 && width > 1 {
-                        chart
-                            .draw_series(pts.iter().map(|p| Circle::new(*p, 4, col.filled())))
-                            .map_err(draw_err(figure))?;
-                    }
-                }
-                legend(figure, &mut chart, SeriesLabelPosition::UpperRight, 14)?;
-            }};
-        }
-        match scale {
-            Scale::LogY => finish!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale())),
-            Scale::LogX => finish!(b.build_cartesian_2d((x0..x1).log_scale(), y0..y1)),
-            Scale::Linear => finish!(b.build_cartesian_2d(x0..x1, y0..y1)),
+        let body = root.titled(title, (FONT, 24)).map_err(draw_err(figure))?;
+        let areas = body.split_evenly((rows, cols));
+        for (area, p) in areas.iter().zip(panels) {
+            draw_lines(figure, area, p)?;
         }
         Ok(())
     })
 }
 
-/// A matrix of values in [0, 1] with row and column labels.
+fn draw_lines(
+    figure: &str,
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    p: &LinePanel,
+) -> Result<(), FigureError> {
+    let curves = &p.curves;
+    let log_y = p.scale == Scale::LogY;
+    let log_x = p.scale == Scale::LogX;
+    let (x_label, y_label) = (&p.labels.0, &p.labels.1);
+    let (x0, x1) = match p.x_range {
+        Some(r) => r,
+        None => range(
+            figure,
+            curves.iter().flat_map(|c| c.x.iter().copied()),
+            log_x,
+        )?,
+    };
+    let (y0, y1) = range(
+        figure,
+        curves.iter().flat_map(|c| c.y.iter().copied()),
+        log_y,
+    )?;
+    let mut b = ChartBuilder::on(area);
+    b.caption(&p.title, (FONT, 18))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(80);
+    macro_rules! finish {
+        ($chart:expr) => {{
+            let mut chart = $chart.map_err(draw_err(figure))?;
+            let xs = x1 - x0;
+            let integer_x = curves.iter().all(|c| c.x.iter().all(|v| v.fract() == 0.0));
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(y_label)
+                .x_label_formatter(&|v| {
+                    if log_x {
+                        log_tick(v)
+                    } else if integer_x {
+                        format!("{v:.0}")
+                    } else {
+                        tick(*v, xs)
+                    }
+                })
+                .y_label_formatter(&|v| {
+                    if log_y {
+                        log_tick(v)
+                    } else {
+                        tick(*v, y1 - y0)
+                    }
+                })
+                .label_style((FONT, 15))
+                .axis_desc_style((FONT, 16))
+                .draw()
+                .map_err(draw_err(figure))?;
+            for (i, c) in curves.iter().enumerate() {
+                let col = colour(i);
+                let width = if c.name.ends_with(" mean") { 1 } else { 3 };
+                let pts: Vec<(f64, f64)> =
+                    c.x.iter()
+                        .copied()
+                        .zip(c.y.iter().copied())
+                        .filter(|(_, y)| !log_y || *y > 0.0)
+                        .map(|(x, y)| (x.clamp(x0, x1), y))
+                        .collect();
+                chart
+                    .draw_series(LineSeries::new(pts.clone(), col.stroke_width(width)))
+                    .map_err(draw_err(figure))?
+                    .label(&c.name)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(width))
+                    });
+                if pts.len() <= 30 && width > 1 {
+                    chart
+                        .draw_series(pts.iter().map(|p| Circle::new(*p, 4, col.filled())))
+                        .map_err(draw_err(figure))?;
+                }
+            }
+            legend(figure, &mut chart, SeriesLabelPosition::UpperRight, 14)?;
+        }};
+    }
+    match p.scale {
+        Scale::LogY => finish!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale())),
+        Scale::LogX => finish!(b.build_cartesian_2d((x0..x1).log_scale(), y0..y1)),
+        Scale::Linear => finish!(b.build_cartesian_2d(x0..x1, y0..y1)),
+    }
+    Ok(())
+}
+
+/// A matrix of non-negative values with row and column labels; colours
+/// run from white (0) to red (the largest value), and the x label says so.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Heatmap {
     /// Row labels (top to bottom).
@@ -432,6 +509,16 @@ pub fn heatmap(
         check_finite(figure, &format!("row {}", r + 1), row)?;
     }
     let (nr, nc) = (h.rows.len(), h.cols.len());
+    let top = h.values.iter().flatten().copied().fold(0.0, f64::max);
+    let integer = h.values.iter().flatten().all(|v| v.fract() == 0.0);
+    let number = |v: f64| {
+        if integer {
+            format!("{v:.0}")
+        } else {
+            format!("{v:.3}")
+        }
+    };
+    let x_desc = format!("{x_label}   (colour: white 0 to red {})", number(top));
     render(figure, size, |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(title, (FONT, 24))
@@ -448,7 +535,7 @@ pub fn heatmap(
         chart
             .configure_mesh()
             .disable_mesh()
-            .x_desc(x_label)
+            .x_desc(&x_desc)
             .y_desc(y_label)
             .x_labels(nc)
             .y_labels(nr)
@@ -469,7 +556,11 @@ pub fn heatmap(
         for (r, row) in h.values.iter().enumerate() {
             let y = (nr - 1 - r) as i32;
             for (c, v) in row.iter().enumerate() {
-                let v = v.clamp(0.0, 1.0);
+                let v = if top > 0.0 {
+                    (v / top).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
                 let shade = (255.0 * (1.0 - v)) as u8;
                 let fill = RGBColor(255, shade, shade);
                 let x = c as i32;
@@ -485,7 +576,7 @@ pub fn heatmap(
                 let ink = if v > 0.6 { WHITE } else { BLACK };
                 chart
                     .draw_series(std::iter::once(Text::new(
-                        format!("{:.3}", row[c]),
+                        number(row[c]),
                         (SegmentValue::CenterOf(x), SegmentValue::CenterOf(y)),
                         (FONT, 18).into_font().color(&ink).pos(
                             plotters::style::text_anchor::Pos::new(

@@ -10,7 +10,8 @@
 mod draw;
 
 pub use draw::{
-    BarGroups, BoxStats, Curve, Heatmap, Panel, Scale, bars, box_plot, heatmap, line_panels, lines,
+    BarGroups, BoxStats, Curve, Heatmap, LinePanel, Panel, Scale, bars, box_plot, heatmap,
+    line_panels, lines, lines_grid,
 };
 
 use std::path::Path;

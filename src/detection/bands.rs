@@ -1,7 +1,7 @@
-//! Residual evaluation: fixed (eq. 26-27), adaptive (eq. 28-29) and online
-//! thresholds, and alarms.
+//! The paper's bands as tests: fixed (eq. 26-27), adaptive (eq. 28-29)
+//! and online.
 //!
-//! Per residual channel the band is m ± t_β s:
+//! Per residual channel the band is m ± t s:
 //! - **fixed**: m and s are the mean and spread of fault-free calibration
 //!   runs (pooled over runs and time, after the settling time);
 //! - **adaptive**: the paper's eq. (28)-(29) on fault-free calibration runs,
@@ -10,146 +10,35 @@
 //!   not lag), blended m̄(t) = ξ m(t) + (1 − ξ) m(t − 1) and likewise v̄,
 //!   averaged over the calibration runs sample by sample;
 //! - **online**: the same blend computed causally from the run's own past
-//!   residuals (a trailing window), frozen while the residual is outside
-//!   its band so that a fault is not learnt as normal; until the window is
-//!   full it uses the fixed band.
+//!   residuals (a trailing window), frozen while the residual is further
+//!   than `online_freeze` spreads from its band's centre so that a fault is
+//!   not learnt as normal; until the window is full it uses the fixed band.
+//!
+//! The statistic is |r − m| / s, so that "outside the band m ± t s" is
+//! "statistic above t": t is t_β in the paper's setting, or the threshold a
+//! false-alarm budget sets.
 //!
 //! **Spread.** The paper writes the band as m ± t_β v with v the variance.
 //! For a Gaussian residual β = P(|r − m| < t_β σ) holds for the standard
 //! deviation σ, which has the residual's unit; t_β v mixes units (rad²
 //! against rad) and shrinks the band below σ whenever v < 1. The default is
 //! therefore `spread: std`; `variance` reproduces the paper's formula.
-//!
-//! An alarm is raised when the residual has been outside the band for
-//! `debounce` consecutive samples and cleared when it is back inside.
 
+use super::{BandSettings, ResidualTest, Spread, TestKind};
 use serde::{Deserialize, Serialize};
 
-/// Which band.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ThresholdKind {
-    /// m ± t_β s from calibration.
-    Fixed,
-    /// Time-varying band from calibration, eq. (28)-(29).
-    #[default]
-    Adaptive,
-    /// Causal band from the run's own past.
-    Online,
+/// Settings a band calibrator needs: which band, and its settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BandCalibSettings {
+    /// fixed, adaptive or online.
+    pub kind: TestKind,
+    /// The band settings.
+    pub band: BandSettings,
 }
 
-impl std::str::FromStr for ThresholdKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "fixed" => Ok(Self::Fixed),
-            "adaptive" => Ok(Self::Adaptive),
-            "online" => Ok(Self::Online),
-            other => Err(format!(
-                "unknown threshold kind `{other}`: expected fixed, adaptive or online"
-            )),
-        }
-    }
-}
-
-impl std::fmt::Display for ThresholdKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Self::Fixed => "fixed",
-            Self::Adaptive => "adaptive",
-            Self::Online => "online",
-        })
-    }
-}
-
-/// Spread used in the band.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Spread {
-    /// Variance, as eq. (26)-(29) are written.
-    Variance,
-    /// Standard deviation (default; see the module docs).
-    #[default]
-    Std,
-}
-
-/// Threshold settings.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ThresholdSettings {
-    /// Band kind.
-    pub kind: ThresholdKind,
-    /// t_β.
-    pub t_beta: f64,
-    /// Window length (samples).
-    pub window: usize,
-    /// Blend weight ξ of eq. (29), in (0, 1].
-    pub xi: f64,
-    /// Spread.
-    pub spread: Spread,
-    /// Consecutive samples outside the band before an alarm.
-    pub debounce: usize,
-    /// Smallest spread used: a residual that is identically zero in
-    /// calibration (a channel no fault reaches) would otherwise have a band
-    /// of zero width and alarm on rounding errors.
-    pub min_spread: f64,
-}
-
-impl Default for ThresholdSettings {
-    fn default() -> Self {
-        Self {
-            kind: ThresholdKind::Adaptive,
-            t_beta: 3.0,
-            window: 100,
-            xi: 0.8,
-            spread: Spread::Std,
-            debounce: 1,
-            min_spread: 1e-9,
-        }
-    }
-}
-
-impl ThresholdSettings {
-    /// Check the settings against a run of `n_samples`.
-    pub fn validate(&self, n_samples: usize) -> Result<(), String> {
-        if !(self.t_beta.is_finite() && self.t_beta > 0.0) {
-            return Err(format!("t_beta must be positive, got {}", self.t_beta));
-        }
-        if self.window < 2 {
-            return Err(format!(
-                "window must be at least 2 samples, got {}",
-                self.window
-            ));
-        }
-        if self.window > crate::limits::MAX_WINDOW {
-            return Err(format!(
-                "window must be at most {} samples, got {}",
-                crate::limits::MAX_WINDOW,
-                self.window
-            ));
-        }
-        if self.window > n_samples {
-            return Err(format!(
-                "window of {} samples is longer than the run ({n_samples} samples)",
-                self.window
-            ));
-        }
-        if !(self.xi > 0.0 && self.xi <= 1.0) {
-            return Err(format!("xi must be in (0, 1], got {}", self.xi));
-        }
-        if self.debounce == 0 {
-            return Err("debounce must be at least 1 sample".into());
-        }
-        if !(self.min_spread.is_finite() && self.min_spread >= 0.0) {
-            return Err(format!(
-                "min_spread must be non-negative, got {}",
-                self.min_spread
-            ));
-        }
-        Ok(())
-    }
-
-    fn spread_of(&self, var: f64) -> f64 {
+impl BandSettings {
+    /// The spread of a variance, per the `spread` setting, floored.
+    pub fn spread_of(&self, var: f64) -> f64 {
         let s = match self.spread {
             Spread::Variance => var,
             Spread::Std => var.max(0.0).sqrt(),
@@ -263,40 +152,30 @@ pub struct Band {
     pub spread: Vec<f64>,
 }
 
-/// What calibration produces for one residual generator.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Calibration {
-    /// The settings it was made with.
-    pub settings: ThresholdSettings,
+/// What calibration produces for one band test.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BandCalibration {
+    /// Which band (fixed, adaptive or online).
+    pub kind: TestKind,
+    /// The band settings it was made with.
+    pub settings: BandSettings,
     /// Pooled fixed band (also the warm-up band of `online`).
     pub fixed: Band,
     /// Per sample: the time-varying band of `adaptive` (empty otherwise).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub adaptive: Vec<Band>,
     /// First sample used (the settling time in samples).
     pub settle: usize,
 }
 
-impl Calibration {
-    /// The same calibration with another t_β (the band is centre ± t_β ·
-    /// spread, so calibrating again would give the same centre and spread).
-    pub fn with_t_beta(&self, t_beta: f64) -> Calibration {
-        Calibration {
-            settings: ThresholdSettings {
-                t_beta,
-                ..self.settings
-            },
-            ..self.clone()
-        }
-    }
-}
-
-/// Accumulates fault-free runs into a [`Calibration`]: each run is streamed
+/// Accumulates fault-free runs into a [`BandCalibration`]: each run is streamed
 /// through a [`RunCalibrator`], and the runs' statistics are added with
 /// [`Calibrator::add`] in run order (which makes the result bit-identical
 /// whatever the thread count that produced the runs).
 #[derive(Debug, Clone)]
 pub struct Calibrator {
-    settings: ThresholdSettings,
+    settings: BandCalibSettings,
     settle: usize,
     channels: usize,
     n_samples: usize,
@@ -328,7 +207,7 @@ pub struct RunStats {
 /// window plus, for `adaptive`, the per-sample band itself.
 #[derive(Debug, Clone)]
 pub struct RunCalibrator {
-    settings: ThresholdSettings,
+    settings: BandCalibSettings,
     settle: usize,
     channels: usize,
     n_samples: usize,
@@ -341,7 +220,7 @@ pub struct RunCalibrator {
 
 impl RunCalibrator {
     fn adaptive(&self) -> bool {
-        self.settings.kind == ThresholdKind::Adaptive
+        self.settings.kind == TestKind::Adaptive
     }
 
     /// Add sample k (samples must come in order 0, 1, 2, …).
@@ -362,7 +241,7 @@ impl RunCalibrator {
             w.push(*v);
         }
         // Sample j's window ends (exclusive) at j + w − w/2.
-        let lag = self.settings.window - self.settings.window / 2;
+        let lag = self.settings.band.window - self.settings.band.window / 2;
         while self.next_done + lag <= self.k {
             self.record();
         }
@@ -374,7 +253,7 @@ impl RunCalibrator {
         for c in 0..self.channels {
             let (m, v) = self.blends[c].apply(
                 self.windows[c].mean(),
-                self.settings.spread_of(self.windows[c].variance()),
+                self.settings.band.spread_of(self.windows[c].variance()),
             );
             self.stats.adaptive_centre[j * self.channels + c] = m;
             self.stats.adaptive_spread[j * self.channels + c] = v;
@@ -397,12 +276,12 @@ impl RunCalibrator {
 impl Calibrator {
     /// For `channels` residuals over runs of `n_samples`, ignoring the first `settle`.
     pub fn new(
-        settings: ThresholdSettings,
+        settings: BandCalibSettings,
         channels: usize,
         n_samples: usize,
         settle: usize,
     ) -> Self {
-        let per_sample = if settings.kind == ThresholdKind::Adaptive {
+        let per_sample = if settings.kind == TestKind::Adaptive {
             n_samples * channels
         } else {
             0
@@ -423,7 +302,7 @@ impl Calibrator {
 
     /// A streaming accumulator for one more run.
     pub fn run(&self) -> RunCalibrator {
-        let adaptive = self.settings.kind == ThresholdKind::Adaptive;
+        let adaptive = self.settings.kind == TestKind::Adaptive;
         let per_sample = self.adaptive_centre.len();
         RunCalibrator {
             settings: self.settings,
@@ -433,12 +312,12 @@ impl Calibrator {
             k: 0,
             windows: if adaptive {
                 (0..self.channels)
-                    .map(|_| Window::new(self.settings.window))
+                    .map(|_| Window::new(self.settings.band.window))
                     .collect()
             } else {
                 vec![]
             },
-            blends: vec![Blend::new(self.settings.xi); self.channels],
+            blends: vec![Blend::new(self.settings.band.xi); self.channels],
             next_done: 0,
             stats: RunStats {
                 count: 0,
@@ -479,14 +358,14 @@ impl Calibrator {
     }
 
     /// The calibration.
-    pub fn finish(self) -> Calibration {
+    pub fn finish(self) -> BandCalibration {
         let n = self.count.max(1) as f64;
         let centre: Vec<f64> = self.sum.iter().map(|s| s / n).collect();
         let spread = self
             .sumsq
             .iter()
             .zip(&centre)
-            .map(|(q, m)| self.settings.spread_of((q / n - m * m).max(0.0)))
+            .map(|(q, m)| self.settings.band.spread_of((q / n - m * m).max(0.0)))
             .collect();
         let runs = self.runs.max(1) as f64;
         let c = self.channels.max(1);
@@ -499,8 +378,9 @@ impl Calibrator {
                 spread: v.iter().map(|x| x / runs).collect(),
             })
             .collect();
-        Calibration {
-            settings: self.settings,
+        BandCalibration {
+            kind: self.settings.kind,
+            settings: self.settings.band,
             fixed: Band { centre, spread },
             adaptive,
             settle: self.settle,
@@ -508,72 +388,95 @@ impl Calibrator {
     }
 }
 
-/// The band and alarm state of one run, sample by sample.
+/// A band test during a run.
 #[derive(Debug, Clone)]
-pub struct Evaluator<'a> {
-    cal: &'a Calibration,
+pub struct BandTest {
+    cal: BandCalibration,
     windows: Vec<Window>,
     blends: Vec<Blend>,
     online: Vec<Option<(f64, f64)>>,
-    outside_run: Vec<usize>,
-    alarm: Vec<bool>,
 }
 
-impl<'a> Evaluator<'a> {
-    /// A fresh evaluator for one run.
-    pub fn new(cal: &'a Calibration) -> Self {
+impl BandTest {
+    /// A fresh test for one run.
+    pub fn new(cal: BandCalibration) -> Self {
         let c = cal.fixed.centre.len();
         let w = cal.settings.window;
+        let online = cal.kind == TestKind::Online;
         Self {
-            cal,
-            windows: (0..c).map(|_| Window::new(w)).collect(),
+            windows: (0..if online { c } else { 0 })
+                .map(|_| Window::new(w))
+                .collect(),
             blends: vec![Blend::new(cal.settings.xi); c],
             online: vec![None; c],
-            outside_run: vec![0; c],
-            alarm: vec![false; c],
+            cal,
         }
     }
 
-    /// Evaluate sample `k` with residuals `r`: writes the band (lo, hi) and
-    /// returns nothing; `alarms()` then holds the alarm states.
-    pub fn step(&mut self, k: usize, r: &[f64], lo: &mut [f64], hi: &mut [f64]) {
-        let s = &self.cal.settings;
+    /// The band's centre and spread of channel c at sample k.
+    pub fn band(&self, k: usize, c: usize) -> (f64, f64) {
+        let fixed = (self.cal.fixed.centre[c], self.cal.fixed.spread[c]);
+        match self.cal.kind {
+            TestKind::Adaptive => match self.cal.adaptive.get(k) {
+                Some(b) => (b.centre[c], b.spread[c]),
+                None => fixed,
+            },
+            TestKind::Online => self.online[c].unwrap_or(fixed),
+            _ => fixed,
+        }
+    }
+}
+
+impl ResidualTest for BandTest {
+    fn channels(&self) -> usize {
+        self.cal.fixed.centre.len()
+    }
+
+    fn reset(&mut self) {
+        let w = self.cal.settings.window;
+        for win in &mut self.windows {
+            *win = Window::new(w);
+        }
+        for b in &mut self.blends {
+            *b = Blend::new(self.cal.settings.xi);
+        }
+        self.online.fill(None);
+    }
+
+    fn step(&mut self, k: usize, r: &[f64], stat: &mut [f64]) {
         for c in 0..r.len() {
-            let (m, sp) = match s.kind {
-                ThresholdKind::Fixed => (self.cal.fixed.centre[c], self.cal.fixed.spread[c]),
-                ThresholdKind::Adaptive => match self.cal.adaptive.get(k) {
-                    Some(b) => (b.centre[c], b.spread[c]),
-                    None => (self.cal.fixed.centre[c], self.cal.fixed.spread[c]),
-                },
-                ThresholdKind::Online => {
-                    self.online[c].unwrap_or((self.cal.fixed.centre[c], self.cal.fixed.spread[c]))
-                }
-            };
-            lo[c] = m - s.t_beta * sp;
-            hi[c] = m + s.t_beta * sp;
-            let outside = r[c] < lo[c] || r[c] > hi[c];
-            self.outside_run[c] = if outside { self.outside_run[c] + 1 } else { 0 };
-            self.alarm[c] = self.outside_run[c] >= s.debounce;
-            if s.kind == ThresholdKind::Online && !outside && k >= self.cal.settle {
+            let (m, sp) = self.band(k, c);
+            stat[c] = (r[c] - m).abs() / sp;
+            if self.cal.kind == TestKind::Online
+                && k >= self.cal.settle
+                && stat[c] <= self.cal.settings.online_freeze
+            {
                 let w = &mut self.windows[c];
                 w.push(r[c]);
-                let blended = self.blends[c].apply(w.mean(), s.spread_of(w.variance()));
+                let blended =
+                    self.blends[c].apply(w.mean(), self.cal.settings.spread_of(w.variance()));
                 if w.is_full() {
                     self.online[c] = Some(blended);
                 }
             }
         }
     }
-
-    /// Alarm state per channel after the last `step`.
-    pub fn alarms(&self) -> &[bool] {
-        &self.alarm
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::detection::{AlarmRule, AlarmState};
+
+    fn settings(kind: TestKind) -> BandCalibSettings {
+        BandCalibSettings {
+            kind,
+            band: BandSettings {
+                window: 4,
+                ..Default::default()
+            },
+        }
+    }
 
     #[test]
     fn window_mean_and_variance_by_hand() {
@@ -582,12 +485,10 @@ mod tests {
             w.push(v);
         }
         assert_eq!(w.mean(), 3.0);
-        // (4 + 1 + 9) / 3
         assert!((w.variance() - 14.0 / 3.0).abs() < 1e-12);
-        w.push(4.0); // window now 2, 6, 4
+        w.push(4.0);
         assert_eq!(w.mean(), 4.0);
         assert!((w.variance() - 8.0 / 3.0).abs() < 1e-12);
-        // Many pushes: the periodic recomputation keeps the sums exact.
         for k in 0..10_000 {
             w.push(1e6 + (k % 3) as f64);
         }
@@ -602,119 +503,142 @@ mod tests {
         let (m, v) = b.apply(3.0, 4.0);
         assert!((m - (0.8 * 3.0 + 0.2 * 1.0)).abs() < 1e-15);
         assert!((v - (0.8 * 4.0 + 0.2 * 2.0)).abs() < 1e-15);
-        // It blends with the previous *windowed* value, not the previous blend.
         let (m, _) = b.apply(5.0, 0.0);
         assert!((m - (0.8 * 5.0 + 0.2 * 3.0)).abs() < 1e-15);
     }
 
-    fn settings(kind: ThresholdKind) -> ThresholdSettings {
-        ThresholdSettings {
-            kind,
-            window: 4,
-            t_beta: 2.0,
-            ..Default::default()
-        }
-    }
-
     #[test]
     fn fixed_band_from_pooled_calibration() {
-        let mut cal = Calibrator::new(settings(ThresholdKind::Fixed), 1, 4, 1);
+        let mut cal = Calibrator::new(settings(TestKind::Fixed), 1, 4, 1);
         cal.add_run(&[vec![100.0], vec![1.0], vec![3.0], vec![1.0]]);
         cal.add_run(&[vec![-100.0], vec![3.0], vec![1.0], vec![3.0]]);
         let c = cal.finish();
-        // Sample 0 skipped (settling); pooled {1, 3, 1, 3, 1, 3}: mean 2, std 1.
         assert_eq!(c.fixed.centre, vec![2.0]);
         assert!((c.fixed.spread[0] - 1.0).abs() < 1e-12);
-        let mut e = Evaluator::new(&c);
-        let (mut lo, mut hi) = ([0.0], [0.0]);
-        e.step(5, &[3.9], &mut lo, &mut hi);
-        assert_eq!((lo[0], hi[0]), (0.0, 4.0));
-        assert_eq!(e.alarms(), &[false]);
-        e.step(6, &[4.1], &mut lo, &mut hi);
-        assert_eq!(e.alarms(), &[true]);
-        // Variance spread: 1 as well here, std 1 → same; check with spread 2.
-        let s = ThresholdSettings {
-            spread: Spread::Variance,
-            ..settings(ThresholdKind::Fixed)
+        let mut t = BandTest::new(c);
+        let rule = AlarmRule {
+            threshold: vec![2.0],
+            release: 1.0,
+            debounce: 1,
+        };
+        let mut a = AlarmState::new(1);
+        let mut stat = [0.0];
+        t.step(5, &[3.9], &mut stat);
+        a.update(&rule, &stat);
+        assert!(!a.alarm[0]);
+        t.step(6, &[4.1], &mut stat);
+        a.update(&rule, &stat);
+        assert!(a.alarm[0] && a.started[0]);
+        let s = BandCalibSettings {
+            kind: TestKind::Fixed,
+            band: BandSettings {
+                spread: Spread::Variance,
+                ..settings(TestKind::Fixed).band
+            },
         };
         let mut cal = Calibrator::new(s, 1, 3, 0);
         cal.add_run(&[vec![0.0], vec![4.0], vec![2.0]]);
-        let c = cal.finish();
-        assert!((c.fixed.spread[0] - 8.0 / 3.0).abs() < 1e-12);
+        assert!((cal.finish().fixed.spread[0] - 8.0 / 3.0).abs() < 1e-12);
     }
 
     #[test]
     fn adaptive_band_follows_a_centred_window() {
-        let mut cal = Calibrator::new(
-            ThresholdSettings {
-                xi: 1.0,
-                ..settings(ThresholdKind::Adaptive)
-            },
-            1,
-            8,
-            0,
-        );
+        let mut s = settings(TestKind::Adaptive);
+        s.band.xi = 1.0;
+        let mut cal = Calibrator::new(s, 1, 8, 0);
         let trace: Vec<Vec<f64>> = [0.0, 0.0, 0.0, 0.0, 4.0, 4.0, 4.0, 4.0]
             .iter()
             .map(|v| vec![*v])
             .collect();
         cal.add_run(&trace);
         let c = cal.finish();
-        // k = 4: window [2, 6) = {0, 0, 4, 4}: mean 2, std 2.
         assert_eq!(c.adaptive[4].centre[0], 2.0);
         assert!((c.adaptive[4].spread[0] - 2.0).abs() < 1e-12);
-        // k = 0: window [0, 2) = {0, 0}.
         assert_eq!(c.adaptive[0].centre[0], 0.0);
-        // k = 7: window [5, 8) = {4, 4, 4}.
         assert_eq!(c.adaptive[7].centre[0], 4.0);
     }
 
     #[test]
     fn online_band_freezes_during_alarm_and_debounce_waits() {
-        let mut cal = Calibrator::new(settings(ThresholdKind::Online), 1, 10, 0);
+        let mut cal = Calibrator::new(settings(TestKind::Online), 1, 10, 0);
         cal.add_run(&[vec![-1.0], vec![1.0]]);
         let c = cal.finish();
-        let s = ThresholdSettings {
+        let mut t = BandTest::new(BandCalibration {
+            settings: BandSettings {
+                online_freeze: 2.0,
+                ..c.settings
+            },
+            ..c
+        });
+        let rule = AlarmRule {
+            threshold: vec![2.0],
+            release: 1.0,
             debounce: 2,
-            ..c.settings
         };
-        let c = Calibration { settings: s, ..c };
-        let mut e = Evaluator::new(&c);
-        let (mut lo, mut hi) = ([0.0], [0.0]);
+        let mut a = AlarmState::new(1);
+        let mut stat = [0.0];
         for (k, v) in [0.5, -0.5, 0.5, -0.5].iter().enumerate() {
-            e.step(k, &[*v], &mut lo, &mut hi);
+            t.step(k, &[*v], &mut stat);
+            a.update(&rule, &stat);
         }
-        // Window full of ±0.5: online band 0 ± 2 · 0.5.
-        e.step(4, &[0.0], &mut lo, &mut hi);
-        assert!((hi[0] - 1.0).abs() < 0.3, "{}", hi[0]);
-        e.step(5, &[9.0], &mut lo, &mut hi);
-        let before = hi[0];
-        assert_eq!(
-            e.alarms(),
-            &[false],
+        // Window full of ±0.5: online band 0 ± 0.5.
+        t.step(4, &[0.0], &mut stat);
+        assert!((t.band(4, 0).1 - 0.5).abs() < 0.2, "{:?}", t.band(4, 0));
+        t.step(5, &[9.0], &mut stat);
+        a.update(&rule, &stat);
+        let before = t.band(5, 0);
+        assert!(
+            !a.alarm[0],
             "debounce 2: one sample outside is not an alarm"
         );
-        e.step(6, &[9.0], &mut lo, &mut hi);
-        assert_eq!(e.alarms(), &[true]);
-        e.step(7, &[9.0], &mut lo, &mut hi);
-        assert_eq!(hi[0], before, "the band does not learn the fault");
+        t.step(6, &[9.0], &mut stat);
+        a.update(&rule, &stat);
+        assert!(a.alarm[0]);
+        t.step(7, &[9.0], &mut stat);
+        assert_eq!(t.band(7, 0), before, "the band does not learn the fault");
     }
 
     #[test]
-    fn bad_settings_are_named() {
-        let s = ThresholdSettings::default();
-        assert!(s.validate(50).unwrap_err().contains("longer than the run"));
-        assert!(
-            "sometimes"
-                .parse::<ThresholdKind>()
-                .unwrap_err()
-                .contains("unknown threshold kind")
-        );
-        assert!(
-            ThresholdSettings { xi: 0.0, ..s }
-                .validate(1000)
-                .unwrap_err()
-                .contains("xi")
-        );
+    fn the_statistic_is_the_old_band_test() {
+        // Alarms of |r − m| / s > t are those of r outside [m − t s, m + t s]
+        // (the band test as it was), on many random residuals.
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(9);
+        let mut cal = Calibrator::new(settings(TestKind::Adaptive), 2, 500, 10);
+        for _ in 0..3 {
+            let run: Vec<Vec<f64>> = (0..500)
+                .map(|_| {
+                    let a: f64 = StandardNormal.sample(&mut rng);
+                    let b: f64 = StandardNormal.sample(&mut rng);
+                    vec![0.1 * a + 0.3, 2.0 * b]
+                })
+                .collect();
+            cal.add_run(&run);
+        }
+        let c = cal.finish();
+        let mut t = BandTest::new(c.clone());
+        let mut stat = [0.0; 2];
+        let t_beta = 2.5;
+        let mut alarms = 0;
+        for k in 0..500 {
+            let (a, b): (f64, f64) = (
+                StandardNormal.sample(&mut rng),
+                StandardNormal.sample(&mut rng),
+            );
+            let r = [0.3 + 0.12 * a, 2.4 * b];
+            t.step(k, &r, &mut stat);
+            for ch in 0..2 {
+                let b = &c.adaptive[k];
+                let (lo, hi) = (
+                    b.centre[ch] - t_beta * b.spread[ch],
+                    b.centre[ch] + t_beta * b.spread[ch],
+                );
+                let old = r[ch] < lo || r[ch] > hi;
+                assert_eq!(stat[ch] > t_beta, old, "k {k} channel {ch}");
+                alarms += usize::from(old);
+            }
+        }
+        assert!(alarms > 5, "the comparison saw alarms: {alarms}");
     }
 }

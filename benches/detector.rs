@@ -1,0 +1,81 @@
+//! Per-sample cost of a streaming detector (`Detector::step`: generators,
+//! test, thresholds, hypothesis bookkeeping) on a recorded paper run: the
+//! published UIO and the EKF, each with the GLR test, calibrated once.
+//! Goals: a UIO with GLR under 1 µs per sample, the EKF with GLR under 10 µs.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use std::hint::black_box;
+use std::path::Path;
+use uio_fdi::design::system_of;
+use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
+use uio_fdi::evaluate::{CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate};
+use uio_fdi::observer::{GeneratorSpec, Measurement, ObserverFile};
+use uio_fdi::scenario::{Scenario, simulate};
+
+fn per_sample(c: &mut Criterion) {
+    let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).expect("scenario");
+    let sys = system_of(&sc.plant).expect("system");
+    let file =
+        ObserverFile::load(Path::new("designs/paper-published.observer.yaml")).expect("observer");
+    let gens = vec![
+        GeneratorSpec::Uio {
+            name: "published".into(),
+            params: file.params(&sys).expect("params"),
+            C: sys.C.clone(),
+        },
+        GeneratorSpec::Ekf {
+            name: "ekf".into(),
+            arm: sc.plant.arm,
+            coulomb_smoothing: sc.plant.coulomb_smoothing,
+            dt: sc.plant.dt,
+            noise_variance: sc.noise_std.map(|v| v * v),
+            settings: sc.plant.ekf,
+        },
+    ];
+    let plans: Vec<DetectorPlan> = gens
+        .iter()
+        .enumerate()
+        .map(|(g, spec)| DetectorPlan {
+            name: format!("{}/glr", spec.name()),
+            generators: vec![g],
+            test: TestSettings::of(TestKind::Glr),
+            isolation: IsolationSettings::default(),
+        })
+        .collect();
+    let s = EvaluationSettings {
+        calibration: CalibrationSettings {
+            hours: Some(0.2),
+            held_out_hours: Some(0.05),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let cal = calibrate(&sc, &gens, &plans, &s, &|_, _| {}).expect("calibration");
+    let trace = simulate(&sc, 0).expect("simulation");
+    let n = trace.samples.len();
+    let mut g = c.benchmark_group("detector");
+    g.throughput(Throughput::Elements(n as u64));
+    for d in &cal {
+        let file = d.file(0);
+        let mut det = file.detector().expect("detector");
+        g.bench_function(format!("{}_paper_run", d.name.replace('/', "_")), |b| {
+            b.iter(|| {
+                det.reset();
+                let mut alarms = 0usize;
+                for s in &trace.samples {
+                    let a = det.step(&Measurement {
+                        y: s.y.as_slice(),
+                        u: s.u.as_slice(),
+                        truth: None,
+                    });
+                    alarms += a.started.iter().filter(|x| **x).count();
+                }
+                black_box(alarms)
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, per_sample);
+criterion_main!(benches);

@@ -1,0 +1,840 @@
+//! `evaluate`, `calibrate` and `detect`: detectors at a false-alarm budget.
+
+use super::{Format, command_line, observer_name, print_stdout, say, tables, to_yaml};
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use uio_fdi::design::system_of;
+use uio_fdi::detection::{
+    Hypotheses, IntervalTracker, IsolationSettings, Reference, Spread, TestKind, TestSettings,
+};
+use uio_fdi::error::{Error, Result, SpecError};
+use uio_fdi::evaluate::{
+    self, AlarmInterval, Calibrated, DetectorPlan, EvaluationSettings, write_intervals_csv,
+};
+use uio_fdi::files::OutputSet;
+use uio_fdi::logs::Log;
+use uio_fdi::observer::{GeneratorSpec, Measurement, ObserverFile};
+use uio_fdi::scenario::Scenario;
+use uio_fdi::spec::{DesignSpec, Plant};
+
+/// Spread of the bands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SpreadArg {
+    /// Standard deviation.
+    Std,
+    /// Variance, as the paper writes it.
+    Variance,
+}
+
+/// GLR reference.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ReferenceArg {
+    /// A level.
+    Level,
+    /// A line.
+    Trend,
+}
+
+/// Hypotheses fitted after an alarm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum HypothesesArg {
+    /// Steps.
+    Step,
+    /// Steps and ramps.
+    StepAndRamp,
+}
+
+/// Test and isolation settings, each over the library's default.
+#[derive(Debug, Clone, Args)]
+pub struct TestArgs {
+    /// Window of the adaptive and online bands (samples).
+    #[arg(long)]
+    window: Option<usize>,
+    /// Blend weight xi of eq. (29).
+    #[arg(long)]
+    xi: Option<f64>,
+    /// Spread in the bands.
+    #[arg(long, value_enum)]
+    spread: Option<SpreadArg>,
+    /// Consecutive samples outside a band before an alarm.
+    #[arg(long)]
+    debounce: Option<usize>,
+    /// CUSUM drift nu (standard deviations of the whitened residual).
+    #[arg(long)]
+    drift: Option<f64>,
+    /// GLR reference before a jump.
+    #[arg(long, value_enum)]
+    reference: Option<ReferenceArg>,
+    /// GLR reference segment (samples, even).
+    #[arg(long)]
+    reference_length: Option<usize>,
+    /// GLR longest post-jump segment (samples).
+    #[arg(long)]
+    max_length: Option<usize>,
+    /// Order of the AR prewhitening filter (CUSUM, GLR).
+    #[arg(long)]
+    ar_order: Option<usize>,
+    /// Remove a diagnosed fault from the measurements from then on.
+    #[arg(long)]
+    accommodate: bool,
+    /// Samples after an alarm before the hypotheses are fitted.
+    #[arg(long)]
+    isolation_window: Option<usize>,
+    /// Hypotheses fitted after an alarm.
+    #[arg(long, value_enum)]
+    hypotheses: Option<HypothesesArg>,
+}
+
+impl TestArgs {
+    fn settings(&self, kind: TestKind) -> TestSettings {
+        let mut t = TestSettings::of(kind);
+        if let Some(v) = self.window {
+            t.band.window = v;
+        }
+        if let Some(v) = self.xi {
+            t.band.xi = v;
+        }
+        if let Some(v) = self.spread {
+            t.band.spread = match v {
+                SpreadArg::Std => Spread::Std,
+                SpreadArg::Variance => Spread::Variance,
+            };
+        }
+        if let Some(v) = self.debounce {
+            t.band.debounce = v;
+        }
+        if let Some(v) = self.drift {
+            t.cusum.drift = v;
+        }
+        if let Some(v) = self.reference {
+            t.glr.reference = match v {
+                ReferenceArg::Level => Reference::Level,
+                ReferenceArg::Trend => Reference::Trend,
+            };
+        }
+        if let Some(v) = self.reference_length {
+            t.glr.reference_length = v;
+        }
+        if let Some(v) = self.max_length {
+            t.glr.max_length = v;
+        }
+        if let Some(v) = self.ar_order {
+            t.standardize.ar_order = v;
+        }
+        t
+    }
+
+    fn isolation(&self) -> IsolationSettings {
+        let mut i = IsolationSettings {
+            accommodate: self.accommodate,
+            ..IsolationSettings::default()
+        };
+        if let Some(v) = self.isolation_window {
+            i.window = v;
+        }
+        if let Some(v) = self.hypotheses {
+            i.hypotheses = match v {
+                HypothesesArg::Step => Hypotheses::Step,
+                HypothesesArg::StepAndRamp => Hypotheses::StepAndRamp,
+            };
+        }
+        i
+    }
+}
+
+/// Calibration settings, each over the library's default.
+#[derive(Debug, Clone, Args)]
+pub struct CalibrationArgs {
+    /// False-alarm budget(s) in alarms per hour of fault-free time (default 1).
+    #[arg(long = "false-alarm-rate", num_args = 1..)]
+    rates: Vec<f64>,
+    /// The paper's bands with this t_beta instead of a budget.
+    #[arg(long)]
+    t_beta: Option<f64>,
+    /// Fault-free hours the thresholds are fitted on (default 10 / the smallest budget).
+    #[arg(long)]
+    calibration_hours: Option<f64>,
+    /// Held-out fault-free hours (default: as long as the calibration).
+    #[arg(long)]
+    held_out_hours: Option<f64>,
+    /// Runs for the residual statistics and bands.
+    #[arg(long)]
+    stats_runs: Option<usize>,
+    /// At least this many threshold runs (default 20).
+    #[arg(long)]
+    min_runs: Option<usize>,
+    /// Thresholds aim at this fraction of the budget.
+    #[arg(long)]
+    safety: Option<f64>,
+    /// Signature injections per sensor.
+    #[arg(long)]
+    signature_runs: Option<usize>,
+}
+
+impl CalibrationArgs {
+    fn apply(&self, s: &mut EvaluationSettings) {
+        let c = &mut s.calibration;
+        if !self.rates.is_empty() {
+            c.false_alarm_rates = self.rates.clone();
+        }
+        c.t_beta = self.t_beta;
+        c.hours = self.calibration_hours;
+        c.held_out_hours = self.held_out_hours;
+        if let Some(v) = self.stats_runs {
+            c.stats_runs = v;
+        }
+        if let Some(v) = self.min_runs {
+            c.min_runs = v;
+        }
+        if let Some(v) = self.safety {
+            c.safety = v;
+        }
+        if let Some(v) = self.signature_runs {
+            c.signature_runs = v;
+        }
+    }
+}
+
+/// `evaluate`'s arguments.
+#[derive(Debug, Args)]
+pub struct EvaluateArgs {
+    /// Scenario files (one or more).
+    #[arg(long = "scenario", required = true, num_args = 1..)]
+    scenarios: Vec<PathBuf>,
+    /// Observer files: each becomes a residual generator, tested by every --test.
+    #[arg(long = "observer", num_args = 1..)]
+    observers: Vec<PathBuf>,
+    /// Also the EKF baseline.
+    #[arg(long)]
+    ekf: bool,
+    /// Calibrated detector files (`uio-fdi calibrate`), evaluated as they are.
+    #[arg(long = "detector", num_args = 1..)]
+    detectors: Vec<PathBuf>,
+    /// Tests, comma-separated: fixed, adaptive, online, cusum, glr (default all).
+    #[arg(long, value_delimiter = ',')]
+    test: Vec<TestKind>,
+    /// Calibrate on this scenario's fault-free runs instead of each scenario's own.
+    #[arg(long)]
+    calibration_scenario: Option<PathBuf>,
+    #[command(flatten)]
+    calibration: CalibrationArgs,
+    #[command(flatten)]
+    tests: TestArgs,
+    /// Monte Carlo runs per scenario (default 100).
+    #[arg(long)]
+    runs: Option<usize>,
+    /// Override the scenarios' seeds.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Detection horizon after onset (s; default 5).
+    #[arg(long)]
+    horizon: Option<f64>,
+    /// No alarm in the first seconds of each run (observer start-up; default 2).
+    #[arg(long)]
+    settle: Option<f64>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    format: Format,
+    /// Write the output to this file instead of stdout.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Write run 0's residuals, statistics and alarms per (detector, scenario) as CSV here.
+    #[arg(long)]
+    csv_dir: Option<PathBuf>,
+    /// Write every run's alarm intervals per (detector, scenario) as CSV here.
+    #[arg(long)]
+    alarms_dir: Option<PathBuf>,
+    /// Run observers on scenarios whose plant (dt, dimensions, structure, model) differs from the one they were designed for.
+    #[arg(long)]
+    allow_spec_mismatch: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+fn bar(quiet: bool, len: u64, label: &str) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let b = ProgressBar::new(len);
+    b.set_style(
+        ProgressStyle::with_template(&format!(
+            "{label} [{{bar:30}}] run {{pos}}/{{len}} ({{elapsed}}, eta {{eta}})"
+        ))
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    b
+}
+
+/// The residual generators of observer files and the EKF for `sc`, each
+/// checked (shape, stability, designed-for plant).
+fn generators(
+    observers: &[(PathBuf, ObserverFile)],
+    ekf: bool,
+    plant: &Plant,
+    noise_variance: [f64; 4],
+    allow_mismatch: bool,
+    context: &Path,
+) -> Result<Vec<GeneratorSpec>> {
+    let sys = system_of(plant)?;
+    let mut gens = Vec::new();
+    for (path, file) in observers {
+        let params = file
+            .generator_params(path, plant, &sys, allow_mismatch)
+            .map_err(|e| match e {
+                Error::Invalid { path, source } => Error::Invalid {
+                    path,
+                    source: SpecError::new(
+                        source.field.clone(),
+                        format!("{} ({})", source.message, context.display()),
+                    ),
+                },
+                other => other,
+            })?;
+        let name = observer_name(path);
+        if gens.iter().any(|g: &GeneratorSpec| g.name() == name) {
+            return Err(command_line(
+                "--observer",
+                format!("two observers are named `{name}`: rename one of the files"),
+            ));
+        }
+        gens.push(GeneratorSpec::Uio {
+            name,
+            params,
+            C: sys.C.clone(),
+        });
+    }
+    if ekf {
+        gens.push(GeneratorSpec::Ekf {
+            name: "ekf".into(),
+            arm: plant.arm,
+            coulomb_smoothing: plant.coulomb_smoothing,
+            dt: plant.dt,
+            noise_variance,
+            settings: plant.ekf,
+        });
+    }
+    Ok(gens)
+}
+
+/// One plan per generator and test.
+fn plans(
+    gens: &[GeneratorSpec],
+    tests: &[TestSettings],
+    iso: IsolationSettings,
+) -> Vec<DetectorPlan> {
+    let mut out = Vec::new();
+    for (g, spec) in gens.iter().enumerate() {
+        for t in tests {
+            out.push(DetectorPlan {
+                name: format!("{}/{}", spec.name(), t.kind),
+                generators: vec![g],
+                test: *t,
+                isolation: iso,
+            });
+        }
+    }
+    out
+}
+
+/// A detector file for evaluation, checked against the scenario.
+fn detector_for(
+    path: &Path,
+    file: &uio_fdi::detection::DetectorFile,
+    sc: &Scenario,
+) -> Result<Calibrated> {
+    let invalid = |field: &str, message: String| Error::Invalid {
+        path: path.to_path_buf(),
+        source: SpecError::new(field, message),
+    };
+    if (file.dt - sc.plant.dt).abs() > 1e-12 * sc.plant.dt {
+        return Err(invalid(
+            "dt",
+            format!(
+                "the detector samples at dt = {} s, scenario {} at {} s",
+                file.dt,
+                sc.path.display(),
+                sc.plant.dt
+            ),
+        ));
+    }
+    Calibrated::from_file(file).map_err(|source| Error::Invalid {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
+    if a.observers.is_empty() && !a.ekf && a.detectors.is_empty() {
+        return Err(command_line(
+            "--observer / --ekf / --detector",
+            "nothing to evaluate: give at least one --observer, --ekf or --detector",
+        ));
+    }
+    let mut s = EvaluationSettings::default();
+    if let Some(v) = a.runs {
+        s.runs = v;
+    }
+    s.seed = a.seed;
+    if let Some(v) = a.horizon {
+        s.horizon = v;
+    }
+    if let Some(v) = a.settle {
+        s.settle = v;
+    }
+    a.calibration.apply(&mut s);
+    s.keep_trace = a.csv_dir.is_some();
+    s.keep_intervals = a.alarms_dir.is_some();
+    let kinds = if a.test.is_empty() {
+        TestKind::ALL.to_vec()
+    } else {
+        a.test.clone()
+    };
+    let tests: Vec<TestSettings> = kinds.iter().map(|&k| a.tests.settings(k)).collect();
+    let iso = a.tests.isolation();
+    // Read and check every input before any run.
+    let scenarios: Vec<Scenario> = a
+        .scenarios
+        .iter()
+        .map(|p| Scenario::load(p))
+        .collect::<Result<_>>()?;
+    let observers: Vec<(PathBuf, ObserverFile)> = a
+        .observers
+        .iter()
+        .map(|p| Ok((p.clone(), ObserverFile::load(p)?)))
+        .collect::<Result<_>>()?;
+    let detector_files: Vec<(PathBuf, uio_fdi::detection::DetectorFile)> = a
+        .detectors
+        .iter()
+        .map(|p| Ok((p.clone(), uio_fdi::detection::DetectorFile::load(p)?)))
+        .collect::<Result<_>>()?;
+    let cal_scenario = a
+        .calibration_scenario
+        .as_ref()
+        .map(|p| Scenario::load(p))
+        .transpose()?;
+    // Per scenario: where it is calibrated, its generators, the loaded detectors.
+    let mut work = Vec::new();
+    for sc in &scenarios {
+        let on = cal_scenario.as_ref().unwrap_or(sc);
+        let gens = generators(
+            &observers,
+            a.ekf,
+            &on.plant,
+            on.noise_std.map(|v| v * v),
+            a.allow_spec_mismatch,
+            &sc.path,
+        )?;
+        if cal_scenario.is_some() && !observers.is_empty() {
+            // The observers must fit the evaluated scenario too.
+            generators(
+                &observers,
+                false,
+                &sc.plant,
+                sc.noise_std.map(|v| v * v),
+                a.allow_spec_mismatch,
+                &sc.path,
+            )?;
+        }
+        let pl = plans(&gens, &tests, iso);
+        evaluate::check_inputs(on, &gens, &pl, &s)?;
+        evaluate::check_inputs(sc, &gens, &[], &s)?;
+        let loaded: Vec<Calibrated> = detector_files
+            .iter()
+            .map(|(p, f)| detector_for(p, f, sc))
+            .collect::<Result<_>>()?;
+        work.push((sc, on, gens, pl, loaded));
+    }
+    let total: usize = work
+        .iter()
+        .map(|(sc, on, gens, pl, _)| {
+            let cal = if gens.is_empty() || pl.is_empty() {
+                0
+            } else {
+                s.calibration.stats_runs
+                    + evaluate::threshold_runs(on, &s)
+                    + evaluate::held_out_runs(on, &s)
+                    + s.calibration.signature_runs
+            };
+            let _ = sc;
+            cal + s.runs
+        })
+        .sum();
+    let pb = bar(a.quiet, total as u64, "evaluate");
+    // Calibrations shared by scenarios calibrated on the same scenario.
+    let mut shared: Option<Vec<Calibrated>> = None;
+    let mut out = OutputSet::new();
+    let mut results = Vec::new();
+    for (sc, on, gens, pl, loaded) in &work {
+        let mut cal = if gens.is_empty() {
+            vec![]
+        } else if cal_scenario.is_some() && shared.is_some() {
+            shared.clone().unwrap_or_default()
+        } else {
+            let c = evaluate::calibrate(on, gens, pl, &s, &|_, _| pb.inc(1))?;
+            if cal_scenario.is_some() {
+                shared = Some(c.clone());
+            }
+            c
+        };
+        cal.extend(loaded.iter().cloned());
+        let res = evaluate::evaluate(sc, &cal, &s, &|| pb.inc(1))?;
+        for r in &res {
+            let stem = format!(
+                "{}{}__{}",
+                r.detector.replace('/', "-"),
+                r.rate.map(|v| format!("@{v}")).unwrap_or_default(),
+                r.scenario
+            );
+            if let (Some(dir), Some(tr)) = (&a.csv_dir, &r.trace) {
+                out.add(&dir.join(format!("{stem}.csv")), |w| tr.write_csv_to(w))?;
+            }
+            if let Some(dir) = &a.alarms_dir {
+                let dt = sc.plant.dt;
+                out.add(&dir.join(format!("{stem}.csv")), |w| {
+                    write_intervals_csv(w, &r.intervals, dt, 0.0, true)
+                })?;
+            }
+        }
+        results.extend(res);
+    }
+    pb.finish_and_clear();
+    let text = match a.format {
+        Format::Yaml => to_yaml(&tables::EvaluationOutput::new(&s, &results)),
+        Format::Table => tables::evaluation(&s, &results),
+    };
+    match &a.output {
+        Some(path) => {
+            out.add_bytes(path, text.as_bytes())?;
+            out.commit()
+        }
+        None => {
+            out.commit()?;
+            print_stdout(&text)
+        }
+    }
+}
+
+/// `calibrate`'s arguments.
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// Calibrate on this scenario's fault-free runs (faults removed, disturbances kept).
+    #[arg(long, conflicts_with = "csv")]
+    scenario: Option<PathBuf>,
+    /// Or on recorded fault-free logs (columns t, y1..y4, u1, u2).
+    #[arg(long, num_args = 1..)]
+    csv: Vec<PathBuf>,
+    /// With --csv: the design spec (sampling, and the arm for --ekf).
+    #[arg(long)]
+    spec: Option<PathBuf>,
+    /// With --csv and --ekf: the sensors' noise variances (R), comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    noise_variance: Vec<f64>,
+    /// With --csv: length of the blocks whose maxima are fitted (s).
+    #[arg(long, default_value_t = 60.0)]
+    block_seconds: f64,
+    /// Observer files: their residuals, concatenated, feed one test.
+    #[arg(long = "observer", num_args = 1..)]
+    observers: Vec<PathBuf>,
+    /// Also the EKF's residuals.
+    #[arg(long)]
+    ekf: bool,
+    /// The test.
+    #[arg(long, default_value = "glr")]
+    test: TestKind,
+    #[command(flatten)]
+    calibration: CalibrationArgs,
+    #[command(flatten)]
+    tests: TestArgs,
+    /// No alarm in the first seconds (observer start-up; default 2).
+    #[arg(long)]
+    settle: Option<f64>,
+    /// The detector's name (default: the output file's name).
+    #[arg(long)]
+    name: Option<String>,
+    /// Output detector file (`*.detector.yaml`).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Run observers on a plant that differs from the one they were designed for.
+    #[arg(long)]
+    allow_spec_mismatch: bool,
+    /// No progress bar or summary.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// A detector file's default name: its file name without `.yaml` and `.detector`.
+fn detector_name(path: &Path) -> String {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = name.strip_suffix(".yaml").unwrap_or(&name);
+    name.strip_suffix(".detector").unwrap_or(name).to_string()
+}
+
+pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
+    if a.observers.is_empty() && !a.ekf {
+        return Err(command_line(
+            "--observer / --ekf",
+            "a detector needs residuals: give at least one --observer or --ekf",
+        ));
+    }
+    let mut s = EvaluationSettings::default();
+    if let Some(v) = a.settle {
+        s.settle = v;
+    }
+    a.calibration.apply(&mut s);
+    if s.calibration.false_alarm_rates.len() > 1 {
+        return Err(command_line(
+            "--false-alarm-rate",
+            "a detector file has one budget: give one rate",
+        ));
+    }
+    let test = a.tests.settings(a.test);
+    let iso = a.tests.isolation();
+    let observers: Vec<(PathBuf, ObserverFile)> = a
+        .observers
+        .iter()
+        .map(|p| Ok((p.clone(), ObserverFile::load(p)?)))
+        .collect::<Result<_>>()?;
+    let name = a.name.clone().unwrap_or_else(|| detector_name(&a.output));
+    let (mut cal, context) = match (&a.scenario, a.csv.is_empty()) {
+        (Some(path), true) => {
+            let sc = Scenario::load(path)?;
+            let gens = generators(
+                &observers,
+                a.ekf,
+                &sc.plant,
+                sc.noise_std.map(|v| v * v),
+                a.allow_spec_mismatch,
+                path,
+            )?;
+            let plan = DetectorPlan {
+                name: name.clone(),
+                generators: (0..gens.len()).collect(),
+                test,
+                isolation: iso,
+            };
+            let total = s.calibration.stats_runs
+                + evaluate::threshold_runs(&sc, &s)
+                + evaluate::held_out_runs(&sc, &s)
+                + s.calibration.signature_runs;
+            let pb = bar(a.quiet, total as u64, "calibrate");
+            let c = evaluate::calibrate(&sc, &gens, &[plan], &s, &|_, _| pb.inc(1))?;
+            pb.finish_and_clear();
+            (c, path.display().to_string())
+        }
+        (None, false) => {
+            let Some(spec) = &a.spec else {
+                return Err(command_line(
+                    "--spec",
+                    "calibrating on logs needs the design spec (its sampling period, and the arm for --ekf)",
+                ));
+            };
+            let plant = DesignSpec::load(spec)?;
+            let noise = if a.ekf {
+                if a.noise_variance.len() != 4 {
+                    return Err(command_line(
+                        "--noise-variance",
+                        format!(
+                            "the EKF on logs needs the 4 sensors' noise variances, got {}",
+                            a.noise_variance.len()
+                        ),
+                    ));
+                }
+                for v in &a.noise_variance {
+                    if !(v.is_finite() && *v >= 0.0) {
+                        return Err(command_line(
+                            "--noise-variance",
+                            format!("must be non-negative numbers, got {v}"),
+                        ));
+                    }
+                }
+                [
+                    a.noise_variance[0],
+                    a.noise_variance[1],
+                    a.noise_variance[2],
+                    a.noise_variance[3],
+                ]
+            } else {
+                [0.0; 4]
+            };
+            let gens = generators(
+                &observers,
+                a.ekf,
+                &plant,
+                noise,
+                a.allow_spec_mismatch,
+                spec,
+            )?;
+            if !(a.block_seconds.is_finite() && a.block_seconds > plant.dt) {
+                return Err(command_line(
+                    "--block-seconds",
+                    format!(
+                        "must be longer than dt = {} s, got {}",
+                        plant.dt, a.block_seconds
+                    ),
+                ));
+            }
+            let logs: Vec<Log> = a
+                .csv
+                .iter()
+                .map(|p| Log::read(p, 4, 2, plant.dt))
+                .collect::<Result<_>>()?;
+            let plan = DetectorPlan {
+                name: name.clone(),
+                generators: (0..gens.len()).collect(),
+                test,
+                isolation: iso,
+            };
+            if gens.iter().any(GeneratorSpec::needs_truth) {
+                return Err(command_line(
+                    "--ekf",
+                    "the spec's ekf.residual is state_error, which needs the true state: logs do not have it",
+                ));
+            }
+            let c = evaluate::calibrate_on_logs(&logs, &gens, &[plan], &s, a.block_seconds)?;
+            (c, format!("{} log(s)", logs.len()))
+        }
+        _ => {
+            return Err(command_line(
+                "--scenario / --csv",
+                "give a scenario or recorded logs (--csv FILE...) to calibrate on",
+            ));
+        }
+    };
+    let Some(c) = cal.pop() else {
+        return Err(command_line("--test", "no detector was calibrated"));
+    };
+    let file = c.file(0);
+    file.save(&a.output)?;
+    if !a.quiet {
+        let held = c
+            .held_out
+            .first()
+            .map(|h| {
+                format!(
+                    "held-out false alarms {:.2} per hour [95 % upper bound {:.2}] over {:.1} h",
+                    h.false_alarms.per_hour, h.false_alarms.upper_95_per_hour, h.false_alarms.hours
+                )
+            })
+            .unwrap_or_else(|| "no held-out runs".into());
+        say(&format!(
+            "{}: {} on {} channel(s) of {}, calibrated on {context} ({:.2} h{}); {held}",
+            a.output.display(),
+            c.test.label(),
+            c.standardizer.len(),
+            c.generators
+                .iter()
+                .map(|g| g.name())
+                .collect::<Vec<_>>()
+                .join(" + "),
+            c.hours,
+            if c.extrapolated { ", extrapolated" } else { "" }
+        ));
+        for n in &c.notes {
+            say(&format!("  note: {n}"));
+        }
+    }
+    Ok(())
+}
+
+/// `detect`'s arguments.
+#[derive(Debug, Args)]
+pub struct DetectArgs {
+    /// Detector file (`uio-fdi calibrate`).
+    detector: PathBuf,
+    /// The log to run on (columns t, y1..y4, u1, u2; others ignored).
+    #[arg(long)]
+    csv: PathBuf,
+    /// Write the alarm intervals here (default stdout).
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Draw residuals, statistics, thresholds and alarms to this PNG.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+pub fn run_detect(a: &DetectArgs) -> Result<()> {
+    let file = uio_fdi::detection::DetectorFile::load(&a.detector)?;
+    let invalid = |source: SpecError| Error::Invalid {
+        path: a.detector.clone(),
+        source,
+    };
+    file.runs_on_recorded_data().map_err(invalid)?;
+    let mut det = file.detector().map_err(invalid)?;
+    let log = Log::read(&a.csv, file.sensors, file.inputs, file.dt)?;
+    let mut tracker = IntervalTracker::new(det.core().channels());
+    let keep = a.plot.is_some();
+    let mut trace = uio_fdi::evaluate::Trace {
+        threshold: file.rule.threshold.clone(),
+        ..Default::default()
+    };
+    for k in 0..log.len() {
+        let m = Measurement {
+            y: log.y(k),
+            u: log.u(k),
+            truth: None,
+        };
+        let alarms = det.step(&m).clone();
+        let r = det.residuals();
+        if r.iter().any(|v| !v.is_finite()) {
+            return Err(Error::Invalid {
+                path: a.csv.clone(),
+                source: SpecError::new(
+                    format!("line {}", k + 2),
+                    "the residuals are not finite at this sample",
+                ),
+            });
+        }
+        tracker.observe(&alarms);
+        if keep {
+            trace.t.push(log.t0 + k as f64 * log.dt);
+            trace.r.push(r.to_vec());
+            trace.statistic.push(alarms.statistic.clone());
+            trace.alarm.push(alarms.alarm.clone());
+        }
+    }
+    let intervals: Vec<AlarmInterval> = tracker
+        .done
+        .iter()
+        .map(|&interval| AlarmInterval { run: 0, interval })
+        .collect();
+    let mut out = OutputSet::new();
+    let mut text = Vec::new();
+    write_intervals_csv(&mut text, &intervals, log.dt, log.t0, false).map_err(|source| {
+        Error::Write {
+            path: PathBuf::from("<memory>"),
+            source,
+        }
+    })?;
+    if let Some(p) = &a.plot {
+        let img = uio_fdi::study::figures::detection_plot(&file.name, &trace, &a.csv)
+            .map_err(|e| Error::Report(vec![(p.display().to_string(), e.to_string())]))?;
+        let bytes = img
+            .to_png()
+            .map_err(|e| Error::Report(vec![(p.display().to_string(), e)]))?;
+        out.add_bytes(p, &bytes)?;
+    }
+    match &a.output {
+        Some(p) => {
+            out.add_bytes(p, &text)?;
+            out.commit()
+        }
+        None => {
+            out.commit()?;
+            let mut o = std::io::stdout().lock();
+            match o.write_all(&text).and_then(|_| o.flush()) {
+                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+                r => r.map_err(|source| Error::Write {
+                    path: PathBuf::from("<stdout>"),
+                    source,
+                }),
+            }
+        }
+    }
+}

@@ -1,0 +1,744 @@
+//! The streaming detector: residual generators, a test, its thresholds and
+//! the hypothesis fit, called once per sample by a control loop or over a
+//! recorded log. [`DetectorCore`] is everything after the residual (so that
+//! an evaluation can share one generator's residuals among many tests);
+//! [`Detector`] adds the generators and the accommodation of diagnosed
+//! faults. Neither allocates per sample.
+
+use super::hypothesis::{self, Diagnosis, IsolationSettings, Shape, Signatures};
+use super::{AlarmRule, AlarmState, ResidualTest, Standardizer, TestCalibration, TestSettings};
+use crate::error::{Error, Result, SpecError};
+use crate::files;
+use crate::observer::{GeneratorRecord, GeneratorSpec, Measurement, ResidualGenerator};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// What the detector says after a sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Alarms {
+    /// Sample index (0 = the first sample fed).
+    pub k: usize,
+    /// Per channel: in alarm.
+    pub alarm: Vec<bool>,
+    /// Per channel: an alarm started at this sample.
+    pub started: Vec<bool>,
+    /// Per channel: the test statistic.
+    pub statistic: Vec<f64>,
+    /// Per channel: the threshold.
+    pub threshold: Vec<f64>,
+    /// A diagnosis decided at this sample.
+    pub diagnosis: Option<Diagnosis>,
+}
+
+/// A ring of the last standardised residual vectors (for the hypothesis fit).
+#[derive(Debug, Clone)]
+struct History {
+    buf: Vec<f64>,
+    channels: usize,
+    cap: usize,
+    len: usize,
+    head: usize,
+}
+
+impl History {
+    fn new(channels: usize, cap: usize) -> Self {
+        Self {
+            buf: vec![0.0; channels * cap.max(1)],
+            channels,
+            cap: cap.max(1),
+            len: 0,
+            head: 0,
+        }
+    }
+    fn clear(&mut self) {
+        self.len = 0;
+        self.head = 0;
+    }
+    fn push(&mut self, v: &[f64]) {
+        let at = self.head * self.channels;
+        self.buf[at..at + self.channels].copy_from_slice(v);
+        self.head = (self.head + 1) % self.cap;
+        self.len = (self.len + 1).min(self.cap);
+    }
+    /// Channel c, `ago` samples ago (0 = newest).
+    fn get(&self, ago: usize, c: usize) -> f64 {
+        let i = (self.head + self.cap - 1 - ago) % self.cap;
+        self.buf[i * self.channels + c]
+    }
+}
+
+/// Everything the core needs, as calibrated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CoreParts {
+    /// The test's settings.
+    pub test: TestSettings,
+    /// The test's calibration.
+    pub calibration: TestCalibration,
+    /// Standardisation of the residuals (for the hypothesis fit).
+    pub standardizer: Standardizer,
+    /// Thresholds: one decider each (an evaluation compares budgets on one
+    /// run of the test; a running detector has one).
+    pub rules: Vec<AlarmRule>,
+    /// Further threshold levels, tracked by the first decider for
+    /// detection only (ROC curves).
+    pub levels: Vec<AlarmRule>,
+    /// Signatures of the hypotheses, if any.
+    pub signatures: Option<Signatures>,
+    /// Isolation settings.
+    pub isolation: IsolationSettings,
+    /// Samples at the start of a run without alarms (observer start-up).
+    pub settle: usize,
+}
+
+/// One set of thresholds on the test's statistic: alarms and diagnoses.
+struct Decider {
+    rule: AlarmRule,
+    state: AlarmState,
+    pending: Option<usize>,
+    out: Alarms,
+}
+
+/// A detector after the residual generators: one test, one or more sets
+/// of thresholds.
+pub struct DetectorCore {
+    parts: CoreParts,
+    test: Box<dyn ResidualTest>,
+    stat: Vec<f64>,
+    deciders: Vec<Decider>,
+    level_states: Vec<AlarmState>,
+    ramps: Vec<Vec<f64>>,
+    history: History,
+    scaled: Vec<f64>,
+    /// Samples since the start or the last restart: alarms wait for `settle`.
+    since_start: usize,
+    next_k: usize,
+}
+
+impl DetectorCore {
+    /// A core from its parts; errors if they do not fit together.
+    pub fn new(parts: CoreParts) -> std::result::Result<Self, String> {
+        let c = parts.standardizer.len();
+        let cal_channels = match &parts.calibration {
+            TestCalibration::Band(b) => {
+                if !parts.test.kind.is_band() || b.kind != parts.test.kind {
+                    return Err(format!(
+                        "a band calibration ({}) for a {} test",
+                        b.kind, parts.test.kind
+                    ));
+                }
+                b.fixed.centre.len()
+            }
+            TestCalibration::Standardized(s) => {
+                if parts.test.kind.is_band() {
+                    return Err(format!(
+                        "a {} test needs a band calibration",
+                        parts.test.kind
+                    ));
+                }
+                s.len()
+            }
+        };
+        if parts.rules.is_empty() {
+            return Err("a detector needs a set of thresholds".into());
+        }
+        if cal_channels != c
+            || parts
+                .rules
+                .iter()
+                .chain(&parts.levels)
+                .any(|r| r.threshold.len() != c)
+        {
+            return Err(format!(
+                "{c} residual channels, but the calibration has {cal_channels} and the thresholds {}",
+                parts.rules[0].threshold.len()
+            ));
+        }
+        for r in parts.rules.iter().chain(&parts.levels) {
+            if !(0.0..=1.0).contains(&r.release) || r.debounce == 0 {
+                return Err(format!(
+                    "release must be in [0, 1] and debounce at least 1, got {} and {}",
+                    r.release, r.debounce
+                ));
+            }
+        }
+        if let Some(sig) = &parts.signatures {
+            sig.validate()?;
+            if sig.channels != c {
+                return Err(format!(
+                    "the signatures have {} channels, the residuals {c}",
+                    sig.channels
+                ));
+            }
+            if sig.length < parts.isolation.signature_length() {
+                return Err(format!(
+                    "the signatures are {} samples long; the isolation settings need {}",
+                    sig.length,
+                    parts.isolation.signature_length()
+                ));
+            }
+        }
+        parts.isolation.validate()?;
+        let test = super::build_test(&parts.test, &parts.calibration);
+        let ramps = parts
+            .signatures
+            .as_ref()
+            .map(Signatures::ramps)
+            .unwrap_or_default();
+        let history = History::new(c, parts.isolation.history());
+        let deciders = parts
+            .rules
+            .iter()
+            .map(|rule| Decider {
+                rule: rule.clone(),
+                state: AlarmState::new(c),
+                pending: None,
+                out: Alarms {
+                    k: 0,
+                    alarm: vec![false; c],
+                    started: vec![false; c],
+                    statistic: vec![0.0; c],
+                    threshold: rule.threshold.clone(),
+                    diagnosis: None,
+                },
+            })
+            .collect();
+        Ok(Self {
+            test,
+            stat: vec![0.0; c],
+            deciders,
+            level_states: parts.levels.iter().map(|_| AlarmState::new(c)).collect(),
+            ramps,
+            history,
+            scaled: vec![0.0; c],
+            since_start: 0,
+            next_k: 0,
+            parts,
+        })
+    }
+
+    /// The parts it was made of.
+    pub fn parts(&self) -> &CoreParts {
+        &self.parts
+    }
+
+    /// Residual channels.
+    pub fn channels(&self) -> usize {
+        self.stat.len()
+    }
+
+    /// Back to the start of a run.
+    pub fn reset(&mut self) {
+        self.restart();
+        self.next_k = 0;
+        for d in &mut self.deciders {
+            d.out.k = 0;
+            d.out.diagnosis = None;
+        }
+    }
+
+    /// Restart the test and the alarm states (the sample count goes on).
+    fn restart(&mut self) {
+        self.test.reset();
+        for d in &mut self.deciders {
+            d.state.reset();
+            d.pending = None;
+            d.out.alarm.fill(false);
+            d.out.started.fill(false);
+        }
+        for s in &mut self.level_states {
+            s.reset();
+        }
+        self.history.clear();
+        self.since_start = 0;
+    }
+
+    /// The output of the last sample (of the first set of thresholds).
+    pub fn output(&self) -> &Alarms {
+        &self.deciders[0].out
+    }
+
+    /// The output of the last sample for thresholds `i`.
+    pub fn output_of(&self, i: usize) -> &Alarms {
+        &self.deciders[i].out
+    }
+
+    /// Number of threshold sets.
+    pub fn deciders(&self) -> usize {
+        self.deciders.len()
+    }
+
+    /// The alarm states of the extra threshold levels.
+    pub fn level_alarms(&self, level: usize) -> &[bool] {
+        &self.level_states[level].alarm
+    }
+
+    /// Feed sample k's residual vector; the output of the first set of thresholds.
+    pub fn step(&mut self, r: &[f64]) -> &Alarms {
+        let k = self.next_k;
+        self.next_k += 1;
+        self.test.step(k, r, &mut self.stat);
+        self.parts.standardizer.scaled(r, &mut self.scaled);
+        self.history.push(&self.scaled);
+        let live = self.since_start >= self.parts.settle;
+        self.since_start += 1;
+        if live {
+            for (st, rule) in self.level_states.iter_mut().zip(&self.parts.levels) {
+                st.update(rule, &self.stat);
+            }
+        }
+        for d in &mut self.deciders {
+            d.out.k = k;
+            d.out.diagnosis = None;
+            d.out.statistic.copy_from_slice(&self.stat);
+            if live {
+                if d.state.update(&d.rule, &self.stat) && d.pending.is_none() {
+                    d.pending = Some(k);
+                }
+            } else {
+                d.state.started.fill(false);
+            }
+            d.out.alarm.copy_from_slice(&d.state.alarm);
+            d.out.started.copy_from_slice(&d.state.started);
+            if let Some(alarm_k) = d.pending
+                && k >= alarm_k + self.parts.isolation.window
+            {
+                d.pending = None;
+                d.out.diagnosis = Some(match &self.parts.signatures {
+                    Some(sig) => {
+                        let h = &self.history;
+                        hypothesis::fit(
+                            sig,
+                            &self.ramps,
+                            &self.parts.isolation,
+                            &|ago, c| h.get(ago, c),
+                            h.len,
+                            alarm_k,
+                            k,
+                        )
+                    }
+                    None => Diagnosis {
+                        alarm_k,
+                        decided_k: k,
+                        sensor: None,
+                        shape: Shape::Step,
+                        size: 0.0,
+                        onset_k: alarm_k,
+                        gain: 0.0,
+                    },
+                });
+            }
+        }
+        &self.deciders[0].out
+    }
+}
+
+/// Several residual generators whose residuals are concatenated.
+pub struct GeneratorSet {
+    gens: Vec<Box<dyn ResidualGenerator>>,
+    sizes: Vec<usize>,
+    r: Vec<f64>,
+}
+
+impl GeneratorSet {
+    /// Fresh generators of `specs`.
+    pub fn new(specs: &[GeneratorSpec]) -> Self {
+        let gens: Vec<_> = specs.iter().map(GeneratorSpec::build).collect();
+        let sizes: Vec<usize> = gens.iter().map(|g| g.n_residuals()).collect();
+        let n = sizes.iter().sum();
+        Self {
+            gens,
+            sizes,
+            r: vec![0.0; n],
+        }
+    }
+
+    /// Total residual channels.
+    pub fn channels(&self) -> usize {
+        self.r.len()
+    }
+
+    /// Restarts of every generator.
+    pub fn restarts(&self) -> u64 {
+        self.gens.iter().map(|g| g.restarts()).sum()
+    }
+
+    /// Back to the start.
+    pub fn reset(&mut self) {
+        for g in &mut self.gens {
+            g.reset();
+        }
+    }
+
+    /// Feed one sample; the concatenated residuals.
+    pub fn step(&mut self, m: &Measurement<'_>) -> &[f64] {
+        let mut at = 0;
+        for (g, &n) in self.gens.iter_mut().zip(&self.sizes) {
+            g.step(m, &mut self.r[at..at + n]);
+            at += n;
+        }
+        &self.r
+    }
+}
+
+/// One alarm interval of one residual, with the diagnosis that followed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Interval {
+    /// First sample in alarm.
+    pub start: usize,
+    /// First sample out of alarm again (none: in alarm at the end).
+    pub end: Option<usize>,
+    /// Residual channel (0-based).
+    pub channel: usize,
+    /// The sensor declared by the diagnosis of its alarm episode.
+    pub sensor: Option<usize>,
+    /// The estimated size.
+    pub size: Option<f64>,
+    /// Whether a diagnosis was made for it.
+    pub diagnosed: bool,
+}
+
+/// Turns a detector's per-sample output into alarm intervals.
+#[derive(Debug, Clone, Default)]
+pub struct IntervalTracker {
+    open: Vec<Option<usize>>,
+    /// The intervals so far, in order of their start.
+    pub done: Vec<Interval>,
+}
+
+impl IntervalTracker {
+    /// A tracker for `channels` residuals.
+    pub fn new(channels: usize) -> Self {
+        Self {
+            open: vec![None; channels],
+            done: vec![],
+        }
+    }
+
+    /// Observe one sample's output.
+    pub fn observe(&mut self, a: &Alarms) {
+        for c in 0..a.alarm.len() {
+            if let Some(i) = self.open[c]
+                && (!a.alarm[c] || a.started[c])
+            {
+                self.done[i].end = Some(a.k);
+                self.open[c] = None;
+            }
+            if a.started[c] {
+                self.open[c] = Some(self.done.len());
+                self.done.push(Interval {
+                    start: a.k,
+                    end: None,
+                    channel: c,
+                    sensor: None,
+                    size: None,
+                    diagnosed: false,
+                });
+            }
+        }
+        if let Some(d) = &a.diagnosis {
+            for iv in self
+                .done
+                .iter_mut()
+                .filter(|iv| !iv.diagnosed && iv.start >= d.alarm_k && iv.start <= d.decided_k)
+            {
+                iv.diagnosed = true;
+                iv.sensor = d.sensor;
+                iv.size = d.sensor.map(|_| d.size);
+            }
+        }
+    }
+}
+
+/// A complete detector: generators, core and accommodation.
+pub struct Detector {
+    gens: GeneratorSet,
+    core: DetectorCore,
+    /// Per sensor: the estimated fault removed from the measurements
+    /// (step size, ramp slope per second, ramp onset sample).
+    bias: Vec<(f64, f64, usize)>,
+    dt: f64,
+    y: Vec<f64>,
+    k: usize,
+}
+
+impl Detector {
+    /// A detector of `generators` and a core; `dt` for ramp accommodation.
+    pub fn new(generators: &[GeneratorSpec], core: DetectorCore, dt: f64) -> Self {
+        let gens = GeneratorSet::new(generators);
+        let l = generators.first().map_or(0, GeneratorSpec::n_outputs);
+        Self {
+            gens,
+            core,
+            bias: vec![(0.0, 0.0, 0); l],
+            dt,
+            y: vec![0.0; l],
+            k: 0,
+        }
+    }
+
+    /// The core.
+    pub fn core(&self) -> &DetectorCore {
+        &self.core
+    }
+
+    /// Restarts of its generators.
+    pub fn restarts(&self) -> u64 {
+        self.gens.restarts()
+    }
+
+    /// The residuals of the last sample.
+    pub fn residuals(&self) -> &[f64] {
+        &self.gens.r
+    }
+
+    /// Back to the start of a run.
+    pub fn reset(&mut self) {
+        self.gens.reset();
+        self.core.reset();
+        self.bias.fill((0.0, 0.0, 0));
+        self.k = 0;
+    }
+
+    /// Feed one sample.
+    pub fn step(&mut self, m: &Measurement<'_>) -> &Alarms {
+        for (i, (yc, y)) in self.y.iter_mut().zip(m.y).enumerate() {
+            let (step, slope, from) = self.bias[i];
+            let ramp = if slope != 0.0 && self.k >= from {
+                slope * (self.k - from) as f64 * self.dt
+            } else {
+                0.0
+            };
+            *yc = y - step - ramp;
+        }
+        let corrected = Measurement {
+            y: &self.y,
+            u: m.u,
+            truth: m.truth,
+        };
+        let r = self.gens.step(&corrected);
+        self.k += 1;
+        let accommodate = self.core.parts.isolation.accommodate;
+        let d = self.core.step(r).diagnosis;
+        if accommodate
+            && let Some(d) = d
+            && let Some(s) = d.sensor
+            && s < self.bias.len()
+        {
+            match d.shape {
+                Shape::Step => self.bias[s].0 += d.size,
+                Shape::Ramp => {
+                    // The ramp so far becomes a step; the slope goes on.
+                    let (_, slope, from) = self.bias[s];
+                    if slope != 0.0 && self.k >= from {
+                        self.bias[s].0 += slope * (self.k - from) as f64 * self.dt;
+                    }
+                    self.bias[s].1 += d.size;
+                    self.bias[s].2 = d.onset_k;
+                }
+            }
+            // Generators and test start again on the corrected
+            // measurements; the diagnosis stays in this sample's output.
+            self.gens.reset();
+            self.core.restart();
+        }
+        self.core.output()
+    }
+}
+
+/// Where a detector's calibration came from, and what it measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Provenance {
+    /// The calibration data: a scenario file, or recorded logs.
+    pub source: String,
+    /// False-alarm budget (per hour), or none for a t_β band.
+    pub false_alarm_rate_per_hour: Option<f64>,
+    /// The band's t_β, when set instead of a budget.
+    pub t_beta: Option<f64>,
+    /// Fault-free time the thresholds were fitted on (h).
+    pub calibration_hours: f64,
+    /// Whether that was less than 10 / budget (the thresholds then
+    /// extrapolate the fitted tail).
+    pub extrapolated: bool,
+    /// Per channel: the Gumbel law of the block maxima (none for a channel
+    /// zero by design or a t_β band).
+    pub fits: Vec<Option<super::budget::Gumbel>>,
+    /// The false-alarm rate measured on held-out fault-free runs, if any.
+    pub held_out: Option<super::budget::MeasuredRate>,
+    /// Lag-1 autocorrelation per channel before and after prewhitening.
+    pub lag1_before: Vec<f64>,
+    /// Lag-1 autocorrelation of the whitened residual.
+    pub lag1_after: Vec<f64>,
+    /// Free text.
+    pub notes: Vec<String>,
+}
+
+/// A calibrated detector as a file (`*.detector.yaml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DetectorFile {
+    /// Name in results.
+    pub name: String,
+    /// Sampling period (s) the detector expects.
+    pub dt: f64,
+    /// Sensors (measurement columns y1..yl) and inputs (u1..um) it reads.
+    pub sensors: usize,
+    /// Inputs it reads.
+    pub inputs: usize,
+    /// Residual generators, residuals concatenated in this order.
+    pub generators: Vec<GeneratorRecord>,
+    /// The test.
+    pub test: TestSettings,
+    /// The test's calibration.
+    pub calibration: TestCalibration,
+    /// Standardisation of the residuals.
+    pub standardizer: Standardizer,
+    /// Thresholds and hysteresis.
+    pub rule: AlarmRule,
+    /// Hypothesis signatures.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub signatures: Option<Signatures>,
+    /// Isolation settings.
+    pub isolation: IsolationSettings,
+    /// Samples without alarms at the start.
+    pub settle: usize,
+    /// Where it came from.
+    pub provenance: Provenance,
+}
+
+impl DetectorFile {
+    /// Read and check a detector file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = files::read_to_string(path)?;
+        let f: DetectorFile = files::parse_yaml(&text, path)?;
+        f.check().map_err(|source| Error::Invalid {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Ok(f)
+    }
+
+    /// Write atomically.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let text = self.to_yaml(path)?;
+        files::write_atomic(path, |w| w.write_all(text.as_bytes()))
+    }
+
+    /// The YAML text (errors name `path`).
+    pub fn to_yaml(&self, path: &Path) -> Result<String> {
+        files::to_yaml(self).map_err(|source| Error::Yaml {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
+    /// The generators.
+    pub fn generator_specs(&self) -> std::result::Result<Vec<GeneratorSpec>, SpecError> {
+        self.generators
+            .iter()
+            .enumerate()
+            .map(|(i, g)| g.spec(&format!("generators[{i}]")))
+            .collect()
+    }
+
+    /// The core's parts.
+    pub fn parts(&self) -> CoreParts {
+        CoreParts {
+            test: self.test,
+            calibration: match &self.calibration {
+                TestCalibration::Standardized(s) => {
+                    TestCalibration::Standardized(s.clone().restored())
+                }
+                b => b.clone(),
+            },
+            standardizer: self.standardizer.clone().restored(),
+            rules: vec![self.rule.clone()],
+            levels: vec![],
+            signatures: self.signatures.clone(),
+            isolation: self.isolation,
+            settle: self.settle,
+        }
+    }
+
+    /// Check that everything fits together; the error names the field.
+    pub fn check(&self) -> std::result::Result<(), SpecError> {
+        if !(self.dt > 0.0 && self.dt.is_finite()) {
+            return Err(SpecError::new(
+                "dt",
+                format!("must be positive, got {}", self.dt),
+            ));
+        }
+        let specs = self.generator_specs()?;
+        if specs.is_empty() {
+            return Err(SpecError::new(
+                "generators",
+                "a detector needs at least one",
+            ));
+        }
+        for (i, g) in specs.iter().enumerate() {
+            if g.n_outputs() != self.sensors {
+                return Err(SpecError::new(
+                    format!("generators[{i}]"),
+                    format!(
+                        "reads {} measurements, the detector {}",
+                        g.n_outputs(),
+                        self.sensors
+                    ),
+                ));
+            }
+            if let GeneratorSpec::Uio { params, .. } = g
+                && params.J.ncols() != self.inputs
+            {
+                return Err(SpecError::new(
+                    format!("generators[{i}].J"),
+                    format!(
+                        "has {} columns, the detector reads {} inputs",
+                        params.J.ncols(),
+                        self.inputs
+                    ),
+                ));
+            }
+        }
+        self.test
+            .validate(usize::MAX)
+            .map_err(|m| SpecError::new("test", m))?;
+        let channels: usize = specs.iter().map(GeneratorSpec::n_residuals).sum();
+        if self.standardizer.len() != channels {
+            return Err(SpecError::new(
+                "standardizer",
+                format!(
+                    "has {} channels, the generators {channels} residuals",
+                    self.standardizer.len()
+                ),
+            ));
+        }
+        if self.rule.threshold.iter().any(|h| h.is_nan()) {
+            return Err(SpecError::new("rule.threshold", "has a NaN"));
+        }
+        DetectorCore::new(self.parts()).map_err(|m| SpecError::new("detector", m))?;
+        Ok(())
+    }
+
+    /// A running detector.
+    pub fn detector(&self) -> std::result::Result<Detector, SpecError> {
+        let specs = self.generator_specs()?;
+        let core = DetectorCore::new(self.parts()).map_err(|m| SpecError::new("detector", m))?;
+        Ok(Detector::new(&specs, core, self.dt))
+    }
+
+    /// Whether it can run on recorded data (no generator needs the true state).
+    pub fn runs_on_recorded_data(&self) -> std::result::Result<(), SpecError> {
+        for (i, g) in self.generator_specs()?.iter().enumerate() {
+            if g.needs_truth() {
+                return Err(SpecError::new(
+                    format!("generators[{i}]"),
+                    format!(
+                        "`{}` needs the true state (ekf.residual: state_error), which only a simulation knows",
+                        g.name()
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}

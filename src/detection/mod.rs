@@ -1,0 +1,446 @@
+//! Residual evaluation: tests that turn residuals into alarms, thresholds
+//! set from a false-alarm budget, isolation by fault hypotheses, and the
+//! streaming [`Detector`] a control loop can call every sample.
+//!
+//! Every test implements [`ResidualTest`]: fed a residual vector per sample,
+//! it writes one statistic per residual channel. An [`AlarmRule`] compares
+//! each statistic with its channel's threshold: an alarm starts when the
+//! statistic exceeds the threshold (for `debounce` consecutive samples) and
+//! ends when it falls to `release` × threshold or below.
+//!
+//! | test       | statistic of channel c                                        |
+//! |------------|---------------------------------------------------------------|
+//! | `fixed`    | \|r − m\| / s, pooled m, s (eq. 26-27)                          |
+//! | `adaptive` | \|r − m(k)\| / s(k), the calibrated time-varying band (eq. 28-29) |
+//! | `online`   | \|r − m\| / s from the run's own past window                    |
+//! | `cusum`    | two-sided CUSUM max(g⁺, g⁻) of the standardised residual        |
+//! | `glr`      | windowed GLR for a jump against a level or trend reference     |
+//!
+//! The band tests are the paper's; with `t_beta` their threshold is t_β,
+//! otherwise every test's thresholds come from a false-alarm budget
+//! ([`budget`]). CUSUM and GLR run on the standardised, prewhitened
+//! residual ([`standardize`]).
+
+pub mod bands;
+pub mod budget;
+pub mod cusum;
+pub mod detector;
+pub mod glr;
+pub mod hypothesis;
+pub mod standardize;
+
+pub use detector::{
+    Alarms, CoreParts, Detector, DetectorCore, DetectorFile, GeneratorSet, Interval,
+    IntervalTracker, Provenance,
+};
+pub use hypothesis::{Diagnosis, Hypotheses, IsolationSettings, Signatures};
+pub use standardize::{ResidualStats, StandardizeSettings, Standardizer};
+
+use serde::{Deserialize, Serialize};
+
+/// A test on a residual vector, one sample at a time.
+pub trait ResidualTest: Send {
+    /// Number of residual channels.
+    fn channels(&self) -> usize;
+    /// Back to the state before the first sample of a run.
+    fn reset(&mut self);
+    /// Feed sample k's residuals `r`; write each channel's statistic into
+    /// `stat` (comparable with that channel's threshold). No allocation.
+    fn step(&mut self, k: usize, r: &[f64], stat: &mut [f64]);
+    /// For change detectors that estimate it: how many samples ago the
+    /// change on channel c most likely happened (GLR's best jump time).
+    fn change_age(&self, _c: usize) -> Option<usize> {
+        None
+    }
+}
+
+/// Which test.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TestKind {
+    /// The fixed band of eq. (26)-(27).
+    Fixed,
+    /// The adaptive band of eq. (28)-(29).
+    Adaptive,
+    /// The adaptive band computed from the run's own past.
+    Online,
+    /// Two-sided CUSUM on the standardised residual.
+    Cusum,
+    /// Windowed GLR for a jump.
+    Glr,
+}
+
+impl TestKind {
+    /// Every test, in table order.
+    pub const ALL: [TestKind; 5] = [
+        TestKind::Fixed,
+        TestKind::Adaptive,
+        TestKind::Online,
+        TestKind::Cusum,
+        TestKind::Glr,
+    ];
+
+    /// Whether this is one of the paper's bands (a t_β applies).
+    pub fn is_band(self) -> bool {
+        matches!(
+            self,
+            TestKind::Fixed | TestKind::Adaptive | TestKind::Online
+        )
+    }
+}
+
+impl std::fmt::Display for TestKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            TestKind::Fixed => "fixed",
+            TestKind::Adaptive => "adaptive",
+            TestKind::Online => "online",
+            TestKind::Cusum => "cusum",
+            TestKind::Glr => "glr",
+        })
+    }
+}
+
+impl std::str::FromStr for TestKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        TestKind::ALL
+            .into_iter()
+            .find(|k| k.to_string() == s)
+            .ok_or_else(|| {
+                format!("unknown test `{s}`: expected fixed, adaptive, online, cusum or glr")
+            })
+    }
+}
+
+/// Spread used in a band.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Spread {
+    /// Variance, as eq. (26)-(29) are written.
+    Variance,
+    /// Standard deviation (default; see [`bands`]).
+    #[default]
+    Std,
+}
+
+/// Settings of the paper's bands.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BandSettings {
+    /// Window of the adaptive and online bands (samples).
+    pub window: usize,
+    /// Blend weight ξ of eq. (29), in (0, 1].
+    pub xi: f64,
+    /// Spread in the band: std (default) or variance (as the paper writes it).
+    pub spread: Spread,
+    /// Consecutive samples outside the band before an alarm.
+    pub debounce: usize,
+    /// Smallest spread used (a residual zero by design gets no band of zero width).
+    pub min_spread: f64,
+    /// The online band stops learning while the residual is further than
+    /// this many spreads from its centre (t_β of the paper's online band),
+    /// whatever the alarm threshold.
+    pub online_freeze: f64,
+}
+
+impl Default for BandSettings {
+    fn default() -> Self {
+        Self {
+            window: 100,
+            xi: 0.8,
+            spread: Spread::Std,
+            debounce: 1,
+            min_spread: 1e-9,
+            online_freeze: 3.0,
+        }
+    }
+}
+
+/// How a GLR test models the residual before a jump.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Reference {
+    /// A constant level, fitted on the reference segment.
+    Level,
+    /// A straight line, fitted on the reference segment and extrapolated:
+    /// a slow drift is not taken for a jump.
+    #[default]
+    Trend,
+}
+
+impl std::fmt::Display for Reference {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Reference::Level => "level",
+            Reference::Trend => "trend",
+        })
+    }
+}
+
+/// Settings of the CUSUM test.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CusumSettings {
+    /// Drift ν subtracted per sample (in standard deviations of the
+    /// standardised residual): half the smallest jump meant to be seen.
+    pub drift: f64,
+    /// An alarm ends when the statistic falls to this fraction of the threshold.
+    pub release: f64,
+}
+
+impl Default for CusumSettings {
+    fn default() -> Self {
+        Self {
+            drift: 0.5,
+            release: 0.5,
+        }
+    }
+}
+
+/// Settings of the GLR test.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GlrSettings {
+    /// Model before the jump.
+    pub reference: Reference,
+    /// Samples of the reference segment before each candidate jump (even).
+    pub reference_length: usize,
+    /// Longest post-jump segment considered (samples); candidate lengths
+    /// form a geometric grid of ratio about √2 up to it.
+    pub max_length: usize,
+    /// An alarm ends when the statistic falls to this fraction of the threshold.
+    pub release: f64,
+}
+
+impl Default for GlrSettings {
+    fn default() -> Self {
+        Self {
+            reference: Reference::Trend,
+            reference_length: 100,
+            max_length: 128,
+            release: 0.5,
+        }
+    }
+}
+
+/// Everything about one test.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TestSettings {
+    /// Which test.
+    pub kind: TestKind,
+    /// The bands' settings.
+    pub band: BandSettings,
+    /// CUSUM settings.
+    pub cusum: CusumSettings,
+    /// GLR settings.
+    pub glr: GlrSettings,
+    /// Standardisation and prewhitening (CUSUM, GLR and the hypothesis fit).
+    pub standardize: StandardizeSettings,
+}
+
+impl Default for TestSettings {
+    fn default() -> Self {
+        Self {
+            kind: TestKind::Glr,
+            band: BandSettings::default(),
+            cusum: CusumSettings::default(),
+            glr: GlrSettings::default(),
+            standardize: StandardizeSettings::default(),
+        }
+    }
+}
+
+impl TestSettings {
+    /// The defaults for `kind`.
+    pub fn of(kind: TestKind) -> Self {
+        Self {
+            kind,
+            ..Self::default()
+        }
+    }
+
+    /// Check every field against runs of `n_samples`; the message names it.
+    pub fn validate(&self, n_samples: usize) -> Result<(), String> {
+        let b = &self.band;
+        if b.window < 2 || b.window > crate::limits::MAX_WINDOW {
+            return Err(format!(
+                "band.window must be between 2 and {} samples, got {}",
+                crate::limits::MAX_WINDOW,
+                b.window
+            ));
+        }
+        if self.kind.is_band() && self.kind != TestKind::Fixed && b.window > n_samples {
+            return Err(format!(
+                "window of {} samples is longer than the run ({n_samples} samples)",
+                b.window
+            ));
+        }
+        if !(b.xi > 0.0 && b.xi <= 1.0) {
+            return Err(format!("band.xi must be in (0, 1], got {}", b.xi));
+        }
+        if b.debounce == 0 || b.debounce > n_samples.max(1) {
+            return Err(format!(
+                "band.debounce must be between 1 and the run's {n_samples} samples, got {}",
+                b.debounce
+            ));
+        }
+        if !(b.min_spread.is_finite() && b.min_spread >= 0.0) {
+            return Err(format!(
+                "band.min_spread must be non-negative, got {}",
+                b.min_spread
+            ));
+        }
+        if !(b.online_freeze.is_finite() && b.online_freeze > 0.0) {
+            return Err(format!(
+                "band.online_freeze must be positive, got {}",
+                b.online_freeze
+            ));
+        }
+        let c = &self.cusum;
+        if !(c.drift.is_finite() && c.drift >= 0.0) {
+            return Err(format!("cusum.drift must be non-negative, got {}", c.drift));
+        }
+        for (name, r) in [
+            ("cusum.release", c.release),
+            ("glr.release", self.glr.release),
+        ] {
+            if !(0.0..=1.0).contains(&r) {
+                return Err(format!("{name} must be in [0, 1], got {r}"));
+            }
+        }
+        let g = &self.glr;
+        if g.reference_length < 4
+            || !g.reference_length.is_multiple_of(2)
+            || g.reference_length > 100_000
+        {
+            return Err(format!(
+                "glr.reference_length must be even, between 4 and 100000 samples, got {}",
+                g.reference_length
+            ));
+        }
+        if g.max_length == 0 || g.max_length > 100_000 {
+            return Err(format!(
+                "glr.max_length must be between 1 and 100000 samples, got {}",
+                g.max_length
+            ));
+        }
+        self.standardize.validate()
+    }
+
+    /// A short description for tables and titles: `glr (trend)`, `adaptive`.
+    pub fn label(&self) -> String {
+        match self.kind {
+            TestKind::Glr => format!("glr ({})", self.glr.reference),
+            k => k.to_string(),
+        }
+    }
+
+    /// The fraction of the threshold at which an alarm ends.
+    pub fn release(&self) -> f64 {
+        match self.kind {
+            TestKind::Cusum => self.cusum.release,
+            TestKind::Glr => self.glr.release,
+            // The paper's bands: the alarm ends once back inside the band.
+            _ => 1.0,
+        }
+    }
+
+    /// Consecutive samples above the threshold before an alarm.
+    pub fn debounce(&self) -> usize {
+        if self.kind.is_band() {
+            self.band.debounce
+        } else {
+            1
+        }
+    }
+}
+
+/// Thresholds and hysteresis: when a statistic raises and ends an alarm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AlarmRule {
+    /// Per channel (+∞: the channel never alarms, e.g. zero by design).
+    pub threshold: Vec<f64>,
+    /// An alarm ends when the statistic falls to this fraction of the threshold.
+    pub release: f64,
+    /// Consecutive samples above the threshold before an alarm.
+    pub debounce: usize,
+}
+
+/// The alarm state of one [`AlarmRule`] during a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AlarmState {
+    above: Vec<usize>,
+    /// Per channel: in alarm after the last update.
+    pub alarm: Vec<bool>,
+    /// Per channel: the alarm started at the last update.
+    pub started: Vec<bool>,
+}
+
+impl AlarmState {
+    /// All quiet, for `channels` channels.
+    pub fn new(channels: usize) -> Self {
+        Self {
+            above: vec![0; channels],
+            alarm: vec![false; channels],
+            started: vec![false; channels],
+        }
+    }
+
+    /// Back to quiet.
+    pub fn reset(&mut self) {
+        self.above.fill(0);
+        self.alarm.fill(false);
+        self.started.fill(false);
+    }
+
+    /// Apply `rule` to this sample's statistics. Returns whether any alarm started.
+    pub fn update(&mut self, rule: &AlarmRule, stat: &[f64]) -> bool {
+        let mut any = false;
+        #[allow(clippy::needless_range_loop)] // c indexes the rule and four state vectors
+        for c in 0..stat.len() {
+            let h = rule.threshold[c];
+            self.started[c] = false;
+            if self.alarm[c] {
+                if stat[c] <= rule.release * h {
+                    self.alarm[c] = false;
+                    self.above[c] = 0;
+                }
+            } else if stat[c] > h {
+                self.above[c] += 1;
+                if self.above[c] >= rule.debounce {
+                    self.alarm[c] = true;
+                    self.started[c] = true;
+                    any = true;
+                }
+            } else {
+                self.above[c] = 0;
+            }
+        }
+        any
+    }
+}
+
+/// Build the test of `settings` from its calibration (their agreement is
+/// checked by [`DetectorCore::new`]).
+pub fn build_test(settings: &TestSettings, cal: &TestCalibration) -> Box<dyn ResidualTest> {
+    match cal {
+        TestCalibration::Band(b) => Box::new(bands::BandTest::new(b.clone())),
+        TestCalibration::Standardized(s) => match settings.kind {
+            TestKind::Glr => Box::new(glr::Glr::new(s.clone(), settings.glr)),
+            _ => Box::new(cusum::Cusum::new(s.clone(), settings.cusum)),
+        },
+    }
+}
+
+/// What a test needs from calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TestCalibration {
+    /// A band's centre and spread (per sample for `adaptive`).
+    Band(bands::BandCalibration),
+    /// The standardiser of the residual (CUSUM, GLR).
+    Standardized(Standardizer),
+}

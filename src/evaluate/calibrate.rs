@@ -1,0 +1,1081 @@
+//! Calibration of detectors on fault-free data: statistics, thresholds
+//! from the budgets, signatures, held-out false-alarm rates.
+
+use super::{
+    DetectorPlan, EvalError, EvaluationSettings, RunId, fault_free, in_run_order, scenario_name,
+    settle_samples, threshold_runs,
+};
+use crate::detection::bands::{BandCalibSettings, Calibrator as BandCalibrator, RunCalibrator};
+use crate::detection::budget::{Gumbel, MeasuredRate};
+use crate::detection::{
+    AlarmRule, CoreParts, DetectorCore, DetectorFile, GeneratorSet, IsolationSettings, Provenance,
+    ResidualStats, ResidualTest, Signatures, Standardizer, TestCalibration, TestKind, TestSettings,
+};
+use crate::logs::Log;
+use crate::observer::{GeneratorSpec, Measurement};
+use crate::scenario::{Fault, Profile, Scenario, samples};
+
+/// The false-alarm rates a detector showed on held-out fault-free runs.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct HeldOut {
+    /// Alarm starts in fault- and disturbance-free time.
+    pub false_alarms: MeasuredRate,
+    /// Alarm starts per minute of disturbed time.
+    pub disturbance_alarms_per_min: f64,
+    /// Disturbed time observed (h).
+    pub disturbance_hours: f64,
+}
+
+/// One set of thresholds of a calibrated detector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BudgetRule {
+    /// The budget (per hour) it was set for, if any.
+    pub rate: Option<f64>,
+    /// The t_β it uses instead, for a band.
+    pub t_beta: Option<f64>,
+    /// Thresholds and hysteresis.
+    pub rule: AlarmRule,
+}
+
+/// A calibrated detector: everything a [`DetectorCore`] needs, for each
+/// budget, and what the calibration measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibrated {
+    /// Name.
+    pub name: String,
+    /// Its generators, residuals concatenated in this order.
+    pub generators: Vec<GeneratorSpec>,
+    /// Test settings.
+    pub test: TestSettings,
+    /// Isolation settings.
+    pub isolation: IsolationSettings,
+    /// The test's calibration.
+    pub calibration: TestCalibration,
+    /// Standardisation of the residuals.
+    pub standardizer: Standardizer,
+    /// Signatures of the hypotheses.
+    pub signatures: Option<Signatures>,
+    /// Samples without alarms at the start of a run.
+    pub settle: usize,
+    /// Sampling period (s).
+    pub dt: f64,
+    /// Sensors read.
+    pub sensors: usize,
+    /// Inputs read.
+    pub inputs: usize,
+    /// Per channel: the Gumbel fit of the block maxima.
+    pub fits: Vec<Option<Gumbel>>,
+    /// One set of thresholds per budget (or t_β).
+    pub rules: Vec<BudgetRule>,
+    /// Thresholds of the ROC rates, tracked for detection only.
+    pub roc: Vec<(f64, AlarmRule)>,
+    /// Per rule: held-out rates (empty when there were no held-out runs).
+    pub held_out: Vec<HeldOut>,
+    /// Per ROC rate: the held-out false-alarm rate.
+    pub roc_held_out: Vec<MeasuredRate>,
+    /// Where the calibration data came from.
+    pub source: String,
+    /// Fault-free time the thresholds were fitted on (h).
+    pub hours: f64,
+    /// Whether that was short of 10 / the smallest budget.
+    pub extrapolated: bool,
+    /// Per channel: lag-1 autocorrelation after prewhitening.
+    pub lag1_after: Vec<f64>,
+    /// Notes on the calibration.
+    pub notes: Vec<String>,
+}
+
+impl Calibrated {
+    /// The core's parts with the thresholds of `rules` (and, with `roc`,
+    /// the ROC levels).
+    pub fn parts(&self, rules: &[usize], roc: bool) -> CoreParts {
+        CoreParts {
+            test: self.test,
+            calibration: self.calibration.clone(),
+            standardizer: self.standardizer.clone(),
+            rules: rules.iter().map(|&r| self.rules[r].rule.clone()).collect(),
+            levels: if roc {
+                self.roc.iter().map(|(_, r)| r.clone()).collect()
+            } else {
+                vec![]
+            },
+            signatures: self.signatures.clone(),
+            isolation: self.isolation,
+            settle: self.settle,
+        }
+    }
+
+    /// The detector file of `rule`.
+    pub fn file(&self, rule: usize) -> DetectorFile {
+        let r = &self.rules[rule];
+        DetectorFile {
+            name: self.name.clone(),
+            dt: self.dt,
+            sensors: self.sensors,
+            inputs: self.inputs,
+            generators: self.generators.iter().map(GeneratorSpec::record).collect(),
+            test: self.test,
+            calibration: self.calibration.clone(),
+            standardizer: self.standardizer.clone(),
+            rule: r.rule.clone(),
+            signatures: self.signatures.clone(),
+            isolation: self.isolation,
+            settle: self.settle,
+            provenance: Provenance {
+                source: self.source.clone(),
+                false_alarm_rate_per_hour: r.rate,
+                t_beta: r.t_beta,
+                calibration_hours: self.hours,
+                extrapolated: self.extrapolated,
+                fits: self.fits.clone(),
+                held_out: self.held_out.get(rule).map(|h| h.false_alarms),
+                lag1_before: self
+                    .standardizer
+                    .channels
+                    .iter()
+                    .map(|c| c.lag1_before)
+                    .collect(),
+                lag1_after: self.lag1_after.clone(),
+                notes: self.notes.clone(),
+            },
+        }
+    }
+
+    /// A calibrated detector read from a file: one rule, its recorded
+    /// held-out rate, no ROC levels.
+    pub fn from_file(file: &DetectorFile) -> Result<Calibrated, crate::error::SpecError> {
+        let p = &file.provenance;
+        Ok(Calibrated {
+            name: file.name.clone(),
+            generators: file.generator_specs()?,
+            test: file.test,
+            isolation: file.isolation,
+            calibration: file.parts().calibration,
+            standardizer: file.standardizer.clone().restored(),
+            signatures: file.signatures.clone(),
+            settle: file.settle,
+            dt: file.dt,
+            sensors: file.sensors,
+            inputs: file.inputs,
+            fits: p.fits.clone(),
+            rules: vec![BudgetRule {
+                rate: p.false_alarm_rate_per_hour,
+                t_beta: p.t_beta,
+                rule: file.rule.clone(),
+            }],
+            roc: vec![],
+            held_out: p
+                .held_out
+                .map(|h| HeldOut {
+                    false_alarms: h,
+                    disturbance_alarms_per_min: 0.0,
+                    disturbance_hours: 0.0,
+                })
+                .into_iter()
+                .collect(),
+            roc_held_out: vec![],
+            source: p.source.clone(),
+            hours: p.calibration_hours,
+            extrapolated: p.extrapolated,
+            lag1_after: p.lag1_after.clone(),
+            notes: p.notes.clone(),
+        })
+    }
+}
+
+/// Where each generator's residuals sit in the concatenation of all.
+pub(crate) fn offsets(gens: &[GeneratorSpec]) -> Vec<(usize, usize)> {
+    let mut at = 0;
+    gens.iter()
+        .map(|g| {
+            let o = (at, g.n_residuals());
+            at += g.n_residuals();
+            o
+        })
+        .collect()
+}
+
+/// Copy a plan's residuals out of the concatenation of all generators'.
+pub(crate) fn gather(all: &[f64], offs: &[(usize, usize)], which: &[usize], out: &mut Vec<f64>) {
+    out.clear();
+    for &g in which {
+        let (at, n) = offs[g];
+        out.extend_from_slice(&all[at..at + n]);
+    }
+}
+
+/// What one pass sees per sample.
+pub(crate) struct Feed<'a> {
+    pub k: usize,
+    pub t: f64,
+    pub y: &'a [f64],
+    pub u: &'a [f64],
+    pub truth: Option<&'a [f64]>,
+    pub disturbed: bool,
+}
+
+/// Feed the samples of one scenario run (the first `limit`, if given).
+pub(crate) fn drive_scenario(
+    sc: &Scenario,
+    run: RunId,
+    limit: Option<usize>,
+    mut f: impl FnMut(&Feed<'_>) -> Result<(), EvalError>,
+) -> Result<(), EvalError> {
+    let name = scenario_name(sc);
+    let n = limit.unwrap_or(usize::MAX);
+    for (k, s) in samples(sc, run.stream()).take(n).enumerate() {
+        let s = s.map_err(|source| EvalError::Simulation {
+            scenario: name.clone(),
+            run,
+            source,
+        })?;
+        let disturbed = sc.disturbances.iter().any(|d| d.active(s.t));
+        f(&Feed {
+            k,
+            t: s.t,
+            y: s.y.as_slice(),
+            u: s.u.as_slice(),
+            truth: Some(s.x.as_slice()),
+            disturbed,
+        })?;
+    }
+    Ok(())
+}
+
+/// Feed a recorded log (the first `limit` samples, if given), with `y`
+/// shifted by `add` from sample `from` on.
+fn drive_log(
+    log: &Log,
+    limit: Option<usize>,
+    add: Option<(usize, usize, f64)>,
+    mut f: impl FnMut(&Feed<'_>) -> Result<(), EvalError>,
+) -> Result<(), EvalError> {
+    let n = limit.unwrap_or(usize::MAX).min(log.len());
+    let mut y = vec![0.0; log.sensors];
+    for k in 0..n {
+        y.copy_from_slice(log.y(k));
+        if let Some((sensor, from, size)) = add
+            && k >= from
+        {
+            y[sensor] += size;
+        }
+        f(&Feed {
+            k,
+            t: log.t0 + k as f64 * log.dt,
+            y: &y,
+            u: log.u(k),
+            truth: None,
+            disturbed: false,
+        })?;
+    }
+    Ok(())
+}
+
+/// A generator's residual was not finite.
+fn non_finite(
+    gens: &[GeneratorSpec],
+    offs: &[(usize, usize)],
+    r: &[f64],
+    scenario: &str,
+    t: f64,
+) -> EvalError {
+    let g = offs
+        .iter()
+        .position(|(at, n)| r[*at..at + n].iter().any(|v| !v.is_finite()))
+        .unwrap_or(0);
+    EvalError::NonFinite {
+        name: gens[g].name().to_string(),
+        scenario: scenario.to_string(),
+        time: t,
+    }
+}
+
+/// The calibration data.
+enum Data<'a> {
+    Scenario(&'a Scenario),
+    Logs(&'a [Log]),
+}
+
+impl Data<'_> {
+    fn name(&self) -> String {
+        match self {
+            Data::Scenario(sc) => scenario_name(sc),
+            Data::Logs(l) => l
+                .first()
+                .map(|l| l.path.display().to_string())
+                .unwrap_or_default(),
+        }
+    }
+
+    /// Feed run `i` of a pass (a scenario run on that pass's streams, or log i).
+    fn drive(
+        &self,
+        run: RunId,
+        f: impl FnMut(&Feed<'_>) -> Result<(), EvalError>,
+    ) -> Result<(), EvalError> {
+        match self {
+            Data::Scenario(sc) => drive_scenario(sc, run, None, f),
+            Data::Logs(logs) => {
+                let i = match run {
+                    RunId::Calibration(i) | RunId::Threshold(i) => i as usize,
+                    _ => 0,
+                };
+                drive_log(&logs[i], None, None, f)
+            }
+        }
+    }
+}
+
+/// Run the residual generators over one run of `data`, handing every
+/// sample's concatenated residuals to `f` (after checking they are finite).
+fn residuals(
+    data: &Data<'_>,
+    gens: &[GeneratorSpec],
+    run: RunId,
+    mut f: impl FnMut(&Feed<'_>, &[f64]),
+) -> Result<(), EvalError> {
+    let mut set = GeneratorSet::new(gens);
+    let offs = offsets(gens);
+    let name = data.name();
+    data.drive(run, |s| {
+        let r = set.step(&Measurement {
+            y: s.y,
+            u: s.u,
+            truth: s.truth,
+        });
+        if r.iter().any(|v| !v.is_finite()) {
+            return Err(non_finite(gens, &offs, r, &name, s.t));
+        }
+        f(s, r);
+        Ok(())
+    })
+}
+
+/// Calibrate every plan on the fault-free version of `sc` (faults removed,
+/// disturbances kept), including held-out runs. `progress(done, total)`
+/// counts runs.
+pub fn calibrate(
+    sc: &Scenario,
+    gens: &[GeneratorSpec],
+    plans: &[DetectorPlan],
+    s: &EvaluationSettings,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<Calibrated>, EvalError> {
+    super::check_inputs(sc, gens, plans, s)?;
+    let clean = fault_free(&super::seeded(sc, s));
+    let data = Data::Scenario(&clean);
+    let stats_runs = s.calibration.stats_runs;
+    let thr_runs = threshold_runs(sc, s);
+    let held = super::held_out_runs(sc, s);
+    let total = stats_runs + thr_runs + held + s.calibration.signature_runs;
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let tick = || {
+        progress(
+            done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+            total,
+        )
+    };
+    let per_run = (sc.duration - s.settle).max(sc.plant.dt);
+    let mut cal = calibrate_data(&data, gens, plans, s, stats_runs, thr_runs, per_run, &tick)?;
+    let noise: Vec<f64> = sc.noise_std.to_vec();
+    signatures_from_scenario(&clean, gens, plans, s, &noise, &mut cal, &tick)?;
+    super::monte_carlo::held_out(&clean, &mut cal, s, held, &tick)?;
+    Ok(cal)
+}
+
+/// Calibrate every plan on recorded fault-free logs (each log one block
+/// of statistics and thresholds). There are no held-out runs; signatures
+/// are injected into the logs (open loop: the plant does not react).
+pub fn calibrate_on_logs(
+    logs: &[Log],
+    gens: &[GeneratorSpec],
+    plans: &[DetectorPlan],
+    s: &EvaluationSettings,
+    block_s: f64,
+) -> Result<Vec<Calibrated>, EvalError> {
+    if logs.is_empty() {
+        return Err(EvalError::Settings("no log to calibrate on".into()));
+    }
+    s.calibration.validate().map_err(EvalError::Settings)?;
+    for p in plans {
+        if p.test.kind == TestKind::Adaptive {
+            return Err(EvalError::Settings(format!(
+                "{}: the adaptive band is indexed by the time since a run's start; it needs simulated runs of a scenario, not logs",
+                p.name
+            )));
+        }
+        p.test.validate(usize::MAX).map_err(EvalError::Settings)?;
+        p.isolation.validate().map_err(EvalError::Settings)?;
+    }
+    // Logs are cut into blocks for the maxima; each log is one "run".
+    let dt = logs[0].dt;
+    let block = ((block_s / dt).round() as usize).max(1);
+    let data = Data::Logs(logs);
+    let mut cal = calibrate_data_blocks(
+        &data,
+        gens,
+        plans,
+        s,
+        logs.len(),
+        logs.len(),
+        block,
+        dt,
+        &|| {},
+    )?;
+    signatures_from_logs(logs, gens, plans, s, &mut cal)?;
+    let hours = logs.iter().map(Log::duration).sum::<f64>() / 3600.0;
+    let want = s.calibration.threshold_hours();
+    for c in &mut cal {
+        c.hours = hours;
+        c.extrapolated = hours < want;
+        c.source = format!(
+            "{} recorded log(s): {}",
+            logs.len(),
+            logs.iter()
+                .map(|l| l.path.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        if c.extrapolated {
+            c.notes.push(format!(
+                "the logs hold {hours:.3} h of fault-free data, less than the {want:.3} h (10 / budget) the thresholds should be fitted on: they extrapolate the Gumbel law of the {block_s} s block maxima"
+            ));
+        }
+        c.notes.push(
+            "signatures injected into the logs in open loop (the plant does not react to the fault)".into(),
+        );
+        c.notes
+            .push("no held-out runs: the false-alarm rate is not measured".into());
+    }
+    Ok(cal)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn calibrate_data(
+    data: &Data<'_>,
+    gens: &[GeneratorSpec],
+    plans: &[DetectorPlan],
+    s: &EvaluationSettings,
+    stats_runs: usize,
+    thr_runs: usize,
+    per_run_s: f64,
+    tick: &(dyn Fn() + Sync),
+) -> Result<Vec<Calibrated>, EvalError> {
+    let Data::Scenario(sc) = data else {
+        unreachable!("scenario data");
+    };
+    let dt = sc.plant.dt;
+    // One block per run: the samples after the settling time.
+    let block = sc.n_samples().saturating_sub(settle_samples(s, dt)).max(1);
+    let mut cal =
+        calibrate_data_blocks(data, gens, plans, s, stats_runs, thr_runs, block, dt, tick)?;
+    let hours = thr_runs as f64 * per_run_s / 3600.0;
+    for c in &mut cal {
+        c.hours = hours;
+        c.extrapolated = hours < s.calibration.threshold_hours() * (1.0 - 1e-9);
+        c.source = format!(
+            "scenario {} (faults removed, disturbances kept)",
+            sc.path.display()
+        );
+    }
+    Ok(cal)
+}
+
+/// Statistics, standardisers and bands (pass 1), then test maxima per
+/// block of `block` samples after the settling time and thresholds (pass 2).
+#[allow(clippy::too_many_arguments)]
+fn calibrate_data_blocks(
+    data: &Data<'_>,
+    gens: &[GeneratorSpec],
+    plans: &[DetectorPlan],
+    s: &EvaluationSettings,
+    stats_runs: usize,
+    thr_runs: usize,
+    block: usize,
+    dt: f64,
+    tick: &(dyn Fn() + Sync),
+) -> Result<Vec<Calibrated>, EvalError> {
+    let settle = settle_samples(s, dt);
+    let offs = offsets(gens);
+    let lags = plans
+        .iter()
+        .map(|p| p.test.standardize.ar_order)
+        .max()
+        .unwrap_or(0)
+        .max(1);
+    let n_samples = match data {
+        Data::Scenario(sc) => sc.n_samples(),
+        Data::Logs(l) => l.iter().map(Log::len).max().unwrap_or(0),
+    };
+    // Pass 1: statistics per generator, bands per band plan.
+    let band_templates: Vec<Option<BandCalibrator>> = plans
+        .iter()
+        .map(|p| {
+            p.test.kind.is_band().then(|| {
+                let c: usize = p.generators.iter().map(|&g| offs[g].1).sum();
+                BandCalibrator::new(
+                    BandCalibSettings {
+                        kind: p.test.kind,
+                        band: p.test.band,
+                    },
+                    c,
+                    n_samples,
+                    settle,
+                )
+            })
+        })
+        .collect();
+    let mut stats: Vec<ResidualStats> = gens
+        .iter()
+        .map(|g| ResidualStats::new(g.n_residuals(), lags))
+        .collect();
+    let mut bands = band_templates.clone();
+    in_run_order(
+        stats_runs as u64,
+        |i| {
+            let mut st: Vec<ResidualStats> = gens
+                .iter()
+                .map(|g| ResidualStats::new(g.n_residuals(), lags))
+                .collect();
+            let mut runs: Vec<Option<RunCalibrator>> = band_templates
+                .iter()
+                .map(|b| b.as_ref().map(BandCalibrator::run))
+                .collect();
+            let mut buf = Vec::new();
+            residuals(data, gens, RunId::Calibration(i), |f, r| {
+                if f.k >= settle {
+                    for (g, acc) in st.iter_mut().enumerate() {
+                        let (at, n) = offs[g];
+                        acc.push(&r[at..at + n]);
+                    }
+                }
+                for (p, rc) in plans.iter().zip(runs.iter_mut()) {
+                    if let Some(rc) = rc {
+                        gather(r, &offs, &p.generators, &mut buf);
+                        rc.push(&buf);
+                    }
+                }
+            })?;
+            tick();
+            Ok((
+                st,
+                runs.into_iter()
+                    .map(|r| r.map(RunCalibrator::finish))
+                    .collect::<Vec<_>>(),
+            ))
+        },
+        |(st, rs)| {
+            for (a, b) in stats.iter_mut().zip(&st) {
+                a.merge(b);
+            }
+            for (b, r) in bands.iter_mut().zip(rs) {
+                if let (Some(b), Some(r)) = (b, r) {
+                    b.add(r);
+                }
+            }
+        },
+    )?;
+    let mut cal: Vec<Calibrated> = Vec::with_capacity(plans.len());
+    for (p, band) in plans.iter().zip(bands) {
+        let parts: Vec<&ResidualStats> = p.generators.iter().map(|&g| &stats[g]).collect();
+        let standardizer = ResidualStats::concat(&parts).standardizer(&p.test.standardize);
+        let calibration = match band {
+            Some(b) => TestCalibration::Band(b.finish()),
+            None => TestCalibration::Standardized(standardizer.clone()),
+        };
+        let c = standardizer.len();
+        let sensors = gens[p.generators[0]].n_outputs();
+        cal.push(Calibrated {
+            name: p.name.clone(),
+            generators: p.generators.iter().map(|&g| gens[g].clone()).collect(),
+            test: p.test,
+            isolation: p.isolation,
+            calibration,
+            standardizer,
+            signatures: None,
+            settle,
+            dt,
+            sensors,
+            inputs: crate::spec::N_INPUTS,
+            fits: vec![None; c],
+            rules: vec![],
+            roc: vec![],
+            held_out: vec![],
+            roc_held_out: vec![],
+            source: String::new(),
+            hours: 0.0,
+            extrapolated: false,
+            lag1_after: vec![0.0; c],
+            notes: vec![],
+        });
+    }
+
+    // Pass 2: each test's statistic without alarms; maxima per block.
+    let tests_wanted: Vec<bool> = plans
+        .iter()
+        .map(|p| {
+            !(p.test.kind.is_band()
+                && s.calibration.t_beta.is_some()
+                && s.calibration.false_alarm_rates.is_empty())
+        })
+        .collect();
+    let mut maxima: Vec<Vec<Vec<f64>>> = cal
+        .iter()
+        .map(|c| vec![vec![]; c.standardizer.len()])
+        .collect();
+    let mut lag: Vec<Vec<(f64, f64)>> = cal
+        .iter()
+        .map(|c| vec![(0.0, 0.0); c.standardizer.len()])
+        .collect();
+    in_run_order(
+        thr_runs as u64,
+        |i| {
+            let mut tests: Vec<Box<dyn ResidualTest>> = cal
+                .iter()
+                .map(|c| crate::detection::build_test(&c.test, &c.calibration))
+                .collect();
+            let mut whiten: Vec<Standardizer> =
+                cal.iter().map(|c| c.standardizer.clone()).collect();
+            let mut stat: Vec<Vec<f64>> = cal
+                .iter()
+                .map(|c| vec![0.0; c.standardizer.len()])
+                .collect();
+            let mut z: Vec<Vec<f64>> = stat.clone();
+            let mut zprev: Vec<Vec<f64>> = stat.clone();
+            let mut block_max: Vec<Vec<f64>> = stat
+                .iter()
+                .map(|v| vec![f64::NEG_INFINITY; v.len()])
+                .collect();
+            let mut out: Vec<Vec<Vec<f64>>> = stat.iter().map(|v| vec![vec![]; v.len()]).collect();
+            let mut lags: Vec<Vec<(f64, f64)>> =
+                stat.iter().map(|v| vec![(0.0, 0.0); v.len()]).collect();
+            let mut buf = Vec::new();
+            let mut in_block = 0usize;
+            residuals(data, gens, RunId::Threshold(i), |f, r| {
+                for (j, p) in plans.iter().enumerate() {
+                    gather(r, &offs, &p.generators, &mut buf);
+                    if tests_wanted[j] {
+                        tests[j].step(f.k, &buf, &mut stat[j]);
+                    }
+                    whiten[j].whiten(&buf, &mut z[j]);
+                    if f.k >= settle {
+                        for c in 0..stat[j].len() {
+                            if f.k > settle {
+                                lags[j][c].0 += z[j][c] * zprev[j][c];
+                            }
+                            lags[j][c].1 += z[j][c] * z[j][c];
+                            block_max[j][c] = block_max[j][c].max(stat[j][c]);
+                        }
+                    }
+                    zprev[j].copy_from_slice(&z[j]);
+                }
+                if f.k >= settle {
+                    in_block += 1;
+                    if in_block == block {
+                        for (o, b) in out.iter_mut().zip(block_max.iter_mut()) {
+                            for (oc, bc) in o.iter_mut().zip(b.iter_mut()) {
+                                oc.push(*bc);
+                                *bc = f64::NEG_INFINITY;
+                            }
+                        }
+                        in_block = 0;
+                    }
+                }
+            })?;
+            // A partial block at the end of a log counts if it is at least half full.
+            if in_block * 2 >= block && in_block > 0 {
+                for (o, b) in out.iter_mut().zip(&block_max) {
+                    for (oc, bc) in o.iter_mut().zip(b) {
+                        oc.push(*bc);
+                    }
+                }
+            }
+            tick();
+            Ok((out, lags))
+        },
+        |(out, lags)| {
+            for (m, o) in maxima.iter_mut().zip(out) {
+                for (mc, oc) in m.iter_mut().zip(o) {
+                    mc.extend(oc);
+                }
+            }
+            for (a, b) in lag.iter_mut().zip(lags) {
+                for (x, y) in a.iter_mut().zip(b) {
+                    x.0 += y.0;
+                    x.1 += y.1;
+                }
+            }
+        },
+    )?;
+    let block_s = block as f64 * dt;
+    for (j, c) in cal.iter_mut().enumerate() {
+        c.lag1_after = lag[j]
+            .iter()
+            .map(|(a, b)| if *b > 0.0 { a / b } else { 0.0 })
+            .collect();
+        let zero: Vec<bool> = c.standardizer.channels.iter().map(|ch| ch.zero).collect();
+        let active = zero.iter().filter(|z| !**z).count().max(1);
+        if tests_wanted[j] {
+            for (ch, m) in maxima[j].iter().enumerate() {
+                c.fits[ch] = if zero[ch] {
+                    None
+                } else {
+                    Gumbel::fit(m, block_s)
+                };
+            }
+        }
+        let level = |rate_per_hour: f64| -> Vec<f64> {
+            let per_channel = s.calibration.safety * rate_per_hour / 3600.0 / active as f64;
+            (0..zero.len())
+                .map(|ch| {
+                    if zero[ch] {
+                        return f64::INFINITY;
+                    }
+                    match &c.fits[ch] {
+                        Some(g) => g.threshold(per_channel),
+                        // No spread in the maxima (a noise-free run, say):
+                        // twice the largest statistic seen.
+                        None => {
+                            let top = maxima[j][ch].iter().copied().fold(0.0, f64::max);
+                            2.0 * top + 1e-12
+                        }
+                    }
+                })
+                .collect()
+        };
+        let rule = |threshold: Vec<f64>| AlarmRule {
+            threshold,
+            release: c.test.release(),
+            debounce: c.test.debounce(),
+        };
+        if c.test.kind.is_band()
+            && let Some(t) = s.calibration.t_beta
+        {
+            let th = zero
+                .iter()
+                .map(|z| if *z { f64::INFINITY } else { t })
+                .collect();
+            c.rules.push(BudgetRule {
+                rate: None,
+                t_beta: Some(t),
+                rule: rule(th),
+            });
+        } else {
+            for &r in &s.calibration.false_alarm_rates {
+                c.rules.push(BudgetRule {
+                    rate: Some(r),
+                    t_beta: None,
+                    rule: rule(level(r)),
+                });
+            }
+        }
+        if tests_wanted[j] {
+            c.roc = s
+                .calibration
+                .roc_rates
+                .iter()
+                .map(|&r| (r, rule(level(r))))
+                .collect();
+        }
+        if c.fits.iter().zip(&zero).any(|(f, z)| f.is_none() && !z) && tests_wanted[j] {
+            c.notes.push(
+                "a channel's maxima had no spread (noise-free data?): its threshold is twice the largest statistic seen".into(),
+            );
+        }
+    }
+    Ok(cal)
+}
+
+/// The lags, in samples, of the signature injections.
+fn signature_length(plans: &[DetectorPlan]) -> usize {
+    plans
+        .iter()
+        .map(|p| p.isolation.signature_length())
+        .max()
+        .unwrap_or(1)
+}
+
+/// Per generator and sensor: the mean response (per unit fault) of its
+/// residuals, `length × channels`, from injections `diff(j, sensor)`.
+fn assign_signatures(
+    cal: &mut [Calibrated],
+    plans: &[DetectorPlan],
+    gens: &[GeneratorSpec],
+    per_gen: &[Vec<Vec<f64>>],
+    length: usize,
+    dt: f64,
+    source: String,
+) {
+    let offs = offsets(gens);
+    for (c, p) in cal.iter_mut().zip(plans) {
+        let ch: usize = p.generators.iter().map(|&g| offs[g].1).sum();
+        let sensors = per_gen.first().map_or(0, Vec::len);
+        let mut step = vec![vec![0.0; length * ch]; sensors];
+        for (i, row) in step.iter_mut().enumerate() {
+            let mut col = 0;
+            for &g in &p.generators {
+                let n = offs[g].1;
+                for tau in 0..length {
+                    for q in 0..n {
+                        let std = &c.standardizer.channels[col + q];
+                        let v = per_gen[g][i][tau * n + q];
+                        row[tau * ch + col + q] = if std.zero || std.std <= 0.0 {
+                            0.0
+                        } else {
+                            v / std.std
+                        };
+                    }
+                }
+                col += n;
+            }
+        }
+        c.signatures = Some(Signatures {
+            length,
+            channels: ch,
+            dt,
+            step,
+            source: source.clone(),
+        });
+    }
+}
+
+fn signatures_from_scenario(
+    clean: &Scenario,
+    gens: &[GeneratorSpec],
+    plans: &[DetectorPlan],
+    s: &EvaluationSettings,
+    noise_std: &[f64],
+    cal: &mut [Calibrated],
+    tick: &(dyn Fn() + Sync),
+) -> Result<(), EvalError> {
+    let length = signature_length(plans);
+    let dt = clean.plant.dt;
+    let sensors = gens.first().map_or(0, GeneratorSpec::n_outputs);
+    let runs = s.calibration.signature_runs;
+    // Onsets spread over 4 s after the settling time and the references
+    // (the shipped reference has a period of 3.6 s), each run at one.
+    let refs = plans
+        .iter()
+        .map(|p| {
+            p.isolation
+                .reference_length
+                .max(p.test.glr.reference_length)
+        })
+        .max()
+        .unwrap_or(0);
+    let first = settle_samples(s, dt) + refs + 1;
+    let spread = (4.0 / dt) as usize;
+    let n = clean.n_samples();
+    let sizes: Vec<f64> = (0..sensors)
+        .map(|i| {
+            let sd = noise_std.get(i).copied().unwrap_or(0.0);
+            if sd > 0.0 {
+                s.calibration.signature_size * sd
+            } else {
+                1e-3
+            }
+        })
+        .collect();
+    let offs = offsets(gens);
+    let total: Vec<usize> = gens.iter().map(GeneratorSpec::n_residuals).collect();
+    let mut sum: Vec<Vec<Vec<f64>>> = total
+        .iter()
+        .map(|&c| vec![vec![0.0; length * c]; sensors])
+        .collect();
+    in_run_order(
+        runs as u64,
+        |j| {
+            let onset = first + (j as usize * spread) / runs.max(1);
+            if onset + length > n {
+                return Err(EvalError::Calibration {
+                    name: "signatures".into(),
+                    message: format!(
+                        "the runs ({n} samples) are too short for a fault at sample {onset} and a {length}-sample signature"
+                    ),
+                });
+            }
+            let collect = |sc: &Scenario| -> Result<Vec<Vec<f64>>, EvalError> {
+                let mut set = GeneratorSet::new(gens);
+                let mut out = Vec::with_capacity(length);
+                let name = scenario_name(sc);
+                drive_scenario(sc, RunId::Signature(j), Some(onset + length), |f| {
+                    let r = set.step(&Measurement {
+                        y: f.y,
+                        u: f.u,
+                        truth: f.truth,
+                    });
+                    if r.iter().any(|v| !v.is_finite()) {
+                        return Err(non_finite(gens, &offs, r, &name, f.t));
+                    }
+                    if f.k >= onset {
+                        out.push(r.to_vec());
+                    }
+                    Ok(())
+                })?;
+                Ok(out)
+            };
+            let base = collect(clean)?;
+            let mut per: Vec<Vec<Vec<f64>>> = vec![vec![]; sensors];
+            for (i, row) in per.iter_mut().enumerate() {
+                let mut faulty = clean.clone();
+                faulty.faults = vec![Fault {
+                    sensor: i,
+                    magnitude: sizes[i],
+                    start: onset as f64 * dt - 0.5 * dt,
+                    end: f64::INFINITY,
+                    profile: Profile::Step,
+                }];
+                let f = collect(&faulty)?;
+                *row = f
+                    .iter()
+                    .zip(&base)
+                    .map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y) / sizes[i]).collect())
+                    .collect();
+            }
+            tick();
+            Ok(per)
+        },
+        |per| {
+            for (i, rows) in per.iter().enumerate() {
+                for (tau, r) in rows.iter().enumerate() {
+                    for (g, &(at, c)) in offs.iter().enumerate() {
+                        for q in 0..c {
+                            sum[g][i][tau * c + q] += r[at + q] / runs as f64;
+                        }
+                    }
+                }
+            }
+        },
+    )?;
+    assign_signatures(
+        cal,
+        plans,
+        gens,
+        &sum,
+        length,
+        dt,
+        format!(
+            "closed-loop injection: a step of {} × the sensor's noise std on each sensor in {runs} runs of the fault-free scenario, against the same runs without it",
+            s.calibration.signature_size
+        ),
+    );
+    Ok(())
+}
+
+fn signatures_from_logs(
+    logs: &[Log],
+    gens: &[GeneratorSpec],
+    plans: &[DetectorPlan],
+    s: &EvaluationSettings,
+    cal: &mut [Calibrated],
+) -> Result<(), EvalError> {
+    let length = signature_length(plans);
+    let dt = logs[0].dt;
+    let sensors = logs[0].sensors;
+    let runs = s.calibration.signature_runs;
+    let offs = offsets(gens);
+    // Noise per sensor from the first differences: std(Δy) / √2.
+    let sizes: Vec<f64> = (0..sensors)
+        .map(|i| {
+            let log = &logs[0];
+            let n = log.len();
+            let d: Vec<f64> = (1..n).map(|k| log.y(k)[i] - log.y(k - 1)[i]).collect();
+            let m = d.iter().sum::<f64>() / d.len().max(1) as f64;
+            let v = d.iter().map(|x| (x - m).powi(2)).sum::<f64>() / d.len().max(1) as f64;
+            let sd = (v / 2.0).sqrt();
+            if sd > 0.0 {
+                s.calibration.signature_size * sd
+            } else {
+                1e-3
+            }
+        })
+        .collect();
+    let settle = settle_samples(s, dt);
+    let refs = plans
+        .iter()
+        .map(|p| {
+            p.isolation
+                .reference_length
+                .max(p.test.glr.reference_length)
+        })
+        .max()
+        .unwrap_or(0);
+    let mut sum: Vec<Vec<Vec<f64>>> = gens
+        .iter()
+        .map(|g| vec![vec![0.0; length * g.n_residuals()]; sensors])
+        .collect();
+    let mut used = 0;
+    for j in 0..runs {
+        let log = &logs[j % logs.len()];
+        let room = log.len().saturating_sub(settle + refs + 1 + length);
+        if room == 0 {
+            continue;
+        }
+        let onset = settle + refs + 1 + (j * room) / runs.max(1);
+        let run = |add: Option<(usize, usize, f64)>| -> Result<Vec<Vec<f64>>, EvalError> {
+            let mut set = GeneratorSet::new(gens);
+            let mut out = Vec::with_capacity(length);
+            drive_log(log, Some(onset + length), add, |f| {
+                let r = set.step(&Measurement {
+                    y: f.y,
+                    u: f.u,
+                    truth: None,
+                });
+                if f.k >= onset {
+                    out.push(r.to_vec());
+                }
+                Ok(())
+            })?;
+            Ok(out)
+        };
+        let base = run(None)?;
+        for i in 0..sensors {
+            let f = run(Some((i, onset, sizes[i])))?;
+            for (tau, (a, b)) in f.iter().zip(&base).enumerate() {
+                for (g, &(at, c)) in offs.iter().enumerate() {
+                    for q in 0..c {
+                        sum[g][i][tau * c + q] += (a[at + q] - b[at + q]) / sizes[i];
+                    }
+                }
+            }
+        }
+        used += 1;
+    }
+    if used == 0 {
+        return Err(EvalError::Calibration {
+            name: "signatures".into(),
+            message: format!(
+                "every log is too short for the settling time, references and a {length}-sample signature"
+            ),
+        });
+    }
+    for g in &mut sum {
+        for row in g {
+            for v in row {
+                *v /= used as f64;
+            }
+        }
+    }
+    assign_signatures(
+        cal,
+        plans,
+        gens,
+        &sum,
+        length,
+        dt,
+        format!("open-loop injection into {used} recorded log segment(s)"),
+    );
+    Ok(())
+}
+
+/// A detector core of calibrated detector `c`'s `rules`.
+pub(crate) fn core_of(
+    c: &Calibrated,
+    rules: &[usize],
+    roc: bool,
+) -> Result<DetectorCore, EvalError> {
+    DetectorCore::new(c.parts(rules, roc)).map_err(|message| EvalError::Calibration {
+        name: c.name.clone(),
+        message,
+    })
+}

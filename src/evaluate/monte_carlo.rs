@@ -1,0 +1,638 @@
+//! Held-out and Monte Carlo runs of calibrated detectors.
+
+use super::calibrate::{Calibrated, Feed, HeldOut, core_of, drive_scenario, gather, offsets};
+use super::{EvalError, EvaluationSettings, RunId, fault_windows, in_run_order, scenario_name};
+use crate::detection::budget::MeasuredRate;
+use crate::detection::{Alarms, Detector, DetectorCore, GeneratorSet, Interval, IntervalTracker};
+use crate::metrics::{Aggregate, FaultWindow, RunAccumulator, Summary};
+use crate::observer::{GeneratorSpec, Measurement};
+use crate::scenario::Scenario;
+use serde::{Deserialize, Serialize};
+
+/// How a detector is run: on residuals shared with others, or with its own
+/// generators (when it accommodates diagnosed faults, its generators see
+/// corrected measurements, so each set of thresholds needs its own).
+enum Engine {
+    Shared {
+        core: Box<DetectorCore>,
+        gens: Vec<usize>,
+    },
+    Private(Box<Detector>),
+}
+
+/// A calibrated detector's sets of thresholds during a run.
+struct Member {
+    /// Which calibrated detector.
+    det: usize,
+    /// Which of its rules, one per decider.
+    rules: Vec<usize>,
+    engine: Engine,
+    buf: Vec<f64>,
+}
+
+impl Member {
+    fn step(&mut self, all: &[f64], offs: &[(usize, usize)], m: &Measurement<'_>) {
+        match &mut self.engine {
+            Engine::Shared { core, gens } => {
+                gather(all, offs, gens, &mut self.buf);
+                core.step(&self.buf);
+            }
+            Engine::Private(d) => {
+                d.step(m);
+            }
+        }
+    }
+
+    fn core(&self) -> &DetectorCore {
+        match &self.engine {
+            Engine::Shared { core, .. } => core,
+            Engine::Private(d) => d.core(),
+        }
+    }
+
+    fn residuals(&self) -> &[f64] {
+        match &self.engine {
+            Engine::Shared { .. } => &self.buf,
+            Engine::Private(d) => d.residuals(),
+        }
+    }
+
+    fn restarts(&self, shared: &GeneratorSet) -> u64 {
+        match &self.engine {
+            Engine::Shared { .. } => shared.restarts(),
+            Engine::Private(d) => d.restarts(),
+        }
+    }
+}
+
+/// The distinct generators of several detectors, and each detector's
+/// indices into them.
+fn union(cal: &[Calibrated]) -> (Vec<GeneratorSpec>, Vec<Vec<usize>>) {
+    let mut all: Vec<GeneratorSpec> = Vec::new();
+    let idx = cal
+        .iter()
+        .map(|c| {
+            c.generators
+                .iter()
+                .map(|g| match all.iter().position(|a| a == g) {
+                    Some(i) => i,
+                    None => {
+                        all.push(g.clone());
+                        all.len() - 1
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    (all, idx)
+}
+
+/// The members running every (detector, rule): a shared core with one
+/// decider per rule, or a private detector per rule when it accommodates.
+/// The ROC levels ride on each detector's rule 0.
+fn members(cal: &[Calibrated], idx: &[Vec<usize>]) -> Result<Vec<Member>, EvalError> {
+    let mut out = Vec::new();
+    for (i, c) in cal.iter().enumerate() {
+        let all: Vec<usize> = (0..c.rules.len()).collect();
+        if c.isolation.accommodate {
+            for &rule in &all {
+                let core = core_of(c, &[rule], rule == 0)?;
+                out.push(Member {
+                    det: i,
+                    rules: vec![rule],
+                    engine: Engine::Private(Box::new(Detector::new(&c.generators, core, c.dt))),
+                    buf: Vec::new(),
+                });
+            }
+        } else {
+            out.push(Member {
+                det: i,
+                rules: all.clone(),
+                engine: Engine::Shared {
+                    core: Box::new(core_of(c, &all, true)?),
+                    gens: idx[i].clone(),
+                },
+                buf: Vec::new(),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// (detector, rule) of each decider of `ms`, in order: the slots results
+/// are collected in.
+fn slots(ms: &[Member]) -> Vec<(usize, usize)> {
+    ms.iter()
+        .flat_map(|m| m.rules.iter().map(move |&r| (m.det, r)))
+        .collect()
+}
+
+/// Run one scenario run through every member; `each(slot, feed, alarms,
+/// residuals, levels)` is called per sample and decider, `levels` being the
+/// ROC level alarms for rule 0.
+fn run_members(
+    sc: &Scenario,
+    run: RunId,
+    gens: &[GeneratorSpec],
+    ms: &mut [Member],
+    mut each: impl FnMut(usize, &Feed<'_>, &Alarms, &[f64], Option<&DetectorCore>),
+) -> Result<GeneratorSet, EvalError> {
+    let mut shared = GeneratorSet::new(gens);
+    let offs = offsets(gens);
+    let name = scenario_name(sc);
+    drive_scenario(sc, run, None, |f| {
+        let m = Measurement {
+            y: f.y,
+            u: f.u,
+            truth: f.truth,
+        };
+        let all = shared.step(&m);
+        if all.iter().any(|v| !v.is_finite()) {
+            let g = offs
+                .iter()
+                .position(|(at, n)| all[*at..at + n].iter().any(|v| !v.is_finite()))
+                .unwrap_or(0);
+            return Err(EvalError::NonFinite {
+                name: gens[g].name().to_string(),
+                scenario: name.clone(),
+                time: f.t,
+            });
+        }
+        let mut slot = 0;
+        for member in ms.iter_mut() {
+            member.step(all, &offs, &m);
+            let member = &*member;
+            let r = member.residuals();
+            if r.iter().any(|v| !v.is_finite()) {
+                return Err(EvalError::NonFinite {
+                    name: format!("the generators of detector {}", member.det),
+                    scenario: name.clone(),
+                    time: f.t,
+                });
+            }
+            let core = member.core();
+            for (d, &rule) in member.rules.iter().enumerate() {
+                let levels = (rule == 0).then_some(core);
+                each(slot, f, core.output_of(d), r, levels);
+                slot += 1;
+            }
+        }
+        Ok(())
+    })?;
+    Ok(shared)
+}
+
+/// Held-out fault-free runs: every detector's false-alarm rate at every
+/// rule and ROC level.
+pub(crate) fn held_out(
+    clean: &Scenario,
+    cal: &mut [Calibrated],
+    s: &EvaluationSettings,
+    runs: usize,
+    tick: &(dyn Fn() + Sync),
+) -> Result<(), EvalError> {
+    let (gens, idx) = union(cal);
+    let dt = clean.plant.dt;
+    let settle = super::settle_samples(s, dt);
+    let horizon = (s.horizon / dt).round() as usize;
+    let sensors = gens.first().map_or(0, GeneratorSpec::n_outputs);
+    let slots = slots(&members(cal, &idx)?);
+    let shape: Vec<(usize, usize)> = slots
+        .iter()
+        .map(|&(i, rule)| {
+            let l = if rule == 0 { cal[i].roc.len() } else { 0 };
+            (cal[i].standardizer.len(), l)
+        })
+        .collect();
+    let mut total: Vec<Option<(Aggregate, Vec<Aggregate>)>> = slots.iter().map(|_| None).collect();
+    in_run_order(
+        runs as u64,
+        |i| {
+            let mut ms = members(cal, &idx)?;
+            let mut accs: Vec<(RunAccumulator, Vec<RunAccumulator>)> = shape
+                .iter()
+                .map(|&(c, l)| {
+                    let acc = || RunAccumulator::new(c, sensors, &[], settle, horizon);
+                    (acc(), (0..l).map(|_| acc()).collect())
+                })
+                .collect();
+            run_members(
+                clean,
+                RunId::HeldOut(i),
+                &gens,
+                &mut ms,
+                |j, f, a, _, core| {
+                    let (main, levels) = &mut accs[j];
+                    main.observe(f.k, &[], f.disturbed, &a.alarm, None);
+                    if let Some(core) = core {
+                        for (l, acc) in levels.iter_mut().enumerate() {
+                            acc.observe(f.k, &[], f.disturbed, core.level_alarms(l), None);
+                        }
+                    }
+                },
+            )?;
+            tick();
+            Ok(accs
+                .into_iter()
+                .map(|(a, l)| {
+                    (
+                        a.finish(),
+                        l.into_iter().map(RunAccumulator::finish).collect(),
+                    )
+                })
+                .collect::<Vec<(Aggregate, Vec<Aggregate>)>>())
+        },
+        |run| {
+            for (t, (main, levels)) in total.iter_mut().zip(run) {
+                *t = Some(match t.take() {
+                    None => (main, levels),
+                    Some((m0, l0)) => (
+                        m0.merge(main),
+                        l0.into_iter()
+                            .zip(levels)
+                            .map(|(a, b)| a.merge(b))
+                            .collect(),
+                    ),
+                });
+            }
+        },
+    )?;
+    let rate = |a: &Aggregate| HeldOut {
+        false_alarms: MeasuredRate::new(a.ff_starts, a.ff_samples as f64 * dt),
+        disturbance_alarms_per_min: if a.dist_samples > 0 {
+            a.dist_starts as f64 / (a.dist_samples as f64 * dt / 60.0)
+        } else {
+            0.0
+        },
+        disturbance_hours: a.dist_samples as f64 * dt / 3600.0,
+    };
+    for c in cal.iter_mut() {
+        c.held_out = vec![rate(&Aggregate::empty(0)); c.rules.len()];
+    }
+    for (&(i, rule), t) in slots.iter().zip(&total) {
+        let Some((main, levels)) = t else { continue };
+        let c = &mut cal[i];
+        c.held_out[rule] = rate(main);
+        if rule == 0 {
+            c.roc_held_out = levels.iter().map(|a| rate(a).false_alarms).collect();
+        }
+    }
+    Ok(())
+}
+
+/// Run 0's residuals, statistics, thresholds and alarms, for figures and CSV.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trace {
+    /// Time (s).
+    pub t: Vec<f64>,
+    /// Residuals per sample.
+    pub r: Vec<Vec<f64>>,
+    /// Statistics per sample.
+    pub statistic: Vec<Vec<f64>>,
+    /// Thresholds per channel.
+    pub threshold: Vec<f64>,
+    /// Alarms per sample.
+    pub alarm: Vec<Vec<bool>>,
+    /// Diagnoses made during the run: (time, sensor, size).
+    pub diagnoses: Vec<(f64, Option<usize>, f64)>,
+}
+
+impl Trace {
+    /// Write as CSV: t, r1.., stat1.., alarm1.. (the thresholds are constant
+    /// and named in the header as `stat<i>(h=<threshold>)`).
+    pub fn write_csv_to(&self, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+        let c = self.r.first().map_or(0, Vec::len);
+        let mut head = vec!["t".to_string()];
+        head.extend((1..=c).map(|i| format!("r{i}")));
+        head.extend((1..=c).map(|i| format!("stat{i}")));
+        head.extend((1..=c).map(|i| format!("alarm{i}")));
+        writeln!(w, "{}", head.join(","))?;
+        for k in 0..self.t.len() {
+            write!(w, "{}", self.t[k])?;
+            for v in self.r[k].iter().chain(&self.statistic[k]) {
+                write!(w, ",{v}")?;
+            }
+            for a in &self.alarm[k] {
+                write!(w, ",{}", u8::from(*a))?;
+            }
+            writeln!(w)?;
+        }
+        Ok(())
+    }
+}
+
+/// An alarm interval of one Monte Carlo run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AlarmInterval {
+    /// Run index.
+    pub run: u64,
+    /// The interval.
+    pub interval: Interval,
+}
+
+/// Write alarm intervals as CSV (`run,start,end,residual,sensor,size`;
+/// times in s, residual and sensor 1-based, empty where unknown).
+pub fn write_intervals_csv(
+    w: &mut dyn std::io::Write,
+    intervals: &[AlarmInterval],
+    dt: f64,
+    t0: f64,
+    with_run: bool,
+) -> std::io::Result<()> {
+    if with_run {
+        writeln!(w, "run,start,end,residual,sensor,size")?;
+    } else {
+        writeln!(w, "start,end,residual,sensor,size")?;
+    }
+    for a in intervals {
+        let iv = &a.interval;
+        if with_run {
+            write!(w, "{},", a.run)?;
+        }
+        let end = iv
+            .end
+            .map(|e| format!("{}", t0 + e as f64 * dt))
+            .unwrap_or_default();
+        let sensor = iv.sensor.map(|s| (s + 1).to_string()).unwrap_or_default();
+        let size = iv.size.map(|s| s.to_string()).unwrap_or_default();
+        writeln!(
+            w,
+            "{},{end},{},{sensor},{size}",
+            t0 + iv.start as f64 * dt,
+            iv.channel + 1
+        )?;
+    }
+    Ok(())
+}
+
+/// A point of a ROC curve: one threshold level.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RocPoint {
+    /// The false-alarm rate the threshold was set for (per hour).
+    pub target_per_hour: f64,
+    /// The rate measured on held-out runs.
+    pub held_out: Option<MeasuredRate>,
+    /// Mean detection rate over the scenario's faults.
+    pub detection_rate: f64,
+    /// Mean delay over the detected faults (s).
+    pub mean_delay_s: Option<f64>,
+}
+
+/// The result of one detector (at one set of thresholds) on one scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectorResult {
+    /// Detector name.
+    pub detector: String,
+    /// Its generators' names.
+    pub generators: Vec<String>,
+    /// Their kinds ([`GeneratorSpec::kind`]).
+    pub kinds: Vec<String>,
+    /// The test's label.
+    pub test: String,
+    /// The budget (per hour) the thresholds were set for.
+    pub rate: Option<f64>,
+    /// The t_β used instead.
+    pub t_beta: Option<f64>,
+    /// Scenario name.
+    pub scenario: String,
+    /// Metrics on the scenario.
+    pub summary: Summary,
+    /// The raw counts.
+    pub aggregate: Aggregate,
+    /// The detector's held-out rates.
+    pub held_out: Option<HeldOut>,
+    /// Thresholds per channel.
+    pub thresholds: Vec<f64>,
+    /// Lag-1 autocorrelation per channel before prewhitening.
+    pub lag1_before: Vec<f64>,
+    /// And after.
+    pub lag1_after: Vec<f64>,
+    /// Residual channels zero by design.
+    pub zero_by_design: Vec<bool>,
+    /// ROC points (rule 0 only).
+    pub roc: Vec<RocPoint>,
+    /// Run 0's trace, when kept.
+    pub trace: Option<Trace>,
+    /// Every run's alarm intervals, when kept.
+    pub intervals: Vec<AlarmInterval>,
+    /// Hours of fault-free data the thresholds were fitted on.
+    pub calibration_hours: f64,
+    /// Whether that was short of the budget's 10 / R.
+    pub extrapolated: bool,
+    /// Where the calibration came from.
+    pub calibration_source: String,
+}
+
+/// What one run gives each member.
+struct RunOut {
+    main: Aggregate,
+    levels: Vec<Aggregate>,
+    trace: Option<Trace>,
+    intervals: Vec<Interval>,
+}
+
+/// Evaluate calibrated detectors on `scenario`'s Monte Carlo runs; `on_run`
+/// is called as each run finishes.
+pub fn evaluate(
+    scenario: &Scenario,
+    cal: &[Calibrated],
+    s: &EvaluationSettings,
+    on_run: &(dyn Fn() + Sync),
+) -> Result<Vec<DetectorResult>, EvalError> {
+    let sc = super::seeded(scenario, s);
+    let name = scenario_name(&sc);
+    let (gens, idx) = union(cal);
+    super::check_inputs(&sc, &gens, &[], s)?;
+    let dt = sc.plant.dt;
+    for c in cal {
+        if (c.dt - dt).abs() > 1e-12 * dt {
+            return Err(EvalError::Mismatch {
+                name: c.name.clone(),
+                scenario: name.clone(),
+                message: format!(
+                    "the detector samples at dt = {} s, the scenario at {} s",
+                    c.dt, dt
+                ),
+            });
+        }
+    }
+    let windows: Vec<FaultWindow> = fault_windows(&sc);
+    let labels: Vec<String> = (0..sc.faults.len()).map(|i| sc.fault_label(i)).collect();
+    let settle = super::settle_samples(s, dt);
+    let horizon = (s.horizon / dt).round() as usize;
+    let sensors = gens.first().map_or(0, GeneratorSpec::n_outputs);
+    let info: Vec<(usize, usize, usize, usize)> = slots(&members(cal, &idx)?)
+        .into_iter()
+        .map(|(i, rule)| {
+            let l = if rule == 0 { cal[i].roc.len() } else { 0 };
+            (i, rule, cal[i].standardizer.len(), l)
+        })
+        .collect();
+    let one_run = |run: u64| -> Result<Vec<RunOut>, EvalError> {
+        let mut ms = members(cal, &idx)?;
+        let keep = s.keep_trace && run == 0;
+        let mut accs: Vec<(RunAccumulator, Vec<RunAccumulator>)> = info
+            .iter()
+            .map(|&(_, _, c, l)| {
+                let acc = || RunAccumulator::new(c, sensors, &windows, settle, horizon);
+                (acc(), (0..l).map(|_| acc()).collect())
+            })
+            .collect();
+        let mut traces: Vec<Option<Trace>> = info
+            .iter()
+            .map(|&(i, rule, _, _)| {
+                keep.then(|| Trace {
+                    threshold: cal[i].rules[rule].rule.threshold.clone(),
+                    ..Trace::default()
+                })
+            })
+            .collect();
+        let mut trackers: Vec<IntervalTracker> = info
+            .iter()
+            .map(|&(_, _, c, _)| IntervalTracker::new(c))
+            .collect();
+        let mut active = vec![false; sc.faults.len()];
+        let mut last_t = f64::NAN;
+        let shared = run_members(
+            &sc,
+            RunId::Evaluation(run),
+            &gens,
+            &mut ms,
+            |j, f, a, r, core| {
+                if f.t != last_t {
+                    for (act, fault) in active.iter_mut().zip(&sc.faults) {
+                        *act = fault.active(f.t);
+                    }
+                    last_t = f.t;
+                }
+                let (main, levels) = &mut accs[j];
+                main.observe(f.k, &active, f.disturbed, &a.alarm, a.diagnosis.as_ref());
+                if let Some(core) = core {
+                    for (l, acc) in levels.iter_mut().enumerate() {
+                        acc.observe(f.k, &active, f.disturbed, core.level_alarms(l), None);
+                    }
+                }
+                if s.keep_intervals {
+                    trackers[j].observe(a);
+                }
+                if let Some(tr) = traces[j].as_mut() {
+                    tr.t.push(f.t);
+                    tr.r.push(r.to_vec());
+                    tr.statistic.push(a.statistic.clone());
+                    tr.alarm.push(a.alarm.clone());
+                    if let Some(d) = a.diagnosis {
+                        tr.diagnoses.push((f.t, d.sensor, d.size));
+                    }
+                }
+            },
+        )?;
+        on_run();
+        // Restarts per slot: the member's generators.
+        let restarts: Vec<u64> = ms
+            .iter()
+            .flat_map(|m| std::iter::repeat_n(m.restarts(&shared), m.rules.len()))
+            .collect();
+        Ok(accs
+            .into_iter()
+            .zip(traces)
+            .zip(trackers)
+            .zip(restarts)
+            .map(|((((main, levels), trace), tracker), restarts)| RunOut {
+                main: Aggregate {
+                    restarts,
+                    ..main.finish()
+                },
+                levels: levels.into_iter().map(RunAccumulator::finish).collect(),
+                trace,
+                intervals: tracker.done,
+            })
+            .collect())
+    };
+    let mut totals: Vec<Option<RunOut>> = info.iter().map(|_| None).collect();
+    let mut intervals: Vec<Vec<AlarmInterval>> = info.iter().map(|_| vec![]).collect();
+    in_run_order(
+        s.runs as u64,
+        |run| one_run(run).map(|o| (run, o)),
+        |(run, outs)| {
+            for ((t, o), iv) in totals.iter_mut().zip(outs).zip(intervals.iter_mut()) {
+                iv.extend(
+                    o.intervals
+                        .iter()
+                        .map(|&interval| AlarmInterval { run, interval }),
+                );
+                *t = Some(match t.take() {
+                    None => o,
+                    Some(prev) => RunOut {
+                        main: prev.main.merge(o.main),
+                        levels: prev
+                            .levels
+                            .into_iter()
+                            .zip(o.levels)
+                            .map(|(a, b)| a.merge(b))
+                            .collect(),
+                        trace: prev.trace.or(o.trace),
+                        intervals: vec![],
+                    },
+                });
+            }
+        },
+    )?;
+    let mut out = Vec::with_capacity(info.len());
+    for ((&(i, rule, _, _), total), iv) in info.iter().zip(totals).zip(intervals) {
+        let Some(total) = total else { continue };
+        let c = &cal[i];
+        let summary = total.main.summary(dt, &labels);
+        let roc = if rule == 0 {
+            c.roc
+                .iter()
+                .zip(&total.levels)
+                .enumerate()
+                .map(|(l, ((rate, _), agg))| {
+                    let sm = agg.summary(dt, &labels);
+                    let nf = sm.faults.len().max(1) as f64;
+                    let delays: Vec<f64> =
+                        sm.faults.iter().filter_map(|f| f.mean_delay_s).collect();
+                    RocPoint {
+                        target_per_hour: *rate,
+                        held_out: c.roc_held_out.get(l).copied(),
+                        detection_rate: sm.faults.iter().map(|f| f.detection_rate).sum::<f64>()
+                            / nf,
+                        mean_delay_s: (!delays.is_empty())
+                            .then(|| delays.iter().sum::<f64>() / delays.len() as f64),
+                    }
+                })
+                .collect()
+        } else {
+            vec![]
+        };
+        let r = &c.rules[rule];
+        out.push(DetectorResult {
+            detector: c.name.clone(),
+            generators: c.generators.iter().map(|g| g.name().to_string()).collect(),
+            kinds: c.generators.iter().map(GeneratorSpec::kind).collect(),
+            test: c.test.label(),
+            rate: r.rate,
+            t_beta: r.t_beta,
+            scenario: name.clone(),
+            summary,
+            aggregate: total.main,
+            held_out: c.held_out.get(rule).copied(),
+            thresholds: r.rule.threshold.clone(),
+            lag1_before: c
+                .standardizer
+                .channels
+                .iter()
+                .map(|ch| ch.lag1_before)
+                .collect(),
+            lag1_after: c.lag1_after.clone(),
+            zero_by_design: c.standardizer.channels.iter().map(|ch| ch.zero).collect(),
+            roc,
+            trace: total.trace,
+            intervals: iv,
+            calibration_hours: c.hours,
+            extrapolated: c.extrapolated,
+            calibration_source: c.source.clone(),
+        });
+    }
+    Ok(out)
+}

@@ -1,0 +1,224 @@
+//! Recorded logs: CSV files with a header naming at least `t`, `y1`..`yl`
+//! and `u1`..`um` (other columns, such as those of `simulate`, are
+//! ignored). Rows must be evenly spaced at the detector's sampling period
+//! (within 1 % of it: logging jitter, not missing samples).
+//! A log is read into memory once (bounded by [`MAX_LOG_SAMPLES`]) and
+//! replayed as often as a calibration needs.
+
+use crate::error::{Error, Result, SpecError};
+use std::io::BufRead;
+use std::path::{Path, PathBuf};
+
+/// Most samples of one log.
+pub const MAX_LOG_SAMPLES: usize = 20_000_000;
+
+/// Longest line accepted (bytes).
+const MAX_LINE: usize = 1 << 16;
+
+/// A recorded log: measurements and inputs per sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Log {
+    /// Where it came from.
+    pub path: PathBuf,
+    /// Time of the first sample (s).
+    pub t0: f64,
+    /// Sampling period (s).
+    pub dt: f64,
+    /// Sensors l.
+    pub sensors: usize,
+    /// Inputs m.
+    pub inputs: usize,
+    /// Row-major l measurements per sample.
+    pub y: Vec<f64>,
+    /// Row-major m inputs per sample.
+    pub u: Vec<f64>,
+}
+
+impl Log {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.y.len() / self.sensors.max(1)
+    }
+
+    /// Whether it holds no sample.
+    pub fn is_empty(&self) -> bool {
+        self.y.is_empty()
+    }
+
+    /// Measurements of sample k.
+    pub fn y(&self, k: usize) -> &[f64] {
+        &self.y[k * self.sensors..(k + 1) * self.sensors]
+    }
+
+    /// Inputs of sample k.
+    pub fn u(&self, k: usize) -> &[f64] {
+        &self.u[k * self.inputs..(k + 1) * self.inputs]
+    }
+
+    /// Duration covered (s).
+    pub fn duration(&self) -> f64 {
+        self.len() as f64 * self.dt
+    }
+
+    /// Read a log with `sensors` measurement and `inputs` input columns,
+    /// sampled at `dt` (rows must be `dt` apart within 1e-6 relative).
+    pub fn read(path: &Path, sensors: usize, inputs: usize, dt: f64) -> Result<Log> {
+        let invalid = |field: String, message: String| Error::Invalid {
+            path: path.to_path_buf(),
+            source: SpecError::new(field, message),
+        };
+        let file = std::fs::File::open(path).map_err(|source| Error::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut lines = std::io::BufReader::new(file);
+        let mut line = String::new();
+        let mut read_line = |line: &mut String, row: usize| -> Result<bool> {
+            line.clear();
+            let n = std::io::Read::take(&mut lines, MAX_LINE as u64 + 1)
+                .read_line(line)
+                .map_err(|source| Error::Read {
+                    path: path.to_path_buf(),
+                    source,
+                })?;
+            if n > MAX_LINE {
+                return Err(invalid(
+                    format!("line {row}"),
+                    format!("longer than {MAX_LINE} bytes"),
+                ));
+            }
+            Ok(n > 0)
+        };
+        if !read_line(&mut line, 1)? {
+            return Err(invalid("header".into(), "the file is empty".into()));
+        }
+        let header: Vec<String> = line
+            .trim()
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .collect();
+        let col = |name: &str| -> Result<usize> {
+            header
+                .iter()
+                .position(|h| h == name)
+                .ok_or_else(|| {
+                    invalid(
+                        "header".into(),
+                        format!(
+                            "no column `{name}`: a log needs t, y1..y{sensors} and u1..u{inputs} (found {})",
+                            header.join(",")
+                        ),
+                    )
+                })
+        };
+        let t_col = col("t")?;
+        let y_cols: Vec<usize> = (1..=sensors)
+            .map(|i| col(&format!("y{i}")))
+            .collect::<Result<_>>()?;
+        let u_cols: Vec<usize> = (1..=inputs)
+            .map(|i| col(&format!("u{i}")))
+            .collect::<Result<_>>()?;
+        let mut log = Log {
+            path: path.to_path_buf(),
+            t0: 0.0,
+            dt,
+            sensors,
+            inputs,
+            y: Vec::new(),
+            u: Vec::new(),
+        };
+        let mut row = 1;
+        while read_line(&mut line, row + 1)? {
+            row += 1;
+            let text = line.trim();
+            if text.is_empty() {
+                continue;
+            }
+            let fields: Vec<&str> = text.split(',').collect();
+            if fields.len() != header.len() {
+                return Err(invalid(
+                    format!("line {row}"),
+                    format!("has {} fields, the header {}", fields.len(), header.len()),
+                ));
+            }
+            let num = |c: usize, name: &str| -> Result<f64> {
+                let v: f64 = fields[c].trim().parse().map_err(|_| {
+                    invalid(
+                        format!("line {row}, column {name}"),
+                        format!("`{}` is not a number", fields[c].trim()),
+                    )
+                })?;
+                if v.is_finite() {
+                    Ok(v)
+                } else {
+                    Err(invalid(
+                        format!("line {row}, column {name}"),
+                        format!("must be finite, got {v}"),
+                    ))
+                }
+            };
+            let k = log.len();
+            if k >= MAX_LOG_SAMPLES {
+                return Err(invalid(
+                    format!("line {row}"),
+                    format!("a log may have at most {MAX_LOG_SAMPLES} samples"),
+                ));
+            }
+            let t = num(t_col, "t")?;
+            if k == 0 {
+                log.t0 = t;
+            } else {
+                let want = log.t0 + k as f64 * dt;
+                // Jitter of up to 1 % of dt is tolerated; a missing or
+                // repeated sample is not.
+                if (t - want).abs() > 0.01 * dt {
+                    return Err(invalid(
+                        format!("line {row}, column t"),
+                        format!(
+                            "t = {t} s, but samples must be dt = {dt} s apart from t = {} s: expected {want} s",
+                            log.t0
+                        ),
+                    ));
+                }
+            }
+            for (i, &c) in y_cols.iter().enumerate() {
+                log.y.push(num(c, &format!("y{}", i + 1))?);
+            }
+            for (i, &c) in u_cols.iter().enumerate() {
+                log.u.push(num(c, &format!("u{}", i + 1))?);
+            }
+        }
+        if log.is_empty() {
+            return Err(invalid("rows".into(), "the log has no sample".into()));
+        }
+        Ok(log)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_by_header_and_checks_spacing() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.csv");
+        std::fs::write(&p, "t,x,y1,y2,u1\n0,9,1,2,3\n0.1,9,4,5,6\n0.2,9,7,8,9\n").unwrap();
+        let log = Log::read(&p, 2, 1, 0.1).unwrap();
+        assert_eq!(log.len(), 3);
+        assert_eq!(log.y(1), &[4.0, 5.0]);
+        assert_eq!(log.u(2), &[9.0]);
+        std::fs::write(&p, "t,y1,y2,u1\n0,1,2,3\n0.15,4,5,6\n").unwrap();
+        let e = Log::read(&p, 2, 1, 0.1).unwrap_err().to_string();
+        assert!(
+            e.contains("line 3, column t") && e.contains("0.1 s apart"),
+            "{e}"
+        );
+        std::fs::write(&p, "t,y1,u1\n0,1,2\n").unwrap();
+        let e = Log::read(&p, 2, 1, 0.1).unwrap_err().to_string();
+        assert!(e.contains("no column `y2`"), "{e}");
+        std::fs::write(&p, "t,y1,y2,u1\n0,1,nan,3\n").unwrap();
+        let e = Log::read(&p, 2, 1, 0.1).unwrap_err().to_string();
+        assert!(e.contains("line 2, column y2"), "{e}");
+    }
+}

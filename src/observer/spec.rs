@@ -1,0 +1,290 @@
+//! What a residual generator is, as data: enough to build a fresh one for
+//! each run, and to write it into a detector file and read it back.
+
+#![allow(non_snake_case)]
+
+use super::{Ekf, EkfSettings, ResidualGenerator, Uio};
+use crate::conditions::UioParams;
+use crate::error::SpecError;
+use crate::model::{Coulomb, TwoLinkArm, rows};
+use crate::spec::matrix_from_rows;
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+/// A residual generator to build, self-contained.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GeneratorSpec {
+    /// An observer of eq. (11).
+    Uio {
+        /// Name in the results.
+        name: String,
+        /// Its parameters.
+        params: UioParams,
+        /// The plant's output matrix (for the start z(0) = T C⁺ y(0)).
+        C: DMatrix<f64>,
+    },
+    /// The EKF baseline on the nonlinear arm.
+    Ekf {
+        /// Name in the results.
+        name: String,
+        /// The arm model the filter uses.
+        arm: TwoLinkArm,
+        /// Width ε of the smoothed Coulomb term.
+        coulomb_smoothing: f64,
+        /// Sampling period (s).
+        dt: f64,
+        /// Measurement-noise variance per sensor (R).
+        noise_variance: [f64; 4],
+        /// Settings.
+        settings: EkfSettings,
+    },
+}
+
+impl GeneratorSpec {
+    /// Its name.
+    pub fn name(&self) -> &str {
+        match self {
+            GeneratorSpec::Uio { name, .. } | GeneratorSpec::Ekf { name, .. } => name,
+        }
+    }
+
+    /// The same generator under another name.
+    pub fn renamed(mut self, new: &str) -> Self {
+        match &mut self {
+            GeneratorSpec::Uio { name, .. } | GeneratorSpec::Ekf { name, .. } => {
+                *name = new.to_string()
+            }
+        }
+        self
+    }
+
+    /// What kind of generator it is, in one line (tables say which residual
+    /// the EKF reports).
+    pub fn kind(&self) -> String {
+        match self {
+            GeneratorSpec::Uio { .. } => "UIO".into(),
+            GeneratorSpec::Ekf { settings, .. } => {
+                format!("EKF with the {} residual", settings.residual)
+            }
+        }
+    }
+
+    /// Number of residuals it produces.
+    pub fn n_residuals(&self) -> usize {
+        match self {
+            GeneratorSpec::Uio { params, .. } => params.L1.nrows(),
+            GeneratorSpec::Ekf { .. } => 4,
+        }
+    }
+
+    /// Number of measurements it reads.
+    pub fn n_outputs(&self) -> usize {
+        match self {
+            GeneratorSpec::Uio { params, .. } => params.G.ncols(),
+            GeneratorSpec::Ekf { .. } => 4,
+        }
+    }
+
+    /// Integration substeps it spends per sample (for the work bound).
+    pub fn substeps(&self) -> u64 {
+        match self {
+            GeneratorSpec::Uio { .. } => 0,
+            GeneratorSpec::Ekf { settings, .. } => settings.substeps as u64,
+        }
+    }
+
+    /// Whether its residual needs the true state (simulation only).
+    pub fn needs_truth(&self) -> bool {
+        match self {
+            GeneratorSpec::Uio { .. } => false,
+            GeneratorSpec::Ekf { settings, .. } => {
+                settings.residual == super::EkfResidual::StateError
+            }
+        }
+    }
+
+    /// A fresh generator for one run.
+    pub fn build(&self) -> Box<dyn ResidualGenerator> {
+        match self {
+            GeneratorSpec::Uio { params, C, .. } => Box::new(Uio::new(params.clone(), C)),
+            GeneratorSpec::Ekf {
+                arm,
+                coulomb_smoothing,
+                dt,
+                noise_variance,
+                settings,
+                ..
+            } => Box::new(Ekf::new(
+                *arm,
+                Coulomb::Smooth {
+                    eps: *coulomb_smoothing,
+                },
+                *dt,
+                *noise_variance,
+                *settings,
+            )),
+        }
+    }
+
+    /// The file form of this generator.
+    pub fn record(&self) -> GeneratorRecord {
+        match self {
+            GeneratorSpec::Uio { name, params, C } => GeneratorRecord::Uio {
+                name: name.clone(),
+                F: rows(&params.F),
+                G: rows(&params.G),
+                J: rows(&params.J),
+                L1: rows(&params.L1),
+                L2: rows(&params.L2),
+                T: rows(&params.T),
+                C: rows(C),
+            },
+            GeneratorSpec::Ekf {
+                name,
+                arm,
+                coulomb_smoothing,
+                dt,
+                noise_variance,
+                settings,
+            } => GeneratorRecord::Ekf {
+                name: name.clone(),
+                p: arm.p,
+                fd: arm.fd,
+                fs: arm.fs,
+                coulomb_smoothing: *coulomb_smoothing,
+                dt: *dt,
+                noise_variance: *noise_variance,
+                settings: *settings,
+            },
+        }
+    }
+}
+
+/// A residual generator as written in a detector file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum GeneratorRecord {
+    /// An observer of eq. (11): its matrices and the plant's C.
+    Uio {
+        /// Name.
+        name: String,
+        /// n × n.
+        F: Vec<Vec<f64>>,
+        /// n × l.
+        G: Vec<Vec<f64>>,
+        /// n × m.
+        J: Vec<Vec<f64>>,
+        /// r × n.
+        L1: Vec<Vec<f64>>,
+        /// r × l.
+        L2: Vec<Vec<f64>>,
+        /// n × n.
+        T: Vec<Vec<f64>>,
+        /// l × n.
+        C: Vec<Vec<f64>>,
+    },
+    /// The EKF: the arm it models, sampling, noise and settings.
+    Ekf {
+        /// Name.
+        name: String,
+        /// Inertia parameters p1..p3.
+        p: [f64; 3],
+        /// Viscous friction.
+        fd: [f64; 2],
+        /// Coulomb friction.
+        fs: [f64; 2],
+        /// Smoothing width ε.
+        coulomb_smoothing: f64,
+        /// Sampling period (s).
+        dt: f64,
+        /// R per sensor.
+        noise_variance: [f64; 4],
+        /// Settings.
+        settings: EkfSettings,
+    },
+}
+
+impl GeneratorRecord {
+    /// The generator, every shape and number checked; `field` prefixes messages.
+    pub fn spec(&self, field: &str) -> Result<GeneratorSpec, SpecError> {
+        match self {
+            GeneratorRecord::Uio {
+                name,
+                F,
+                G,
+                J,
+                L1,
+                L2,
+                T,
+                C,
+            } => {
+                let f = |m: &str| format!("{field}.{m}");
+                let C = matrix_from_rows(&f("C"), C, (C.len(), None), "l x n")?;
+                let (l, n) = C.shape();
+                let F = matrix_from_rows(&f("F"), F, (n, Some(n)), "n x n, n = columns of C")?;
+                let T = matrix_from_rows(&f("T"), T, (n, Some(n)), "n x n")?;
+                let G = matrix_from_rows(&f("G"), G, (n, Some(l)), "n x l")?;
+                let J = matrix_from_rows(&f("J"), J, (n, None), "n x m")?;
+                let r = L1.len();
+                let L1 = matrix_from_rows(&f("L1"), L1, (r, Some(n)), "r x n")?;
+                let L2 = matrix_from_rows(&f("L2"), L2, (r, Some(l)), "r x l")?;
+                let eigs = crate::conditions::eigenvalues(&F)
+                    .map_err(|e| SpecError::new(f("F"), e.to_string()))?;
+                let rho = crate::conditions::spectral_radius(&eigs);
+                if rho.is_nan() || rho >= 1.0 {
+                    return Err(SpecError::new(
+                        f("F"),
+                        format!("spectral radius {rho} >= 1: the observer is unstable"),
+                    ));
+                }
+                Ok(GeneratorSpec::Uio {
+                    name: name.clone(),
+                    params: UioParams { F, G, J, L1, L2, T },
+                    C,
+                })
+            }
+            GeneratorRecord::Ekf {
+                name,
+                p,
+                fd,
+                fs,
+                coulomb_smoothing,
+                dt,
+                noise_variance,
+                settings,
+            } => {
+                let f = |m: &str| format!("{field}.{m}");
+                crate::spec::check_non_negative(&f("p"), p)?;
+                crate::spec::check_non_negative(&f("fd"), fd)?;
+                crate::spec::check_non_negative(&f("fs"), fs)?;
+                crate::spec::check_non_negative(&f("noise_variance"), noise_variance)?;
+                for (name, v) in [("coulomb_smoothing", *coulomb_smoothing), ("dt", *dt)] {
+                    if !(v.is_finite() && v > 0.0) {
+                        return Err(SpecError::new(
+                            f(name),
+                            format!("must be positive, got {v}"),
+                        ));
+                    }
+                }
+                let det = p[0] * p[1] - p[1] * p[1] - p[2] * p[2];
+                if !(p[1] > 0.0 && det > 0.0 && det.is_finite()) {
+                    return Err(SpecError::new(
+                        f("p"),
+                        "the inertia matrix is not positive definite for every q",
+                    ));
+                }
+                settings
+                    .validate()
+                    .map_err(|m| SpecError::new(f("settings"), m))?;
+                Ok(GeneratorSpec::Ekf {
+                    name: name.clone(),
+                    arm: TwoLinkArm::new(*p, *fd, *fs),
+                    coulomb_smoothing: *coulomb_smoothing,
+                    dt: *dt,
+                    noise_variance: *noise_variance,
+                    settings: *settings,
+                })
+            }
+        }
+    }
+}

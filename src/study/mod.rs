@@ -1,0 +1,626 @@
+//! The whole study behind `uio-fdi report`: design with each method, check
+//! and analyse, calibrate every generator × test at equal false-alarm
+//! budgets, evaluate them on every shipped scenario, and measure ROC
+//! curves. [`run`] produces a plain [`StudyResults`]; [`figures`] draws
+//! from it and [`index`] writes the page, so that `report --format yaml`
+//! can print the numbers without drawing anything.
+
+pub mod figures;
+pub mod index;
+
+use crate::analysis::{self, Analysis};
+use crate::conditions::System;
+use crate::design::{self, CheckReport, system_of};
+use crate::detection::{IsolationSettings, TestKind, TestSettings};
+use crate::error::{Error, Result, SpecError};
+use crate::evaluate::{
+    self, Calibrated, CalibrationSettings, DetectorPlan, DetectorResult, EvaluationSettings,
+    HeldOut, RocPoint,
+};
+use crate::files::{self, OutputSet};
+use crate::ga::History;
+use crate::metrics::Summary;
+use crate::observer::{GeneratorSpec, ObserverFile};
+use crate::scenario::{Scenario, Trace, simulate};
+use crate::spec::{DesignSpec, HardSpec, Method, Plant};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Settings of the study.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StudySettings {
+    /// Folder with `manipulator-2dof.yaml`, `paper-published.observer.yaml` and `scenarios/`.
+    pub designs: PathBuf,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Monte Carlo runs per scenario.
+    pub runs: usize,
+    /// Fewer runs, shorter calibration, fewer generations (tests, CI).
+    pub quick: bool,
+}
+
+/// The false-alarm budgets the study compares at (per hour): 1 per hour
+/// and 1 per minute.
+pub const BUDGETS: [f64; 2] = [1.0, 60.0];
+
+/// The ROC levels (per hour): 0.1 per hour to 100 per minute.
+pub const ROC_RATES: [f64; 11] = [
+    0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 6000.0,
+];
+
+impl StudySettings {
+    /// The defaults: `designs/` → `reports/`, 100 runs.
+    pub fn new(designs: PathBuf, out: PathBuf, runs: Option<usize>, quick: bool) -> Self {
+        Self {
+            designs,
+            out,
+            runs: runs.unwrap_or(if quick { 8 } else { 100 }),
+            quick,
+        }
+    }
+
+    /// The evaluation settings the study uses.
+    pub fn evaluation(&self) -> EvaluationSettings {
+        let calibration = if self.quick {
+            CalibrationSettings {
+                false_alarm_rates: BUDGETS.to_vec(),
+                stats_runs: 4,
+                hours: Some(0.25),
+                min_runs: 4,
+                held_out_hours: Some(0.25),
+                signature_runs: 2,
+                roc_rates: ROC_RATES.to_vec(),
+                ..CalibrationSettings::default()
+            }
+        } else {
+            CalibrationSettings {
+                false_alarm_rates: BUDGETS.to_vec(),
+                roc_rates: ROC_RATES.to_vec(),
+                ..CalibrationSettings::default()
+            }
+        };
+        EvaluationSettings {
+            runs: self.runs,
+            calibration,
+            ..EvaluationSettings::default()
+        }
+    }
+
+    /// The tests compared, with their default settings.
+    pub fn tests(&self) -> Vec<TestSettings> {
+        TestKind::ALL.iter().map(|&k| TestSettings::of(k)).collect()
+    }
+}
+
+/// What [`run`] reports as it goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Progress<'a> {
+    /// A stage starts: designs, analysis, calibration, evaluation, figures, index.
+    Stage(&'a str),
+    /// Within calibration and evaluation: runs finished of the stage's.
+    Runs {
+        /// Runs finished.
+        done: usize,
+        /// Runs in the stage.
+        total: usize,
+    },
+}
+
+/// The stages of a report, in order.
+pub const STAGES: [&str; 6] = [
+    "designs",
+    "analysis",
+    "calibration",
+    "evaluation",
+    "figures",
+    "index",
+];
+
+/// One design of the study and what `check` says of it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DesignSummary {
+    /// Name (the generator's name in the evaluation).
+    pub name: String,
+    /// How it was made.
+    pub method: String,
+    /// Conditions, fitness, gains.
+    pub check: CheckReport,
+    /// GA history, for GA designs.
+    #[serde(skip)]
+    pub history: Option<History>,
+    /// The observer file (written to `observers/`).
+    #[serde(skip)]
+    pub file: ObserverFile,
+}
+
+/// Scenarios whose detectors are calibrated on one of them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Group {
+    /// The scenario the detectors are calibrated on (its faults removed,
+    /// its disturbances kept).
+    pub calibrated_on: String,
+    /// The scenarios evaluated with them.
+    pub scenarios: Vec<String>,
+}
+
+/// One calibrated detector's thresholds and held-out rates.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CalibrationSummary {
+    /// Detector (`generator/test`).
+    pub detector: String,
+    /// Generator.
+    pub generator: String,
+    /// Test label.
+    pub test: String,
+    /// The scenario calibrated on.
+    pub calibrated_on: String,
+    /// Fault-free hours the thresholds were fitted on.
+    pub calibration_hours: f64,
+    /// Whether that was short of 10 / the smallest budget.
+    pub extrapolated: bool,
+    /// Per budget: thresholds and the held-out rates.
+    pub budgets: Vec<BudgetSummary>,
+    /// Lag-1 autocorrelation per residual before prewhitening.
+    pub lag1_before: Vec<f64>,
+    /// After.
+    pub lag1_after: Vec<f64>,
+    /// Residuals zero by design.
+    pub zero_by_design: Vec<bool>,
+    /// Notes.
+    pub notes: Vec<String>,
+}
+
+/// One budget of a calibrated detector.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BudgetSummary {
+    /// Budget (per hour).
+    pub rate_per_hour: Option<f64>,
+    /// Thresholds per residual.
+    pub thresholds: Vec<f64>,
+    /// Held-out rates.
+    pub held_out: Option<HeldOut>,
+}
+
+/// One detector at one budget on one scenario, for tables and YAML.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ResultRow {
+    /// Detector (`generator/test`).
+    pub detector: String,
+    /// Generator.
+    pub generator: String,
+    /// Generator kind.
+    pub kind: String,
+    /// Test label.
+    pub test: String,
+    /// Budget (per hour).
+    pub rate_per_hour: Option<f64>,
+    /// Scenario.
+    pub scenario: String,
+    /// The detector's held-out rates.
+    pub held_out: Option<HeldOut>,
+    /// Metrics on the scenario.
+    pub summary: Summary,
+    /// ROC points (first budget only).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub roc: Vec<RocPoint>,
+}
+
+/// Everything the study found, as data.
+#[derive(Serialize)]
+pub struct StudyResults {
+    /// The settings used.
+    pub settings: StudySettings,
+    /// The evaluation settings used.
+    pub evaluation: EvaluationSettings,
+    /// The tests compared.
+    pub tests: Vec<TestSettings>,
+    /// Isolation settings of every detector.
+    pub isolation: IsolationSettings,
+    /// Calibration groups.
+    pub groups: Vec<Group>,
+    /// Scenarios left out, and why.
+    pub left_out: Vec<String>,
+    /// Designs and their conditions.
+    pub designs: Vec<DesignSummary>,
+    /// What any UIO can achieve on the spec's structure.
+    pub analysis: Analysis,
+    /// The `hard: feasible` decision.
+    pub feasible_note: String,
+    /// Calibrated detectors.
+    pub detectors: Vec<CalibrationSummary>,
+    /// Results per detector, budget and scenario.
+    pub results: Vec<ResultRow>,
+    /// The paper scenario's name.
+    pub paper: String,
+    /// Full results (traces, delay histograms) for the figures.
+    #[serde(skip)]
+    pub full: Vec<DetectorResult>,
+    /// Run 0 of the paper scenario: the ground truth.
+    #[serde(skip)]
+    pub truth: Option<Trace>,
+    /// The paper scenario (fault labels, onsets).
+    #[serde(skip)]
+    pub paper_scenario: Option<Scenario>,
+}
+
+fn invalid(path: &Path, field: &str, message: String) -> Error {
+    Error::Invalid {
+        path: path.to_path_buf(),
+        source: SpecError::new(field, message),
+    }
+}
+
+/// The shipped scenarios: every `*.yaml` in `designs/scenarios`, sorted, with `paper` first.
+pub fn shipped_scenarios(designs: &Path) -> Result<Vec<PathBuf>> {
+    let dir = designs.join("scenarios");
+    let rd = std::fs::read_dir(&dir).map_err(|source| Error::Read {
+        path: dir.clone(),
+        source,
+    })?;
+    let mut v: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
+        .collect();
+    v.sort_by_key(|p| (p.file_stem().is_none_or(|s| s != "paper"), p.clone()));
+    if v.is_empty() {
+        return Err(invalid(
+            &dir,
+            "scenarios",
+            "no scenario files (*.yaml) found".into(),
+        ));
+    }
+    Ok(v)
+}
+
+/// Scenarios that share a plant and an operating condition (spec, noise,
+/// duration, integration, truth, initial state): a detector calibrated on
+/// one of them serves all. The first in order (paper first) is the one
+/// calibrated on.
+fn groups(scenarios: &[Scenario]) -> Vec<Vec<usize>> {
+    let key = |sc: &Scenario| {
+        format!(
+            "{:?}|{:?}|{}|{}|{:?}|{}|{:?}",
+            std::fs::canonicalize(&sc.spec_path).unwrap_or_else(|_| sc.spec_path.clone()),
+            sc.noise_std,
+            sc.duration,
+            sc.substeps,
+            sc.truth,
+            sc.faults_in_loop,
+            sc.initial_state
+        )
+    };
+    let mut out: Vec<(String, Vec<usize>)> = Vec::new();
+    for (i, sc) in scenarios.iter().enumerate() {
+        let k = key(sc);
+        match out.iter_mut().find(|(kk, _)| *kk == k) {
+            Some((_, v)) => v.push(i),
+            None => out.push((k, vec![i])),
+        }
+    }
+    out.into_iter().map(|(_, v)| v).collect()
+}
+
+/// Run the study; `progress` is told as each stage starts and as runs
+/// finish. Every input (spec, published observer, scenarios) is read and
+/// checked first. Nothing is written: see [`write`].
+pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Result<StudyResults> {
+    let stage = |name: &str| progress(Progress::Stage(name));
+    let spec_path = s.designs.join("manipulator-2dof.yaml");
+    let plant = DesignSpec::load(&spec_path)?;
+    let sys = system_of(&plant)?;
+    let all: Vec<Scenario> = shipped_scenarios(&s.designs)?
+        .iter()
+        .map(|p| Scenario::load(p))
+        .collect::<Result<_>>()?;
+    let published_path = s.designs.join("paper-published.observer.yaml");
+    let published = ObserverFile::load(&published_path)?;
+    for sc in &all {
+        let sc_sys = system_of(&sc.plant)?;
+        published.generator_params(&published_path, &sc.plant, &sc_sys, false)?;
+    }
+    // Noise-free scenarios give thresholds set by rounding: left out.
+    let (scenarios, quiet): (Vec<Scenario>, Vec<Scenario>) = all
+        .into_iter()
+        .partition(|sc| sc.noise_std.iter().any(|v| *v > 0.0));
+    let left_out: Vec<String> = quiet
+        .iter()
+        .map(|sc| {
+            format!(
+                "{} (noise-free: thresholds calibrated on it would be set by rounding errors)",
+                evaluate::scenario_name(sc)
+            )
+        })
+        .collect();
+    if scenarios.is_empty() {
+        return Err(invalid(
+            &s.designs.join("scenarios"),
+            "scenarios",
+            "no scenario with sensor noise to evaluate detectors on".into(),
+        ));
+    }
+    let ev = s.evaluation();
+    let tests = s.tests();
+    let isolation = IsolationSettings::default();
+
+    stage("designs");
+    let designs = make_designs(s, &plant, &sys, &spec_path, published, &published_path)?;
+
+    stage("analysis");
+    let analysis = analysis::analyze(&sys)?;
+    let feasible = analysis::select_feasible(&sys)?;
+
+    // Generators and plans.
+    let mut gens: Vec<GeneratorSpec> = designs
+        .iter()
+        .map(|d| {
+            Ok(GeneratorSpec::Uio {
+                name: d.name.clone(),
+                params: d
+                    .file
+                    .params(&sys)
+                    .map_err(|e| invalid(&spec_path, &d.name, e.to_string()))?,
+                C: sys.C.clone(),
+            })
+        })
+        .collect::<Result<_>>()?;
+    let ekf_index = gens.len();
+    let plans: Vec<DetectorPlan> = (0..=ekf_index)
+        .flat_map(|g| tests.iter().map(move |t| (g, *t)))
+        .map(|(g, t)| DetectorPlan {
+            name: String::new(),
+            generators: vec![g],
+            test: t,
+            isolation,
+        })
+        .collect();
+    let named = |gens: &[GeneratorSpec]| -> Vec<DetectorPlan> {
+        plans
+            .iter()
+            .map(|p| DetectorPlan {
+                name: format!("{}/{}", gens[p.generators[0]].name(), p.test.kind),
+                ..p.clone()
+            })
+            .collect()
+    };
+
+    stage("calibration");
+    let groups_idx = groups(&scenarios);
+    // Calibration per group; the EKF's R is the group's noise.
+    let mut calibrated: Vec<(usize, Vec<Calibrated>)> = Vec::new();
+    let cal_total: usize = groups_idx
+        .iter()
+        .map(|g| {
+            let sc = &scenarios[g[0]];
+            ev.calibration.stats_runs
+                + evaluate::threshold_runs(sc, &ev)
+                + evaluate::held_out_runs(sc, &ev)
+                + ev.calibration.signature_runs
+        })
+        .sum();
+    let cal_done = std::sync::atomic::AtomicUsize::new(0);
+    for g in &groups_idx {
+        let sc = &scenarios[g[0]];
+        gens.truncate(ekf_index);
+        gens.push(GeneratorSpec::Ekf {
+            name: "ekf".into(),
+            arm: sc.plant.arm,
+            coulomb_smoothing: sc.plant.coulomb_smoothing,
+            dt: sc.plant.dt,
+            noise_variance: sc.noise_std.map(|v| v * v),
+            settings: sc.plant.ekf,
+        });
+        let plans = named(&gens);
+        let before = cal_done.load(std::sync::atomic::Ordering::Relaxed);
+        let cal = evaluate::calibrate(sc, &gens, &plans, &ev, &|done, _| {
+            progress(Progress::Runs {
+                done: before + done,
+                total: cal_total,
+            })
+        })?;
+        cal_done.store(
+            before
+                + ev.calibration.stats_runs
+                + evaluate::threshold_runs(sc, &ev)
+                + evaluate::held_out_runs(sc, &ev)
+                + ev.calibration.signature_runs,
+            std::sync::atomic::Ordering::Relaxed,
+        );
+        calibrated.push((g[0], cal));
+    }
+
+    stage("evaluation");
+    let total = ev.runs * scenarios.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let on_run = || {
+        let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress(Progress::Runs { done: d, total });
+    };
+    let mut full: Vec<DetectorResult> = Vec::new();
+    let paper = evaluate::scenario_name(&scenarios[0]);
+    for (g, (first, cal)) in groups_idx.iter().zip(&calibrated) {
+        debug_assert_eq!(g[0], *first);
+        for &i in g {
+            let sc = &scenarios[i];
+            let e = EvaluationSettings {
+                keep_trace: i == 0,
+                ..ev.clone()
+            };
+            full.extend(evaluate::evaluate(sc, cal, &e, &on_run)?);
+        }
+    }
+    let truth = simulate(&scenarios[0], 0).map_err(Error::from)?;
+    let detectors = calibrated
+        .iter()
+        .flat_map(|(first, cal)| {
+            let on = evaluate::scenario_name(&scenarios[*first]);
+            cal.iter().map(move |c| CalibrationSummary {
+                detector: c.name.clone(),
+                generator: c.generators[0].name().to_string(),
+                test: c.test.label(),
+                calibrated_on: on.clone(),
+                calibration_hours: c.hours,
+                extrapolated: c.extrapolated,
+                budgets: c
+                    .rules
+                    .iter()
+                    .enumerate()
+                    .map(|(i, r)| BudgetSummary {
+                        rate_per_hour: r.rate,
+                        thresholds: r.rule.threshold.clone(),
+                        held_out: c.held_out.get(i).copied(),
+                    })
+                    .collect(),
+                lag1_before: c
+                    .standardizer
+                    .channels
+                    .iter()
+                    .map(|ch| ch.lag1_before)
+                    .collect(),
+                lag1_after: c.lag1_after.clone(),
+                zero_by_design: c.standardizer.channels.iter().map(|ch| ch.zero).collect(),
+                notes: c.notes.clone(),
+            })
+        })
+        .collect();
+    let results = full
+        .iter()
+        .map(|r| ResultRow {
+            detector: r.detector.clone(),
+            generator: r.generators.join("+"),
+            kind: r.kinds.join("+"),
+            test: r.test.clone(),
+            rate_per_hour: r.rate,
+            scenario: r.scenario.clone(),
+            held_out: r.held_out,
+            summary: r.summary.clone(),
+            roc: r.roc.clone(),
+        })
+        .collect();
+    let groups = groups_idx
+        .iter()
+        .map(|g| Group {
+            calibrated_on: evaluate::scenario_name(&scenarios[g[0]]),
+            scenarios: g
+                .iter()
+                .map(|&i| evaluate::scenario_name(&scenarios[i]))
+                .collect(),
+        })
+        .collect();
+    Ok(StudyResults {
+        settings: s.clone(),
+        evaluation: ev,
+        tests,
+        isolation,
+        groups,
+        left_out,
+        designs,
+        analysis,
+        feasible_note: feasible.note,
+        detectors,
+        results,
+        paper,
+        full,
+        truth: Some(truth),
+        paper_scenario: Some(scenarios[0].clone()),
+    })
+}
+
+fn make_designs(
+    s: &StudySettings,
+    plant: &Plant,
+    sys: &System,
+    spec_path: &Path,
+    published: ObserverFile,
+    published_path: &Path,
+) -> Result<Vec<DesignSummary>> {
+    let mut out = Vec::new();
+    let params = published.params(sys).map_err(|source| Error::Invalid {
+        path: published_path.to_path_buf(),
+        source,
+    })?;
+    out.push(DesignSummary {
+        name: "published".into(),
+        method: "printed in the paper".into(),
+        check: design::check(sys, &params, &plant.design)?,
+        file: published,
+        history: None,
+    });
+    let variants: [(&str, Method, HardSpec); 5] = [
+        ("hybrid", Method::Hybrid, HardSpec::Feasible),
+        ("hybrid-none", Method::Hybrid, HardSpec::None),
+        ("qp", Method::Qp, HardSpec::Feasible),
+        ("ga", Method::Ga, HardSpec::Feasible),
+        ("analytic", Method::Analytic, HardSpec::Feasible),
+    ];
+    let obs_dir = s.out.join("observers");
+    for (name, method, hard) in variants {
+        let mut st = plant.design.clone();
+        st.method = method;
+        st.hard = hard.clone();
+        if s.quick {
+            st.ga.generations = 10;
+        }
+        let d = design::design(plant, &st, &|_, _| {})?;
+        let file = d.to_file(Some(files::relative_path(spec_path, &obs_dir)));
+        out.push(DesignSummary {
+            name: name.into(),
+            method: format!(
+                "{method}, hard {}",
+                match hard {
+                    HardSpec::Feasible => "feasible".to_string(),
+                    HardSpec::None => "none".to_string(),
+                    HardSpec::List(l) => format!("{l:?}"),
+                }
+            ),
+            check: design::check(sys, &d.params, &plant.design)?,
+            history: d.history.clone(),
+            file,
+        });
+    }
+    Ok(out)
+}
+
+/// What [`write`] produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyOutcome {
+    /// Figures written (file names in the output folder).
+    pub figures: Vec<String>,
+    /// The index page.
+    pub index: PathBuf,
+}
+
+/// Draw every figure, write the index page and the designed observers,
+/// all staged: they land together, or nothing changes. `progress` is told
+/// of the figures and index stages.
+pub fn write(r: &StudyResults, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Result<StudyOutcome> {
+    let out_dir = &r.settings.out;
+    let mut out = OutputSet::new();
+    for d in r.designs.iter().skip(1) {
+        let path = out_dir
+            .join("observers")
+            .join(format!("{}.observer.yaml", d.name));
+        let text = files::to_yaml(&d.file).map_err(|source| Error::Yaml {
+            path: path.clone(),
+            source,
+        })?;
+        out.add_bytes(&path, text.as_bytes())?;
+    }
+    progress(Progress::Stage("figures"));
+    let (pngs, failed) = figures::all(r);
+    if !failed.is_empty() {
+        return Err(Error::Report(failed));
+    }
+    let names: Vec<String> = pngs.iter().map(|(f, _, _)| f.clone()).collect();
+    for (file, bytes, _) in &pngs {
+        out.add_bytes(&out_dir.join(file), bytes)?;
+    }
+    progress(Progress::Stage("index"));
+    let captions: Vec<(String, String)> = pngs.into_iter().map(|(f, _, c)| (f, c)).collect();
+    let index = out_dir.join("README.md");
+    out.add_bytes(&index, index::page(r, &captions).as_bytes())?;
+    out.commit()?;
+    Ok(StudyOutcome {
+        figures: names,
+        index,
+    })
+}
