@@ -66,17 +66,79 @@ struct FaultRun {
     alarm: Vec<u64>,
 }
 
+/// What is true of one sample for every detector: which faults act,
+/// whether a disturbance acts, whether a fault has just ended; and the
+/// fault-free and disturbed samples of the run so far (the same for every
+/// detector, so counted once here).
+#[derive(Debug, Clone)]
+pub struct SampleContext {
+    /// Samples before this raise no alarm and are not counted.
+    pub settle: usize,
+    /// Fault- and disturbance-free samples so far (after the settling time).
+    pub ff_samples: u64,
+    /// Disturbed, fault-free samples so far.
+    pub dist_samples: u64,
+    /// Sample index.
+    pub k: usize,
+    /// Per scenario fault: active.
+    pub active: Vec<bool>,
+    /// Any fault active.
+    pub any_fault: bool,
+    /// A disturbance acts.
+    pub disturbed: bool,
+    /// Within `horizon` after a fault ended (its change back is not a false alarm).
+    pub recovering: bool,
+}
+
+impl SampleContext {
+    /// An empty context for `faults` faults and a settling time of `settle` samples.
+    pub fn new(faults: usize, settle: usize) -> Self {
+        Self {
+            settle,
+            ff_samples: 0,
+            dist_samples: 0,
+            k: 0,
+            active: vec![false; faults],
+            any_fault: false,
+            disturbed: false,
+            recovering: false,
+        }
+    }
+
+    /// Set for sample k, with the faults' activity given by `active(i)`.
+    pub fn set(
+        &mut self,
+        k: usize,
+        windows: &[FaultWindow],
+        horizon: usize,
+        disturbed: bool,
+        active: impl Fn(usize) -> bool,
+    ) {
+        self.k = k;
+        for (i, a) in self.active.iter_mut().enumerate() {
+            *a = active(i);
+        }
+        self.any_fault = self.active.iter().any(|a| *a);
+        self.disturbed = disturbed;
+        self.recovering = windows.iter().any(|w| w.end <= k && k < w.end + horizon);
+        if k >= self.settle && !self.any_fault && !self.recovering {
+            if disturbed {
+                self.dist_samples += 1;
+            } else {
+                self.ff_samples += 1;
+            }
+        }
+    }
+}
+
 /// Metrics of one run as it is observed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunAccumulator {
     settle: usize,
     horizon: usize,
     sensors: usize,
-    prev: Vec<bool>,
     faults: Vec<FaultRun>,
-    ff_samples: u64,
     ff_starts: u64,
-    dist_samples: u64,
     dist_starts: u64,
 }
 
@@ -96,7 +158,6 @@ impl RunAccumulator {
             settle,
             horizon,
             sensors,
-            prev: vec![false; channels],
             faults: faults
                 .iter()
                 .map(|w| {
@@ -115,21 +176,19 @@ impl RunAccumulator {
                     }
                 })
                 .collect(),
-            ff_samples: 0,
             ff_starts: 0,
-            dist_samples: 0,
             dist_starts: 0,
         }
     }
 
-    /// Observe sample k: which faults are active, whether a disturbance is
-    /// active, the alarm states, and a diagnosis decided at this sample.
+    /// Observe a sample: its context, how many alarms started at it, the
+    /// alarm states (for the signature; `None` to skip it) and a diagnosis
+    /// decided at it.
     pub fn observe(
         &mut self,
-        k: usize,
-        fault_active: &[bool],
-        disturbance: bool,
-        alarm: &[bool],
+        ctx: &SampleContext,
+        starts: usize,
+        alarm: Option<&[bool]>,
         diagnosis: Option<&Diagnosis>,
     ) {
         if let Some(d) = diagnosis {
@@ -140,57 +199,42 @@ impl RunAccumulator {
                 }
             }
         }
-        if k < self.settle {
-            self.prev.copy_from_slice(alarm);
+        let k = ctx.k;
+        // Nothing to count: the sample counts are the context's.
+        if k < self.settle || (starts == 0 && alarm.is_none()) {
             return;
         }
-        let starts = alarm
-            .iter()
-            .zip(&self.prev)
-            .filter(|(a, p)| **a && !**p)
-            .count() as u64;
-        let any_fault = fault_active.iter().any(|a| *a);
-        // After a fault ends, its own change back is not a false alarm.
-        let recovering = self
-            .faults
-            .iter()
-            .any(|f| f.window.end <= k && k < f.window.end + self.horizon);
-        if !any_fault && !recovering {
-            if disturbance {
-                self.dist_samples += 1;
+        let starts = starts as u64;
+        if !ctx.any_fault && !ctx.recovering {
+            if ctx.disturbed {
                 self.dist_starts += starts;
             } else {
-                self.ff_samples += 1;
                 self.ff_starts += starts;
             }
         }
-        for (f, active) in self.faults.iter_mut().zip(fault_active) {
-            if *active {
+        for (f, active) in self.faults.iter_mut().zip(&ctx.active) {
+            if *active && let Some(alarm) = alarm {
                 f.active += 1;
                 for (c, a) in alarm.iter().enumerate() {
                     f.alarm[c] += u64::from(*a);
                 }
             }
-            if k < f.from || k >= f.to || f.detected_at.is_some() {
-                continue;
-            }
-            if starts > 0 {
+            if starts > 0 && f.detected_at.is_none() && k >= f.from && k < f.to {
                 f.detected_at = Some(k - f.window.onset);
                 f.alarm_k = Some(k);
             }
         }
-        self.prev.copy_from_slice(alarm);
     }
 
-    /// The summary of the run.
-    pub fn finish(self) -> Aggregate {
+    /// The summary of the run, whose samples `ctx` counted.
+    pub fn finish(self, ctx: &SampleContext) -> Aggregate {
         let sensors = self.sensors;
         Aggregate {
             runs: 1,
-            ff_samples: self.ff_samples,
+            ff_samples: ctx.ff_samples,
             ff_starts: self.ff_starts,
             ff_runs_with_alarm: u64::from(self.ff_starts > 0),
-            dist_samples: self.dist_samples,
+            dist_samples: ctx.dist_samples,
             dist_starts: self.dist_starts,
             restarts: 0,
             faults: self
@@ -276,7 +320,7 @@ pub struct Aggregate {
 impl Aggregate {
     /// No run yet, for `channels` residuals.
     pub fn empty(channels: usize) -> Aggregate {
-        let mut a = RunAccumulator::new(channels, 0, &[], 0, 0).finish();
+        let mut a = RunAccumulator::new(channels, 0, &[], 0, 0).finish(&SampleContext::new(0, 0));
         a.runs = 0;
         a.ff_runs_with_alarm = 0;
         a
@@ -466,16 +510,27 @@ mod tests {
     use super::*;
     use crate::detection::hypothesis::Shape;
 
+    /// Feed alarm patterns, starts counted from rising edges; the
+    /// context, whose sample counts `finish` needs.
     fn feed(
         acc: &mut RunAccumulator,
         alarms: &[[bool; 2]],
         fault: &dyn Fn(usize) -> Vec<bool>,
         dist: &dyn Fn(usize) -> bool,
         diag: &dyn Fn(usize) -> Option<Diagnosis>,
-    ) {
+    ) -> SampleContext {
+        let n = fault(0).len();
+        let mut ctx = SampleContext::new(n, acc.settle);
+        let windows: Vec<FaultWindow> = acc.faults.iter().map(|f| f.window).collect();
+        let mut prev = [false; 2];
         for (k, a) in alarms.iter().enumerate() {
-            acc.observe(k, &fault(k), dist(k), a, diag(k).as_ref());
+            let act = fault(k);
+            ctx.set(k, &windows, acc.horizon, dist(k), |i| act[i]);
+            let starts = a.iter().zip(&prev).filter(|(x, p)| **x && !**p).count();
+            acc.observe(&ctx, starts, Some(a), diag(k).as_ref());
+            prev = *a;
         }
+        ctx
     }
 
     fn diagnosis(alarm_k: usize, decided_k: usize, sensor: Option<usize>) -> Diagnosis {
@@ -516,10 +571,10 @@ mod tests {
             [f, t],
             [f, t],
         ];
-        feed(&mut acc, &alarms, &|k| vec![k >= 5], &|_| false, &|k| {
+        let ctx = feed(&mut acc, &alarms, &|k| vec![k >= 5], &|_| false, &|k| {
             (k == 9).then(|| diagnosis(7, 9, Some(0)))
         });
-        let a = acc.finish();
+        let a = acc.finish(&ctx);
         assert_eq!(a.ff_samples, 4);
         assert_eq!(a.ff_starts, 1);
         let s = a.summary(0.5, &[]);
@@ -539,14 +594,14 @@ mod tests {
         let w = [window(0, 2, 100), window(1, 4, 100)];
         let (f, t) = (false, true);
         let mut acc = RunAccumulator::new(2, 2, &w, 0, 10);
-        feed(
+        let ctx = feed(
             &mut acc,
             &[[f, f], [f, f], [f, f], [f, f], [f, t], [f, t]],
             &|k| vec![k >= 2, k >= 4],
             &|_| false,
             &|k| (k == 5).then(|| diagnosis(4, 5, Some(0))),
         );
-        let s = acc.finish().summary(1.0, &["f1".into(), "f2".into()]);
+        let s = acc.finish(&ctx).summary(1.0, &["f1".into(), "f2".into()]);
         assert_eq!(s.faults[0].detection_rate, 0.0);
         assert_eq!(s.faults[0].confusion, vec![0, 0, 1], "missed: none");
         assert_eq!(s.faults[1].detection_rate, 1.0);
@@ -560,7 +615,7 @@ mod tests {
         let w = [window(0, 3, 5)];
         let (f, t) = (false, true);
         let mut acc = RunAccumulator::new(2, 2, &w, 0, 2);
-        feed(
+        let ctx = feed(
             &mut acc,
             // On since k1 (a false alarm), still on at the onset: not a detection.
             &[
@@ -578,7 +633,7 @@ mod tests {
             &|_| false,
             &|_| None,
         );
-        let a = acc.finish();
+        let a = acc.finish(&ctx);
         // k6 is within 2 samples of the end (5): recovery, not counted; k8 is.
         assert_eq!(a.ff_starts, 2);
         assert_eq!(a.faults[0].detected, 0);
@@ -588,14 +643,14 @@ mod tests {
     fn disturbance_alarms_are_counted_apart() {
         let mut acc = RunAccumulator::new(2, 2, &[], 0, 3);
         let (f, t) = (false, true);
-        feed(
+        let ctx = feed(
             &mut acc,
             &[[f, f], [t, f], [f, f], [t, t]],
             &|_| vec![],
             &|k| k >= 2,
             &|_| None,
         );
-        let a = acc.finish();
+        let a = acc.finish(&ctx);
         assert_eq!((a.ff_starts, a.dist_starts, a.dist_samples), (1, 2, 2));
     }
 
@@ -604,10 +659,12 @@ mod tests {
         let w = [window(0, 1, 100)];
         let one = |d: usize| {
             let mut acc = RunAccumulator::new(1, 1, &w, 0, 10);
+            let mut ctx = SampleContext::new(1, 0);
             for k in 0..12 {
-                acc.observe(k, &[k >= 1], false, &[k > d], None);
+                ctx.set(k, &w, 10, false, |_| k >= 1);
+                acc.observe(&ctx, usize::from(k == d + 1), Some(&[k > d]), None);
             }
-            acc.finish()
+            acc.finish(&ctx)
         };
         let all = [0, 1, 1, 2, 9]
             .iter()

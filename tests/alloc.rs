@@ -76,3 +76,90 @@ fn the_counter_sees_an_allocation_on_this_thread() {
     assert_eq!(v, 30);
     assert!(allocs >= 10, "counted {allocs} allocations for 10 vectors");
 }
+
+#[test]
+fn detector_step_does_not_allocate() {
+    use uio_fdi::design::system_of;
+    use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
+    use uio_fdi::evaluate::{CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate};
+    use uio_fdi::observer::{GeneratorSpec, Measurement, ObserverFile};
+    let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).unwrap();
+    let mut short = sc.clone();
+    short.duration = 30.0;
+    let sys = system_of(&sc.plant).unwrap();
+    let file = ObserverFile::load(Path::new("designs/observers/hybrid.observer.yaml")).unwrap();
+    let gens = vec![
+        GeneratorSpec::Uio {
+            name: "hybrid".into(),
+            params: file.params(&sys).unwrap(),
+            C: sys.C.clone(),
+        },
+        GeneratorSpec::Ekf {
+            name: "ekf".into(),
+            arm: sc.plant.arm,
+            coulomb_smoothing: sc.plant.coulomb_smoothing,
+            dt: sc.plant.dt,
+            noise_variance: sc.noise_std.map(|v| v * v),
+            settings: sc.plant.ekf,
+        },
+    ];
+    // Every test on each generator, accommodating, at a budget high
+    // enough that alarms and diagnoses happen in the measured loop.
+    let plans: Vec<DetectorPlan> = TestKind::ALL
+        .iter()
+        .enumerate()
+        .map(|(i, &k)| DetectorPlan {
+            name: format!("{k}"),
+            generators: vec![i % 2],
+            test: TestSettings::of(k),
+            isolation: IsolationSettings {
+                accommodate: true,
+                ..Default::default()
+            },
+        })
+        .collect();
+    let s = EvaluationSettings {
+        calibration: CalibrationSettings {
+            false_alarm_rates: vec![3600.0],
+            stats_runs: 2,
+            hours: Some(0.02),
+            min_runs: 3,
+            held_out_hours: Some(0.01),
+            signature_runs: 1,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let cal = calibrate(&short, &gens, &plans, &s, &|_, _| {}).unwrap();
+    let trace = uio_fdi::scenario::simulate(&short, 0).unwrap();
+    for c in &cal {
+        let mut det = c.file(0).detector().unwrap();
+        // Warm up on the first samples (buffers reach their size).
+        for s in &trace.samples[..300] {
+            det.step(&Measurement {
+                y: s.y.as_slice(),
+                u: s.u.as_slice(),
+                truth: None,
+            });
+        }
+        let (allocs, (alarms, diagnoses)) = allocations_in(|| {
+            let (mut alarms, mut diagnoses) = (0, 0);
+            for s in &trace.samples[300..] {
+                let a = det.step(&Measurement {
+                    y: s.y.as_slice(),
+                    u: s.u.as_slice(),
+                    truth: None,
+                });
+                alarms += a.starts;
+                diagnoses += usize::from(a.diagnosis.is_some());
+            }
+            (alarms, diagnoses)
+        });
+        assert!(
+            alarms > 0 && diagnoses > 0,
+            "{}: {alarms} alarms, {diagnoses} diagnoses",
+            c.name
+        );
+        assert_eq!(allocs, 0, "{}: allocations in Detector::step", c.name);
+    }
+}

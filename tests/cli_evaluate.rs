@@ -204,3 +204,141 @@ fn bad_report_inputs_are_named() {
     let out = run(&["report", "--quick", "--frobnicate"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// Run the binary; assert success and return stdout and stderr.
+fn ok(args: &[String]) -> (String, String) {
+    let out = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{args:?}: {err}");
+    (String::from_utf8_lossy(&out.stdout).to_string(), err)
+}
+
+fn args(v: &[&str]) -> Vec<String> {
+    v.iter().map(|s| s.to_string()).collect()
+}
+
+#[test]
+fn detect_on_a_simulated_log_reproduces_the_evaluation_of_that_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let at = |p: &str| dir.path().join(p).display().to_string();
+    let paper = repo("designs/scenarios/paper.yaml");
+    // A detector with every moving part: two generators, the GLR, the
+    // hypothesis fit and accommodation, at a budget that also alarms
+    // outside the faults.
+    let mut cal = args(&[
+        "calibrate",
+        "--scenario",
+        &paper,
+        "--observer",
+        &repo("designs/paper-published.observer.yaml"),
+        "--ekf",
+        "--test",
+        "glr",
+        "--false-alarm-rate",
+        "60",
+        "--accommodate",
+        "-o",
+        &at("d.detector.yaml"),
+    ]);
+    cal.extend(quick(&[]).into_iter().skip(2)); // no --runs for calibrate
+    ok(&cal);
+    ok(&args(&[
+        "evaluate",
+        "--scenario",
+        &paper,
+        "--detector",
+        &at("d.detector.yaml"),
+        "--runs",
+        "3",
+        "--alarms-dir",
+        &at("alarms"),
+        "--quiet",
+    ]));
+    let recorded = std::fs::read_to_string(dir.path().join("alarms/d@60__paper.csv")).unwrap();
+    let run = 2;
+    ok(&args(&[
+        "simulate",
+        &paper,
+        "--csv",
+        &at("run.csv"),
+        "--run",
+        &run.to_string(),
+    ]));
+    ok(&args(&[
+        "detect",
+        &at("d.detector.yaml"),
+        "--csv",
+        &at("run.csv"),
+        "-o",
+        &at("found.csv"),
+        "--plot",
+        &at("found.png"),
+    ]));
+    let found = std::fs::read_to_string(dir.path().join("found.csv")).unwrap();
+    let want: Vec<String> = recorded
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.strip_prefix(&format!("{run},")).map(str::to_string))
+        .collect();
+    let got: Vec<String> = found.lines().skip(1).map(str::to_string).collect();
+    assert!(
+        want.len() >= 2,
+        "too few alarms in run {run} to compare: {recorded}"
+    );
+    assert_eq!(got, want, "detect vs evaluate, run {run}");
+    assert!(found.starts_with("start,end,residual,sensor,size\n"));
+    assert!(
+        std::fs::metadata(dir.path().join("found.png"))
+            .unwrap()
+            .len()
+            > 10_000
+    );
+}
+
+#[test]
+fn calibrate_on_recorded_logs_says_it_extrapolates() {
+    let dir = tempfile::tempdir().unwrap();
+    let at = |p: &str| dir.path().join(p).display().to_string();
+    let free = repo("designs/scenarios/fault-free.yaml");
+    for run in 0..2 {
+        ok(&args(&[
+            "simulate",
+            &free,
+            "--csv",
+            &at(&format!("log{run}.csv")),
+            "--run",
+            &run.to_string(),
+        ]));
+    }
+    let (_, err) = ok(&args(&[
+        "calibrate",
+        "--csv",
+        &at("log0.csv"),
+        &at("log1.csv"),
+        "--spec",
+        &repo("designs/manipulator-2dof.yaml"),
+        "--observer",
+        &repo("designs/paper-published.observer.yaml"),
+        "--block-seconds",
+        "10",
+        "--signature-runs",
+        "1",
+        "-o",
+        &at("logs.detector.yaml"),
+    ]));
+    assert!(err.contains("extrapolat"), "{err}");
+    // The detector runs on a log with a fault.
+    ok(&args(&[
+        "simulate",
+        &repo("designs/scenarios/paper.yaml"),
+        "--csv",
+        &at("faulty.csv"),
+    ]));
+    let (out, _) = ok(&args(&[
+        "detect",
+        &at("logs.detector.yaml"),
+        "--csv",
+        &at("faulty.csv"),
+    ]));
+    assert!(out.starts_with("start,end,residual,sensor,size\n"), "{out}");
+}

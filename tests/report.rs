@@ -266,7 +266,7 @@ fn quick_study_writes_every_figure_and_the_index() {
         );
     }
     assert!(
-        index.contains("| hybrid | glr (trend) |"),
+        index.contains("| hybrid | glr (extrapolated) |"),
         "comparison table"
     );
     assert!(index.contains("Detectable under exact disturbance decoupling: f1 no"));

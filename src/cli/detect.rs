@@ -33,8 +33,10 @@ pub enum SpreadArg {
 pub enum ReferenceArg {
     /// A level.
     Level,
-    /// A line.
+    /// A line each side of the jump (a change of slope is not a jump).
     Trend,
+    /// A line before the jump, extrapolated.
+    Extrapolated,
 }
 
 /// Hypotheses fitted after an alarm.
@@ -111,6 +113,7 @@ impl TestArgs {
         if let Some(v) = self.reference {
             t.glr.reference = match v {
                 ReferenceArg::Level => Reference::Level,
+                ReferenceArg::Extrapolated => Reference::Extrapolated,
                 ReferenceArg::Trend => Reference::Trend,
             };
         }
@@ -718,7 +721,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             .first()
             .map(|h| {
                 format!(
-                    "held-out false alarms {:.2} per hour [95 % upper bound {:.2}] over {:.1} h",
+                    "held-out false alarms {:.2} per hour [95 % upper bound {:.2}] over {:.2} h",
                     h.false_alarms.per_hour, h.false_alarms.upper_95_per_hour, h.false_alarms.hours
                 )
             })
@@ -795,7 +798,7 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
         if keep {
             trace.t.push(log.t0 + k as f64 * log.dt);
             trace.r.push(r.to_vec());
-            trace.statistic.push(alarms.statistic.clone());
+            trace.statistic.push(det.statistic().to_vec());
             trace.alarm.push(alarms.alarm.clone());
         }
     }

@@ -70,6 +70,15 @@ impl Window {
             pushes: 0,
         }
     }
+    /// Empty the window, keeping its storage.
+    pub fn clear(&mut self) {
+        self.head = 0;
+        self.len = 0;
+        self.sum = 0.0;
+        self.sumsq = 0.0;
+        self.pushes = 0;
+    }
+
     /// Add a sample, dropping the oldest when full.
     pub fn push(&mut self, v: f64) {
         let cap = self.buf.len();
@@ -81,12 +90,16 @@ impl Window {
             self.len += 1;
         }
         self.buf[self.head] = v;
-        self.head = (self.head + 1) % cap;
+        self.head += 1;
+        if self.head == cap {
+            self.head = 0;
+        }
         self.sum += v;
         self.sumsq += v * v;
         self.pushes += 1;
         // Running sums drift by rounding: recompute them once per window.
-        if self.pushes.is_multiple_of(cap) {
+        if self.pushes == cap {
+            self.pushes = 0;
             self.sum = self.values().sum();
             self.sumsq = self.values().map(|x| x * x).sum();
         }
@@ -162,9 +175,13 @@ pub struct BandCalibration {
     pub settings: BandSettings,
     /// Pooled fixed band (also the warm-up band of `online`).
     pub fixed: Band,
-    /// Per sample: the time-varying band of `adaptive` (empty otherwise).
+    /// Per sample and channel (row-major, samples × channels): the centre
+    /// of the time-varying band of `adaptive` (empty otherwise).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub adaptive: Vec<Band>,
+    pub adaptive_centre: Vec<f64>,
+    /// Its spread, likewise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub adaptive_spread: Vec<f64>,
     /// First sample used (the settling time in samples).
     pub settle: usize,
 }
@@ -368,30 +385,22 @@ impl Calibrator {
             .map(|(q, m)| self.settings.band.spread_of((q / n - m * m).max(0.0)))
             .collect();
         let runs = self.runs.max(1) as f64;
-        let c = self.channels.max(1);
-        let adaptive = self
-            .adaptive_centre
-            .chunks(c)
-            .zip(self.adaptive_spread.chunks(c))
-            .map(|(m, v)| Band {
-                centre: m.iter().map(|x| x / runs).collect(),
-                spread: v.iter().map(|x| x / runs).collect(),
-            })
-            .collect();
         BandCalibration {
             kind: self.settings.kind,
             settings: self.settings.band,
             fixed: Band { centre, spread },
-            adaptive,
+            adaptive_centre: self.adaptive_centre.iter().map(|x| x / runs).collect(),
+            adaptive_spread: self.adaptive_spread.iter().map(|x| x / runs).collect(),
             settle: self.settle,
         }
     }
 }
 
-/// A band test during a run.
+/// A band test during a run (its calibration shared, not copied, between
+/// the runs of an evaluation).
 #[derive(Debug, Clone)]
 pub struct BandTest {
-    cal: BandCalibration,
+    cal: std::sync::Arc<BandCalibration>,
     windows: Vec<Window>,
     blends: Vec<Blend>,
     online: Vec<Option<(f64, f64)>>,
@@ -399,7 +408,7 @@ pub struct BandTest {
 
 impl BandTest {
     /// A fresh test for one run.
-    pub fn new(cal: BandCalibration) -> Self {
+    pub fn new(cal: std::sync::Arc<BandCalibration>) -> Self {
         let c = cal.fixed.centre.len();
         let w = cal.settings.window;
         let online = cal.kind == TestKind::Online;
@@ -417,10 +426,16 @@ impl BandTest {
     pub fn band(&self, k: usize, c: usize) -> (f64, f64) {
         let fixed = (self.cal.fixed.centre[c], self.cal.fixed.spread[c]);
         match self.cal.kind {
-            TestKind::Adaptive => match self.cal.adaptive.get(k) {
-                Some(b) => (b.centre[c], b.spread[c]),
-                None => fixed,
-            },
+            TestKind::Adaptive => {
+                let at = k * self.cal.fixed.centre.len() + c;
+                match (
+                    self.cal.adaptive_centre.get(at),
+                    self.cal.adaptive_spread.get(at),
+                ) {
+                    (Some(m), Some(s)) => (*m, *s),
+                    _ => fixed,
+                }
+            }
             TestKind::Online => self.online[c].unwrap_or(fixed),
             _ => fixed,
         }
@@ -433,9 +448,8 @@ impl ResidualTest for BandTest {
     }
 
     fn reset(&mut self) {
-        let w = self.cal.settings.window;
         for win in &mut self.windows {
-            *win = Window::new(w);
+            win.clear();
         }
         for b in &mut self.blends {
             *b = Blend::new(self.cal.settings.xi);
@@ -515,7 +529,7 @@ mod tests {
         let c = cal.finish();
         assert_eq!(c.fixed.centre, vec![2.0]);
         assert!((c.fixed.spread[0] - 1.0).abs() < 1e-12);
-        let mut t = BandTest::new(c);
+        let mut t = BandTest::new(std::sync::Arc::new(c));
         let rule = AlarmRule {
             threshold: vec![2.0],
             release: 1.0,
@@ -552,10 +566,10 @@ mod tests {
             .collect();
         cal.add_run(&trace);
         let c = cal.finish();
-        assert_eq!(c.adaptive[4].centre[0], 2.0);
-        assert!((c.adaptive[4].spread[0] - 2.0).abs() < 1e-12);
-        assert_eq!(c.adaptive[0].centre[0], 0.0);
-        assert_eq!(c.adaptive[7].centre[0], 4.0);
+        assert_eq!(c.adaptive_centre[4], 2.0);
+        assert!((c.adaptive_spread[4] - 2.0).abs() < 1e-12);
+        assert_eq!(c.adaptive_centre[0], 0.0);
+        assert_eq!(c.adaptive_centre[7], 4.0);
     }
 
     #[test]
@@ -563,13 +577,13 @@ mod tests {
         let mut cal = Calibrator::new(settings(TestKind::Online), 1, 10, 0);
         cal.add_run(&[vec![-1.0], vec![1.0]]);
         let c = cal.finish();
-        let mut t = BandTest::new(BandCalibration {
+        let mut t = BandTest::new(std::sync::Arc::new(BandCalibration {
             settings: BandSettings {
                 online_freeze: 2.0,
                 ..c.settings
             },
             ..c
-        });
+        }));
         let rule = AlarmRule {
             threshold: vec![2.0],
             release: 1.0,
@@ -617,7 +631,7 @@ mod tests {
             cal.add_run(&run);
         }
         let c = cal.finish();
-        let mut t = BandTest::new(c.clone());
+        let mut t = BandTest::new(std::sync::Arc::new(c.clone()));
         let mut stat = [0.0; 2];
         let t_beta = 2.5;
         let mut alarms = 0;
@@ -629,11 +643,8 @@ mod tests {
             let r = [0.3 + 0.12 * a, 2.4 * b];
             t.step(k, &r, &mut stat);
             for ch in 0..2 {
-                let b = &c.adaptive[k];
-                let (lo, hi) = (
-                    b.centre[ch] - t_beta * b.spread[ch],
-                    b.centre[ch] + t_beta * b.spread[ch],
-                );
+                let (m, sp) = (c.adaptive_centre[k * 2 + ch], c.adaptive_spread[k * 2 + ch]);
+                let (lo, hi) = (m - t_beta * sp, m + t_beta * sp);
                 let old = r[ch] < lo || r[ch] > hi;
                 assert_eq!(stat[ch] > t_beta, old, "k {k} channel {ch}");
                 alarms += usize::from(old);

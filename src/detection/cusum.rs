@@ -51,6 +51,10 @@ impl ResidualTest for Cusum {
         self.down.fill(0.0);
     }
 
+    fn whitened(&self) -> Option<&[f64]> {
+        Some(&self.z)
+    }
+
     fn step(&mut self, _k: usize, r: &[f64], stat: &mut [f64]) {
         self.standardizer.whiten(r, &mut self.z);
         for (c, s) in stat.iter_mut().enumerate().take(r.len()) {

@@ -6,29 +6,15 @@
 //! faults. Neither allocates per sample.
 
 use super::hypothesis::{self, Diagnosis, IsolationSettings, Shape, Signatures};
-use super::{AlarmRule, AlarmState, ResidualTest, Standardizer, TestCalibration, TestSettings};
+use super::{
+    AlarmRule, AlarmState, Alarms, LevelBank, ResidualTest, Standardizer, TestCalibration,
+    TestSettings,
+};
 use crate::error::{Error, Result, SpecError};
 use crate::files;
 use crate::observer::{GeneratorRecord, GeneratorSpec, Measurement, ResidualGenerator};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-
-/// What the detector says after a sample.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Alarms {
-    /// Sample index (0 = the first sample fed).
-    pub k: usize,
-    /// Per channel: in alarm.
-    pub alarm: Vec<bool>,
-    /// Per channel: an alarm started at this sample.
-    pub started: Vec<bool>,
-    /// Per channel: the test statistic.
-    pub statistic: Vec<f64>,
-    /// Per channel: the threshold.
-    pub threshold: Vec<f64>,
-    /// A diagnosis decided at this sample.
-    pub diagnosis: Option<Diagnosis>,
-}
 
 /// A ring of the last standardised residual vectors (for the hypothesis fit).
 #[derive(Debug, Clone)]
@@ -60,10 +46,15 @@ impl History {
         self.head = (self.head + 1) % self.cap;
         self.len = (self.len + 1).min(self.cap);
     }
-    /// Channel c, `ago` samples ago (0 = newest).
-    fn get(&self, ago: usize, c: usize) -> f64 {
-        let i = (self.head + self.cap - 1 - ago) % self.cap;
-        self.buf[i * self.channels + c]
+    /// Copy the held samples, oldest first, into `out` (no allocation
+    /// once `out` has the capacity).
+    fn copy_to(&self, out: &mut Vec<f64>) {
+        out.clear();
+        let start = (self.head + self.cap - self.len) % self.cap;
+        for i in 0..self.len {
+            let at = ((start + i) % self.cap) * self.channels;
+            out.extend_from_slice(&self.buf[at..at + self.channels]);
+        }
     }
 }
 
@@ -93,9 +84,11 @@ pub struct CoreParts {
 /// One set of thresholds on the test's statistic: alarms and diagnoses.
 struct Decider {
     rule: AlarmRule,
-    state: AlarmState,
+    /// The alarm state, which is also what the detector says.
+    out: AlarmState,
     pending: Option<usize>,
-    out: Alarms,
+    /// The last sample in which any channel was in alarm.
+    last_alarm: Option<usize>,
 }
 
 /// A detector after the residual generators: one test, one or more sets
@@ -105,9 +98,14 @@ pub struct DetectorCore {
     test: Box<dyn ResidualTest>,
     stat: Vec<f64>,
     deciders: Vec<Decider>,
-    level_states: Vec<AlarmState>,
-    ramps: Vec<Vec<f64>>,
+    levels: LevelBank,
+    /// The signatures on the scale of the history (whitened when the test
+    /// whitens), what the fit regresses on.
+    responses: hypothesis::Responses,
+    /// Whether the history holds whitened residuals.
+    whitened: bool,
     history: History,
+    scratch: hypothesis::FitScratch,
     scaled: Vec<f64>,
     /// Samples since the start or the last restart: alarms wait for `settle`.
     since_start: usize,
@@ -179,10 +177,14 @@ impl DetectorCore {
         }
         parts.isolation.validate()?;
         let test = super::build_test(&parts.test, &parts.calibration);
-        let ramps = parts
+        let whitener = match &parts.calibration {
+            TestCalibration::Standardized(s) => Some(s),
+            TestCalibration::Band(_) => None,
+        };
+        let responses = parts
             .signatures
             .as_ref()
-            .map(Signatures::ramps)
+            .map(|s| s.responses(whitener))
             .unwrap_or_default();
         let history = History::new(c, parts.isolation.history());
         let deciders = parts
@@ -190,25 +192,20 @@ impl DetectorCore {
             .iter()
             .map(|rule| Decider {
                 rule: rule.clone(),
-                state: AlarmState::new(c),
+                out: AlarmState::new(c),
                 pending: None,
-                out: Alarms {
-                    k: 0,
-                    alarm: vec![false; c],
-                    started: vec![false; c],
-                    statistic: vec![0.0; c],
-                    threshold: rule.threshold.clone(),
-                    diagnosis: None,
-                },
+                last_alarm: None,
             })
             .collect();
         Ok(Self {
             test,
             stat: vec![0.0; c],
             deciders,
-            level_states: parts.levels.iter().map(|_| AlarmState::new(c)).collect(),
-            ramps,
+            levels: LevelBank::new(&parts.levels, c),
+            responses,
+            whitened: whitener.is_some(),
             history,
+            scratch: hypothesis::FitScratch::new(c, &parts.isolation),
             scaled: vec![0.0; c],
             since_start: 0,
             next_k: 0,
@@ -233,6 +230,7 @@ impl DetectorCore {
         for d in &mut self.deciders {
             d.out.k = 0;
             d.out.diagnosis = None;
+            d.last_alarm = None;
         }
     }
 
@@ -240,16 +238,25 @@ impl DetectorCore {
     fn restart(&mut self) {
         self.test.reset();
         for d in &mut self.deciders {
-            d.state.reset();
+            let (k, diagnosis) = (d.out.k, d.out.diagnosis);
+            d.out.reset();
+            d.out.k = k;
+            d.out.diagnosis = diagnosis;
             d.pending = None;
-            d.out.alarm.fill(false);
-            d.out.started.fill(false);
         }
-        for s in &mut self.level_states {
-            s.reset();
-        }
+        self.levels.reset();
         self.history.clear();
         self.since_start = 0;
+    }
+
+    /// The test's statistic per channel at the last sample.
+    pub fn statistic(&self) -> &[f64] {
+        &self.stat
+    }
+
+    /// The thresholds of set `i`.
+    pub fn threshold(&self, i: usize) -> &[f64] {
+        &self.deciders[i].rule.threshold
     }
 
     /// The output of the last sample (of the first set of thresholds).
@@ -267,9 +274,9 @@ impl DetectorCore {
         self.deciders.len()
     }
 
-    /// The alarm states of the extra threshold levels.
-    pub fn level_alarms(&self, level: usize) -> &[bool] {
-        &self.level_states[level].alarm
+    /// How many channels started an alarm at the last sample, at level `level`.
+    pub fn level_starts(&self, level: usize) -> usize {
+        self.levels.starts(level)
     }
 
     /// Feed sample k's residual vector; the output of the first set of thresholds.
@@ -277,41 +284,49 @@ impl DetectorCore {
         let k = self.next_k;
         self.next_k += 1;
         self.test.step(k, r, &mut self.stat);
-        self.parts.standardizer.scaled(r, &mut self.scaled);
-        self.history.push(&self.scaled);
-        let live = self.since_start >= self.parts.settle;
-        self.since_start += 1;
-        if live {
-            for (st, rule) in self.level_states.iter_mut().zip(&self.parts.levels) {
-                st.update(rule, &self.stat);
+        match self.test.whitened() {
+            Some(z) if self.whitened => self.history.push(z),
+            _ => {
+                self.parts.standardizer.scaled(r, &mut self.scaled);
+                self.history.push(&self.scaled);
             }
         }
+        let live = self.since_start >= self.parts.settle;
+        self.since_start += 1;
+        if live && !self.levels.is_empty() {
+            self.levels.update(&self.stat);
+        }
+        let window = self.parts.isolation.window;
         for d in &mut self.deciders {
             d.out.k = k;
             d.out.diagnosis = None;
-            d.out.statistic.copy_from_slice(&self.stat);
             if live {
-                if d.state.update(&d.rule, &self.stat) && d.pending.is_none() {
+                let started = d.out.update(&d.rule, &self.stat);
+                // One diagnosis per alarm episode: a start begins one only
+                // after the detector was quiet for the isolation window (a
+                // band chattering around a persistent fault is one episode).
+                let quiet = d.last_alarm.is_none_or(|l| k > l + window);
+                if started && d.pending.is_none() && quiet {
                     d.pending = Some(k);
                 }
+                if d.out.alarm.iter().any(|a| *a) {
+                    d.last_alarm = Some(k);
+                }
             } else {
-                d.state.started.fill(false);
+                d.out.started.fill(false);
+                d.out.starts = 0;
             }
-            d.out.alarm.copy_from_slice(&d.state.alarm);
-            d.out.started.copy_from_slice(&d.state.started);
             if let Some(alarm_k) = d.pending
-                && k >= alarm_k + self.parts.isolation.window
+                && k >= alarm_k + window
             {
                 d.pending = None;
                 d.out.diagnosis = Some(match &self.parts.signatures {
-                    Some(sig) => {
-                        let h = &self.history;
+                    Some(_) => {
+                        self.history.copy_to(&mut self.scratch.history);
                         hypothesis::fit(
-                            sig,
-                            &self.ramps,
+                            &self.responses,
                             &self.parts.isolation,
-                            &|ago, c| h.get(ago, c),
-                            h.len,
+                            &mut self.scratch,
                             alarm_k,
                             k,
                         )
@@ -489,6 +504,11 @@ impl Detector {
     /// The residuals of the last sample.
     pub fn residuals(&self) -> &[f64] {
         &self.gens.r
+    }
+
+    /// The test's statistic at the last sample.
+    pub fn statistic(&self) -> &[f64] {
+        self.core.statistic()
     }
 
     /// Back to the start of a run.

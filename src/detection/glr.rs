@@ -3,20 +3,38 @@
 //! standardised, prewhitened residual z (white, unit variance under H0).
 //!
 //! For each candidate post-jump length L (a geometric grid 1, 2, 3, 4, 6,
-//! 8, 11, 16, … up to `max_length`), the jump would have happened at
-//! j = k − L + 1. A reference is fitted on the P = `reference_length`
-//! samples before j and extrapolated over [j, k]; the jump estimate δ̂ is
-//! the mean of z over [j, k] minus the reference there, and the statistic
-//! is δ̂² / Var(δ̂), a χ²₁ variable under H0 (twice the log-likelihood
-//! ratio). The test's statistic is the largest over the grid.
+//! 8, 11, 16, … up to `max_length`), the jump would have happened between
+//! samples j − 1 and j, j = k − L + 1. A reference is fitted on the
+//! P = `reference_length` samples before j; the jump estimate δ̂ compares
+//! the signal just after j with the reference's value there, and the
+//! statistic is δ̂² / Var(δ̂), a χ²₁ variable under H0 (twice the
+//! log-likelihood ratio). The test's statistic is the largest over the grid.
 //!
-//! - `level`: the reference is the mean m over [j − P, j): Var(δ̂) = 1/L + 1/P.
-//! - `trend`: a straight line through the means m_A, m_B of the older and
+//! - `level`: the reference is the mean m over [j − P, j) and δ̂ the mean
+//!   over [j, k] minus m: Var(δ̂) = 1/L + 1/P.
+//! - `extrapolated`: a straight line through the means m_A, m_B of the older and
 //!   newer halves of the reference segment, extrapolated to the centre of
-//!   [j, k]. A slow drift (a rate disturbance moving q gradually, model
-//!   error correlated with the trajectory) is then not taken for a jump;
-//!   Var(δ̂) = 1/L + ((1 + c)² + c²)/(P/2) with c the extrapolation
-//!   distance in half-segment lengths.
+//!   [j, k]; δ̂ is the mean over [j, k] minus the line there. A steady
+//!   drift (trajectory-correlated model error, a slow disturbance) is not
+//!   taken for a jump; Var(δ̂) = 1/L + ((1 + c)² + c²)/(P/2) with c the
+//!   extrapolation distance in half-segment lengths. A drift that *starts*
+//!   abruptly bends the line, and over long windows the bend looks like a
+//!   jump: a ramp reaching f in 100 samples peaks at 2.4 f² against 14 f²
+//!   for a step of f.
+//! - `trend`: a line on each side of j, and δ̂ the gap between them at
+//!   j − ½: the post-jump line's value there minus the reference line's.
+//!   A drift, even one that starts abruptly (a rate disturbance setting q
+//!   moving), bends the signal but does not break it, so it is not taken
+//!   for a jump (that ramp peaks at 0.5 f² against 11 f² for the step).
+//!   Each line goes through the means of its segment's two halves (equal
+//!   halves; the middle sample of an odd segment is left out): a line's
+//!   value u half-spacings past its older half's centre has variance
+//!   ((1 − u)² + u²)/a for halves of a samples, which gives
+//!   Var(δ̂) = 5/P + ((1 − u′)² + u′²)/a′ with u′ = −a′/(2(L − a′)),
+//!   a′ = ⌊L/2⌋ (5/L for even L). A line needs two samples: L = 1 is
+//!   skipped. The price is variance: short jumps and responses that fade
+//!   (an EKF's innovation after a sensor step) are seen later or not at
+//!   all.
 //!
 //! Sums come from running prefix sums of z in a ring buffer, so each
 //! candidate costs O(1) and a sample O(grid size) per channel.
@@ -41,13 +59,6 @@ pub fn length_grid(max: usize) -> Vec<usize> {
     v
 }
 
-/// Per channel: prefix sums C(i) = Σ_{m ≤ i} z_m of the last samples.
-#[derive(Debug, Clone)]
-struct Prefix {
-    buf: Vec<f64>,
-    total: f64,
-}
-
 /// The GLR test during a run.
 #[derive(Debug, Clone)]
 pub struct Glr {
@@ -57,12 +68,21 @@ pub struct Glr {
     grid: Vec<usize>,
     /// Per grid entry: 1 / Var(δ̂) (the same for every channel and sample).
     inv_var: Vec<f64>,
-    /// Per grid entry (trend): the extrapolation factor c.
+    /// Per grid entry (extrapolated and trend references): the factor that
+    /// carries the reference line to the candidate onset.
     extrapolation: Vec<f64>,
+    /// Per grid entry: 1 / L.
+    inv_length: Vec<f64>,
     cap: usize,
     seen: usize,
-    prefix: Vec<Prefix>,
-    best_length: Vec<usize>,
+    /// Prefix sums C(i) = Σ_{m ≤ i} z_m of the last `cap` samples, row-major
+    /// samples × channels: a row per sample, so that the channels of one
+    /// candidate are computed side by side.
+    buf: Vec<f64>,
+    /// The running sum per channel.
+    total: Vec<f64>,
+    /// A row of zeros: C(−1).
+    zeros: Vec<f64>,
     z: Vec<f64>,
 }
 
@@ -70,7 +90,10 @@ impl Glr {
     /// A fresh test on residuals standardised by `standardizer`.
     pub fn new(standardizer: Standardizer, s: GlrSettings) -> Self {
         let c = standardizer.len();
-        let grid = length_grid(s.max_length);
+        let grid: Vec<usize> = length_grid(s.max_length)
+            .into_iter()
+            .filter(|&l| s.reference != Reference::Trend || l >= 2)
+            .collect();
         let p = s.reference_length;
         let half = (p / 2) as f64;
         let extrapolation: Vec<f64> = grid
@@ -87,109 +110,139 @@ impl Glr {
             .map(|(&l, &cx)| {
                 let var = match s.reference {
                     Reference::Level => 1.0 / l as f64 + 1.0 / p as f64,
-                    Reference::Trend => 1.0 / l as f64 + ((1.0 + cx).powi(2) + cx * cx) / half,
+                    Reference::Extrapolated => {
+                        1.0 / l as f64 + ((1.0 + cx).powi(2) + cx * cx) / half
+                    }
+                    Reference::Trend => {
+                        let a = (l / 2) as f64;
+                        let u = -a / (2.0 * (l as f64 - a));
+                        5.0 / p as f64 + ((1.0 - u).powi(2) + u * u) / a
+                    }
                 };
                 1.0 / var
             })
             .collect();
-        let cap = p + s.max_length + 1;
+        // A power of two, so that ring positions are a mask, not a division.
+        let cap = (p + s.max_length + 1).next_power_of_two();
         Self {
             standardizer,
             reference: s.reference,
             p,
             cap,
             seen: 0,
-            prefix: (0..c)
-                .map(|_| Prefix {
-                    buf: vec![0.0; cap],
-                    total: 0.0,
-                })
-                .collect(),
-            best_length: vec![0; c],
+            buf: vec![0.0; cap * c],
+            total: vec![0.0; c],
+            zeros: vec![0.0; c],
             z: vec![0.0; c],
+            inv_length: grid.iter().map(|&l| 1.0 / l as f64).collect(),
             grid,
             inv_var,
             extrapolation,
         }
     }
+}
 
-    /// The statistic of one channel after its prefix sums were updated.
-    fn channel_stat(&self, c: usize) -> (f64, usize) {
-        let pre = &self.prefix[c];
-        let k = self.seen - 1; // index of the newest sample
-        // C(i) for absolute index i (i ≥ k + 1 − cap); C(−1) = 0.
-        let at = |i: isize| -> f64 {
-            if i < 0 {
-                0.0
-            } else {
-                pre.buf[i as usize % self.cap]
-            }
-        };
-        let kk = k as isize;
-        let mut best = (0.0, 0);
-        for (g, &l) in self.grid.iter().enumerate() {
-            let j = kk - l as isize + 1;
-            if j - (self.p as isize) < 0 {
-                break;
-            }
-            let post = (at(kk) - at(j - 1)) / l as f64;
-            let delta = match self.reference {
-                Reference::Level => {
-                    post - (at(j - 1) - at(j - 1 - self.p as isize)) / self.p as f64
-                }
-                Reference::Trend => {
-                    let h = (self.p / 2) as isize;
-                    let mb = (at(j - 1) - at(j - 1 - h)) / h as f64;
-                    let ma = (at(j - 1 - h) - at(j - 1 - 2 * h)) / h as f64;
-                    post - mb - (mb - ma) * self.extrapolation[g]
-                }
-            };
-            let s = delta * delta * self.inv_var[g];
-            if s > best.0 {
-                best = (s, l);
-            }
-        }
-        best
+/// Row of C(i − 1) in a prefix ring of `cap` rows (`i` shifted by one so
+/// that C(−1) is the row of zeros).
+#[inline]
+fn row<'a>(buf: &'a [f64], zeros: &'a [f64], cap: usize, i: usize) -> &'a [f64] {
+    if i == 0 {
+        zeros
+    } else {
+        let c = zeros.len();
+        let at = ((i - 1) & (cap - 1)) * c;
+        &buf[at..at + c]
     }
 }
 
 impl ResidualTest for Glr {
     fn channels(&self) -> usize {
-        self.prefix.len()
+        self.total.len()
     }
 
     fn reset(&mut self) {
         self.standardizer.reset();
         self.seen = 0;
-        for p in &mut self.prefix {
-            p.buf.fill(0.0);
-            p.total = 0.0;
-        }
-        self.best_length.fill(0);
+        self.buf.fill(0.0);
+        self.total.fill(0.0);
     }
 
     fn step(&mut self, _k: usize, r: &[f64], stat: &mut [f64]) {
         self.standardizer.whiten(r, &mut self.z);
-        let slot = self.seen % self.cap;
+        let nc = self.total.len();
+        let slot = (self.seen & (self.cap - 1)) * nc;
         self.seen += 1;
-        #[allow(clippy::needless_range_loop)] // c indexes prefix, z, stat and the standardiser
-        for c in 0..r.len() {
-            let p = &mut self.prefix[c];
-            p.total += self.z[c];
-            p.buf[slot] = p.total;
-            if self.standardizer.channels[c].zero {
-                stat[c] = 0.0;
-                continue;
+        for c in 0..nc {
+            self.total[c] += self.z[c];
+        }
+        self.buf[slot..slot + nc].copy_from_slice(&self.total);
+        stat[..nc].fill(0.0);
+        let k = self.seen - 1; // index of the newest sample
+        let p = self.p;
+        let h = p / 2;
+        let (inv_p, inv_h) = (1.0 / p as f64, 1.0 / h as f64);
+        let (buf, zeros, cap) = (&self.buf, &self.zeros, self.cap);
+        let now = row(buf, zeros, cap, k + 1);
+        for (g, &l) in self.grid.iter().enumerate() {
+            // Jump at j = k − l + 1; the reference needs j − p ≥ 0. Rows
+            // are shifted by one: `row(i + 1)` is C(i).
+            let Some(j0) = (k + 1).checked_sub(l + p) else {
+                break;
+            };
+            let j = j0 + p;
+            let (inv_l, inv_var, ext) =
+                (self.inv_length[g], self.inv_var[g], self.extrapolation[g]);
+            let (aj, aj0) = (row(buf, zeros, cap, j), row(buf, zeros, cap, j0));
+            match self.reference {
+                Reference::Level => {
+                    for c in 0..nc {
+                        let delta = (now[c] - aj[c]) * inv_l - (aj[c] - aj0[c]) * inv_p;
+                        stat[c] = stat[c].max(delta * delta * inv_var);
+                    }
+                }
+                Reference::Extrapolated => {
+                    let ajh = row(buf, zeros, cap, j - h);
+                    for c in 0..nc {
+                        let post = (now[c] - aj[c]) * inv_l;
+                        let mb = (aj[c] - ajh[c]) * inv_h;
+                        let ma = (ajh[c] - aj0[c]) * inv_h;
+                        let delta = post - mb - (mb - ma) * ext;
+                        stat[c] = stat[c].max(delta * delta * inv_var);
+                    }
+                }
+                Reference::Trend => {
+                    // Reference halves [j − p, j − h), [j − h, j): the line
+                    // through their means at j − ½ is 1.5 m_B − 0.5 m_A.
+                    // Post halves [j, j + a), (k − a, k]: with spacing
+                    // D = l − a, the line at j − ½ lies u = −a / (2D)
+                    // spacings before the older half's centre.
+                    let a = l / 2;
+                    let inv_a = 1.0 / a as f64;
+                    let u = -(a as f64) / (2.0 * (l - a) as f64);
+                    let ajh = row(buf, zeros, cap, j - h);
+                    let aja = row(buf, zeros, cap, j + a);
+                    let ajb = row(buf, zeros, cap, k + 1 - a);
+                    for c in 0..nc {
+                        let ma = (ajh[c] - aj0[c]) * inv_h;
+                        let mb = (aj[c] - ajh[c]) * inv_h;
+                        let m1 = (aja[c] - aj[c]) * inv_a;
+                        let m2 = (now[c] - ajb[c]) * inv_a;
+                        let post = m1 + (m2 - m1) * u;
+                        let delta = post - (1.5 * mb - 0.5 * ma);
+                        stat[c] = stat[c].max(delta * delta * inv_var);
+                    }
+                }
             }
-            let (s, l) = self.channel_stat(c);
-            stat[c] = s;
-            self.best_length[c] = l;
+        }
+        for (c, ch) in self.standardizer.channels.iter().enumerate() {
+            if ch.zero {
+                stat[c] = 0.0;
+            }
         }
     }
 
-    fn change_age(&self, c: usize) -> Option<usize> {
-        let l = self.best_length[c];
-        (l > 0).then(|| l - 1)
+    fn whitened(&self) -> Option<&[f64]> {
+        Some(&self.z)
     }
 }
 
@@ -238,12 +291,33 @@ mod tests {
         // 16 post samples: the best candidate is the true onset.
         let want = 4.0 / (1.0 / 16.0 + 1.0 / 100.0);
         assert!((stat[0] - want).abs() < 1e-9, "{} vs {want}", stat[0]);
-        assert_eq!(g.change_age(0), Some(15));
+    }
+
+    #[test]
+    fn the_trend_statistic_of_a_clean_step_is_the_gap_over_its_variance() {
+        // z = 0 then 2 from sample 300: with 128 post samples the two lines
+        // are flat at 0 and 2, δ̂ = 2, Var(δ̂) = 5/P + 5/L.
+        let mut g = Glr::new(
+            unit(),
+            GlrSettings {
+                reference: Reference::Trend,
+                ..GlrSettings::default()
+            },
+        );
+        let mut stat = [0.0];
+        for k in 0..300 {
+            g.step(k, &[0.0], &mut stat);
+        }
+        for k in 300..428 {
+            g.step(k, &[2.0], &mut stat);
+        }
+        let want = 4.0 / (5.0 / 100.0 + 5.0 / 128.0);
+        assert!((stat[0] - want).abs() < 1e-9, "{} vs {want}", stat[0]);
     }
 
     #[test]
     fn the_trend_reference_ignores_a_ramp_the_level_reference_sees() {
-        for (reference, alarms) in [(Reference::Level, true), (Reference::Trend, false)] {
+        for (reference, alarms) in [(Reference::Level, true), (Reference::Extrapolated, false)] {
             let mut g = Glr::new(
                 unit(),
                 GlrSettings {

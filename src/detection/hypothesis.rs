@@ -12,8 +12,14 @@
 //! s_i(τ); the hypothesis that explains the most energy, (Σ Δ·s)² / Σ s²,
 //! is declared with its estimated size ν̂ = Σ Δ·s / Σ s², or none if even
 //! the best explains less than `min_gain` (a χ²₁ level).
+//!
+//! Where the test prewhitens (CUSUM, GLR), the fit runs on the whitened
+//! residuals and the signatures pass through the same filters: a least-
+//! squares fit on white errors rather than on the coloured residual of an
+//! observer, whose slow components would otherwise swamp a short window
+//! (Willsky & Jones fit on the innovations for the same reason).
 
-use super::Reference;
+use super::{Reference, Standardizer};
 use serde::{Deserialize, Serialize};
 
 /// Which hypotheses are fitted.
@@ -79,15 +85,6 @@ impl Signatures {
         Ok(())
     }
 
-    /// The signature of `shape` on `sensor` at lag τ, channel c.
-    #[inline]
-    fn value(&self, sensor: usize, shape: Shape, ramp: &[Vec<f64>], tau: usize, c: usize) -> f64 {
-        match shape {
-            Shape::Step => self.step[sensor][tau * self.channels + c],
-            Shape::Ramp => ramp[sensor][tau * self.channels + c],
-        }
-    }
-
     /// The ramp signatures: the running integral of the step ones (a unit
     /// ramp is the integral of unit steps; exact for a linear generator).
     pub fn ramps(&self) -> Vec<Vec<f64>> {
@@ -106,6 +103,57 @@ impl Signatures {
             })
             .collect()
     }
+
+    /// The responses the fit regresses on: the step and ramp signatures,
+    /// passed through `whitener`'s prewhitening filters when the fit runs
+    /// on whitened residuals. The filters are linear and the responses
+    /// start from zero, so a fault's effect on the whitened residual is
+    /// the filtered signature.
+    pub fn responses(&self, whitener: Option<&Standardizer>) -> Responses {
+        let whiten = |s: &Vec<f64>| -> Vec<f64> {
+            let Some(w) = whitener else {
+                return s.clone();
+            };
+            let ch = self.channels;
+            let mut out = vec![0.0; s.len()];
+            for (c, f) in w.channels.iter().enumerate().take(ch) {
+                if f.zero || f.innovation_std <= 0.0 {
+                    continue;
+                }
+                for tau in 0..self.length {
+                    // Back to residual units, filtered, onto the innovation's scale.
+                    let mut e = s[tau * ch + c] * f.std;
+                    for (i, a) in f.ar.iter().enumerate() {
+                        if let Some(back) = tau.checked_sub(i + 1) {
+                            e -= a * s[back * ch + c] * f.std;
+                        }
+                    }
+                    out[tau * ch + c] = e / f.innovation_std;
+                }
+            }
+            out
+        };
+        Responses {
+            length: self.length,
+            channels: self.channels,
+            step: self.step.iter().map(whiten).collect(),
+            ramp: self.ramps().iter().map(whiten).collect(),
+        }
+    }
+}
+
+/// The per-sensor responses a fit regresses on, on the scale of the
+/// residuals it sees (standardised, or whitened and standardised).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Responses {
+    /// Samples per response.
+    pub length: usize,
+    /// Residual channels.
+    pub channels: usize,
+    /// Per sensor: the response to a unit step, row-major `length × channels`.
+    pub step: Vec<Vec<f64>>,
+    /// Per sensor: the response to a unit ramp (per second).
+    pub ramp: Vec<Vec<f64>>,
 }
 
 /// Settings of the isolation.
@@ -134,7 +182,10 @@ impl Default for IsolationSettings {
         Self {
             window: 50,
             max_onset_lag: 60,
-            reference_length: 100,
+            // A line extrapolated over the 111 samples after the reference
+            // needs a long base: with 100 samples the size estimate of a
+            // 10σ step spreads by 5 %, with 300 by 3 % (tests/detection.rs).
+            reference_length: 300,
             reference: Reference::Trend,
             hypotheses: Hypotheses::Step,
             min_gain: 10.83,
@@ -197,19 +248,36 @@ pub struct Diagnosis {
     pub gain: f64,
 }
 
-/// Fit every hypothesis. `history(i)` is the standardised residual vector
-/// `i` samples ago (0 = now, at sample `now`), available for `i < have`.
-#[allow(clippy::too_many_arguments)]
+/// Scratch space of [`fit`], sized once so that a fit allocates nothing.
+#[derive(Debug, Clone, Default)]
+pub struct FitScratch {
+    /// The history, oldest first, row-major `samples × channels`.
+    pub history: Vec<f64>,
+    delta: Vec<f64>,
+}
+
+impl FitScratch {
+    /// Scratch for `channels` residuals and `s`'s windows.
+    pub fn new(channels: usize, s: &IsolationSettings) -> Self {
+        Self {
+            history: Vec::with_capacity(s.history() * channels),
+            delta: vec![0.0; s.signature_length() * channels],
+        }
+    }
+}
+
+/// Fit every hypothesis. `scratch.history` holds the last `have` residual
+/// vectors on the scale of `sig` (standardised, or whitened), oldest
+/// first, the newest being sample `now`.
 pub fn fit(
-    sig: &Signatures,
-    ramps: &[Vec<f64>],
+    sig: &Responses,
     s: &IsolationSettings,
-    history: &dyn Fn(usize, usize) -> f64,
-    have: usize,
+    scratch: &mut FitScratch,
     alarm_k: usize,
     now: usize,
 ) -> Diagnosis {
     let ch = sig.channels;
+    let have = scratch.history.len() / ch.max(1);
     let p = s.reference_length;
     let shapes: &[Shape] = match s.hypotheses {
         Hypotheses::Step => &[Shape::Step],
@@ -224,7 +292,10 @@ pub fn fit(
         onset_k: alarm_k,
         gain: 0.0,
     };
-    let mut delta = vec![0.0; (s.max_onset_lag + s.window + 1) * ch];
+    let hist = &scratch.history;
+    // Row of the sample `ago` samples before `now`.
+    let row = |ago: usize| have - 1 - ago;
+    let delta = &mut scratch.delta;
     for lag in 0..=s.max_onset_lag {
         let Some(t0) = alarm_k.checked_sub(lag) else {
             break;
@@ -232,40 +303,42 @@ pub fn fit(
         // Samples after t0 up to now, and the reference before t0.
         let len = now - t0 + 1;
         let back_ref = now - t0 + p; // oldest reference sample, in samples ago
-        if len > sig.length || back_ref >= have {
+        if len > sig.length || back_ref >= have || len * ch > delta.len() {
             continue;
         }
+        let first = row(back_ref);
+        let xm = (p as f64 - 1.0) / 2.0; // centre of x = 0..p−1 (oldest first)
         for c in 0..ch {
-            // Reference on [t0 − p, t0): samples `now − t0 + 1 ..= now − t0 + p` ago.
             let (mut sy, mut sxy) = (0.0, 0.0);
-            let xm = (p as f64 - 1.0) / 2.0; // centre of x = 0..p−1 (oldest first)
             for x in 0..p {
-                let ago = back_ref - x;
-                let y = history(ago, c);
+                let y = hist[(first + x) * ch + c];
                 sy += y;
                 sxy += (x as f64 - xm) * y;
             }
             let mean = sy / p as f64;
             let slope = match s.reference {
                 Reference::Level => 0.0,
-                Reference::Trend => sxy / (p as f64 * (p as f64 * p as f64 - 1.0) / 12.0),
+                Reference::Trend | Reference::Extrapolated => {
+                    sxy / (p as f64 * (p as f64 * p as f64 - 1.0) / 12.0)
+                }
             };
             for tau in 0..len {
                 let x = (p + tau) as f64; // position after the reference
                 let reference = mean + slope * (x - xm);
-                delta[tau * ch + c] = history(now - t0 - tau, c) - reference;
+                delta[tau * ch + c] = hist[(first + p + tau) * ch + c] - reference;
             }
         }
-        for sensor in 0..sig.sensors() {
+        let d = &delta[..len * ch];
+        for sensor in 0..sig.step.len() {
             for &shape in shapes {
-                let (mut a, mut b) = (0.0, 0.0);
-                for tau in 0..len {
-                    for c in 0..ch {
-                        let v = sig.value(sensor, shape, ramps, tau, c);
-                        a += delta[tau * ch + c] * v;
-                        b += v * v;
-                    }
-                }
+                let v = match shape {
+                    Shape::Step => &sig.step[sensor][..len * ch],
+                    Shape::Ramp => &sig.ramp[sensor][..len * ch],
+                };
+                let (a, b) = d
+                    .iter()
+                    .zip(v)
+                    .fold((0.0, 0.0), |(a, b), (x, y)| (a + x * y, b + y * y));
                 if b <= 1e-300 {
                     continue;
                 }

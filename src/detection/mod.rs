@@ -14,7 +14,7 @@
 //! | `adaptive` | \|r − m(k)\| / s(k), the calibrated time-varying band (eq. 28-29) |
 //! | `online`   | \|r − m\| / s from the run's own past window                    |
 //! | `cusum`    | two-sided CUSUM max(g⁺, g⁻) of the standardised residual        |
-//! | `glr`      | windowed GLR for a jump against a level or trend reference     |
+//! | `glr`      | windowed GLR for a jump against a level, trend or extrapolated reference |
 //!
 //! The band tests are the paper's; with `t_beta` their threshold is t_β,
 //! otherwise every test's thresholds come from a false-alarm budget
@@ -30,9 +30,13 @@ pub mod hypothesis;
 pub mod standardize;
 
 pub use detector::{
-    Alarms, CoreParts, Detector, DetectorCore, DetectorFile, GeneratorSet, Interval,
-    IntervalTracker, Provenance,
+    CoreParts, Detector, DetectorCore, DetectorFile, GeneratorSet, Interval, IntervalTracker,
+    Provenance,
 };
+
+/// What a detector says after a sample: alarms per channel, starts, and a
+/// diagnosis if one was decided.
+pub type Alarms = AlarmState;
 pub use hypothesis::{Diagnosis, Hypotheses, IsolationSettings, Signatures};
 pub use standardize::{ResidualStats, StandardizeSettings, Standardizer};
 
@@ -47,9 +51,9 @@ pub trait ResidualTest: Send {
     /// Feed sample k's residuals `r`; write each channel's statistic into
     /// `stat` (comparable with that channel's threshold). No allocation.
     fn step(&mut self, k: usize, r: &[f64], stat: &mut [f64]);
-    /// For change detectors that estimate it: how many samples ago the
-    /// change on channel c most likely happened (GLR's best jump time).
-    fn change_age(&self, _c: usize) -> Option<usize> {
+    /// The whitened, standardised residual of the last sample, for tests
+    /// that compute it (CUSUM, GLR).
+    fn whitened(&self) -> Option<&[f64]> {
         None
     }
 }
@@ -157,16 +161,23 @@ impl Default for BandSettings {
     }
 }
 
-/// How a GLR test models the residual before a jump.
+/// How a residual is modelled around a jump (GLR test, hypothesis fit).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Reference {
     /// A constant level, fitted on the reference segment.
     Level,
-    /// A straight line, fitted on the reference segment and extrapolated:
-    /// a slow drift is not taken for a jump.
-    #[default]
+    /// A line on each side of the jump, compared where they meet: a drift,
+    /// even one that starts abruptly, bends the line and is not taken for
+    /// a jump. (In the hypothesis fit, where the signature models what
+    /// follows the onset: a line before it, extrapolated.)
     Trend,
+    /// A line fitted before the jump and extrapolated over the segment
+    /// after it: a steady drift is not taken for a jump, one that starts
+    /// abruptly can be; more power than `trend` for short jumps and
+    /// fading responses.
+    #[default]
+    Extrapolated,
 }
 
 impl std::fmt::Display for Reference {
@@ -174,6 +185,7 @@ impl std::fmt::Display for Reference {
         f.write_str(match self {
             Reference::Level => "level",
             Reference::Trend => "trend",
+            Reference::Extrapolated => "extrapolated",
         })
     }
 }
@@ -216,7 +228,7 @@ pub struct GlrSettings {
 impl Default for GlrSettings {
     fn default() -> Self {
         Self {
-            reference: Reference::Trend,
+            reference: Reference::Extrapolated,
             reference_length: 100,
             max_length: 128,
             release: 0.5,
@@ -329,7 +341,7 @@ impl TestSettings {
         self.standardize.validate()
     }
 
-    /// A short description for tables and titles: `glr (trend)`, `adaptive`.
+    /// A short description for tables and titles: `glr (extrapolated)`, `adaptive`.
     pub fn label(&self) -> String {
         match self.kind {
             TestKind::Glr => format!("glr ({})", self.glr.reference),
@@ -369,14 +381,21 @@ pub struct AlarmRule {
     pub debounce: usize,
 }
 
-/// The alarm state of one [`AlarmRule`] during a run.
+/// The alarm state of one [`AlarmRule`] during a run: what a detector
+/// says after each sample.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AlarmState {
     above: Vec<usize>,
+    /// Index of the last sample (0 = the first sample fed).
+    pub k: usize,
+    /// A diagnosis decided at the last sample.
+    pub diagnosis: Option<hypothesis::Diagnosis>,
     /// Per channel: in alarm after the last update.
     pub alarm: Vec<bool>,
     /// Per channel: the alarm started at the last update.
     pub started: Vec<bool>,
+    /// How many channels started an alarm at the last update.
+    pub starts: usize,
 }
 
 impl AlarmState {
@@ -384,8 +403,11 @@ impl AlarmState {
     pub fn new(channels: usize) -> Self {
         Self {
             above: vec![0; channels],
+            k: 0,
+            diagnosis: None,
             alarm: vec![false; channels],
             started: vec![false; channels],
+            starts: 0,
         }
     }
 
@@ -394,11 +416,13 @@ impl AlarmState {
         self.above.fill(0);
         self.alarm.fill(false);
         self.started.fill(false);
+        self.starts = 0;
+        self.diagnosis = None;
     }
 
     /// Apply `rule` to this sample's statistics. Returns whether any alarm started.
     pub fn update(&mut self, rule: &AlarmRule, stat: &[f64]) -> bool {
-        let mut any = false;
+        let mut starts = 0;
         #[allow(clippy::needless_range_loop)] // c indexes the rule and four state vectors
         for c in 0..stat.len() {
             let h = rule.threshold[c];
@@ -413,13 +437,104 @@ impl AlarmState {
                 if self.above[c] >= rule.debounce {
                     self.alarm[c] = true;
                     self.started[c] = true;
-                    any = true;
+                    starts += 1;
                 }
             } else {
                 self.above[c] = 0;
             }
         }
-        any
+        self.starts = starts;
+        starts > 0
+    }
+}
+
+/// Several thresholds on one statistic, tracked for detection only (the
+/// levels of a ROC curve): one tight update per sample for all of them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LevelBank {
+    channels: usize,
+    /// Per level and channel (row-major levels × channels).
+    thresholds: Vec<f64>,
+    release: f64,
+    debounce: usize,
+    alarm: Vec<bool>,
+    above: Vec<usize>,
+    starts: Vec<usize>,
+}
+
+impl LevelBank {
+    /// A bank of `rules` (which share release and debounce: those of the
+    /// first) on `channels` channels.
+    pub fn new(rules: &[AlarmRule], channels: usize) -> Self {
+        let n = rules.len() * channels;
+        Self {
+            channels,
+            thresholds: rules
+                .iter()
+                .flat_map(|r| r.threshold.iter().copied())
+                .collect(),
+            release: rules.first().map_or(1.0, |r| r.release),
+            debounce: rules.first().map_or(1, |r| r.debounce),
+            alarm: vec![false; n],
+            above: vec![0; n],
+            starts: vec![0; rules.len()],
+        }
+    }
+
+    /// All quiet.
+    pub fn reset(&mut self) {
+        self.alarm.fill(false);
+        self.above.fill(0);
+        self.starts.fill(0);
+    }
+
+    /// Apply every level to this sample's statistics.
+    pub fn update(&mut self, stat: &[f64]) {
+        let c = self.channels;
+        for (l, starts) in self.starts.iter_mut().enumerate() {
+            let mut n = 0;
+            let at = l * c;
+            for ((h, (alarm, above)), s) in self.thresholds[at..at + c]
+                .iter()
+                .zip(
+                    self.alarm[at..at + c]
+                        .iter_mut()
+                        .zip(&mut self.above[at..at + c]),
+                )
+                .zip(stat)
+            {
+                if *alarm {
+                    if *s <= self.release * h {
+                        *alarm = false;
+                        *above = 0;
+                    }
+                } else if s > h {
+                    *above += 1;
+                    if *above >= self.debounce {
+                        *alarm = true;
+                        n += 1;
+                    }
+                } else {
+                    *above = 0;
+                }
+            }
+            *starts = n;
+        }
+    }
+
+    /// Alarms started at the last update, at level `l`.
+    pub fn starts(&self, l: usize) -> usize {
+        self.starts[l]
+    }
+
+    /// Number of levels.
+    pub fn len(&self) -> usize {
+        self.starts.len()
+    }
+
+    /// Whether there is no level.
+    pub fn is_empty(&self) -> bool {
+        self.starts.is_empty()
     }
 }
 
@@ -435,12 +550,14 @@ pub fn build_test(settings: &TestSettings, cal: &TestCalibration) -> Box<dyn Res
     }
 }
 
-/// What a test needs from calibration.
+/// What a test needs from calibration. Written with its kind as a field
+/// (`method: band | standardized`) rather than a YAML tag, which the YAML
+/// emitter does not place correctly before a mapping.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "lowercase", tag = "method")]
 pub enum TestCalibration {
-    /// A band's centre and spread (per sample for `adaptive`).
-    Band(bands::BandCalibration),
+    /// A band's centre and spread (per sample for `adaptive`), shared.
+    Band(std::sync::Arc<bands::BandCalibration>),
     /// The standardiser of the residual (CUSUM, GLR).
     Standardized(Standardizer),
 }

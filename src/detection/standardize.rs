@@ -227,6 +227,13 @@ pub fn levinson(gamma: &[f64]) -> (Vec<f64>, f64) {
     (a, err)
 }
 
+impl ChannelStandardizer {
+    #[inline]
+    fn inv_innovation_std(&self) -> f64 {
+        1.0 / self.innovation_std
+    }
+}
+
 /// One channel's standardisation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -254,16 +261,22 @@ pub struct Standardizer {
     #[serde(skip)]
     past: Vec<Vec<f64>>,
     #[serde(skip)]
+    head: usize,
+    #[serde(skip)]
     seen: usize,
 }
 
 impl Standardizer {
     /// A standardiser from its channels.
     pub fn new(channels: Vec<ChannelStandardizer>) -> Self {
-        let past = channels.iter().map(|c| vec![0.0; c.ar.len()]).collect();
+        // One ring length for all channels (the longest filter), so that
+        // they share the ring's head.
+        let p = channels.iter().map(|c| c.ar.len()).max().unwrap_or(0);
+        let past = channels.iter().map(|_| vec![0.0; p]).collect();
         Self {
             channels,
             past,
+            head: 0,
             seen: 0,
         }
     }
@@ -288,6 +301,7 @@ impl Standardizer {
         for p in &mut self.past {
             p.fill(0.0);
         }
+        self.head = 0;
         self.seen = 0;
     }
 
@@ -309,19 +323,27 @@ impl Standardizer {
             }
             let x = r[c] - ch.mean;
             let past = &mut self.past[c];
-            let have = self.seen.min(past.len());
-            let e = x - ch
-                .ar
-                .iter()
-                .zip(past.iter())
-                .take(have)
-                .map(|(a, p)| a * p)
-                .sum::<f64>();
-            z[c] = e / ch.innovation_std;
-            if !past.is_empty() {
-                past.rotate_right(1);
-                past[0] = x;
+            let p = past.len();
+            let have = self.seen.min(ch.ar.len());
+            // `past` is a ring whose newest value sits at `head`: the value
+            // i + 1 samples ago is at head − i (wrapping).
+            let mut e = x;
+            let mut at = self.head;
+            for a in ch.ar.iter().take(have) {
+                e -= a * past[at];
+                at = if at == 0 { p - 1 } else { at - 1 };
             }
+            z[c] = e * ch.inv_innovation_std();
+            if p > 0 {
+                let next = if self.head + 1 == p { 0 } else { self.head + 1 };
+                past[if self.seen == 0 { 0 } else { next }] = x;
+            }
+        }
+        if let Some(p) = self.past.first().map(Vec::len)
+            && p > 0
+            && self.seen > 0
+        {
+            self.head = if self.head + 1 == p { 0 } else { self.head + 1 };
         }
         self.seen += 1;
     }
@@ -359,6 +381,42 @@ mod tests {
         assert!((ch.innovation_std - 1.0).abs() < 0.01);
         // ρ(1) = a1 / (1 − a2) = 0.5.
         assert!((ch.lag1_before - 0.5).abs() < 0.01, "{}", ch.lag1_before);
+    }
+
+    #[test]
+    fn channels_with_different_filters_whiten_as_they_would_alone() {
+        let a = ChannelStandardizer {
+            mean: 1.0,
+            std: 2.0,
+            ar: vec![0.5, -0.25, 0.1],
+            innovation_std: 1.5,
+            zero: false,
+            lag1_before: 0.0,
+        };
+        let b = ChannelStandardizer {
+            ar: vec![0.8],
+            innovation_std: 0.7,
+            mean: -2.0,
+            ..a.clone()
+        };
+        let mut both = Standardizer::new(vec![a.clone(), b.clone()]);
+        let (mut sa, mut sb) = (Standardizer::new(vec![a]), Standardizer::new(vec![b]));
+        let (mut z2, mut za, mut zb) = ([0.0; 2], [0.0], [0.0]);
+        for k in 0..50 {
+            let (x, y) = ((k as f64 * 0.7).sin() * 3.0, (k as f64 * 0.3).cos());
+            both.whiten(&[x, y], &mut z2);
+            sa.whiten(&[x], &mut za);
+            sb.whiten(&[y], &mut zb);
+            assert!(
+                (z2[0] - za[0]).abs() < 1e-15 && (z2[1] - zb[0]).abs() < 1e-15,
+                "k {k}"
+            );
+            // By hand at k = 5 for channel b: (y5 − μ − 0.8 (y4 − μ)) / σ_e.
+            if k == 5 {
+                let want = ((1.5f64).cos() + 2.0 - 0.8 * ((1.2f64).cos() + 2.0)) / 0.7;
+                assert!((zb[0] - want).abs() < 1e-12, "{} vs {want}", zb[0]);
+            }
+        }
     }
 
     #[test]

@@ -580,7 +580,7 @@ fn calibrate_data_blocks(
         let parts: Vec<&ResidualStats> = p.generators.iter().map(|&g| &stats[g]).collect();
         let standardizer = ResidualStats::concat(&parts).standardizer(&p.test.standardize);
         let calibration = match band {
-            Some(b) => TestCalibration::Band(b.finish()),
+            Some(b) => TestCalibration::Band(std::sync::Arc::new(b.finish())),
             None => TestCalibration::Standardized(standardizer.clone()),
         };
         let c = standardizer.len();
@@ -611,6 +611,20 @@ fn calibrate_data_blocks(
     }
 
     // Pass 2: each test's statistic without alarms; maxima per block.
+    // The lag-1 autocorrelation after whitening belongs to the residuals and
+    // the standardisation, not to the test: computed once per such pair,
+    // by the first plan that has it.
+    let lag_owner: Vec<usize> = plans
+        .iter()
+        .map(|p| {
+            plans
+                .iter()
+                .position(|q| {
+                    q.generators == p.generators && q.test.standardize == p.test.standardize
+                })
+                .unwrap_or(0)
+        })
+        .collect();
     let tests_wanted: Vec<bool> = plans
         .iter()
         .map(|p| {
@@ -657,17 +671,29 @@ fn calibrate_data_blocks(
                     if tests_wanted[j] {
                         tests[j].step(f.k, &buf, &mut stat[j]);
                     }
-                    whiten[j].whiten(&buf, &mut z[j]);
+                    let owner = lag_owner[j] == j;
+                    if owner {
+                        // The whitened residual: the test's own where it
+                        // computes one.
+                        match tests[j].whitened().filter(|_| tests_wanted[j]) {
+                            Some(w) => z[j].copy_from_slice(w),
+                            None => whiten[j].whiten(&buf, &mut z[j]),
+                        }
+                    }
                     if f.k >= settle {
                         for c in 0..stat[j].len() {
-                            if f.k > settle {
-                                lags[j][c].0 += z[j][c] * zprev[j][c];
+                            if owner {
+                                if f.k > settle {
+                                    lags[j][c].0 += z[j][c] * zprev[j][c];
+                                }
+                                lags[j][c].1 += z[j][c] * z[j][c];
                             }
-                            lags[j][c].1 += z[j][c] * z[j][c];
                             block_max[j][c] = block_max[j][c].max(stat[j][c]);
                         }
                     }
-                    zprev[j].copy_from_slice(&z[j]);
+                    if owner {
+                        zprev[j].copy_from_slice(&z[j]);
+                    }
                 }
                 if f.k >= settle {
                     in_block += 1;
@@ -709,7 +735,7 @@ fn calibrate_data_blocks(
     )?;
     let block_s = block as f64 * dt;
     for (j, c) in cal.iter_mut().enumerate() {
-        c.lag1_after = lag[j]
+        c.lag1_after = lag[lag_owner[j]]
             .iter()
             .map(|(a, b)| if *b > 0.0 { a / b } else { 0.0 })
             .collect();

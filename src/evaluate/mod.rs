@@ -188,6 +188,8 @@ pub struct EvaluationSettings {
     pub keep_trace: bool,
     /// Keep every run's alarm intervals.
     pub keep_intervals: bool,
+    /// Track the detectors' ROC threshold levels (detection at each).
+    pub track_roc: bool,
     /// Calibration.
     pub calibration: CalibrationSettings,
 }
@@ -201,6 +203,7 @@ impl Default for EvaluationSettings {
             settle: 2.0,
             keep_trace: false,
             keep_intervals: false,
+            track_roc: true,
             calibration: CalibrationSettings::default(),
         }
     }

@@ -4,7 +4,7 @@ use super::calibrate::{Calibrated, Feed, HeldOut, core_of, drive_scenario, gathe
 use super::{EvalError, EvaluationSettings, RunId, fault_windows, in_run_order, scenario_name};
 use crate::detection::budget::MeasuredRate;
 use crate::detection::{Alarms, Detector, DetectorCore, GeneratorSet, Interval, IntervalTracker};
-use crate::metrics::{Aggregate, FaultWindow, RunAccumulator, Summary};
+use crate::metrics::{Aggregate, FaultWindow, RunAccumulator, SampleContext, Summary};
 use crate::observer::{GeneratorSpec, Measurement};
 use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
@@ -90,13 +90,13 @@ fn union(cal: &[Calibrated]) -> (Vec<GeneratorSpec>, Vec<Vec<usize>>) {
 /// The members running every (detector, rule): a shared core with one
 /// decider per rule, or a private detector per rule when it accommodates.
 /// The ROC levels ride on each detector's rule 0.
-fn members(cal: &[Calibrated], idx: &[Vec<usize>]) -> Result<Vec<Member>, EvalError> {
+fn members(cal: &[Calibrated], idx: &[Vec<usize>], roc: bool) -> Result<Vec<Member>, EvalError> {
     let mut out = Vec::new();
     for (i, c) in cal.iter().enumerate() {
         let all: Vec<usize> = (0..c.rules.len()).collect();
         if c.isolation.accommodate {
             for &rule in &all {
-                let core = core_of(c, &[rule], rule == 0)?;
+                let core = core_of(c, &[rule], roc && rule == 0)?;
                 out.push(Member {
                     det: i,
                     rules: vec![rule],
@@ -109,7 +109,7 @@ fn members(cal: &[Calibrated], idx: &[Vec<usize>]) -> Result<Vec<Member>, EvalEr
                 det: i,
                 rules: all.clone(),
                 engine: Engine::Shared {
-                    core: Box::new(core_of(c, &all, true)?),
+                    core: Box::new(core_of(c, &all, roc)?),
                     gens: idx[i].clone(),
                 },
                 buf: Vec::new(),
@@ -128,14 +128,15 @@ fn slots(ms: &[Member]) -> Vec<(usize, usize)> {
 }
 
 /// Run one scenario run through every member; `each(slot, feed, alarms,
-/// residuals, levels)` is called per sample and decider, `levels` being the
-/// ROC level alarms for rule 0.
+/// residuals, core, first)` is called per sample and decider, `first`
+/// saying whether the decider is its detector's rule 0 (which carries the
+/// ROC levels).
 fn run_members(
     sc: &Scenario,
     run: RunId,
     gens: &[GeneratorSpec],
     ms: &mut [Member],
-    mut each: impl FnMut(usize, &Feed<'_>, &Alarms, &[f64], Option<&DetectorCore>),
+    mut each: impl FnMut(usize, &Feed<'_>, &Alarms, &[f64], &DetectorCore, bool),
 ) -> Result<GeneratorSet, EvalError> {
     let mut shared = GeneratorSet::new(gens);
     let offs = offsets(gens);
@@ -172,8 +173,7 @@ fn run_members(
             }
             let core = member.core();
             for (d, &rule) in member.rules.iter().enumerate() {
-                let levels = (rule == 0).then_some(core);
-                each(slot, f, core.output_of(d), r, levels);
+                each(slot, f, core.output_of(d), r, core, rule == 0);
                 slot += 1;
             }
         }
@@ -196,7 +196,7 @@ pub(crate) fn held_out(
     let settle = super::settle_samples(s, dt);
     let horizon = (s.horizon / dt).round() as usize;
     let sensors = gens.first().map_or(0, GeneratorSpec::n_outputs);
-    let slots = slots(&members(cal, &idx)?);
+    let slots = slots(&members(cal, &idx, true)?);
     let shape: Vec<(usize, usize)> = slots
         .iter()
         .map(|&(i, rule)| {
@@ -208,7 +208,7 @@ pub(crate) fn held_out(
     in_run_order(
         runs as u64,
         |i| {
-            let mut ms = members(cal, &idx)?;
+            let mut ms = members(cal, &idx, true)?;
             let mut accs: Vec<(RunAccumulator, Vec<RunAccumulator>)> = shape
                 .iter()
                 .map(|&(c, l)| {
@@ -216,17 +216,21 @@ pub(crate) fn held_out(
                     (acc(), (0..l).map(|_| acc()).collect())
                 })
                 .collect();
+            let mut ctx = SampleContext::new(0, settle);
             run_members(
                 clean,
                 RunId::HeldOut(i),
                 &gens,
                 &mut ms,
-                |j, f, a, _, core| {
+                |j, f, a, _, core, first| {
+                    if j == 0 {
+                        ctx.set(f.k, &[], horizon, f.disturbed, |_| false);
+                    }
                     let (main, levels) = &mut accs[j];
-                    main.observe(f.k, &[], f.disturbed, &a.alarm, None);
-                    if let Some(core) = core {
+                    main.observe(&ctx, a.starts, None, None);
+                    if first {
                         for (l, acc) in levels.iter_mut().enumerate() {
-                            acc.observe(f.k, &[], f.disturbed, core.level_alarms(l), None);
+                            acc.observe(&ctx, core.level_starts(l), None, None);
                         }
                     }
                 },
@@ -236,8 +240,8 @@ pub(crate) fn held_out(
                 .into_iter()
                 .map(|(a, l)| {
                     (
-                        a.finish(),
-                        l.into_iter().map(RunAccumulator::finish).collect(),
+                        a.finish(&ctx),
+                        l.into_iter().map(|x| x.finish(&ctx)).collect(),
                     )
                 })
                 .collect::<Vec<(Aggregate, Vec<Aggregate>)>>())
@@ -330,6 +334,12 @@ pub struct AlarmInterval {
     pub interval: Interval,
 }
 
+/// The time of sample k, rounded to a nanosecond so that 15.79 is not
+/// written 15.790000000000001 (t0 + k·dt in floating point).
+fn sample_time(t0: f64, k: usize, dt: f64) -> f64 {
+    ((t0 + k as f64 * dt) * 1e9).round() / 1e9
+}
+
 /// Write alarm intervals as CSV (`run,start,end,residual,sensor,size`;
 /// times in s, residual and sensor 1-based, empty where unknown).
 pub fn write_intervals_csv(
@@ -351,14 +361,14 @@ pub fn write_intervals_csv(
         }
         let end = iv
             .end
-            .map(|e| format!("{}", t0 + e as f64 * dt))
+            .map(|e| format!("{}", sample_time(t0, e, dt)))
             .unwrap_or_default();
         let sensor = iv.sensor.map(|s| (s + 1).to_string()).unwrap_or_default();
         let size = iv.size.map(|s| s.to_string()).unwrap_or_default();
         writeln!(
             w,
             "{},{end},{},{sensor},{size}",
-            t0 + iv.start as f64 * dt,
+            sample_time(t0, iv.start, dt),
             iv.channel + 1
         )?;
     }
@@ -461,15 +471,19 @@ pub fn evaluate(
     let settle = super::settle_samples(s, dt);
     let horizon = (s.horizon / dt).round() as usize;
     let sensors = gens.first().map_or(0, GeneratorSpec::n_outputs);
-    let info: Vec<(usize, usize, usize, usize)> = slots(&members(cal, &idx)?)
+    let info: Vec<(usize, usize, usize, usize)> = slots(&members(cal, &idx, s.track_roc)?)
         .into_iter()
         .map(|(i, rule)| {
-            let l = if rule == 0 { cal[i].roc.len() } else { 0 };
+            let l = if rule == 0 && s.track_roc {
+                cal[i].roc.len()
+            } else {
+                0
+            };
             (i, rule, cal[i].standardizer.len(), l)
         })
         .collect();
     let one_run = |run: u64| -> Result<Vec<RunOut>, EvalError> {
-        let mut ms = members(cal, &idx)?;
+        let mut ms = members(cal, &idx, s.track_roc)?;
         let keep = s.keep_trace && run == 0;
         let mut accs: Vec<(RunAccumulator, Vec<RunAccumulator>)> = info
             .iter()
@@ -478,10 +492,11 @@ pub fn evaluate(
                 (acc(), (0..l).map(|_| acc()).collect())
             })
             .collect();
+        // Run 0's trace of each detector's first set of thresholds.
         let mut traces: Vec<Option<Trace>> = info
             .iter()
             .map(|&(i, rule, _, _)| {
-                keep.then(|| Trace {
+                (keep && rule == 0).then(|| Trace {
                     threshold: cal[i].rules[rule].rule.threshold.clone(),
                     ..Trace::default()
                 })
@@ -491,25 +506,23 @@ pub fn evaluate(
             .iter()
             .map(|&(_, _, c, _)| IntervalTracker::new(c))
             .collect();
-        let mut active = vec![false; sc.faults.len()];
-        let mut last_t = f64::NAN;
+        let mut ctx = SampleContext::new(sc.faults.len(), settle);
         let shared = run_members(
             &sc,
             RunId::Evaluation(run),
             &gens,
             &mut ms,
-            |j, f, a, r, core| {
-                if f.t != last_t {
-                    for (act, fault) in active.iter_mut().zip(&sc.faults) {
-                        *act = fault.active(f.t);
-                    }
-                    last_t = f.t;
+            |j, f, a, r, core, first| {
+                if j == 0 {
+                    ctx.set(f.k, &windows, horizon, f.disturbed, |i| {
+                        sc.faults[i].active(f.t)
+                    });
                 }
                 let (main, levels) = &mut accs[j];
-                main.observe(f.k, &active, f.disturbed, &a.alarm, a.diagnosis.as_ref());
-                if let Some(core) = core {
+                main.observe(&ctx, a.starts, Some(&a.alarm), a.diagnosis.as_ref());
+                if first && s.track_roc {
                     for (l, acc) in levels.iter_mut().enumerate() {
-                        acc.observe(f.k, &active, f.disturbed, core.level_alarms(l), None);
+                        acc.observe(&ctx, core.level_starts(l), None, None);
                     }
                 }
                 if s.keep_intervals {
@@ -518,7 +531,7 @@ pub fn evaluate(
                 if let Some(tr) = traces[j].as_mut() {
                     tr.t.push(f.t);
                     tr.r.push(r.to_vec());
-                    tr.statistic.push(a.statistic.clone());
+                    tr.statistic.push(core.statistic().to_vec());
                     tr.alarm.push(a.alarm.clone());
                     if let Some(d) = a.diagnosis {
                         tr.diagnoses.push((f.t, d.sensor, d.size));
@@ -540,9 +553,9 @@ pub fn evaluate(
             .map(|((((main, levels), trace), tracker), restarts)| RunOut {
                 main: Aggregate {
                     restarts,
-                    ..main.finish()
+                    ..main.finish(&ctx)
                 },
-                levels: levels.into_iter().map(RunAccumulator::finish).collect(),
+                levels: levels.into_iter().map(|x| x.finish(&ctx)).collect(),
                 trace,
                 intervals: tracker.done,
             })
@@ -582,7 +595,7 @@ pub fn evaluate(
         let Some(total) = total else { continue };
         let c = &cal[i];
         let summary = total.main.summary(dt, &labels);
-        let roc = if rule == 0 {
+        let roc = if rule == 0 && s.track_roc {
             c.roc
                 .iter()
                 .zip(&total.levels)

@@ -125,10 +125,16 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
         iso.reference_length,
         if iso.accommodate { "on" } else { "off" }
     );
-    for g in &r.groups {
+    for (i, g) in r.groups.iter().enumerate() {
+        let tests = if i == 0 { &r.tests } else { &r.other_tests };
         let _ = writeln!(
             o,
-            "- Detectors calibrated on {} (faults removed, disturbances kept) are evaluated on {}.",
+            "- Detectors ({}) calibrated on {} (faults removed, disturbances kept) are evaluated on {}.",
+            tests
+                .iter()
+                .map(|t| t.kind.to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
             g.calibrated_on,
             g.scenarios.join(", ")
         );
@@ -280,14 +286,22 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
         let _ = writeln!(o);
     }
 
-    let _ = writeln!(o, "## Every scenario at {}\n", budget_name(BUDGETS[0]));
+    let _ = writeln!(
+        o,
+        "## Every scenario at the smallest budget of its group\n\nThe paper scenario's group is compared at {}, the others at {} (a 1-per-hour calibration takes 10 h of fault-free runs per group; `uio-fdi evaluate --false-alarm-rate 1` gives it for any scenario).\n",
+        budget_name(BUDGETS[0]),
+        budget_name(super::OTHER_BUDGET)
+    );
     let _ = writeln!(
         o,
         "FA/h: false alarms per hour in the scenario's own fault- and disturbance-free time (over its {} runs); dist./min: alarms per minute during its disturbances. Per fault: detection rate / mean delay / isolation rate.\n",
         ev.runs
     );
-    let _ = writeln!(o, "| detector | scenario | FA/h | dist./min | faults |");
-    let _ = writeln!(o, "|---|---|---|---|---|");
+    let _ = writeln!(
+        o,
+        "| detector | budget/h | scenario | FA/h | dist./min | faults |"
+    );
+    let _ = writeln!(o, "|---|---|---|---|---|---|");
     for x in r
         .results
         .iter()
@@ -309,8 +323,9 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
             .collect();
         let _ = writeln!(
             o,
-            "| {} | {} | {} | {:.2} | {} |",
+            "| {} | {} | {} | {} | {:.2} | {} |",
             x.detector,
+            x.rate_per_hour.map_or("–".into(), |v| v.to_string()),
             x.scenario,
             rate(x.summary.false_alarms_per_hour),
             x.summary.disturbance_alarms_per_min,
@@ -375,6 +390,16 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
 }
 
 /// The paper's claims against the measured numbers at the first budget.
+/// A best rate with the detector that reached it; a best of zero names none,
+/// since every detector ties there.
+fn named((rate, detector): &(f64, String)) -> String {
+    if *rate > 0.0 {
+        format!("{rate:.2} ({detector})")
+    } else {
+        "0 (none)".to_string()
+    }
+}
+
 fn claims(r: &StudyResults) -> Vec<String> {
     let b = BUDGETS[0];
     let rows: Vec<&ResultRow> = r
@@ -407,14 +432,16 @@ fn claims(r: &StudyResults) -> Vec<String> {
         let i = |x: &ResultRow| x.summary.faults[f].isolation_rate;
         if let (Some(u), Some(e)) = (best(false, &d), best(true, &d)) {
             det.push(format!(
-                "{l}: UIO best {:.2} ({}), EKF best {:.2} ({})",
-                u.0, u.1, e.0, e.1
+                "{l}: UIO best {}, EKF best {}",
+                named(&u),
+                named(&e)
             ));
         }
         if let (Some(u), Some(e)) = (best(false, &i), best(true, &i)) {
             iso.push(format!(
-                "{l}: UIO best {:.2} ({}), EKF best {:.2} ({})",
-                u.0, u.1, e.0, e.1
+                "{l}: UIO best {}, EKF best {}",
+                named(&u),
+                named(&e)
             ));
         }
     }

@@ -43,10 +43,12 @@ pub struct StudySettings {
 /// and 1 per minute.
 pub const BUDGETS: [f64; 2] = [1.0, 60.0];
 
+/// The budget of the groups other than the paper scenario's (per hour):
+/// 1 per minute, which needs 10 minutes of calibration instead of 10 hours.
+pub const OTHER_BUDGET: f64 = 60.0;
+
 /// The ROC levels (per hour): 0.1 per hour to 100 per minute.
-pub const ROC_RATES: [f64; 11] = [
-    0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 6000.0,
-];
+pub const ROC_RATES: [f64; 7] = [0.1, 1.0, 10.0, 60.0, 300.0, 1000.0, 6000.0];
 
 impl StudySettings {
     /// The defaults: `designs/` → `reports/`, 100 runs.
@@ -89,6 +91,16 @@ impl StudySettings {
     /// The tests compared, with their default settings.
     pub fn tests(&self) -> Vec<TestSettings> {
         TestKind::ALL.iter().map(|&k| TestSettings::of(k)).collect()
+    }
+
+    /// The tests calibrated for scenarios other than the paper's group:
+    /// the two sequential tests (the comparison with the paper's bands is
+    /// the paper scenario's; this keeps the report within two minutes).
+    pub fn other_tests(&self) -> Vec<TestSettings> {
+        [TestKind::Cusum, TestKind::Glr]
+            .iter()
+            .map(|&k| TestSettings::of(k))
+            .collect()
     }
 }
 
@@ -212,8 +224,10 @@ pub struct StudyResults {
     pub settings: StudySettings,
     /// The evaluation settings used.
     pub evaluation: EvaluationSettings,
-    /// The tests compared.
+    /// The tests compared on the paper scenario's group.
     pub tests: Vec<TestSettings>,
+    /// The tests of the other groups.
+    pub other_tests: Vec<TestSettings>,
     /// Isolation settings of every detector.
     pub isolation: IsolationSettings,
     /// Calibration groups.
@@ -364,21 +378,15 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
         })
         .collect::<Result<_>>()?;
     let ekf_index = gens.len();
-    let plans: Vec<DetectorPlan> = (0..=ekf_index)
-        .flat_map(|g| tests.iter().map(move |t| (g, *t)))
-        .map(|(g, t)| DetectorPlan {
-            name: String::new(),
-            generators: vec![g],
-            test: t,
-            isolation,
-        })
-        .collect();
-    let named = |gens: &[GeneratorSpec]| -> Vec<DetectorPlan> {
-        plans
-            .iter()
-            .map(|p| DetectorPlan {
-                name: format!("{}/{}", gens[p.generators[0]].name(), p.test.kind),
-                ..p.clone()
+    let other_tests = s.other_tests();
+    let named = |gens: &[GeneratorSpec], tests: &[TestSettings]| -> Vec<DetectorPlan> {
+        (0..gens.len())
+            .flat_map(|g| tests.iter().map(move |t| (g, *t)))
+            .map(|(g, t)| DetectorPlan {
+                name: format!("{}/{}", gens[g].name(), t.kind),
+                generators: vec![g],
+                test: t,
+                isolation,
             })
             .collect()
     };
@@ -387,19 +395,33 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     let groups_idx = groups(&scenarios);
     // Calibration per group; the EKF's R is the group's noise.
     let mut calibrated: Vec<(usize, Vec<Calibrated>)> = Vec::new();
-    let cal_total: usize = groups_idx
-        .iter()
-        .map(|g| {
-            let sc = &scenarios[g[0]];
-            ev.calibration.stats_runs
-                + evaluate::threshold_runs(sc, &ev)
-                + evaluate::held_out_runs(sc, &ev)
-                + ev.calibration.signature_runs
-        })
-        .sum();
+    let group_settings = |first: usize| -> EvaluationSettings {
+        let mut e = ev.clone();
+        if first != 0 {
+            e.calibration.roc_rates.clear();
+            e.calibration.false_alarm_rates = vec![OTHER_BUDGET];
+            if !s.quick {
+                e.calibration.hours = None;
+                e.calibration.held_out_hours = None;
+            }
+        }
+        e
+    };
+    let runs_of = |first: usize| {
+        let e = group_settings(first);
+        let sc = &scenarios[first];
+        e.calibration.stats_runs
+            + evaluate::threshold_runs(sc, &e)
+            + evaluate::held_out_runs(sc, &e)
+            + e.calibration.signature_runs
+    };
+    let cal_total: usize = groups_idx.iter().map(|g| runs_of(g[0])).sum();
     let cal_done = std::sync::atomic::AtomicUsize::new(0);
     for g in &groups_idx {
         let sc = &scenarios[g[0]];
+        // The ROC figures are of the paper scenario: its group alone
+        // tracks the ROC levels, and it alone is compared at every budget.
+        let ev_g = group_settings(g[0]);
         gens.truncate(ekf_index);
         gens.push(GeneratorSpec::Ekf {
             name: "ekf".into(),
@@ -409,22 +431,15 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
             noise_variance: sc.noise_std.map(|v| v * v),
             settings: sc.plant.ekf,
         });
-        let plans = named(&gens);
+        let plans = named(&gens, if g[0] == 0 { &tests } else { &other_tests });
         let before = cal_done.load(std::sync::atomic::Ordering::Relaxed);
-        let cal = evaluate::calibrate(sc, &gens, &plans, &ev, &|done, _| {
+        let cal = evaluate::calibrate(sc, &gens, &plans, &ev_g, &|done, _| {
             progress(Progress::Runs {
                 done: before + done,
                 total: cal_total,
             })
         })?;
-        cal_done.store(
-            before
-                + ev.calibration.stats_runs
-                + evaluate::threshold_runs(sc, &ev)
-                + evaluate::held_out_runs(sc, &ev)
-                + ev.calibration.signature_runs,
-            std::sync::atomic::Ordering::Relaxed,
-        );
+        cal_done.store(before + runs_of(g[0]), std::sync::atomic::Ordering::Relaxed);
         calibrated.push((g[0], cal));
     }
 
@@ -443,7 +458,8 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
             let sc = &scenarios[i];
             let e = EvaluationSettings {
                 keep_trace: i == 0,
-                ..ev.clone()
+                track_roc: i == 0,
+                ..group_settings(g[0])
             };
             full.extend(evaluate::evaluate(sc, cal, &e, &on_run)?);
         }
@@ -510,6 +526,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
         settings: s.clone(),
         evaluation: ev,
         tests,
+        other_tests,
         isolation,
         groups,
         left_out,
