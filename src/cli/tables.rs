@@ -94,27 +94,42 @@ fn opt(v: Option<f64>) -> String {
 pub fn evaluation(settings: &EvaluationSettings, results: &[DetectorResult]) -> String {
     let mut s = String::new();
     let c = &settings.calibration;
+    let thresholds = match c.t_beta {
+        Some(t) => format!("the paper's bands at t_beta {t}"),
+        None => format!(
+            "thresholds for {} false alarms per hour",
+            c.false_alarm_rates
+                .iter()
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
     let _ = writeln!(
         s,
-        "{} runs per scenario, horizon {} s, settle {} s; thresholds for {} false alarms per hour{} ({} statistics runs, aiming at {} x the budget)",
-        settings.runs,
-        settings.horizon,
-        settings.settle,
-        c.false_alarm_rates
-            .iter()
-            .map(|v| v.to_string())
-            .collect::<Vec<_>>()
-            .join(", "),
-        c.t_beta
-            .map(|t| format!(", bands at t_beta {t}"))
-            .unwrap_or_default(),
-        c.stats_runs,
-        c.safety
+        "{} runs per scenario, horizon {} s, settle {} s; {thresholds} ({} statistics runs, aiming at {} x the budget)",
+        settings.runs, settings.horizon, settings.settle, c.stats_runs, c.safety
     );
+    // Columns as wide as their longest entry, so that long generator or
+    // scenario names do not shift the rest.
+    let dw = results
+        .iter()
+        .map(|p| p.detector.chars().count())
+        .chain([8])
+        .max()
+        .unwrap_or(8)
+        + 2;
+    let sw = results
+        .iter()
+        .map(|p| p.scenario.chars().count())
+        .chain([8])
+        .max()
+        .unwrap_or(8)
+        + 2;
     let _ = writeln!(
         s,
-        "{:<22}{:>8}{:<1} {:<18}{:>5}{:>20}{:>9}{:>9}  per fault: detected / mean delay s / isolated",
-        "detector", "FA/h", "", "scenario", "runs", "held-out FA/h [UB]", "FA/h", "dist/min"
+        "{:<dw$}{:>6}  {:<sw$}{:>5}{:>22}{:>9}{:>9}  per fault: detected / mean delay s / isolated",
+        "detector", "budget", "scenario", "runs", "held-out FA/h [UB]", "FA/h", "dist/min"
     );
     for p in results {
         let m = &p.summary;
@@ -147,7 +162,7 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[DetectorResult]) -> 
             .unwrap_or_else(|| "-".into());
         let _ = writeln!(
             s,
-            "{:<22}{:>8}  {:<18}{:>5}{:>20}{:>9.2}{:>9.2}  {}",
+            "{:<dw$}{:>6}  {:<sw$}{:>5}{:>22}{:>9.2}{:>9.2}  {}",
             p.detector,
             budget,
             p.scenario,

@@ -3,6 +3,7 @@
 use super::figures::generators;
 use super::{BUDGETS, ResultRow, StudyResults};
 use crate::detection::TestKind;
+use crate::detection::budget::MeasuredRate;
 use std::fmt::Write as _;
 
 fn opt_s(v: Option<f64>) -> String {
@@ -41,6 +42,12 @@ fn held(x: &ResultRow) -> String {
         ),
         None => "–".into(),
     }
+}
+
+/// A scenario's own false-alarm rate with its 95 % Poisson upper bound.
+fn scenario_rate(s: &crate::metrics::Summary) -> String {
+    let m = MeasuredRate::new(s.false_alarms, s.fault_free_time_s * s.runs as f64);
+    format!("{} [≤ {}]", rate(m.per_hour), rate(m.upper_95_per_hour))
 }
 
 fn budget_name(b: f64) -> String {
@@ -294,7 +301,7 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
     );
     let _ = writeln!(
         o,
-        "FA/h: false alarms per hour in the scenario's own fault- and disturbance-free time (over its {} runs); dist./min: alarms per minute during its disturbances. Per fault: detection rate / mean delay / isolation rate.\n",
+        "FA/h: false alarms per hour in the scenario's own fault- and disturbance-free time (over its {} runs) [one-sided 95 % Poisson upper bound]; dist./min: alarms per minute during its disturbances. Per fault: detection rate / mean delay / isolation rate.\n",
         ev.runs
     );
     let _ = writeln!(
@@ -327,7 +334,7 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
             x.detector,
             x.rate_per_hour.map_or("–".into(), |v| v.to_string()),
             x.scenario,
-            rate(x.summary.false_alarms_per_hour),
+            scenario_rate(&x.summary),
             x.summary.disturbance_alarms_per_min,
             if cells.is_empty() {
                 "–".into()
