@@ -3,7 +3,11 @@
 mod common;
 use common::*;
 use nalgebra::DMatrix;
+use std::path::Path;
 use uio_fdi::analysis::{analyze, select_feasible};
+use uio_fdi::conditions::System;
+use uio_fdi::model::linear_models;
+use uio_fdi::spec::DesignSpec;
 
 #[test]
 fn paper_structure_hides_position_sensor_faults() {
@@ -51,4 +55,35 @@ fn output_disturbance_masks_its_own_sensor() {
     assert_eq!(a.visible_under_17_21, vec![false, true, true, true]);
     // The other three against each other: rank rises by 2 for each pair.
     assert!(a.isolable[1][2] && a.isolable[1][3] && a.isolable[2][3]);
+}
+
+#[test]
+fn the_shipped_torque_structure_matches_the_hand_derivation() {
+    // designs/manipulator-2dof-torque.yaml: B_d = [0; I], the span of B.
+    // Decoupled from it, a residual is built on q(k+1) = q(k) + Δt dq(k)
+    // alone: every sensor enters it (q directly, dq through Δt), but a
+    // q-sensor and the dq sensor of the same joint enter it only through
+    // that joint's row, so (f1, f3) and (f2, f4) cannot be told apart by the
+    // structure; every other pair can.
+    let p = DesignSpec::load(Path::new("designs/manipulator-2dof-torque.yaml")).unwrap();
+    let (_, disc) = linear_models(&p).unwrap();
+    let sys = System::new(&disc, &p.structure);
+    let a = analyze(&sys).unwrap();
+    assert_eq!(a.detectable, vec![true; 4]);
+    for (i, j, isolable) in [
+        (0, 1, true),
+        (0, 2, false),
+        (0, 3, true),
+        (1, 2, true),
+        (1, 3, false),
+        (2, 3, true),
+    ] {
+        assert_eq!(a.isolable[i][j], isolable, "pair (f{}, f{})", i + 1, j + 1);
+        assert_eq!(a.isolable[j][i], isolable);
+    }
+    assert_eq!(a.visible_under_17_21, vec![true; 4]);
+    // The same answer as B_d = B itself: only the span matters.
+    let b = analyze(&input_disturbance_system()).unwrap();
+    assert_eq!(a.detectable, b.detectable);
+    assert_eq!(a.isolable, b.isolable);
 }

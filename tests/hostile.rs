@@ -820,3 +820,33 @@ fn the_paper_ekf_residual_is_the_state_error() {
         Some("EKF with the state_error residual")
     );
 }
+
+#[test]
+fn a_true_robot_that_is_no_robot_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    for (body, needles) in [
+        (
+            "truth_scale: {p: -1}\n",
+            &["truth_scale.p", "positive", "-1"][..],
+        ),
+        ("truth_scale: {p: 0}\n", &["truth_scale.p", "positive"]),
+        (
+            "truth_scale: {fs: -0.5}\n",
+            &["truth_scale.fs", "non-negative"],
+        ),
+        ("truth_scale: {fd: .nan}\n", &["truth_scale.fd"]),
+        ("truth_scale: {mass: 2}\n", &["unknown field", "mass"]),
+        (
+            "truth: linear\ntruth_scale: {p: 1.2}\n",
+            &["truth_scale", "truth: linear"],
+        ),
+        (
+            "reference: {amplitude: .inf, omega: 1}\n",
+            &["reference.amplitude"],
+        ),
+        ("reference: {amplitude: 1}\n", &["reference", "omega"]),
+    ] {
+        let sc = scenario(dir.path(), &format!("duration: 1\n{NOISE}{body}"));
+        refused(&strs(&simulate_args(&sc)), needles);
+    }
+}

@@ -30,6 +30,8 @@ fn validated(f: FaultSpec) -> uio_fdi::scenario::Fault {
         substeps: 10,
         initial_state: [0.0; 4],
         truth: Default::default(),
+        truth_scale: Default::default(),
+        reference: None,
     };
     let plant =
         uio_fdi::spec::DesignSpec::load(std::path::Path::new("designs/manipulator-2dof.yaml"))

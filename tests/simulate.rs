@@ -229,3 +229,61 @@ fn streamed_csv_is_the_trace_csv() {
     assert_eq!(err.samples() as usize, trace.samples.len());
     assert_eq!(err.rms(), trace.rms_tracking_error(&sc));
 }
+
+#[test]
+fn truth_scale_and_reference_change_the_robot_not_the_model() {
+    let base = load("torque-paper");
+    let payload = load("payload");
+    let other = load("other-trajectory");
+    // The spec (what observers and the EKF use) is the same; the simulated
+    // robot is the spec's arm scaled.
+    assert_eq!(payload.plant.arm, base.plant.arm);
+    assert_eq!(base.truth_arm, base.plant.arm);
+    for k in 0..3 {
+        assert!((payload.truth_arm.p[k] - 1.2 * base.plant.arm.p[k]).abs() < 1e-12);
+    }
+    for k in 0..2 {
+        assert!((payload.truth_arm.fs[k] - 1.5 * base.plant.arm.fs[k]).abs() < 1e-12);
+        assert_eq!(payload.truth_arm.fd[k], base.plant.arm.fd[k]);
+    }
+    // Same noise stream and faults, another robot: the torques differ.
+    let mut same_noise = payload.clone();
+    same_noise.seed = base.seed;
+    let (a, b) = (
+        simulate(&base, 0).unwrap(),
+        simulate(&same_noise, 0).unwrap(),
+    );
+    let du = a
+        .samples
+        .iter()
+        .zip(&b.samples)
+        .map(|(s, r)| (s.u - r.u).abs().max())
+        .fold(0.0, f64::max);
+    assert!(
+        du > 0.1,
+        "a 20 % payload moves the PID torques by {du} only"
+    );
+    // The other reference is tracked: q follows 0.8 sin(3 t), not the spec's.
+    assert_eq!(
+        (other.plant.reference.amplitude, other.plant.reference.omega),
+        (0.8, 3.0)
+    );
+    let mut clean = other.clone();
+    clean.noise_std = [0.0; 4];
+    clean.faults.clear();
+    clean.disturbances.clear();
+    let t = simulate(&clean, 0).unwrap();
+    let late = &t.samples[500..];
+    let err = late
+        .iter()
+        .map(|s| (s.x[1] - 0.8 * (3.0 * s.t).sin()).abs())
+        .fold(0.0, f64::max);
+    let spec_err = late
+        .iter()
+        .map(|s| (s.x[1] - 1.5 * (1.75 * s.t).sin()).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        err < 0.5 * spec_err,
+        "tracking error {err} vs {spec_err} against the spec's reference"
+    );
+}

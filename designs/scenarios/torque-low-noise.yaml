@@ -1,7 +1,9 @@
 # Realistic encoders (noise variance 1e-6: about 1 mrad / 1 mrad/s) and load
 # torques on the joints instead of the B_d rate disturbances. A torque enters
 # through B, not through B_d, so an observer that decouples B_d is not
-# decoupled from these: this scenario shows what that costs.
+# decoupled from these: this scenario shows what that costs. The same
+# faults and torques on the torque structure, whose observers are decoupled
+# from them, are torque-encoder.yaml.
 # The faults are those of Table 4; the torques (N m) are our choice, a few
 # percent of the PID's typical torque, timed away from the fault onsets.
 spec: ../manipulator-2dof.yaml

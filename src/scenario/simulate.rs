@@ -180,7 +180,7 @@ impl Iterator for ClosedLoop<'_> {
         };
 
         let h = dt / sc.substeps as f64;
-        let arm = &plant.arm;
+        let arm = &sc.truth_arm;
         let mut x = self.x;
         let rhs = |tau: f64, x: &State| {
             let (rate, torque) = disturbances(sc, tau);

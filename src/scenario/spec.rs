@@ -4,7 +4,10 @@
 use crate::error::{Error, Result, SpecError};
 use crate::files;
 use crate::limits::{MAX_SAMPLES_PER_RUN, MAX_STEPS_PER_RUN, MAX_SUBSTEPS};
-use crate::spec::{DesignSpec, N_INPUTS, N_OUTPUTS, Plant, check_finite, check_non_negative, num};
+use crate::model::TwoLinkArm;
+use crate::spec::{
+    DesignSpec, N_INPUTS, N_OUTPUTS, Plant, ReferenceSpec, check_finite, check_non_negative, num,
+};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -44,6 +47,66 @@ pub struct ScenarioFile {
     /// discrete linear model, eq. (10).
     #[serde(default)]
     pub truth: Truth,
+    /// The true robot's parameters as factors on the spec's (a payload, a
+    /// friction error). Only the simulated robot changes: observers and the
+    /// EKF keep the spec's model, which is the point.
+    #[serde(default)]
+    pub truth_scale: TruthScale,
+    /// Another reference trajectory than the spec's (for instance one the
+    /// detectors were not calibrated on).
+    #[serde(default)]
+    pub reference: Option<ReferenceSpec>,
+}
+
+/// Factors on the spec's arm parameters for the simulated robot.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TruthScale {
+    /// On the inertia parameters p1, p2, p3 (a payload scales all three).
+    pub p: f64,
+    /// On the viscous friction f_d1, f_d2.
+    pub fd: f64,
+    /// On the Coulomb friction f_s1, f_s2.
+    pub fs: f64,
+}
+
+impl Default for TruthScale {
+    fn default() -> Self {
+        Self {
+            p: 1.0,
+            fd: 1.0,
+            fs: 1.0,
+        }
+    }
+}
+
+impl TruthScale {
+    /// The spec's arm with these factors applied, checked.
+    fn apply(&self, arm: &TwoLinkArm) -> Result<TwoLinkArm, SpecError> {
+        for (name, v) in [("p", self.p), ("fd", self.fd), ("fs", self.fs)] {
+            check_finite(&format!("truth_scale.{name}"), &[v])?;
+            // Zero friction is a legitimate truth; a zero or negative inertia
+            // is not a robot.
+            if v < 0.0 || (name == "p" && v == 0.0) {
+                return Err(SpecError::new(
+                    format!("truth_scale.{name}"),
+                    format!(
+                        "must be {}, got {v}",
+                        if name == "p" {
+                            "positive"
+                        } else {
+                            "non-negative"
+                        }
+                    ),
+                ));
+            }
+        }
+        Ok(TwoLinkArm::new(
+            arm.p.map(|v| v * self.p),
+            arm.fd.map(|v| v * self.fd),
+            arm.fs.map(|v| v * self.fs),
+        ))
+    }
 }
 
 /// What plays the true robot in a scenario.
@@ -253,8 +316,10 @@ pub struct Scenario {
     pub path: PathBuf,
     /// Path of the design spec as resolved.
     pub spec_path: PathBuf,
-    /// The plant.
+    /// The plant: the spec, with the scenario's reference if it has one.
     pub plant: Plant,
+    /// The arm the simulated robot is: the spec's, scaled by `truth_scale`.
+    pub truth_arm: TwoLinkArm,
     /// Duration (s).
     pub duration: f64,
     /// Noise seed.
@@ -579,9 +644,23 @@ impl ScenarioFile {
                 entry: d.entry,
             });
         }
+        let truth_arm = self.truth_scale.apply(&plant.arm)?;
+        if self.truth == Truth::Linear && self.truth_scale != TruthScale::default() {
+            return Err(SpecError::new(
+                "truth_scale",
+                "scales the nonlinear arm's parameters and has no meaning with `truth: linear`",
+            ));
+        }
+        let mut plant = plant;
+        if let Some(r) = self.reference {
+            check_finite("reference.amplitude", &[r.amplitude])?;
+            check_finite("reference.omega", &[r.omega])?;
+            plant.reference = r;
+        }
         Ok(Scenario {
             path: path.to_path_buf(),
             spec_path,
+            truth_arm,
             plant,
             duration: self.duration,
             seed: self.seed,

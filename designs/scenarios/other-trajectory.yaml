@@ -1,0 +1,16 @@
+# Another reference than the spec's 1.5 sin(1.75 t), on which nothing was
+# calibrated or tuned: 0.8 sin(3 t), faster and smaller. Otherwise as
+# torque-paper.yaml.
+spec: ../manipulator-2dof-torque.yaml
+duration: 100.0
+seed: 6
+noise_variance: [0.01, 0.01, 0.01, 0.01]
+reference: {amplitude: 0.8, omega: 3.0}
+faults:
+  - {sensor: 1, magnitude: 0.2, start: 15}
+  - {sensor: 2, magnitude: 0.1, start: 35}
+  - {sensor: 3, magnitude: 0.25, start: 70}
+  - {sensor: 4, magnitude: 0.35, start: 75}
+disturbances:
+  - {channel: 1, magnitude: 2.0, start: 5, end: 10, entry: torque}
+  - {channel: 2, magnitude: 1.0, start: 45, end: 55, entry: torque}
