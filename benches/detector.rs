@@ -22,6 +22,7 @@ fn per_sample(c: &mut Criterion) {
             name: "published".into(),
             params: file.params(&sys).expect("params"),
             C: sys.C.clone(),
+            compensation: None,
         },
         GeneratorSpec::Ekf {
             name: "ekf".into(),

@@ -25,6 +25,7 @@ fn monte_carlo(c: &mut Criterion) {
             name: "published".into(),
             params: file.params(&sys).expect("params"),
             C: sys.C.clone(),
+            compensation: None,
         },
         GeneratorSpec::Ekf {
             name: "ekf".into(),

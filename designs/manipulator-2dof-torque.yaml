@@ -43,3 +43,12 @@ structure:                   # eq. (10) and (30); matrices are lists of rows
        [0, 0],
        [0, 0],
        [0, 0]]
+
+design:
+  # Poles of the `analytic` (Chen–Patton) design: the kinematic observer.
+  # Its q rows integrate dq and are pulled towards the measured q at
+  # 1 − 0.97 per sample (a 0.33 s time constant), so a q-sensor step stays
+  # in the residual long enough for a sequential test to see it. Chosen on
+  # torque-paper.yaml's runs under another seed (777), not on the shipped
+  # seeds: 0.95 halves f2's detection, 0.98 starts to exceed the budget.
+  poles: [0.97, 0.97, 0.5, 0.5]

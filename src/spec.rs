@@ -48,6 +48,9 @@ pub struct DesignSpec {
     /// Settings of the EKF baseline (all optional).
     #[serde(default)]
     pub ekf: crate::observer::EkfSettings,
+    /// Settings of the nonlinear compensation of observers (all optional).
+    #[serde(default)]
+    pub compensation: crate::observer::CompensationSettings,
 }
 
 /// Observer design method.
@@ -434,6 +437,8 @@ pub struct Plant {
     pub design: DesignSection,
     /// EKF baseline settings.
     pub ekf: crate::observer::EkfSettings,
+    /// Nonlinear compensation settings.
+    pub compensation: crate::observer::CompensationSettings,
 }
 
 impl Plant {
@@ -597,6 +602,7 @@ impl DesignSpec {
         check_finite("linearization.q", &self.linearization.q)?;
         self.design.validate()?;
         self.ekf.validate().map_err(|m| SpecError::new("ekf", m))?;
+        self.compensation.validate("compensation")?;
 
         let s = &self.structure;
         let Df = matrix_from_rows(
@@ -650,6 +656,7 @@ impl DesignSpec {
             operating_q: Vector2::from(self.linearization.q),
             design: self.design.clone(),
             ekf: self.ekf,
+            compensation: self.compensation,
         };
         // Derived quantities must be finite too: huge but finite parameters
         // can overflow in M(q)⁻¹, A_c or the discretisation.

@@ -82,18 +82,18 @@ fn detector_step_does_not_allocate() {
     use uio_fdi::design::system_of;
     use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
     use uio_fdi::evaluate::{CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate};
-    use uio_fdi::observer::{GeneratorSpec, Measurement, ObserverFile};
+    use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement, ObserverFile};
     let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).unwrap();
     let mut short = sc.clone();
     short.duration = 30.0;
     let sys = system_of(&sc.plant).unwrap();
-    let file = ObserverFile::load(Path::new("designs/observers/hybrid.observer.yaml")).unwrap();
+    let path = Path::new("designs/observers/hybrid.observer.yaml");
+    let mut file = ObserverFile::load(path).unwrap();
+    // Compensated, so that the nonlinear prediction is in the measured loop.
+    file.compensation = Compensation::Nonlinear;
     let gens = vec![
-        GeneratorSpec::Uio {
-            name: "hybrid".into(),
-            params: file.params(&sys).unwrap(),
-            C: sys.C.clone(),
-        },
+        file.generator(path, "hybrid".into(), &sc.plant, &sys, false)
+            .unwrap(),
         GeneratorSpec::Ekf {
             name: "ekf".into(),
             arm: sc.plant.arm,

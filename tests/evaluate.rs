@@ -172,6 +172,7 @@ fn uio(name: &str, params: uio_fdi::conditions::UioParams) -> GeneratorSpec {
         name: name.into(),
         params,
         C: nalgebra::DMatrix::identity(4, 4),
+        compensation: None,
     }
 }
 

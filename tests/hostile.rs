@@ -850,3 +850,43 @@ fn a_true_robot_that_is_no_robot_is_refused() {
         refused(&strs(&simulate_args(&sc)), needles);
     }
 }
+
+#[test]
+fn compensation_settings_and_files_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    for (text, needles) in [
+        (
+            format!("{SPEC}\ncompensation: {{substeps: 0}}\n"),
+            &["compensation.substeps", "between 1 and"][..],
+        ),
+        (
+            format!("{SPEC}\ncompensation: {{substeps: 1e12}}\n"),
+            &["compensation"],
+        ),
+        (
+            format!("{SPEC}\ncompensation: {{order: 2}}\n"),
+            &["unknown field", "order"],
+        ),
+    ] {
+        let p = write(dir.path(), "c.yaml", &text);
+        refused(&["linearize", p.to_str().unwrap()], needles);
+    }
+    let obs = std::fs::read_to_string(repo("designs/observers/hybrid.observer.yaml")).unwrap();
+    let p = write(
+        dir.path(),
+        "o.yaml",
+        &format!("{obs}\ncompensation: quadratic\n"),
+    );
+    refused(
+        &[
+            "evaluate",
+            "--scenario",
+            &repo("designs/scenarios/paper.yaml"),
+            "--observer",
+            p.to_str().unwrap(),
+            "--runs",
+            "1",
+        ],
+        &["compensation", "quadratic"],
+    );
+}

@@ -109,7 +109,7 @@ fitness:
 design:
   method: ga
   hard: [17]
-  hard_note: 'ga: every term of (24) soft, as in the paper; (17) holds through J = T B; seeded with the QP design at the initial F under hard [17, 18, 19, 20, 21]'
+  hard_note: "ga: every term of (24) soft, as in the paper; (17) holds through J = T B; seeded with the QP design at the initial F under hard [17, 18, 19, 20, 21]"
   settings:
     method: ga
     hard: feasible
@@ -143,11 +143,11 @@ design:
       init_sigma: 0.2
   seed: 1
   solver:
-    - stage: stage1 (T, G)
+    - stage: "stage1 (T, G)"
       status: solved
       iterations: 0
       hard_residual: 6.493711601976982e-16
-    - stage: stage2 (L1, L2)
+    - stage: "stage2 (L1, L2)"
       status: solved
       iterations: 0
       hard_residual: 3.4496677050997057e-16

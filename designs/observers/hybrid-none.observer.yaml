@@ -143,11 +143,11 @@ design:
       init_sigma: 0.2
   seed: 1
   solver:
-    - stage: stage1 (T, G)
+    - stage: "stage1 (T, G)"
       status: solved
       iterations: 0
       hard_residual: 0.0
-    - stage: stage2 (L1, L2)
+    - stage: "stage2 (L1, L2)"
       status: solved
       iterations: 0
       hard_residual: 0.0

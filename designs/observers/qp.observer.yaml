@@ -109,7 +109,7 @@ fitness:
 design:
   method: qp
   hard: [17, 18, 19, 20, 21]
-  hard_note: 'feasible: (17)-(21) all hold exactly; faults reaching the residual: f3, f4'
+  hard_note: "feasible: (17)-(21) all hold exactly; faults reaching the residual: f3, f4"
   settings:
     method: qp
     hard: feasible
@@ -143,11 +143,11 @@ design:
       init_sigma: 0.2
   seed: 1
   solver:
-    - stage: stage1 (T, G)
+    - stage: "stage1 (T, G)"
       status: solved
       iterations: 0
       hard_residual: 6.493711601976982e-16
-    - stage: stage2 (L1, L2)
+    - stage: "stage2 (L1, L2)"
       status: solved
       iterations: 0
       hard_residual: 3.4496677050997057e-16

@@ -122,6 +122,7 @@ design:
       w6: 10.0
       w7: 10.0
     rho_star: 0.5
+    poles: [0.97, 0.97, 0.5, 0.5]
     seed: 1
     qp:
       regularization: 1e-8

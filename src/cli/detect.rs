@@ -285,8 +285,15 @@ fn generators(
     let sys = system_of(plant)?;
     let mut gens = Vec::new();
     for (path, file) in observers {
-        let params = file
-            .generator_params(path, plant, &sys, allow_mismatch)
+        let name = observer_name(path);
+        if gens.iter().any(|g: &GeneratorSpec| g.name() == name) {
+            return Err(command_line(
+                "--observer",
+                format!("two observers are named `{name}`: rename one of the files"),
+            ));
+        }
+        let generator = file
+            .generator(path, name, plant, &sys, allow_mismatch)
             .map_err(|e| match e {
                 Error::Invalid { path, source } => Error::Invalid {
                     path,
@@ -297,18 +304,7 @@ fn generators(
                 },
                 other => other,
             })?;
-        let name = observer_name(path);
-        if gens.iter().any(|g: &GeneratorSpec| g.name() == name) {
-            return Err(command_line(
-                "--observer",
-                format!("two observers are named `{name}`: rename one of the files"),
-            ));
-        }
-        gens.push(GeneratorSpec::Uio {
-            name,
-            params,
-            C: sys.C.clone(),
-        });
+        gens.push(generator);
     }
     if ekf {
         gens.push(GeneratorSpec::Ekf {

@@ -15,7 +15,7 @@ use uio_fdi::design::{self, system_of};
 use uio_fdi::error::{Error, Result};
 use uio_fdi::files;
 use uio_fdi::model::{linear_models, rows};
-use uio_fdi::observer::ObserverFile;
+use uio_fdi::observer::{Compensation, ObserverFile};
 use uio_fdi::scenario::{Scenario, simulate_to_csv};
 use uio_fdi::spec::{DesignSpec, HardSpec, Method};
 use uio_fdi::study;
@@ -27,6 +27,15 @@ pub(crate) enum Format {
     Table,
     /// YAML for programs.
     Yaml,
+}
+
+/// Whether the designed observer compensates the nonlinear model error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum CompensationArg {
+    /// Eq. (11) as it is.
+    None,
+    /// Eq. (11) plus T φ(y, u): the one-step model error of the linearisation.
+    Nonlinear,
 }
 
 /// Design method (overrides the spec's `design.method`).
@@ -109,6 +118,9 @@ enum Command {
         /// Stop after this many generations without improvement (default: the spec's design.ga.stall_generations, else 20).
         #[arg(long)]
         stall_generations: Option<usize>,
+        /// Write the observer with nonlinear compensation (default none); the design itself is the same.
+        #[arg(long, value_enum)]
+        compensation: Option<CompensationArg>,
         /// No progress bar and no summary line.
         #[arg(long, short)]
         quiet: bool,
@@ -229,6 +241,7 @@ pub fn run(cli: Cli) -> Result<()> {
             population,
             generations,
             stall_generations,
+            compensation,
             quiet,
         } => run_design(
             &spec,
@@ -240,6 +253,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 population,
                 generations,
                 stall_generations,
+                compensation,
             },
             quiet,
         ),
@@ -388,6 +402,7 @@ struct DesignOverrides {
     population: Option<usize>,
     generations: Option<usize>,
     stall_generations: Option<usize>,
+    compensation: Option<CompensationArg>,
 }
 
 pub(crate) fn command_line(field: &str, message: impl Into<String>) -> Error {
@@ -452,7 +467,13 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let file = d.to_file(Some(files::relative_path(spec, &out_dir)));
+    let mut file = d.to_file(Some(files::relative_path(spec, &out_dir)));
+    if o.compensation == Some(CompensationArg::Nonlinear) {
+        file.compensation = Compensation::Nonlinear;
+        // Refuse now, not at the first evaluation, a plant it cannot run on.
+        let sys = design::system_of(&plant)?;
+        file.generator(output, String::new(), &plant, &sys, true)?;
+    }
     file.save(output)?;
     if !quiet {
         say(&format!(

@@ -474,7 +474,10 @@ pub fn check_inputs(
         ));
     }
     for g in gens {
-        if let GeneratorSpec::Uio { name, params, C } = g {
+        if let GeneratorSpec::Uio {
+            name, params, C, ..
+        } = g
+        {
             let check = || -> Result<(), String> {
                 let (l, nx) = C.shape();
                 let shapes = [

@@ -87,3 +87,13 @@ pub fn linear_models(
 pub fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
     m.row_iter().map(|r| r.iter().copied().collect()).collect()
 }
+
+/// One RK4 step of length h of dx/dt = g(t, x).
+#[inline]
+pub fn rk4_step(x: &State, t: f64, h: f64, g: impl Fn(f64, &State) -> State) -> State {
+    let k1 = g(t, x);
+    let k2 = g(t + 0.5 * h, &(x + k1 * (0.5 * h)));
+    let k3 = g(t + 0.5 * h, &(x + k2 * (0.5 * h)));
+    let k4 = g(t + h, &(x + k3 * h));
+    x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+}

@@ -161,9 +161,7 @@ impl Ekf {
         for _ in 0..self.settings.substeps {
             let (a, _) = self.arm.jacobians(&x, u, self.coulomb);
             phi = (Matrix4::identity() + a * h) * phi;
-            x = crate::scenario::rk4_step(&x, 0.0, h, |_, x| {
-                self.arm.derivative(x, u, self.coulomb)
-            });
+            x = crate::model::rk4_step(&x, 0.0, h, |_, x| self.arm.derivative(x, u, self.coulomb));
         }
         self.x = x;
         self.P = phi * self.P * phi.transpose() + self.Q;

@@ -3,6 +3,7 @@
 
 #![allow(non_snake_case)]
 
+use super::{Compensation, GeneratorSpec, NonlinearStep};
 use crate::conditions::{
     ConditionReport, System, UioParams, Weights, eigenvalues, spectral_radius,
 };
@@ -192,6 +193,11 @@ pub struct ObserverFile {
     pub L2: Vec<Vec<f64>>,
     /// n × n.
     pub T: Vec<Vec<f64>>,
+    /// `nonlinear`: run as z(k+1) = F z + G y + J u + T φ(y, u), with φ the
+    /// one-step model error of the linearisation on the measurements
+    /// (settings in the spec's `compensation:` section).
+    #[serde(default, skip_serializing_if = "Compensation::is_none")]
+    pub compensation: Compensation,
     /// Eigenvalues of F as [re, im].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub eigenvalues: Option<Vec<[f64; 2]>>,
@@ -222,6 +228,7 @@ impl ObserverFile {
             L1: rows(&p.L1),
             L2: rows(&p.L2),
             T: rows(&p.T),
+            compensation: Compensation::None,
             eigenvalues: None,
             conditions: None,
             fitness: None,
@@ -253,11 +260,52 @@ impl ObserverFile {
         })
     }
 
-    /// The parameters for running this observer as a residual generator on
-    /// `plant`: shapes checked against `sys`, F stable, and the plant the
+    /// This observer as a residual generator named `name` on `plant`: shapes
+    /// checked against `sys`, F stable, and the plant the
     /// observer was designed for (its `designed_for` record, else the
     /// `spec` it names) the same as `plant`, unless `allow_mismatch`.
     /// Errors name this file (`path`) and the field.
+    pub fn generator(
+        &self,
+        path: &Path,
+        name: String,
+        plant: &Plant,
+        sys: &System,
+        allow_mismatch: bool,
+    ) -> Result<GeneratorSpec> {
+        let params = self.generator_params(path, plant, sys, allow_mismatch)?;
+        let compensation = match self.compensation {
+            Compensation::None => None,
+            Compensation::Nonlinear => {
+                let (cont, disc) = crate::model::linear_models(plant)?;
+                Some(Box::new(
+                    NonlinearStep::try_new(
+                        "compensation",
+                        plant.arm,
+                        plant.coulomb_smoothing,
+                        plant.dt,
+                        plant.compensation,
+                        cont.x_e,
+                        &disc.A,
+                        &disc.B,
+                        &sys.C,
+                    )
+                    .map_err(|source| Error::Invalid {
+                        path: path.to_path_buf(),
+                        source,
+                    })?,
+                ))
+            }
+        };
+        Ok(GeneratorSpec::Uio {
+            name,
+            params,
+            C: sys.C.clone(),
+            compensation,
+        })
+    }
+
+    /// The parameters alone (see [`ObserverFile::generator`]).
     pub fn generator_params(
         &self,
         path: &Path,

@@ -2,12 +2,14 @@
 //! obtained), the residual-generator trait, the UIO of eq. (11) and the EKF
 //! baseline.
 
+mod compensation;
 mod ekf;
 mod file;
 mod generator;
 mod spec;
 mod uio;
 
+pub use compensation::{Compensation, CompensationSettings, NonlinearStep};
 pub use ekf::{Ekf, EkfResidual, EkfSettings};
 pub use file::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 pub use generator::{Measurement, ResidualGenerator};

@@ -3,7 +3,7 @@
 
 #![allow(non_snake_case)]
 
-use super::{Ekf, EkfSettings, ResidualGenerator, Uio};
+use super::{CompensationSettings, Ekf, EkfSettings, NonlinearStep, ResidualGenerator, Uio};
 use crate::conditions::UioParams;
 use crate::error::SpecError;
 use crate::model::{Coulomb, TwoLinkArm, rows};
@@ -22,6 +22,8 @@ pub enum GeneratorSpec {
         params: UioParams,
         /// The plant's output matrix (for the start z(0) = T C⁺ y(0)).
         C: DMatrix<f64>,
+        /// Nonlinear compensation, if the observer file asks for it.
+        compensation: Option<Box<NonlinearStep>>,
     },
     /// The EKF baseline on the nonlinear arm.
     Ekf {
@@ -88,7 +90,9 @@ impl GeneratorSpec {
     /// Integration substeps it spends per sample (for the work bound).
     pub fn substeps(&self) -> u64 {
         match self {
-            GeneratorSpec::Uio { .. } => 0,
+            GeneratorSpec::Uio { compensation, .. } => compensation
+                .as_ref()
+                .map_or(0, |c| c.settings.substeps as u64),
             GeneratorSpec::Ekf { settings, .. } => settings.substeps as u64,
         }
     }
@@ -106,7 +110,18 @@ impl GeneratorSpec {
     /// A fresh generator for one run.
     pub fn build(&self) -> Box<dyn ResidualGenerator> {
         match self {
-            GeneratorSpec::Uio { params, C, .. } => Box::new(Uio::new(params.clone(), C)),
+            GeneratorSpec::Uio {
+                params,
+                C,
+                compensation,
+                ..
+            } => {
+                let uio = Uio::new(params.clone(), C);
+                Box::new(match compensation {
+                    Some(c) => uio.with_compensation((**c).clone()),
+                    None => uio,
+                })
+            }
             GeneratorSpec::Ekf {
                 arm,
                 coulomb_smoothing,
@@ -129,7 +144,12 @@ impl GeneratorSpec {
     /// The file form of this generator.
     pub fn record(&self) -> GeneratorRecord {
         match self {
-            GeneratorSpec::Uio { name, params, C } => GeneratorRecord::Uio {
+            GeneratorSpec::Uio {
+                name,
+                params,
+                C,
+                compensation,
+            } => GeneratorRecord::Uio {
                 name: name.clone(),
                 F: rows(&params.F),
                 G: rows(&params.G),
@@ -138,6 +158,17 @@ impl GeneratorSpec {
                 L2: rows(&params.L2),
                 T: rows(&params.T),
                 C: rows(C),
+                compensation: compensation.as_ref().map(|c| CompensationRecord {
+                    p: c.arm.p,
+                    fd: c.arm.fd,
+                    fs: c.arm.fs,
+                    coulomb_smoothing: c.coulomb_smoothing,
+                    dt: c.dt,
+                    settings: c.settings,
+                    x_e: [c.x_e[0], c.x_e[1], c.x_e[2], c.x_e[3]],
+                    A: rows(&DMatrix::from_iterator(4, 4, c.A.iter().copied())),
+                    B: rows(&DMatrix::from_iterator(4, 2, c.B.iter().copied())),
+                }),
             },
             GeneratorSpec::Ekf {
                 name,
@@ -182,6 +213,9 @@ pub enum GeneratorRecord {
         T: Vec<Vec<f64>>,
         /// l × n.
         C: Vec<Vec<f64>>,
+        /// The model behind the nonlinear compensation, if any.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        compensation: Option<CompensationRecord>,
     },
     /// The EKF: the arm it models, sampling, noise and settings.
     Ekf {
@@ -217,6 +251,7 @@ impl GeneratorRecord {
                 L2,
                 T,
                 C,
+                compensation,
             } => {
                 let f = |m: &str| format!("{field}.{m}");
                 let C = matrix_from_rows(&f("C"), C, (C.len(), None), "l x n")?;
@@ -237,10 +272,15 @@ impl GeneratorRecord {
                         format!("spectral radius {rho} >= 1: the observer is unstable"),
                     ));
                 }
+                let compensation = match compensation {
+                    None => None,
+                    Some(c) => Some(Box::new(c.step(&f("compensation"), &C)?)),
+                };
                 Ok(GeneratorSpec::Uio {
                     name: name.clone(),
                     params: UioParams { F, G, J, L1, L2, T },
                     C,
+                    compensation,
                 })
             }
             GeneratorRecord::Ekf {
@@ -286,5 +326,54 @@ impl GeneratorRecord {
                 })
             }
         }
+    }
+}
+
+/// The nonlinear compensation of an observer as written in a detector file:
+/// the arm, the prediction settings and the linear model it corrects.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompensationRecord {
+    /// Inertia parameters p1..p3.
+    pub p: [f64; 3],
+    /// Viscous friction.
+    pub fd: [f64; 2],
+    /// Coulomb friction.
+    pub fs: [f64; 2],
+    /// Smoothing width ε.
+    pub coulomb_smoothing: f64,
+    /// Sampling period (s).
+    pub dt: f64,
+    /// Prediction settings.
+    pub settings: CompensationSettings,
+    /// Operating point of the linear model.
+    pub x_e: [f64; 4],
+    /// Discrete A (4 × 4).
+    pub A: Vec<Vec<f64>>,
+    /// Discrete B (4 × 2).
+    pub B: Vec<Vec<f64>>,
+}
+
+impl CompensationRecord {
+    /// The model error, checked; `field` names it in messages.
+    fn step(&self, field: &str, C: &DMatrix<f64>) -> Result<NonlinearStep, SpecError> {
+        let f = |m: &str| format!("{field}.{m}");
+        crate::spec::check_non_negative(&f("p"), &self.p)?;
+        crate::spec::check_non_negative(&f("fd"), &self.fd)?;
+        crate::spec::check_non_negative(&f("fs"), &self.fs)?;
+        crate::spec::check_finite(&f("x_e"), &self.x_e)?;
+        let A = matrix_from_rows(&f("A"), &self.A, (4, Some(4)), "4 x 4")?;
+        let B = matrix_from_rows(&f("B"), &self.B, (4, Some(2)), "4 x 2")?;
+        NonlinearStep::try_new(
+            field,
+            TwoLinkArm::new(self.p, self.fd, self.fs),
+            self.coulomb_smoothing,
+            self.dt,
+            self.settings,
+            crate::model::State::from(self.x_e),
+            &A,
+            &B,
+            C,
+        )
     }
 }

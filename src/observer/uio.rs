@@ -2,11 +2,13 @@
 
 #![allow(non_snake_case)]
 
+use super::compensation::NonlinearStep;
 use super::{Measurement, ResidualGenerator};
 use crate::conditions::UioParams;
+use crate::model::{Input, State};
 use nalgebra::{DMatrix, DVector};
 
-/// z(k+1) = F z(k) + G y(k) + J u(k), r(k) = L1 z(k) + L2 y(k).
+/// z(k+1) = F z(k) + G y(k) + J u(k) [+ T φ(y, u)], r(k) = L1 z(k) + L2 y(k).
 ///
 /// The state starts at z(0) = T C⁺ y(0), the value that makes the error
 /// e(0) = z(0) − T x(0) zero for noise-free y(0) (C⁺ is the pseudo-inverse;
@@ -22,6 +24,8 @@ pub struct Uio {
     u: DVector<f64>,
     r: DVector<f64>,
     started: bool,
+    /// With nonlinear compensation: the model error and its T φ term.
+    compensation: Option<(NonlinearStep, DVector<f64>)>,
 }
 
 impl Uio {
@@ -40,8 +44,16 @@ impl Uio {
             u: DVector::zeros(p.J.ncols()),
             r: DVector::zeros(p.L1.nrows()),
             started: false,
+            compensation: None,
             p,
         }
+    }
+
+    /// The same observer with z(k+1) += T φ(y, u) (see
+    /// [`super::compensation`]); φ needs the 4 measured states and 2 inputs.
+    pub fn with_compensation(mut self, step: NonlinearStep) -> Self {
+        self.compensation = Some((step, DVector::zeros(4)));
+        self
     }
 }
 
@@ -68,6 +80,13 @@ impl ResidualGenerator for Uio {
         self.z_next.gemv(1.0, &self.p.F, &self.z, 0.0);
         self.z_next.gemv(1.0, &self.p.G, &self.y, 1.0);
         self.z_next.gemv(1.0, &self.p.J, &self.u, 1.0);
+        if let Some((step, phi)) = &mut self.compensation {
+            let y = State::from_column_slice(m.y);
+            let u = Input::from_column_slice(m.u);
+            phi.as_mut_slice()
+                .copy_from_slice(step.phi(&y, &u).as_slice());
+            self.z_next.gemv(1.0, &self.p.T, phi, 1.0);
+        }
         std::mem::swap(&mut self.z, &mut self.z_next);
     }
 }

@@ -9,10 +9,12 @@ mod linear;
 mod simulate;
 mod spec;
 
+/// Re-exported from [`crate::model`], where it now lives.
+pub use crate::model::rk4_step;
 pub use linear::LinearLoop;
 pub use simulate::{
-    CSV_HEADER, ClosedLoop, Pid, Sample, Sensors, Trace, TrackingError, disturbances, rk4_step,
-    simulate, simulate_to_csv,
+    CSV_HEADER, ClosedLoop, Pid, Sample, Sensors, Trace, TrackingError, disturbances, simulate,
+    simulate_to_csv,
 };
 pub use spec::{
     DEFAULT_SUBSTEPS, Disturbance, DisturbanceSpec, Entry, Fault, FaultSpec, Profile, Scenario,

@@ -3,7 +3,7 @@
 use super::spec::{Entry, Scenario};
 use crate::error::{Result, SimError};
 use crate::files;
-use crate::model::{Coulomb, Dynamics, Input, State};
+use crate::model::{Coulomb, Dynamics, Input, State, rk4_step};
 use nalgebra::{Vector2, Vector4};
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
@@ -29,16 +29,6 @@ pub struct Sample {
     pub f: Vector4<f64>,
     /// Disturbance values per joint (whatever their entry).
     pub d: Vector2<f64>,
-}
-
-/// One RK4 step of length h of dx/dt = g(t, x).
-#[inline]
-pub fn rk4_step(x: &State, t: f64, h: f64, g: impl Fn(f64, &State) -> State) -> State {
-    let k1 = g(t, x);
-    let k2 = g(t + 0.5 * h, &(x + k1 * (0.5 * h)));
-    let k3 = g(t + 0.5 * h, &(x + k2 * (0.5 * h)));
-    let k4 = g(t + h, &(x + k3 * h));
-    x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
 }
 
 /// The closed loop of a scenario, one sample per call of `next`.

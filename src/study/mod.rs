@@ -326,6 +326,14 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
         .iter()
         .map(|p| Scenario::load(p))
         .collect::<Result<_>>()?;
+    // The study designs on its spec; scenarios of another spec (the torque
+    // structure's) need observers designed for that spec, and are left out
+    // here, said so in the index.
+    let canonical = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let own_spec = canonical(&spec_path);
+    let (all, other_spec): (Vec<Scenario>, Vec<Scenario>) = all
+        .into_iter()
+        .partition(|sc| canonical(&sc.spec_path) == own_spec);
     let published_path = s.designs.join("paper-published.observer.yaml");
     let published = ObserverFile::load(&published_path)?;
     for sc in &all {
@@ -344,6 +352,15 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
                 evaluate::scenario_name(sc)
             )
         })
+        .chain(other_spec.iter().map(|sc| {
+            format!(
+                "{} (on {}, not the study's spec: evaluate it with observers designed for that spec)",
+                evaluate::scenario_name(sc),
+                sc.spec_path
+                    .file_name()
+                    .map_or_else(|| sc.spec_path.display().to_string(), |f| f.to_string_lossy().into_owned())
+            )
+        }))
         .collect();
     if scenarios.is_empty() {
         return Err(invalid(
@@ -374,6 +391,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
                     .params(&sys)
                     .map_err(|e| invalid(&spec_path, &d.name, e.to_string()))?,
                 C: sys.C.clone(),
+                compensation: None,
             })
         })
         .collect::<Result<_>>()?;
