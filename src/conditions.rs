@@ -143,14 +143,18 @@ pub fn spectral_radius(eigs: &[Complex<f64>]) -> f64 {
 impl UioParams {
     /// Check every shape against `sys` and every entry for finiteness.
     pub fn validate(&self, sys: &System) -> Result<(), ConditionsError> {
-        let (n, m, l, r) = (sys.n(), sys.m(), sys.l(), sys.r());
+        // The observer's state z has q entries and the residual ρ: q = n and
+        // ρ = r for a single observer of eq. (11), q = k n for a bank of k
+        // observers stacked (`design --method bank`).
+        let (n, m, l) = (sys.n(), sys.m(), sys.l());
+        let (q, rho) = (self.F.nrows().max(1), self.L1.nrows().max(1));
         for (name, mat, want) in [
-            ("F", &self.F, (n, n)),
-            ("G", &self.G, (n, l)),
-            ("J", &self.J, (n, m)),
-            ("L1", &self.L1, (r, n)),
-            ("L2", &self.L2, (r, l)),
-            ("T", &self.T, (n, n)),
+            ("F", &self.F, (q, q)),
+            ("G", &self.G, (q, l)),
+            ("J", &self.J, (q, m)),
+            ("L1", &self.L1, (rho, q)),
+            ("L2", &self.L2, (rho, l)),
+            ("T", &self.T, (q, n)),
         ] {
             if mat.shape() != want {
                 return Err(ConditionsError::Shape {
@@ -423,9 +427,15 @@ mod tests {
     #[test]
     fn shapes_are_checked() {
         let (sys, mut p) = tiny();
+        // z has as many entries as F has rows; L1 must have that many columns.
+        p.L1 = DMatrix::zeros(2, 3);
+        let e = ConditionReport::evaluate(&sys, &p).unwrap_err();
+        assert_eq!(e.to_string(), "L1 has shape 2x3 but the system needs 2x2");
+        // A residual of another length is allowed, with L2 to match.
+        let (_, mut p) = tiny();
         p.L1 = DMatrix::zeros(3, 2);
         let e = ConditionReport::evaluate(&sys, &p).unwrap_err();
-        assert_eq!(e.to_string(), "L1 has shape 3x2 but the system needs 2x2");
+        assert_eq!(e.to_string(), "L2 has shape 2x2 but the system needs 3x2");
     }
 
     #[test]
@@ -595,8 +605,8 @@ pub struct Transfers {
 impl Transfers {
     /// Evaluate at z; `None` when z is (numerically) a pole.
     pub fn at(sys: &System, p: &UioParams, z: f64) -> Option<Transfers> {
-        let n = sys.n();
-        let resolvent = |m: &DMatrix<f64>| (DMatrix::identity(n, n) * z - m).try_inverse();
+        let resolvent =
+            |m: &DMatrix<f64>| (DMatrix::identity(m.nrows(), m.nrows()) * z - m).try_inverse();
         let ra = resolvent(&sys.A)?;
         let rf = resolvent(&p.F)?;
         let w = &p.L1 * &rf * &p.G + &p.L2;

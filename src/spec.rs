@@ -66,6 +66,9 @@ pub enum Method {
     Qp,
     /// The classical Chen–Patton UIO with the spec's poles.
     Analytic,
+    /// The generalised observer scheme: one observer per fault, decoupled
+    /// from it (QP stages at the spec's F under `hard`), stacked in one file.
+    Bank,
 }
 
 impl std::fmt::Display for Method {
@@ -75,6 +78,7 @@ impl std::fmt::Display for Method {
             Method::Ga => "ga",
             Method::Qp => "qp",
             Method::Analytic => "analytic",
+            Method::Bank => "bank",
         })
     }
 }

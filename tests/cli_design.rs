@@ -206,7 +206,8 @@ fn check_rejects_an_observer_of_the_wrong_size() {
             "--spec",
             &repo("designs/manipulator-2dof.yaml"),
         ]),
-        &["L1", "3x4", "4x4"],
+        // An L1 of 3 rows makes a 3-residual observer; L2 then does not fit.
+        &["L2", "4x4", "3x4", "3 residuals"],
     );
     // No spec named and none given.
     let nospec = text.replace("spec: manipulator-2dof.yaml\n", "");

@@ -239,3 +239,71 @@ fn hybrid_beats_ga_at_an_equal_budget() {
         );
     }
 }
+
+/// The fault transfer of residual rows `rows` of `p` at z, per fault.
+fn fault_gains(
+    sys: &uio_fdi::conditions::System,
+    p: &UioParams,
+    rows: std::ops::Range<usize>,
+    z: f64,
+) -> Vec<f64> {
+    let t = uio_fdi::conditions::Transfers::at(sys, p, z).unwrap();
+    (0..sys.r())
+        .map(|j| t.faults.view((rows.start, j), (rows.len(), 1)).norm())
+        .collect()
+}
+
+#[test]
+fn a_bank_isolates_every_pair_that_analyze_calls_isolable() {
+    // Member i of the bank is decoupled from fault i; it must respond to
+    // fault j wherever (i, j) is isolable (and cannot where it is not: a
+    // residual blind to f_i is blind to anything f_i can imitate). Then the
+    // quiet members name the fault. On the paper's structure and on the
+    // torque structure, whose isolable pairs differ.
+    for spec in [
+        "designs/manipulator-2dof.yaml",
+        "designs/manipulator-2dof-torque.yaml",
+    ] {
+        let plant = uio_fdi::spec::DesignSpec::load(Path::new(spec)).unwrap();
+        let sys = system_of(&plant).unwrap();
+        let a = uio_fdi::analysis::analyze(&sys).unwrap();
+        let s = DesignSection {
+            method: Method::Bank,
+            ..plant.design.clone()
+        };
+        let d = design::design(&plant, &s, &|_, _| {}).unwrap();
+        let k = sys.r();
+        assert_eq!(d.params.F.nrows(), k * sys.n(), "{spec}");
+        assert_hard_hold(spec, &sys, &d.params, &[17, 18, 19, 20, 21]);
+        let per = d.params.L1.nrows() / k;
+        for z in [1.7238, -0.37, 3.1] {
+            for i in 0..k {
+                let g = fault_gains(&sys, &d.params, i * per..(i + 1) * per, z);
+                assert!(
+                    g[i] < 1e-9,
+                    "{spec}: member {} sees its own fault: {g:?}",
+                    i + 1
+                );
+                for j in (0..k).filter(|&j| j != i) {
+                    if a.detectable[j] && (a.isolable[i][j] || !a.detectable[i]) {
+                        assert!(
+                            g[j] > 1e-3,
+                            "{spec}: member {} blind to f{} at z = {z}: {g:?}",
+                            i + 1,
+                            j + 1
+                        );
+                    } else if a.detectable[i] || !a.detectable[j] {
+                        // (A fault no residual can see is decoupled for
+                        // free: its member sees every detectable fault.)
+                        assert!(
+                            g[j] < 1e-9,
+                            "{spec}: member {} sees f{}: {g:?}",
+                            i + 1,
+                            j + 1
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

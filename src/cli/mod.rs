@@ -45,6 +45,7 @@ enum MethodArg {
     Ga,
     Qp,
     Analytic,
+    Bank,
 }
 
 impl From<MethodArg> for Method {
@@ -54,6 +55,7 @@ impl From<MethodArg> for Method {
             MethodArg::Ga => Method::Ga,
             MethodArg::Qp => Method::Qp,
             MethodArg::Analytic => Method::Analytic,
+            MethodArg::Bank => Method::Bank,
         }
     }
 }

@@ -16,6 +16,7 @@
 #![allow(non_snake_case)]
 
 pub mod analytic;
+pub mod bank;
 
 use crate::analysis::{self, generic_F};
 use crate::conditions::{
@@ -387,6 +388,54 @@ pub fn design(
                 r.evaluations + 1,
                 Some(r.history),
                 Some(r.termination),
+            )
+        }
+        Method::Bank => {
+            // F = ρ* I makes the rows of T decouple, and for a member whose
+            // own fault shares a row with another (f3 and f4 through the
+            // dq coupling of A22) the QP's T then leaves no residual at all;
+            // a generic F keeps every fault that (17)-(21) allow in reach.
+            // The spec's design.F, if given, is used as it is.
+            let F0 = if s.f.is_some() {
+                F0
+            } else {
+                generic_F(sys.n())
+            };
+            let members = bank::members(&sys, &F0, &s.hard, &s.weights, &s.qp)?;
+            // The stack holds exactly what every member holds.
+            let hard: Vec<u8> = [17, 18, 19, 20, 21]
+                .into_iter()
+                .filter(|c| members.iter().all(|m| m.hard.contains(c)))
+                .collect();
+            let note = format!(
+                "bank of {} observers, observer i decoupled from fault i: {}",
+                members.len(),
+                members
+                    .iter()
+                    .enumerate()
+                    .map(|(i, m)| format!("[{}] {}", i + 1, m.note))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            );
+            let params: Vec<UioParams> = members.iter().map(|m| m.design.params.clone()).collect();
+            let solver = members
+                .iter()
+                .enumerate()
+                .flat_map(|(i, m)| {
+                    stage_records(&m.design).into_iter().map(move |mut r| {
+                        r.stage = format!("observer {}: {}", i + 1, r.stage);
+                        r
+                    })
+                })
+                .collect();
+            (
+                bank::stack(&params),
+                hard,
+                note,
+                solver,
+                members.len(),
+                None,
+                None,
             )
         }
         Method::Analytic => {

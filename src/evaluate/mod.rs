@@ -480,13 +480,14 @@ pub fn check_inputs(
         {
             let check = || -> Result<(), String> {
                 let (l, nx) = C.shape();
+                let q = params.F.nrows();
                 let shapes = [
-                    ("F", params.F.shape(), (nx, nx)),
-                    ("G", params.G.shape(), (nx, l)),
-                    ("T", params.T.shape(), (nx, nx)),
-                    ("L1", params.L1.shape(), (params.L1.nrows(), nx)),
+                    ("F", params.F.shape(), (q, q)),
+                    ("G", params.G.shape(), (q, l)),
+                    ("T", params.T.shape(), (q, nx)),
+                    ("L1", params.L1.shape(), (params.L1.nrows(), q)),
                     ("L2", params.L2.shape(), (params.L1.nrows(), l)),
-                    ("J", params.J.shape(), (nx, 2)),
+                    ("J", params.J.shape(), (q, 2)),
                 ];
                 for (m, got, want) in shapes {
                     if got != want {

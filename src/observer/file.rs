@@ -369,19 +369,31 @@ impl ObserverFile {
 
     /// The parameters, with every shape checked against `sys`.
     pub fn params(&self, sys: &System) -> Result<UioParams, SpecError> {
-        let (n, m, l, r) = (sys.n(), sys.m(), sys.l(), sys.r());
+        let (n, m, l) = (sys.n(), sys.m(), sys.l());
+        // z has q entries (q = n for one observer, a multiple of n for a
+        // bank) and the residual ρ; both are read off F and L1.
+        let q = self.F.len();
+        if q == 0 || !q.is_multiple_of(n) {
+            return Err(SpecError::new(
+                "F",
+                format!(
+                    "has {q} rows; an observer for this spec (n = {n} states) has n rows, a bank of k observers k n"
+                ),
+            ));
+        }
+        let rho = self.L1.len();
         let role = |a: &str| {
             format!(
-                "{a} for this spec: n = {n} states, m = {m} inputs, l = {l} sensors, r = {r} faults"
+                "{a} for this spec: q = {q} observer states, n = {n} states, m = {m} inputs, l = {l} sensors, {rho} residuals"
             )
         };
         Ok(UioParams {
-            F: matrix_from_rows("F", &self.F, (n, Some(n)), &role("n x n"))?,
-            G: matrix_from_rows("G", &self.G, (n, Some(l)), &role("n x l"))?,
-            J: matrix_from_rows("J", &self.J, (n, Some(m)), &role("n x m"))?,
-            L1: matrix_from_rows("L1", &self.L1, (r, Some(n)), &role("r x n"))?,
-            L2: matrix_from_rows("L2", &self.L2, (r, Some(l)), &role("r x l"))?,
-            T: matrix_from_rows("T", &self.T, (n, Some(n)), &role("n x n"))?,
+            F: matrix_from_rows("F", &self.F, (q, Some(q)), &role("q x q"))?,
+            G: matrix_from_rows("G", &self.G, (q, Some(l)), &role("q x l"))?,
+            J: matrix_from_rows("J", &self.J, (q, Some(m)), &role("q x m"))?,
+            L1: matrix_from_rows("L1", &self.L1, (rho, Some(q)), &role("residuals x q"))?,
+            L2: matrix_from_rows("L2", &self.L2, (rho, Some(l)), &role("residuals x l"))?,
+            T: matrix_from_rows("T", &self.T, (q, Some(n)), &role("q x n"))?,
         })
     }
 }

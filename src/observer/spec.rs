@@ -256,12 +256,13 @@ impl GeneratorRecord {
                 let f = |m: &str| format!("{field}.{m}");
                 let C = matrix_from_rows(&f("C"), C, (C.len(), None), "l x n")?;
                 let (l, n) = C.shape();
-                let F = matrix_from_rows(&f("F"), F, (n, Some(n)), "n x n, n = columns of C")?;
-                let T = matrix_from_rows(&f("T"), T, (n, Some(n)), "n x n")?;
-                let G = matrix_from_rows(&f("G"), G, (n, Some(l)), "n x l")?;
-                let J = matrix_from_rows(&f("J"), J, (n, None), "n x m")?;
+                let q = F.len();
+                let F = matrix_from_rows(&f("F"), F, (q, Some(q)), "q x q")?;
+                let T = matrix_from_rows(&f("T"), T, (q, Some(n)), "q x n, n = columns of C")?;
+                let G = matrix_from_rows(&f("G"), G, (q, Some(l)), "q x l")?;
+                let J = matrix_from_rows(&f("J"), J, (q, None), "q x m")?;
                 let r = L1.len();
-                let L1 = matrix_from_rows(&f("L1"), L1, (r, Some(n)), "r x n")?;
+                let L1 = matrix_from_rows(&f("L1"), L1, (r, Some(q)), "r x q")?;
                 let L2 = matrix_from_rows(&f("L2"), L2, (r, Some(l)), "r x l")?;
                 let eigs = crate::conditions::eigenvalues(&F)
                     .map_err(|e| SpecError::new(f("F"), e.to_string()))?;
