@@ -39,6 +39,7 @@ pub mod design;
 pub mod detection;
 pub mod error;
 pub mod evaluate;
+pub mod fault_to_noise;
 pub mod files;
 pub mod ga;
 pub mod limits;

@@ -166,10 +166,40 @@ pub struct DesignSection {
     pub poles: Option<Vec<f64>>,
     /// Seed of the GA.
     pub seed: u64,
+    /// What `hybrid`'s search over F minimises.
+    pub objective: Objective,
+    /// Measurement-noise variance per sensor for `fault_to_noise` (default
+    /// 0.01 each, the paper's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_variance: Option<Vec<f64>>,
+    /// Frequency band (rad/s, [low, high]) over which `fault_to_noise`
+    /// takes the fault's gain; [0, 0] (the default) is DC.
+    pub band: [f64; 2],
     /// QP stage settings.
     pub qp: QpSettings,
     /// GA settings.
     pub ga: GaSettings,
+}
+
+/// What a design's search over F minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// The paper's weighted fitness (24).
+    #[default]
+    Fitness24,
+    /// 1 / the worst fault-to-noise ratio over the faults the hard
+    /// conditions let reach the residual ([`crate::fault_to_noise`]).
+    FaultToNoise,
+}
+
+impl std::fmt::Display for Objective {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Objective::Fitness24 => "fitness24",
+            Objective::FaultToNoise => "fault_to_noise",
+        })
+    }
 }
 
 impl Default for DesignSection {
@@ -182,6 +212,9 @@ impl Default for DesignSection {
             f: None,
             poles: None,
             seed: 1,
+            objective: Objective::default(),
+            noise_variance: None,
+            band: [0.0, 0.0],
             qp: QpSettings::default(),
             ga: GaSettings::default(),
         }
@@ -216,6 +249,31 @@ impl DesignSection {
                     ),
                 ));
             }
+        }
+        if self.objective == Objective::FaultToNoise && self.method != Method::Hybrid {
+            return Err(SpecError::new(
+                "design.objective",
+                format!(
+                    "fault_to_noise is searched over F by method hybrid; method {} has no search to steer",
+                    self.method
+                ),
+            ));
+        }
+        if let Some(v) = &self.noise_variance {
+            check_non_negative("design.noise_variance", v)?;
+            if v.iter().all(|x| *x == 0.0) {
+                return Err(SpecError::new(
+                    "design.noise_variance",
+                    "is zero on every sensor: a fault-to-noise ratio needs some noise",
+                ));
+            }
+        }
+        check_non_negative("design.band", &self.band)?;
+        if self.band[0] > self.band[1] {
+            return Err(SpecError::new(
+                "design.band",
+                format!("[{}, {}] is not [low, high]", self.band[0], self.band[1]),
+            ));
         }
         if self.method == Method::Analytic && self.hard != HardSpec::Feasible {
             return Err(SpecError::new(
@@ -270,6 +328,13 @@ impl DesignSection {
             Some(rows) => DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j]),
             None => DMatrix::identity(N_STATES, N_STATES) * self.rho_star,
         }
+    }
+
+    /// Noise variances for `fault_to_noise` (default 0.01 per sensor).
+    pub fn noise(&self, sensors: usize) -> Vec<f64> {
+        self.noise_variance
+            .clone()
+            .unwrap_or_else(|| vec![0.01; sensors])
     }
 
     /// The poles of the `analytic` method.

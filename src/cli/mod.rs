@@ -17,7 +17,7 @@ use uio_fdi::files;
 use uio_fdi::model::{linear_models, rows};
 use uio_fdi::observer::{Compensation, ObserverFile};
 use uio_fdi::scenario::{Scenario, simulate_to_csv};
-use uio_fdi::spec::{DesignSpec, HardSpec, Method};
+use uio_fdi::spec::{DesignSpec, HardSpec, Method, Objective};
 use uio_fdi::study;
 
 /// Output format of the reporting commands.
@@ -36,6 +36,15 @@ enum CompensationArg {
     None,
     /// Eq. (11) plus T φ(y, u): the one-step model error of the linearisation.
     Nonlinear,
+}
+
+/// What the search over F minimises (overrides the spec's `design.objective`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ObjectiveArg {
+    /// The paper's fitness (24).
+    Fitness24,
+    /// 1 / the worst fault-to-noise ratio over the band.
+    FaultToNoise,
 }
 
 /// Design method (overrides the spec's `design.method`).
@@ -123,6 +132,12 @@ enum Command {
         /// Write the observer with nonlinear compensation (default none); the design itself is the same.
         #[arg(long, value_enum)]
         compensation: Option<CompensationArg>,
+        /// Objective of hybrid's search over F (default: the spec's design.objective, else fitness24).
+        #[arg(long, value_enum)]
+        objective: Option<ObjectiveArg>,
+        /// Band for fault-to-noise, rad/s, as LOW,HIGH (default: the spec's design.band, else DC).
+        #[arg(long, value_delimiter = ',')]
+        band: Option<Vec<f64>>,
         /// No progress bar and no summary line.
         #[arg(long, short)]
         quiet: bool,
@@ -244,6 +259,8 @@ pub fn run(cli: Cli) -> Result<()> {
             generations,
             stall_generations,
             compensation,
+            objective,
+            band,
             quiet,
         } => run_design(
             &spec,
@@ -256,6 +273,8 @@ pub fn run(cli: Cli) -> Result<()> {
                 generations,
                 stall_generations,
                 compensation,
+                objective,
+                band,
             },
             quiet,
         ),
@@ -405,6 +424,8 @@ struct DesignOverrides {
     generations: Option<usize>,
     stall_generations: Option<usize>,
     compensation: Option<CompensationArg>,
+    objective: Option<ObjectiveArg>,
+    band: Option<Vec<f64>>,
 }
 
 pub(crate) fn command_line(field: &str, message: impl Into<String>) -> Error {
@@ -440,6 +461,24 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
     }
     if let Some(g) = o.stall_generations {
         settings.ga.stall_generations = g;
+    }
+    if let Some(obj) = o.objective {
+        settings.objective = match obj {
+            ObjectiveArg::Fitness24 => Objective::Fitness24,
+            ObjectiveArg::FaultToNoise => Objective::FaultToNoise,
+        };
+    }
+    if let Some(b) = o.band {
+        let [lo, hi] = b[..] else {
+            return Err(command_line(
+                "--band",
+                format!(
+                    "takes LOW,HIGH (two numbers, rad/s), got {} values",
+                    b.len()
+                ),
+            ));
+        };
+        settings.band = [lo, hi];
     }
     settings.validate().map_err(|source| Error::Invalid {
         path: PathBuf::from("<command line>"),

@@ -29,7 +29,7 @@ use crate::linalg::LinalgError;
 use crate::model::linear_models;
 use crate::observer::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 use crate::qp::{self, QpDesign, QpError, QpSettings, QpStatus};
-use crate::spec::{DesignSection, HardSpec, Method, Plant};
+use crate::spec::{DesignSection, HardSpec, Method, Objective, Plant};
 use nalgebra::DMatrix;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -74,6 +74,9 @@ pub enum DesignError {
     /// The result would be unstable.
     #[error("the design has spectral radius {0} >= 1")]
     Unstable(f64),
+    /// The fault-to-noise ratio could not be computed.
+    #[error(transparent)]
+    FaultToNoise(#[from] crate::fault_to_noise::FaultToNoiseError),
 }
 
 /// A finished design.
@@ -196,6 +199,37 @@ struct HybridProblem<'a> {
     weights: Weights,
     rho_star: f64,
     qp: QpSettings,
+    /// With `fault_to_noise`: the noise, band and faults it is measured on.
+    fault_to_noise: Option<FaultToNoiseGoal>,
+}
+
+/// What the `fault_to_noise` objective measures.
+struct FaultToNoiseGoal {
+    noise: Vec<f64>,
+    /// rad/sample.
+    band: [f64; 2],
+    /// The faults the hard conditions let reach the residual.
+    faults: Vec<bool>,
+}
+
+/// Frequencies sampled over a band.
+const BAND_POINTS: usize = 16;
+
+impl FaultToNoiseGoal {
+    /// 1 / the worst ratio of `p` (the GA minimises), +∞ when a fault is
+    /// not seen at all.
+    fn cost(&self, sys: &System, p: &UioParams) -> Cost {
+        match crate::fault_to_noise::FaultToNoise::of(sys, p, &self.noise, self.band, BAND_POINTS) {
+            Ok(r) => {
+                let w = r.worst(&self.faults);
+                Cost {
+                    value: if w > 0.0 { 1.0 / w } else { f64::INFINITY },
+                    admissible: w > 0.0,
+                }
+            }
+            Err(_) => FAILED,
+        }
+    }
 }
 
 impl HybridProblem<'_> {
@@ -219,14 +253,15 @@ impl CostFunction for HybridProblem<'_> {
         if rho >= 1.0 {
             return unstable_cost(rho);
         }
-        match self.solve(&F) {
-            Some(d) => fitness_cost(conditions::fitness(
+        match (self.solve(&F), &self.fault_to_noise) {
+            (Some(d), Some(goal)) => goal.cost(self.sys, &d.params),
+            (Some(d), None) => fitness_cost(conditions::fitness(
                 self.sys,
                 &d.params,
                 &self.weights,
                 self.rho_star,
             )),
-            None => FAILED,
+            (None, _) => FAILED,
         }
     }
 }
@@ -324,12 +359,38 @@ pub fn design(
         }
         Method::Hybrid => {
             let (hard, note) = resolve_hard(&sys, &s.hard)?;
+            let fault_to_noise = match s.objective {
+                Objective::Fitness24 => None,
+                Objective::FaultToNoise => {
+                    let nyquist = std::f64::consts::PI / plant.dt;
+                    if s.band[1] > nyquist {
+                        return Err(DesignError::Settings(format!(
+                            "design.band: {} rad/s is above the Nyquist frequency π/Δt = {nyquist} rad/s",
+                            s.band[1]
+                        )));
+                    }
+                    let noise = s.noise(sys.l());
+                    if noise.len() != sys.l() {
+                        return Err(DesignError::Settings(format!(
+                            "design.noise_variance: {} entries for {} sensors",
+                            noise.len(),
+                            sys.l()
+                        )));
+                    }
+                    Some(FaultToNoiseGoal {
+                        noise,
+                        band: s.band.map(|w| w * plant.dt),
+                        faults: analysis::visible_faults(&sys, &generic_F(sys.n()), &hard)?,
+                    })
+                }
+            };
             let problem = HybridProblem {
                 sys: &sys,
                 hard: &hard,
                 weights: s.weights,
                 rho_star: s.rho_star,
                 qp: s.qp,
+                fault_to_noise,
             };
             let seeds = vec![
                 F0.iter().copied().collect(),
@@ -348,6 +409,28 @@ pub fn design(
             })?;
             let d = require_success(d)?;
             let rec = stage_records(&d);
+            let note = match &problem.fault_to_noise {
+                None => note,
+                Some(goal) => {
+                    let r = crate::fault_to_noise::FaultToNoise::of(
+                        &sys,
+                        &d.params,
+                        &goal.noise,
+                        goal.band,
+                        BAND_POINTS,
+                    )?;
+                    format!(
+                        "{note}; objective fault_to_noise (band {:?} rad/s): ratio per fault {}",
+                        s.band,
+                        r.ratio
+                            .iter()
+                            .enumerate()
+                            .map(|(j, v)| format!("f{} {v:.3}", j + 1))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                }
+            };
             (
                 d.params,
                 hard,
