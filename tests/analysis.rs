@@ -87,3 +87,35 @@ fn the_shipped_torque_structure_matches_the_hand_derivation() {
     assert_eq!(a.detectable, b.detectable);
     assert_eq!(a.isolable, b.isolable);
 }
+
+#[test]
+fn the_detectability_prediction_follows_lordens_bound() {
+    use uio_fdi::design::predict::{PredictionSettings, predict};
+    let p = DesignSpec::load(Path::new("designs/manipulator-2dof.yaml")).unwrap();
+    let s = PredictionSettings {
+        false_alarm_rate: 1.0,
+        within_s: 0.2,
+    };
+    let (a, _) = predict(&p, s).unwrap();
+    // f1, f2 cannot be seen under decoupling: no step is small enough.
+    assert_eq!(&a.ratio[..2], &[0.0, 0.0]);
+    assert!(a.smallest_step[0].is_infinite() && a.smallest_step[1].is_infinite());
+    // δ = √(2 ln γ / N), γ = 3600 / (R Δt) samples, N = 20 samples.
+    let want = (2.0 * (3600.0_f64 / 0.01).ln() / 20.0).sqrt();
+    assert!((a.required_snr - want).abs() < 1e-12);
+    for j in 2..4 {
+        assert!(a.ratio[j] > 0.0);
+        assert!((a.smallest_step[j] * a.ratio[j] - want).abs() < 1e-12);
+    }
+    // A laxer budget or a longer delay never asks for a larger step of the
+    // same generator's SNR.
+    let (b, _) = predict(
+        &p,
+        PredictionSettings {
+            false_alarm_rate: 60.0,
+            ..s
+        },
+    )
+    .unwrap();
+    assert!(b.required_snr < a.required_snr);
+}

@@ -193,6 +193,12 @@ enum Command {
         /// Output format.
         #[arg(long, value_enum, default_value_t = Format::Table)]
         format: Format,
+        /// Budget of the detectability prediction, false alarms per hour (default 1).
+        #[arg(long)]
+        false_alarm_rate: Option<f64>,
+        /// Delay of the detectability prediction, s (default 0.2).
+        #[arg(long)]
+        within: Option<f64>,
     },
 }
 
@@ -376,23 +382,64 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Analyze { spec, format } => {
+        Command::Analyze {
+            spec,
+            format,
+            false_alarm_rate,
+            within,
+        } => {
             let plant = DesignSpec::load(&spec)?;
             let sys = system_of(&plant)?;
             let a = analysis::analyze(&sys)?;
             let sel = analysis::select_feasible(&sys)?;
+            let defaults = design::predict::PredictionSettings::default();
+            let ps = design::predict::PredictionSettings {
+                false_alarm_rate: false_alarm_rate.unwrap_or(defaults.false_alarm_rate),
+                within_s: within.unwrap_or(defaults.within_s),
+            };
+            // Bad settings are refused; a design that fails leaves the
+            // structural answers standing, with the reason instead.
+            let prediction = match design::predict::predict(&plant, ps) {
+                Ok((p, _)) => Ok(p),
+                Err(design::DesignError::Settings(m)) => {
+                    return Err(command_line(
+                        if m.starts_with("--within") {
+                            "--within"
+                        } else {
+                            "--false-alarm-rate"
+                        },
+                        m,
+                    ));
+                }
+                Err(e) => Err(format!(
+                    "no prediction: the fault-to-noise design failed: {e}"
+                )),
+            };
             #[derive(Serialize)]
             struct Out<'a> {
                 #[serde(flatten)]
                 analysis: &'a analysis::Analysis,
                 feasible: &'a analysis::FeasibleSelection,
+                #[serde(skip_serializing_if = "Option::is_none")]
+                prediction: Option<&'a design::predict::Prediction>,
+                #[serde(skip_serializing_if = "Option::is_none")]
+                prediction_failed: Option<&'a str>,
             }
             match format {
                 Format::Yaml => print_stdout(&to_yaml(&Out {
                     analysis: &a,
                     feasible: &sel,
+                    prediction: prediction.as_ref().ok(),
+                    prediction_failed: prediction.as_ref().err().map(String::as_str),
                 })),
-                Format::Table => print_stdout(&tables::analysis(&spec, &a, &sel)),
+                Format::Table => print_stdout(&format!(
+                    "{}{}",
+                    tables::analysis(&spec, &a, &sel),
+                    match &prediction {
+                        Ok(p) => tables::prediction(p),
+                        Err(m) => format!("{m}\n"),
+                    }
+                )),
             }
         }
     }

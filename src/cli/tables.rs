@@ -339,3 +339,23 @@ pub fn analysis(spec: &Path, a: &Analysis, f: &FeasibleSelection) -> String {
     let _ = writeln!(s, "hard: feasible -> {:?}; {}", f.hard, f.note);
     s
 }
+
+/// The detectability prediction of `analyze`.
+pub fn prediction(p: &uio_fdi::design::predict::Prediction) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "smallest step detectable within {} s at {} false alarm(s) per hour (a prediction: best fault-to-noise design over {:.3}-{:.3} rad/s, white residual, Lorden's bound; per-sample SNR needed {:.3})",
+        p.settings.within_s, p.settings.false_alarm_rate, p.band[0], p.band[1], p.required_snr
+    );
+    let _ = writeln!(s, "{:<6}{:>12}{:>16}", "fault", "ratio", "smallest step");
+    for (j, (r, f)) in p.ratio.iter().zip(&p.smallest_step).enumerate() {
+        let step = if f.is_finite() {
+            format!("{f:.4}")
+        } else {
+            "not seen".into()
+        };
+        let _ = writeln!(s, "{:<6}{:>12.4}{:>16}", format!("f{}", j + 1), r, step);
+    }
+    s
+}

@@ -17,6 +17,7 @@
 
 pub mod analytic;
 pub mod bank;
+pub mod predict;
 
 use crate::analysis::{self, generic_F};
 use crate::conditions::{

@@ -1,0 +1,121 @@
+//! What is detectable, in numbers: per sensor, the smallest step a test
+//! should detect within a given delay at a false-alarm budget, for the
+//! best-ratio generator the toolkit can design on a spec.
+//!
+//! The generator is `hybrid` under `objective: fault_to_noise` with the
+//! band the delay asks for: ω from 1/delay to 10/delay (a response that is
+//! there within the delay, not only at DC). Its ratio ρ_j (residual gain
+//! over σ per unit fault j, [`crate::fault_to_noise`]) turns a step of size
+//! f into a per-sample signal-to-noise ratio δ = f ρ_j. For a jump of size
+//! δ in white noise, Lorden's bound puts the mean delay of the best
+//! sequential test at 2 ln(γ) / δ² samples, with γ the mean number of
+//! samples between false alarms (3600 / (R Δt) for R alarms per hour); so
+//! a delay of N samples needs f ≥ √(2 ln γ / N) / ρ_j. This is a
+//! prediction under those assumptions (white residual, the band's worst
+//! gain sustained): `evaluate` measures what a real test achieves.
+
+use super::{Design, DesignError, design};
+use crate::spec::{DesignSection, Method, Objective, Plant};
+
+/// Settings of a prediction.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PredictionSettings {
+    /// False alarms per hour.
+    pub false_alarm_rate: f64,
+    /// Detection within this delay (s).
+    pub within_s: f64,
+}
+
+impl Default for PredictionSettings {
+    fn default() -> Self {
+        Self {
+            false_alarm_rate: 1.0,
+            within_s: 0.2,
+        }
+    }
+}
+
+/// The smallest detectable step per sensor.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Prediction {
+    /// The settings predicted for.
+    pub settings: PredictionSettings,
+    /// Band of the generator's ratio (rad/s).
+    pub band: [f64; 2],
+    /// The per-sample signal-to-noise ratio the delay needs.
+    pub required_snr: f64,
+    /// Per fault: the generator's fault-to-noise ratio.
+    pub ratio: Vec<f64>,
+    /// Per fault: the smallest step detectable within the delay (in the
+    /// sensor's unit; infinite when the generator cannot see it).
+    pub smallest_step: Vec<f64>,
+}
+
+/// Predict for `plant` with noise variances from its `design.noise_variance`
+/// (default 0.01 per sensor).
+pub fn predict(plant: &Plant, s: PredictionSettings) -> Result<(Prediction, Design), DesignError> {
+    if !(s.false_alarm_rate.is_finite() && s.false_alarm_rate > 0.0) {
+        return Err(DesignError::Settings(format!(
+            "--false-alarm-rate must be a positive rate per hour, got {}",
+            s.false_alarm_rate
+        )));
+    }
+    let samples = s.within_s / plant.dt;
+    if !(samples.is_finite() && samples >= 1.0) {
+        return Err(DesignError::Settings(format!(
+            "--within must be at least one sampling period ({} s), got {} s",
+            plant.dt, s.within_s
+        )));
+    }
+    let nyquist = std::f64::consts::PI / plant.dt;
+    let band = [
+        (1.0 / s.within_s).min(nyquist),
+        (10.0 / s.within_s).min(nyquist),
+    ];
+    let settings = DesignSection {
+        method: Method::Hybrid,
+        objective: Objective::FaultToNoise,
+        band,
+        ..plant.design.clone()
+    };
+    let d = design(plant, &settings, &|_, _| {})?;
+    let sys = super::system_of(plant)?;
+    let noise = settings.noise(sys.l());
+    let r = crate::fault_to_noise::FaultToNoise::of(
+        &sys,
+        &d.params,
+        &noise,
+        band.map(|w| w * plant.dt),
+        16,
+    )?;
+    // A ratio at rounding level is a fault the decoupling hides (f1, f2 of
+    // the paper's structure): not seen, rather than a step of 1e15.
+    let top = r.ratio.iter().copied().fold(0.0, f64::max);
+    let ratio: Vec<f64> = r
+        .ratio
+        .iter()
+        .map(|q| if *q > 1e-9 * top { *q } else { 0.0 })
+        .collect();
+    let gamma = 3600.0 / (s.false_alarm_rate * plant.dt);
+    let required_snr = (2.0 * gamma.ln() / samples).sqrt();
+    let smallest_step = ratio
+        .iter()
+        .map(|q| {
+            if *q > 0.0 {
+                required_snr / q
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect();
+    Ok((
+        Prediction {
+            settings: s,
+            band,
+            required_snr,
+            ratio,
+            smallest_step,
+        },
+        d,
+    ))
+}
