@@ -24,14 +24,7 @@ fn per_sample(c: &mut Criterion) {
             C: sys.C.clone(),
             compensation: None,
         },
-        GeneratorSpec::Ekf {
-            name: "ekf".into(),
-            arm: sc.plant.arm,
-            coulomb_smoothing: sc.plant.coulomb_smoothing,
-            dt: sc.plant.dt,
-            noise_variance: sc.noise_std.map(|v| v * v),
-            settings: sc.plant.ekf,
-        },
+        GeneratorSpec::ekf(&sc.plant, sc.noise_std.map(|v| v * v)),
     ];
     let plans: Vec<DetectorPlan> = gens
         .iter()

@@ -94,14 +94,7 @@ fn detector_step_does_not_allocate() {
     let gens = vec![
         file.generator(path, "hybrid".into(), &sc.plant, &sys, false)
             .unwrap(),
-        GeneratorSpec::Ekf {
-            name: "ekf".into(),
-            arm: sc.plant.arm,
-            coulomb_smoothing: sc.plant.coulomb_smoothing,
-            dt: sc.plant.dt,
-            noise_variance: sc.noise_std.map(|v| v * v),
-            settings: sc.plant.ekf,
-        },
+        GeneratorSpec::ekf(&sc.plant, sc.noise_std.map(|v| v * v)),
     ];
     // Every test on each generator, accommodating, at a budget high
     // enough that alarms and diagnoses happen in the measured loop.

@@ -157,14 +157,7 @@ fn ekf_estimation_error_converges_on_noise_free_data() {
 }
 
 fn ekf(sc: &Scenario) -> GeneratorSpec {
-    GeneratorSpec::Ekf {
-        name: "ekf".into(),
-        arm: sc.plant.arm,
-        coulomb_smoothing: sc.plant.coulomb_smoothing,
-        dt: sc.plant.dt,
-        noise_variance: sc.noise_std.map(|v| v * v),
-        settings: sc.plant.ekf,
-    }
+    GeneratorSpec::ekf(&sc.plant, sc.noise_std.map(|v| v * v))
 }
 
 fn uio(name: &str, params: uio_fdi::conditions::UioParams) -> GeneratorSpec {

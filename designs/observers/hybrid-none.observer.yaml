@@ -123,6 +123,8 @@ design:
       w7: 10.0
     rho_star: 0.5
     seed: 1
+    objective: fitness24
+    band: [0.0, 0.0]
     qp:
       regularization: 1e-8
       tolerance: 1e-10

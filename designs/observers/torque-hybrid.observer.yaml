@@ -124,6 +124,8 @@ design:
     rho_star: 0.5
     poles: [0.97, 0.97, 0.5, 0.5]
     seed: 1
+    objective: fitness24
+    band: [0.0, 0.0]
     qp:
       regularization: 1e-8
       tolerance: 1e-10

@@ -307,14 +307,7 @@ fn generators(
         gens.push(generator);
     }
     if ekf {
-        gens.push(GeneratorSpec::Ekf {
-            name: "ekf".into(),
-            arm: plant.arm,
-            coulomb_smoothing: plant.coulomb_smoothing,
-            dt: plant.dt,
-            noise_variance,
-            settings: plant.ekf,
-        });
+        gens.push(GeneratorSpec::ekf(plant, noise_variance));
     }
     Ok(gens)
 }

@@ -43,6 +43,19 @@ pub enum GeneratorSpec {
 }
 
 impl GeneratorSpec {
+    /// The EKF baseline named `ekf` on `plant`'s arm and EKF settings, with
+    /// measurement-noise variances `noise_variance` (its R).
+    pub fn ekf(plant: &crate::spec::Plant, noise_variance: [f64; 4]) -> Self {
+        GeneratorSpec::Ekf {
+            name: "ekf".into(),
+            arm: plant.arm,
+            coulomb_smoothing: plant.coulomb_smoothing,
+            dt: plant.dt,
+            noise_variance,
+            settings: plant.ekf,
+        }
+    }
+
     /// Its name.
     pub fn name(&self) -> &str {
         match self {

@@ -441,14 +441,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
         // tracks the ROC levels, and it alone is compared at every budget.
         let ev_g = group_settings(g[0]);
         gens.truncate(ekf_index);
-        gens.push(GeneratorSpec::Ekf {
-            name: "ekf".into(),
-            arm: sc.plant.arm,
-            coulomb_smoothing: sc.plant.coulomb_smoothing,
-            dt: sc.plant.dt,
-            noise_variance: sc.noise_std.map(|v| v * v),
-            settings: sc.plant.ekf,
-        });
+        gens.push(GeneratorSpec::ekf(&sc.plant, sc.noise_std.map(|v| v * v)));
         let plans = named(&gens, if g[0] == 0 { &tests } else { &other_tests });
         let before = cal_done.load(std::sync::atomic::Ordering::Relaxed);
         let cal = evaluate::calibrate(sc, &gens, &plans, &ev_g, &|done, _| {
