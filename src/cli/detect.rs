@@ -78,6 +78,9 @@ pub struct TestArgs {
     /// Order of the AR prewhitening filter (CUSUM, GLR).
     #[arg(long)]
     ar_order: Option<usize>,
+    /// Standardise only the channels whose AR filter would pass less than this fraction of a sustained step (default 1; 0 always whitens).
+    #[arg(long)]
+    min_step_gain: Option<f64>,
     /// Remove a diagnosed fault from the measurements from then on.
     #[arg(long)]
     accommodate: bool,
@@ -125,6 +128,9 @@ impl TestArgs {
         }
         if let Some(v) = self.ar_order {
             t.standardize.ar_order = v;
+        }
+        if let Some(v) = self.min_step_gain {
+            t.standardize.min_step_gain = v;
         }
         t
     }

@@ -138,6 +138,9 @@ enum Command {
         /// Band for fault-to-noise, rad/s, as LOW,HIGH (default: the spec's design.band, else DC).
         #[arg(long, value_delimiter = ',')]
         band: Option<Vec<f64>>,
+        /// Poles of the analytic design, comma-separated (default: the spec's design.poles, else ρ* each).
+        #[arg(long, value_delimiter = ',')]
+        poles: Option<Vec<f64>>,
         /// No progress bar and no summary line.
         #[arg(long, short)]
         quiet: bool,
@@ -267,6 +270,7 @@ pub fn run(cli: Cli) -> Result<()> {
             compensation,
             objective,
             band,
+            poles,
             quiet,
         } => run_design(
             &spec,
@@ -281,6 +285,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 compensation,
                 objective,
                 band,
+                poles,
             },
             quiet,
         ),
@@ -473,6 +478,7 @@ struct DesignOverrides {
     compensation: Option<CompensationArg>,
     objective: Option<ObjectiveArg>,
     band: Option<Vec<f64>>,
+    poles: Option<Vec<f64>>,
 }
 
 pub(crate) fn command_line(field: &str, message: impl Into<String>) -> Error {
@@ -526,6 +532,9 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
             ));
         };
         settings.band = [lo, hi];
+    }
+    if let Some(p) = o.poles {
+        settings.poles = Some(p);
     }
     settings.validate().map_err(|source| Error::Invalid {
         path: PathBuf::from("<command line>"),

@@ -20,6 +20,17 @@ pub struct StandardizeSettings {
     /// A channel whose σ is below this fraction of the largest channel's σ
     /// is zero by design.
     pub zero_fraction: f64,
+    /// A channel whose AR filter would pass less than this fraction of a
+    /// sustained step, relative to standardising alone
+    /// ((1 − Σ a_i) σ / σ_e), is standardised only. An AR model close to a
+    /// unit root (a residual whose colour comes from slow disturbances, as
+    /// the kinematic residual's on the paper's rate disturbances) whitens
+    /// by differencing, and turns the very steps a test looks for into
+    /// impulses. The default, 1, whitens only where whitening does not
+    /// shrink a step against the noise (chosen on the paper-like training
+    /// scenario, where it raised every detector's detection or kept it);
+    /// 0 always whitens.
+    pub min_step_gain: f64,
 }
 
 impl Default for StandardizeSettings {
@@ -27,6 +38,7 @@ impl Default for StandardizeSettings {
         Self {
             ar_order: 2,
             zero_fraction: 1e-9,
+            min_step_gain: 1.0,
         }
     }
 }
@@ -38,6 +50,12 @@ impl StandardizeSettings {
             return Err(format!(
                 "standardize.ar_order must be at most 32, got {}",
                 self.ar_order
+            ));
+        }
+        if !(self.min_step_gain.is_finite() && self.min_step_gain >= 0.0) {
+            return Err(format!(
+                "standardize.min_step_gain must be a non-negative fraction, got {}",
+                self.min_step_gain
             ));
         }
         if !(self.zero_fraction.is_finite() && (0.0..1.0).contains(&self.zero_fraction)) {
@@ -174,10 +192,17 @@ impl ResidualStats {
         for c in 0..channels {
             let zero = std[c].is_nan() || std[c] <= s.zero_fraction * top || std[c] == 0.0;
             let order = s.ar_order.min(self.lags);
+            let plain = (vec![], gammas[c][0].max(0.0));
             let (ar, innovation_var) = if zero || order == 0 {
-                (vec![], gammas[c][0].max(0.0))
+                plain
             } else {
-                levinson(&gammas[c][..=order])
+                let (ar, var) = levinson(&gammas[c][..=order]);
+                let step_gain = (1.0 - ar.iter().sum::<f64>()) * std[c] / var.max(0.0).sqrt();
+                if step_gain.is_finite() && step_gain >= s.min_step_gain {
+                    (ar, var)
+                } else {
+                    plain
+                }
             };
             let g = &gammas[c];
             let lag1_before = if g[0] > 0.0 && g.len() > 1 {
@@ -371,6 +396,7 @@ mod tests {
         }
         let s = stats.standardizer(&StandardizeSettings {
             ar_order: 3,
+            min_step_gain: 0.0,
             ..Default::default()
         });
         let ch = &s.channels[0];
@@ -432,7 +458,11 @@ mod tests {
             xs.push(x);
             stats.push(&[x, 1e-17 * e]);
         }
-        let mut s = stats.standardizer(&StandardizeSettings::default());
+        let always = StandardizeSettings {
+            min_step_gain: 0.0,
+            ..Default::default()
+        };
+        let mut s = stats.standardizer(&always);
         assert!(!s.channels[0].zero && s.channels[1].zero);
         let mut z = [0.0; 2];
         let (mut s01, mut s00, mut prev) = (0.0, 0.0, 0.0);
@@ -451,5 +481,36 @@ mod tests {
             s01 / s00
         );
         assert!((s00 / xs.len() as f64 - 1.0).abs() < 0.02);
+    }
+
+    #[test]
+    fn whitening_that_would_shrink_a_step_is_left_out() {
+        // AR(1) x(k) = a x(k − 1) + e: whitening passes (1 − a) of a step,
+        // against σ_e = σ √(1 − a²). For a = 0.8 that is 0.33 of what
+        // standardising alone gives: left out by default. For a = −0.5 it
+        // is 1.73: kept.
+        for (a, kept) in [(0.8, false), (-0.5, true)] {
+            let mut rng = ChaCha8Rng::seed_from_u64(6);
+            let mut stats = ResidualStats::new(1, 2);
+            let mut x1 = 0.0;
+            for _ in 0..100_000 {
+                let e: f64 = StandardNormal.sample(&mut rng);
+                let x = a * x1 + e;
+                x1 = x;
+                stats.push(&[x]);
+            }
+            let s = stats.standardizer(&StandardizeSettings::default());
+            assert_eq!(
+                !s.channels[0].ar.is_empty(),
+                kept,
+                "a = {a}: {:?}",
+                s.channels[0].ar
+            );
+            let forced = stats.standardizer(&StandardizeSettings {
+                min_step_gain: 0.0,
+                ..Default::default()
+            });
+            assert!((forced.channels[0].ar[0] - a).abs() < 0.02);
+        }
     }
 }
