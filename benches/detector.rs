@@ -1,6 +1,7 @@
 //! Per-sample cost of a streaming detector (`Detector::step`: generators,
 //! test, thresholds, hypothesis bookkeeping) on a recorded paper run: the
-//! published UIO and the EKF, each with the GLR test, calibrated once.
+//! published UIO, the same with nonlinear compensation, and the EKF, each
+//! with the GLR test, calibrated once.
 //! Goals: a UIO with GLR under 1 µs per sample, the EKF with GLR under 10 µs.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
@@ -9,21 +10,27 @@ use std::path::Path;
 use uio_fdi::design::system_of;
 use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
 use uio_fdi::evaluate::{CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate};
-use uio_fdi::observer::{GeneratorSpec, Measurement, ObserverFile};
+use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement, ObserverFile};
 use uio_fdi::scenario::{Scenario, simulate};
 
 fn per_sample(c: &mut Criterion) {
     let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).expect("scenario");
     let sys = system_of(&sc.plant).expect("system");
-    let file =
-        ObserverFile::load(Path::new("designs/paper-published.observer.yaml")).expect("observer");
+    let path = Path::new("designs/paper-published.observer.yaml");
+    let mut file = ObserverFile::load(path).expect("observer");
+    let plain = GeneratorSpec::Uio {
+        name: "published".into(),
+        params: file.params(&sys).expect("params"),
+        C: sys.C.clone(),
+        compensation: None,
+    };
+    file.compensation = Compensation::Nonlinear;
+    let compensated = file
+        .generator(path, "published-compensated".into(), &sc.plant, &sys, false)
+        .expect("compensated observer");
     let gens = vec![
-        GeneratorSpec::Uio {
-            name: "published".into(),
-            params: file.params(&sys).expect("params"),
-            C: sys.C.clone(),
-            compensation: None,
-        },
+        plain,
+        compensated,
         GeneratorSpec::ekf(&sc.plant, sc.noise_std.map(|v| v * v)),
     ];
     let plans: Vec<DetectorPlan> = gens
