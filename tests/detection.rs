@@ -11,28 +11,11 @@ use rand_distr::{Distribution, StandardNormal};
 use uio_fdi::detection::budget::Gumbel;
 use uio_fdi::detection::cusum::{Cusum, siegmund_arl};
 use uio_fdi::detection::glr::Glr;
-use uio_fdi::detection::standardize::ChannelStandardizer;
 use uio_fdi::detection::{
     AlarmRule, AlarmState, CoreParts, CusumSettings, DetectorCore, Diagnosis, GlrSettings,
     IsolationSettings, Reference, ResidualStats, ResidualTest, Signatures, StandardizeSettings,
     Standardizer, TestCalibration, TestKind, TestSettings,
 };
-
-/// Standardisation of a channel that is already white with unit variance.
-fn unit(channels: usize) -> Standardizer {
-    Standardizer::new(
-        (0..channels)
-            .map(|_| ChannelStandardizer {
-                mean: 0.0,
-                std: 1.0,
-                ar: vec![],
-                innovation_std: 1.0,
-                zero: false,
-                lag1_before: 0.0,
-            })
-            .collect(),
-    )
-}
 
 fn normal(rng: &mut ChaCha8Rng) -> f64 {
     StandardNormal.sample(rng)
@@ -77,7 +60,7 @@ fn cusum_run_lengths_match_siegmund() {
         let other = siegmund_arl(h, drift, -shift);
         let want = 1.0 / (1.0 / one + 1.0 / other);
         let mut t = Cusum::new(
-            unit(1),
+            Standardizer::unit(1),
             CusumSettings {
                 drift,
                 release: 0.0,
@@ -159,7 +142,7 @@ fn glr_delay_is_within_a_factor_two_of_lorden() {
         reference: Reference::Level,
         ..GlrSettings::default()
     };
-    let mut g = Glr::new(unit(1), settings);
+    let mut g = Glr::new(Standardizer::unit(1), settings);
     let h = budget_threshold(&mut g, t_fa, 11);
     for (f, seed) in [(1.0, 12), (2.0, 13)] {
         let bound = 2.0 * t_fa.ln() / (f * f);
@@ -184,7 +167,7 @@ fn glr_threshold_from_the_budget_keeps_the_budget() {
             reference,
             ..GlrSettings::default()
         };
-        let mut g = Glr::new(unit(1), s);
+        let mut g = Glr::new(Standardizer::unit(1), s);
         let h = budget_threshold(&mut g, t_fa, 21);
         let rule = AlarmRule {
             threshold: vec![h],
@@ -218,7 +201,7 @@ fn glr_threshold_from_the_budget_keeps_the_budget() {
 /// and going on.
 fn step_and_ramp(reference: Reference, f: f64, seed: u64) -> (f64, f64) {
     let mut g = Glr::new(
-        unit(1),
+        Standardizer::unit(1),
         GlrSettings {
             reference,
             ..GlrSettings::default()

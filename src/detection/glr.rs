@@ -249,18 +249,7 @@ impl ResidualTest for Glr {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::detection::standardize::{ChannelStandardizer, Standardizer};
-
-    pub(crate) fn unit() -> Standardizer {
-        Standardizer::new(vec![ChannelStandardizer {
-            mean: 0.0,
-            std: 1.0,
-            ar: vec![],
-            innovation_std: 1.0,
-            zero: false,
-            lag1_before: 0.0,
-        }])
-    }
+    use crate::detection::standardize::Standardizer;
 
     #[test]
     fn the_grid_is_geometric() {
@@ -279,7 +268,7 @@ mod tests {
             max_length: 64,
             release: 0.5,
         };
-        let mut g = Glr::new(unit(), s);
+        let mut g = Glr::new(Standardizer::unit(1), s);
         let mut stat = [0.0];
         for k in 0..200 {
             g.step(k, &[0.0], &mut stat);
@@ -298,7 +287,7 @@ mod tests {
         // z = 0 then 2 from sample 300: with 128 post samples the two lines
         // are flat at 0 and 2, δ̂ = 2, Var(δ̂) = 5/P + 5/L.
         let mut g = Glr::new(
-            unit(),
+            Standardizer::unit(1),
             GlrSettings {
                 reference: Reference::Trend,
                 ..GlrSettings::default()
@@ -319,7 +308,7 @@ mod tests {
     fn the_trend_reference_ignores_a_ramp_the_level_reference_sees() {
         for (reference, alarms) in [(Reference::Level, true), (Reference::Extrapolated, false)] {
             let mut g = Glr::new(
-                unit(),
+                Standardizer::unit(1),
                 GlrSettings {
                     reference,
                     ..GlrSettings::default()

@@ -292,6 +292,23 @@ pub struct Standardizer {
 }
 
 impl Standardizer {
+    /// The identity on `channels` residuals that are already white with
+    /// zero mean and unit variance (no filter).
+    pub fn unit(channels: usize) -> Self {
+        Self::new(
+            (0..channels)
+                .map(|_| ChannelStandardizer {
+                    mean: 0.0,
+                    std: 1.0,
+                    ar: vec![],
+                    innovation_std: 1.0,
+                    zero: false,
+                    lag1_before: 0.0,
+                })
+                .collect(),
+        )
+    }
+
     /// A standardiser from its channels.
     pub fn new(channels: Vec<ChannelStandardizer>) -> Self {
         // One ring length for all channels (the longest filter), so that
