@@ -110,26 +110,28 @@ impl Signatures {
     /// start from zero, so a fault's effect on the whitened residual is
     /// the filtered signature.
     pub fn responses(&self, whitener: Option<&Standardizer>) -> Responses {
+        let ch = self.channels;
         let whiten = |s: &Vec<f64>| -> Vec<f64> {
             let Some(w) = whitener else {
                 return s.clone();
             };
-            let ch = self.channels;
+            // The very filters the test runs, on a copy that starts from
+            // rest and has no mean to remove: a signature is a change.
+            let mut f = w.clone();
+            for c in &mut f.channels {
+                c.mean = 0.0;
+            }
+            f.reset();
+            let n = f.len();
+            let (mut r, mut z) = (vec![0.0; n], vec![0.0; n]);
             let mut out = vec![0.0; s.len()];
-            for (c, f) in w.channels.iter().enumerate().take(ch) {
-                if f.zero || f.innovation_std <= 0.0 {
-                    continue;
+            for tau in 0..self.length {
+                for c in 0..ch.min(n) {
+                    // Back to residual units.
+                    r[c] = s[tau * ch + c] * f.channels[c].std;
                 }
-                for tau in 0..self.length {
-                    // Back to residual units, filtered, onto the innovation's scale.
-                    let mut e = s[tau * ch + c] * f.std;
-                    for (i, a) in f.ar.iter().enumerate() {
-                        if let Some(back) = tau.checked_sub(i + 1) {
-                            e -= a * s[back * ch + c] * f.std;
-                        }
-                    }
-                    out[tau * ch + c] = e / f.innovation_std;
-                }
+                f.whiten(&r, &mut z);
+                out[tau * ch..tau * ch + ch.min(n)].copy_from_slice(&z[..ch.min(n)]);
             }
             out
         };
