@@ -100,10 +100,9 @@ pub struct DetectorCore {
     deciders: Vec<Decider>,
     levels: LevelBank,
     /// The signatures on the scale of the history (whitened when the test
-    /// whitens), what the fit regresses on.
+    /// whitens: CUSUM and GLR, whose calibration is a standardiser), what
+    /// the fit regresses on.
     responses: hypothesis::Responses,
-    /// Whether the history holds whitened residuals.
-    whitened: bool,
     history: History,
     scratch: hypothesis::FitScratch,
     scaled: Vec<f64>,
@@ -203,7 +202,6 @@ impl DetectorCore {
             deciders,
             levels: LevelBank::new(&parts.levels, c),
             responses,
-            whitened: whitener.is_some(),
             history,
             scratch: hypothesis::FitScratch::new(c, &parts.isolation),
             scaled: vec![0.0; c],
@@ -285,8 +283,8 @@ impl DetectorCore {
         self.next_k += 1;
         self.test.step(k, r, &mut self.stat);
         match self.test.whitened() {
-            Some(z) if self.whitened => self.history.push(z),
-            _ => {
+            Some(z) => self.history.push(z),
+            None => {
                 self.parts.standardizer.scaled(r, &mut self.scaled);
                 self.history.push(&self.scaled);
             }
