@@ -183,26 +183,35 @@ pub fn visible_faults(
         ))?;
         let th2 = random_member(&null2, &mut rng);
         let p = stages::assemble(sys, F, &th1, &th2);
-        for z in GENERIC_Z {
-            let Some(tr) = Transfers::at(sys, &p, z) else {
-                continue;
-            };
-            // Zero up to rounding: the fault's response relative to the
-            // observer's gain times the fault's effect on y, which does
-            // not depend on the units the fault is written in.
-            let n = sys.n();
-            let Some(ra) = (DMatrix::identity(n, n) * z - &sys.A).try_inverse() else {
-                continue;
-            };
-            let pf = &sys.C * ra * &sys.Bf + &sys.Df;
-            let w = tr.outputs.norm();
-            for (i, v) in visible.iter_mut().enumerate() {
-                let scale = 1e-9 * w * pf.column(i).norm();
-                *v |= scale > 0.0 && tr.faults.column(i).norm() > scale;
-            }
+        for (v, r) in visible.iter_mut().zip(faults_reaching(sys, &p)) {
+            *v |= r;
         }
     }
     Ok(visible)
+}
+
+/// Which faults reach the residual of observer `p` at any of the generic
+/// points [`GENERIC_Z`]: a response above rounding, measured against the
+/// observer's gain times the fault's effect on y, which does not depend
+/// on the units the fault is written in.
+pub fn faults_reaching(sys: &System, p: &crate::conditions::UioParams) -> Vec<bool> {
+    let mut seen = vec![false; sys.r()];
+    let n = sys.n();
+    for z in GENERIC_Z {
+        let Some(tr) = Transfers::at(sys, p, z) else {
+            continue;
+        };
+        let Some(ra) = (DMatrix::identity(n, n) * z - &sys.A).try_inverse() else {
+            continue;
+        };
+        let pf = &sys.C * ra * &sys.Bf + &sys.Df;
+        let w = tr.outputs.norm();
+        for (i, v) in seen.iter_mut().enumerate() {
+            let scale = 1e-9 * w * pf.column(i).norm();
+            *v |= scale > 0.0 && tr.faults.column(i).norm() > scale;
+        }
+    }
+    seen
 }
 
 /// The analysis of a structure.

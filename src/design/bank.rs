@@ -65,7 +65,7 @@ pub fn members(
             // What the conditions allow this member to see, against what
             // the QP's member does see: a fault lost between the two is said.
             let allowed = crate::analysis::visible_faults(&s, F0, &hard)?;
-            let seen = reach(&s, &design.params);
+            let seen = crate::analysis::faults_reaching(&s, &design.params);
             let lost: Vec<String> = (0..sys.r())
                 .filter(|&j| j != i && allowed[j] && !seen[j])
                 .map(|j| format!("f{}", j + 1))
@@ -81,20 +81,6 @@ pub fn members(
             Ok(Member { design, hard, note })
         })
         .collect()
-}
-
-/// Which faults reach the residual of `p` on `sys` at any of the generic
-/// points z.
-fn reach(sys: &System, p: &UioParams) -> Vec<bool> {
-    let mut seen = vec![false; sys.r()];
-    for z in crate::analysis::GENERIC_Z {
-        if let Some(t) = crate::conditions::Transfers::at(sys, p, z) {
-            for (j, s) in seen.iter_mut().enumerate() {
-                *s |= t.faults.column(j).norm() > 1e-9 * (1.0 + t.outputs.norm());
-            }
-        }
-    }
-    seen
 }
 
 /// The members stacked into one observer (see the module docs).
