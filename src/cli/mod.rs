@@ -404,22 +404,13 @@ pub fn run(cli: Cli) -> Result<()> {
             };
             // Bad settings are refused; a design that fails leaves the
             // structural answers standing, with the reason instead.
-            let prediction = match design::predict::predict(&plant, ps) {
-                Ok((p, _)) => Ok(p),
-                Err(design::DesignError::Settings(m)) => {
-                    return Err(command_line(
-                        if m.starts_with("--within") {
-                            "--within"
-                        } else {
-                            "--false-alarm-rate"
-                        },
-                        m,
-                    ));
-                }
-                Err(e) => Err(format!(
-                    "no prediction: the fault-to-noise design failed: {e}"
-                )),
-            };
+            ps.validate(plant.dt).map_err(|source| Error::Invalid {
+                path: PathBuf::from("<command line>"),
+                source,
+            })?;
+            let prediction = design::predict::predict(&plant, ps)
+                .map(|(p, _)| p)
+                .map_err(|e| format!("no prediction: the fault-to-noise design failed: {e}"));
             #[derive(Serialize)]
             struct Out<'a> {
                 #[serde(flatten)]

@@ -15,6 +15,7 @@
 //! gain sustained): `evaluate` measures what a real test achieves.
 
 use super::{Design, DesignError, design};
+use crate::error::SpecError;
 use crate::spec::{DesignSection, Method, Objective, Plant};
 
 /// Settings of a prediction.
@@ -32,6 +33,32 @@ impl Default for PredictionSettings {
             false_alarm_rate: 1.0,
             within_s: 0.2,
         }
+    }
+}
+
+impl PredictionSettings {
+    /// Check the settings for sampling period `dt`; the field is named as
+    /// the `analyze` flag that sets it.
+    pub fn validate(&self, dt: f64) -> Result<(), SpecError> {
+        if !(self.false_alarm_rate.is_finite() && self.false_alarm_rate > 0.0) {
+            return Err(SpecError::new(
+                "--false-alarm-rate",
+                format!(
+                    "must be a positive rate per hour, got {}",
+                    self.false_alarm_rate
+                ),
+            ));
+        }
+        if !(self.within_s.is_finite() && self.within_s >= dt) {
+            return Err(SpecError::new(
+                "--within",
+                format!(
+                    "must be at least one sampling period ({dt} s), got {} s",
+                    self.within_s
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -54,19 +81,9 @@ pub struct Prediction {
 /// Predict for `plant` with noise variances from its `design.noise_variance`
 /// (default 0.01 per sensor).
 pub fn predict(plant: &Plant, s: PredictionSettings) -> Result<(Prediction, Design), DesignError> {
-    if !(s.false_alarm_rate.is_finite() && s.false_alarm_rate > 0.0) {
-        return Err(DesignError::Settings(format!(
-            "--false-alarm-rate must be a positive rate per hour, got {}",
-            s.false_alarm_rate
-        )));
-    }
+    s.validate(plant.dt)
+        .map_err(|e| DesignError::Settings(e.to_string()))?;
     let samples = s.within_s / plant.dt;
-    if !(samples.is_finite() && samples >= 1.0) {
-        return Err(DesignError::Settings(format!(
-            "--within must be at least one sampling period ({} s), got {} s",
-            plant.dt, s.within_s
-        )));
-    }
     let nyquist = std::f64::consts::PI / plant.dt;
     let band = [
         (1.0 / s.within_s).min(nyquist),
