@@ -112,20 +112,15 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[DetectorResult]) -> 
     );
     // Columns as wide as their longest entry, so that long generator or
     // scenario names do not shift the rest.
-    let dw = results
-        .iter()
-        .map(|p| p.detector.chars().count())
-        .chain([8])
-        .max()
-        .unwrap_or(8)
-        + 2;
-    let sw = results
-        .iter()
-        .map(|p| p.scenario.chars().count())
-        .chain([8])
-        .max()
-        .unwrap_or(8)
-        + 2;
+    let width = |name: fn(&DetectorResult) -> &str| {
+        results
+            .iter()
+            .map(|p| name(p).chars().count())
+            .fold("scenario".len(), usize::max)
+            + 2
+    };
+    let dw = width(|p| &p.detector);
+    let sw = width(|p| &p.scenario);
     let _ = writeln!(
         s,
         "{:<dw$}{:>6}  {:<sw$}{:>5}{:>22}{:>9}{:>9}  per fault: detected / mean delay s / isolated",
