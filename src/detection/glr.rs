@@ -59,30 +59,43 @@ pub fn length_grid(max: usize) -> Vec<usize> {
     v
 }
 
+/// One candidate post-jump length L with everything about it that does
+/// not change from sample to sample.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    /// L.
+    l: usize,
+    /// 1 / L.
+    inv_l: f64,
+    /// 1 / Var(δ̂) (the same for every channel and sample).
+    inv_var: f64,
+    /// Extrapolated reference: the factor that carries the reference line
+    /// to the centre of the post segment.
+    ext: f64,
+    /// Trend reference: the post halves' length a = ⌊L/2⌋, its inverse,
+    /// and the position u of j − ½ in spacings of the post line.
+    a: usize,
+    inv_a: f64,
+    u: f64,
+}
+
 /// The GLR test during a run.
 #[derive(Debug, Clone)]
 pub struct Glr {
     standardizer: Standardizer,
     reference: Reference,
     p: usize,
-    grid: Vec<usize>,
-    /// Per grid entry: 1 / Var(δ̂) (the same for every channel and sample).
-    inv_var: Vec<f64>,
-    /// Per grid entry (extrapolated and trend references): the factor that
-    /// carries the reference line to the candidate onset.
-    extrapolation: Vec<f64>,
-    /// Per grid entry: 1 / L.
-    inv_length: Vec<f64>,
-    cap: usize,
+    candidates: Vec<Candidate>,
+    /// Ring positions are `i & mask` (the ring's length is a power of two).
+    mask: usize,
     seen: usize,
-    /// Prefix sums C(i) = Σ_{m ≤ i} z_m of the last `cap` samples, row-major
-    /// samples × channels: a row per sample, so that the channels of one
-    /// candidate are computed side by side.
+    /// Prefix sums, row-major samples × channels: the row at ring position
+    /// i holds C(i − 1) = Σ_{m < i} z_m, so that position 0 starts as
+    /// C(−1) = 0 and no row needs a special case. A row per sample, so that
+    /// the channels of one candidate are computed side by side.
     buf: Vec<f64>,
     /// The running sum per channel.
     total: Vec<f64>,
-    /// A row of zeros: C(−1).
-    zeros: Vec<f64>,
     z: Vec<f64>,
 }
 
@@ -90,68 +103,52 @@ impl Glr {
     /// A fresh test on residuals standardised by `standardizer`.
     pub fn new(standardizer: Standardizer, s: GlrSettings) -> Self {
         let c = standardizer.len();
-        let grid: Vec<usize> = length_grid(s.max_length)
-            .into_iter()
-            .filter(|&l| s.reference != Reference::Trend || l >= 2)
-            .collect();
         let p = s.reference_length;
         let half = (p / 2) as f64;
-        let extrapolation: Vec<f64> = grid
-            .iter()
-            .map(|&l| {
+        let candidates = length_grid(s.max_length)
+            .into_iter()
+            .filter(|&l| s.reference != Reference::Trend || l >= 2)
+            .map(|l| {
                 // From the centre of the newer half (j − P/4 − ½) to the
                 // centre of the post segment (j + (L − 1)/2), in half lengths.
-                ((l as f64 - 1.0) / 2.0 + half / 2.0 + 0.5) / half
-            })
-            .collect();
-        let inv_var = grid
-            .iter()
-            .zip(&extrapolation)
-            .map(|(&l, &cx)| {
+                let ext = ((l as f64 - 1.0) / 2.0 + half / 2.0 + 0.5) / half;
+                let a = l / 2;
+                let u = -(a as f64) / (2.0 * (l - a) as f64);
                 let var = match s.reference {
                     Reference::Level => 1.0 / l as f64 + 1.0 / p as f64,
                     Reference::Extrapolated => {
-                        1.0 / l as f64 + ((1.0 + cx).powi(2) + cx * cx) / half
+                        1.0 / l as f64 + ((1.0 + ext).powi(2) + ext * ext) / half
                     }
                     Reference::Trend => {
-                        let a = (l / 2) as f64;
-                        let u = -a / (2.0 * (l as f64 - a));
-                        5.0 / p as f64 + ((1.0 - u).powi(2) + u * u) / a
+                        5.0 / p as f64 + ((1.0 - u).powi(2) + u * u) / a as f64
                     }
                 };
-                1.0 / var
+                Candidate {
+                    l,
+                    inv_l: 1.0 / l as f64,
+                    inv_var: 1.0 / var,
+                    ext,
+                    a,
+                    inv_a: 1.0 / a as f64,
+                    u,
+                }
             })
             .collect();
-        // A power of two, so that ring positions are a mask, not a division.
+        // A power of two, so that ring positions are a mask, not a division;
+        // one more row than the oldest sum a candidate reads, so that the
+        // row of C(−1) is overwritten only once no candidate needs it.
         let cap = (p + s.max_length + 1).next_power_of_two();
         Self {
             standardizer,
             reference: s.reference,
             p,
-            cap,
+            candidates,
+            mask: cap - 1,
             seen: 0,
             buf: vec![0.0; cap * c],
             total: vec![0.0; c],
-            zeros: vec![0.0; c],
             z: vec![0.0; c],
-            inv_length: grid.iter().map(|&l| 1.0 / l as f64).collect(),
-            grid,
-            inv_var,
-            extrapolation,
         }
-    }
-}
-
-/// Row of C(i − 1) in a prefix ring of `cap` rows (`i` shifted by one so
-/// that C(−1) is the row of zeros).
-#[inline]
-fn row<'a>(buf: &'a [f64], zeros: &'a [f64], cap: usize, i: usize) -> &'a [f64] {
-    if i == 0 {
-        zeros
-    } else {
-        let c = zeros.len();
-        let at = ((i - 1) & (cap - 1)) * c;
-        &buf[at..at + c]
     }
 }
 
@@ -170,44 +167,50 @@ impl ResidualTest for Glr {
     fn step(&mut self, _k: usize, r: &[f64], stat: &mut [f64]) {
         self.standardizer.whiten(r, &mut self.z);
         let nc = self.total.len();
-        let slot = (self.seen & (self.cap - 1)) * nc;
-        self.seen += 1;
-        for c in 0..nc {
-            self.total[c] += self.z[c];
+        for (t, z) in self.total.iter_mut().zip(&self.z) {
+            *t += z;
         }
-        self.buf[slot..slot + nc].copy_from_slice(&self.total);
-        stat[..nc].fill(0.0);
-        let k = self.seen - 1; // index of the newest sample
+        // The newest sample is k = seen − 1; its sum C(k) goes to position k + 1.
+        self.seen += 1;
+        let i = self.seen;
+        let mask = self.mask;
+        let at = (i & mask) * nc;
+        self.buf[at..at + nc].copy_from_slice(&self.total);
+        let stat = &mut stat[..nc];
+        stat.fill(0.0);
         let p = self.p;
         let h = p / 2;
         let (inv_p, inv_h) = (1.0 / p as f64, 1.0 / h as f64);
-        let (buf, zeros, cap) = (&self.buf, &self.zeros, self.cap);
-        let now = row(buf, zeros, cap, k + 1);
-        for (g, &l) in self.grid.iter().enumerate() {
-            // Jump at j = k − l + 1; the reference needs j − p ≥ 0. Rows
-            // are shifted by one: `row(i + 1)` is C(i).
-            let Some(j0) = (k + 1).checked_sub(l + p) else {
+        let buf = &self.buf;
+        // C(i − 1 − back): the row `back` positions before the newest.
+        let row = |back: usize| {
+            let at = ((i - back) & mask) * nc;
+            &buf[at..at + nc]
+        };
+        let now = row(0);
+        for cand in &self.candidates {
+            let l = cand.l;
+            // Jump at j = k − l + 1; the reference needs j − p ≥ 0. The
+            // grid is increasing: no longer candidate has the history either.
+            if i < l + p {
                 break;
-            };
-            let j = j0 + p;
-            let (inv_l, inv_var, ext) =
-                (self.inv_length[g], self.inv_var[g], self.extrapolation[g]);
-            let (aj, aj0) = (row(buf, zeros, cap, j), row(buf, zeros, cap, j0));
+            }
+            let (aj, aj0) = (row(l), row(l + p));
             match self.reference {
                 Reference::Level => {
                     for c in 0..nc {
-                        let delta = (now[c] - aj[c]) * inv_l - (aj[c] - aj0[c]) * inv_p;
-                        stat[c] = stat[c].max(delta * delta * inv_var);
+                        let delta = (now[c] - aj[c]) * cand.inv_l - (aj[c] - aj0[c]) * inv_p;
+                        stat[c] = stat[c].max(delta * delta * cand.inv_var);
                     }
                 }
                 Reference::Extrapolated => {
-                    let ajh = row(buf, zeros, cap, j - h);
+                    let ajh = row(l + h);
                     for c in 0..nc {
-                        let post = (now[c] - aj[c]) * inv_l;
+                        let post = (now[c] - aj[c]) * cand.inv_l;
                         let mb = (aj[c] - ajh[c]) * inv_h;
                         let ma = (ajh[c] - aj0[c]) * inv_h;
-                        let delta = post - mb - (mb - ma) * ext;
-                        stat[c] = stat[c].max(delta * delta * inv_var);
+                        let delta = post - mb - (mb - ma) * cand.ext;
+                        stat[c] = stat[c].max(delta * delta * cand.inv_var);
                     }
                 }
                 Reference::Trend => {
@@ -216,27 +219,23 @@ impl ResidualTest for Glr {
                     // Post halves [j, j + a), (k − a, k]: with spacing
                     // D = l − a, the line at j − ½ lies u = −a / (2D)
                     // spacings before the older half's centre.
-                    let a = l / 2;
-                    let inv_a = 1.0 / a as f64;
-                    let u = -(a as f64) / (2.0 * (l - a) as f64);
-                    let ajh = row(buf, zeros, cap, j - h);
-                    let aja = row(buf, zeros, cap, j + a);
-                    let ajb = row(buf, zeros, cap, k + 1 - a);
+                    let a = cand.a;
+                    let (ajh, aja, ajb) = (row(l + h), row(l - a), row(a));
                     for c in 0..nc {
                         let ma = (ajh[c] - aj0[c]) * inv_h;
                         let mb = (aj[c] - ajh[c]) * inv_h;
-                        let m1 = (aja[c] - aj[c]) * inv_a;
-                        let m2 = (now[c] - ajb[c]) * inv_a;
-                        let post = m1 + (m2 - m1) * u;
+                        let m1 = (aja[c] - aj[c]) * cand.inv_a;
+                        let m2 = (now[c] - ajb[c]) * cand.inv_a;
+                        let post = m1 + (m2 - m1) * cand.u;
                         let delta = post - (1.5 * mb - 0.5 * ma);
-                        stat[c] = stat[c].max(delta * delta * inv_var);
+                        stat[c] = stat[c].max(delta * delta * cand.inv_var);
                     }
                 }
             }
         }
-        for (c, ch) in self.standardizer.channels.iter().enumerate() {
+        for (s, ch) in stat.iter_mut().zip(&self.standardizer.channels) {
             if ch.zero {
-                stat[c] = 0.0;
+                *s = 0.0;
             }
         }
     }

@@ -135,12 +135,12 @@ impl Signatures {
             }
             out
         };
-        Responses {
-            length: self.length,
-            channels: self.channels,
-            step: self.step.iter().map(whiten).collect(),
-            ramp: self.ramps().iter().map(whiten).collect(),
-        }
+        Responses::new(
+            self.length,
+            self.channels,
+            self.step.iter().map(whiten).collect(),
+            self.ramps().iter().map(whiten).collect(),
+        )
     }
 }
 
@@ -156,6 +156,59 @@ pub struct Responses {
     pub step: Vec<Vec<f64>>,
     /// Per sensor: the response to a unit ramp (per second).
     pub ramp: Vec<Vec<f64>>,
+    /// Per sensor, of `step` and of `ramp`: running sums over the first
+    /// samples, what lets a fit subtract a reference line and normalise
+    /// without another pass over the response.
+    step_sums: Vec<Sums>,
+    ramp_sums: Vec<Sums>,
+}
+
+/// Running sums of one response v(τ) (row-major `length × channels`),
+/// indexed by the number of samples n summed over (0 ..= length).
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Sums {
+    /// Σ_{τ<n} v_c(τ), row-major `(length + 1) × channels`.
+    s0: Vec<f64>,
+    /// Σ_{τ<n} τ v_c(τ), same layout.
+    s1: Vec<f64>,
+    /// Σ_{τ<n} Σ_c v_c(τ)².
+    energy: Vec<f64>,
+}
+
+impl Sums {
+    fn of(v: &[f64], length: usize, ch: usize) -> Self {
+        let mut s0 = vec![0.0; (length + 1) * ch];
+        let mut s1 = vec![0.0; (length + 1) * ch];
+        let mut energy = vec![0.0; length + 1];
+        for tau in 0..length {
+            let x = &v[tau * ch..(tau + 1) * ch];
+            let mut e = energy[tau];
+            for c in 0..ch {
+                s0[(tau + 1) * ch + c] = s0[tau * ch + c] + x[c];
+                s1[(tau + 1) * ch + c] = s1[tau * ch + c] + tau as f64 * x[c];
+                e += x[c] * x[c];
+            }
+            energy[tau + 1] = e;
+        }
+        Self { s0, s1, energy }
+    }
+}
+
+impl Responses {
+    /// Responses of `length` samples × `channels` per sensor, row-major.
+    pub fn new(length: usize, channels: usize, step: Vec<Vec<f64>>, ramp: Vec<Vec<f64>>) -> Self {
+        let sums = |v: &Vec<Vec<f64>>| -> Vec<Sums> {
+            v.iter().map(|x| Sums::of(x, length, channels)).collect()
+        };
+        Self {
+            length,
+            channels,
+            step_sums: sums(&step),
+            ramp_sums: sums(&ramp),
+            step,
+            ramp,
+        }
+    }
 }
 
 /// Settings of the isolation.
@@ -255,7 +308,8 @@ pub struct Diagnosis {
 pub struct FitScratch {
     /// The history, oldest first, row-major `samples × channels`.
     pub history: Vec<f64>,
-    delta: Vec<f64>,
+    /// Per channel: the reference segment's Σ y and Σ (x − x̄) y.
+    sums: Vec<(f64, f64)>,
 }
 
 impl FitScratch {
@@ -263,7 +317,7 @@ impl FitScratch {
     pub fn new(channels: usize, s: &IsolationSettings) -> Self {
         Self {
             history: Vec::with_capacity(s.history() * channels),
-            delta: vec![0.0; s.signature_length() * channels],
+            sums: vec![(0.0, 0.0); channels],
         }
     }
 }
@@ -271,6 +325,13 @@ impl FitScratch {
 /// Fit every hypothesis. `scratch.history` holds the last `have` residual
 /// vectors on the scale of `sig` (standardised, or whitened), oldest
 /// first, the newest being sample `now`.
+///
+/// With Δ_c(τ) = y_c(τ) − m_c − b_c (p + τ − x̄) the residual after the
+/// onset minus the reference line (mean m_c, slope b_c, centred at x̄ of
+/// the p reference samples), Σ Δ·v = Σ y·v − Σ_c [(m_c + b_c (p − x̄))
+/// Σ v_c + b_c Σ τ v_c]: the sums over v are the responses' running sums,
+/// and the reference's sums slide by one sample per onset tried, so a
+/// hypothesis costs one pass over the post-onset samples.
 pub fn fit(
     sig: &Responses,
     s: &IsolationSettings,
@@ -295,54 +356,70 @@ pub fn fit(
         gain: 0.0,
     };
     let hist = &scratch.history;
-    // Row of the sample `ago` samples before `now`.
-    let row = |ago: usize| have - 1 - ago;
-    let delta = &mut scratch.delta;
+    let sums = &mut scratch.sums;
+    let pf = p as f64;
+    let xm = (pf - 1.0) / 2.0; // centre of x = 0..p−1 (oldest first)
+    let sxx = pf * (pf * pf - 1.0) / 12.0;
+    let y = |row: usize, c: usize| hist[row * ch + c];
+    // The oldest reference row of the previous onset tried.
+    let mut prev_first: Option<usize> = None;
     for lag in 0..=s.max_onset_lag {
         let Some(t0) = alarm_k.checked_sub(lag) else {
             break;
         };
-        // Samples after t0 up to now, and the reference before t0.
+        // Samples after t0 up to now, and the reference before t0; both
+        // grow with the lag, so once one does not fit neither does any later.
         let len = now - t0 + 1;
         let back_ref = now - t0 + p; // oldest reference sample, in samples ago
-        if len > sig.length || back_ref >= have || len * ch > delta.len() {
-            continue;
+        if len > sig.length || back_ref >= have {
+            break;
         }
-        let first = row(back_ref);
-        let xm = (p as f64 - 1.0) / 2.0; // centre of x = 0..p−1 (oldest first)
-        for c in 0..ch {
-            let (mut sy, mut sxy) = (0.0, 0.0);
-            for x in 0..p {
-                let y = hist[(first + x) * ch + c];
-                sy += y;
-                sxy += (x as f64 - xm) * y;
-            }
-            let mean = sy / p as f64;
-            let slope = match s.reference {
-                Reference::Level => 0.0,
-                Reference::Trend | Reference::Extrapolated => {
-                    sxy / (p as f64 * (p as f64 * p as f64 - 1.0) / 12.0)
+        let first = have - 1 - back_ref;
+        match prev_first {
+            // The window slides one sample back: row `first` comes in at
+            // x = 0, row `first + p` leaves from x = p − 1, and the rows
+            // kept move up by one, so Σ (x − x̄) y gains their Σ y, which
+            // is the new Σ y less the entering row.
+            Some(prev) if prev == first + 1 => {
+                for (c, (sy, sxy)) in sums.iter_mut().enumerate() {
+                    let (enter, leave) = (y(first, c), y(first + p, c));
+                    *sy += enter - leave;
+                    *sxy += (-1.0 - xm) * enter - (pf - 1.0 - xm) * leave + *sy;
                 }
-            };
-            for tau in 0..len {
-                let x = (p + tau) as f64; // position after the reference
-                let reference = mean + slope * (x - xm);
-                delta[tau * ch + c] = hist[(first + p + tau) * ch + c] - reference;
+            }
+            _ => {
+                for (c, (sy, sxy)) in sums.iter_mut().enumerate() {
+                    let (mut a, mut b) = (0.0, 0.0);
+                    for x in 0..p {
+                        let v = y(first + x, c);
+                        a += v;
+                        b += (x as f64 - xm) * v;
+                    }
+                    (*sy, *sxy) = (a, b);
+                }
             }
         }
-        let d = &delta[..len * ch];
+        prev_first = Some(first);
+        let post = &hist[(first + p) * ch..(first + p + len) * ch];
         for sensor in 0..sig.step.len() {
             for &shape in shapes {
-                let v = match shape {
-                    Shape::Step => &sig.step[sensor][..len * ch],
-                    Shape::Ramp => &sig.ramp[sensor][..len * ch],
+                let (v, vs) = match shape {
+                    Shape::Step => (&sig.step[sensor], &sig.step_sums[sensor]),
+                    Shape::Ramp => (&sig.ramp[sensor], &sig.ramp_sums[sensor]),
                 };
-                let (a, b) = d
-                    .iter()
-                    .zip(v)
-                    .fold((0.0, 0.0), |(a, b), (x, y)| (a + x * y, b + y * y));
+                let b = vs.energy[len];
                 if b <= 1e-300 {
                     continue;
+                }
+                let mut a: f64 = post.iter().zip(&v[..len * ch]).map(|(x, w)| x * w).sum();
+                for (c, &(sy, sxy)) in sums.iter().enumerate() {
+                    let mean = sy / pf;
+                    let slope = match s.reference {
+                        Reference::Level => 0.0,
+                        Reference::Trend | Reference::Extrapolated => sxy / sxx,
+                    };
+                    a -= (mean + slope * (pf - xm)) * vs.s0[len * ch + c]
+                        + slope * vs.s1[len * ch + c];
                 }
                 let gain = a * a / b;
                 if gain > best.gain {
@@ -363,4 +440,124 @@ pub fn fit(
         best.sensor = None;
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand::rngs::ChaCha8Rng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    /// The fit written out directly: for each onset, the residual minus
+    /// the reference line, regressed on each response.
+    fn direct(sig: &Responses, s: &IsolationSettings, hist: &[f64], alarm_k: usize, now: usize) -> Diagnosis {
+        let ch = sig.channels;
+        let have = hist.len() / ch;
+        let p = s.reference_length;
+        let mut best = (0.0, None, 0.0, alarm_k, Shape::Step);
+        for lag in 0..=s.max_onset_lag.min(alarm_k) {
+            let t0 = alarm_k - lag;
+            let len = now - t0 + 1;
+            if len > sig.length || now - t0 + p >= have {
+                break;
+            }
+            let first = have - 1 - (now - t0 + p);
+            let mut delta = vec![0.0; len * ch];
+            for c in 0..ch {
+                let ys: Vec<f64> = (0..p).map(|x| hist[(first + x) * ch + c]).collect();
+                let mean = ys.iter().sum::<f64>() / p as f64;
+                let xm = (p as f64 - 1.0) / 2.0;
+                let sxy: f64 = ys.iter().enumerate().map(|(x, y)| (x as f64 - xm) * (y - mean)).sum();
+                let sxx: f64 = (0..p).map(|x| (x as f64 - xm).powi(2)).sum();
+                let slope = if s.reference == Reference::Level { 0.0 } else { sxy / sxx };
+                for tau in 0..len {
+                    let x = (p + tau) as f64;
+                    delta[tau * ch + c] = hist[(first + p + tau) * ch + c] - mean - slope * (x - xm);
+                }
+            }
+            for (sensor, (st, ra)) in sig.step.iter().zip(&sig.ramp).enumerate() {
+                for (shape, v) in [(Shape::Step, st), (Shape::Ramp, ra)] {
+                    if shape == Shape::Ramp && s.hypotheses == Hypotheses::Step {
+                        continue;
+                    }
+                    let a: f64 = delta.iter().zip(v).map(|(d, v)| d * v).sum();
+                    let b: f64 = v[..len * ch].iter().map(|v| v * v).sum();
+                    if a * a / b > best.0 {
+                        best = (a * a / b, Some(sensor), a / b, t0, shape);
+                    }
+                }
+            }
+        }
+        Diagnosis {
+            alarm_k,
+            decided_k: now,
+            sensor: best.1,
+            shape: best.4,
+            size: best.2,
+            onset_k: best.3,
+            gain: best.0,
+        }
+    }
+
+    #[test]
+    fn the_sliding_fit_equals_the_direct_one() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
+        let (ch, sensors) = (3, 4);
+        for (reference, hypotheses) in [
+            (Reference::Trend, Hypotheses::StepAndRamp),
+            (Reference::Level, Hypotheses::Step),
+        ] {
+            let s = IsolationSettings {
+                window: 20,
+                max_onset_lag: 25,
+                reference_length: 40,
+                reference,
+                hypotheses,
+                min_gain: 0.0,
+                ..IsolationSettings::default()
+            };
+            let length = s.signature_length();
+            let step: Vec<Vec<f64>> = (0..sensors)
+                .map(|_| (0..length * ch).map(|_| normal()).collect())
+                .collect();
+            let sig = Signatures {
+                length,
+                channels: ch,
+                dt: 0.01,
+                step,
+                source: "random".into(),
+            };
+            let responses = sig.responses(None);
+            // A drifting history with a step on sensor 2's signature from
+            // sample `onset`; `now` is the newest sample.
+            let have = s.history();
+            let (now, alarm_k, onset) = (1000, 1000 - s.window, 1000 - s.window - 7);
+            let mut hist = vec![0.0; have * ch];
+            for row in 0..have {
+                let k = now + 1 + row - have;
+                for c in 0..ch {
+                    let mut v = 0.3 * normal() + 0.002 * k as f64 + 5.0;
+                    if k >= onset {
+                        v += 2.0 * sig.step[2][(k - onset) * ch + c];
+                    }
+                    hist[row * ch + c] = v;
+                }
+            }
+            let mut scratch = FitScratch::new(ch, &s);
+            scratch.history.extend_from_slice(&hist);
+            let fast = fit(&responses, &s, &mut scratch, alarm_k, now);
+            let slow = direct(&responses, &s, &hist, alarm_k, now);
+            assert_eq!(
+                (fast.sensor, fast.shape, fast.onset_k),
+                (slow.sensor, slow.shape, slow.onset_k),
+                "{reference}"
+            );
+            assert!((fast.gain - slow.gain).abs() < 1e-9 * slow.gain, "{fast:?} vs {slow:?}");
+            assert!((fast.size - slow.size).abs() < 1e-9 * slow.size.abs());
+            assert_eq!((fast.sensor, fast.onset_k), (Some(2), onset), "{reference}");
+            assert!((fast.size - 2.0).abs() < 0.1, "{reference}: size {}", fast.size);
+        }
+    }
 }
