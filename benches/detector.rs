@@ -3,6 +3,7 @@
 //! published UIO, the same with nonlinear compensation, and the EKF, each
 //! with the GLR test, calibrated once.
 //! Goals: a UIO with GLR under 1 µs per sample, the EKF with GLR under 10 µs.
+//! The `test` group times the sequential tests alone.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -78,5 +79,40 @@ fn per_sample(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, per_sample);
+/// The sequential tests alone on four channels of white noise: what a test
+/// adds per sample to any generator.
+fn tests_alone(c: &mut Criterion) {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    use uio_fdi::detection::{Standardizer, TestCalibration, build_test};
+    let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(1);
+    let n = 10_000;
+    let r: Vec<f64> = (0..4 * n)
+        .map(|_| StandardNormal.sample(&mut rng))
+        .collect();
+    let mut g = c.benchmark_group("test");
+    g.throughput(Throughput::Elements(n as u64));
+    for kind in [TestKind::Cusum, TestKind::Glr] {
+        let settings = TestSettings::of(kind);
+        let mut test = build_test(
+            &settings,
+            &TestCalibration::Standardized(Standardizer::unit(4)),
+        );
+        let mut stat = [0.0; 4];
+        g.bench_function(format!("{kind}_4_channels"), |b| {
+            b.iter(|| {
+                test.reset();
+                let mut peak = 0.0f64;
+                for (k, x) in r.chunks_exact(4).enumerate() {
+                    test.step(k, x, &mut stat);
+                    peak = peak.max(stat[0]);
+                }
+                black_box(peak)
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, per_sample, tests_alone);
 criterion_main!(benches);

@@ -350,8 +350,14 @@ pub fn run(cli: Cli) -> Result<()> {
             // Without a terminal (CI logs, pipes) one line per stage, and
             // within the evaluation stage one per tenth of the runs.
             let lines = !quiet && !terminal;
+            // Runs are counted within calibration and within evaluation:
+            // say which.
+            let current = std::sync::Mutex::new(String::new());
             let progress = |p: study::Progress<'_>| match p {
                 study::Progress::Stage(stage) => {
+                    if let Ok(mut c) = current.lock() {
+                        *c = stage.to_string();
+                    }
                     bar.set_position(
                         study::STAGES.iter().position(|s| *s == stage).unwrap_or(0) as u64
                     );
@@ -364,9 +370,10 @@ pub fn run(cli: Cli) -> Result<()> {
                     }
                 }
                 study::Progress::Runs { done, total } => {
-                    bar.set_message(format!("evaluation: run {done}/{total}"));
+                    let stage = current.lock().map(|c| c.clone()).unwrap_or_default();
+                    bar.set_message(format!("{stage}: run {done}/{total}"));
                     if lines && (done * 10 / total.max(1) != (done - 1) * 10 / total.max(1)) {
-                        say(&format!("report: evaluation: run {done}/{total}"));
+                        say(&format!("report: {stage}: run {done}/{total}"));
                     }
                 }
             };

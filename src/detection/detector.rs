@@ -43,7 +43,11 @@ impl History {
     fn push(&mut self, v: &[f64]) {
         let at = self.head * self.channels;
         self.buf[at..at + self.channels].copy_from_slice(v);
-        self.head = (self.head + 1) % self.cap;
+        self.head = if self.head + 1 == self.cap {
+            0
+        } else {
+            self.head + 1
+        };
         self.len = (self.len + 1).min(self.cap);
     }
     /// Copy the held samples, oldest first, into `out` (no allocation
@@ -282,12 +286,12 @@ impl DetectorCore {
         let k = self.next_k;
         self.next_k += 1;
         self.test.step(k, r, &mut self.stat);
+        // A test that whitens keeps the fit's history on its scale; for the
+        // others the raw residual is kept and standardised only when a fit
+        // reads it (fits are rare, samples are not).
         match self.test.whitened() {
             Some(z) => self.history.push(z),
-            None => {
-                self.parts.standardizer.scaled(r, &mut self.scaled);
-                self.history.push(&self.scaled);
-            }
+            None => self.history.push(r),
         }
         let live = self.since_start >= self.parts.settle;
         self.since_start += 1;
@@ -321,6 +325,13 @@ impl DetectorCore {
                 d.out.diagnosis = Some(match &self.parts.signatures {
                     Some(_) => {
                         self.history.copy_to(&mut self.scratch.history);
+                        if self.test.whitened().is_none() {
+                            let c = self.scaled.len();
+                            for row in self.scratch.history.chunks_exact_mut(c) {
+                                self.scaled.copy_from_slice(row);
+                                self.parts.standardizer.scaled(&self.scaled, row);
+                            }
+                        }
                         hypothesis::fit(
                             &self.responses,
                             &self.parts.isolation,

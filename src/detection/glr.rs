@@ -119,9 +119,7 @@ impl Glr {
                     Reference::Extrapolated => {
                         1.0 / l as f64 + ((1.0 + ext).powi(2) + ext * ext) / half
                     }
-                    Reference::Trend => {
-                        5.0 / p as f64 + ((1.0 - u).powi(2) + u * u) / a as f64
-                    }
+                    Reference::Trend => 5.0 / p as f64 + ((1.0 - u).powi(2) + u * u) / a as f64,
                 };
                 Candidate {
                     l,
@@ -152,6 +150,86 @@ impl Glr {
     }
 }
 
+/// Channels computed side by side by [`Glr::chunk`].
+const LANES: usize = 4;
+
+impl Glr {
+    /// The statistic of channels `c0 .. c0 + N` at ring position `i` (the
+    /// newest sum's): the largest over the candidates of δ̂² / Var(δ̂).
+    #[inline(always)]
+    fn chunk<const N: usize>(&self, i: usize, c0: usize) -> [f64; N] {
+        let nc = self.total.len();
+        let (buf, mask, p) = (&self.buf, self.mask, self.p);
+        let h = p / 2;
+        let (inv_p, inv_h) = (1.0 / p as f64, 1.0 / h as f64);
+        // C(i − 1 − back) of these channels: the row `back` positions
+        // before the newest.
+        let row = |back: usize| -> &[f64; N] {
+            let at = ((i - back) & mask) * nc + c0;
+            buf[at..at + N].try_into().expect("a chunk of N channels")
+        };
+        let now = row(0);
+        let mut stat = [0.0f64; N];
+        // The larger of the two, NaN left out as `f64::max` would (a
+        // select the compiler turns into one max instruction).
+        let mut keep = |c: usize, delta: f64, inv_var: f64| {
+            let v = delta * delta * inv_var;
+            stat[c] = if v > stat[c] { v } else { stat[c] };
+        };
+        // The candidates that have their history: the grid is increasing,
+        // so once one lacks it no longer one has it. Jump at j = k − l + 1;
+        // the reference needs j − p ≥ 0.
+        let have = self.candidates.iter().take_while(|c| i >= c.l + p);
+        match self.reference {
+            Reference::Level => {
+                for cand in have {
+                    let l = cand.l;
+                    let (aj, aj0) = (row(l), row(l + p));
+                    for c in 0..N {
+                        let delta = (now[c] - aj[c]) * cand.inv_l - (aj[c] - aj0[c]) * inv_p;
+                        keep(c, delta, cand.inv_var);
+                    }
+                }
+            }
+            Reference::Extrapolated => {
+                for cand in have {
+                    let l = cand.l;
+                    let (aj, aj0, ajh) = (row(l), row(l + p), row(l + h));
+                    for c in 0..N {
+                        let post = (now[c] - aj[c]) * cand.inv_l;
+                        let mb = (aj[c] - ajh[c]) * inv_h;
+                        let ma = (ajh[c] - aj0[c]) * inv_h;
+                        let delta = post - mb - (mb - ma) * cand.ext;
+                        keep(c, delta, cand.inv_var);
+                    }
+                }
+            }
+            Reference::Trend => {
+                // Reference halves [j − p, j − h), [j − h, j): the line
+                // through their means at j − ½ is 1.5 m_B − 0.5 m_A. Post
+                // halves [j, j + a), (k − a, k]: with spacing D = l − a, the
+                // line at j − ½ lies u = −a / (2D) spacings before the older
+                // half's centre.
+                for cand in have {
+                    let (l, a) = (cand.l, cand.a);
+                    let (aj, aj0, ajh) = (row(l), row(l + p), row(l + h));
+                    let (aja, ajb) = (row(l - a), row(a));
+                    for c in 0..N {
+                        let ma = (ajh[c] - aj0[c]) * inv_h;
+                        let mb = (aj[c] - ajh[c]) * inv_h;
+                        let m1 = (aja[c] - aj[c]) * cand.inv_a;
+                        let m2 = (now[c] - ajb[c]) * cand.inv_a;
+                        let post = m1 + (m2 - m1) * cand.u;
+                        let delta = post - (1.5 * mb - 0.5 * ma);
+                        keep(c, delta, cand.inv_var);
+                    }
+                }
+            }
+        }
+        stat
+    }
+}
+
 impl ResidualTest for Glr {
     fn channels(&self) -> usize {
         self.total.len()
@@ -177,61 +255,16 @@ impl ResidualTest for Glr {
         let at = (i & mask) * nc;
         self.buf[at..at + nc].copy_from_slice(&self.total);
         let stat = &mut stat[..nc];
-        stat.fill(0.0);
-        let p = self.p;
-        let h = p / 2;
-        let (inv_p, inv_h) = (1.0 / p as f64, 1.0 / h as f64);
-        let buf = &self.buf;
-        // C(i − 1 − back): the row `back` positions before the newest.
-        let row = |back: usize| {
-            let at = ((i - back) & mask) * nc;
-            &buf[at..at + nc]
-        };
-        let now = row(0);
-        for cand in &self.candidates {
-            let l = cand.l;
-            // Jump at j = k − l + 1; the reference needs j − p ≥ 0. The
-            // grid is increasing: no longer candidate has the history either.
-            if i < l + p {
-                break;
-            }
-            let (aj, aj0) = (row(l), row(l + p));
-            match self.reference {
-                Reference::Level => {
-                    for c in 0..nc {
-                        let delta = (now[c] - aj[c]) * cand.inv_l - (aj[c] - aj0[c]) * inv_p;
-                        stat[c] = stat[c].max(delta * delta * cand.inv_var);
-                    }
-                }
-                Reference::Extrapolated => {
-                    let ajh = row(l + h);
-                    for c in 0..nc {
-                        let post = (now[c] - aj[c]) * cand.inv_l;
-                        let mb = (aj[c] - ajh[c]) * inv_h;
-                        let ma = (ajh[c] - aj0[c]) * inv_h;
-                        let delta = post - mb - (mb - ma) * cand.ext;
-                        stat[c] = stat[c].max(delta * delta * cand.inv_var);
-                    }
-                }
-                Reference::Trend => {
-                    // Reference halves [j − p, j − h), [j − h, j): the line
-                    // through their means at j − ½ is 1.5 m_B − 0.5 m_A.
-                    // Post halves [j, j + a), (k − a, k]: with spacing
-                    // D = l − a, the line at j − ½ lies u = −a / (2D)
-                    // spacings before the older half's centre.
-                    let a = cand.a;
-                    let (ajh, aja, ajb) = (row(l + h), row(l - a), row(a));
-                    for c in 0..nc {
-                        let ma = (ajh[c] - aj0[c]) * inv_h;
-                        let mb = (aj[c] - ajh[c]) * inv_h;
-                        let m1 = (aja[c] - aj[c]) * cand.inv_a;
-                        let m2 = (now[c] - ajb[c]) * cand.inv_a;
-                        let post = m1 + (m2 - m1) * cand.u;
-                        let delta = post - (1.5 * mb - 0.5 * ma);
-                        stat[c] = stat[c].max(delta * delta * cand.inv_var);
-                    }
-                }
-            }
+        // Channels in chunks of LANES, each chunk's maxima kept in
+        // registers across the candidates; the arithmetic is the same for
+        // every width, so the chunking does not change a bit.
+        let mut c0 = 0;
+        while c0 + LANES <= nc {
+            stat[c0..c0 + LANES].copy_from_slice(&self.chunk::<LANES>(i, c0));
+            c0 += LANES;
+        }
+        for c in c0..nc {
+            stat[c] = self.chunk::<1>(i, c)[0];
         }
         for (s, ch) in stat.iter_mut().zip(&self.standardizer.channels) {
             if ch.zero {

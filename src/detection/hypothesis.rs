@@ -451,7 +451,13 @@ mod tests {
 
     /// The fit written out directly: for each onset, the residual minus
     /// the reference line, regressed on each response.
-    fn direct(sig: &Responses, s: &IsolationSettings, hist: &[f64], alarm_k: usize, now: usize) -> Diagnosis {
+    fn direct(
+        sig: &Responses,
+        s: &IsolationSettings,
+        hist: &[f64],
+        alarm_k: usize,
+        now: usize,
+    ) -> Diagnosis {
         let ch = sig.channels;
         let have = hist.len() / ch;
         let p = s.reference_length;
@@ -468,12 +474,21 @@ mod tests {
                 let ys: Vec<f64> = (0..p).map(|x| hist[(first + x) * ch + c]).collect();
                 let mean = ys.iter().sum::<f64>() / p as f64;
                 let xm = (p as f64 - 1.0) / 2.0;
-                let sxy: f64 = ys.iter().enumerate().map(|(x, y)| (x as f64 - xm) * (y - mean)).sum();
+                let sxy: f64 = ys
+                    .iter()
+                    .enumerate()
+                    .map(|(x, y)| (x as f64 - xm) * (y - mean))
+                    .sum();
                 let sxx: f64 = (0..p).map(|x| (x as f64 - xm).powi(2)).sum();
-                let slope = if s.reference == Reference::Level { 0.0 } else { sxy / sxx };
+                let slope = if s.reference == Reference::Level {
+                    0.0
+                } else {
+                    sxy / sxx
+                };
                 for tau in 0..len {
                     let x = (p + tau) as f64;
-                    delta[tau * ch + c] = hist[(first + p + tau) * ch + c] - mean - slope * (x - xm);
+                    delta[tau * ch + c] =
+                        hist[(first + p + tau) * ch + c] - mean - slope * (x - xm);
                 }
             }
             for (sensor, (st, ra)) in sig.step.iter().zip(&sig.ramp).enumerate() {
@@ -554,10 +569,17 @@ mod tests {
                 (slow.sensor, slow.shape, slow.onset_k),
                 "{reference}"
             );
-            assert!((fast.gain - slow.gain).abs() < 1e-9 * slow.gain, "{fast:?} vs {slow:?}");
+            assert!(
+                (fast.gain - slow.gain).abs() < 1e-9 * slow.gain,
+                "{fast:?} vs {slow:?}"
+            );
             assert!((fast.size - slow.size).abs() < 1e-9 * slow.size.abs());
             assert_eq!((fast.sensor, fast.onset_k), (Some(2), onset), "{reference}");
-            assert!((fast.size - 2.0).abs() < 0.1, "{reference}: size {}", fast.size);
+            assert!(
+                (fast.size - 2.0).abs() < 0.1,
+                "{reference}: size {}",
+                fast.size
+            );
         }
     }
 }

@@ -460,6 +460,10 @@ pub struct LevelBank {
     alarm: Vec<bool>,
     above: Vec<usize>,
     starts: Vec<usize>,
+    /// Per channel: the lowest threshold of any level.
+    floor: Vec<f64>,
+    /// Per channel: whether some level is in alarm or counting samples above.
+    busy: Vec<bool>,
 }
 
 impl LevelBank {
@@ -467,6 +471,14 @@ impl LevelBank {
     /// first) on `channels` channels.
     pub fn new(rules: &[AlarmRule], channels: usize) -> Self {
         let n = rules.len() * channels;
+        let floor = (0..channels)
+            .map(|c| {
+                rules
+                    .iter()
+                    .map(|r| r.threshold[c])
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .collect();
         Self {
             channels,
             thresholds: rules
@@ -478,6 +490,8 @@ impl LevelBank {
             alarm: vec![false; n],
             above: vec![0; n],
             starts: vec![0; rules.len()],
+            floor,
+            busy: vec![false; channels],
         }
     }
 
@@ -486,25 +500,29 @@ impl LevelBank {
         self.alarm.fill(false);
         self.above.fill(0);
         self.starts.fill(0);
+        self.busy.fill(false);
     }
 
     /// Apply every level to this sample's statistics.
     pub fn update(&mut self, stat: &[f64]) {
         let c = self.channels;
-        for (l, starts) in self.starts.iter_mut().enumerate() {
-            let mut n = 0;
-            let at = l * c;
-            for ((h, (alarm, above)), s) in self.thresholds[at..at + c]
-                .iter()
-                .zip(
-                    self.alarm[at..at + c]
-                        .iter_mut()
-                        .zip(&mut self.above[at..at + c]),
-                )
-                .zip(stat)
-            {
+        self.starts.fill(0);
+        for (ch, &s) in stat.iter().enumerate().take(c) {
+            // Most samples are quiet: below every level on a channel no
+            // level is in alarm or counting, and none changes.
+            if !self.busy[ch] && s <= self.floor[ch] {
+                continue;
+            }
+            let mut busy = false;
+            for (l, starts) in self.starts.iter_mut().enumerate() {
+                let at = l * c + ch;
+                let (h, alarm, above) = (
+                    self.thresholds[at],
+                    &mut self.alarm[at],
+                    &mut self.above[at],
+                );
                 if *alarm {
-                    if *s <= self.release * h {
+                    if s <= self.release * h {
                         *alarm = false;
                         *above = 0;
                     }
@@ -512,13 +530,14 @@ impl LevelBank {
                     *above += 1;
                     if *above >= self.debounce {
                         *alarm = true;
-                        n += 1;
+                        *starts += 1;
                     }
                 } else {
                     *above = 0;
                 }
+                busy |= *alarm || *above > 0;
             }
-            *starts = n;
+            self.busy[ch] = busy;
         }
     }
 
@@ -560,4 +579,52 @@ pub enum TestCalibration {
     Band(std::sync::Arc<bands::BandCalibration>),
     /// The standardiser of the residual (CUSUM, GLR).
     Standardized(Standardizer),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand::rngs::ChaCha8Rng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    #[test]
+    fn a_level_bank_says_what_separate_alarm_states_say() {
+        // Levels on a statistic that wanders in and out of alarm: the
+        // bank's quiet-channel shortcut must not change a single start.
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let channels = 3;
+        let rules: Vec<AlarmRule> = [2.0, 3.0, 4.5, f64::INFINITY]
+            .iter()
+            .map(|&h| AlarmRule {
+                threshold: (0..channels).map(|c| h * (1.0 + 0.3 * c as f64)).collect(),
+                release: 0.6,
+                debounce: 2,
+            })
+            .collect();
+        let mut bank = LevelBank::new(&rules, channels);
+        let mut states: Vec<AlarmState> = rules.iter().map(|_| AlarmState::new(channels)).collect();
+        let (mut x, mut total) = (vec![0.0; channels], 0);
+        for k in 0..50_000 {
+            for v in &mut x {
+                let e: f64 = StandardNormal.sample(&mut rng);
+                *v = 0.97 * *v + 0.5 * e;
+            }
+            let stat: Vec<f64> = x.iter().map(|v| v * v).collect();
+            if k == 30_000 {
+                bank.reset();
+                states.iter_mut().for_each(AlarmState::reset);
+            }
+            bank.update(&stat);
+            for (l, (st, rule)) in states.iter_mut().zip(&rules).enumerate() {
+                st.update(rule, &stat);
+                assert_eq!(bank.starts(l), st.starts, "sample {k}, level {l}");
+                total += st.starts;
+            }
+        }
+        assert!(
+            total > 100,
+            "the statistic crossed the levels {total} times"
+        );
+    }
 }

@@ -523,15 +523,24 @@ pub fn check_inputs(
 }
 
 /// Run `f` on the runs `0..runs` in parallel, handing the results to `fold`
-/// in run order. Runs are taken in batches of twice the thread count, so at
-/// most that many results are held at once; the fold order, and therefore
-/// the result, does not depend on the thread count.
+/// in run order. Runs are taken in batches of [`RUNS_PER_THREAD`] times
+/// the thread count, so at most that many results are held at once; the
+/// fold order, and therefore the result, does not depend on the thread
+/// count or the batch size.
+///
+/// Every batch ends in a wait for its slowest run, and the fold runs
+/// while the workers wait: short batches (two runs per thread) left a
+/// worker idle for up to half a batch whenever one run was slower or a
+/// virtual CPU was preempted, which cost 5-20 % of a report's time.
+/// Runs per thread in a batch of [`in_run_order`].
+const RUNS_PER_THREAD: usize = 16;
+
 pub(crate) fn in_run_order<T: Send>(
     runs: u64,
     f: impl Fn(u64) -> Result<T, EvalError> + Sync,
     mut fold: impl FnMut(T),
 ) -> Result<(), EvalError> {
-    let batch = (2 * rayon::current_num_threads()).max(1) as u64;
+    let batch = (RUNS_PER_THREAD * rayon::current_num_threads()).max(1) as u64;
     let mut start = 0;
     while start < runs {
         let end = (start + batch).min(runs);

@@ -79,18 +79,25 @@ impl Dynamics for TwoLinkArm {
     }
 
     fn jacobians(&self, x: &State, u: &Input, coulomb: Coulomb) -> (Matrix4<f64>, Matrix4x2<f64>) {
-        let p3 = self.p[2];
+        // One sin_cos and one friction evaluation per joint (this runs at
+        // every EKF substep); the same arithmetic as mass_inverse and bias.
+        let [p1, p2, p3] = self.p;
         let (q2, dq1, dq2) = (x[1], x[2], x[3]);
         let (s, c) = q2.sin_cos();
-        let dq = Vector2::new(dq1, dq2);
-        let minv = self.mass_inverse(q2);
-        let qdd = minv * (u - self.bias(q2, &dq, coulomb));
+        let (sg1, dsg1) = coulomb.eval(dq1);
+        let (sg2, dsg2) = coulomb.eval(dq2);
+        let m = Matrix2::new(p1 + 2.0 * p3 * c, p2 + p3 * c, p2 + p3 * c, p2);
+        let det = m.m11 * m.m22 - m.m12 * m.m21;
+        let minv = Matrix2::new(m.m22, -m.m12, -m.m21, m.m11) / det;
+        let bias = Vector2::new(
+            -p3 * s * (2.0 * dq1 * dq2 + dq2 * dq2) + self.fd[0] * dq1 + self.fs[0] * sg1,
+            p3 * s * dq1 * dq1 + self.fd[1] * dq2 + self.fs[1] * sg2,
+        );
+        let qdd = minv * (u - bias);
         // qdd = M⁻¹(τ − C): ∂qdd/∂q2 = M⁻¹(−∂M/∂q2 · qdd − ∂C/∂q2); qdd does not depend on q1.
         let dm_dq2 = Matrix2::new(-2.0 * p3 * s, -p3 * s, -p3 * s, 0.0);
         let dc_dq2 = Vector2::new(-p3 * c * (2.0 * dq1 * dq2 + dq2 * dq2), p3 * c * dq1 * dq1);
         let dqdd_dq2 = minv * (-dm_dq2 * qdd - dc_dq2);
-        let (_, dsg1) = coulomb.eval(dq1);
-        let (_, dsg2) = coulomb.eval(dq2);
         let dc_ddq = Matrix2::new(
             -2.0 * p3 * s * dq2 + self.fd[0] + self.fs[0] * dsg1,
             -2.0 * p3 * s * (dq1 + dq2),

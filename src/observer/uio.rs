@@ -22,7 +22,6 @@ pub struct Uio {
     z_next: DVector<f64>,
     y: DVector<f64>,
     u: DVector<f64>,
-    r: DVector<f64>,
     started: bool,
     /// With nonlinear compensation: the model error and its T φ term.
     compensation: Option<(NonlinearStep, DVector<f64>)>,
@@ -42,7 +41,6 @@ impl Uio {
             z_next: DVector::zeros(n),
             y: DVector::zeros(p.G.ncols()),
             u: DVector::zeros(p.J.ncols()),
-            r: DVector::zeros(p.L1.nrows()),
             started: false,
             compensation: None,
             p,
@@ -74,19 +72,44 @@ impl ResidualGenerator for Uio {
             self.z.gemv(1.0, &self.z0_map, &self.y, 0.0);
             self.started = true;
         }
-        self.r.gemv(1.0, &self.p.L1, &self.z, 0.0);
-        self.r.gemv(1.0, &self.p.L2, &self.y, 1.0);
-        r.copy_from_slice(self.r.as_slice());
-        self.z_next.gemv(1.0, &self.p.F, &self.z, 0.0);
-        self.z_next.gemv(1.0, &self.p.G, &self.y, 1.0);
-        self.z_next.gemv(1.0, &self.p.J, &self.u, 1.0);
+        let (z, y, u) = (self.z.as_slice(), self.y.as_slice(), self.u.as_slice());
+        mul_add(r, &self.p.L1, z, false);
+        mul_add(r, &self.p.L2, y, true);
+        let next = self.z_next.as_mut_slice();
+        mul_add(next, &self.p.F, z, false);
+        mul_add(next, &self.p.G, y, true);
+        mul_add(next, &self.p.J, u, true);
         if let Some((step, phi)) = &mut self.compensation {
             let y = State::from_column_slice(m.y);
             let u = Input::from_column_slice(m.u);
             phi.as_mut_slice()
                 .copy_from_slice(step.phi(&y, &u).as_slice());
-            self.z_next.gemv(1.0, &self.p.T, phi, 1.0);
+            mul_add(next, &self.p.T, phi.as_slice(), true);
         }
         std::mem::swap(&mut self.z, &mut self.z_next);
+    }
+}
+
+/// out (+)= A x, column by column: the few small products of a step
+/// without the general matrix-vector machinery (whose per-call checks cost
+/// more than the arithmetic at these sizes). The sums are formed in the
+/// order nalgebra's `gemv` forms them, so results are the same to the bit.
+#[inline]
+fn mul_add(out: &mut [f64], a: &DMatrix<f64>, x: &[f64], accumulate: bool) {
+    let n = out.len();
+    debug_assert_eq!((a.nrows(), a.ncols()), (n, x.len()));
+    for (j, (col, &xj)) in a.as_slice().chunks_exact(n).zip(x).enumerate() {
+        if j == 0 && !accumulate {
+            for (o, &aij) in out.iter_mut().zip(col) {
+                *o = aij * xj;
+            }
+        } else {
+            for (o, &aij) in out.iter_mut().zip(col) {
+                *o += aij * xj;
+            }
+        }
+    }
+    if x.is_empty() && !accumulate {
+        out.fill(0.0);
     }
 }
