@@ -263,8 +263,8 @@ impl ResidualTest for Glr {
             stat[c0..c0 + LANES].copy_from_slice(&self.chunk::<LANES>(i, c0));
             c0 += LANES;
         }
-        for c in c0..nc {
-            stat[c] = self.chunk::<1>(i, c)[0];
+        for (c, s) in stat.iter_mut().enumerate().skip(c0) {
+            *s = self.chunk::<1>(i, c)[0];
         }
         for (s, ch) in stat.iter_mut().zip(&self.standardizer.channels) {
             if ch.zero {
