@@ -522,6 +522,9 @@ pub fn check_inputs(
     Ok(())
 }
 
+/// Runs per thread in a batch of [`in_run_order`].
+const RUNS_PER_THREAD: usize = 16;
+
 /// Run `f` on the runs `0..runs` in parallel, handing the results to `fold`
 /// in run order. Runs are taken in batches of [`RUNS_PER_THREAD`] times
 /// the thread count, so at most that many results are held at once; the
@@ -529,12 +532,10 @@ pub fn check_inputs(
 /// count or the batch size.
 ///
 /// Every batch ends in a wait for its slowest run, and the fold runs
-/// while the workers wait: short batches (two runs per thread) left a
-/// worker idle for up to half a batch whenever one run was slower or a
-/// virtual CPU was preempted, which cost 5-20 % of a report's time.
-/// Runs per thread in a batch of [`in_run_order`].
-const RUNS_PER_THREAD: usize = 16;
-
+/// while the workers wait: with two runs per thread a worker sat idle for
+/// up to half a batch whenever one run was slower or a virtual CPU was
+/// preempted (a report of unchanged CPU time once took 128 s instead of
+/// 107 s on a 2-core VM).
 pub(crate) fn in_run_order<T: Send>(
     runs: u64,
     f: impl Fn(u64) -> Result<T, EvalError> + Sync,
