@@ -23,8 +23,8 @@ pub struct Uio {
     y: DVector<f64>,
     u: DVector<f64>,
     started: bool,
-    /// With nonlinear compensation: the model error and its T φ term.
-    compensation: Option<(NonlinearStep, DVector<f64>)>,
+    /// With nonlinear compensation: the model error φ.
+    compensation: Option<NonlinearStep>,
 }
 
 impl Uio {
@@ -50,7 +50,7 @@ impl Uio {
     /// The same observer with z(k+1) += T φ(y, u) (see
     /// [`super::compensation`]); φ needs the 4 measured states and 2 inputs.
     pub fn with_compensation(mut self, step: NonlinearStep) -> Self {
-        self.compensation = Some((step, DVector::zeros(4)));
+        self.compensation = Some(step);
         self
     }
 }
@@ -79,11 +79,11 @@ impl ResidualGenerator for Uio {
         mul_add(next, &self.p.F, z, false);
         mul_add(next, &self.p.G, y, true);
         mul_add(next, &self.p.J, u, true);
-        if let Some((step, phi)) = &mut self.compensation {
-            let y = State::from_column_slice(m.y);
-            let u = Input::from_column_slice(m.u);
-            phi.as_mut_slice()
-                .copy_from_slice(step.phi(&y, &u).as_slice());
+        if let Some(step) = &self.compensation {
+            let phi = step.phi(
+                &State::from_column_slice(m.y),
+                &Input::from_column_slice(m.u),
+            );
             mul_add(next, &self.p.T, phi.as_slice(), true);
         }
         std::mem::swap(&mut self.z, &mut self.z_next);
