@@ -387,6 +387,14 @@ pub struct ReferenceSpec {
     pub omega: f64,
 }
 
+impl ReferenceSpec {
+    /// Check it (a spec's `reference:` section, or a scenario's override).
+    pub fn validate(&self) -> Result<(), SpecError> {
+        check_finite("reference.amplitude", &[self.amplitude])?;
+        check_finite("reference.omega", &[self.omega])
+    }
+}
+
 /// How the continuous linear model is discretised.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -659,8 +667,7 @@ impl DesignSpec {
         check_non_negative("controller.kp", &c.kp)?;
         check_non_negative("controller.kd", &c.kd)?;
         check_non_negative("controller.ki", &c.ki)?;
-        check_finite("reference.amplitude", &[self.reference.amplitude])?;
-        check_finite("reference.omega", &[self.reference.omega])?;
+        self.reference.validate()?;
         check_finite("sampling.dt", &[self.sampling.dt])?;
         if self.sampling.dt <= 0.0 {
             return Err(SpecError::new(

@@ -653,8 +653,7 @@ impl ScenarioFile {
         }
         let mut plant = plant;
         if let Some(r) = self.reference {
-            check_finite("reference.amplitude", &[r.amplitude])?;
-            check_finite("reference.omega", &[r.omega])?;
+            r.validate()?;
             plant.reference = r;
         }
         Ok(Scenario {
