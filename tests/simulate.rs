@@ -2,8 +2,9 @@
 
 use std::path::Path;
 use uio_fdi::error::SimError;
+use uio_fdi::model::rk4_step;
 use uio_fdi::model::{Coulomb, Dynamics, Input, State, TwoLinkArm};
-use uio_fdi::scenario::{DEFAULT_SUBSTEPS, Scenario, Trace, rk4_step, simulate};
+use uio_fdi::scenario::{DEFAULT_SUBSTEPS, Scenario, Trace, simulate};
 
 fn load(name: &str) -> Scenario {
     Scenario::load(Path::new(&format!("designs/scenarios/{name}.yaml"))).unwrap()

@@ -9,8 +9,6 @@ mod linear;
 mod simulate;
 mod spec;
 
-/// Re-exported from [`crate::model`], where it now lives.
-pub use crate::model::rk4_step;
 pub use linear::LinearLoop;
 pub use simulate::{
     CSV_HEADER, ClosedLoop, Pid, Sample, Sensors, Trace, TrackingError, disturbances, simulate,
