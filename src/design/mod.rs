@@ -213,7 +213,8 @@ struct FaultToNoiseGoal {
     faults: Vec<bool>,
 }
 
-/// Frequencies sampled over a band.
+/// Frequencies sampled over a band (the search's objective and the
+/// prediction of [`predict`] measure the ratio alike).
 const BAND_POINTS: usize = 16;
 
 impl FaultToNoiseGoal {

@@ -103,7 +103,7 @@ pub fn predict(plant: &Plant, s: PredictionSettings) -> Result<(Prediction, Desi
         &d.params,
         &noise,
         band.map(|w| w * plant.dt),
-        16,
+        super::BAND_POINTS,
     )?;
     // A ratio at rounding level is a fault the decoupling hides (f1, f2 of
     // the paper's structure): not seen, rather than a step of 1e15.
