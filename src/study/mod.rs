@@ -286,6 +286,12 @@ pub fn shipped_scenarios(designs: &Path) -> Result<Vec<PathBuf>> {
     Ok(v)
 }
 
+/// The path with links and `..` resolved (as given if it cannot be), so
+/// that two spellings of one spec file compare equal.
+fn canonical(p: &Path) -> PathBuf {
+    std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
+}
+
 /// Scenarios that share a plant and an operating condition (spec, noise,
 /// duration, integration, truth, initial state): a detector calibrated on
 /// one of them serves all. The first in order (paper first) is the one
@@ -294,7 +300,7 @@ fn groups(scenarios: &[Scenario]) -> Vec<Vec<usize>> {
     let key = |sc: &Scenario| {
         format!(
             "{:?}|{:?}|{}|{}|{:?}|{}|{:?}",
-            std::fs::canonicalize(&sc.spec_path).unwrap_or_else(|_| sc.spec_path.clone()),
+            canonical(&sc.spec_path),
             sc.noise_std,
             sc.duration,
             sc.substeps,
@@ -329,7 +335,6 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     // The study designs on its spec; scenarios of another spec (the torque
     // structure's) need observers designed for that spec, and are left out
     // here, said so in the index.
-    let canonical = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
     let own_spec = canonical(&spec_path);
     let (all, other_spec): (Vec<Scenario>, Vec<Scenario>) = all
         .into_iter()
