@@ -243,7 +243,7 @@ mod tests {
                 );
             }
             assert!(expected.rows(2, 2).amax() > 1e-3, "no model error at {x:?}");
-            assert!(phi.rows(0, 2).amax() < 0.1 * s.dt * expected.rows(2, 2).amax() / s.dt);
+            assert!(phi.rows(0, 2).amax() < 0.1 * expected.rows(2, 2).amax());
         }
     }
 
