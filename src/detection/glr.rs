@@ -284,6 +284,46 @@ mod tests {
     use crate::detection::standardize::Standardizer;
 
     #[test]
+    fn channels_side_by_side_give_each_channel_its_own_statistic() {
+        // Five channels (a chunk of four and one left over) against five
+        // one-channel tests on the same data: the same bits, every sample,
+        // for every reference.
+        for reference in [Reference::Level, Reference::Extrapolated, Reference::Trend] {
+            let s = GlrSettings {
+                reference,
+                ..GlrSettings::default()
+            };
+            let mut all = Glr::new(Standardizer::unit(5), s);
+            let mut single: Vec<Glr> = (0..5).map(|_| Glr::new(Standardizer::unit(1), s)).collect();
+            let (mut stat, mut one, mut peak) = ([0.0; 5], [0.0], 0.0f64);
+            let mut x = 0.3f64;
+            for k in 0..1500 {
+                let r: Vec<f64> = (0..5)
+                    .map(|c| {
+                        // A deterministic scramble with a step on channel 4.
+                        x = (x * 3.7 + 0.1 * c as f64).fract();
+                        x - 0.5 + if c == 4 && k > 900 { 3.0 } else { 0.0 }
+                    })
+                    .collect();
+                all.step(k, &r, &mut stat);
+                peak = peak.max(stat[4]);
+                for (c, g) in single.iter_mut().enumerate() {
+                    g.step(k, &r[c..=c], &mut one);
+                    assert_eq!(
+                        stat[c].to_bits(),
+                        one[0].to_bits(),
+                        "{reference}, sample {k}, channel {c}"
+                    );
+                }
+            }
+            assert!(
+                peak > 50.0,
+                "{reference}: the step's statistic peaks at {peak}"
+            );
+        }
+    }
+
+    #[test]
     fn the_grid_is_geometric() {
         assert_eq!(length_grid(16), vec![1, 2, 3, 4, 6, 8, 11, 16]);
         assert_eq!(length_grid(1), vec![1]);
