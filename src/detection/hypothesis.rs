@@ -145,17 +145,19 @@ impl Signatures {
 }
 
 /// The per-sensor responses a fit regresses on, on the scale of the
-/// residuals it sees (standardised, or whitened and standardised).
+/// residuals it sees (standardised, or whitened and standardised). Built
+/// by [`Responses::new`] only, so that the running sums always belong to
+/// the responses they were summed from.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Responses {
     /// Samples per response.
-    pub length: usize,
+    length: usize,
     /// Residual channels.
-    pub channels: usize,
+    channels: usize,
     /// Per sensor: the response to a unit step, row-major `length × channels`.
-    pub step: Vec<Vec<f64>>,
+    step: Vec<Vec<f64>>,
     /// Per sensor: the response to a unit ramp (per second).
-    pub ramp: Vec<Vec<f64>>,
+    ramp: Vec<Vec<f64>>,
     /// Per sensor, of `step` and of `ramp`: running sums over the first
     /// samples, what lets a fit subtract a reference line and normalise
     /// without another pass over the response.
