@@ -6,8 +6,8 @@
 //! the pair (i, j) is isolable.
 //!
 //! The members are stacked into one observer of eq. (11) with
-//! z = [z_1; …; z_k]: F = diag(F_i), G = [G_i], J = [J_i], T = [T_i],
-//! L1 = diag(L1_i), L2 = [L2_i], so the bank is one observer file (q = k n
+//! `z = [z_1; …; z_k]`: `F = diag(F_i)`, `G = [G_i]`, `J = [J_i]`,
+//! `T = [T_i]`, `L1 = diag(L1_i)`, `L2 = [L2_i]`, so the bank is one observer file (q = k n
 //! states, the members' residuals one after another) that every command
 //! runs as it runs any other observer. (17)-(21) hold for the stack wherever
 //! they hold for every member, since each member's unknown inputs include

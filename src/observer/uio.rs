@@ -48,7 +48,7 @@ impl Uio {
     }
 
     /// The same observer with z(k+1) += T φ(y, u) (see
-    /// [`super::compensation`]); φ needs the 4 measured states and 2 inputs.
+    /// [`NonlinearStep`]); φ needs the 4 measured states and 2 inputs.
     pub fn with_compensation(mut self, step: NonlinearStep) -> Self {
         self.compensation = Some(step);
         self
