@@ -369,7 +369,7 @@ fn isolation_trials(isolation: IsolationSettings, size: f64) -> Vec<(usize, Diag
         .map(|m| Gumbel::fit(m, 1500.0).unwrap().threshold(1e-5))
         .collect();
     let mut core = DetectorCore::new(CoreParts {
-        test,
+        test: test.clone(),
         calibration,
         standardizer,
         rules: vec![AlarmRule {

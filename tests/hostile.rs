@@ -890,3 +890,104 @@ fn compensation_settings_and_files_are_checked() {
         &["compensation", "quadratic"],
     );
 }
+
+#[test]
+fn channel_tests_and_ekf_settings_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let paper = repo("designs/scenarios/paper.yaml");
+    let obs = repo("designs/paper-published.observer.yaml");
+    let out = dir.path().join("d.detector.yaml");
+    let out = out.to_str().unwrap();
+    let calibrate = |extra: &[&str], needles: &[&str]| {
+        let mut args = vec![
+            "calibrate",
+            "--scenario",
+            &paper,
+            "--observer",
+            &obs,
+            "--calibration-hours",
+            "0.1",
+            "-o",
+            out,
+        ];
+        args.extend_from_slice(extra);
+        refused(&args, needles);
+    };
+    calibrate(
+        &["--channel-test", "5=cusum"],
+        &["channel 5 does not exist", "r1..r4"],
+    );
+    calibrate(
+        &["--channel-test", "1,1=cusum"],
+        &["channel 1 is given more than one test"],
+    );
+    calibrate(&["--channel-test", "1=fixed"], &["must be cusum or glr"]);
+    calibrate(
+        &["--channel-test", "x=cusum"],
+        &["`x` is not a channel number"],
+    );
+    calibrate(
+        &["--channel-test", "3-1=cusum"],
+        &["not a range of channels"],
+    );
+    calibrate(
+        &["--channel-test", "1=cusum:trend"],
+        &["only glr takes a reference"],
+    );
+    calibrate(
+        &["--channel-test", "1=glr:wavy"],
+        &["unknown reference `wavy`"],
+    );
+    calibrate(
+        &["--test", "adaptive", "--channel-test", "1=cusum"],
+        &["need a cusum or glr main test"],
+    );
+    calibrate(&["--ekf-process-noise", "1,2,3,4"], &["--ekf"]);
+    calibrate(
+        &["--ekf", "--ekf-process-noise", "1,2,3"],
+        &["needs 4 variances", "got 3"],
+    );
+    calibrate(
+        &["--ekf", "--ekf-process-noise=-1,0,0,0"],
+        &["ekf.process_noise must be non-negative"],
+    );
+    // A detector file whose channel tests do not fit its residuals.
+    let ok = run(&[
+        "calibrate",
+        "--scenario",
+        &paper,
+        "--observer",
+        &obs,
+        "--calibration-hours",
+        "0.1",
+        "--channel-test",
+        "3,4=cusum",
+        "-o",
+        out,
+        "-q",
+    ]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let text = std::fs::read_to_string(out).unwrap();
+    assert!(text.contains("channels: [3, 4]"), "{text}");
+    let bad = write(
+        dir.path(),
+        "bad.detector.yaml",
+        &text.replace("channels: [3, 4]", "channels: [3, 9]"),
+    );
+    refused(
+        &[
+            "evaluate",
+            "--scenario",
+            &paper,
+            "--detector",
+            bad.to_str().unwrap(),
+            "--runs",
+            "1",
+        ],
+        &["bad.detector.yaml", "channel 9 does not exist"],
+    );
+}

@@ -7,7 +7,8 @@ use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use uio_fdi::design::system_of;
 use uio_fdi::detection::{
-    Hypotheses, IntervalTracker, IsolationSettings, Reference, Spread, TestKind, TestSettings,
+    ChannelTest, Hypotheses, IntervalTracker, IsolationSettings, Reference, Spread, TestKind,
+    TestSettings,
 };
 use uio_fdi::error::{Error, Result, SpecError};
 use uio_fdi::evaluate::{
@@ -37,6 +38,68 @@ pub enum ReferenceArg {
     Trend,
     /// A line before the jump, extrapolated.
     Extrapolated,
+}
+
+/// A `--channel-test` value: channels (1-based), test, GLR reference.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelTestArg {
+    channels: Vec<usize>,
+    kind: TestKind,
+    reference: Option<Reference>,
+}
+
+/// Parse `5,6=cusum` or `1-2=glr:trend`.
+fn parse_channel_test(v: &str) -> std::result::Result<ChannelTestArg, String> {
+    let (chans, test) = v
+        .split_once('=')
+        .ok_or_else(|| format!("`{v}`: expected CHANNELS=TEST, e.g. 5,6=cusum"))?;
+    let mut channels = Vec::new();
+    for part in chans.split(',') {
+        let number = |t: &str| {
+            t.trim()
+                .parse::<usize>()
+                .map_err(|_| format!("`{v}`: `{t}` is not a channel number"))
+        };
+        match part.split_once('-') {
+            Some((a, b)) => {
+                let (a, b) = (number(a)?, number(b)?);
+                if a > b || b - a > 10_000 {
+                    return Err(format!("`{v}`: `{part}` is not a range of channels"));
+                }
+                channels.extend(a..=b);
+            }
+            None => channels.push(number(part)?),
+        }
+    }
+    let (kind, reference) = match test.split_once(':') {
+        Some((k, r)) => (k, Some(r)),
+        None => (test, None),
+    };
+    let kind: TestKind = kind.parse().map_err(|e| format!("`{v}`: {e}"))?;
+    if kind.is_band() {
+        return Err(format!("`{v}`: a channel test must be cusum or glr"));
+    }
+    let reference = match reference {
+        None => None,
+        Some(_) if kind != TestKind::Glr => {
+            return Err(format!("`{v}`: only glr takes a reference"));
+        }
+        Some(r) => Some(match r {
+            "level" => Reference::Level,
+            "trend" => Reference::Trend,
+            "extrapolated" => Reference::Extrapolated,
+            other => {
+                return Err(format!(
+                    "`{v}`: unknown reference `{other}` (level, trend or extrapolated)"
+                ));
+            }
+        }),
+    };
+    Ok(ChannelTestArg {
+        channels,
+        kind,
+        reference,
+    })
 }
 
 /// Hypotheses fitted after an alarm.
@@ -218,6 +281,9 @@ pub struct EvaluateArgs {
     /// Also the EKF baseline.
     #[arg(long)]
     ekf: bool,
+    /// With --ekf: the EKF's process-noise variances Q per sample (4 values, comma-separated) instead of the spec's ekf.process_noise.
+    #[arg(long, value_delimiter = ',', requires = "ekf")]
+    ekf_process_noise: Option<Vec<f64>>,
     /// Calibrated detector files (`uio-fdi calibrate`), evaluated as they are.
     #[arg(long = "detector", num_args = 1..)]
     detectors: Vec<PathBuf>,
@@ -282,7 +348,7 @@ fn bar(quiet: bool, len: u64, label: &str) -> ProgressBar {
 /// checked (shape, stability, designed-for plant).
 fn generators(
     observers: &[(PathBuf, ObserverFile)],
-    ekf: bool,
+    ekf: Option<Option<&[f64]>>,
     plant: &Plant,
     noise_variance: [f64; 4],
     allow_mismatch: bool,
@@ -312,8 +378,21 @@ fn generators(
             })?;
         gens.push(generator);
     }
-    if ekf {
-        gens.push(GeneratorSpec::ekf(plant, noise_variance));
+    if let Some(process_noise) = ekf {
+        let mut g = GeneratorSpec::ekf(plant, noise_variance);
+        if let (Some(q), GeneratorSpec::Ekf { settings, .. }) = (process_noise, &mut g) {
+            let Ok(q) = <[f64; 4]>::try_from(q) else {
+                return Err(command_line(
+                    "--ekf-process-noise",
+                    format!("needs 4 variances (one per state), got {}", q.len()),
+                ));
+            };
+            settings.process_noise = q;
+            settings
+                .validate()
+                .map_err(|e| command_line("--ekf-process-noise", e))?;
+        }
+        gens.push(g);
     }
     Ok(gens)
 }
@@ -330,7 +409,7 @@ fn plans(
             out.push(DetectorPlan {
                 name: format!("{}/{}", spec.name(), t.kind),
                 generators: vec![g],
-                test: *t,
+                test: t.clone(),
                 isolation: iso,
             });
         }
@@ -420,7 +499,7 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
         let on = cal_scenario.as_ref().unwrap_or(sc);
         let gens = generators(
             &observers,
-            a.ekf,
+            a.ekf.then_some(a.ekf_process_noise.as_deref()),
             &on.plant,
             on.noise_std.map(|v| v * v),
             a.allow_spec_mismatch,
@@ -430,7 +509,7 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
             // The observers must fit the evaluated scenario too.
             generators(
                 &observers,
-                false,
+                None,
                 &sc.plant,
                 sc.noise_std.map(|v| v * v),
                 a.allow_spec_mismatch,
@@ -540,9 +619,15 @@ pub struct CalibrateArgs {
     /// Also the EKF's residuals.
     #[arg(long)]
     ekf: bool,
+    /// With --ekf: the EKF's process-noise variances Q per sample (4 values, comma-separated) instead of the spec's ekf.process_noise.
+    #[arg(long, value_delimiter = ',', requires = "ekf")]
+    ekf_process_noise: Option<Vec<f64>>,
     /// The test.
     #[arg(long, default_value = "glr")]
     test: TestKind,
+    /// Another test on some residual channels, as CHANNELS=TEST[:REFERENCE]: `5,6=cusum`, `5-8=glr:extrapolated` (channels 1-based over the generators' residuals; repeatable; the other flags set its settings).
+    #[arg(long = "channel-test", value_parser = parse_channel_test)]
+    channel_tests: Vec<ChannelTestArg>,
     #[command(flatten)]
     calibration: CalibrationArgs,
     #[command(flatten)]
@@ -592,7 +677,23 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             "a detector file has one budget: give one rate",
         ));
     }
-    let test = a.tests.settings(a.test);
+    let mut test = a.tests.settings(a.test);
+    test.channels = a
+        .channel_tests
+        .iter()
+        .map(|c| {
+            let mut t = a.tests.settings(c.kind);
+            if let Some(r) = c.reference {
+                t.glr.reference = r;
+            }
+            ChannelTest {
+                channels: c.channels.clone(),
+                kind: c.kind,
+                cusum: t.cusum,
+                glr: t.glr,
+            }
+        })
+        .collect();
     let iso = a.tests.isolation();
     let observers: Vec<(PathBuf, ObserverFile)> = a
         .observers
@@ -605,7 +706,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             let sc = Scenario::load(path)?;
             let gens = generators(
                 &observers,
-                a.ekf,
+                a.ekf.then_some(a.ekf_process_noise.as_deref()),
                 &sc.plant,
                 sc.noise_std.map(|v| v * v),
                 a.allow_spec_mismatch,
@@ -663,7 +764,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             };
             let gens = generators(
                 &observers,
-                a.ekf,
+                a.ekf.then_some(a.ekf_process_noise.as_deref()),
                 &plant,
                 noise,
                 a.allow_spec_mismatch,

@@ -179,6 +179,7 @@ impl DetectorCore {
             }
         }
         parts.isolation.validate()?;
+        parts.test.validate_channels(c)?;
         let test = super::build_test(&parts.test, &parts.calibration);
         let whitener = match &parts.calibration {
             TestCalibration::Standardized(s) => Some(s),
@@ -673,7 +674,7 @@ impl DetectorFile {
     /// The core's parts.
     pub fn parts(&self) -> CoreParts {
         CoreParts {
-            test: self.test,
+            test: self.test.clone(),
             calibration: match &self.calibration {
                 TestCalibration::Standardized(s) => {
                     TestCalibration::Standardized(s.clone().restored())

@@ -27,6 +27,7 @@ pub mod cusum;
 pub mod detector;
 pub mod glr;
 pub mod hypothesis;
+pub mod mixed;
 pub mod standardize;
 
 pub use detector::{
@@ -236,8 +237,50 @@ impl Default for GlrSettings {
     }
 }
 
+/// Another test on some of a detector's residual channels: where one
+/// test does not suit every residual (CUSUM for a slowly accumulating
+/// model-based residual, GLR against a trend for a kinematic one), the
+/// channels named here are tested by this test and the others by the
+/// detector's own. The standardisation is the detector's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChannelTest {
+    /// Residual channels, 1-based (r1, r2, … in the order of the
+    /// detector's generators).
+    pub channels: Vec<usize>,
+    /// The test: `cusum` or `glr`.
+    pub kind: TestKind,
+    /// CUSUM settings.
+    #[serde(default)]
+    pub cusum: CusumSettings,
+    /// GLR settings.
+    #[serde(default)]
+    pub glr: GlrSettings,
+}
+
+impl ChannelTest {
+    /// The settings of this test as a whole test (the standardisation
+    /// taken from `main`).
+    pub fn settings(&self, main: &TestSettings) -> TestSettings {
+        TestSettings {
+            kind: self.kind,
+            cusum: self.cusum,
+            glr: self.glr,
+            standardize: main.standardize,
+            band: main.band,
+            channels: vec![],
+        }
+    }
+
+    /// `cusum on r5, r6`.
+    pub fn label(&self, main: &TestSettings) -> String {
+        let chans: Vec<String> = self.channels.iter().map(|c| format!("r{c}")).collect();
+        format!("{} on {}", self.settings(main).label(), chans.join(", "))
+    }
+}
+
 /// Everything about one test.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TestSettings {
     /// Which test.
@@ -250,6 +293,9 @@ pub struct TestSettings {
     pub glr: GlrSettings,
     /// Standardisation and prewhitening (CUSUM, GLR and the hypothesis fit).
     pub standardize: StandardizeSettings,
+    /// Other tests on some of the channels (CUSUM and GLR only).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub channels: Vec<ChannelTest>,
 }
 
 impl Default for TestSettings {
@@ -260,6 +306,7 @@ impl Default for TestSettings {
             cusum: CusumSettings::default(),
             glr: GlrSettings::default(),
             standardize: StandardizeSettings::default(),
+            channels: vec![],
         }
     }
 }
@@ -341,12 +388,73 @@ impl TestSettings {
         self.standardize.validate()
     }
 
-    /// A short description for tables and titles: `glr (extrapolated)`, `adaptive`.
+    /// Check the per-channel tests against a detector of `channels`
+    /// residual channels; the message names the problem.
+    pub fn validate_channels(&self, channels: usize) -> Result<(), String> {
+        if self.channels.is_empty() {
+            return Ok(());
+        }
+        if self.kind.is_band() {
+            return Err(format!(
+                "test.channels: per-channel tests need a cusum or glr main test, not {}",
+                self.kind
+            ));
+        }
+        let mut seen = vec![false; channels];
+        for (i, t) in self.channels.iter().enumerate() {
+            if t.kind.is_band() {
+                return Err(format!(
+                    "test.channels[{i}].kind: must be cusum or glr, got {}",
+                    t.kind
+                ));
+            }
+            if t.channels.is_empty() {
+                return Err(format!("test.channels[{i}].channels: names no channel"));
+            }
+            for &c in &t.channels {
+                if c == 0 || c > channels {
+                    return Err(format!(
+                        "test.channels[{i}].channels: channel {c} does not exist (the residuals are r1..r{channels})"
+                    ));
+                }
+                if std::mem::replace(&mut seen[c - 1], true) {
+                    return Err(format!(
+                        "test.channels[{i}].channels: channel {c} is given more than one test"
+                    ));
+                }
+            }
+            let s = t.settings(self);
+            s.validate(usize::MAX)
+                .map_err(|e| format!("test.channels[{i}]: {e}"))?;
+        }
+        Ok(())
+    }
+
+    /// The test of each channel (0-based) of a detector of `channels`
+    /// residual channels: the index of its entry in [`Self::channels`], or
+    /// `None` for the main test.
+    pub fn channel_owner(&self, channels: usize) -> Vec<Option<usize>> {
+        let mut owner = vec![None; channels];
+        for (i, t) in self.channels.iter().enumerate() {
+            for &c in &t.channels {
+                if (1..=channels).contains(&c) {
+                    owner[c - 1] = Some(i);
+                }
+            }
+        }
+        owner
+    }
+
+    /// A short description for tables and titles: `glr (extrapolated)`,
+    /// `adaptive`, `glr (trend) + cusum on r5, r6`.
     pub fn label(&self) -> String {
-        match self.kind {
+        let main = match self.kind {
             TestKind::Glr => format!("glr ({})", self.glr.reference),
             k => k.to_string(),
-        }
+        };
+        self.channels
+            .iter()
+            .fold(main, |acc, t| format!("{acc} + {}", t.label(self)))
     }
 
     /// The fraction of the threshold at which an alarm ends.
@@ -560,6 +668,9 @@ impl LevelBank {
 /// Build the test of `settings` from its calibration (their agreement is
 /// checked by [`DetectorCore::new`]).
 pub fn build_test(settings: &TestSettings, cal: &TestCalibration) -> Box<dyn ResidualTest> {
+    if let (TestCalibration::Standardized(s), false) = (cal, settings.channels.is_empty()) {
+        return Box::new(mixed::Mixed::new(settings, s));
+    }
     match cal {
         TestCalibration::Band(b) => Box::new(bands::BandTest::new(b.clone())),
         TestCalibration::Standardized(s) => match settings.kind {

@@ -90,7 +90,7 @@ impl Calibrated {
     /// the ROC levels).
     pub fn parts(&self, rules: &[usize], roc: bool) -> CoreParts {
         CoreParts {
-            test: self.test,
+            test: self.test.clone(),
             calibration: self.calibration.clone(),
             standardizer: self.standardizer.clone(),
             rules: rules.iter().map(|&r| self.rules[r].rule.clone()).collect(),
@@ -114,7 +114,7 @@ impl Calibrated {
             sensors: self.sensors,
             inputs: self.inputs,
             generators: self.generators.iter().map(GeneratorSpec::record).collect(),
-            test: self.test,
+            test: self.test.clone(),
             calibration: self.calibration.clone(),
             standardizer: self.standardizer.clone(),
             rule: r.rule.clone(),
@@ -148,7 +148,7 @@ impl Calibrated {
         Ok(Calibrated {
             name: file.name.clone(),
             generators: file.generator_specs()?,
-            test: file.test,
+            test: file.test.clone(),
             isolation: file.isolation,
             calibration: file.parts().calibration,
             standardizer: file.standardizer.clone().restored(),
@@ -405,6 +405,15 @@ pub fn calibrate_on_logs(
             )));
         }
         p.test.validate(usize::MAX).map_err(EvalError::Settings)?;
+        let channels = p
+            .generators
+            .iter()
+            .filter_map(|&g| gens.get(g))
+            .map(GeneratorSpec::n_residuals)
+            .sum();
+        p.test
+            .validate_channels(channels)
+            .map_err(EvalError::Settings)?;
         p.isolation.validate().map_err(EvalError::Settings)?;
     }
     // Logs are cut into blocks for the maxima; each log is one "run".
@@ -588,7 +597,7 @@ fn calibrate_data_blocks(
         cal.push(Calibrated {
             name: p.name.clone(),
             generators: p.generators.iter().map(|&g| gens[g].clone()).collect(),
-            test: p.test,
+            test: p.test.clone(),
             isolation: p.isolation,
             calibration,
             standardizer,

@@ -436,6 +436,10 @@ pub fn check_inputs(
         if p.generators.is_empty() || p.generators.iter().any(|&g| g >= gens.len()) {
             return bad(format!("{}: its generators are not in the list", p.name));
         }
+        let channels = p.generators.iter().map(|&g| gens[g].n_residuals()).sum();
+        p.test
+            .validate_channels(channels)
+            .map_err(|m| EvalError::Settings(format!("{}: {m}", p.name)))?;
         if p.test.kind == TestKind::Adaptive && n as u64 > MAX_ADAPTIVE_SAMPLES {
             return bad(format!(
                 "the adaptive band stores one band per sample; runs of {n} samples exceed its limit of {MAX_ADAPTIVE_SAMPLES}: use the fixed or online band"

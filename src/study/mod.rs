@@ -404,7 +404,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     let other_tests = s.other_tests();
     let named = |gens: &[GeneratorSpec], tests: &[TestSettings]| -> Vec<DetectorPlan> {
         (0..gens.len())
-            .flat_map(|g| tests.iter().map(move |t| (g, *t)))
+            .flat_map(|g| tests.iter().map(move |t| (g, t.clone())))
             .map(|(g, t)| DetectorPlan {
                 name: format!("{}/{}", gens[g].name(), t.kind),
                 generators: vec![g],
