@@ -279,6 +279,23 @@ fn quick_study_writes_every_figure_and_the_index() {
                 .exists()
         );
     }
+    // The shipped detector is rebuilt from its own settings and evaluated
+    // (quick: shorter calibration, so not compared with the shipped bytes).
+    let rebuilt = dir.path().join("detectors/paper.detector.yaml");
+    let file = uio_fdi::detection::DetectorFile::load(&rebuilt).unwrap();
+    let shipped =
+        uio_fdi::detection::DetectorFile::load(Path::new("designs/detectors/paper.detector.yaml"))
+            .unwrap();
+    assert_eq!(
+        (&file.test, &file.generators),
+        (&shipped.test, &shipped.generators)
+    );
+    assert!(index.contains("## The shipped detectors"));
+    assert!(
+        index.contains("| paper | kinematic-slow + ekf |"),
+        "shipped table"
+    );
+    assert!(index.contains("not compared (quick)"));
     // The numbers without the drawing.
     let yaml = uio_fdi::files::to_yaml(&results).unwrap();
     let v: serde_yaml::Value = serde_yaml::from_str(&yaml).unwrap();

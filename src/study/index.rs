@@ -345,6 +345,56 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
     }
     let _ = writeln!(o);
 
+    if !r.shipped.is_empty() {
+        let _ = writeln!(o, "## The shipped detectors\n");
+        let _ = writeln!(
+            o,
+            "Each `designs/detectors/NAME.detector.yaml` rebuilt: recalibrated on `scenarios/NAME.yaml` (faults removed, disturbances kept) from its own generators, tests and isolation settings with the defaults of `uio-fdi calibrate`, written to `detectors/`, and evaluated on that scenario ({} runs). Held-out FA/h on the held-out fault-free runs [one-sided 95 % upper bound]; per fault: detection rate / mean delay / 95th-percentile delay / isolation rate.\n",
+            r.settings.runs
+        );
+        let _ = writeln!(
+            o,
+            "| detector | generators | tests | scenario | held-out FA/h | dist./min | faults | rebuild |"
+        );
+        let _ = writeln!(o, "|---|---|---|---|---|---|---|---|");
+        for d in &r.shipped {
+            for x in &d.results {
+                let cells: Vec<String> = x
+                    .summary
+                    .faults
+                    .iter()
+                    .map(|f| {
+                        format!(
+                            "{} {:.2} / {} / {} / {:.2}",
+                            f.label,
+                            f.detection_rate,
+                            opt_s(f.mean_delay_s),
+                            opt_s(f.p95_delay_s),
+                            f.isolation_rate
+                        )
+                    })
+                    .collect();
+                let _ = writeln!(
+                    o,
+                    "| {} | {} | {} | {} | {} | {:.2} | {} | {} |",
+                    d.name,
+                    d.generators.join(" + "),
+                    d.test,
+                    x.scenario,
+                    held(x),
+                    x.summary.disturbance_alarms_per_min,
+                    cells.join("; "),
+                    match d.same_as_shipped {
+                        Some(true) => "the shipped file, byte for byte",
+                        Some(false) => "differs from the shipped file",
+                        None => "not compared (quick)",
+                    }
+                );
+            }
+        }
+        let _ = writeln!(o);
+    }
+
     let _ = writeln!(o, "## What this says about the paper's claims\n");
     for line in claims(r) {
         let _ = writeln!(o, "- {line}");
@@ -412,7 +462,11 @@ fn claims(r: &StudyResults) -> Vec<String> {
     let rows: Vec<&ResultRow> = r
         .results
         .iter()
-        .filter(|x| x.rate_per_hour == Some(b) && x.scenario == r.paper)
+        // The paper's kinds, one generator each: the shipped detectors,
+        // which combine generators, have their own section.
+        .filter(|x| {
+            x.rate_per_hour == Some(b) && x.scenario == r.paper && !x.generator.contains('+')
+        })
         .collect();
     let mut out = Vec::new();
     let Some(first) = rows.first() else {

@@ -11,7 +11,7 @@ pub mod index;
 use crate::analysis::{self, Analysis};
 use crate::conditions::System;
 use crate::design::{self, CheckReport, system_of};
-use crate::detection::{IsolationSettings, TestKind, TestSettings};
+use crate::detection::{DetectorFile, IsolationSettings, TestKind, TestSettings};
 use crate::error::{Error, Result, SpecError};
 use crate::evaluate::{
     self, Calibrated, CalibrationSettings, DetectorPlan, DetectorResult, EvaluationSettings,
@@ -102,6 +102,181 @@ impl StudySettings {
             .map(|&k| TestSettings::of(k))
             .collect()
     }
+}
+
+/// A result row of `r` (shared by the study's own detectors and the
+/// shipped ones).
+fn result_row(r: &DetectorResult) -> ResultRow {
+    ResultRow {
+        detector: r.detector.clone(),
+        generator: r.generators.join("+"),
+        kind: r.kinds.join("+"),
+        test: r.test.clone(),
+        rate_per_hour: r.rate,
+        scenario: r.scenario.clone(),
+        held_out: r.held_out,
+        summary: r.summary.clone(),
+        roc: r.roc.clone(),
+    }
+}
+
+/// A shipped detector file and what rebuilding it needs.
+struct ShippedFile {
+    path: PathBuf,
+    /// The file as shipped.
+    file: DetectorFile,
+    /// Its generators, tests and isolation settings.
+    from: Calibrated,
+    /// Its budget (per hour).
+    rate: f64,
+    /// The scenario it is calibrated on.
+    scenario: Scenario,
+}
+
+/// Every `designs/detectors/*.detector.yaml`, with its scenario.
+fn load_shipped(s: &StudySettings) -> Result<Vec<ShippedFile>> {
+    let dir = s.designs.join("detectors");
+    if !dir.is_dir() {
+        return Ok(vec![]);
+    }
+    let rd = std::fs::read_dir(&dir).map_err(|source| Error::Read {
+        path: dir.clone(),
+        source,
+    })?;
+    let mut paths: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().ends_with(".detector.yaml"))
+        })
+        .collect();
+    paths.sort();
+    let mut out = Vec::new();
+    for path in paths {
+        let file = DetectorFile::load(&path)?;
+        let stem = path
+            .file_name()
+            .map(|n| {
+                n.to_string_lossy()
+                    .trim_end_matches(".detector.yaml")
+                    .to_string()
+            })
+            .unwrap_or_default();
+        let sc_path = s.designs.join("scenarios").join(format!("{stem}.yaml"));
+        if !sc_path.is_file() {
+            return Err(invalid(
+                &path,
+                "name",
+                format!(
+                    "a shipped detector NAME.detector.yaml is calibrated on scenarios/NAME.yaml; {} does not exist",
+                    sc_path.display()
+                ),
+            ));
+        }
+        let scenario = Scenario::load(&sc_path)?;
+        let Some(rate) = file.provenance.false_alarm_rate_per_hour else {
+            return Err(invalid(
+                &path,
+                "provenance.false_alarm_rate_per_hour",
+                "the study rebuilds detectors set by a false-alarm budget, not by t_beta".into(),
+            ));
+        };
+        let from = Calibrated::from_file(&file).map_err(|source| Error::Invalid {
+            path: path.clone(),
+            source,
+        })?;
+        out.push(ShippedFile {
+            path,
+            file,
+            from,
+            rate,
+            scenario,
+        });
+    }
+    Ok(out)
+}
+
+/// The plan that recalibrates `f` from generators `first..` of a list.
+fn shipped_plan(f: &ShippedFile, first: usize) -> DetectorPlan {
+    DetectorPlan {
+        name: f.file.name.clone(),
+        generators: (first..first + f.from.generators.len()).collect(),
+        test: f.from.test.clone(),
+        isolation: f.from.isolation,
+    }
+}
+
+/// The rebuilt detector `c` of shipped file `f` (its rule for `f`'s
+/// budget) with its evaluation rows.
+fn rebuilt(
+    f: &ShippedFile,
+    c: &Calibrated,
+    rows: Vec<ResultRow>,
+    quick: bool,
+) -> Result<ShippedDetector> {
+    let rule = c
+        .rules
+        .iter()
+        .position(|r| r.rate == Some(f.rate))
+        .unwrap_or(0);
+    let file = c.file(rule);
+    let same_as_shipped = if quick {
+        None
+    } else {
+        Some(file.to_yaml(&f.path)? == files::read_to_string(&f.path)?)
+    };
+    Ok(ShippedDetector {
+        name: f.file.name.clone(),
+        path: f.path.clone(),
+        scenario: evaluate::scenario_name(&f.scenario),
+        test: c.test.label(),
+        generators: c.generators.iter().map(|g| g.name().to_string()).collect(),
+        file,
+        same_as_shipped,
+        results: rows,
+    })
+}
+
+/// Rebuild and evaluate a shipped detector on its own (its scenario is
+/// not the first of a study group, or its budget not the group's):
+/// calibrated with the defaults of `uio-fdi calibrate`.
+fn rebuild_alone(
+    s: &StudySettings,
+    f: &ShippedFile,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<ShippedDetector> {
+    let mut e = EvaluationSettings {
+        runs: s.runs,
+        settle: f.file.settle as f64 * f.file.dt,
+        ..EvaluationSettings::default()
+    };
+    e.calibration.false_alarm_rates = vec![f.rate];
+    if s.quick {
+        let q = s.evaluation().calibration;
+        e.calibration.stats_runs = q.stats_runs;
+        e.calibration.hours = q.hours;
+        e.calibration.min_runs = q.min_runs;
+        e.calibration.held_out_hours = q.held_out_hours;
+        e.calibration.signature_runs = q.signature_runs;
+    }
+    let sc = &f.scenario;
+    let total = e.calibration.stats_runs
+        + evaluate::threshold_runs(sc, &e)
+        + evaluate::held_out_runs(sc, &e)
+        + e.calibration.signature_runs
+        + e.runs;
+    let cal = evaluate::calibrate(sc, &f.from.generators, &[shipped_plan(f, 0)], &e, progress)?;
+    let done = std::sync::atomic::AtomicUsize::new(total - e.runs);
+    let results = evaluate::evaluate(sc, &cal, &e, &|| {
+        let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress(d, total)
+    })?;
+    rebuilt(
+        f,
+        &cal[0],
+        results.iter().map(result_row).collect(),
+        s.quick,
+    )
 }
 
 /// What [`run`] reports as it goes.
@@ -217,6 +392,32 @@ pub struct ResultRow {
     pub roc: Vec<RocPoint>,
 }
 
+/// A detector shipped in `designs/detectors/` (`NAME.detector.yaml`,
+/// calibrated on `designs/scenarios/NAME.yaml`), rebuilt by the study:
+/// recalibrated from its own generators, test and isolation settings with
+/// the defaults of `uio-fdi calibrate`, and evaluated on its scenario.
+#[derive(Debug, Clone, Serialize)]
+pub struct ShippedDetector {
+    /// Its name (the file's stem).
+    pub name: String,
+    /// The shipped file.
+    pub path: PathBuf,
+    /// The scenario it is calibrated on and evaluated on.
+    pub scenario: String,
+    /// The rebuilt file (written to `detectors/`).
+    #[serde(skip)]
+    pub file: DetectorFile,
+    /// Whether the rebuild is byte for byte the shipped file (not
+    /// compared in a quick study, whose calibration is shorter).
+    pub same_as_shipped: Option<bool>,
+    /// Test label.
+    pub test: String,
+    /// Its generators.
+    pub generators: Vec<String>,
+    /// The evaluation on its scenario.
+    pub results: Vec<ResultRow>,
+}
+
 /// Everything the study found, as data.
 #[derive(Serialize)]
 pub struct StudyResults {
@@ -244,6 +445,8 @@ pub struct StudyResults {
     pub detectors: Vec<CalibrationSummary>,
     /// Results per detector, budget and scenario.
     pub results: Vec<ResultRow>,
+    /// The shipped detectors, rebuilt and evaluated.
+    pub shipped: Vec<ShippedDetector>,
     /// The paper scenario's name.
     pub paper: String,
     /// Full results (traces, delay histograms) for the figures.
@@ -414,6 +617,11 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
             .collect()
     };
 
+    // Shipped detectors calibrated on a group's scenario at one of its
+    // budgets are rebuilt with that group: they share its runs.
+    let shipped_files = load_shipped(s)?;
+    let mut with_group: Vec<Option<usize>> = vec![None; shipped_files.len()];
+
     stage("calibration");
     let groups_idx = groups(&scenarios);
     // Calibration per group; the EKF's R is the group's noise.
@@ -447,7 +655,19 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
         let ev_g = group_settings(g[0]);
         gens.truncate(ekf_index);
         gens.push(GeneratorSpec::ekf(&sc.plant, sc.noise_std.map(|v| v * v)));
-        let plans = named(&gens, if g[0] == 0 { &tests } else { &other_tests });
+        let mut plans = named(&gens, if g[0] == 0 { &tests } else { &other_tests });
+        for (i, f) in shipped_files.iter().enumerate() {
+            let settle = (ev_g.settle / sc.plant.dt).round() as usize;
+            if canonical(&f.scenario.path) == canonical(&sc.path)
+                && ev_g.calibration.false_alarm_rates.contains(&f.rate)
+                && f.file.settle == settle
+            {
+                let first = gens.len();
+                gens.extend(f.from.generators.iter().cloned());
+                plans.push(shipped_plan(f, first));
+                with_group[i] = Some(calibrated.len());
+            }
+        }
         let before = cal_done.load(std::sync::atomic::Ordering::Relaxed);
         let cal = evaluate::calibrate(sc, &gens, &plans, &ev_g, &|done, _| {
             progress(Progress::Runs {
@@ -479,6 +699,30 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
             };
             full.extend(evaluate::evaluate(sc, cal, &e, &on_run)?);
         }
+    }
+    let mut shipped = Vec::new();
+    for (f, group) in shipped_files.iter().zip(&with_group) {
+        shipped.push(match group {
+            Some(gi) => {
+                let (_, cal) = &calibrated[*gi];
+                let Some(c) = cal.iter().find(|c| c.name == f.file.name) else {
+                    return Err(invalid(
+                        &f.path,
+                        "name",
+                        "its rebuild was not calibrated".into(),
+                    ));
+                };
+                let rows = full
+                    .iter()
+                    .filter(|x| x.detector == f.file.name && x.rate == Some(f.rate))
+                    .map(result_row)
+                    .collect();
+                rebuilt(f, c, rows, s.quick)?
+            }
+            None => rebuild_alone(s, f, &|done, total| {
+                progress(Progress::Runs { done, total })
+            })?,
+        });
     }
     let truth = simulate(&scenarios[0], 0).map_err(Error::from)?;
     let detectors = calibrated
@@ -514,20 +758,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
             })
         })
         .collect();
-    let results = full
-        .iter()
-        .map(|r| ResultRow {
-            detector: r.detector.clone(),
-            generator: r.generators.join("+"),
-            kind: r.kinds.join("+"),
-            test: r.test.clone(),
-            rate_per_hour: r.rate,
-            scenario: r.scenario.clone(),
-            held_out: r.held_out,
-            summary: r.summary.clone(),
-            roc: r.roc.clone(),
-        })
-        .collect();
+    let results = full.iter().map(result_row).collect();
     let groups = groups_idx
         .iter()
         .map(|g| Group {
@@ -551,6 +782,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
         feasible_note: feasible.note,
         detectors,
         results,
+        shipped,
         paper,
         full,
         truth: Some(truth),
@@ -636,6 +868,15 @@ pub fn write(r: &StudyResults, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resu
             path: path.clone(),
             source,
         })?;
+        out.add_bytes(&path, text.as_bytes())?;
+    }
+    for d in &r.shipped {
+        let path = out_dir.join("detectors").join(
+            d.path
+                .file_name()
+                .unwrap_or_else(|| std::ffi::OsStr::new("detector.yaml")),
+        );
+        let text = d.file.to_yaml(&path)?;
         out.add_bytes(&path, text.as_bytes())?;
     }
     progress(Progress::Stage("figures"));
