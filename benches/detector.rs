@@ -42,6 +42,7 @@ fn per_sample(c: &mut Criterion) {
             generators: vec![g],
             test: TestSettings::of(TestKind::Glr),
             isolation: IsolationSettings::default(),
+            rates: None,
         })
         .collect();
     let s = EvaluationSettings {

@@ -37,6 +37,7 @@ fn monte_carlo(c: &mut Criterion) {
             generators: vec![g],
             test: TestSettings::of(TestKind::Glr),
             isolation: IsolationSettings::default(),
+            rates: None,
         })
         .collect();
     let s = EvaluationSettings {

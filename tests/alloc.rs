@@ -109,6 +109,7 @@ fn detector_step_does_not_allocate() {
                 accommodate: true,
                 ..Default::default()
             },
+            rates: None,
         })
         .collect();
     let s = EvaluationSettings {

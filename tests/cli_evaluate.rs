@@ -342,3 +342,43 @@ fn calibrate_on_recorded_logs_says_it_extrapolates() {
     ]));
     assert!(out.starts_with("start,end,residual,sensor,size\n"), "{out}");
 }
+
+#[test]
+fn the_shipped_detector_sees_every_fault_of_a_scenario_it_was_not_tuned_on() {
+    // designs/detectors/paper.detector.yaml, calibrated on the paper
+    // scenario and tuned on the training one, on 10 runs of a held-out
+    // paper-like scenario (other sizes, onsets and order): the dq-sensor
+    // steps are caught and named in every run within 0.2 s, the q-sensor
+    // steps (one to two noise σ, among rate disturbances) in most.
+    let (out, _) = ok(&args(&[
+        "evaluate",
+        "--scenario",
+        "designs/scenarios/checks/paper-like-holdout.yaml",
+        "--detector",
+        "designs/detectors/paper.detector.yaml",
+        "--allow-spec-mismatch",
+        "--runs",
+        "10",
+        "--format",
+        "yaml",
+    ]));
+    let v: serde_yaml::Value = serde_yaml::from_str(&out).unwrap();
+    let r = &v["results"][0];
+    assert_eq!(r["false_alarms_per_hour"].as_f64(), Some(0.0), "{out}");
+    assert_eq!(r["disturbance_alarms_per_min"].as_f64(), Some(0.0));
+    for f in r["faults"].as_sequence().unwrap() {
+        let label = f["label"].as_str().unwrap();
+        let (det, iso) = (
+            f["detection_rate"].as_f64().unwrap(),
+            f["isolation_rate"].as_f64().unwrap(),
+        );
+        let delay = f["mean_delay_s"].as_f64().unwrap_or(f64::INFINITY);
+        match label {
+            "f3" | "f4" => {
+                assert_eq!((det, iso), (1.0, 1.0), "{label}");
+                assert!(delay < 0.2, "{label}: {delay}");
+            }
+            _ => assert!(det >= 0.8 && delay < 1.5, "{label}: {det} after {delay}"),
+        }
+    }
+}

@@ -178,6 +178,7 @@ fn plans(gens: &[GeneratorSpec], kinds: &[TestKind]) -> Vec<DetectorPlan> {
                 generators: vec![g],
                 test: TestSettings::of(k),
                 isolation: IsolationSettings::default(),
+                rates: None,
             })
         })
         .collect()

@@ -411,6 +411,7 @@ fn plans(
                 generators: vec![g],
                 test: t.clone(),
                 isolation: iso,
+                rates: None,
             });
         }
     }
@@ -717,6 +718,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                 generators: (0..gens.len()).collect(),
                 test,
                 isolation: iso,
+                rates: None,
             };
             let total = s.calibration.stats_runs
                 + evaluate::threshold_runs(&sc, &s)
@@ -789,6 +791,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                 generators: (0..gens.len()).collect(),
                 test,
                 isolation: iso,
+                rates: None,
             };
             if gens.iter().any(GeneratorSpec::needs_truth) {
                 return Err(command_line(

@@ -796,7 +796,11 @@ fn calibrate_data_blocks(
                 rule: rule(th),
             });
         } else {
-            for &r in &s.calibration.false_alarm_rates {
+            let rates = plans[j]
+                .rates
+                .as_ref()
+                .unwrap_or(&s.calibration.false_alarm_rates);
+            for &r in rates {
                 c.rules.push(BudgetRule {
                     rate: Some(r),
                     t_beta: None,

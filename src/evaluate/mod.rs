@@ -221,6 +221,11 @@ pub struct DetectorPlan {
     pub test: TestSettings,
     /// Isolation.
     pub isolation: IsolationSettings,
+    /// The budgets (per hour) this detector gets thresholds for, if not
+    /// every budget of the calibration settings (a detector meant for one
+    /// budget need not be run at the others).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rates: Option<Vec<f64>>,
 }
 
 /// Evaluation failures.
@@ -435,6 +440,17 @@ pub fn check_inputs(
             .map_err(|m| EvalError::Settings(format!("{}: {m}", p.name)))?;
         if p.generators.is_empty() || p.generators.iter().any(|&g| g >= gens.len()) {
             return bad(format!("{}: its generators are not in the list", p.name));
+        }
+        if let Some(rates) = &p.rates
+            && (rates.is_empty()
+                || rates.iter().any(|r| {
+                    !(r.is_finite() && *r > 0.0 && s.calibration.false_alarm_rates.contains(r))
+                }))
+        {
+            return bad(format!(
+                "{}: its budgets {rates:?} must be some of the calibration's {:?}",
+                p.name, s.calibration.false_alarm_rates
+            ));
         }
         let channels = p.generators.iter().map(|&g| gens[g].n_residuals()).sum();
         p.test

@@ -349,7 +349,7 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
         let _ = writeln!(o, "## The shipped detectors\n");
         let _ = writeln!(
             o,
-            "Each `designs/detectors/NAME.detector.yaml` rebuilt: recalibrated on `scenarios/NAME.yaml` (faults removed, disturbances kept) from its own generators, tests and isolation settings with the defaults of `uio-fdi calibrate`, written to `detectors/`, and evaluated on that scenario ({} runs). Held-out FA/h on the held-out fault-free runs [one-sided 95 % upper bound]; per fault: detection rate / mean delay / 95th-percentile delay / isolation rate.\n",
+            "Each `designs/detectors/NAME.detector.yaml` rebuilt: recalibrated on `scenarios/NAME.yaml` (faults removed, disturbances kept) from its own generators, tests and isolation settings with the defaults of `uio-fdi calibrate`, written to `detectors/`, and evaluated on that scenario ({} runs; `uio-fdi evaluate --detector` runs it on any other). Held-out FA/h on the held-out fault-free runs [one-sided 95 % upper bound]; per fault: detection rate / mean delay / 95th-percentile delay / isolation rate.\n",
             r.settings.runs
         );
         let _ = writeln!(

@@ -203,6 +203,7 @@ fn shipped_plan(f: &ShippedFile, first: usize) -> DetectorPlan {
         generators: (first..first + f.from.generators.len()).collect(),
         test: f.from.test.clone(),
         isolation: f.from.isolation,
+        rates: Some(vec![f.rate]),
     }
 }
 
@@ -613,6 +614,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
                 generators: vec![g],
                 test: t,
                 isolation,
+                rates: None,
             })
             .collect()
     };
@@ -697,7 +699,18 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
                 track_roc: i == 0,
                 ..group_settings(g[0])
             };
-            full.extend(evaluate::evaluate(sc, cal, &e, &on_run)?);
+            // A shipped detector is evaluated on its own scenario only (the
+            // report's time; `evaluate --detector` runs it on any other).
+            if i == g[0] {
+                full.extend(evaluate::evaluate(sc, cal, &e, &on_run)?);
+            } else {
+                let own: Vec<Calibrated> = cal
+                    .iter()
+                    .filter(|c| !shipped_files.iter().any(|f| f.file.name == c.name))
+                    .cloned()
+                    .collect();
+                full.extend(evaluate::evaluate(sc, &own, &e, &on_run)?);
+            }
         }
     }
     let mut shipped = Vec::new();
