@@ -951,6 +951,10 @@ fn channel_tests_and_ekf_settings_are_checked() {
         &["--ekf", "--ekf-process-noise=-1,0,0,0"],
         &["ekf.process_noise must be non-negative"],
     );
+    calibrate(
+        &["--ekf", "--ekf-substeps", "0"],
+        &["--ekf-substeps", "ekf.substeps must be between 1 and"],
+    );
     // A detector file whose channel tests do not fit its residuals.
     let ok = run(&[
         "calibrate",

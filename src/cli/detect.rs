@@ -16,7 +16,7 @@ use uio_fdi::evaluate::{
 };
 use uio_fdi::files::OutputSet;
 use uio_fdi::logs::Log;
-use uio_fdi::observer::{GeneratorSpec, Measurement, ObserverFile};
+use uio_fdi::observer::{EkfSettings, GeneratorSpec, Measurement, ObserverFile};
 use uio_fdi::scenario::Scenario;
 use uio_fdi::spec::{DesignSpec, Plant};
 
@@ -38,6 +38,42 @@ pub enum ReferenceArg {
     Trend,
     /// A line before the jump, extrapolated.
     Extrapolated,
+}
+
+/// Settings of the EKF over the spec's `ekf:` section.
+#[derive(Debug, Args)]
+pub struct EkfArgs {
+    /// With --ekf: the EKF's process-noise variances Q per sample (4 values, comma-separated) instead of the spec's ekf.process_noise.
+    #[arg(long = "ekf-process-noise", value_delimiter = ',', requires = "ekf")]
+    process_noise: Option<Vec<f64>>,
+    /// With --ekf: RK4 substeps of the EKF's prediction instead of the spec's ekf.substeps.
+    #[arg(long = "ekf-substeps", requires = "ekf")]
+    substeps: Option<usize>,
+}
+
+impl EkfArgs {
+    /// Lay the flags over `settings` and check the result.
+    fn apply(&self, settings: &mut EkfSettings) -> Result<()> {
+        if let Some(q) = &self.process_noise {
+            settings.process_noise = <[f64; 4]>::try_from(q.as_slice()).map_err(|_| {
+                command_line(
+                    "--ekf-process-noise",
+                    format!("needs 4 variances (one per state), got {}", q.len()),
+                )
+            })?;
+        }
+        if let Some(n) = self.substeps {
+            settings.substeps = n;
+        }
+        settings.validate().map_err(|e| {
+            let flag = if e.contains("substeps") {
+                "--ekf-substeps"
+            } else {
+                "--ekf-process-noise"
+            };
+            command_line(flag, e)
+        })
+    }
 }
 
 /// A `--channel-test` value: channels (1-based), test, GLR reference.
@@ -281,9 +317,8 @@ pub struct EvaluateArgs {
     /// Also the EKF baseline.
     #[arg(long)]
     ekf: bool,
-    /// With --ekf: the EKF's process-noise variances Q per sample (4 values, comma-separated) instead of the spec's ekf.process_noise.
-    #[arg(long, value_delimiter = ',', requires = "ekf")]
-    ekf_process_noise: Option<Vec<f64>>,
+    #[command(flatten)]
+    ekf_settings: EkfArgs,
     /// Calibrated detector files (`uio-fdi calibrate`), evaluated as they are.
     #[arg(long = "detector", num_args = 1..)]
     detectors: Vec<PathBuf>,
@@ -348,7 +383,7 @@ fn bar(quiet: bool, len: u64, label: &str) -> ProgressBar {
 /// checked (shape, stability, designed-for plant).
 fn generators(
     observers: &[(PathBuf, ObserverFile)],
-    ekf: Option<Option<&[f64]>>,
+    ekf: Option<&EkfArgs>,
     plant: &Plant,
     noise_variance: [f64; 4],
     allow_mismatch: bool,
@@ -378,19 +413,10 @@ fn generators(
             })?;
         gens.push(generator);
     }
-    if let Some(process_noise) = ekf {
+    if let Some(flags) = ekf {
         let mut g = GeneratorSpec::ekf(plant, noise_variance);
-        if let (Some(q), GeneratorSpec::Ekf { settings, .. }) = (process_noise, &mut g) {
-            let Ok(q) = <[f64; 4]>::try_from(q) else {
-                return Err(command_line(
-                    "--ekf-process-noise",
-                    format!("needs 4 variances (one per state), got {}", q.len()),
-                ));
-            };
-            settings.process_noise = q;
-            settings
-                .validate()
-                .map_err(|e| command_line("--ekf-process-noise", e))?;
+        if let GeneratorSpec::Ekf { settings, .. } = &mut g {
+            flags.apply(settings)?;
         }
         gens.push(g);
     }
@@ -500,7 +526,7 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
         let on = cal_scenario.as_ref().unwrap_or(sc);
         let gens = generators(
             &observers,
-            a.ekf.then_some(a.ekf_process_noise.as_deref()),
+            a.ekf.then_some(&a.ekf_settings),
             &on.plant,
             on.noise_std.map(|v| v * v),
             a.allow_spec_mismatch,
@@ -620,9 +646,8 @@ pub struct CalibrateArgs {
     /// Also the EKF's residuals.
     #[arg(long)]
     ekf: bool,
-    /// With --ekf: the EKF's process-noise variances Q per sample (4 values, comma-separated) instead of the spec's ekf.process_noise.
-    #[arg(long, value_delimiter = ',', requires = "ekf")]
-    ekf_process_noise: Option<Vec<f64>>,
+    #[command(flatten)]
+    ekf_settings: EkfArgs,
     /// The test.
     #[arg(long, default_value = "glr")]
     test: TestKind,
@@ -707,7 +732,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             let sc = Scenario::load(path)?;
             let gens = generators(
                 &observers,
-                a.ekf.then_some(a.ekf_process_noise.as_deref()),
+                a.ekf.then_some(&a.ekf_settings),
                 &sc.plant,
                 sc.noise_std.map(|v| v * v),
                 a.allow_spec_mismatch,
@@ -766,7 +791,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             };
             let gens = generators(
                 &observers,
-                a.ekf.then_some(a.ekf_process_noise.as_deref()),
+                a.ekf.then_some(&a.ekf_settings),
                 &plant,
                 noise,
                 a.allow_spec_mismatch,

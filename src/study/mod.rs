@@ -399,7 +399,7 @@ pub struct ResultRow {
 /// the defaults of `uio-fdi calibrate`, and evaluated on its scenario.
 #[derive(Debug, Clone, Serialize)]
 pub struct ShippedDetector {
-    /// Its name (the file's stem).
+    /// Its name (as in the file).
     pub name: String,
     /// The shipped file.
     pub path: PathBuf,
