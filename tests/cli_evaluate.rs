@@ -382,3 +382,49 @@ fn the_shipped_detector_sees_every_fault_of_a_scenario_it_was_not_tuned_on() {
         }
     }
 }
+
+/// Copy a folder tree.
+fn copy_tree(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_tree(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), target).unwrap();
+        }
+    }
+}
+
+#[test]
+fn a_shipped_detector_without_its_scenario_or_unreadable_is_named() {
+    // The report rebuilds designs/detectors/NAME.detector.yaml on
+    // scenarios/NAME.yaml: a detector with no such scenario, or a file
+    // that is no detector, stops the report before anything is written.
+    let dir = tempfile::tempdir().unwrap();
+    let designs = dir.path().join("designs");
+    copy_tree(std::path::Path::new("designs"), &designs);
+    let out = dir.path().join("r");
+    let report = |needles: &[&str]| {
+        assert_fails(
+            &run(&[
+                "report",
+                "--designs",
+                designs.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quick",
+                "--quiet",
+            ]),
+            needles,
+        );
+        assert!(!out.exists(), "a failed report wrote {}", out.display());
+    };
+    let shipped = designs.join("detectors/paper.detector.yaml");
+    let elsewhere = designs.join("detectors/elsewhere.detector.yaml");
+    std::fs::rename(&shipped, &elsewhere).unwrap();
+    report(&["elsewhere.detector.yaml", "scenarios/elsewhere.yaml"]);
+    std::fs::write(&elsewhere, "name: [not, a, detector]\n").unwrap();
+    report(&["elsewhere.detector.yaml"]);
+}
