@@ -40,6 +40,16 @@ pub enum ReferenceArg {
     Extrapolated,
 }
 
+impl From<ReferenceArg> for Reference {
+    fn from(v: ReferenceArg) -> Self {
+        match v {
+            ReferenceArg::Level => Reference::Level,
+            ReferenceArg::Extrapolated => Reference::Extrapolated,
+            ReferenceArg::Trend => Reference::Trend,
+        }
+    }
+}
+
 /// Settings of the EKF over the spec's `ekf:` section.
 #[derive(Debug, Args)]
 pub struct EkfArgs {
@@ -65,14 +75,10 @@ impl EkfArgs {
         if let Some(n) = self.substeps {
             settings.substeps = n;
         }
-        settings.validate().map_err(|e| {
-            let flag = if e.contains("substeps") {
-                "--ekf-substeps"
-            } else {
-                "--ekf-process-noise"
-            };
-            command_line(flag, e)
-        })
+        // The message names the field (ekf.substeps, ekf.process_noise).
+        settings
+            .validate()
+            .map_err(|e| command_line("--ekf-process-noise / --ekf-substeps", e))
     }
 }
 
@@ -120,16 +126,13 @@ fn parse_channel_test(v: &str) -> std::result::Result<ChannelTestArg, String> {
         Some(_) if kind != TestKind::Glr => {
             return Err(format!("`{v}`: only glr takes a reference"));
         }
-        Some(r) => Some(match r {
-            "level" => Reference::Level,
-            "trend" => Reference::Trend,
-            "extrapolated" => Reference::Extrapolated,
-            other => {
-                return Err(format!(
-                    "`{v}`: unknown reference `{other}` (level, trend or extrapolated)"
-                ));
-            }
-        }),
+        Some(r) => Some(
+            ReferenceArg::from_str(r, false)
+                .map_err(|_| {
+                    format!("`{v}`: unknown reference `{r}` (level, trend or extrapolated)")
+                })?
+                .into(),
+        ),
     };
     Ok(ChannelTestArg {
         channels,
@@ -213,11 +216,7 @@ impl TestArgs {
             t.cusum.drift = v;
         }
         if let Some(v) = self.reference {
-            t.glr.reference = match v {
-                ReferenceArg::Level => Reference::Level,
-                ReferenceArg::Extrapolated => Reference::Extrapolated,
-                ReferenceArg::Trend => Reference::Trend,
-            };
+            t.glr.reference = v.into();
         }
         if let Some(v) = self.reference_length {
             t.glr.reference_length = v;
