@@ -898,8 +898,8 @@ fn channel_tests_and_ekf_settings_are_checked() {
     let obs = repo("designs/paper-published.observer.yaml");
     let out = dir.path().join("d.detector.yaml");
     let out = out.to_str().unwrap();
-    let calibrate = |extra: &[&str], needles: &[&str]| {
-        let mut args = vec![
+    let args = |extra: &[&str]| -> Vec<String> {
+        let base = [
             "calibrate",
             "--scenario",
             &paper,
@@ -910,9 +910,9 @@ fn channel_tests_and_ekf_settings_are_checked() {
             "-o",
             out,
         ];
-        args.extend_from_slice(extra);
-        refused(&args, needles);
+        base.iter().chain(extra).map(|a| a.to_string()).collect()
     };
+    let calibrate = |extra: &[&str], needles: &[&str]| refused(&strs(&args(extra)), needles);
     calibrate(
         &["--channel-test", "5=cusum"],
         &["channel 5 does not exist", "r1..r4"],
@@ -956,20 +956,7 @@ fn channel_tests_and_ekf_settings_are_checked() {
         &["--ekf-substeps", "ekf.substeps must be between 1 and"],
     );
     // A detector file whose channel tests do not fit its residuals.
-    let ok = run(&[
-        "calibrate",
-        "--scenario",
-        &paper,
-        "--observer",
-        &obs,
-        "--calibration-hours",
-        "0.1",
-        "--channel-test",
-        "3,4=cusum",
-        "-o",
-        out,
-        "-q",
-    ]);
+    let ok = run(&strs(&args(&["--channel-test", "3,4=cusum", "-q"])));
     assert!(
         ok.status.success(),
         "{}",

@@ -10,6 +10,17 @@ fn opt_s(v: Option<f64>) -> String {
     v.map_or("–".into(), |x| format!("{x:.2} s"))
 }
 
+/// detection rate / mean delay / 95th-percentile delay / isolation rate.
+fn fault_cell(f: &crate::metrics::FaultSummary) -> String {
+    format!(
+        "{:.2} / {} / {} / {:.2}",
+        f.detection_rate,
+        opt_s(f.mean_delay_s),
+        opt_s(f.p95_delay_s),
+        f.isolation_rate
+    )
+}
+
 fn rate(v: f64) -> String {
     if v == 0.0 {
         "0".into()
@@ -262,20 +273,7 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
                 let Some(x) = row(r, gname, t, budget, &r.paper) else {
                     continue;
                 };
-                let cells: Vec<String> = x
-                    .summary
-                    .faults
-                    .iter()
-                    .map(|f| {
-                        format!(
-                            "{:.2} / {} / {} / {:.2}",
-                            f.detection_rate,
-                            opt_s(f.mean_delay_s),
-                            opt_s(f.p95_delay_s),
-                            f.isolation_rate
-                        )
-                    })
-                    .collect();
+                let cells: Vec<String> = x.summary.faults.iter().map(fault_cell).collect();
                 let _ = writeln!(
                     o,
                     "| {} | {} | {} | {} | {} |",
@@ -363,16 +361,7 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
                     .summary
                     .faults
                     .iter()
-                    .map(|f| {
-                        format!(
-                            "{} {:.2} / {} / {} / {:.2}",
-                            f.label,
-                            f.detection_rate,
-                            opt_s(f.mean_delay_s),
-                            opt_s(f.p95_delay_s),
-                            f.isolation_rate
-                        )
-                    })
+                    .map(|f| format!("{} {}", f.label, fault_cell(f)))
                     .collect();
                 let _ = writeln!(
                     o,

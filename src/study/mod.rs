@@ -139,18 +139,10 @@ fn load_shipped(s: &StudySettings) -> Result<Vec<ShippedFile>> {
     if !dir.is_dir() {
         return Ok(vec![]);
     }
-    let rd = std::fs::read_dir(&dir).map_err(|source| Error::Read {
-        path: dir.clone(),
-        source,
+    let paths = files_in(&dir, |p| {
+        p.file_name()
+            .is_some_and(|n| n.to_string_lossy().ends_with(".detector.yaml"))
     })?;
-    let mut paths: Vec<PathBuf> = rd
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.file_name()
-                .is_some_and(|n| n.to_string_lossy().ends_with(".detector.yaml"))
-        })
-        .collect();
-    paths.sort();
     let mut out = Vec::new();
     for path in paths {
         let file = DetectorFile::load(&path)?;
@@ -246,20 +238,22 @@ fn rebuild_alone(
     f: &ShippedFile,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<ShippedDetector> {
-    let mut e = EvaluationSettings {
+    // `calibrate`'s defaults, or the quick study's shorter calibration.
+    let base = if s.quick {
+        s.evaluation().calibration
+    } else {
+        CalibrationSettings::default()
+    };
+    let e = EvaluationSettings {
         runs: s.runs,
         settle: f.file.settle as f64 * f.file.dt,
+        calibration: CalibrationSettings {
+            false_alarm_rates: vec![f.rate],
+            roc_rates: vec![],
+            ..base
+        },
         ..EvaluationSettings::default()
     };
-    e.calibration.false_alarm_rates = vec![f.rate];
-    if s.quick {
-        let q = s.evaluation().calibration;
-        e.calibration.stats_runs = q.stats_runs;
-        e.calibration.hours = q.hours;
-        e.calibration.min_runs = q.min_runs;
-        e.calibration.held_out_hours = q.held_out_hours;
-        e.calibration.signature_runs = q.signature_runs;
-    }
     let sc = &f.scenario;
     let total = e.calibration.stats_runs
         + evaluate::threshold_runs(sc, &e)
@@ -468,17 +462,24 @@ fn invalid(path: &Path, field: &str, message: String) -> Error {
     }
 }
 
-/// The shipped scenarios: every `*.yaml` in `designs/scenarios`, sorted, with `paper` first.
-pub fn shipped_scenarios(designs: &Path) -> Result<Vec<PathBuf>> {
-    let dir = designs.join("scenarios");
-    let rd = std::fs::read_dir(&dir).map_err(|source| Error::Read {
-        path: dir.clone(),
+/// The entries of `dir` that `keep` accepts, sorted.
+fn files_in(dir: &Path, keep: impl Fn(&Path) -> bool) -> Result<Vec<PathBuf>> {
+    let rd = std::fs::read_dir(dir).map_err(|source| Error::Read {
+        path: dir.to_path_buf(),
         source,
     })?;
     let mut v: Vec<PathBuf> = rd
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
+        .filter(|p| keep(p))
         .collect();
+    v.sort();
+    Ok(v)
+}
+
+/// The shipped scenarios: every `*.yaml` in `designs/scenarios`, sorted, with `paper` first.
+pub fn shipped_scenarios(designs: &Path) -> Result<Vec<PathBuf>> {
+    let dir = designs.join("scenarios");
+    let mut v = files_in(&dir, |p| p.extension().is_some_and(|x| x == "yaml"))?;
     v.sort_by_key(|p| (p.file_stem().is_none_or(|s| s != "paper"), p.clone()));
     if v.is_empty() {
         return Err(invalid(
@@ -692,6 +693,13 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     let paper = evaluate::scenario_name(&scenarios[0]);
     for (g, (first, cal)) in groups_idx.iter().zip(&calibrated) {
         debug_assert_eq!(g[0], *first);
+        // A shipped detector is evaluated on its own scenario only (the
+        // report's time; `evaluate --detector` runs it on any other).
+        let own: Vec<Calibrated> = cal
+            .iter()
+            .filter(|c| !shipped_files.iter().any(|f| f.file.name == c.name))
+            .cloned()
+            .collect();
         for &i in g {
             let sc = &scenarios[i];
             let e = EvaluationSettings {
@@ -699,18 +707,8 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
                 track_roc: i == 0,
                 ..group_settings(g[0])
             };
-            // A shipped detector is evaluated on its own scenario only (the
-            // report's time; `evaluate --detector` runs it on any other).
-            if i == g[0] {
-                full.extend(evaluate::evaluate(sc, cal, &e, &on_run)?);
-            } else {
-                let own: Vec<Calibrated> = cal
-                    .iter()
-                    .filter(|c| !shipped_files.iter().any(|f| f.file.name == c.name))
-                    .cloned()
-                    .collect();
-                full.extend(evaluate::evaluate(sc, &own, &e, &on_run)?);
-            }
+            let detectors = if i == g[0] { cal } else { &own };
+            full.extend(evaluate::evaluate(sc, detectors, &e, &on_run)?);
         }
     }
     let mut shipped = Vec::new();
