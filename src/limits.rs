@@ -61,3 +61,7 @@ pub const MAX_QP_ITERATIONS: u32 = 100_000;
 
 /// Largest window (samples) of a threshold or test.
 pub const MAX_WINDOW: usize = 1_000_000;
+
+/// Most states an observer file may have (a bank of 256 full-order
+/// observers of the 4-state arm).
+pub const MAX_OBSERVER_STATES: usize = 1024;

@@ -69,6 +69,9 @@ pub enum Method {
     /// The generalised observer scheme: one observer per fault, decoupled
     /// from it (QP stages at the spec's F under `hard`), stacked in one file.
     Bank,
+    /// Each joint angle against the trapezoidal integral of its measured
+    /// rate, one pole per joint (the spec's `design.poles`, else ρ* each).
+    Kinematic,
 }
 
 impl std::fmt::Display for Method {
@@ -79,6 +82,7 @@ impl std::fmt::Display for Method {
             Method::Qp => "qp",
             Method::Analytic => "analytic",
             Method::Bank => "bank",
+            Method::Kinematic => "kinematic",
         })
     }
 }
@@ -275,10 +279,15 @@ impl DesignSection {
                 format!("[{}, {}] is not [low, high]", self.band[0], self.band[1]),
             ));
         }
-        if self.method == Method::Analytic && self.hard != HardSpec::Feasible {
+        if matches!(self.method, Method::Analytic | Method::Kinematic)
+            && self.hard != HardSpec::Feasible
+        {
             return Err(SpecError::new(
                 "design.hard",
-                "does not apply to method analytic: the Chen–Patton construction satisfies (17)-(21) by design; remove `hard` or choose hybrid, ga or qp",
+                format!(
+                    "does not apply to method {}: its construction fixes which conditions hold; remove `hard` or choose hybrid, ga or qp",
+                    self.method
+                ),
             ));
         }
         if let Some(f) = &self.f {
@@ -300,7 +309,26 @@ impl DesignSection {
         }
         if let Some(p) = &self.poles {
             check_finite("design.poles", p)?;
-            if p.len() != N_STATES {
+            if self.method == Method::Kinematic {
+                if p.len() != N_STATES / 2 {
+                    return Err(SpecError::new(
+                        "design.poles",
+                        format!(
+                            "method kinematic needs one pole per joint ({}), got {}",
+                            N_STATES / 2,
+                            p.len()
+                        ),
+                    ));
+                }
+                if let Some(x) = p.iter().find(|x| !(0.0..1.0).contains(*x)) {
+                    return Err(SpecError::new(
+                        "design.poles",
+                        format!(
+                            "{x} is not in [0, 1): method kinematic's poles are real filter poles"
+                        ),
+                    ));
+                }
+            } else if p.len() != N_STATES {
                 return Err(SpecError::new(
                     "design.poles",
                     format!("needs one pole per state ({N_STATES}), got {}", p.len()),
@@ -339,9 +367,12 @@ impl DesignSection {
 
     /// The poles of the `analytic` method.
     pub fn poles(&self) -> Vec<f64> {
-        self.poles
-            .clone()
-            .unwrap_or_else(|| vec![self.rho_star; N_STATES])
+        self.poles_of(N_STATES)
+    }
+
+    /// The spec's poles, else ρ* for each of `n`.
+    pub fn poles_of(&self, n: usize) -> Vec<f64> {
+        self.poles.clone().unwrap_or_else(|| vec![self.rho_star; n])
     }
 }
 

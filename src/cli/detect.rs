@@ -189,6 +189,15 @@ pub struct TestArgs {
     /// Samples after an alarm before the hypotheses are fitted.
     #[arg(long)]
     isolation_window: Option<usize>,
+    /// Onsets the hypothesis fit tries: up to this many samples before the alarm.
+    #[arg(long)]
+    max_onset_lag: Option<usize>,
+    /// The hypothesis fit's reference before an onset.
+    #[arg(long, value_enum)]
+    isolation_reference: Option<ReferenceArg>,
+    /// Samples before an onset the hypothesis fit's reference is fitted on.
+    #[arg(long)]
+    isolation_reference_length: Option<usize>,
     /// Hypotheses fitted after an alarm.
     #[arg(long, value_enum)]
     hypotheses: Option<HypothesesArg>,
@@ -240,6 +249,15 @@ impl TestArgs {
         };
         if let Some(v) = self.isolation_window {
             i.window = v;
+        }
+        if let Some(v) = self.max_onset_lag {
+            i.max_onset_lag = v;
+        }
+        if let Some(v) = self.isolation_reference {
+            i.reference = v.into();
+        }
+        if let Some(v) = self.isolation_reference_length {
+            i.reference_length = v;
         }
         if let Some(v) = self.hypotheses {
             i.hypotheses = match v {

@@ -55,6 +55,7 @@ enum MethodArg {
     Qp,
     Analytic,
     Bank,
+    Kinematic,
 }
 
 impl From<MethodArg> for Method {
@@ -65,6 +66,7 @@ impl From<MethodArg> for Method {
             MethodArg::Qp => Method::Qp,
             MethodArg::Analytic => Method::Analytic,
             MethodArg::Bank => Method::Bank,
+            MethodArg::Kinematic => Method::Kinematic,
         }
     }
 }
@@ -493,10 +495,13 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
         settings.method = m.into();
     }
     if let Some(h) = o.hard {
-        if settings.method == Method::Analytic {
+        if matches!(settings.method, Method::Analytic | Method::Kinematic) {
             return Err(command_line(
                 "--hard",
-                "does not apply to --method analytic: the Chen–Patton construction satisfies (17)-(21) by design",
+                format!(
+                    "does not apply to --method {}: its construction fixes which conditions hold",
+                    settings.method
+                ),
             ));
         }
         settings.hard = h;

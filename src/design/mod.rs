@@ -8,6 +8,8 @@
 //!   fitness (24) with every term soft, seeded with the QP design at the
 //!   initial F.
 //! - `analytic`: the Chen–Patton UIO ([`analytic::chen_patton`]).
+//! - `kinematic`: each joint angle against the trapezoidal integral of its
+//!   measured rate ([`kinematic::observer`]), model-free.
 //!
 //! No design with ρ(F) ≥ 1 is returned: the GA ranks such members as
 //! inadmissible and fails rather than return one, and every method checks
@@ -17,6 +19,7 @@
 
 pub mod analytic;
 pub mod bank;
+pub mod kinematic;
 pub mod predict;
 
 use crate::analysis::{self, generic_F};
@@ -66,6 +69,9 @@ pub enum DesignError {
     /// The analytic method does not apply.
     #[error("analytic (Chen–Patton) design: {0}")]
     Analytic(String),
+    /// The kinematic method does not apply.
+    #[error("kinematic design: {0}")]
+    Kinematic(String),
     /// The structure cannot be designed for.
     #[error("structure: {0}")]
     Structure(String),
@@ -519,6 +525,18 @@ pub fn design(
                 note,
                 solver,
                 members.len(),
+                None,
+                None,
+            )
+        }
+        Method::Kinematic => {
+            let p = kinematic::observer(&sys, plant.dt, &s.poles_of(sys.n() / 2))?;
+            (
+                p,
+                vec![],
+                "kinematic: each q against the trapezoidal integral of its measured rate, model-free (decoupled from whatever enters the accelerations on the arm itself); on the spec's Euler model (17)-(21) hold only to O(dt)".into(),
+                vec![],
+                0,
                 None,
                 None,
             )

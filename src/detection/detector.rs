@@ -394,6 +394,31 @@ impl GeneratorSet {
         }
     }
 
+    /// Length of the generators' running state together.
+    pub fn state_len(&self) -> usize {
+        self.gens.iter().map(|g| g.state_len()).sum()
+    }
+
+    /// Write every generator's running state into `out` (length `state_len`).
+    pub fn save_state(&self, out: &mut [f64]) {
+        let mut at = 0;
+        for g in &self.gens {
+            let n = g.state_len();
+            g.save_state(&mut out[at..at + n]);
+            at += n;
+        }
+    }
+
+    /// Continue from states written by [`save_state`](Self::save_state).
+    pub fn load_state(&mut self, state: &[f64]) {
+        let mut at = 0;
+        for g in &mut self.gens {
+            let n = g.state_len();
+            g.load_state(&state[at..at + n]);
+            at += n;
+        }
+    }
+
     /// Feed one sample; the concatenated residuals.
     pub fn step(&mut self, m: &Measurement<'_>) -> &[f64] {
         let mut at = 0;
@@ -474,6 +499,146 @@ impl IntervalTracker {
     }
 }
 
+/// What accommodation needs to go back before a fault's onset: the
+/// generators' state at checkpoints every `span` samples (the longest a
+/// diagnosis can reach back: onset lag + isolation window + 1), and the
+/// measurements fed since the older of the two kept.
+///
+/// When a fault is diagnosed, the generators go back to the newest
+/// checkpoint before its estimated onset and are fed the measurements from
+/// there on again, corrected by the estimated fault from its onset. Their
+/// state is then what it would have been had the fault been removed from
+/// the start: an observer's slowly fading memory of the fault (a slow
+/// kinematic observer forgets in seconds) and an EKF's disturbed estimate
+/// are gone, and no new start-up transient replaces them, as restarting
+/// the generators from the current measurement would.
+struct Replay {
+    span: usize,
+    /// Values per fed sample: corrected y, u, and the true state if known.
+    row: usize,
+    ny: usize,
+    nu: usize,
+    /// Length of the true state in a row (0 on recorded data).
+    nt: usize,
+    /// Rows of the samples `base..k`.
+    rows: Vec<f64>,
+    base: usize,
+    /// The two checkpoints: sample index (state before it is fed) and state.
+    checkpoints: [(Option<usize>, Vec<f64>); 2],
+    /// The true state of a replayed sample.
+    truth_scratch: Vec<f64>,
+}
+
+impl Replay {
+    fn new(span: usize, state_len: usize) -> Self {
+        Self {
+            span: span.max(1),
+            row: 0,
+            ny: 0,
+            nu: 0,
+            nt: 0,
+            rows: Vec::new(),
+            base: 0,
+            checkpoints: [(None, vec![0.0; state_len]), (None, vec![0.0; state_len])],
+            truth_scratch: Vec::new(),
+        }
+    }
+
+    fn reset(&mut self) {
+        self.rows.clear();
+        self.base = 0;
+        for c in &mut self.checkpoints {
+            c.0 = None;
+        }
+    }
+
+    /// Before sample `k` is fed: a checkpoint if one is due.
+    fn checkpoint(&mut self, k: usize, gens: &GeneratorSet) {
+        if !k.is_multiple_of(self.span) {
+            return;
+        }
+        let slot = (k / self.span) % 2;
+        gens.save_state(&mut self.checkpoints[slot].1);
+        self.checkpoints[slot].0 = Some(k);
+        // Keep the rows from the older checkpoint on.
+        let oldest = self
+            .checkpoints
+            .iter()
+            .filter_map(|c| c.0)
+            .min()
+            .unwrap_or(k);
+        if oldest > self.base {
+            let drop = ((oldest - self.base) * self.row).min(self.rows.len());
+            self.rows.drain(..drop);
+            self.base = oldest;
+        }
+    }
+
+    /// Record the measurement of sample `k` as it was fed.
+    fn record(&mut self, m: &Measurement<'_>) {
+        if self.rows.is_empty() {
+            (self.ny, self.nu) = (m.y.len(), m.u.len());
+            self.nt = m.truth.map_or(0, <[f64]>::len);
+            self.row = self.ny + self.nu + self.nt;
+        }
+        self.rows.extend_from_slice(m.y);
+        self.rows.extend_from_slice(m.u);
+        if self.nt > 0 {
+            match m.truth {
+                Some(t) => self.rows.extend_from_slice(t),
+                None => self.rows.extend(std::iter::repeat_n(f64::NAN, self.nt)),
+            }
+        }
+    }
+
+    /// Go back before `d`'s onset and feed the samples up to `k` (exclusive)
+    /// again with `correction(j)` removed from sensor `sensor` from the
+    /// onset on. False if no checkpoint reaches back that far (the
+    /// generators are then left as they are).
+    fn rewind(
+        &mut self,
+        gens: &mut GeneratorSet,
+        k: usize,
+        sensor: usize,
+        onset: usize,
+        correction: impl Fn(usize) -> f64,
+    ) -> bool {
+        let Some(slot) = (0..2)
+            .filter(|&i| {
+                self.checkpoints[i]
+                    .0
+                    .is_some_and(|c| c <= onset && c >= self.base)
+            })
+            .max_by_key(|&i| self.checkpoints[i].0)
+        else {
+            return false;
+        };
+        let from = self.checkpoints[slot].0.unwrap_or(0);
+        gens.load_state(&self.checkpoints[slot].1);
+        let (ny, nu, nt, row) = (self.ny, self.nu, self.nt, self.row);
+        for j in from..k {
+            if j > from && j.is_multiple_of(self.span) {
+                let s = (j / self.span) % 2;
+                gens.save_state(&mut self.checkpoints[s].1);
+                self.checkpoints[s].0 = Some(j);
+            }
+            let r = &mut self.rows[(j - self.base) * row..(j - self.base + 1) * row];
+            if j >= onset {
+                r[sensor] -= correction(j);
+            }
+            self.truth_scratch.clear();
+            self.truth_scratch.extend_from_slice(&r[ny + nu..]);
+            let m = Measurement {
+                y: &r[..ny],
+                u: &r[ny..ny + nu],
+                truth: (nt > 0).then_some(&self.truth_scratch[..]),
+            };
+            gens.step(&m);
+        }
+        true
+    }
+}
+
 /// A complete detector: generators, core and accommodation.
 pub struct Detector {
     gens: GeneratorSet,
@@ -484,6 +649,8 @@ pub struct Detector {
     dt: f64,
     y: Vec<f64>,
     k: usize,
+    /// With accommodation: the checkpoints to replay from.
+    replay: Option<Replay>,
 }
 
 impl Detector {
@@ -491,6 +658,10 @@ impl Detector {
     pub fn new(generators: &[GeneratorSpec], core: DetectorCore, dt: f64) -> Self {
         let gens = GeneratorSet::new(generators);
         let l = generators.first().map_or(0, GeneratorSpec::n_outputs);
+        let iso = &core.parts.isolation;
+        let replay = iso
+            .accommodate
+            .then(|| Replay::new(iso.signature_length(), gens.state_len()));
         Self {
             gens,
             core,
@@ -498,6 +669,7 @@ impl Detector {
             dt,
             y: vec![0.0; l],
             k: 0,
+            replay,
         }
     }
 
@@ -527,6 +699,9 @@ impl Detector {
         self.core.reset();
         self.bias.fill((0.0, 0.0, 0));
         self.k = 0;
+        if let Some(r) = &mut self.replay {
+            r.reset();
+        }
     }
 
     /// Feed one sample.
@@ -545,30 +720,44 @@ impl Detector {
             u: m.u,
             truth: m.truth,
         };
+        if let Some(rp) = &mut self.replay {
+            rp.checkpoint(self.k, &self.gens);
+            rp.record(&corrected);
+        }
         let r = self.gens.step(&corrected);
         self.k += 1;
-        let accommodate = self.core.parts.isolation.accommodate;
         let d = self.core.step(r).diagnosis;
-        if accommodate
+        if let Some(rp) = &mut self.replay
             && let Some(d) = d
             && let Some(s) = d.sensor
             && s < self.bias.len()
         {
+            let (dt, t0) = (self.dt, d.onset_k);
+            let correction = move |j: usize| match d.shape {
+                Shape::Step => d.size,
+                Shape::Ramp => d.size * (j - t0) as f64 * dt,
+            };
+            if !rp.rewind(&mut self.gens, self.k, s, t0, correction) {
+                // No checkpoint before the onset (a diagnosis reaching
+                // further back than the isolation settings allow): start
+                // the generators again on the corrected measurements.
+                self.gens.reset();
+            }
             match d.shape {
                 Shape::Step => self.bias[s].0 += d.size,
                 Shape::Ramp => {
-                    // The ramp so far becomes a step; the slope goes on.
+                    // The ramp so far, up to the new onset, becomes a step;
+                    // from the onset on both slopes go on together.
                     let (_, slope, from) = self.bias[s];
-                    if slope != 0.0 && self.k >= from {
-                        self.bias[s].0 += slope * (self.k - from) as f64 * self.dt;
+                    if slope != 0.0 {
+                        self.bias[s].0 += slope * (t0 as f64 - from as f64) * self.dt;
                     }
                     self.bias[s].1 += d.size;
-                    self.bias[s].2 = d.onset_k;
+                    self.bias[s].2 = t0;
                 }
             }
-            // Generators and test start again on the corrected
-            // measurements; the diagnosis stays in this sample's output.
-            self.gens.reset();
+            // The test starts again on the corrected residuals; the
+            // diagnosis stays in this sample's output.
             self.core.restart();
         }
         self.core.output()
@@ -770,5 +959,140 @@ impl DetectorFile {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(non_snake_case)]
+    use super::*;
+    use crate::conditions::UioParams;
+    use nalgebra::DMatrix;
+
+    /// A kinematic-type observer on 2 joints (slow poles: it remembers a
+    /// fault for hundreds of samples, which is what the replay must undo).
+    fn generators() -> GeneratorSet {
+        let (dt, rho) = (0.01, [0.995, 0.99]);
+        let mut F = DMatrix::zeros(2, 2);
+        let mut G = DMatrix::zeros(2, 4);
+        let mut T = DMatrix::zeros(2, 4);
+        for i in 0..2 {
+            F[(i, i)] = rho[i];
+            G[(i, i)] = 1.0 - rho[i];
+            G[(i, 2 + i)] = (1.0 + rho[i]) * dt / 2.0;
+            T[(i, i)] = 1.0;
+            T[(i, 2 + i)] = -dt / 2.0;
+        }
+        let spec = GeneratorSpec::Uio {
+            name: "k".into(),
+            params: UioParams {
+                F,
+                G,
+                J: DMatrix::zeros(2, 2),
+                L1: -DMatrix::identity(2, 2),
+                L2: T.clone(),
+                T,
+            },
+            C: DMatrix::identity(4, 4),
+            compensation: None,
+        };
+        GeneratorSet::new(&[spec])
+    }
+
+    fn clean(k: usize) -> [f64; 4] {
+        let t = k as f64 * 0.01;
+        // A motion with a deterministic, noise-like wiggle on top.
+        let w = |a: f64| 0.01 * (a * k as f64).sin();
+        [
+            t.sin() + w(1.3),
+            0.5 * (2.0 * t).cos() + w(2.9),
+            t.cos() + w(0.7),
+            -(2.0 * t).sin() + w(3.7),
+        ]
+    }
+
+    fn state(g: &GeneratorSet) -> Vec<f64> {
+        let mut s = vec![0.0; g.state_len()];
+        g.save_state(&mut s);
+        s
+    }
+
+    #[test]
+    fn a_rewind_leaves_the_generators_as_if_the_fault_had_been_removed_from_its_onset() {
+        let span = 37;
+        let dt = 0.01;
+        // A step of 0.3 on sensor 1 from 950, decided at 991; a ramp of
+        // 0.5 per second on sensor 3 from 1500, decided at 1530.
+        let fault = |k: usize, y: &mut [f64; 4]| {
+            if k >= 950 {
+                y[0] += 0.3;
+            }
+            if k >= 1500 {
+                y[2] += 0.5 * (k - 1500) as f64 * dt;
+            }
+        };
+        let mut a = generators();
+        let mut b = generators();
+        let mut rp = Replay::new(span, a.state_len());
+        let mut bias = (0.0, 0.0);
+        for k in 0..2000 {
+            let mut y = clean(k);
+            fault(k, &mut y);
+            y[0] -= bias.0;
+            if k >= 1500 {
+                y[2] -= bias.1 * (k - 1500) as f64 * dt;
+            }
+            let m = Measurement {
+                y: &y,
+                u: &[0.0, 0.0],
+                truth: None,
+            };
+            rp.checkpoint(k, &a);
+            rp.record(&m);
+            a.step(&m);
+            let c = clean(k);
+            b.step(&Measurement {
+                y: &c,
+                u: &[0.0, 0.0],
+                truth: None,
+            });
+            let done = k + 1;
+            if done == 991 {
+                // Too far back: before the older checkpoint kept.
+                assert!(!rp.rewind(&mut a.clone_for_test(), done, 0, done - 3 * span, |_| 0.3));
+                assert!(rp.rewind(&mut a, done, 0, 950, |_| 0.3));
+                bias.0 = 0.3;
+            }
+            if done == 1530 {
+                assert!(rp.rewind(&mut a, done, 2, 1500, |j| 0.5 * (j - 1500) as f64 * dt));
+                bias.1 = 0.5;
+            }
+            let (sa, sb) = (state(&a), state(&b));
+            // The state after `done` samples has seen the step from sample
+            // 950 on and the ramp (zero at its onset) from 1501 on.
+            let faulty = (951..991).contains(&done) || (1502..1530).contains(&done);
+            let gap = sa
+                .iter()
+                .zip(&sb)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            if faulty {
+                assert!(
+                    gap > 1e-6,
+                    "sample {done}: the fault should show, gap {gap}"
+                );
+            } else {
+                assert!(gap < 1e-12, "sample {done}: gap {gap}");
+            }
+        }
+    }
+
+    impl GeneratorSet {
+        /// A copy with the same state, for the refused rewind above.
+        fn clone_for_test(&self) -> GeneratorSet {
+            let mut g = generators();
+            g.load_state(&state(self));
+            g
+        }
     }
 }

@@ -221,6 +221,22 @@ impl ResidualGenerator for Ekf {
         }
     }
 
+    fn state_len(&self) -> usize {
+        4 + 16 + 1
+    }
+
+    fn save_state(&self, out: &mut [f64]) {
+        out[..4].copy_from_slice(self.x.as_slice());
+        out[4..20].copy_from_slice(self.P.as_slice());
+        out[20] = if self.started { 1.0 } else { 0.0 };
+    }
+
+    fn load_state(&mut self, state: &[f64]) {
+        self.x.copy_from_slice(&state[..4]);
+        self.P.copy_from_slice(&state[4..20]);
+        self.started = state[20] != 0.0;
+    }
+
     fn restarts(&self) -> u64 {
         self.restarts
     }

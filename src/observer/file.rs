@@ -10,6 +10,7 @@ use crate::conditions::{
 use crate::error::{Error, Result, SpecError};
 use crate::files;
 use crate::ga::{History, Termination};
+use crate::limits::MAX_OBSERVER_STATES;
 use crate::model::rows;
 use crate::qp::QpStatus;
 use crate::spec::{DesignSection, Discretization, Plant, matrix_from_rows};
@@ -368,16 +369,19 @@ impl ObserverFile {
     }
 
     /// The parameters, with every shape checked against `sys`.
+    ///
+    /// At most [`MAX_OBSERVER_STATES`] observer states.
     pub fn params(&self, sys: &System) -> Result<UioParams, SpecError> {
         let (n, m, l) = (sys.n(), sys.m(), sys.l());
-        // z has q entries (q = n for one observer, a multiple of n for a
-        // bank) and the residual ρ; both are read off F and L1.
+        // z has q entries (q = n for a full-order observer, k n for a bank
+        // of k, n / 2 for the kinematic one) and the residual ρ; both are
+        // read off F and L1.
         let q = self.F.len();
-        if q == 0 || !q.is_multiple_of(n) {
+        if q == 0 || q > MAX_OBSERVER_STATES {
             return Err(SpecError::new(
                 "F",
                 format!(
-                    "has {q} rows; an observer for this spec (n = {n} states) has n rows, a bank of k observers k n"
+                    "has {q} rows; an observer has between 1 and {MAX_OBSERVER_STATES} states (n = {n} for one full-order observer of this spec, k n for a bank of k)"
                 ),
             ));
         }

@@ -21,6 +21,16 @@ pub trait ResidualGenerator: Send {
     fn reset(&mut self);
     /// Feed one sample; write r(k) into `r` (length `n_residuals`).
     fn step(&mut self, m: &Measurement<'_>, r: &mut [f64]);
+    /// Length of the running state [`save_state`](Self::save_state) writes.
+    fn state_len(&self) -> usize;
+    /// Write the running state (everything `step` and `reset` change, the
+    /// restart count aside) into `out`, of length `state_len`. Loaded back
+    /// with [`load_state`](Self::load_state), the generator continues as if
+    /// it had never left that sample: a checkpoint that accommodation goes
+    /// back to, to replay the corrected measurements from before a fault.
+    fn save_state(&self, out: &mut [f64]);
+    /// Continue from a state written by [`save_state`](Self::save_state).
+    fn load_state(&mut self, state: &[f64]);
     /// How often the generator had to restart itself since it was built
     /// (a numerical failure it recovered from; reported in the metrics).
     fn restarts(&self) -> u64 {

@@ -88,6 +88,22 @@ impl ResidualGenerator for Uio {
         }
         std::mem::swap(&mut self.z, &mut self.z_next);
     }
+
+    fn state_len(&self) -> usize {
+        self.z.len() + 1
+    }
+
+    fn save_state(&self, out: &mut [f64]) {
+        let n = self.z.len();
+        out[..n].copy_from_slice(self.z.as_slice());
+        out[n] = if self.started { 1.0 } else { 0.0 };
+    }
+
+    fn load_state(&mut self, state: &[f64]) {
+        let n = self.z.len();
+        self.z.as_mut_slice().copy_from_slice(&state[..n]);
+        self.started = state[n] != 0.0;
+    }
 }
 
 /// out (+)= A x, column by column: the few small products of a step
