@@ -392,6 +392,7 @@ impl Aggregate {
                         mean_delay_s: mean(&f.delays).map(|d| d * dt),
                         median_delay_s: q(0.5),
                         p95_delay_s: q(0.95),
+                        max_delay_s: f.delays.iter().rposition(|&c| c > 0).map(|d| d as f64 * dt),
                         isolation_rate: f.isolated as f64 / runs,
                         confusion: f.confusion.clone(),
                         mean_estimated_size: (n > 0.0).then(|| f.size_sum / n),
@@ -470,6 +471,9 @@ pub struct FaultSummary {
     pub median_delay_s: Option<f64>,
     /// 95th percentile delay (s).
     pub p95_delay_s: Option<f64>,
+    /// Longest delay of a detected run (s).
+    #[serde(default)]
+    pub max_delay_s: Option<f64>,
     /// Fraction of runs in which the fault's sensor was declared.
     pub isolation_rate: f64,
     /// Runs per declared sensor (1, 2, …), then "none".
@@ -675,6 +679,7 @@ mod tests {
         assert_eq!(s.runs, 5);
         assert_eq!(s.faults[0].median_delay_s, Some(1.0));
         assert_eq!(s.faults[0].p95_delay_s, Some(9.0));
+        assert_eq!(s.faults[0].max_delay_s, Some(9.0));
         assert!((s.faults[0].mean_delay_s.unwrap() - 13.0 / 5.0).abs() < 1e-12);
         assert_eq!(quantile(&[0, 0], 0.5), None);
     }

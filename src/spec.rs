@@ -314,7 +314,7 @@ impl DesignSection {
                     return Err(SpecError::new(
                         "design.poles",
                         format!(
-                            "method kinematic needs one pole per joint ({}), got {}",
+                            "method kinematic needs one pole per joint ({}), got {} (give them with --poles, e.g. --poles 0.999,0.999)",
                             N_STATES / 2,
                             p.len()
                         ),

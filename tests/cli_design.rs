@@ -59,7 +59,7 @@ fn analyze_yaml_lists_detectable_and_isolable() {
 #[test]
 fn design_each_method_then_check_it() {
     let dir = tempfile::tempdir().unwrap();
-    for m in ["hybrid", "ga", "qp", "analytic"] {
+    for m in ["hybrid", "ga", "qp", "analytic", "kinematic"] {
         let out_path = dir.path().join(format!("{m}.yaml"));
         let out = run(&[
             "design",
@@ -101,7 +101,7 @@ fn design_each_method_then_check_it() {
         );
     }
     // Only the observer files are left: no temporary file.
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 4);
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 5);
 }
 
 #[test]

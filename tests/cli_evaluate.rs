@@ -383,6 +383,58 @@ fn the_shipped_detector_sees_every_fault_of_a_scenario_it_was_not_tuned_on() {
     }
 }
 
+#[test]
+fn the_shipped_torque_detectors_see_and_name_every_fault() {
+    // designs/detectors/torque-paper.detector.yaml (the kinematic observer,
+    // tuned on training/torque-like.yaml and torque-small.yaml) on 10 runs
+    // of the held-out torque check: every step caught and named, the q
+    // steps within 0.5 s, the rate steps within 1 s. And the encoder-noise
+    // detector (an EKF at 0.01 false alarms per hour) on its scenario:
+    // every fault caught and named at its onset sample.
+    for (scenario, detector, q_delay, dq_delay) in [
+        (
+            "designs/scenarios/checks/torque-like-holdout.yaml",
+            "designs/detectors/torque-paper.detector.yaml",
+            0.5,
+            1.0,
+        ),
+        (
+            "designs/scenarios/torque-encoder.yaml",
+            "designs/detectors/torque-encoder.detector.yaml",
+            0.0,
+            0.0,
+        ),
+    ] {
+        let (out, _) = ok(&args(&[
+            "evaluate",
+            "--scenario",
+            scenario,
+            "--detector",
+            detector,
+            "--runs",
+            "10",
+            "--format",
+            "yaml",
+        ]));
+        let v: serde_yaml::Value = serde_yaml::from_str(&out).unwrap();
+        let r = &v["results"][0];
+        assert_eq!(r["false_alarms_per_hour"].as_f64(), Some(0.0), "{out}");
+        for f in r["faults"].as_sequence().unwrap() {
+            let label = f["label"].as_str().unwrap();
+            let det = f["detection_rate"].as_f64().unwrap();
+            let iso = f["isolation_rate"].as_f64().unwrap();
+            let worst = f["max_delay_s"].as_f64().unwrap_or(f64::INFINITY);
+            let limit = if matches!(label, "f1" | "f2") {
+                q_delay
+            } else {
+                dq_delay
+            };
+            assert_eq!((det, iso), (1.0, 1.0), "{detector}: {label}");
+            assert!(worst <= limit + 1e-9, "{detector}: {label} after {worst} s");
+        }
+    }
+}
+
 /// Copy a folder tree.
 fn copy_tree(from: &std::path::Path, to: &std::path::Path) {
     std::fs::create_dir_all(to).unwrap();

@@ -742,6 +742,38 @@ fn messages_say_what_is_wrong() {
         ],
         &["--hard", "does not apply to --method analytic"],
     );
+    // The kinematic method: no --hard, one pole per joint, each in [0, 1).
+    let torque = repo("designs/manipulator-2dof-torque.yaml");
+    for (extra, needles) in [
+        (
+            &["--hard", "none"][..],
+            &["--hard", "does not apply to --method kinematic"][..],
+        ),
+        // The torque spec's design.poles are four, for analytic.
+        (
+            &[][..],
+            &["design.poles", "one pole per joint (2), got 4", "--poles"][..],
+        ),
+        (
+            &["--poles", "0.9,1.0"][..],
+            &["design.poles", "1 is not in [0, 1)"][..],
+        ),
+        (
+            &["--poles", "0.9,0.9,0.9"][..],
+            &["one pole per joint (2), got 3"][..],
+        ),
+    ] {
+        let mut a = vec![
+            "design",
+            &torque,
+            "-o",
+            "/dev/null",
+            "--method",
+            "kinematic",
+        ];
+        a.extend_from_slice(extra);
+        refused(&a, needles);
+    }
     // One weight given: the others keep their defaults.
     let p = write(
         dir.path(),

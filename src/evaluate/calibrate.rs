@@ -433,7 +433,7 @@ pub fn calibrate_on_logs(
     )?;
     signatures_from_logs(logs, gens, plans, s, &mut cal)?;
     let hours = logs.iter().map(Log::duration).sum::<f64>() / 3600.0;
-    let want = s.calibration.threshold_hours();
+    let want = 10.0 / s.calibration.smallest_rate().unwrap_or(10.0);
     for c in &mut cal {
         c.hours = hours;
         c.extrapolated = hours < want;
@@ -481,11 +481,19 @@ fn calibrate_data(
     let hours = thr_runs as f64 * per_run_s / 3600.0;
     for c in &mut cal {
         c.hours = hours;
-        c.extrapolated = hours < s.calibration.threshold_hours() * (1.0 - 1e-9);
+        // Against 10 / budget, not against the hours asked for: fewer
+        // asked for still extrapolates the fitted tail.
+        let want = 10.0 / s.calibration.smallest_rate().unwrap_or(10.0);
+        c.extrapolated = hours < want * (1.0 - 1e-9);
         c.source = format!(
             "scenario {} (faults removed, disturbances kept)",
             sc.path.display()
         );
+        if c.extrapolated {
+            c.notes.push(format!(
+                "calibrated on {hours:.3} h of fault-free runs, less than the {want:.3} h (10 / budget) the thresholds should be fitted on: they extrapolate the Gumbel law of the per-run maxima"
+            ));
+        }
     }
     Ok(cal)
 }

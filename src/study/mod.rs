@@ -232,7 +232,9 @@ fn rebuilt(
 
 /// Rebuild and evaluate a shipped detector on its own (its scenario is
 /// not the first of a study group, or its budget not the group's):
-/// calibrated with the defaults of `uio-fdi calibrate`.
+/// calibrated with the defaults of `uio-fdi calibrate` over the hours the
+/// file records (a budget below 1 per hour may have been fitted on fewer
+/// than 10 / budget hours, extrapolating the fitted tail).
 fn rebuild_alone(
     s: &StudySettings,
     f: &ShippedFile,
@@ -242,7 +244,12 @@ fn rebuild_alone(
     let base = if s.quick {
         s.evaluation().calibration
     } else {
-        CalibrationSettings::default()
+        CalibrationSettings {
+            // The recorded hours are whole threshold runs; asking for a
+            // hair less asks for the same number of runs.
+            hours: Some(f.file.provenance.calibration_hours * (1.0 - 1e-9)),
+            ..CalibrationSettings::default()
+        }
     };
     let e = EvaluationSettings {
         runs: s.runs,
