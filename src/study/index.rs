@@ -347,14 +347,14 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
         let _ = writeln!(o, "## The shipped detectors\n");
         let _ = writeln!(
             o,
-            "Each `designs/detectors/NAME.detector.yaml` rebuilt: recalibrated on `scenarios/NAME.yaml` (faults removed, disturbances kept) from its own generators, tests and isolation settings with the defaults of `uio-fdi calibrate`, written to `detectors/`, and evaluated on that scenario ({} runs; `uio-fdi evaluate --detector` runs it on any other). Held-out FA/h on the held-out fault-free runs [one-sided 95 % upper bound]; per fault: detection rate / mean delay / 95th-percentile delay / isolation rate.\n",
+            "Each `designs/detectors/NAME.detector.yaml` rebuilt: recalibrated on `scenarios/NAME.yaml` (faults removed, disturbances kept) from its own generators, tests and isolation settings with the defaults of `uio-fdi calibrate` over the calibration hours the file records, written to `detectors/`, and evaluated on that scenario ({} runs; `uio-fdi evaluate --detector` runs it on any other). Budget in false alarms per hour; held-out FA/h on the held-out fault-free runs [one-sided 95 % upper bound]; per fault: detection rate / mean delay / 95th-percentile delay / isolation rate.\n",
             r.settings.runs
         );
         let _ = writeln!(
             o,
-            "| detector | generators | tests | scenario | held-out FA/h | dist./min | faults | rebuild |"
+            "| detector | generators | tests | budget | scenario | held-out FA/h | dist./min | faults | rebuild |"
         );
-        let _ = writeln!(o, "|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");
         for d in &r.shipped {
             for x in &d.results {
                 let cells: Vec<String> = x
@@ -365,10 +365,11 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
                     .collect();
                 let _ = writeln!(
                     o,
-                    "| {} | {} | {} | {} | {} | {:.2} | {} | {} |",
+                    "| {} | {} | {} | {} | {} | {} | {:.2} | {} | {} |",
                     d.name,
                     d.generators.join(" + "),
                     d.test,
+                    x.rate_per_hour.map_or("–".into(), rate),
                     x.scenario,
                     held(x),
                     x.summary.disturbance_alarms_per_min,
