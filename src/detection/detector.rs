@@ -591,10 +591,10 @@ impl Replay {
         }
     }
 
-    /// Go back before `d`'s onset and feed the samples up to `k` (exclusive)
-    /// again with `correction(j)` removed from sensor `sensor` from the
-    /// onset on. False if no checkpoint reaches back that far (the
-    /// generators are then left as they are).
+    /// Go back to the last checkpoint at or before `onset` and feed the
+    /// samples up to `k` (exclusive) again, with `correction(j)` removed
+    /// from sensor `sensor` from the onset on. False if no checkpoint
+    /// reaches back that far (the generators are then left as they are).
     fn rewind(
         &mut self,
         gens: &mut GeneratorSet,
