@@ -296,6 +296,49 @@ fn detect_on_a_simulated_log_reproduces_the_evaluation_of_that_run() {
 }
 
 #[test]
+fn calibrating_on_fewer_hours_than_the_budget_needs_says_it_extrapolates() {
+    // 0.2 h of threshold runs: less than 10 / budget at 1 per hour (10 h),
+    // more than at 60 per hour (0.17 h). Asking for the hours does not make
+    // them enough.
+    let dir = tempfile::tempdir().unwrap();
+    for (rate, extrapolated) in [("1", true), ("60", false)] {
+        let out = dir.path().join(format!("d{rate}.detector.yaml"));
+        let (_, err) = ok(&args(&[
+            "calibrate",
+            "--scenario",
+            "designs/scenarios/fault-free.yaml",
+            "--observer",
+            "designs/observers/hybrid.observer.yaml",
+            "--test",
+            "cusum",
+            "--false-alarm-rate",
+            rate,
+            "--calibration-hours",
+            "0.2",
+            "--held-out-hours",
+            "0.05",
+            "--stats-runs",
+            "2",
+            "--signature-runs",
+            "1",
+            "-o",
+            out.to_str().unwrap(),
+        ]));
+        let v: serde_yaml::Value =
+            serde_yaml::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        let p = &v["provenance"];
+        assert_eq!(
+            p["extrapolated"].as_bool(),
+            Some(extrapolated),
+            "{rate}: {err}"
+        );
+        let notes = p["notes"].as_sequence().map_or(0, Vec::len);
+        assert_eq!(notes > 0, extrapolated, "{rate}: {:?}", p["notes"]);
+        assert_eq!(err.contains("extrapolate"), extrapolated, "{rate}: {err}");
+    }
+}
+
+#[test]
 fn calibrate_on_recorded_logs_says_it_extrapolates() {
     let dir = tempfile::tempdir().unwrap();
     let at = |p: &str| dir.path().join(p).display().to_string();
