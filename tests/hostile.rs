@@ -954,6 +954,19 @@ fn channel_tests_and_ekf_settings_are_checked() {
         &["channel 1 is given more than one test"],
     );
     calibrate(&["--channel-test", "1=fixed"], &["must be cusum or glr"]);
+    // The hypothesis fit's onsets and reference.
+    calibrate(
+        &["--max-onset-lag", "10000000"],
+        &["isolation.max_onset_lag", "100000", "10000000"],
+    );
+    calibrate(
+        &["--isolation-reference-length", "0"],
+        &["isolation.reference_length", "got 0"],
+    );
+    calibrate(
+        &["--isolation-reference", "bogus"],
+        &["--isolation-reference", "level, trend, extrapolated"],
+    );
     calibrate(
         &["--channel-test", "x=cusum"],
         &["`x` is not a channel number"],
