@@ -392,7 +392,7 @@ impl Aggregate {
                         mean_delay_s: mean(&f.delays).map(|d| d * dt),
                         median_delay_s: q(0.5),
                         p95_delay_s: q(0.95),
-                        max_delay_s: f.delays.iter().rposition(|&c| c > 0).map(|d| d as f64 * dt),
+                        max_delay_s: q(1.0),
                         isolation_rate: f.isolated as f64 / runs,
                         confusion: f.confusion.clone(),
                         mean_estimated_size: (n > 0.0).then(|| f.size_sum / n),

@@ -386,6 +386,26 @@ fn calibrate_on_recorded_logs_says_it_extrapolates() {
     assert!(out.starts_with("start,end,residual,sensor,size\n"), "{out}");
 }
 
+/// A detector file evaluated on 10 runs of a scenario: its result (YAML)
+/// and the command's output.
+fn shipped_on(scenario: &str, detector: &str, extra: &[&str]) -> (serde_yaml::Value, String) {
+    let mut a = vec![
+        "evaluate",
+        "--scenario",
+        scenario,
+        "--detector",
+        detector,
+        "--runs",
+        "10",
+        "--format",
+        "yaml",
+    ];
+    a.extend_from_slice(extra);
+    let (out, _) = ok(&args(&a));
+    let v: serde_yaml::Value = serde_yaml::from_str(&out).unwrap();
+    (v["results"][0].clone(), out)
+}
+
 #[test]
 fn the_shipped_detector_sees_every_fault_of_a_scenario_it_was_not_tuned_on() {
     // designs/detectors/paper.detector.yaml, calibrated on the paper
@@ -393,20 +413,12 @@ fn the_shipped_detector_sees_every_fault_of_a_scenario_it_was_not_tuned_on() {
     // paper-like scenario (other sizes, onsets and order): the dq-sensor
     // steps are caught and named in every run within 0.2 s, the q-sensor
     // steps (one to two noise σ, among rate disturbances) in most.
-    let (out, _) = ok(&args(&[
-        "evaluate",
-        "--scenario",
+    let (result, out) = shipped_on(
         "designs/scenarios/checks/paper-like-holdout.yaml",
-        "--detector",
         "designs/detectors/paper.detector.yaml",
-        "--allow-spec-mismatch",
-        "--runs",
-        "10",
-        "--format",
-        "yaml",
-    ]));
-    let v: serde_yaml::Value = serde_yaml::from_str(&out).unwrap();
-    let r = &v["results"][0];
+        &["--allow-spec-mismatch"],
+    );
+    let r = &result;
     assert_eq!(r["false_alarms_per_hour"].as_f64(), Some(0.0), "{out}");
     assert_eq!(r["disturbance_alarms_per_min"].as_f64(), Some(0.0));
     for f in r["faults"].as_sequence().unwrap() {
@@ -448,19 +460,8 @@ fn the_shipped_torque_detectors_see_and_name_every_fault() {
             0.0,
         ),
     ] {
-        let (out, _) = ok(&args(&[
-            "evaluate",
-            "--scenario",
-            scenario,
-            "--detector",
-            detector,
-            "--runs",
-            "10",
-            "--format",
-            "yaml",
-        ]));
-        let v: serde_yaml::Value = serde_yaml::from_str(&out).unwrap();
-        let r = &v["results"][0];
+        let (result, out) = shipped_on(scenario, detector, &[]);
+        let r = &result;
         assert_eq!(r["false_alarms_per_hour"].as_f64(), Some(0.0), "{out}");
         for f in r["faults"].as_sequence().unwrap() {
             let label = f["label"].as_str().unwrap();

@@ -525,8 +525,6 @@ struct Replay {
     base: usize,
     /// The two checkpoints: sample index (state before it is fed) and state.
     checkpoints: [(Option<usize>, Vec<f64>); 2],
-    /// The true state of a replayed sample.
-    truth_scratch: Vec<f64>,
 }
 
 impl Replay {
@@ -540,7 +538,6 @@ impl Replay {
             rows: Vec::new(),
             base: 0,
             checkpoints: [(None, vec![0.0; state_len]), (None, vec![0.0; state_len])],
-            truth_scratch: Vec::new(),
         }
     }
 
@@ -604,11 +601,7 @@ impl Replay {
         correction: impl Fn(usize) -> f64,
     ) -> bool {
         let Some(slot) = (0..2)
-            .filter(|&i| {
-                self.checkpoints[i]
-                    .0
-                    .is_some_and(|c| c <= onset && c >= self.base)
-            })
+            .filter(|&i| self.checkpoints[i].0.is_some_and(|c| c <= onset))
             .max_by_key(|&i| self.checkpoints[i].0)
         else {
             return false;
@@ -622,18 +615,16 @@ impl Replay {
                 gens.save_state(&mut self.checkpoints[s].1);
                 self.checkpoints[s].0 = Some(j);
             }
-            let r = &mut self.rows[(j - self.base) * row..(j - self.base + 1) * row];
+            let at = (j - self.base) * row;
             if j >= onset {
-                r[sensor] -= correction(j);
+                self.rows[at + sensor] -= correction(j);
             }
-            self.truth_scratch.clear();
-            self.truth_scratch.extend_from_slice(&r[ny + nu..]);
-            let m = Measurement {
+            let r = &self.rows[at..at + row];
+            gens.step(&Measurement {
                 y: &r[..ny],
                 u: &r[ny..ny + nu],
-                truth: (nt > 0).then_some(&self.truth_scratch[..]),
-            };
-            gens.step(&m);
+                truth: (nt > 0).then_some(&r[ny + nu..]),
+            });
         }
         true
     }

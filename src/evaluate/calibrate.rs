@@ -433,7 +433,7 @@ pub fn calibrate_on_logs(
     )?;
     signatures_from_logs(logs, gens, plans, s, &mut cal)?;
     let hours = logs.iter().map(Log::duration).sum::<f64>() / 3600.0;
-    let want = 10.0 / s.calibration.smallest_rate().unwrap_or(10.0);
+    let want = s.calibration.budget_hours();
     for c in &mut cal {
         c.hours = hours;
         c.extrapolated = hours < want;
@@ -479,11 +479,11 @@ fn calibrate_data(
     let mut cal =
         calibrate_data_blocks(data, gens, plans, s, stats_runs, thr_runs, block, dt, tick)?;
     let hours = thr_runs as f64 * per_run_s / 3600.0;
+    // Against 10 / budget, not against the hours asked for: fewer asked
+    // for still extrapolates the fitted tail.
+    let want = s.calibration.budget_hours();
     for c in &mut cal {
         c.hours = hours;
-        // Against 10 / budget, not against the hours asked for: fewer
-        // asked for still extrapolates the fitted tail.
-        let want = 10.0 / s.calibration.smallest_rate().unwrap_or(10.0);
         c.extrapolated = hours < want * (1.0 - 1e-9);
         c.source = format!(
             "scenario {} (faults removed, disturbances kept)",

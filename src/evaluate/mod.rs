@@ -165,10 +165,15 @@ impl CalibrationSettings {
         self.false_alarm_rates.iter().copied().reduce(f64::min)
     }
 
-    /// Threshold-calibration hours: the setting, else 10 / the smallest budget.
+    /// Threshold-calibration hours: the setting, else [`budget_hours`](Self::budget_hours).
     pub fn threshold_hours(&self) -> f64 {
-        self.hours
-            .unwrap_or_else(|| 10.0 / self.smallest_rate().unwrap_or(10.0))
+        self.hours.unwrap_or_else(|| self.budget_hours())
+    }
+
+    /// The hours the smallest budget needs (10 / budget); with fewer, the
+    /// thresholds extrapolate the fitted tail.
+    pub fn budget_hours(&self) -> f64 {
+        10.0 / self.smallest_rate().unwrap_or(10.0)
     }
 }
 
