@@ -968,6 +968,37 @@ fn channel_tests_and_ekf_settings_are_checked() {
         &["--isolation-reference", "level, trend, extrapolated"],
     );
     calibrate(
+        &["--isolation-reference", "drift"],
+        &["isolation.reference: drift is a detection reference"],
+    );
+    // The drift reference's bound and weight.
+    calibrate(
+        &["--test", "glr", "--reference", "drift", "--max-drift=-1"],
+        &["glr.max_drift must be a non-negative number", "got -1"],
+    );
+    calibrate(
+        &[
+            "--test",
+            "glr",
+            "--reference",
+            "level",
+            "--max-drift",
+            "0.01",
+        ],
+        &["glr.max_drift needs reference: drift", "level"],
+    );
+    calibrate(
+        &[
+            "--test",
+            "glr",
+            "--reference",
+            "drift",
+            "--drift-weight",
+            "0.5",
+        ],
+        &["glr.drift_weight must be between 1 and 1e6", "got 0.5"],
+    );
+    calibrate(
         &["--channel-test", "x=cusum"],
         &["`x` is not a channel number"],
     );

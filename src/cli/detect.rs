@@ -38,6 +38,8 @@ pub enum ReferenceArg {
     Trend,
     /// A line before the jump, extrapolated.
     Extrapolated,
+    /// A line and a jump against the line and a drift of at most --max-drift (GLR only).
+    Drift,
 }
 
 impl From<ReferenceArg> for Reference {
@@ -46,6 +48,7 @@ impl From<ReferenceArg> for Reference {
             ReferenceArg::Level => Reference::Level,
             ReferenceArg::Extrapolated => Reference::Extrapolated,
             ReferenceArg::Trend => Reference::Trend,
+            ReferenceArg::Drift => Reference::Drift,
         }
     }
 }
@@ -129,7 +132,7 @@ fn parse_channel_test(v: &str) -> std::result::Result<ChannelTestArg, String> {
         Some(r) => Some(
             ReferenceArg::from_str(r, false)
                 .map_err(|_| {
-                    format!("`{v}`: unknown reference `{r}` (level, trend or extrapolated)")
+                    format!("`{v}`: unknown reference `{r}` (level, trend, extrapolated or drift)")
                 })?
                 .into(),
         ),
@@ -177,6 +180,12 @@ pub struct TestArgs {
     /// GLR longest post-jump segment (samples).
     #[arg(long)]
     max_length: Option<usize>,
+    /// GLR with the drift reference: the fastest change of slope a disturbance may put on the residual (residual units per sample, e.g. rad/s x dt for the kinematic residual); a jump must then beat every such drift.
+    #[arg(long)]
+    max_drift: Option<f64>,
+    /// GLR with the drift reference: kappa >= 1 in min(J, kappa (J - D)), so that beating the best drift needs a kappa-times lower threshold than beating noise.
+    #[arg(long)]
+    drift_weight: Option<f64>,
     /// Order of the AR prewhitening filter (CUSUM, GLR).
     #[arg(long)]
     ar_order: Option<usize>,
@@ -232,6 +241,12 @@ impl TestArgs {
         }
         if let Some(v) = self.max_length {
             t.glr.max_length = v;
+        }
+        if let Some(v) = self.max_drift {
+            t.glr.max_drift = v;
+        }
+        if let Some(v) = self.drift_weight {
+            t.glr.drift_weight = v;
         }
         if let Some(v) = self.ar_order {
             t.standardize.ar_order = v;

@@ -36,8 +36,25 @@
 //!   (an EKF's innovation after a sensor step) are seen later or not at
 //!   all.
 //!
-//! Sums come from running prefix sums of z in a ring buffer, so each
-//! candidate costs O(1) and a sample O(grid size) per channel.
+//! - `drift`: over the whole window [j − P, k], a least-squares line and a
+//!   jump at j, against the line and a drift s·max(0, t − τ) of rate
+//!   |s| ≤ b = `max_drift` starting at some τ. The statistic is the
+//!   residual sum of squares the jump removes from the line minus the most
+//!   any such drift removes, for τ on a grid of ratio about √2 before j
+//!   (up to P samples) and after it (up to L − 2). With b = 0 it is the
+//!   jump against a line through the window. With `drift_weight` κ > 1
+//!   the statistic is min(J, κ (J − D)), J the jump's gain and D the
+//!   drift's: the jump must beat noise at the full threshold and the
+//!   drift at a κ-times lower one.
+//!   A rate disturbance under the paper's B_d is such a drift on the
+//!   kinematic residual, and a sensor step that it cannot mimic is one it
+//!   could not have made that fast. For a step of δ against drifts of b
+//!   per sample (unit-variance z) the separation is bounded by the
+//!   best-mimicking drift's; `examples/step_against_drift.rs` computes it.
+//!
+//! Sums come from running prefix sums of z (and of t·z for the drift) in a
+//! ring buffer, so each candidate costs O(1) (O(τ grid) with a drift) and
+//! a sample O(grid size) per channel.
 
 use super::{GlrSettings, Reference, ResidualTest, Standardizer};
 
@@ -97,6 +114,19 @@ pub struct Glr {
     /// The running sum per channel.
     total: Vec<f64>,
     z: Vec<f64>,
+    /// The drift bound b per channel in whitened units per sample (empty
+    /// without `max_drift`).
+    drift: Vec<f64>,
+    /// Like `buf`, T(i − 1) = Σ_{m < i} m z_m (only with a drift).
+    tbuf: Vec<f64>,
+    /// The running Σ m z_m per channel.
+    ttotal: Vec<f64>,
+    /// Drift starts τ = j − m tried, m ≥ 0 (up to P).
+    before: Vec<usize>,
+    /// Drift starts τ = j + m tried, m ≥ 1 (up to `max_length` − 2).
+    after: Vec<usize>,
+    /// κ of the drift statistic min(J, κ (J − D)).
+    weight: f64,
 }
 
 impl Glr {
@@ -120,6 +150,8 @@ impl Glr {
                         1.0 / l as f64 + ((1.0 + ext).powi(2) + ext * ext) / half
                     }
                     Reference::Trend => 5.0 / p as f64 + ((1.0 - u).powi(2) + u * u) / a as f64,
+                    // Not used: the statistic is a difference of sums of squares.
+                    Reference::Drift => 1.0,
                 };
                 Candidate {
                     l,
@@ -136,6 +168,36 @@ impl Glr {
         // one more row than the oldest sum a candidate reads, so that the
         // row of C(−1) is overwritten only once no candidate needs it.
         let cap = (p + s.max_length + 1).next_power_of_two();
+        let drifting = s.reference == Reference::Drift;
+        // A drift of b on the residual is one of b (1 − Σ a) per
+        // innovation σ on the whitened z (the AR filter's gain at DC).
+        let drift = if drifting {
+            standardizer
+                .channels
+                .iter()
+                .map(|ch| {
+                    if ch.zero || ch.innovation_std <= 0.0 {
+                        0.0
+                    } else {
+                        s.max_drift * (1.0 - ch.ar.iter().sum::<f64>()).abs() / ch.innovation_std
+                    }
+                })
+                .collect()
+        } else {
+            vec![]
+        };
+        let (before, after) = if drifting {
+            let mut before = vec![0];
+            before.extend(length_grid(p));
+            let after = if s.max_length > 2 {
+                length_grid(s.max_length - 2)
+            } else {
+                vec![]
+            };
+            (before, after)
+        } else {
+            (vec![], vec![])
+        };
         Self {
             standardizer,
             reference: s.reference,
@@ -146,6 +208,12 @@ impl Glr {
             buf: vec![0.0; cap * c],
             total: vec![0.0; c],
             z: vec![0.0; c],
+            tbuf: if drifting { vec![0.0; cap * c] } else { vec![] },
+            ttotal: if drifting { vec![0.0; c] } else { vec![] },
+            drift,
+            before,
+            after,
+            weight: s.drift_weight,
         }
     }
 }
@@ -181,6 +249,14 @@ impl Glr {
         // the reference needs j − p ≥ 0.
         let have = self.candidates.iter().take_while(|c| i >= c.l + p);
         match self.reference {
+            Reference::Drift => {
+                for cand in have {
+                    for (c, st) in stat.iter_mut().enumerate() {
+                        let v = self.drift_stat(i, c0 + c, cand.l);
+                        *st = if v > *st { v } else { *st };
+                    }
+                }
+            }
             Reference::Level => {
                 for cand in have {
                     let l = cand.l;
@@ -228,6 +304,79 @@ impl Glr {
         }
         stat
     }
+
+    /// The `drift` statistic of channel `c` for the candidate with `l`
+    /// post samples, the newest sample k = i − 1 at ring position i.
+    ///
+    /// Every column is made orthogonal to the window's constant and line
+    /// (times counted from k, so that the sums stay small), and a column v
+    /// then removes ⟨v, x⟩² / ⟨v, v⟩ from the residual sum of squares, or
+    /// 2 s ⟨v, x⟩ − s² ⟨v, v⟩ with its coefficient s clamped to the bound.
+    #[inline(always)]
+    fn drift_stat(&self, i: usize, c: usize, l: usize) -> f64 {
+        let (nc, mask) = (self.total.len(), self.mask);
+        let rows = |back: usize| {
+            let at = ((i - back) & mask) * nc + c;
+            (self.buf[at], self.tbuf[at])
+        };
+        let (cnow, tnow) = (self.total[c], self.ttotal[c]);
+        let k = (i - 1) as f64;
+        let nn = self.p + l;
+        let n = nn as f64;
+        let (c0, t0) = rows(nn);
+        let sx = cnow - c0;
+        // Σ (t − k) x over the window, and the centred time's moments.
+        let stx = (tnow - t0) - k * sx;
+        let tbar = -(n - 1.0) / 2.0;
+        let stt = n * (n * n - 1.0) / 12.0;
+        let xt = stx - tbar * sx;
+        // A column with ⟨v,1⟩ = s1, ⟨v,t − k⟩ = st, ⟨v,v⟩ = vv, ⟨v,x⟩ = vx.
+        let centred = |s1: f64, st: f64, vv: f64, vx: f64| {
+            let vt = st - tbar * s1;
+            (
+                vx - s1 * sx / n - vt * xt / stt,
+                vv - s1 * s1 / n - vt * vt / stt,
+            )
+        };
+        // The jump: ones on the l newest samples.
+        let lf = l as f64;
+        let (cl, _) = rows(l);
+        let (ux, uu) = centred(lf, -lf * (lf - 1.0) / 2.0, lf, cnow - cl);
+        if uu <= 1e-12 * lf {
+            return 0.0;
+        }
+        let jump = ux * ux / uu;
+        let b = self.drift[c];
+        if b <= 0.0 {
+            return jump;
+        }
+        // A drift starting at τ = k − m has the values 1..=m on the m
+        // newest samples: Σ h = m(m+1)/2, Σ h² = m(m+1)(2m+1)/6,
+        // Σ h (t − k) = Σ h² − m Σ h, and Σ h x = Σ_{t>τ} t x_t − τ Σ_{t>τ} x_t.
+        let mut best = 0.0f64;
+        let mut try_m = |m: usize| {
+            let (cm, tm) = rows(m);
+            let mf = m as f64;
+            let h = mf * (mf + 1.0) / 2.0;
+            let hh = h * (2.0 * mf + 1.0) / 3.0;
+            let hx = (tnow - tm) - (k - mf) * (cnow - cm);
+            let (vx, vv) = centred(h, hh - mf * h, hh, hx);
+            if vv > 1e-12 * hh {
+                let s = (vx / vv).clamp(-b, b);
+                let gain = 2.0 * s * vx - s * s * vv;
+                best = if gain > best { gain } else { best };
+            }
+        };
+        // τ = j − m before the jump (k − τ = l − 1 + m), and τ = j + m
+        // inside the post segment (k − τ = l − 1 − m).
+        for &m in &self.before {
+            try_m(l - 1 + m);
+        }
+        for &m in self.after.iter().take_while(|&&m| m + 2 <= l) {
+            try_m(l - 1 - m);
+        }
+        jump.min(self.weight * (jump - best))
+    }
 }
 
 impl ResidualTest for Glr {
@@ -240,6 +389,8 @@ impl ResidualTest for Glr {
         self.seen = 0;
         self.buf.fill(0.0);
         self.total.fill(0.0);
+        self.tbuf.fill(0.0);
+        self.ttotal.fill(0.0);
     }
 
     fn step(&mut self, _k: usize, r: &[f64], stat: &mut [f64]) {
@@ -248,12 +399,19 @@ impl ResidualTest for Glr {
         for (t, z) in self.total.iter_mut().zip(&self.z) {
             *t += z;
         }
+        let k = self.seen as f64;
+        for (t, z) in self.ttotal.iter_mut().zip(&self.z) {
+            *t += k * z;
+        }
         // The newest sample is k = seen − 1; its sum C(k) goes to position k + 1.
         self.seen += 1;
         let i = self.seen;
         let mask = self.mask;
         let at = (i & mask) * nc;
         self.buf[at..at + nc].copy_from_slice(&self.total);
+        if !self.ttotal.is_empty() {
+            self.tbuf[at..at + nc].copy_from_slice(&self.ttotal);
+        }
         let stat = &mut stat[..nc];
         // Channels in chunks of LANES, each chunk's maxima kept in
         // registers across the candidates; the arithmetic is the same for
@@ -288,9 +446,19 @@ mod tests {
         // Five channels (a chunk of four and one left over) against five
         // one-channel tests on the same data: the same bits, every sample,
         // for every reference.
-        for reference in [Reference::Level, Reference::Extrapolated, Reference::Trend] {
+        for reference in [
+            Reference::Level,
+            Reference::Extrapolated,
+            Reference::Trend,
+            Reference::Drift,
+        ] {
             let s = GlrSettings {
                 reference,
+                max_drift: if reference == Reference::Drift {
+                    0.01
+                } else {
+                    0.0
+                },
                 ..GlrSettings::default()
             };
             let mut all = Glr::new(Standardizer::unit(5), s);
@@ -339,6 +507,8 @@ mod tests {
             reference_length: 100,
             max_length: 64,
             release: 0.5,
+            max_drift: 0.0,
+            drift_weight: 1.0,
         };
         let mut g = Glr::new(Standardizer::unit(1), s);
         let mut stat = [0.0];
@@ -399,5 +569,146 @@ mod tests {
             }
             assert_eq!(peak > 25.0, alarms, "{reference}: peak {peak}");
         }
+    }
+
+    /// The drift statistic of the newest sample of `x` computed directly:
+    /// least squares on the explicit window of every candidate.
+    fn direct_drift(x: &[f64], s: &GlrSettings) -> f64 {
+        use nalgebra::{DMatrix, DVector};
+        let k = x.len() - 1;
+        let p = s.reference_length;
+        // Residual sum of squares of y on the columns (and the coefficients).
+        let rss = |cols: &[Vec<f64>], y: &[f64]| -> (f64, Vec<f64>) {
+            let a = DMatrix::from_fn(y.len(), cols.len(), |r, c| cols[c][r]);
+            let yv = DVector::from_column_slice(y);
+            let th = a
+                .clone()
+                .svd(true, true)
+                .solve(&yv, 1e-12)
+                .expect("an SVD with both factors");
+            (
+                (&yv - &a * &th).norm_squared(),
+                th.iter().copied().collect(),
+            )
+        };
+        let mut best = 0.0f64;
+        for l in length_grid(s.max_length) {
+            if k + 1 < l + p + 1 {
+                break;
+            }
+            let (j, w0) = (k + 1 - l, k + 1 - l - p);
+            let y = &x[w0..=k];
+            let one = vec![1.0; y.len()];
+            let t: Vec<f64> = (w0..=k).map(|t| t as f64 - k as f64).collect();
+            let u: Vec<f64> = (w0..=k).map(|t| if t >= j { 1.0 } else { 0.0 }).collect();
+            let line = rss(&[one.clone(), t.clone()], y).0;
+            let jump = line - rss(&[one.clone(), t.clone(), u], y).0;
+            let mut taus: Vec<usize> = std::iter::once(0)
+                .chain(length_grid(p))
+                .map(|m| j - m)
+                .collect();
+            taus.extend(
+                length_grid(s.max_length - 2)
+                    .into_iter()
+                    .filter(|&m| m + 2 <= l)
+                    .map(|m| j + m),
+            );
+            let mut drift = 0.0f64;
+            for tau in taus {
+                let h: Vec<f64> = (w0..=k).map(|t| t.saturating_sub(tau) as f64).collect();
+                if tau <= w0 {
+                    continue; // a line: nothing the line leaves
+                }
+                let (r, th) = rss(&[one.clone(), t.clone(), h.clone()], y);
+                let r = if th[2].abs() <= s.max_drift {
+                    r
+                } else {
+                    let sl = s.max_drift.copysign(th[2]);
+                    let yr: Vec<f64> = y.iter().zip(&h).map(|(a, b)| a - sl * b).collect();
+                    rss(&[one.clone(), t.clone()], &yr).0
+                };
+                drift = drift.max(line - r);
+            }
+            best = best.max(jump.min(s.drift_weight * (jump - drift)));
+        }
+        best
+    }
+
+    #[test]
+    fn the_drift_statistic_equals_the_direct_least_squares_fit() {
+        // Noise with a step, a fast ramp and a slow one: the sliding sums
+        // against explicit least squares on each candidate's window.
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(5);
+        let s = GlrSettings {
+            reference: Reference::Drift,
+            reference_length: 40,
+            max_length: 24,
+            release: 0.5,
+            max_drift: 0.05,
+            drift_weight: 1.5,
+        };
+        let mut g = Glr::new(Standardizer::unit(1), s);
+        let (mut x, mut stat) = (vec![], [0.0]);
+        let mut checked = 0;
+        for k in 0..400usize {
+            let e: f64 = StandardNormal.sample(&mut rng);
+            let v = e
+                + if k >= 120 { 2.0 } else { 0.0 }
+                + 0.2 * k.saturating_sub(200) as f64
+                + 0.03 * k.saturating_sub(300) as f64;
+            x.push(v);
+            g.step(k, &[v], &mut stat);
+            if k >= 64 && k % 7 == 0 {
+                let want = direct_drift(&x, &s);
+                assert!(
+                    (stat[0] - want).abs() <= 1e-7 * (1.0 + want.abs()),
+                    "sample {k}: {} vs {want}",
+                    stat[0]
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 40);
+    }
+
+    #[test]
+    fn a_drift_within_the_bound_is_not_taken_for_a_jump_one_beyond_it_is() {
+        // Noise-free kinks of slope 0.5 b and 5 b, and a jump of 3: the
+        // drift reference's peak against the level one's.
+        let b = 0.02;
+        let peak = |reference: Reference, signal: &dyn Fn(usize) -> f64| {
+            let mut g = Glr::new(
+                Standardizer::unit(1),
+                GlrSettings {
+                    reference,
+                    reference_length: 200,
+                    max_drift: if reference == Reference::Drift {
+                        b
+                    } else {
+                        0.0
+                    },
+                    ..GlrSettings::default()
+                },
+            );
+            let (mut stat, mut peak) = ([0.0], 0.0f64);
+            for k in 0..900 {
+                g.step(k, &[signal(k)], &mut stat);
+                peak = peak.max(stat[0]);
+            }
+            peak
+        };
+        let slow = |k: usize| 0.5 * b * k.saturating_sub(400) as f64;
+        let fast = |k: usize| 5.0 * b * k.saturating_sub(400) as f64;
+        let jump = |k: usize| if k >= 400 { 3.0 } else { 0.0 };
+        assert!(
+            peak(Reference::Drift, &slow) < 1e-6,
+            "{}",
+            peak(Reference::Drift, &slow)
+        );
+        assert!(peak(Reference::Level, &slow) > 25.0);
+        assert!(peak(Reference::Drift, &fast) > 25.0);
+        assert!(peak(Reference::Drift, &jump) > 100.0);
     }
 }

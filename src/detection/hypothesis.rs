@@ -272,6 +272,12 @@ impl IsolationSettings {
                 self.min_gain
             ));
         }
+        if self.reference == Reference::Drift {
+            return Err(
+                "isolation.reference: drift is a detection reference; the hypothesis fit takes level, trend or extrapolated"
+                    .into(),
+            );
+        }
         Ok(())
     }
 
@@ -418,7 +424,7 @@ pub fn fit(
                     let mean = sy / pf;
                     let slope = match s.reference {
                         Reference::Level => 0.0,
-                        Reference::Trend | Reference::Extrapolated => sxy / sxx,
+                        Reference::Trend | Reference::Extrapolated | Reference::Drift => sxy / sxx,
                     };
                     a -= (mean + slope * (pf - xm)) * vs.s0[len * ch + c]
                         + slope * vs.s1[len * ch + c];

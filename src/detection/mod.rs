@@ -179,6 +179,13 @@ pub enum Reference {
     /// fading responses.
     #[default]
     Extrapolated,
+    /// A line through the whole window and a jump at its candidate time,
+    /// against the same line and a drift of rate at most `max_drift`
+    /// starting at any time: the GLR of a jump against "a disturbance has
+    /// just started". For residuals a bounded-rate disturbance moves (the
+    /// kinematic residual under the paper's B_d). Not for the hypothesis
+    /// fit.
+    Drift,
 }
 
 impl std::fmt::Display for Reference {
@@ -187,6 +194,7 @@ impl std::fmt::Display for Reference {
             Reference::Level => "level",
             Reference::Trend => "trend",
             Reference::Extrapolated => "extrapolated",
+            Reference::Drift => "drift",
         })
     }
 }
@@ -224,6 +232,31 @@ pub struct GlrSettings {
     pub max_length: usize,
     /// An alarm ends when the statistic falls to this fraction of the threshold.
     pub release: f64,
+    /// With the `drift` reference: the fastest change of slope a
+    /// disturbance may put on the residual, in residual units per sample
+    /// (for the kinematic residual under a rate disturbance: its largest
+    /// rate × dt). 0 (the default) leaves only the line: the jump against
+    /// a least-squares line through the window.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub max_drift: f64,
+    /// With the `drift` reference: κ ≥ 1 in the statistic
+    /// min(J, κ (J − D)), J the jump's gain over the line and D the best
+    /// drift's. Under noise alone J − D is about J, and an alarm needs J
+    /// above the threshold h as for any jump; near a disturbance's kink J
+    /// is large and an alarm needs J − D above h / κ only. A disturbance
+    /// lasts a few seconds while noise goes on for hours, so its budget
+    /// allows a lower threshold there; the calibration keeps the total
+    /// within the budget. 1 (the default): J − D alone.
+    #[serde(skip_serializing_if = "is_one")]
+    pub drift_weight: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
 }
 
 impl Default for GlrSettings {
@@ -233,6 +266,8 @@ impl Default for GlrSettings {
             reference_length: 100,
             max_length: 128,
             release: 0.5,
+            max_drift: 0.0,
+            drift_weight: 1.0,
         }
     }
 }
@@ -383,6 +418,30 @@ impl TestSettings {
             return Err(format!(
                 "glr.max_length must be between 1 and 100000 samples, got {}",
                 g.max_length
+            ));
+        }
+        if !(g.max_drift.is_finite() && g.max_drift >= 0.0) {
+            return Err(format!(
+                "glr.max_drift must be a non-negative number (residual units per sample), got {}",
+                g.max_drift
+            ));
+        }
+        if !(g.drift_weight.is_finite() && (1.0..=1e6).contains(&g.drift_weight)) {
+            return Err(format!(
+                "glr.drift_weight must be between 1 and 1e6, got {}",
+                g.drift_weight
+            ));
+        }
+        if g.drift_weight != 1.0 && g.reference != Reference::Drift {
+            return Err(format!(
+                "glr.drift_weight needs reference: drift, got reference: {}",
+                g.reference
+            ));
+        }
+        if g.max_drift > 0.0 && g.reference != Reference::Drift {
+            return Err(format!(
+                "glr.max_drift needs reference: drift, got reference: {}",
+                g.reference
             ));
         }
         self.standardize.validate()

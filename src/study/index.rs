@@ -117,8 +117,16 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
         let detail = match t.kind {
             TestKind::Cusum => format!("drift {}, release {}", t.cusum.drift, t.cusum.release),
             TestKind::Glr => format!(
-                "reference {}, {} reference samples, post-jump lengths up to {}, release {}",
-                t.glr.reference, t.glr.reference_length, t.glr.max_length, t.glr.release
+                "reference {}{}, {} reference samples, post-jump lengths up to {}, release {}",
+                t.glr.reference,
+                if t.glr.max_drift > 0.0 {
+                    format!(" against drifts up to {} per sample", t.glr.max_drift)
+                } else {
+                    String::new()
+                },
+                t.glr.reference_length,
+                t.glr.max_length,
+                t.glr.release
             ),
             _ => format!(
                 "window {}, ξ {}, {:?} spread, debounce {}",
