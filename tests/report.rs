@@ -292,7 +292,7 @@ fn quick_study_writes_every_figure_and_the_index() {
     );
     assert!(index.contains("## The shipped detectors"));
     assert!(
-        index.contains("| paper | kinematic-slow + ekf |"),
+        index.contains("| paper | kinematic-trapezoid + ekf |"),
         "shipped table"
     );
     assert!(index.contains("not compared (quick)"));
