@@ -8,7 +8,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::DMatrix;
 use std::hint::black_box;
 use std::path::Path;
-use uio_fdi::conditions::fitness;
+use uio_fdi::analysis::DECOUPLING;
+use uio_fdi::conditions::{Condition, fitness};
 use uio_fdi::design::{self, system_of};
 use uio_fdi::qp::design_for_f;
 use uio_fdi::spec::{DesignSpec, HardSpec, Method};
@@ -18,7 +19,7 @@ fn benches(c: &mut Criterion) {
     let sys = system_of(&plant).expect("system");
     let s = plant.design.clone();
     let F = DMatrix::identity(4, 4) * 0.5;
-    let qp = design_for_f(&sys, &F, &[17], &s.weights, &s.qp).expect("qp");
+    let qp = design_for_f(&sys, &F, &[Condition::InputDecoupled], &s.weights, &s.qp).expect("qp");
     c.bench_function("fitness_eval", |b| {
         b.iter(|| {
             fitness(
@@ -31,8 +32,8 @@ fn benches(c: &mut Criterion) {
         })
     });
     for (name, hard) in [
-        ("qp_stage_hard_none", vec![17]),
-        ("qp_stage_hard_17_21", vec![17, 18, 19, 20, 21]),
+        ("qp_stage_hard_none", vec![Condition::InputDecoupled]),
+        ("qp_stage_hard_17_21", DECOUPLING.to_vec()),
     ] {
         c.bench_function(name, |b| {
             b.iter(|| {

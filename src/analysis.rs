@@ -17,7 +17,7 @@
 #![allow(non_snake_case)]
 
 use crate::conditions::stages::{self, Term};
-use crate::conditions::{System, Transfers};
+use crate::conditions::{Condition, System, Transfers};
 use crate::linalg::{self, Affine, LinalgError};
 use nalgebra::DMatrix;
 use rand::SeedableRng;
@@ -31,7 +31,13 @@ use serde::{Deserialize, Serialize};
 pub const GENERIC_Z: [f64; 3] = [1.723_805_1, -1.913_114_7, 2.618_033_9];
 
 /// Conditions that decouple the residual from inputs, states and disturbance.
-pub const DECOUPLING: [u8; 5] = [17, 18, 19, 20, 21];
+pub const DECOUPLING: [Condition; 5] = [
+    Condition::InputDecoupled,
+    Condition::StatesOutOfE,
+    Condition::StatesOutOfR,
+    Condition::DisturbanceOutOfE,
+    Condition::DisturbanceOutOfR,
+];
 
 /// A "yes" whose margin (relative singular value) is below this rests on
 /// terms so small against the rest of the model (O(Δt²) discretisation
@@ -135,7 +141,7 @@ pub fn generic_F(n: usize) -> DMatrix<f64> {
     f
 }
 
-fn constraint_matrix(terms: &[Term], hard: &[u8], len: usize) -> Affine {
+fn constraint_matrix(terms: &[Term], hard: &[Condition], len: usize) -> Affine {
     Affine::stack(
         len,
         terms
@@ -162,7 +168,7 @@ fn random_member(null: &DMatrix<f64>, rng: &mut ChaCha8Rng) -> Vec<f64> {
 pub fn visible_faults(
     sys: &System,
     F: &DMatrix<f64>,
-    hard: &[u8],
+    hard: &[Condition],
 ) -> Result<Vec<bool>, LinalgError> {
     let mut rng = ChaCha8Rng::seed_from_u64(0x715_1b1e);
     let mut visible = vec![false; sys.r()];
@@ -281,9 +287,9 @@ pub fn analyze(sys: &System) -> Result<Analysis, LinalgError> {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FeasibleSelection {
     /// Conditions imposed exactly.
-    pub hard: Vec<u8>,
+    pub hard: Vec<Condition>,
     /// Conditions dropped to keep a fault visible.
-    pub dropped: Vec<u8>,
+    pub dropped: Vec<Condition>,
     /// Faults visible with this hard set.
     pub visible: Vec<bool>,
     /// One line saying what was decided.
@@ -296,10 +302,14 @@ pub struct FeasibleSelection {
 /// (19)), then the disturbance ((20), (21)). (17) always holds (J = T B).
 pub fn select_feasible(sys: &System) -> Result<FeasibleSelection, LinalgError> {
     let F = generic_F(sys.n());
-    let candidates: [(&[u8], &[u8]); 3] = [
+    use Condition::{
+        DisturbanceOutOfE as D20, DisturbanceOutOfR as D21, InputDecoupled as I17,
+        StatesOutOfE as S18, StatesOutOfR as S19,
+    };
+    let candidates: [(&[Condition], &[Condition]); 3] = [
         (&DECOUPLING, &[]),
-        (&[17, 20, 21], &[18, 19]),
-        (&[17], &[18, 19, 20, 21]),
+        (&[I17, D20, D21], &[S18, S19]),
+        (&[I17], &[S18, S19, D20, D21]),
     ];
     for (hard, dropped) in candidates {
         let visible = visible_faults(sys, &F, hard)?;
@@ -316,9 +326,9 @@ pub fn select_feasible(sys: &System) -> Result<FeasibleSelection, LinalgError> {
                     seen.join(", ")
                 )
             } else {
+                let numbers: Vec<u8> = dropped.iter().map(|c| c.number()).collect();
                 format!(
-                    "dropped {:?} (with them no fault reaches the residual); faults reaching it: {}",
-                    dropped,
+                    "dropped {numbers:?} (with them no fault reaches the residual); faults reaching it: {}",
                     seen.join(", ")
                 )
             };
@@ -331,8 +341,8 @@ pub fn select_feasible(sys: &System) -> Result<FeasibleSelection, LinalgError> {
         }
     }
     Ok(FeasibleSelection {
-        hard: vec![17],
-        dropped: vec![18, 19, 20, 21],
+        hard: vec![I17],
+        dropped: vec![S18, S19, D20, D21],
         visible: vec![false; sys.r()],
         note: "no fault reaches the residual even with only (17) imposed".into(),
     })

@@ -173,8 +173,104 @@ impl UioParams {
     }
 }
 
-/// Condition numbers with a matrix left-hand side, in order.
-pub const MATRIX_CONDITIONS: [u8; 7] = [17, 18, 19, 20, 21, 22, 23];
+/// A condition of the paper, named in code and numbered as in the paper
+/// (and in every file: `hard: [17, 18]`, residuals keyed "17").
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(into = "u8", try_from = "u8")]
+pub enum Condition {
+    /// (16) ρ(F) < 1.
+    Stable = 16,
+    /// (17) J − T B = 0: the input is decoupled.
+    InputDecoupled = 17,
+    /// (18) G C − T A + F T = 0: the states are decoupled from e.
+    StatesOutOfE = 18,
+    /// (19) L2 C + L1 T = 0: the states are decoupled from r.
+    StatesOutOfR = 19,
+    /// (20) G D_d − T B_d = 0: the disturbance is decoupled from e.
+    DisturbanceOutOfE = 20,
+    /// (21) L2 D_d = 0: the disturbance is decoupled from r.
+    DisturbanceOutOfR = 21,
+    /// (22) G D_f − T B_f ≠ 0: the faults reach e.
+    FaultsReachE = 22,
+    /// (23) L2 D_f ≠ 0: the faults reach r.
+    FaultsReachR = 23,
+}
+
+impl Condition {
+    /// Every condition, in order.
+    pub const ALL: [Condition; 8] = [
+        Condition::Stable,
+        Condition::InputDecoupled,
+        Condition::StatesOutOfE,
+        Condition::StatesOutOfR,
+        Condition::DisturbanceOutOfE,
+        Condition::DisturbanceOutOfR,
+        Condition::FaultsReachE,
+        Condition::FaultsReachR,
+    ];
+
+    /// The paper's equation number.
+    pub fn number(self) -> u8 {
+        self as u8
+    }
+
+    /// The key of the condition in files' maps ("17").
+    pub fn key(self) -> &'static str {
+        match self {
+            Condition::Stable => "16",
+            Condition::InputDecoupled => "17",
+            Condition::StatesOutOfE => "18",
+            Condition::StatesOutOfR => "19",
+            Condition::DisturbanceOutOfE => "20",
+            Condition::DisturbanceOutOfR => "21",
+            Condition::FaultsReachE => "22",
+            Condition::FaultsReachR => "23",
+        }
+    }
+}
+
+impl From<Condition> for u8 {
+    fn from(c: Condition) -> u8 {
+        c.number()
+    }
+}
+
+impl TryFrom<u8> for Condition {
+    type Error = String;
+    fn try_from(n: u8) -> Result<Self, String> {
+        Condition::ALL
+            .into_iter()
+            .find(|c| c.number() == n)
+            .ok_or_else(|| format!("there is no condition ({n}): the conditions are (16) to (23)"))
+    }
+}
+
+impl std::fmt::Debug for Condition {
+    /// The number too, so that a list debug-prints as the paper writes it
+    /// ("[17, 20, 21]").
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.number())
+    }
+}
+
+impl std::fmt::Display for Condition {
+    /// The bare number, as a `u8` would print: messages and notes read
+    /// "hard: 17, 20".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.number())
+    }
+}
+
+/// The conditions with a matrix left-hand side, in order.
+pub const MATRIX_CONDITIONS: [Condition; 7] = [
+    Condition::InputDecoupled,
+    Condition::StatesOutOfE,
+    Condition::StatesOutOfR,
+    Condition::DisturbanceOutOfE,
+    Condition::DisturbanceOutOfR,
+    Condition::FaultsReachE,
+    Condition::FaultsReachR,
+];
 
 /// The left-hand sides of (17)-(23) for one observer.
 #[derive(Debug, Clone, PartialEq)]
@@ -209,17 +305,17 @@ impl ConditionMatrices {
         }
     }
 
-    /// The left-hand side of condition `k` (17..=23).
-    pub fn get(&self, k: u8) -> Option<&DMatrix<f64>> {
+    /// The left-hand side of condition `k` (none for (16), which has none).
+    pub fn get(&self, k: Condition) -> Option<&DMatrix<f64>> {
         Some(match k {
-            17 => &self.c17,
-            18 => &self.c18,
-            19 => &self.c19,
-            20 => &self.c20,
-            21 => &self.c21,
-            22 => &self.c22,
-            23 => &self.c23,
-            _ => return None,
+            Condition::Stable => return None,
+            Condition::InputDecoupled => &self.c17,
+            Condition::StatesOutOfE => &self.c18,
+            Condition::StatesOutOfR => &self.c19,
+            Condition::DisturbanceOutOfE => &self.c20,
+            Condition::DisturbanceOutOfR => &self.c21,
+            Condition::FaultsReachE => &self.c22,
+            Condition::FaultsReachR => &self.c23,
         })
     }
 }
@@ -246,17 +342,14 @@ impl ConditionReport {
             eigenvalues: eigs.iter().map(|l| [l.re, l.im]).collect(),
             residuals: MATRIX_CONDITIONS
                 .iter()
-                .map(|&k| (k.to_string(), cm.get(k).map_or(0.0, |m| m.norm())))
+                .map(|&k| (k.key().to_string(), cm.get(k).map_or(0.0, |m| m.norm())))
                 .collect(),
         })
     }
 
     /// The norm of condition `k`'s left-hand side.
-    pub fn residual(&self, k: u8) -> f64 {
-        self.residuals
-            .get(&k.to_string())
-            .copied()
-            .unwrap_or(f64::NAN)
+    pub fn residual(&self, k: Condition) -> f64 {
+        self.residuals.get(k.key()).copied().unwrap_or(f64::NAN)
     }
 }
 
@@ -366,6 +459,34 @@ pub fn fitness(
 mod tests {
     use super::*;
 
+    #[test]
+    fn conditions_are_numbered_and_written_as_the_paper_numbers_them() {
+        for (c, n) in Condition::ALL.into_iter().zip(16u8..) {
+            assert_eq!(
+                (c.number(), c.key(), c.to_string()),
+                (n, &*n.to_string(), n.to_string())
+            );
+            assert_eq!(Condition::try_from(n), Ok(c));
+        }
+        for n in [0, 15, 24, 255] {
+            let e = Condition::try_from(n).unwrap_err();
+            assert!(
+                e.contains(&format!("({n})")) && e.contains("(16) to (23)"),
+                "{e}"
+            );
+        }
+        // Files keep the numbers: a list reads and writes as [17, 20].
+        let v = vec![Condition::InputDecoupled, Condition::DisturbanceOutOfE];
+        let yaml = serde_yaml::to_string(&v).unwrap();
+        assert_eq!(yaml, "- 17\n- 20\n");
+        assert_eq!(
+            serde_yaml::from_str::<Vec<Condition>>("[17, 20]").unwrap(),
+            v
+        );
+        assert!(serde_yaml::from_str::<Vec<Condition>>("[17, 24]").is_err());
+        assert_eq!(format!("{v:?}"), "[17, 20]");
+    }
+
     fn tiny() -> (System, UioParams) {
         // n = 2, m = 1, l = 2, r = 2, j = 1, all by hand.
         let sys = System {
@@ -405,7 +526,7 @@ mod tests {
 
         let rep = ConditionReport::evaluate(&sys, &p).unwrap();
         assert!((rep.spectral_radius - 0.5).abs() < 1e-12);
-        assert!((rep.residual(19) - 11f64.sqrt()).abs() < 1e-14);
+        assert!((rep.residual(Condition::StatesOutOfR) - 11f64.sqrt()).abs() < 1e-14);
 
         let w = Weights {
             w1: 1.0,
@@ -454,15 +575,15 @@ mod tests {
 /// the fault term (22) − I; J = T B is set directly, so (17) always holds.
 /// Stage 2 unknowns θ₂ = [vec L1; vec L2] enter (19), (21) and (23) − I.
 pub mod stages {
-    use super::{System, UioParams};
+    use super::{Condition, System, UioParams};
     use crate::linalg::Affine;
     use nalgebra::DMatrix;
 
     /// One condition's affine map in a stage.
     #[derive(Debug, Clone, PartialEq)]
     pub struct Term {
-        /// Condition number (18-23).
-        pub condition: u8,
+        /// The condition, (18) to (23).
+        pub condition: Condition,
         /// LHS (minus the target I for 22/23) as M θ + c.
         pub map: Affine,
     }
@@ -514,21 +635,21 @@ pub mod stages {
         let id = rect_identity(sys.n(), sys.r());
         vec![
             Term {
-                condition: 18,
+                condition: Condition::StatesOutOfE,
                 map: Affine::probe(len, |t| {
                     let (T, G) = unpack_stage1(sys, t);
                     &G * &sys.C - &T * &sys.A + F * &T
                 }),
             },
             Term {
-                condition: 20,
+                condition: Condition::DisturbanceOutOfE,
                 map: Affine::probe(len, |t| {
                     let (T, G) = unpack_stage1(sys, t);
                     &G * &sys.Dd - &T * &sys.Bd
                 }),
             },
             Term {
-                condition: 22,
+                condition: Condition::FaultsReachE,
                 map: Affine::probe(len, |t| {
                     let (T, G) = unpack_stage1(sys, t);
                     &G * &sys.Df - &T * &sys.Bf - &id
@@ -544,21 +665,21 @@ pub mod stages {
         let id = rect_identity(sys.r(), sys.r());
         vec![
             Term {
-                condition: 19,
+                condition: Condition::StatesOutOfR,
                 map: Affine::probe(len, |t| {
                     let (L1, L2) = unpack_stage2(sys, t);
                     &L2 * &sys.C + &L1 * T
                 }),
             },
             Term {
-                condition: 21,
+                condition: Condition::DisturbanceOutOfR,
                 map: Affine::probe(len, |t| {
                     let (_, L2) = unpack_stage2(sys, t);
                     &L2 * &sys.Dd
                 }),
             },
             Term {
-                condition: 23,
+                condition: Condition::FaultsReachR,
                 map: Affine::probe(len, |t| {
                     let (_, L2) = unpack_stage2(sys, t);
                     &L2 * &sys.Df - &id

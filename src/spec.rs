@@ -8,7 +8,7 @@
 
 #![allow(non_snake_case)]
 
-use crate::conditions::Weights;
+use crate::conditions::{Condition, Weights};
 use crate::error::{Error, Result, SpecError};
 use crate::files;
 use crate::ga::GaSettings;
@@ -95,8 +95,8 @@ pub enum HardSpec {
     Feasible,
     /// None: every term of (24) is weighted least squares ((17) still holds through J = T B).
     None,
-    /// An explicit list of condition numbers from 17-21.
-    List(Vec<u8>),
+    /// An explicit list of conditions from (17)-(21).
+    List(Vec<Condition>),
 }
 
 impl Serialize for HardSpec {
@@ -126,7 +126,12 @@ impl<'de> Deserialize<'de> for HardSpec {
             Raw::Name(n) => Err(serde::de::Error::custom(format!(
                 "hard must be {want}, got `{n}`"
             ))),
-            Raw::List(v) => Ok(HardSpec::List(v)),
+            Raw::List(v) => v
+                .into_iter()
+                .map(Condition::try_from)
+                .collect::<std::result::Result<Vec<_>, _>>()
+                .map(HardSpec::List)
+                .map_err(|e| serde::de::Error::custom(format!("hard: {e}"))),
         }
     }
 }
@@ -140,9 +145,10 @@ impl std::str::FromStr for HardSpec {
             list => list
                 .split(',')
                 .map(|c| {
-                    c.trim().parse::<u8>().map_err(|_| {
+                    let n = c.trim().parse::<u8>().map_err(|_| {
                         format!("`{list}` is not feasible, none or a list like 17,20,21")
-                    })
+                    })?;
+                    Condition::try_from(n).map_err(|e| format!("`{list}`: {e}"))
                 })
                 .collect::<std::result::Result<Vec<_>, _>>()
                 .map(HardSpec::List),
@@ -243,7 +249,7 @@ impl DesignSection {
             ));
         }
         if let HardSpec::List(l) = &self.hard
-            && let Some(c) = l.iter().find(|c| !(17..=21).contains(*c))
+            && let Some(c) = l.iter().find(|c| !(17..=21).contains(&c.number()))
         {
             {
                 return Err(SpecError::new(

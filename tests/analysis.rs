@@ -4,7 +4,7 @@ mod common;
 use common::*;
 use nalgebra::DMatrix;
 use std::path::Path;
-use uio_fdi::analysis::{analyze, select_feasible};
+use uio_fdi::analysis::{DECOUPLING, analyze, select_feasible};
 use uio_fdi::conditions::System;
 use uio_fdi::model::linear_models;
 use uio_fdi::spec::DesignSpec;
@@ -26,7 +26,7 @@ fn paper_structure_hides_position_sensor_faults() {
     assert!(a.conditions_17_21_with_fault_response);
     assert_eq!(a.visible_under_17_21, vec![false, false, true, true]);
     let sel = select_feasible(&paper_system()).unwrap();
-    assert_eq!(sel.hard, vec![17, 18, 19, 20, 21]);
+    assert_eq!(sel.hard, DECOUPLING.to_vec());
     assert!(sel.dropped.is_empty());
 }
 

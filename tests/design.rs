@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use nalgebra::DMatrix;
 use std::path::Path;
-use uio_fdi::conditions::{ConditionReport, UioParams, fitness};
+use uio_fdi::conditions::{Condition, ConditionReport, UioParams, fitness};
 use uio_fdi::design::{self, analytic::chen_patton, system_of};
 use uio_fdi::observer::ObserverFile;
 use uio_fdi::qp::{QpSettings, design_for_f};
@@ -24,7 +24,20 @@ fn run(method: Method, hard: HardSpec) -> design::Design {
     design::design(&paper_plant(), &settings(method, hard), &|_, _| {}).unwrap()
 }
 
-fn assert_hard_hold(name: &str, sys: &uio_fdi::conditions::System, p: &UioParams, hard: &[u8]) {
+/// Conditions by the paper's numbers.
+fn conds(numbers: &[u8]) -> Vec<Condition> {
+    numbers
+        .iter()
+        .map(|&n| Condition::try_from(n).unwrap())
+        .collect()
+}
+
+fn assert_hard_hold(
+    name: &str,
+    sys: &uio_fdi::conditions::System,
+    p: &UioParams,
+    hard: &[Condition],
+) {
     let rep = ConditionReport::evaluate(sys, p).unwrap();
     for &k in hard {
         assert!(
@@ -39,19 +52,19 @@ fn assert_hard_hold(name: &str, sys: &uio_fdi::conditions::System, p: &UioParams
 fn analytic_and_qp_hold_17_to_21_when_disturbance_enters_through_b() {
     let sys = input_disturbance_system();
     let cp = chen_patton(&sys, &[0.5, 0.4, 0.3, 0.6]).unwrap();
-    assert_hard_hold("analytic", &sys, &cp, &[17, 18, 19, 20, 21]);
+    assert_hard_hold("analytic", &sys, &cp, &conds(&[17, 18, 19, 20, 21]));
     let rep = ConditionReport::evaluate(&sys, &cp).unwrap();
     assert!((rep.spectral_radius - 0.6).abs() < 1e-12);
     let qp = design_for_f(
         &sys,
         &cp.F,
-        &[17, 18, 19, 20, 21],
+        &conds(&[17, 18, 19, 20, 21]),
         &Default::default(),
         &QpSettings::default(),
     )
     .unwrap();
     assert!(qp.is_success());
-    assert_hard_hold("qp", &sys, &qp.params, &[17, 18, 19, 20, 21]);
+    assert_hard_hold("qp", &sys, &qp.params, &conds(&[17, 18, 19, 20, 21]));
 }
 
 #[test]
@@ -72,7 +85,7 @@ fn reported_hard_conditions_hold_on_the_paper_structure() {
     let sys = system_of(&paper_plant()).unwrap();
     for method in [Method::Qp, Method::Hybrid, Method::Analytic] {
         let d = run(method, HardSpec::Feasible);
-        assert_eq!(d.record.hard, vec![17, 18, 19, 20, 21], "{method}");
+        assert_eq!(d.record.hard, conds(&[17, 18, 19, 20, 21]), "{method}");
         assert_hard_hold(&method.to_string(), &sys, &d.params, &d.record.hard);
         assert!(d.conditions.spectral_radius < 1.0);
     }
@@ -97,6 +110,7 @@ fn qp_equalities_hold_whenever_reported_hard() {
                 0.2 * z + if i == j { 0.4 } else { 0.0 }
             });
             for hard in hard_sets {
+                let hard = &conds(hard);
                 let d = design_for_f(&sys, &F, hard, &Default::default(), &QpSettings::default())
                     .unwrap();
                 if d.is_success() {
@@ -204,11 +218,11 @@ fn hard_setting_parses() {
     assert_eq!("feasible".parse::<HardSpec>().unwrap(), HardSpec::Feasible);
     assert_eq!(
         "17,20, 21".parse::<HardSpec>().unwrap(),
-        HardSpec::List(vec![17, 20, 21])
+        HardSpec::List(conds(&[17, 20, 21]))
     );
     assert!("some".parse::<HardSpec>().is_err());
     let s = DesignSection {
-        hard: HardSpec::List(vec![17, 22]),
+        hard: HardSpec::List(conds(&[17, 22])),
         ..DesignSection::default()
     };
     assert!(
@@ -274,7 +288,7 @@ fn a_bank_isolates_every_pair_that_analyze_calls_isolable() {
         let d = design::design(&plant, &s, &|_, _| {}).unwrap();
         let k = sys.r();
         assert_eq!(d.params.F.nrows(), k * sys.n(), "{spec}");
-        assert_hard_hold(spec, &sys, &d.params, &[17, 18, 19, 20, 21]);
+        assert_hard_hold(spec, &sys, &d.params, &conds(&[17, 18, 19, 20, 21]));
         let per = d.params.L1.nrows() / k;
         for z in [1.7238, -0.37, 3.1] {
             for i in 0..k {

@@ -5,8 +5,8 @@
 mod common;
 use common::*;
 use nalgebra::DMatrix;
-use uio_fdi::analysis::generic_F;
-use uio_fdi::conditions::{ConditionReport, Transfers, Weights};
+use uio_fdi::analysis::{DECOUPLING, generic_F};
+use uio_fdi::conditions::{Condition, ConditionReport, Transfers, Weights};
 use uio_fdi::linalg::Affine;
 use uio_fdi::qp::{QpSettings, QpStatus, constrained_least_squares, design_for_f};
 
@@ -40,7 +40,7 @@ fn all_decoupling_conditions_hold_when_disturbance_enters_through_b() {
     let d = design_for_f(
         &sys,
         &F,
-        &[17, 18, 19, 20, 21],
+        &DECOUPLING,
         &Weights::default(),
         &QpSettings::default(),
     )
@@ -52,7 +52,7 @@ fn all_decoupling_conditions_hold_when_disturbance_enters_through_b() {
         d.stage2.status
     );
     let rep = ConditionReport::evaluate(&sys, &d.params).unwrap();
-    for k in [17, 18, 19, 20, 21] {
+    for k in DECOUPLING {
         assert!(rep.residual(k) < 1e-8, "({k}) = {}", rep.residual(k));
     }
     // Every fault reaches the residual; the disturbance and the input do not.
@@ -74,7 +74,7 @@ fn paper_structure_all_hard_sees_velocity_faults_only() {
     let d = design_for_f(
         &sys,
         &F,
-        &[17, 18, 19, 20, 21],
+        &DECOUPLING,
         &Weights::default(),
         &QpSettings::default(),
     )
@@ -93,7 +93,7 @@ fn soft_everything_is_solved() {
     let d = design_for_f(
         &sys,
         &(DMatrix::identity(4, 4) * 0.5),
-        &[17],
+        &[Condition::InputDecoupled],
         &Weights::default(),
         &QpSettings::default(),
     )
@@ -102,5 +102,5 @@ fn soft_everything_is_solved() {
     // Nothing hard beyond J = T B.
     assert_eq!(d.stage1.hard_residual, 0.0);
     let rep = ConditionReport::evaluate(&sys, &d.params).unwrap();
-    assert!(rep.residual(17) < 1e-12);
+    assert!(rep.residual(Condition::InputDecoupled) < 1e-12);
 }

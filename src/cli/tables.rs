@@ -3,6 +3,7 @@
 use std::fmt::Write;
 use std::path::Path;
 use uio_fdi::analysis::{Analysis, FeasibleSelection};
+use uio_fdi::conditions::Condition;
 use uio_fdi::design::CheckReport;
 use uio_fdi::evaluate::{DetectorResult, EvaluationSettings, HeldOut, RocPoint};
 use uio_fdi::metrics::{FaultSummary, Summary};
@@ -196,14 +197,34 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[DetectorResult]) -> 
     s
 }
 
-const CONDITIONS: [(&str, &str, &str); 7] = [
-    ("17", "J - T B", "= 0  input decoupled"),
-    ("18", "G C - T A + F T", "= 0  states decoupled from e"),
-    ("19", "L2 C + L1 T", "= 0  states decoupled from r"),
-    ("20", "G Dd - T Bd", "= 0  disturbance decoupled from e"),
-    ("21", "L2 Dd", "= 0  disturbance decoupled from r"),
-    ("22", "G Df - T Bf", "!= 0 faults reach e"),
-    ("23", "L2 Df", "!= 0 faults reach r"),
+const CONDITIONS: [(Condition, &str, &str); 7] = [
+    (Condition::InputDecoupled, "J - T B", "= 0  input decoupled"),
+    (
+        Condition::StatesOutOfE,
+        "G C - T A + F T",
+        "= 0  states decoupled from e",
+    ),
+    (
+        Condition::StatesOutOfR,
+        "L2 C + L1 T",
+        "= 0  states decoupled from r",
+    ),
+    (
+        Condition::DisturbanceOutOfE,
+        "G Dd - T Bd",
+        "= 0  disturbance decoupled from e",
+    ),
+    (
+        Condition::DisturbanceOutOfR,
+        "L2 Dd",
+        "= 0  disturbance decoupled from r",
+    ),
+    (
+        Condition::FaultsReachE,
+        "G Df - T Bf",
+        "!= 0 faults reach e",
+    ),
+    (Condition::FaultsReachR, "L2 Df", "!= 0 faults reach r"),
 ];
 
 fn list(v: &[f64]) -> String {
@@ -244,7 +265,7 @@ pub fn check(observer: &Path, spec: &Path, r: &CheckReport) -> String {
         "cond", "left-hand side", "||.||_F"
     );
     for (k, lhs, goal) in CONDITIONS {
-        let v = r.residuals.get(k).copied().unwrap_or(f64::NAN);
+        let v = r.residuals.get(k.key()).copied().unwrap_or(f64::NAN);
         let _ = writeln!(s, "({k})  {lhs:<18}{v:>14.6e}  {goal}");
     }
     let _ = writeln!(

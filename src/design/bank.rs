@@ -43,7 +43,7 @@ pub struct Member {
     /// The QP design for the member's system.
     pub design: QpDesign,
     /// The conditions held exactly for it.
-    pub hard: Vec<u8>,
+    pub hard: Vec<crate::conditions::Condition>,
     /// Why (the feasibility note of its system).
     pub note: String,
 }

@@ -24,8 +24,8 @@ pub mod predict;
 
 use crate::analysis::{self, generic_F};
 use crate::conditions::{
-    self, ConditionReport, ConditionsError, Fitness, System, UioParams, Weights, eigenvalues,
-    spectral_radius, stages,
+    self, Condition, ConditionReport, ConditionsError, Fitness, System, UioParams, Weights,
+    eigenvalues, spectral_radius, stages,
 };
 use crate::error::ModelError;
 use crate::ga::{self, Cost, CostFunction, GaError, History};
@@ -133,20 +133,23 @@ pub fn check_structure(sys: &System) -> Result<(), DesignError> {
 }
 
 /// The hard conditions for a `hard` setting, with a note saying why.
-pub fn resolve_hard(sys: &System, hard: &HardSpec) -> Result<(Vec<u8>, String), DesignError> {
+pub fn resolve_hard(
+    sys: &System,
+    hard: &HardSpec,
+) -> Result<(Vec<Condition>, String), DesignError> {
     Ok(match hard {
         HardSpec::Feasible => {
             let sel = analysis::select_feasible(sys)?;
             (sel.hard, format!("feasible: {}", sel.note))
         }
         HardSpec::None => (
-            vec![17],
+            vec![Condition::InputDecoupled],
             "none: every term of (24) is weighted least squares; (17) holds through J = T B".into(),
         ),
         HardSpec::List(l) => {
-            let mut v: Vec<u8> = l.clone();
-            if !v.contains(&17) {
-                v.push(17);
+            let mut v: Vec<Condition> = l.clone();
+            if !v.contains(&Condition::InputDecoupled) {
+                v.push(Condition::InputDecoupled);
             }
             v.sort_unstable();
             v.dedup();
@@ -202,7 +205,7 @@ fn fitness_cost(f: Result<Fitness, ConditionsError>) -> Cost {
 /// The `hybrid` problem: genes = vec F.
 struct HybridProblem<'a> {
     sys: &'a System,
-    hard: &'a [u8],
+    hard: &'a [Condition],
     weights: Weights,
     rho_star: f64,
     qp: QpSettings,
@@ -473,7 +476,7 @@ pub fn design(
             );
             (
                 problem.params(&r.best),
-                vec![17],
+                vec![Condition::InputDecoupled],
                 note,
                 stage_records(&seed_design),
                 r.evaluations + 1,
@@ -494,7 +497,7 @@ pub fn design(
             };
             let members = bank::members(&sys, &F0, &s.hard, &s.weights, &s.qp)?;
             // The stack holds exactly what every member holds.
-            let hard: Vec<u8> = [17, 18, 19, 20, 21]
+            let hard: Vec<Condition> = analysis::DECOUPLING
                 .into_iter()
                 .filter(|c| members.iter().all(|m| m.hard.contains(c)))
                 .collect();
@@ -545,7 +548,7 @@ pub fn design(
             let p = analytic::chen_patton(&sys, &s.poles())?;
             (
                 p,
-                vec![17, 18, 19, 20, 21],
+                analysis::DECOUPLING.to_vec(),
                 "analytic: the Chen–Patton construction satisfies (17)-(21) by design".into(),
                 vec![],
                 0,

@@ -5,7 +5,7 @@
 
 use super::{Compensation, GeneratorSpec, NonlinearStep};
 use crate::conditions::{
-    ConditionReport, System, UioParams, Weights, eigenvalues, spectral_radius,
+    Condition, ConditionReport, System, UioParams, Weights, eigenvalues, spectral_radius,
 };
 use crate::error::{Error, Result, SpecError};
 use crate::files;
@@ -53,7 +53,7 @@ pub struct DesignRecord {
     /// hybrid | ga | qp | analytic.
     pub method: String,
     /// Conditions imposed exactly.
-    pub hard: Vec<u8>,
+    pub hard: Vec<Condition>,
     /// Why this hard set.
     pub hard_note: String,
     /// The design settings actually used (after command-line overrides).

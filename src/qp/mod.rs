@@ -17,7 +17,7 @@
 #![allow(non_snake_case)]
 
 use crate::conditions::stages::{self, Term};
-use crate::conditions::{System, UioParams, Weights};
+use crate::conditions::{Condition, System, UioParams, Weights};
 use crate::linalg::{self, Affine, LinalgError};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -266,21 +266,21 @@ pub fn constrained_least_squares(
     })
 }
 
-fn weight_of(condition: u8, w: &Weights) -> f64 {
+fn weight_of(condition: Condition, w: &Weights) -> f64 {
     match condition {
-        18 => w.w2,
-        19 => w.w3,
-        20 => w.w4,
-        21 => w.w5,
-        22 => w.w6,
-        23 => w.w7,
-        _ => 0.0,
+        Condition::StatesOutOfE => w.w2,
+        Condition::StatesOutOfR => w.w3,
+        Condition::DisturbanceOutOfE => w.w4,
+        Condition::DisturbanceOutOfR => w.w5,
+        Condition::FaultsReachE => w.w6,
+        Condition::FaultsReachR => w.w7,
+        Condition::Stable | Condition::InputDecoupled => 0.0,
     }
 }
 
 fn solve_terms(
     terms: &[Term],
-    hard: &[u8],
+    hard: &[Condition],
     w: &Weights,
     len: usize,
     s: &QpSettings,
@@ -321,7 +321,7 @@ impl QpDesign {
 pub fn design_for_f(
     sys: &System,
     F: &DMatrix<f64>,
-    hard: &[u8],
+    hard: &[Condition],
     w: &Weights,
     s: &QpSettings,
 ) -> Result<QpDesign, QpError> {

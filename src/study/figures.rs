@@ -1,6 +1,7 @@
 //! The study's figures, drawn from [`StudyResults`] alone.
 
 use super::{ROC_RATES, StudyResults};
+use crate::conditions::Condition;
 use crate::detection::TestKind;
 use crate::evaluate::DetectorResult;
 use crate::metrics::quantile;
@@ -606,17 +607,17 @@ fn convergence(r: &StudyResults) -> Result<Image, FigureError> {
 }
 
 fn conditions(r: &StudyResults) -> Result<Image, FigureError> {
-    let conds = ["16", "17", "18", "19", "20", "21", "22", "23"];
+    let conds = Condition::ALL;
     let values = conds
         .iter()
-        .map(|c| {
+        .map(|&c| {
             r.designs
                 .iter()
                 .map(|d| {
-                    if *c == "16" {
+                    if c == Condition::Stable {
                         d.check.spectral_radius
                     } else {
-                        d.check.residuals.get(*c).copied().unwrap_or(0.0)
+                        d.check.residuals.get(c.key()).copied().unwrap_or(0.0)
                     }
                 })
                 .collect()

@@ -2,6 +2,7 @@
 
 use super::figures::generators;
 use super::{BUDGETS, ResultRow, StudyResults};
+use crate::conditions::{Condition, MATRIX_CONDITIONS};
 use crate::detection::TestKind;
 use crate::detection::budget::MeasuredRate;
 use std::fmt::Write as _;
@@ -230,7 +231,8 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
     };
     for d in &r.designs {
         let res = &d.check.residuals;
-        let c = |k: &str| format!("{:.2e}", res.get(k).copied().unwrap_or(f64::NAN));
+        let c = |k: Condition| format!("{:.2e}", res.get(k.key()).copied().unwrap_or(f64::NAN));
+        let [c17, c18, c19, c20, c21, c22, c23] = MATRIX_CONDITIONS.map(c);
         let _ = writeln!(
             o,
             "| {} | {} | {:.4} | {:.3} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
@@ -238,13 +240,13 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
             d.method,
             d.check.fitness.total,
             d.check.spectral_radius,
-            c("17"),
-            c("18"),
-            c("19"),
-            c("20"),
-            c("21"),
-            c("22"),
-            c("23"),
+            c17,
+            c18,
+            c19,
+            c20,
+            c21,
+            c22,
+            c23,
             g(&d.check.gains.fault),
             g(&d.check.gains.disturbance)
         );
