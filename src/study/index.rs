@@ -121,7 +121,10 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
                 "reference {}{}, {} reference samples, post-jump lengths up to {}, release {}",
                 t.glr.reference,
                 if t.glr.max_drift > 0.0 {
-                    format!(" against drifts up to {} per sample", t.glr.max_drift)
+                    format!(
+                        " against drifts up to {} per sample, weight κ = {}",
+                        t.glr.max_drift, t.glr.drift_weight
+                    )
                 } else {
                     String::new()
                 },
