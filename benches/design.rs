@@ -9,14 +9,14 @@ use nalgebra::DMatrix;
 use std::hint::black_box;
 use std::path::Path;
 use uio_fdi::analysis::DECOUPLING;
-use uio_fdi::conditions::{Condition, fitness};
-use uio_fdi::design::{self, system_of};
+use uio_fdi::conditions::{Condition, System, fitness};
+use uio_fdi::design;
 use uio_fdi::qp::design_for_f;
 use uio_fdi::spec::{DesignSpec, HardSpec, Method};
 
 fn benches(c: &mut Criterion) {
     let plant = DesignSpec::load(Path::new("designs/manipulator-2dof.yaml")).expect("spec");
-    let sys = system_of(&plant).expect("system");
+    let sys = System::of(&plant).expect("system");
     let s = plant.design.clone();
     let F = DMatrix::identity(4, 4) * 0.5;
     let qp = design_for_f(&sys, &F, &[Condition::InputDecoupled], &s.weights, &s.qp).expect("qp");

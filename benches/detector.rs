@@ -8,7 +8,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;
-use uio_fdi::design::system_of;
+use uio_fdi::conditions::System;
 use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
 use uio_fdi::evaluate::{CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate};
 use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement, ObserverFile};
@@ -16,7 +16,7 @@ use uio_fdi::scenario::{Scenario, simulate};
 
 fn per_sample(c: &mut Criterion) {
     let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).expect("scenario");
-    let sys = system_of(&sc.plant).expect("system");
+    let sys = System::of(&sc.plant).expect("system");
     let path = Path::new("designs/paper-published.observer.yaml");
     let mut file = ObserverFile::load(path).expect("observer");
     let plain = GeneratorSpec::Uio {

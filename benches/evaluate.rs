@@ -7,7 +7,7 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::path::Path;
-use uio_fdi::design::system_of;
+use uio_fdi::conditions::System;
 use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
 use uio_fdi::evaluate::{
     CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate, evaluate,
@@ -17,7 +17,7 @@ use uio_fdi::scenario::Scenario;
 
 fn monte_carlo(c: &mut Criterion) {
     let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).expect("scenario");
-    let sys = system_of(&sc.plant).expect("system");
+    let sys = System::of(&sc.plant).expect("system");
     let file =
         ObserverFile::load(Path::new("designs/paper-published.observer.yaml")).expect("observer");
     let gens = vec![

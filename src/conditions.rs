@@ -20,8 +20,8 @@
 
 #![allow(non_snake_case)]
 
-use crate::model::DiscreteModel;
-use crate::spec::Structure;
+use crate::model::{DiscreteModel, ModelError, linear_models};
+use crate::spec::{Plant, Structure};
 use nalgebra::{Complex, DMatrix, Schur};
 use serde::{Deserialize, Serialize};
 
@@ -57,6 +57,14 @@ impl System {
             Dd: s.Dd.clone(),
         }
     }
+
+    /// The linear system of a plant (eq. 9, 10): its discretised
+    /// linearisation with its fault and disturbance structure.
+    pub fn of(plant: &Plant) -> Result<Self, ModelError> {
+        let (_, disc) = linear_models(plant)?;
+        Ok(Self::new(&disc, &plant.structure))
+    }
+
     /// States n.
     pub fn n(&self) -> usize {
         self.A.nrows()

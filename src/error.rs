@@ -23,22 +23,8 @@ impl SpecError {
     }
 }
 
-/// Failures of the model stage (linearisation, discretisation).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ModelError {
-    /// The requested operating point does not satisfy f(x, 0) = 0.
-    #[error("operating point is not an equilibrium: |f(x_e, 0)| = {residual:e}")]
-    NotAnEquilibrium {
-        /// Euclidean norm of f(x_e, 0).
-        residual: f64,
-    },
-    /// A matrix that must be finite is not.
-    #[error("{what} has a non-finite entry")]
-    NonFinite {
-        /// Which matrix.
-        what: &'static str,
-    },
-}
+/// Failures of the model stage, which owns its error type.
+pub use crate::model::ModelError;
 
 /// A sample time for messages: k·Δt computed in floating point prints as
 /// 2.1599999999999997; rounded to the nanosecond it reads 2.16.

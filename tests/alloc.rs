@@ -79,14 +79,14 @@ fn the_counter_sees_an_allocation_on_this_thread() {
 
 #[test]
 fn detector_step_does_not_allocate() {
-    use uio_fdi::design::system_of;
+    use uio_fdi::conditions::System;
     use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
     use uio_fdi::evaluate::{CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate};
     use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement, ObserverFile};
     let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).unwrap();
     let mut short = sc.clone();
     short.duration = 30.0;
-    let sys = system_of(&sc.plant).unwrap();
+    let sys = System::of(&sc.plant).unwrap();
     let path = Path::new("designs/observers/hybrid.observer.yaml");
     let mut file = ObserverFile::load(path).unwrap();
     // Compensated, so that the nonlinear prediction is in the measured loop.

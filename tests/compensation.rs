@@ -2,7 +2,7 @@
 //! from an observer's residual on the nonlinear arm.
 
 use std::path::Path;
-use uio_fdi::design::system_of;
+use uio_fdi::conditions::System;
 use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement, ObserverFile};
 use uio_fdi::scenario::{Scenario, samples};
 
@@ -19,7 +19,7 @@ fn residual_size(
     sc.faults.clear();
     sc.disturbances.clear();
     sc.noise_std = [noise.sqrt(); 4];
-    let sys = system_of(&sc.plant).unwrap();
+    let sys = System::of(&sc.plant).unwrap();
     let mut file = ObserverFile::load(Path::new(observer)).unwrap();
     file.compensation = compensation;
     let spec: GeneratorSpec = file
@@ -78,7 +78,7 @@ fn compensation_removes_the_model_error_of_the_noise_free_residual() {
 #[test]
 fn compensation_refuses_a_plant_whose_state_is_not_measured() {
     let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).unwrap();
-    let mut sys = system_of(&sc.plant).unwrap();
+    let mut sys = System::of(&sc.plant).unwrap();
     sys.C[(0, 0)] = 0.5;
     let mut file = ObserverFile::load(Path::new("designs/observers/hybrid.observer.yaml")).unwrap();
     file.compensation = Compensation::Nonlinear;
@@ -92,7 +92,7 @@ fn compensation_refuses_a_plant_whose_state_is_not_measured() {
 #[test]
 fn a_compensated_generator_survives_its_detector_file_form() {
     let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).unwrap();
-    let sys = system_of(&sc.plant).unwrap();
+    let sys = System::of(&sc.plant).unwrap();
     let path = Path::new("designs/observers/hybrid-compensated.observer.yaml");
     let file = ObserverFile::load(path).unwrap();
     assert_eq!(file.compensation, Compensation::Nonlinear);

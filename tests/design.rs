@@ -6,8 +6,8 @@ mod common;
 use common::*;
 use nalgebra::DMatrix;
 use std::path::Path;
-use uio_fdi::conditions::{Condition, ConditionReport, UioParams, fitness};
-use uio_fdi::design::{self, analytic::chen_patton, system_of};
+use uio_fdi::conditions::{Condition, ConditionReport, System, UioParams, fitness};
+use uio_fdi::design::{self, analytic::chen_patton};
 use uio_fdi::observer::ObserverFile;
 use uio_fdi::qp::{QpSettings, design_for_f};
 use uio_fdi::spec::{DesignSection, HardSpec, Method};
@@ -82,7 +82,7 @@ fn analytic_fails_clearly_when_rank_condition_fails() {
 
 #[test]
 fn reported_hard_conditions_hold_on_the_paper_structure() {
-    let sys = system_of(&paper_plant()).unwrap();
+    let sys = System::of(&paper_plant()).unwrap();
     for method in [Method::Qp, Method::Hybrid, Method::Analytic] {
         let d = run(method, HardSpec::Feasible);
         assert_eq!(d.record.hard, conds(&[17, 18, 19, 20, 21]), "{method}");
@@ -125,7 +125,7 @@ fn qp_equalities_hold_whenever_reported_hard() {
 #[test]
 fn hybrid_with_hard_none_beats_the_published_matrices() {
     let plant = paper_plant();
-    let sys = system_of(&plant).unwrap();
+    let sys = System::of(&plant).unwrap();
     let file = ObserverFile::load(Path::new("designs/paper-published.observer.yaml")).unwrap();
     let paper = file.params(&sys).unwrap();
     let s = plant.design.clone();
@@ -195,7 +195,7 @@ fn no_design_is_unstable() {
 #[test]
 fn observer_file_round_trips() {
     let dir = tempfile::tempdir().unwrap();
-    let sys = system_of(&paper_plant()).unwrap();
+    let sys = System::of(&paper_plant()).unwrap();
     for method in [Method::Hybrid, Method::Analytic] {
         let d = run(method, HardSpec::Feasible);
         let path = dir.path().join(format!("{method}.yaml"));
@@ -279,7 +279,7 @@ fn a_bank_isolates_every_pair_that_analyze_calls_isolable() {
         "designs/manipulator-2dof-torque.yaml",
     ] {
         let plant = uio_fdi::spec::DesignSpec::load(Path::new(spec)).unwrap();
-        let sys = system_of(&plant).unwrap();
+        let sys = System::of(&plant).unwrap();
         let a = uio_fdi::analysis::analyze(&sys).unwrap();
         let s = DesignSection {
             method: Method::Bank,

@@ -6,8 +6,9 @@ mod common;
 use common::*;
 use nalgebra::Vector4;
 use std::path::Path;
+use uio_fdi::conditions::System;
 use uio_fdi::conditions::Transfers;
-use uio_fdi::design::{self, system_of};
+use uio_fdi::design;
 use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
 use uio_fdi::evaluate::{
     CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate, check_inputs, evaluate,
@@ -44,7 +45,7 @@ fn exact_design() -> uio_fdi::conditions::UioParams {
 
 /// Largest |r_c| over a run, per channel.
 fn max_residuals(sc: &Scenario, p: &uio_fdi::conditions::UioParams) -> Vec<f64> {
-    let sys = system_of(&sc.plant).unwrap();
+    let sys = System::of(&sc.plant).unwrap();
     let mut g = Uio::new(p.clone(), &sys.C);
     let mut r = vec![0.0; 4];
     let mut peak = vec![0.0f64; 4];
@@ -73,7 +74,7 @@ fn exact_design_on_the_linear_plant() {
     );
 
     // Each fault alone moves exactly the residuals its transfer column reaches.
-    let sys = system_of(&paper_plant()).unwrap();
+    let sys = System::of(&paper_plant()).unwrap();
     let tr = Transfers::at(&sys, &p, 1.7).unwrap();
     let analysis = uio_fdi::analysis::analyze(&sys).unwrap();
     for sensor in 1..=4 {

@@ -8,7 +8,7 @@ use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use std::path::Path;
-use uio_fdi::design::system_of;
+use uio_fdi::conditions::System;
 use uio_fdi::fault_to_noise::FaultToNoise;
 use uio_fdi::observer::ObserverFile;
 use uio_fdi::spec::DesignSpec;
@@ -20,7 +20,7 @@ fn the_ratio_matches_a_long_simulation() {
     // from 400,000 noise samples; the response to a unit step of each fault
     // after it has settled (DC); their ratio against the formula.
     let plant = DesignSpec::load(Path::new("designs/manipulator-2dof.yaml")).unwrap();
-    let sys = system_of(&plant).unwrap();
+    let sys = System::of(&plant).unwrap();
     let p = ObserverFile::load(Path::new("designs/observers/ga.observer.yaml"))
         .unwrap()
         .params(&sys)

@@ -5,7 +5,7 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use uio_fdi::design::system_of;
+use uio_fdi::conditions::System;
 use uio_fdi::detection::{
     ChannelTest, Hypotheses, IntervalTracker, IsolationSettings, Reference, Spread, TestKind,
     TestSettings,
@@ -421,7 +421,7 @@ fn generators(
     allow_mismatch: bool,
     context: &Path,
 ) -> Result<Vec<GeneratorSpec>> {
-    let sys = system_of(plant)?;
+    let sys = System::of(plant)?;
     let mut gens = Vec::new();
     for (path, file) in observers {
         let name = observer_name(path);

@@ -11,7 +11,8 @@ use serde::Serialize;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use uio_fdi::analysis;
-use uio_fdi::design::{self, system_of};
+use uio_fdi::conditions::System;
+use uio_fdi::design;
 use uio_fdi::error::{Error, Result};
 use uio_fdi::files;
 use uio_fdi::model::{linear_models, rows};
@@ -310,7 +311,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 }
             };
             let plant = DesignSpec::load(&spec_path)?;
-            let sys = system_of(&plant)?;
+            let sys = System::of(&plant)?;
             let params = file.params(&sys).map_err(|source| Error::Invalid {
                 path: observer.clone(),
                 source,
@@ -403,7 +404,7 @@ pub fn run(cli: Cli) -> Result<()> {
             within,
         } => {
             let plant = DesignSpec::load(&spec)?;
-            let sys = system_of(&plant)?;
+            let sys = System::of(&plant)?;
             let a = analysis::analyze(&sys)?;
             let sel = analysis::select_feasible(&sys)?;
             let defaults = design::predict::PredictionSettings::default();
@@ -571,7 +572,7 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
     if o.compensation == Some(CompensationArg::Nonlinear) {
         file.compensation = Compensation::Nonlinear;
         // Refuse now, not at the first evaluation, a plant it cannot run on.
-        let sys = design::system_of(&plant)?;
+        let sys = System::of(&plant)?;
         file.generator(output, String::new(), &plant, &sys, true)?;
     }
     file.save(output)?;

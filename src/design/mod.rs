@@ -27,10 +27,9 @@ use crate::conditions::{
     self, Condition, ConditionReport, ConditionsError, Fitness, System, UioParams, Weights,
     eigenvalues, spectral_radius, stages,
 };
-use crate::error::ModelError;
 use crate::ga::{self, Cost, CostFunction, GaError, History};
 use crate::linalg::LinalgError;
-use crate::model::linear_models;
+use crate::model::ModelError;
 use crate::observer::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 use crate::qp::{self, QpDesign, QpError, QpSettings, QpStatus};
 use crate::spec::{DesignSection, HardSpec, Method, Objective, Plant};
@@ -101,12 +100,6 @@ pub struct Design {
     pub history: Option<History>,
     /// The plant it was designed for.
     pub designed_for: PlantRecord,
-}
-
-/// The linear system of a plant (eq. 9, 10).
-pub fn system_of(plant: &Plant) -> Result<System, ModelError> {
-    let (_, disc) = linear_models(plant)?;
-    Ok(System::new(&disc, &plant.structure))
 }
 
 /// Reject structures with a fault or disturbance that enters nowhere.
@@ -358,7 +351,7 @@ pub fn design(
     s.validate()
         .map_err(|e| DesignError::Settings(e.to_string()))?;
     let start = Instant::now();
-    let sys = system_of(plant)?;
+    let sys = System::of(plant)?;
     check_structure(&sys)?;
     let F0 = s.initial_f();
     let (params, hard, hard_note, solver, evaluations, history, termination) = match s.method {

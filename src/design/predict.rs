@@ -96,7 +96,7 @@ pub fn predict(plant: &Plant, s: PredictionSettings) -> Result<(Prediction, Desi
         ..plant.design.clone()
     };
     let d = design(plant, &settings, &|_, _| {})?;
-    let sys = super::system_of(plant)?;
+    let sys = super::System::of(plant)?;
     let noise = settings.noise(sys.l());
     let r = crate::fault_to_noise::FaultToNoise::of(
         &sys,

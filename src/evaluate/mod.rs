@@ -37,11 +37,12 @@ pub use monte_carlo::{
 
 use crate::conditions::{eigenvalues, spectral_radius};
 use crate::detection::{IsolationSettings, TestKind, TestSettings};
-use crate::error::{ModelError, SimError};
+use crate::error::SimError;
 use crate::limits::{
     MAX_ADAPTIVE_SAMPLES, MAX_CALIBRATION_RUNS, MAX_EVALUATION_STEPS, MAX_RUNS, MAX_TRACE_SAMPLES,
 };
 use crate::metrics::FaultWindow;
+use crate::model::ModelError;
 use crate::observer::GeneratorSpec;
 use crate::scenario::Scenario;
 use rayon::prelude::*;

@@ -3,7 +3,7 @@
 #![allow(non_snake_case)]
 
 use super::ContinuousModel;
-use crate::error::ModelError;
+use super::ModelError;
 use crate::spec::Discretization;
 use nalgebra::DMatrix;
 

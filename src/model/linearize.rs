@@ -2,8 +2,8 @@
 
 #![allow(non_snake_case)]
 
+use super::ModelError;
 use super::{Coulomb, Dynamics, Input, State};
-use crate::error::ModelError;
 use nalgebra::{DMatrix, Vector2};
 
 /// The continuous-time linear model dx/dt = A_c x + B_c u of eq. (5).

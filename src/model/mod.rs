@@ -15,6 +15,23 @@ pub use manipulator::TwoLinkArm;
 
 use nalgebra::{Matrix4, Matrix4x2, Vector2, Vector4};
 
+/// Failures of the model stage (linearisation, discretisation).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// The requested operating point does not satisfy f(x, 0) = 0.
+    #[error("operating point is not an equilibrium: |f(x_e, 0)| = {residual:e}")]
+    NotAnEquilibrium {
+        /// Euclidean norm of f(x_e, 0).
+        residual: f64,
+    },
+    /// A matrix that must be finite is not.
+    #[error("{what} has a non-finite entry")]
+    NonFinite {
+        /// Which matrix.
+        what: &'static str,
+    },
+}
+
 /// State x = [q1, q2, dq1, dq2] (rad, rad/s).
 pub type State = Vector4<f64>;
 /// Input u = [τ1, τ2] (N m).
@@ -77,7 +94,7 @@ pub trait Dynamics {
 /// Linearise `plant` at its operating point and discretise it per its spec.
 pub fn linear_models(
     plant: &crate::spec::Plant,
-) -> Result<(ContinuousModel, DiscreteModel), crate::error::ModelError> {
+) -> Result<(ContinuousModel, DiscreteModel), ModelError> {
     let cont = linearize(&plant.arm, plant.operating_q)?;
     let disc = discretize(&cont, plant.dt, plant.discretization)?;
     Ok((cont, disc))

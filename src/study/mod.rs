@@ -10,7 +10,7 @@ pub mod index;
 
 use crate::analysis::{self, Analysis};
 use crate::conditions::System;
-use crate::design::{self, CheckReport, system_of};
+use crate::design::{self, CheckReport};
 use crate::detection::{DetectorFile, IsolationSettings, TestKind, TestSettings};
 use crate::error::{Error, Result, SpecError};
 use crate::evaluate::{
@@ -539,7 +539,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     let stage = |name: &str| progress(Progress::Stage(name));
     let spec_path = s.designs.join("manipulator-2dof.yaml");
     let plant = DesignSpec::load(&spec_path)?;
-    let sys = system_of(&plant)?;
+    let sys = System::of(&plant)?;
     let all: Vec<Scenario> = shipped_scenarios(&s.designs)?
         .iter()
         .map(|p| Scenario::load(p))
@@ -554,7 +554,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     let published_path = s.designs.join("paper-published.observer.yaml");
     let published = ObserverFile::load(&published_path)?;
     for sc in &all {
-        let sc_sys = system_of(&sc.plant)?;
+        let sc_sys = System::of(&sc.plant)?;
         published.generator_params(&published_path, &sc.plant, &sc_sys, false)?;
     }
     // Noise-free scenarios give thresholds set by rounding: left out.
