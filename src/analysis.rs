@@ -30,14 +30,9 @@ use serde::{Deserialize, Serialize};
 /// eigenvalues of A and of any stable F lie.
 pub const GENERIC_Z: [f64; 3] = [1.723_805_1, -1.913_114_7, 2.618_033_9];
 
-/// Conditions that decouple the residual from inputs, states and disturbance.
-pub const DECOUPLING: [Condition; 5] = [
-    Condition::InputDecoupled,
-    Condition::StatesOutOfE,
-    Condition::StatesOutOfR,
-    Condition::DisturbanceOutOfE,
-    Condition::DisturbanceOutOfR,
-];
+/// Conditions that decouple the residual from inputs, states and
+/// disturbance: (17)-(21).
+pub const DECOUPLING: [Condition; 5] = Condition::run(1);
 
 /// A "yes" whose margin (relative singular value) is below this rests on
 /// terms so small against the rest of the model (O(Δt²) discretisation

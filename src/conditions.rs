@@ -217,6 +217,17 @@ impl Condition {
         Condition::FaultsReachR,
     ];
 
+    /// `ALL[from..from + N]`, for the named runs of conditions below.
+    pub const fn run<const N: usize>(from: usize) -> [Condition; N] {
+        let mut out = [Condition::Stable; N];
+        let mut i = 0;
+        while i < N {
+            out[i] = Condition::ALL[from + i];
+            i += 1;
+        }
+        out
+    }
+
     /// The paper's equation number.
     pub fn number(self) -> u8 {
         self as u8
@@ -257,7 +268,7 @@ impl std::fmt::Debug for Condition {
     /// The number too, so that a list debug-prints as the paper writes it
     /// ("[17, 20, 21]").
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}", self.number())
+        std::fmt::Display::fmt(self, f)
     }
 }
 
@@ -269,16 +280,8 @@ impl std::fmt::Display for Condition {
     }
 }
 
-/// The conditions with a matrix left-hand side, in order.
-pub const MATRIX_CONDITIONS: [Condition; 7] = [
-    Condition::InputDecoupled,
-    Condition::StatesOutOfE,
-    Condition::StatesOutOfR,
-    Condition::DisturbanceOutOfE,
-    Condition::DisturbanceOutOfR,
-    Condition::FaultsReachE,
-    Condition::FaultsReachR,
-];
+/// The conditions with a matrix left-hand side, (17)-(23), in order.
+pub const MATRIX_CONDITIONS: [Condition; 7] = Condition::run(1);
 
 /// The left-hand sides of (17)-(23) for one observer.
 #[derive(Debug, Clone, PartialEq)]
@@ -476,6 +479,12 @@ mod tests {
             );
             assert_eq!(Condition::try_from(n), Ok(c));
         }
+        let numbers = |v: &[Condition]| v.iter().map(|c| c.number()).collect::<Vec<_>>();
+        assert_eq!(numbers(&MATRIX_CONDITIONS), (17..=23).collect::<Vec<_>>());
+        assert_eq!(
+            numbers(&crate::analysis::DECOUPLING),
+            (17..=21).collect::<Vec<_>>()
+        );
         for n in [0, 15, 24, 255] {
             let e = Condition::try_from(n).unwrap_err();
             assert!(
