@@ -169,19 +169,11 @@ impl Glr {
         // row of C(−1) is overwritten only once no candidate needs it.
         let cap = (p + s.max_length + 1).next_power_of_two();
         let drifting = s.reference == Reference::Drift;
-        // A drift of b on the residual is one of b (1 − Σ a) per
-        // innovation σ on the whitened z (the AR filter's gain at DC).
         let drift = if drifting {
             standardizer
                 .channels
                 .iter()
-                .map(|ch| {
-                    if ch.zero || ch.innovation_std <= 0.0 {
-                        0.0
-                    } else {
-                        s.max_drift * (1.0 - ch.ar.iter().sum::<f64>()).abs() / ch.innovation_std
-                    }
-                })
+                .map(|ch| s.max_drift * ch.whitened_per_unit().abs())
                 .collect()
         } else {
             vec![]
@@ -615,10 +607,10 @@ mod tests {
             );
             let mut drift = 0.0f64;
             for tau in taus {
-                let h: Vec<f64> = (w0..=k).map(|t| t.saturating_sub(tau) as f64).collect();
                 if tau <= w0 {
                     continue; // a line: nothing the line leaves
                 }
+                let h: Vec<f64> = (w0..=k).map(|t| t.saturating_sub(tau) as f64).collect();
                 let (r, th) = rss(&[one.clone(), t.clone(), h.clone()], y);
                 let r = if th[2].abs() <= s.max_drift {
                     r

@@ -197,7 +197,7 @@ impl ResidualStats {
                 plain
             } else {
                 let (ar, var) = levinson(&gammas[c][..=order]);
-                let step_gain = (1.0 - ar.iter().sum::<f64>()) * std[c] / var.max(0.0).sqrt();
+                let step_gain = dc_gain(&ar) * std[c] / var.max(0.0).sqrt();
                 if step_gain.is_finite() && step_gain >= s.min_step_gain {
                     (ar, var)
                 } else {
@@ -252,10 +252,27 @@ pub fn levinson(gamma: &[f64]) -> (Vec<f64>, f64) {
     (a, err)
 }
 
+/// The prewhitening filter's gain at DC, 1 − Σ a: what a sustained
+/// change of the residual leaves in the filtered one.
+fn dc_gain(ar: &[f64]) -> f64 {
+    1.0 - ar.iter().sum::<f64>()
+}
+
 impl ChannelStandardizer {
     #[inline]
     fn inv_innovation_std(&self) -> f64 {
         1.0 / self.innovation_std
+    }
+
+    /// What a sustained change of one residual unit (a level, or a slope
+    /// per sample) becomes on the whitened z: (1 − Σ a) / σ_e, 0 for a
+    /// channel that is not tested.
+    pub fn whitened_per_unit(&self) -> f64 {
+        if self.zero || self.innovation_std <= 0.0 {
+            0.0
+        } else {
+            dc_gain(&self.ar) / self.innovation_std
+        }
     }
 }
 
