@@ -23,8 +23,8 @@ impl SpecError {
     }
 }
 
-/// Failures of the model stage, which owns its error type.
-pub use crate::model::ModelError;
+// The model stage owns its error type; `Error` only aggregates it.
+use crate::model::ModelError;
 
 /// A sample time for messages: k·Δt computed in floating point prints as
 /// 2.1599999999999997; rounded to the nanosecond it reads 2.16.

@@ -118,19 +118,8 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
         let detail = match t.kind {
             TestKind::Cusum => format!("drift {}, release {}", t.cusum.drift, t.cusum.release),
             TestKind::Glr => format!(
-                "reference {}{}, {} reference samples, post-jump lengths up to {}, release {}",
-                t.glr.reference,
-                if t.glr.max_drift > 0.0 {
-                    format!(
-                        " against drifts up to {} per sample, weight κ = {}",
-                        t.glr.max_drift, t.glr.drift_weight
-                    )
-                } else {
-                    String::new()
-                },
-                t.glr.reference_length,
-                t.glr.max_length,
-                t.glr.release
+                "reference {}, {} reference samples, post-jump lengths up to {}, release {}",
+                t.glr.reference, t.glr.reference_length, t.glr.max_length, t.glr.release
             ),
             _ => format!(
                 "window {}, ξ {}, {:?} spread, debounce {}",
