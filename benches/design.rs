@@ -8,16 +8,18 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::DMatrix;
 use std::hint::black_box;
 use std::path::Path;
-use uio_fdi::analysis::DECOUPLING;
+use uio_fdi::conditions::DECOUPLING;
 use uio_fdi::conditions::{Condition, System, fitness};
 use uio_fdi::design;
 use uio_fdi::qp::design_for_f;
-use uio_fdi::spec::{DesignSpec, HardSpec, Method};
+use uio_fdi::settings::{HardSpec, Method};
+use uio_fdi::spec::DesignSpec;
 
 fn benches(c: &mut Criterion) {
-    let plant = DesignSpec::load(Path::new("designs/manipulator-2dof.yaml")).expect("spec");
+    let spec = DesignSpec::load(Path::new("designs/manipulator-2dof.yaml")).expect("spec");
+    let plant = spec.plant;
     let sys = System::of(&plant).expect("system");
-    let s = plant.design.clone();
+    let s = spec.design;
     let F = DMatrix::identity(4, 4) * 0.5;
     let qp = design_for_f(&sys, &F, &[Condition::InputDecoupled], &s.weights, &s.qp).expect("qp");
     c.bench_function("fitness_eval", |b| {

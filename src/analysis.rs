@@ -17,7 +17,7 @@
 #![allow(non_snake_case)]
 
 use crate::conditions::stages::{self, Term};
-use crate::conditions::{Condition, System, Transfers};
+use crate::conditions::{Condition, DECOUPLING, System, Transfers};
 use crate::linalg::{self, Affine, LinalgError};
 use nalgebra::DMatrix;
 use rand::SeedableRng;
@@ -29,10 +29,6 @@ use serde::{Deserialize, Serialize};
 /// irrational-looking values away from the unit circle, where the
 /// eigenvalues of A and of any stable F lie.
 pub const GENERIC_Z: [f64; 3] = [1.723_805_1, -1.913_114_7, 2.618_033_9];
-
-/// Conditions that decouple the residual from inputs, states and
-/// disturbance: (17)-(21).
-pub const DECOUPLING: [Condition; 5] = Condition::run(1);
 
 /// A "yes" whose margin (relative singular value) is below this rests on
 /// terms so small against the rest of the model (O(Δt²) discretisation

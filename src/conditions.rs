@@ -21,7 +21,7 @@
 #![allow(non_snake_case)]
 
 use crate::model::{DiscreteModel, ModelError, linear_models};
-use crate::spec::{Plant, Structure};
+use crate::model::{Plant, Structure};
 use nalgebra::{Complex, DMatrix, Schur};
 use serde::{Deserialize, Serialize};
 
@@ -283,6 +283,10 @@ impl std::fmt::Display for Condition {
 /// The conditions with a matrix left-hand side, (17)-(23), in order.
 pub const MATRIX_CONDITIONS: [Condition; 7] = Condition::run(1);
 
+/// Conditions that decouple the residual from inputs, states and
+/// disturbance: (17)-(21).
+pub const DECOUPLING: [Condition; 5] = Condition::run(1);
+
 /// The left-hand sides of (17)-(23) for one observer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ConditionMatrices {
@@ -481,10 +485,7 @@ mod tests {
         }
         let numbers = |v: &[Condition]| v.iter().map(|c| c.number()).collect::<Vec<_>>();
         assert_eq!(numbers(&MATRIX_CONDITIONS), (17..=23).collect::<Vec<_>>());
-        assert_eq!(
-            numbers(&crate::analysis::DECOUPLING),
-            (17..=21).collect::<Vec<_>>()
-        );
+        assert_eq!(numbers(&DECOUPLING), (17..=21).collect::<Vec<_>>());
         for n in [0, 15, 24, 255] {
             let e = Condition::try_from(n).unwrap_err();
             assert!(

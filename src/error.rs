@@ -1,91 +1,21 @@
 //! The crate's error type: one variant per pipeline stage, each naming what
 //! was wrong and where, so that the binary can print it and exit non-zero.
 
-use std::path::PathBuf;
-
-/// A problem in an input file's content: the dotted field path and a message.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}: {message}")]
-pub struct SpecError {
-    /// Dotted path of the offending field, e.g. `structure.Bd` or `faults[2].sensor`.
-    pub field: String,
-    /// What is wrong with it.
-    pub message: String,
-}
-
-impl SpecError {
-    /// A new error for `field`.
-    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Self {
-            field: field.into(),
-            message: message.into(),
-        }
-    }
-}
-
 // The model stage owns its error type; `Error` only aggregates it.
 use crate::model::ModelError;
-
-/// A sample time for messages: k·Δt computed in floating point prints as
-/// 2.1599999999999997; rounded to the nanosecond it reads 2.16.
-pub fn show_time(t: f64) -> f64 {
-    (t * 1e9).round() / 1e9
-}
-
-/// Failures of the closed-loop simulation.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum SimError {
-    /// The state left the finite numbers: the run stops here.
-    #[error("simulation diverged at t = {} s: state {state:?} is not finite", show_time(*.time))]
-    NonFinite {
-        /// Simulation time of the first non-finite state.
-        time: f64,
-        /// The state at that time.
-        state: [f64; 4],
-    },
-}
 
 /// The top-level error of the library.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// A file could not be read.
-    #[error("cannot read `{}`: {source}", path.display())]
-    Read {
-        /// The file.
-        path: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// A file could not be written.
-    #[error("cannot write `{}`: {source}", path.display())]
-    Write {
-        /// The file.
-        path: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// A file is not valid YAML for its schema (message carries line and column).
-    #[error("`{}`: {source}", path.display())]
-    Yaml {
-        /// The file.
-        path: PathBuf,
-        /// The parser's error, with its location.
-        source: serde_yaml::Error,
-    },
-    /// A file parsed but its content is invalid.
-    #[error("`{}`: {source}", path.display())]
-    Invalid {
-        /// The file.
-        path: PathBuf,
-        /// What is wrong.
-        source: SpecError,
-    },
+    /// Reading or writing a file, or its content.
+    #[error(transparent)]
+    File(#[from] crate::files::FileError),
     /// Model stage.
     #[error(transparent)]
     Model(#[from] ModelError),
     /// Simulation stage.
     #[error(transparent)]
-    Simulation(#[from] SimError),
+    Simulation(#[from] crate::scenario::SimError),
     /// Design stage.
     #[error(transparent)]
     Design(#[from] crate::design::DesignError),
@@ -109,10 +39,7 @@ impl Error {
     /// computation that failed on valid input.
     pub fn exit_code(&self) -> u8 {
         match self {
-            Error::Read { .. }
-            | Error::Write { .. }
-            | Error::Yaml { .. }
-            | Error::Invalid { .. } => 2,
+            Error::File(_) => 2,
             Error::Design(crate::design::DesignError::Structure(_))
             | Error::Design(crate::design::DesignError::Settings(_))
             | Error::Design(crate::design::DesignError::Analytic(_))
@@ -126,6 +53,15 @@ impl Error {
             | Error::Linalg(_)
             | Error::Evaluation(_)
             | Error::Report(_) => 1,
+        }
+    }
+}
+
+impl From<crate::scenario::CsvRunError> for Error {
+    fn from(e: crate::scenario::CsvRunError) -> Self {
+        match e {
+            crate::scenario::CsvRunError::Simulation(e) => Error::Simulation(e),
+            crate::scenario::CsvRunError::File(e) => Error::File(e),
         }
     }
 }

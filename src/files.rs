@@ -1,17 +1,67 @@
 //! Reading input files with errors that name the path, bounded YAML parsing,
 //! and atomic writes (one file, or several that land together).
 
-use crate::error::{Error, Result};
+use crate::fields::SpecError;
 use crate::limits::{MAX_INPUT_BYTES, MAX_YAML_FLOW_DEPTH, MAX_YAML_NODES};
 use serde::de::{DeserializeOwned, DeserializeSeed, MapAccess, SeqAccess, Visitor};
 use std::cell::Cell;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
+/// A file that could not be read or written, or whose content is invalid.
+#[derive(Debug, thiserror::Error)]
+pub enum FileError {
+    /// A file could not be read.
+    #[error("cannot read `{}`: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A file could not be written.
+    #[error("cannot write `{}`: {source}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A file is not valid YAML for its schema (message carries line and column).
+    #[error("`{}`: {source}", path.display())]
+    Yaml {
+        /// The file.
+        path: PathBuf,
+        /// The parser's error, with its location.
+        source: serde_yaml::Error,
+    },
+    /// A file parsed but its content is invalid.
+    #[error("`{}`: {source}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        source: SpecError,
+    },
+}
+
+impl FileError {
+    /// An invalid-content error for `path`.
+    pub fn invalid(path: &Path, source: SpecError) -> Self {
+        FileError::Invalid {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}
+
+/// Result alias with [`FileError`].
+pub type Result<T, E = FileError> = std::result::Result<T, E>;
+
 /// Read a whole input file as UTF-8, naming the path on failure. Files
 /// larger than [`MAX_INPUT_BYTES`] are refused before they are read.
 pub fn read_to_string(path: &Path) -> Result<String> {
-    let err = |source| Error::Read {
+    let err = |source| FileError::Read {
         path: path.to_path_buf(),
         source,
     };
@@ -42,9 +92,9 @@ pub fn read_to_string(path: &Path) -> Result<String> {
 /// the number of nodes the document expands to with its aliases resolved
 /// (a few kilobytes of nested aliases can otherwise expand to gigabytes).
 pub fn parse_yaml<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
-    let invalid = |message: String| Error::Invalid {
+    let invalid = |message: String| FileError::Invalid {
         path: path.to_path_buf(),
-        source: crate::error::SpecError::new("YAML", message),
+        source: SpecError::new("YAML", message),
     };
     let (depth, line) = flow_depth(text);
     if depth > MAX_YAML_FLOW_DEPTH {
@@ -63,12 +113,12 @@ pub fn parse_yaml<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
                 "expands to more than {MAX_YAML_NODES} YAML nodes (aliases resolved); refused"
             )));
         }
-        return Err(Error::Yaml {
+        return Err(FileError::Yaml {
             path: path.to_path_buf(),
             source,
         });
     }
-    serde_yaml::from_str(text).map_err(|source| Error::Yaml {
+    serde_yaml::from_str(text).map_err(|source| FileError::Yaml {
         path: path.to_path_buf(),
         source,
     })
@@ -310,7 +360,7 @@ pub fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<()> {
-    let err = |source| Error::Write {
+    let err = |source| FileError::Write {
         path: path.to_path_buf(),
         source,
     };
@@ -339,7 +389,7 @@ impl OutputSet {
         path: &Path,
         write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
     ) -> Result<()> {
-        let staged = stage(path, write).map_err(|source| Error::Write {
+        let staged = stage(path, write).map_err(|source| FileError::Write {
             path: path.to_path_buf(),
             source,
         })?;
@@ -365,7 +415,8 @@ impl OutputSet {
     /// Rename every staged file over its target, in the order added.
     pub fn commit(self) -> Result<()> {
         for (path, s) in self.staged {
-            s.commit().map_err(|source| Error::Write { path, source })?;
+            s.commit()
+                .map_err(|source| FileError::Write { path, source })?;
         }
         Ok(())
     }

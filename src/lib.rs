@@ -24,7 +24,8 @@
 //!    Chen–Patton analytic) and [`observer`] reads and writes observer files.
 //!
 //! 6. [`observer`] also holds the residual generators (the UIO and the EKF
-//!    baseline); [`threshold`] the bands of eq. (26)-(29) and alarms;
+//!    baseline); [`detection`] the residual tests (the bands of eq. (26)-(29),
+//!    CUSUM, GLR), their thresholds and the streaming detector;
 //!    [`metrics`] detection, delays, isolation and false alarms; and
 //!    [`evaluate`] the calibration and Monte Carlo runs.
 //!
@@ -40,6 +41,7 @@ pub mod detection;
 pub mod error;
 pub mod evaluate;
 pub mod fault_to_noise;
+pub mod fields;
 pub mod files;
 pub mod ga;
 pub mod limits;
@@ -51,6 +53,7 @@ pub mod observer;
 pub mod qp;
 pub mod report;
 pub mod scenario;
+pub mod settings;
 pub mod spec;
 pub mod study;
 

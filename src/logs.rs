@@ -5,7 +5,8 @@
 //! A log is read into memory once (bounded by [`MAX_LOG_SAMPLES`]) and
 //! replayed as often as a calibration needs.
 
-use crate::error::{Error, Result, SpecError};
+use crate::fields::SpecError;
+use crate::files::{FileError, Result};
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
 
@@ -63,11 +64,11 @@ impl Log {
     /// Read a log with `sensors` measurement and `inputs` input columns,
     /// sampled at `dt` (rows must be `dt` apart within 1e-6 relative).
     pub fn read(path: &Path, sensors: usize, inputs: usize, dt: f64) -> Result<Log> {
-        let invalid = |field: String, message: String| Error::Invalid {
+        let invalid = |field: String, message: String| FileError::Invalid {
             path: path.to_path_buf(),
             source: SpecError::new(field, message),
         };
-        let file = std::fs::File::open(path).map_err(|source| Error::Read {
+        let file = std::fs::File::open(path).map_err(|source| FileError::Read {
             path: path.to_path_buf(),
             source,
         })?;
@@ -77,7 +78,7 @@ impl Log {
             line.clear();
             let n = std::io::Read::take(&mut lines, MAX_LINE as u64 + 1)
                 .read_line(line)
-                .map_err(|source| Error::Read {
+                .map_err(|source| FileError::Read {
                     path: path.to_path_buf(),
                     source,
                 })?;

@@ -4,7 +4,8 @@ mod common;
 use common::*;
 use nalgebra::DMatrix;
 use std::path::Path;
-use uio_fdi::analysis::{DECOUPLING, analyze, select_feasible};
+use uio_fdi::analysis::{analyze, select_feasible};
+use uio_fdi::conditions::DECOUPLING;
 use uio_fdi::conditions::System;
 use uio_fdi::model::linear_models;
 use uio_fdi::spec::DesignSpec;
@@ -65,7 +66,9 @@ fn the_shipped_torque_structure_matches_the_hand_derivation() {
     // q-sensor and the dq sensor of the same joint enter it only through
     // that joint's row, so (f1, f3) and (f2, f4) cannot be told apart by the
     // structure; every other pair can.
-    let p = DesignSpec::load(Path::new("designs/manipulator-2dof-torque.yaml")).unwrap();
+    let p = DesignSpec::load(Path::new("designs/manipulator-2dof-torque.yaml"))
+        .unwrap()
+        .plant;
     let (_, disc) = linear_models(&p).unwrap();
     let sys = System::new(&disc, &p.structure);
     let a = analyze(&sys).unwrap();

@@ -10,13 +10,13 @@ use uio_fdi::conditions::{Condition, ConditionReport, System, UioParams, fitness
 use uio_fdi::design::{self, analytic::chen_patton};
 use uio_fdi::observer::ObserverFile;
 use uio_fdi::qp::{QpSettings, design_for_f};
-use uio_fdi::spec::{DesignSection, HardSpec, Method};
+use uio_fdi::settings::{DesignSection, HardSpec, Method};
 
 fn settings(method: Method, hard: HardSpec) -> DesignSection {
     DesignSection {
         method,
         hard,
-        ..paper_plant().design
+        ..paper_spec().design
     }
 }
 
@@ -124,11 +124,10 @@ fn qp_equalities_hold_whenever_reported_hard() {
 
 #[test]
 fn hybrid_with_hard_none_beats_the_published_matrices() {
-    let plant = paper_plant();
-    let sys = System::of(&plant).unwrap();
+    let sys = System::of(&paper_plant()).unwrap();
     let file = ObserverFile::load(Path::new("designs/paper-published.observer.yaml")).unwrap();
     let paper = file.params(&sys).unwrap();
-    let s = plant.design.clone();
+    let s = paper_spec().design;
     let published = fitness(&sys, &paper, &s.weights, s.rho_star).unwrap().total;
     let hybrid = run(Method::Hybrid, HardSpec::None);
     assert!(
@@ -278,12 +277,13 @@ fn a_bank_isolates_every_pair_that_analyze_calls_isolable() {
         "designs/manipulator-2dof.yaml",
         "designs/manipulator-2dof-torque.yaml",
     ] {
-        let plant = uio_fdi::spec::DesignSpec::load(Path::new(spec)).unwrap();
+        let spec_file = uio_fdi::spec::DesignSpec::load(Path::new(spec)).unwrap();
+        let plant = spec_file.plant;
         let sys = System::of(&plant).unwrap();
         let a = uio_fdi::analysis::analyze(&sys).unwrap();
         let s = DesignSection {
             method: Method::Bank,
-            ..plant.design.clone()
+            ..spec_file.design
         };
         let d = design::design(&plant, &s, &|_, _| {}).unwrap();
         let k = sys.r();

@@ -16,7 +16,7 @@ use uio_fdi::evaluate::{
 use uio_fdi::observer::GeneratorSpec;
 use uio_fdi::observer::{Ekf, Measurement, ResidualGenerator, Uio};
 use uio_fdi::scenario::{ClosedLoop, Scenario, samples};
-use uio_fdi::spec::{HardSpec, Method};
+use uio_fdi::settings::{HardSpec, Method};
 
 fn meas<'a>(y: &'a Vector4<f64>, u: &'a nalgebra::Vector2<f64>) -> Measurement<'a> {
     Measurement {
@@ -34,13 +34,13 @@ fn scenario_file(dir: &Path, body: &str) -> Scenario {
 }
 
 fn exact_design() -> uio_fdi::conditions::UioParams {
-    let plant = paper_plant();
-    let s = uio_fdi::spec::DesignSection {
+    let spec = paper_spec();
+    let s = uio_fdi::settings::DesignSection {
         method: Method::Qp,
         hard: HardSpec::Feasible,
-        ..plant.design.clone()
+        ..spec.design
     };
-    design::design(&plant, &s, &|_, _| {}).unwrap().params
+    design::design(&spec.plant, &s, &|_, _| {}).unwrap().params
 }
 
 /// Largest |r_c| over a run, per channel.

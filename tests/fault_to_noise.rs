@@ -19,7 +19,9 @@ fn the_ratio_matches_a_long_simulation() {
     // observer satisfying (17)-(19) leaves of the plant. σ of each residual
     // from 400,000 noise samples; the response to a unit step of each fault
     // after it has settled (DC); their ratio against the formula.
-    let plant = DesignSpec::load(Path::new("designs/manipulator-2dof.yaml")).unwrap();
+    let plant = DesignSpec::load(Path::new("designs/manipulator-2dof.yaml"))
+        .unwrap()
+        .plant;
     let sys = System::of(&plant).unwrap();
     let p = ObserverFile::load(Path::new("designs/observers/ga.observer.yaml"))
         .unwrap()

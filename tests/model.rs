@@ -5,10 +5,13 @@
 use nalgebra::{DMatrix, Vector2};
 use std::path::Path;
 use uio_fdi::model::{Coulomb, Dynamics, State, discretize, equilibrium, linear_models, linearize};
-use uio_fdi::spec::{DesignSpec, Discretization, Plant};
+use uio_fdi::model::{Discretization, Plant};
+use uio_fdi::spec::DesignSpec;
 
 fn plant() -> Plant {
-    DesignSpec::load(Path::new("designs/manipulator-2dof.yaml")).unwrap()
+    DesignSpec::load(Path::new("designs/manipulator-2dof.yaml"))
+        .unwrap()
+        .plant
 }
 
 /// Compare to printed values: each printed number is the true value rounded

@@ -35,7 +35,8 @@ fn validated(f: FaultSpec) -> uio_fdi::scenario::Fault {
     };
     let plant =
         uio_fdi::spec::DesignSpec::load(std::path::Path::new("designs/manipulator-2dof.yaml"))
-            .unwrap();
+            .unwrap()
+            .plant;
     file.validate(plant, "s.yaml".as_ref(), "x".into())
         .unwrap()
         .faults[0]

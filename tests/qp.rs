@@ -5,7 +5,8 @@
 mod common;
 use common::*;
 use nalgebra::DMatrix;
-use uio_fdi::analysis::{DECOUPLING, generic_F};
+use uio_fdi::analysis::generic_F;
+use uio_fdi::conditions::DECOUPLING;
 use uio_fdi::conditions::{Condition, ConditionReport, Transfers, Weights};
 use uio_fdi::linalg::Affine;
 use uio_fdi::qp::{QpSettings, QpStatus, constrained_least_squares, design_for_f};

@@ -1,9 +1,9 @@
 //! The closed-loop simulator: integration accuracy, physics, determinism.
 
 use std::path::Path;
-use uio_fdi::error::SimError;
 use uio_fdi::model::rk4_step;
 use uio_fdi::model::{Coulomb, Dynamics, Input, State, TwoLinkArm};
+use uio_fdi::scenario::SimError;
 use uio_fdi::scenario::{DEFAULT_SUBSTEPS, Scenario, Trace, simulate};
 
 fn load(name: &str) -> Scenario {

@@ -10,15 +10,19 @@ use uio_fdi::detection::{
     ChannelTest, Hypotheses, IntervalTracker, IsolationSettings, Reference, Spread, TestKind,
     TestSettings,
 };
-use uio_fdi::error::{Error, Result, SpecError};
+use uio_fdi::error::{Error, Result};
 use uio_fdi::evaluate::{
     self, AlarmInterval, Calibrated, DetectorPlan, EvaluationSettings, write_intervals_csv,
 };
+use uio_fdi::fields::SpecError;
+use uio_fdi::files::FileError;
 use uio_fdi::files::OutputSet;
 use uio_fdi::logs::Log;
-use uio_fdi::observer::{EkfSettings, GeneratorSpec, Measurement, ObserverFile};
+use uio_fdi::model::EkfSettings;
+use uio_fdi::model::Plant;
+use uio_fdi::observer::{GeneratorSpec, Measurement, ObserverFile};
 use uio_fdi::scenario::Scenario;
-use uio_fdi::spec::{DesignSpec, Plant};
+use uio_fdi::spec::DesignSpec;
 
 /// Spread of the bands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -434,7 +438,7 @@ fn generators(
         let generator = file
             .generator(path, name, plant, &sys, allow_mismatch)
             .map_err(|e| match e {
-                Error::Invalid { path, source } => Error::Invalid {
+                FileError::Invalid { path, source } => FileError::Invalid {
                     path,
                     source: SpecError::new(
                         source.field.clone(),
@@ -482,9 +486,8 @@ fn detector_for(
     file: &uio_fdi::detection::DetectorFile,
     sc: &Scenario,
 ) -> Result<Calibrated> {
-    let invalid = |field: &str, message: String| Error::Invalid {
-        path: path.to_path_buf(),
-        source: SpecError::new(field, message),
+    let invalid = |field: &str, message: String| {
+        Error::from(FileError::invalid(path, SpecError::new(field, message)))
     };
     if (file.dt - sc.plant.dt).abs() > 1e-12 * sc.plant.dt {
         return Err(invalid(
@@ -497,10 +500,7 @@ fn detector_for(
             ),
         ));
     }
-    Calibrated::from_file(file).map_err(|source| Error::Invalid {
-        path: path.to_path_buf(),
-        source,
-    })
+    Calibrated::from_file(file).map_err(|source| FileError::invalid(path, source).into())
 }
 
 pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
@@ -536,17 +536,17 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
         .scenarios
         .iter()
         .map(|p| Scenario::load(p))
-        .collect::<Result<_>>()?;
+        .collect::<Result<_, FileError>>()?;
     let observers: Vec<(PathBuf, ObserverFile)> = a
         .observers
         .iter()
         .map(|p| Ok((p.clone(), ObserverFile::load(p)?)))
-        .collect::<Result<_>>()?;
+        .collect::<Result<_, FileError>>()?;
     let detector_files: Vec<(PathBuf, uio_fdi::detection::DetectorFile)> = a
         .detectors
         .iter()
         .map(|p| Ok((p.clone(), uio_fdi::detection::DetectorFile::load(p)?)))
-        .collect::<Result<_>>()?;
+        .collect::<Result<_, FileError>>()?;
     let cal_scenario = a
         .calibration_scenario
         .as_ref()
@@ -645,7 +645,7 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
     match &a.output {
         Some(path) => {
             out.add_bytes(path, text.as_bytes())?;
-            out.commit()
+            Ok(out.commit()?)
         }
         None => {
             out.commit()?;
@@ -757,7 +757,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
         .observers
         .iter()
         .map(|p| Ok((p.clone(), ObserverFile::load(p)?)))
-        .collect::<Result<_>>()?;
+        .collect::<Result<_, FileError>>()?;
     let name = a.name.clone().unwrap_or_else(|| detector_name(&a.output));
     let (mut cal, context) = match (&a.scenario, a.csv.is_empty()) {
         (Some(path), true) => {
@@ -793,7 +793,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                     "calibrating on logs needs the design spec (its sampling period, and the arm for --ekf)",
                 ));
             };
-            let plant = DesignSpec::load(spec)?;
+            let plant = DesignSpec::load(spec)?.plant;
             let noise = if a.ekf {
                 if a.noise_variance.len() != 4 {
                     return Err(command_line(
@@ -842,7 +842,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                 .csv
                 .iter()
                 .map(|p| Log::read(p, 4, 2, plant.dt))
-                .collect::<Result<_>>()?;
+                .collect::<Result<_, FileError>>()?;
             let plan = DetectorPlan {
                 name: name.clone(),
                 generators: (0..gens.len()).collect(),
@@ -920,7 +920,7 @@ pub struct DetectArgs {
 
 pub fn run_detect(a: &DetectArgs) -> Result<()> {
     let file = uio_fdi::detection::DetectorFile::load(&a.detector)?;
-    let invalid = |source: SpecError| Error::Invalid {
+    let invalid = |source: SpecError| FileError::Invalid {
         path: a.detector.clone(),
         source,
     };
@@ -942,13 +942,14 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
         let alarms = det.step(&m).clone();
         let r = det.residuals();
         if r.iter().any(|v| !v.is_finite()) {
-            return Err(Error::Invalid {
+            return Err(FileError::Invalid {
                 path: a.csv.clone(),
                 source: SpecError::new(
                     format!("line {}", k + 2),
                     "the residuals are not finite at this sample",
                 ),
-            });
+            }
+            .into());
         }
         tracker.observe(&alarms);
         if keep {
@@ -966,7 +967,7 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
     let mut out = OutputSet::new();
     let mut text = Vec::new();
     write_intervals_csv(&mut text, &intervals, log.dt, log.t0, false).map_err(|source| {
-        Error::Write {
+        FileError::Write {
             path: PathBuf::from("<memory>"),
             source,
         }
@@ -982,16 +983,19 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
     match &a.output {
         Some(p) => {
             out.add_bytes(p, &text)?;
-            out.commit()
+            Ok(out.commit()?)
         }
         None => {
             out.commit()?;
             let mut o = std::io::stdout().lock();
             match o.write_all(&text).and_then(|_| o.flush()) {
                 Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-                r => r.map_err(|source| Error::Write {
-                    path: PathBuf::from("<stdout>"),
-                    source,
+                r => r.map_err(|source| {
+                    FileError::Write {
+                        path: PathBuf::from("<stdout>"),
+                        source,
+                    }
+                    .into()
                 }),
             }
         }

@@ -14,11 +14,12 @@ use uio_fdi::analysis;
 use uio_fdi::conditions::System;
 use uio_fdi::design;
 use uio_fdi::error::{Error, Result};
-use uio_fdi::files;
+use uio_fdi::files::{self, FileError};
 use uio_fdi::model::{linear_models, rows};
 use uio_fdi::observer::{Compensation, ObserverFile};
 use uio_fdi::scenario::{Scenario, simulate_to_csv};
-use uio_fdi::spec::{DesignSpec, HardSpec, Method, Objective};
+use uio_fdi::settings::{HardSpec, Method, Objective};
+use uio_fdi::spec::{DesignSpec, Spec};
 use uio_fdi::study;
 
 /// Output format of the reporting commands.
@@ -224,7 +225,7 @@ struct LinearizeOutput {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Linearize { spec } => {
-            let plant = DesignSpec::load(&spec)?;
+            let plant = DesignSpec::load(&spec)?.plant;
             let (cont, disc) = linear_models(&plant)?;
             let out = LinearizeOutput {
                 equilibrium: cont.x_e.iter().copied().collect(),
@@ -301,22 +302,23 @@ pub fn run(cli: Cli) -> Result<()> {
             let spec_path = match spec.or_else(|| file.spec_path(&observer)) {
                 Some(p) => p,
                 None => {
-                    return Err(Error::Invalid {
-                        path: observer.clone(),
-                        source: uio_fdi::error::SpecError::new(
+                    return Err(FileError::invalid(
+                        &observer,
+                        uio_fdi::fields::SpecError::new(
                             "spec",
                             "the observer file names no spec: pass --spec SPEC",
                         ),
-                    });
+                    )
+                    .into());
                 }
             };
-            let plant = DesignSpec::load(&spec_path)?;
-            let sys = System::of(&plant)?;
-            let params = file.params(&sys).map_err(|source| Error::Invalid {
+            let spec = DesignSpec::load(&spec_path)?;
+            let sys = System::of(&spec.plant)?;
+            let params = file.params(&sys).map_err(|source| FileError::Invalid {
                 path: observer.clone(),
                 source,
             })?;
-            let report = design::check(&sys, &params, &plant.design)?;
+            let report = design::check(&sys, &params, &spec.design)?;
             match format {
                 Format::Yaml => print_stdout(&to_yaml(&report)),
                 Format::Table => print_stdout(&tables::check(&observer, &spec_path, &report)),
@@ -403,8 +405,8 @@ pub fn run(cli: Cli) -> Result<()> {
             false_alarm_rate,
             within,
         } => {
-            let plant = DesignSpec::load(&spec)?;
-            let sys = System::of(&plant)?;
+            let loaded = DesignSpec::load(&spec)?;
+            let sys = System::of(&loaded.plant)?;
             let a = analysis::analyze(&sys)?;
             let sel = analysis::select_feasible(&sys)?;
             let defaults = design::predict::PredictionSettings::default();
@@ -414,11 +416,12 @@ pub fn run(cli: Cli) -> Result<()> {
             };
             // Bad settings are refused; a design that fails leaves the
             // structural answers standing, with the reason instead.
-            ps.validate(plant.dt).map_err(|source| Error::Invalid {
-                path: PathBuf::from("<command line>"),
-                source,
-            })?;
-            let prediction = design::predict::predict(&plant, ps)
+            ps.validate(loaded.plant.dt)
+                .map_err(|source| FileError::Invalid {
+                    path: PathBuf::from("<command line>"),
+                    source,
+                })?;
+            let prediction = design::predict::predict(&loaded, ps)
                 .map(|(p, _)| p)
                 .map_err(|e| format!("no prediction: the fault-to-noise design failed: {e}"));
             #[derive(Serialize)]
@@ -483,15 +486,18 @@ struct DesignOverrides {
 }
 
 pub(crate) fn command_line(field: &str, message: impl Into<String>) -> Error {
-    Error::Invalid {
-        path: PathBuf::from("<command line>"),
-        source: uio_fdi::error::SpecError::new(field, message),
-    }
+    FileError::invalid(
+        Path::new("<command line>"),
+        uio_fdi::fields::SpecError::new(field, message),
+    )
+    .into()
 }
 
 fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Result<()> {
-    let plant = DesignSpec::load(spec)?;
-    let mut settings = plant.design.clone();
+    let Spec {
+        plant,
+        design: mut settings,
+    } = DesignSpec::load(spec)?;
     if let Some(m) = o.method {
         settings.method = m.into();
     }
@@ -540,7 +546,7 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
     if let Some(p) = o.poles {
         settings.poles = Some(p);
     }
-    settings.validate().map_err(|source| Error::Invalid {
+    settings.validate().map_err(|source| FileError::Invalid {
         path: PathBuf::from("<command line>"),
         source,
     })?;
@@ -603,9 +609,12 @@ pub(crate) fn print_stdout(text: &str) -> Result<()> {
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        r => r.map_err(|source| Error::Write {
-            path: PathBuf::from("<stdout>"),
-            source,
+        r => r.map_err(|source| {
+            FileError::Write {
+                path: PathBuf::from("<stdout>"),
+                source,
+            }
+            .into()
         }),
     }
 }

@@ -18,7 +18,7 @@
 use super::{DesignError, require_success, resolve_hard};
 use crate::conditions::{System, UioParams};
 use crate::qp::{self, QpDesign, QpSettings};
-use crate::spec::HardSpec;
+use crate::settings::HardSpec;
 use nalgebra::DMatrix;
 
 /// The system with fault `i` made an unknown input: B_d ← [B_d, B_f e_i],

@@ -24,15 +24,16 @@ pub mod predict;
 
 use crate::analysis::{self, generic_F};
 use crate::conditions::{
-    self, Condition, ConditionReport, ConditionsError, Fitness, System, UioParams, Weights,
-    eigenvalues, spectral_radius, stages,
+    self, Condition, ConditionReport, ConditionsError, DECOUPLING, Fitness, System, UioParams,
+    Weights, eigenvalues, spectral_radius, stages,
 };
 use crate::ga::{self, Cost, CostFunction, GaError, History};
 use crate::linalg::LinalgError;
 use crate::model::ModelError;
+use crate::model::Plant;
 use crate::observer::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 use crate::qp::{self, QpDesign, QpError, QpSettings, QpStatus};
-use crate::spec::{DesignSection, HardSpec, Method, Objective, Plant};
+use crate::settings::{DesignSection, HardSpec, Method, Objective};
 use nalgebra::DMatrix;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -490,7 +491,7 @@ pub fn design(
             };
             let members = bank::members(&sys, &F0, &s.hard, &s.weights, &s.qp)?;
             // The stack holds exactly what every member holds.
-            let hard: Vec<Condition> = analysis::DECOUPLING
+            let hard: Vec<Condition> = DECOUPLING
                 .into_iter()
                 .filter(|c| members.iter().all(|m| m.hard.contains(c)))
                 .collect();
@@ -541,7 +542,7 @@ pub fn design(
             let p = analytic::chen_patton(&sys, &s.poles())?;
             (
                 p,
-                analysis::DECOUPLING.to_vec(),
+                DECOUPLING.to_vec(),
                 "analytic: the Chen–Patton construction satisfies (17)-(21) by design".into(),
                 vec![],
                 0,

@@ -15,8 +15,9 @@
 //! gain sustained): `evaluate` measures what a real test achieves.
 
 use super::{Design, DesignError, design};
-use crate::error::SpecError;
-use crate::spec::{DesignSection, Method, Objective, Plant};
+use crate::fields::SpecError;
+use crate::settings::{DesignSection, Method, Objective};
+use crate::spec::Spec;
 
 /// Settings of a prediction.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -78,9 +79,10 @@ pub struct Prediction {
     pub smallest_step: Vec<f64>,
 }
 
-/// Predict for `plant` with noise variances from its `design.noise_variance`
-/// (default 0.01 per sensor).
-pub fn predict(plant: &Plant, s: PredictionSettings) -> Result<(Prediction, Design), DesignError> {
+/// Predict for `spec`'s plant with noise variances from its
+/// `design.noise_variance` (default 0.01 per sensor).
+pub fn predict(spec: &Spec, s: PredictionSettings) -> Result<(Prediction, Design), DesignError> {
+    let plant = &spec.plant;
     s.validate(plant.dt)
         .map_err(|e| DesignError::Settings(e.to_string()))?;
     let samples = s.within_s / plant.dt;
@@ -93,7 +95,7 @@ pub fn predict(plant: &Plant, s: PredictionSettings) -> Result<(Prediction, Desi
         method: Method::Hybrid,
         objective: Objective::FaultToNoise,
         band,
-        ..plant.design.clone()
+        ..spec.design.clone()
     };
     let d = design(plant, &settings, &|_, _| {})?;
     let sys = super::System::of(plant)?;

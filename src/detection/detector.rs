@@ -10,8 +10,9 @@ use super::{
     AlarmRule, AlarmState, Alarms, LevelBank, ResidualTest, Standardizer, TestCalibration,
     TestSettings,
 };
-use crate::error::{Error, Result, SpecError};
+use crate::fields::SpecError;
 use crate::files;
+use crate::files::{FileError, Result};
 use crate::observer::{GeneratorRecord, GeneratorSpec, Measurement, ResidualGenerator};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -821,7 +822,7 @@ impl DetectorFile {
     pub fn load(path: &Path) -> Result<Self> {
         let text = files::read_to_string(path)?;
         let f: DetectorFile = files::parse_yaml(&text, path)?;
-        f.check().map_err(|source| Error::Invalid {
+        f.check().map_err(|source| FileError::Invalid {
             path: path.to_path_buf(),
             source,
         })?;
@@ -836,7 +837,7 @@ impl DetectorFile {
 
     /// The YAML text (errors name `path`).
     pub fn to_yaml(&self, path: &Path) -> Result<String> {
-        files::to_yaml(self).map_err(|source| Error::Yaml {
+        files::to_yaml(self).map_err(|source| FileError::Yaml {
             path: path.to_path_buf(),
             source,
         })

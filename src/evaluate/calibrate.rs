@@ -143,7 +143,7 @@ impl Calibrated {
 
     /// A calibrated detector read from a file: one rule, its recorded
     /// held-out rate, no ROC levels.
-    pub fn from_file(file: &DetectorFile) -> Result<Calibrated, crate::error::SpecError> {
+    pub fn from_file(file: &DetectorFile) -> Result<Calibrated, crate::fields::SpecError> {
         let p = &file.provenance;
         Ok(Calibrated {
             name: file.name.clone(),
@@ -613,7 +613,7 @@ fn calibrate_data_blocks(
             settle,
             dt,
             sensors,
-            inputs: crate::spec::N_INPUTS,
+            inputs: crate::model::N_INPUTS,
             fits: vec![None; c],
             rules: vec![],
             roc: vec![],

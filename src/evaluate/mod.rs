@@ -37,7 +37,6 @@ pub use monte_carlo::{
 
 use crate::conditions::{eigenvalues, spectral_radius};
 use crate::detection::{IsolationSettings, TestKind, TestSettings};
-use crate::error::SimError;
 use crate::limits::{
     MAX_ADAPTIVE_SAMPLES, MAX_CALIBRATION_RUNS, MAX_EVALUATION_STEPS, MAX_RUNS, MAX_TRACE_SAMPLES,
 };
@@ -45,6 +44,7 @@ use crate::metrics::FaultWindow;
 use crate::model::ModelError;
 use crate::observer::GeneratorSpec;
 use crate::scenario::Scenario;
+use crate::scenario::SimError;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -273,7 +273,7 @@ pub enum EvalError {
     /// A residual was not finite.
     #[error(
         "generator `{name}` produced a non-finite residual at t = {} s (scenario `{scenario}`)",
-        crate::error::show_time(*.time)
+        crate::fields::show_time(*.time)
     )]
     NonFinite {
         /// Generator.
@@ -425,8 +425,8 @@ pub fn check_inputs(
     if !(s.horizon.is_finite() && s.horizon > 0.0 && s.horizon <= sc.duration) {
         return bad(format!(
             "horizon must be in (0, duration = {} s], got {}",
-            crate::spec::num(sc.duration),
-            crate::spec::num(s.horizon)
+            crate::fields::num(sc.duration),
+            crate::fields::num(s.horizon)
         ));
     }
     if !(s.settle.is_finite() && s.settle >= 0.0 && s.settle < sc.duration) {

@@ -3,8 +3,8 @@
 #![allow(non_snake_case)]
 
 use super::ContinuousModel;
+use super::Discretization;
 use super::ModelError;
-use crate::spec::Discretization;
 use nalgebra::DMatrix;
 
 /// The discrete model x(k+1) = A x(k) + B u(k), y(k) = C x(k) of eq. (9).

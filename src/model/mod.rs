@@ -8,10 +8,16 @@
 mod discretize;
 mod linearize;
 mod manipulator;
+mod observers;
+mod plant;
 
 pub use discretize::{DiscreteModel, discretize, expm};
 pub use linearize::{ContinuousModel, equilibrium, linearize};
 pub use manipulator::TwoLinkArm;
+pub use observers::{CompensationSettings, EkfResidual, EkfSettings};
+pub use plant::{
+    Discretization, N_INPUTS, N_OUTPUTS, N_STATES, PidGains, Plant, ReferenceSpec, Structure,
+};
 
 use nalgebra::{Matrix4, Matrix4x2, Vector2, Vector4};
 
@@ -92,9 +98,7 @@ pub trait Dynamics {
 }
 
 /// Linearise `plant` at its operating point and discretise it per its spec.
-pub fn linear_models(
-    plant: &crate::spec::Plant,
-) -> Result<(ContinuousModel, DiscreteModel), ModelError> {
+pub fn linear_models(plant: &Plant) -> Result<(ContinuousModel, DiscreteModel), ModelError> {
     let cont = linearize(&plant.arm, plant.operating_q)?;
     let disc = discretize(&cont, plant.dt, plant.discretization)?;
     Ok((cont, disc))

@@ -14,8 +14,8 @@
 
 #![allow(non_snake_case)]
 
-use crate::error::SpecError;
-use crate::model::{Coulomb, Dynamics, Input, State, TwoLinkArm, rk4_step};
+use crate::fields::SpecError;
+use crate::model::{CompensationSettings, Coulomb, Dynamics, Input, State, TwoLinkArm, rk4_step};
 use nalgebra::{DMatrix, Matrix4, Matrix4x2};
 use serde::{Deserialize, Serialize};
 
@@ -44,41 +44,6 @@ impl std::fmt::Display for Compensation {
             Compensation::None => "none",
             Compensation::Nonlinear => "nonlinear",
         })
-    }
-}
-
-/// Settings of the compensation's prediction (spec section `compensation:`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct CompensationSettings {
-    /// RK4 substeps of the one-step prediction.
-    pub substeps: usize,
-}
-
-impl Default for CompensationSettings {
-    fn default() -> Self {
-        // 4 substeps keep the prediction's own error (about 4e-4 rad/s on
-        // joint 2 over a paper run) well below the encoder noise; the
-        // smoothed Coulomb term's stiffness (f_s / (ε M) ≈ 500 /s on
-        // joint 2) needs h λ < 2.8 for RK4, which 4 substeps of 10 ms give.
-        Self { substeps: 4 }
-    }
-}
-
-impl CompensationSettings {
-    /// Check the settings; `field` names them in messages.
-    pub fn validate(&self, field: &str) -> Result<(), SpecError> {
-        if self.substeps == 0 || self.substeps > crate::limits::MAX_EKF_SUBSTEPS {
-            return Err(SpecError::new(
-                format!("{field}.substeps"),
-                format!(
-                    "must be between 1 and {}, got {}",
-                    crate::limits::MAX_EKF_SUBSTEPS,
-                    self.substeps
-                ),
-            ));
-        }
-        Ok(())
     }
 }
 
@@ -187,7 +152,8 @@ mod tests {
     fn step() -> NonlinearStep {
         let plant =
             crate::spec::DesignSpec::load(std::path::Path::new("designs/manipulator-2dof.yaml"))
-                .unwrap();
+                .unwrap()
+                .plant;
         let (cont, disc) = crate::model::linear_models(&plant).unwrap();
         NonlinearStep::try_new(
             "o",

@@ -7,13 +7,16 @@ use super::{Compensation, GeneratorSpec, NonlinearStep};
 use crate::conditions::{
     Condition, ConditionReport, System, UioParams, Weights, eigenvalues, spectral_radius,
 };
-use crate::error::{Error, Result, SpecError};
+use crate::fields::SpecError;
+use crate::fields::matrix_from_rows;
 use crate::files;
+use crate::files::{FileError, Result};
 use crate::ga::{History, Termination};
 use crate::limits::MAX_OBSERVER_STATES;
 use crate::model::rows;
+use crate::model::{Discretization, Plant};
 use crate::qp::QpStatus;
-use crate::spec::{DesignSection, Discretization, Plant, matrix_from_rows};
+use crate::settings::DesignSection;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -246,7 +249,7 @@ impl ObserverFile {
 
     /// Write atomically.
     pub fn save(&self, path: &Path) -> Result<()> {
-        let text = files::to_yaml(self).map_err(|source| Error::Yaml {
+        let text = files::to_yaml(self).map_err(|source| FileError::Yaml {
             path: path.to_path_buf(),
             source,
         })?;
@@ -278,7 +281,8 @@ impl ObserverFile {
         let compensation = match self.compensation {
             Compensation::None => None,
             Compensation::Nonlinear => {
-                let (cont, disc) = crate::model::linear_models(plant)?;
+                let (cont, disc) = crate::model::linear_models(plant)
+                    .map_err(|e| FileError::invalid(path, SpecError::new("spec", e.to_string())))?;
                 Some(Box::new(
                     NonlinearStep::try_new(
                         "compensation",
@@ -291,7 +295,7 @@ impl ObserverFile {
                         &disc.B,
                         &sys.C,
                     )
-                    .map_err(|source| Error::Invalid {
+                    .map_err(|source| FileError::Invalid {
                         path: path.to_path_buf(),
                         source,
                     })?,
@@ -314,11 +318,11 @@ impl ObserverFile {
         sys: &System,
         allow_mismatch: bool,
     ) -> Result<UioParams> {
-        let invalid = |field: &str, message: String| Error::Invalid {
+        let invalid = |field: &str, message: String| FileError::Invalid {
             path: path.to_path_buf(),
             source: SpecError::new(field, message),
         };
-        let params = self.params(sys).map_err(|source| Error::Invalid {
+        let params = self.params(sys).map_err(|source| FileError::Invalid {
             path: path.to_path_buf(),
             source,
         })?;
@@ -348,6 +352,7 @@ impl ObserverFile {
                         ),
                     )
                 })?;
+                let p = p.plant;
                 let (_, disc) =
                     crate::model::linear_models(&p).map_err(|e| invalid("spec", e.to_string()))?;
                 let s = System::new(&disc, &p.structure);

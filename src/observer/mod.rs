@@ -9,8 +9,8 @@ mod generator;
 mod spec;
 mod uio;
 
-pub use compensation::{Compensation, CompensationSettings, NonlinearStep};
-pub use ekf::{Ekf, EkfResidual, EkfSettings};
+pub use compensation::{Compensation, NonlinearStep};
+pub use ekf::Ekf;
 pub use file::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 pub use generator::{Measurement, ResidualGenerator};
 pub use spec::{GeneratorRecord, GeneratorSpec};

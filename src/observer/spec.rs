@@ -3,11 +3,10 @@
 
 #![allow(non_snake_case)]
 
-use super::{CompensationSettings, Ekf, EkfSettings, NonlinearStep, ResidualGenerator, Uio};
+use super::{Ekf, NonlinearStep, ResidualGenerator, Uio};
 use crate::conditions::UioParams;
-use crate::error::SpecError;
-use crate::model::{Coulomb, TwoLinkArm, rows};
-use crate::spec::matrix_from_rows;
+use crate::fields::{SpecError, matrix_from_rows};
+use crate::model::{CompensationSettings, Coulomb, EkfResidual, EkfSettings, TwoLinkArm, rows};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
@@ -45,7 +44,7 @@ pub enum GeneratorSpec {
 impl GeneratorSpec {
     /// The EKF baseline named `ekf` on `plant`'s arm and EKF settings, with
     /// measurement-noise variances `noise_variance` (its R).
-    pub fn ekf(plant: &crate::spec::Plant, noise_variance: [f64; 4]) -> Self {
+    pub fn ekf(plant: &crate::model::Plant, noise_variance: [f64; 4]) -> Self {
         GeneratorSpec::Ekf {
             name: "ekf".into(),
             arm: plant.arm,
@@ -114,9 +113,7 @@ impl GeneratorSpec {
     pub fn needs_truth(&self) -> bool {
         match self {
             GeneratorSpec::Uio { .. } => false,
-            GeneratorSpec::Ekf { settings, .. } => {
-                settings.residual == super::EkfResidual::StateError
-            }
+            GeneratorSpec::Ekf { settings, .. } => settings.residual == EkfResidual::StateError,
         }
     }
 
@@ -308,10 +305,10 @@ impl GeneratorRecord {
                 settings,
             } => {
                 let f = |m: &str| format!("{field}.{m}");
-                crate::spec::check_non_negative(&f("p"), p)?;
-                crate::spec::check_non_negative(&f("fd"), fd)?;
-                crate::spec::check_non_negative(&f("fs"), fs)?;
-                crate::spec::check_non_negative(&f("noise_variance"), noise_variance)?;
+                crate::fields::check_non_negative(&f("p"), p)?;
+                crate::fields::check_non_negative(&f("fd"), fd)?;
+                crate::fields::check_non_negative(&f("fs"), fs)?;
+                crate::fields::check_non_negative(&f("noise_variance"), noise_variance)?;
                 for (name, v) in [("coulomb_smoothing", *coulomb_smoothing), ("dt", *dt)] {
                     if !(v.is_finite() && v > 0.0) {
                         return Err(SpecError::new(
@@ -372,10 +369,10 @@ impl CompensationRecord {
     /// The model error, checked; `field` names it in messages.
     fn step(&self, field: &str, C: &DMatrix<f64>) -> Result<NonlinearStep, SpecError> {
         let f = |m: &str| format!("{field}.{m}");
-        crate::spec::check_non_negative(&f("p"), &self.p)?;
-        crate::spec::check_non_negative(&f("fd"), &self.fd)?;
-        crate::spec::check_non_negative(&f("fs"), &self.fs)?;
-        crate::spec::check_finite(&f("x_e"), &self.x_e)?;
+        crate::fields::check_non_negative(&f("p"), &self.p)?;
+        crate::fields::check_non_negative(&f("fd"), &self.fd)?;
+        crate::fields::check_non_negative(&f("fs"), &self.fs)?;
+        crate::fields::check_finite(&f("x_e"), &self.x_e)?;
         let A = matrix_from_rows(&f("A"), &self.A, (4, Some(4)), "4 x 4")?;
         let B = matrix_from_rows(&f("B"), &self.B, (4, Some(2)), "4 x 2")?;
         NonlinearStep::try_new(

@@ -2,9 +2,9 @@
 
 #![allow(non_snake_case)]
 
+use super::SimError;
 use super::simulate::{Pid, Sample, Sensors};
 use super::spec::{Entry, Scenario};
-use crate::error::SimError;
 use crate::model::State;
 use nalgebra::{DVector, Vector2, Vector4};
 

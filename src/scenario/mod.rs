@@ -11,19 +11,32 @@ mod spec;
 
 pub use linear::LinearLoop;
 pub use simulate::{
-    CSV_HEADER, ClosedLoop, Pid, Sample, Sensors, Trace, TrackingError, disturbances, simulate,
-    simulate_to_csv,
+    CSV_HEADER, ClosedLoop, CsvRunError, Pid, Sample, Sensors, Trace, TrackingError, disturbances,
+    simulate, simulate_to_csv,
 };
 pub use spec::{
     DEFAULT_SUBSTEPS, Disturbance, DisturbanceSpec, Entry, Fault, FaultSpec, Profile, Scenario,
     ScenarioFile, Shape, Truth,
 };
 
+/// Failures of the closed-loop simulation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The state left the finite numbers: the run stops here.
+    #[error("simulation diverged at t = {} s: state {state:?} is not finite", crate::fields::show_time(*.time))]
+    NonFinite {
+        /// Simulation time of the first non-finite state.
+        time: f64,
+        /// The state at that time.
+        state: [f64; 4],
+    },
+}
+
 /// The samples of run `run` of a scenario, whatever plays the robot.
 pub fn samples(
     scenario: &Scenario,
     run: u64,
-) -> Box<dyn Iterator<Item = Result<Sample, crate::error::SimError>> + Send + '_> {
+) -> Box<dyn Iterator<Item = Result<Sample, SimError>> + Send + '_> {
     match LinearLoop::new(scenario, run) {
         Some(l) => Box::new(l),
         None => Box::new(ClosedLoop::new(scenario, run)),

@@ -1,8 +1,9 @@
 //! The true nonlinear robot under PID control, integrated with RK4.
 
+use super::SimError;
 use super::spec::{Entry, Scenario};
-use crate::error::{Result, SimError};
 use crate::files;
+use crate::files::Result;
 use crate::model::{Coulomb, Dynamics, Input, State, rk4_step};
 use nalgebra::{Vector2, Vector4};
 use rand::SeedableRng;
@@ -71,14 +72,14 @@ impl<'a> ClosedLoop<'a> {
 /// The joint PID controllers with their integral state.
 #[derive(Debug, Clone)]
 pub struct Pid {
-    gains: crate::spec::PidGains,
+    gains: crate::model::PidGains,
     integral: Vector2<f64>,
     dt: f64,
 }
 
 impl Pid {
     /// A controller for `plant` at rest.
-    pub fn new(plant: &crate::spec::Plant) -> Self {
+    pub fn new(plant: &crate::model::Plant) -> Self {
         Self {
             gains: plant.pid,
             integral: Vector2::zeros(),
@@ -287,10 +288,26 @@ impl Trace {
     }
 }
 
+/// Why [`simulate_to_csv`] wrote nothing: the run diverged, or the file
+/// could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum CsvRunError {
+    /// The simulation left the finite numbers.
+    #[error(transparent)]
+    Simulation(SimError),
+    /// The CSV file could not be written.
+    #[error(transparent)]
+    File(crate::files::FileError),
+}
+
 /// Simulate run `run` of `scenario` straight into a CSV file ([`CSV_HEADER`]),
 /// sample by sample: memory does not grow with the duration. The file is
 /// written atomically; a run that fails (diverges) leaves no file.
-pub fn simulate_to_csv(scenario: &Scenario, run: u64, path: &Path) -> Result<TrackingError> {
+pub fn simulate_to_csv(
+    scenario: &Scenario,
+    run: u64,
+    path: &Path,
+) -> Result<TrackingError, CsvRunError> {
     let mut failure: Option<SimError> = None;
     let mut err = TrackingError::default();
     let written = files::write_atomic(path, |w| {
@@ -310,8 +327,8 @@ pub fn simulate_to_csv(scenario: &Scenario, run: u64, path: &Path) -> Result<Tra
         Ok(())
     });
     match (failure, written) {
-        (Some(e), _) => Err(e.into()),
-        (None, Err(e)) => Err(e),
+        (Some(e), _) => Err(CsvRunError::Simulation(e)),
+        (None, Err(e)) => Err(CsvRunError::File(e)),
         (None, Ok(())) => Ok(err),
     }
 }

@@ -1,13 +1,14 @@
 //! Scenario files (`designs/scenarios/*.yaml`): which plant, how long, what
 //! noise, which faults and disturbances, and how the controller sees them.
 
-use crate::error::{Error, Result, SpecError};
+use crate::fields::SpecError;
+use crate::fields::{check_finite, check_non_negative, num};
 use crate::files;
+use crate::files::{FileError, Result};
 use crate::limits::{MAX_SAMPLES_PER_RUN, MAX_STEPS_PER_RUN, MAX_SUBSTEPS};
 use crate::model::TwoLinkArm;
-use crate::spec::{
-    DesignSpec, N_INPUTS, N_OUTPUTS, Plant, ReferenceSpec, check_finite, check_non_negative, num,
-};
+use crate::model::{N_INPUTS, N_OUTPUTS, Plant, ReferenceSpec};
+use crate::spec::DesignSpec;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -351,9 +352,9 @@ impl Scenario {
             Some(dir) => dir.join(&file.spec),
             None => file.spec.clone(),
         };
-        let plant = DesignSpec::load(&spec_path)?;
+        let plant = DesignSpec::load(&spec_path)?.plant;
         file.validate(plant, path, spec_path)
-            .map_err(|source| Error::Invalid {
+            .map_err(|source| FileError::Invalid {
                 path: path.to_path_buf(),
                 source,
             })

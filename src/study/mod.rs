@@ -12,17 +12,20 @@ use crate::analysis::{self, Analysis};
 use crate::conditions::System;
 use crate::design::{self, CheckReport};
 use crate::detection::{DetectorFile, IsolationSettings, TestKind, TestSettings};
-use crate::error::{Error, Result, SpecError};
+use crate::error::{Error, Result};
 use crate::evaluate::{
     self, Calibrated, CalibrationSettings, DetectorPlan, DetectorResult, EvaluationSettings,
     HeldOut, RocPoint,
 };
+use crate::fields::SpecError;
+use crate::files::FileError;
 use crate::files::{self, OutputSet};
 use crate::ga::History;
 use crate::metrics::Summary;
 use crate::observer::{GeneratorSpec, ObserverFile};
 use crate::scenario::{Scenario, Trace, simulate};
-use crate::spec::{DesignSpec, HardSpec, Method, Plant};
+use crate::settings::{HardSpec, Method};
+use crate::spec::{DesignSpec, Spec};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -173,7 +176,7 @@ fn load_shipped(s: &StudySettings) -> Result<Vec<ShippedFile>> {
                 "the study rebuilds detectors set by a false-alarm budget, not by t_beta".into(),
             ));
         };
-        let from = Calibrated::from_file(&file).map_err(|source| Error::Invalid {
+        let from = Calibrated::from_file(&file).map_err(|source| FileError::Invalid {
             path: path.clone(),
             source,
         })?;
@@ -463,15 +466,12 @@ pub struct StudyResults {
 }
 
 fn invalid(path: &Path, field: &str, message: String) -> Error {
-    Error::Invalid {
-        path: path.to_path_buf(),
-        source: SpecError::new(field, message),
-    }
+    FileError::invalid(path, SpecError::new(field, message)).into()
 }
 
 /// The entries of `dir` that `keep` accepts, sorted.
 fn files_in(dir: &Path, keep: impl Fn(&Path) -> bool) -> Result<Vec<PathBuf>> {
-    let rd = std::fs::read_dir(dir).map_err(|source| Error::Read {
+    let rd = std::fs::read_dir(dir).map_err(|source| FileError::Read {
         path: dir.to_path_buf(),
         source,
     })?;
@@ -538,12 +538,13 @@ fn groups(scenarios: &[Scenario]) -> Vec<Vec<usize>> {
 pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Result<StudyResults> {
     let stage = |name: &str| progress(Progress::Stage(name));
     let spec_path = s.designs.join("manipulator-2dof.yaml");
-    let plant = DesignSpec::load(&spec_path)?;
-    let sys = System::of(&plant)?;
+    let spec = DesignSpec::load(&spec_path)?;
+    let plant = &spec.plant;
+    let sys = System::of(plant)?;
     let all: Vec<Scenario> = shipped_scenarios(&s.designs)?
         .iter()
         .map(|p| Scenario::load(p))
-        .collect::<Result<_>>()?;
+        .collect::<Result<_, FileError>>()?;
     // The study designs on its spec; scenarios of another spec (the torque
     // structure's) need observers designed for that spec, and are left out
     // here, said so in the index.
@@ -591,7 +592,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     let isolation = IsolationSettings::default();
 
     stage("designs");
-    let designs = make_designs(s, &plant, &sys, &spec_path, published, &published_path)?;
+    let designs = make_designs(s, &spec, &sys, &spec_path, published, &published_path)?;
 
     stage("analysis");
     let analysis = analysis::analyze(&sys)?;
@@ -810,21 +811,21 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
 
 fn make_designs(
     s: &StudySettings,
-    plant: &Plant,
+    spec: &Spec,
     sys: &System,
     spec_path: &Path,
     published: ObserverFile,
     published_path: &Path,
 ) -> Result<Vec<DesignSummary>> {
     let mut out = Vec::new();
-    let params = published.params(sys).map_err(|source| Error::Invalid {
+    let params = published.params(sys).map_err(|source| FileError::Invalid {
         path: published_path.to_path_buf(),
         source,
     })?;
     out.push(DesignSummary {
         name: "published".into(),
         method: "printed in the paper".into(),
-        check: design::check(sys, &params, &plant.design)?,
+        check: design::check(sys, &params, &spec.design)?,
         file: published,
         history: None,
     });
@@ -837,13 +838,13 @@ fn make_designs(
     ];
     let obs_dir = s.out.join("observers");
     for (name, method, hard) in variants {
-        let mut st = plant.design.clone();
+        let mut st = spec.design.clone();
         st.method = method;
         st.hard = hard.clone();
         if s.quick {
             st.ga.generations = 10;
         }
-        let d = design::design(plant, &st, &|_, _| {})?;
+        let d = design::design(&spec.plant, &st, &|_, _| {})?;
         let file = d.to_file(Some(files::relative_path(spec_path, &obs_dir)));
         out.push(DesignSummary {
             name: name.into(),
@@ -855,7 +856,7 @@ fn make_designs(
                     HardSpec::List(l) => format!("{l:?}"),
                 }
             ),
-            check: design::check(sys, &d.params, &plant.design)?,
+            check: design::check(sys, &d.params, &spec.design)?,
             history: d.history.clone(),
             file,
         });
@@ -882,7 +883,7 @@ pub fn write(r: &StudyResults, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resu
         let path = out_dir
             .join("observers")
             .join(format!("{}.observer.yaml", d.name));
-        let text = files::to_yaml(&d.file).map_err(|source| Error::Yaml {
+        let text = files::to_yaml(&d.file).map_err(|source| FileError::Yaml {
             path: path.clone(),
             source,
         })?;

@@ -4,12 +4,18 @@
 use nalgebra::DMatrix;
 use std::path::Path;
 use uio_fdi::conditions::System;
+use uio_fdi::model::Plant;
 use uio_fdi::model::linear_models;
-use uio_fdi::spec::{DesignSpec, Plant};
+use uio_fdi::spec::{DesignSpec, Spec};
+
+/// The shipped spec: the plant and its design settings.
+pub fn paper_spec() -> Spec {
+    DesignSpec::load(Path::new("designs/manipulator-2dof.yaml")).unwrap()
+}
 
 /// The shipped plant.
 pub fn paper_plant() -> Plant {
-    DesignSpec::load(Path::new("designs/manipulator-2dof.yaml")).unwrap()
+    paper_spec().plant
 }
 
 /// The paper's system (eq. 9, 30).
