@@ -5,11 +5,17 @@
 //! model-based observers (the EKF) do not depend on the particular arm;
 //! [`TwoLinkArm`] is the paper's 2-DOF manipulator.
 
+mod aba;
+mod crba;
 mod discretize;
+mod jacobians;
 mod linearize;
 mod manipulator;
 mod observers;
 mod plant;
+mod rnea;
+mod serial;
+pub mod spatial;
 
 pub use discretize::{DiscreteModel, discretize, expm};
 pub use linearize::{ContinuousModel, equilibrium, linearize};
@@ -18,6 +24,7 @@ pub use observers::{CompensationSettings, EkfResidual, EkfSettings};
 pub use plant::{
     Discretization, N_INPUTS, N_OUTPUTS, N_STATES, PidGains, Plant, ReferenceSpec, Structure,
 };
+pub use serial::{Body, JointKind, MAX_JOINTS, SerialArm};
 
 use nalgebra::{Matrix4, Matrix4x2, Vector2, Vector4};
 
