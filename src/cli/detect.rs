@@ -669,9 +669,9 @@ pub struct CalibrateArgs {
     /// With --csv and --ekf: the sensors' noise variances (R), comma-separated.
     #[arg(long, value_delimiter = ',')]
     noise_variance: Vec<f64>,
-    /// With --csv: length of the blocks whose maxima are fitted (s).
-    #[arg(long, default_value_t = 60.0)]
-    block_seconds: f64,
+    /// With --csv: length of the blocks whose maxima are fitted (s; default 60).
+    #[arg(long)]
+    block_seconds: Option<f64>,
     /// Observer files: their residuals, concatenated, feed one test.
     #[arg(long = "observer", num_args = 1..)]
     observers: Vec<PathBuf>,
@@ -680,9 +680,9 @@ pub struct CalibrateArgs {
     ekf: bool,
     #[command(flatten)]
     ekf_settings: EkfArgs,
-    /// The test.
-    #[arg(long, default_value = "glr")]
-    test: TestKind,
+    /// The test (default glr).
+    #[arg(long)]
+    test: Option<TestKind>,
     /// Another test on some residual channels, as CHANNELS=TEST[:REFERENCE]: `5,6=cusum`, `5-8=glr:extrapolated` (channels 1-based over the generators' residuals; repeatable; the other flags set its settings).
     #[arg(long = "channel-test", value_parser = parse_channel_test)]
     channel_tests: Vec<ChannelTestArg>,
@@ -729,13 +729,18 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
         s.settle = v;
     }
     a.calibration.apply(&mut s);
+    if let Some(b) = a.block_seconds {
+        s.calibration.block_seconds = b;
+    }
     if s.calibration.false_alarm_rates.len() > 1 {
         return Err(command_line(
             "--false-alarm-rate",
             "a detector file has one budget: give one rate",
         ));
     }
-    let mut test = a.tests.settings(a.test);
+    let mut test = a
+        .tests
+        .settings(a.test.unwrap_or(TestSettings::default().kind));
     test.channels = a
         .channel_tests
         .iter()
@@ -829,13 +834,11 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                 a.allow_spec_mismatch,
                 spec,
             )?;
-            if !(a.block_seconds.is_finite() && a.block_seconds > plant.dt) {
+            let block = s.calibration.block_seconds;
+            if !(block.is_finite() && block > plant.dt) {
                 return Err(command_line(
                     "--block-seconds",
-                    format!(
-                        "must be longer than dt = {} s, got {}",
-                        plant.dt, a.block_seconds
-                    ),
+                    format!("must be longer than dt = {} s, got {block}", plant.dt),
                 ));
             }
             let logs: Vec<Log> = a
@@ -856,7 +859,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                     "the spec's ekf.residual is state_error, which needs the true state: logs do not have it",
                 ));
             }
-            let c = evaluate::calibrate_on_logs(&logs, &gens, &[plan], &s, a.block_seconds)?;
+            let c = evaluate::calibrate_on_logs(&logs, &gens, &[plan], &s)?;
             (c, format!("{} log(s)", logs.len()))
         }
         _ => {

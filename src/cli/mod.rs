@@ -173,12 +173,12 @@ enum Command {
     /// The whole study: design with each method, evaluate every design and the EKF on every shipped scenario, draw figures, write an index.
     #[command(allow_negative_numbers = true)]
     Report {
-        /// Output folder.
-        #[arg(long, default_value = "reports")]
-        out: PathBuf,
-        /// Folder with the spec, the published observer and scenarios/.
-        #[arg(long, default_value = "designs")]
-        designs: PathBuf,
+        /// Output folder (default reports).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Folder with the spec, the published observer and scenarios/ (default designs).
+        #[arg(long)]
+        designs: Option<PathBuf>,
         /// Monte Carlo runs per scenario (default 100, 8 with --quick).
         #[arg(long)]
         runs: Option<usize>,
@@ -338,7 +338,13 @@ pub fn run(cli: Cli) -> Result<()> {
             if runs == Some(0) {
                 return Err(command_line("--runs", "must be at least 1"));
             }
-            let settings = study::StudySettings::new(designs, out, runs, quick);
+            let defaults = study::StudySettings::default();
+            let settings = study::StudySettings::new(
+                designs.unwrap_or(defaults.designs),
+                out.unwrap_or(defaults.out),
+                runs,
+                quick,
+            );
             let terminal = std::io::stderr().is_terminal();
             let bar = if quiet || !terminal {
                 ProgressBar::hidden()

@@ -391,7 +391,6 @@ pub fn calibrate_on_logs(
     gens: &[GeneratorSpec],
     plans: &[DetectorPlan],
     s: &EvaluationSettings,
-    block_s: f64,
 ) -> Result<Vec<Calibrated>, EvalError> {
     if logs.is_empty() {
         return Err(EvalError::Settings("no log to calibrate on".into()));
@@ -418,6 +417,12 @@ pub fn calibrate_on_logs(
     }
     // Logs are cut into blocks for the maxima; each log is one "run".
     let dt = logs[0].dt;
+    let block_s = s.calibration.block_seconds;
+    if block_s <= dt {
+        return Err(EvalError::Settings(format!(
+            "block_seconds must be longer than the logs' dt = {dt} s, got {block_s}"
+        )));
+    }
     let block = ((block_s / dt).round() as usize).max(1);
     let data = Data::Logs(logs);
     let mut cal = calibrate_data_blocks(

@@ -84,6 +84,9 @@ pub struct CalibrationSettings {
     /// Further false-alarm rates (per hour) whose thresholds are tracked on
     /// held-out and evaluation runs for detection only (ROC curves).
     pub roc_rates: Vec<f64>,
+    /// On recorded logs: the length (s) of the blocks whose maxima are
+    /// fitted (a simulated run is one block).
+    pub block_seconds: f64,
 }
 
 impl Default for CalibrationSettings {
@@ -99,6 +102,7 @@ impl Default for CalibrationSettings {
             signature_runs: 4,
             signature_size: 3.0,
             roc_rates: vec![],
+            block_seconds: 60.0,
         }
     }
 }
@@ -141,6 +145,12 @@ impl CalibrationSettings {
             return Err(format!(
                 "min_runs must be between 1 and {MAX_CALIBRATION_RUNS}, got {}",
                 self.min_runs
+            ));
+        }
+        if !(self.block_seconds.is_finite() && self.block_seconds > 0.0) {
+            return Err(format!(
+                "block_seconds must be positive, got {}",
+                self.block_seconds
             ));
         }
         if !(self.safety > 0.0 && self.safety <= 1.0) {

@@ -53,8 +53,20 @@ pub const OTHER_BUDGET: f64 = 60.0;
 /// The ROC levels (per hour): 0.1 per hour to 100 per minute.
 pub const ROC_RATES: [f64; 7] = [0.1, 1.0, 10.0, 60.0, 300.0, 1000.0, 6000.0];
 
+impl Default for StudySettings {
+    /// `designs/` → `reports/`, 100 runs.
+    fn default() -> Self {
+        Self::new(
+            PathBuf::from("designs"),
+            PathBuf::from("reports"),
+            None,
+            false,
+        )
+    }
+}
+
 impl StudySettings {
-    /// The defaults: `designs/` → `reports/`, 100 runs.
+    /// From `designs` to `out`; `runs` defaults to 100, or 8 when `quick`.
     pub fn new(designs: PathBuf, out: PathBuf, runs: Option<usize>, quick: bool) -> Self {
         Self {
             designs,
