@@ -11,6 +11,7 @@ use std::path::Path;
 use uio_fdi::conditions::DECOUPLING;
 use uio_fdi::conditions::{Condition, System, fitness};
 use uio_fdi::design;
+use uio_fdi::model::Discretization;
 use uio_fdi::qp::design_for_f;
 use uio_fdi::settings::{HardSpec, Method};
 use uio_fdi::spec::DesignSpec;
@@ -56,5 +57,38 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(design_benches, benches);
+/// The hybrid design for the 6-DOF PUMA 560 (12 states, 12 sensors) at
+/// its default settings: one fault per sensor, one disturbance per joint
+/// entering its angle as the paper's B_d does. One design takes minutes
+/// (the QP stages grow with n⁴), so ten samples take a while.
+fn puma(c: &mut Criterion) {
+    let text = std::fs::read_to_string("designs/robots/puma560-akb.urdf").expect("PUMA URDF");
+    let arm = uio_fdi::model::SerialArm::try_from_urdf(&text)
+        .expect("valid URDF")
+        .with_gravity(nalgebra::Vector3::new(0.0, 0.0, -9.81));
+    let q_e = nalgebra::DVector::from_vec(vec![0.0, -0.5, 0.8, 0.0, 0.6, 0.0]);
+    let cont = arm.linearize(&q_e).expect("linear model");
+    let disc = uio_fdi::model::discretize(&cont, 0.01, Discretization::Euler).expect("discrete");
+    let mut bd = DMatrix::zeros(12, 6);
+    bd.view_mut((0, 0), (6, 6)).fill_with_identity();
+    let structure = uio_fdi::model::Structure {
+        Bf: DMatrix::zeros(12, 12),
+        Df: DMatrix::identity(12, 12),
+        Bd: bd,
+        Dd: DMatrix::zeros(12, 6),
+    };
+    let sys = System::new(&disc, &structure);
+    let s = uio_fdi::settings::DesignSection::default();
+    let mut g = c.benchmark_group("design_puma560");
+    g.sample_size(10);
+    g.bench_function("hybrid_12_states", |b| {
+        b.iter(|| {
+            design::design_system(black_box(&sys), 0.01, Discretization::Euler, &s, &|_, _| {})
+                .expect("design")
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(design_benches, benches, puma);
 criterion_main!(design_benches);

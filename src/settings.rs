@@ -8,7 +8,6 @@
 use crate::conditions::{Condition, Weights};
 use crate::fields::{SpecError, check_finite, check_non_negative, matrix_from_rows};
 use crate::ga::GaSettings;
-use crate::model::N_STATES;
 use crate::qp::QpSettings;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
@@ -192,8 +191,9 @@ impl Default for DesignSection {
 }
 
 impl DesignSection {
-    /// Check every field (prefix `design.` in messages).
-    pub fn validate(&self) -> Result<(), SpecError> {
+    /// Check every field (prefix `design.` in messages) for a plant with
+    /// `n` states.
+    pub fn validate(&self, n: usize) -> Result<(), SpecError> {
         let w = self.weights.to_array();
         for (i, v) in w.iter().enumerate() {
             check_non_negative(&format!("design.weights.w{}", i + 1), &[*v])?;
@@ -260,8 +260,8 @@ impl DesignSection {
             let m = matrix_from_rows(
                 "design.F",
                 f,
-                (N_STATES, Some(N_STATES)),
-                "n x n: n = 4 states",
+                (n, Some(n)),
+                &format!("n x n: n = {n} states"),
             )?;
             let eigs = crate::conditions::eigenvalues(&m)
                 .map_err(|e| SpecError::new("design.F", e.to_string()))?;
@@ -276,12 +276,12 @@ impl DesignSection {
         if let Some(p) = &self.poles {
             check_finite("design.poles", p)?;
             if self.method == Method::Kinematic {
-                if p.len() != N_STATES / 2 {
+                if p.len() != n / 2 {
                     return Err(SpecError::new(
                         "design.poles",
                         format!(
                             "method kinematic needs one pole per joint ({}), got {} (give them with --poles, e.g. --poles 0.999,0.999)",
-                            N_STATES / 2,
+                            n / 2,
                             p.len()
                         ),
                     ));
@@ -294,10 +294,10 @@ impl DesignSection {
                         ),
                     ));
                 }
-            } else if p.len() != N_STATES {
+            } else if p.len() != n {
                 return Err(SpecError::new(
                     "design.poles",
-                    format!("needs one pole per state ({N_STATES}), got {}", p.len()),
+                    format!("needs one pole per state ({n}), got {}", p.len()),
                 ));
             }
             if let Some(x) = p.iter().find(|x| x.abs() >= 1.0) {
@@ -316,11 +316,12 @@ impl DesignSection {
         Ok(())
     }
 
-    /// The F of the `qp` method and first GA seed: `F` if given, else ρ* I.
-    pub fn initial_f(&self) -> DMatrix<f64> {
+    /// The F of the `qp` method and first GA seed: `F` if given, else ρ* I
+    /// of size `n`.
+    pub fn initial_f(&self, n: usize) -> DMatrix<f64> {
         match &self.f {
             Some(rows) => DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j]),
-            None => DMatrix::identity(N_STATES, N_STATES) * self.rho_star,
+            None => DMatrix::identity(n, n) * self.rho_star,
         }
     }
 
@@ -329,11 +330,6 @@ impl DesignSection {
         self.noise_variance
             .clone()
             .unwrap_or_else(|| vec![0.01; sensors])
-    }
-
-    /// The poles of the `analytic` method.
-    pub fn poles(&self) -> Vec<f64> {
-        self.poles_of(N_STATES)
     }
 
     /// The spec's poles, else ρ* for each of `n`.

@@ -183,7 +183,7 @@ impl DesignSpec {
             ));
         }
         check_finite("linearization.q", &self.linearization.q)?;
-        self.design.validate()?;
+        self.design.validate(N_STATES)?;
         self.ekf.validate().map_err(|m| SpecError::new("ekf", m))?;
         self.compensation.validate("compensation")?;
 

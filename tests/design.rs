@@ -225,7 +225,7 @@ fn hard_setting_parses() {
         ..DesignSection::default()
     };
     assert!(
-        s.validate()
+        s.validate(4)
             .unwrap_err()
             .to_string()
             .contains("condition 22 cannot be hard")

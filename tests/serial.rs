@@ -506,3 +506,28 @@ fn bad_urdf_is_refused_naming_the_link_or_joint() {
     );
     assert!(refusal(&zero_axis).starts_with("joint `j1`"));
 }
+
+#[test]
+fn linearisation_matches_the_closed_form_and_holds_gravity() {
+    // The paper arm: the same A_c, B_c at rest as eq. (6), at any q_e.
+    let (urdf, closed) = (paper_urdf(), paper_closed_form());
+    for q in [[0.0, 0.0], [0.4, -1.3], [2.0, 0.7]] {
+        let want = uio_fdi::model::linearize(&closed, Vector2::from(q)).unwrap();
+        let got = urdf.linearize(&DVector::from_column_slice(&q)).unwrap();
+        assert!(rel(&got.Ac, &want.Ac) < 1e-10 && rel(&got.Bc, &want.Bc) < 1e-10);
+        assert_eq!(got.x_e, want.x_e);
+        assert!(got.u_e.amax() < 1e-15 && want.u_e.amax() == 0.0);
+    }
+    // The PUMA under gravity: u_e = g(q_e) holds the pose, and A_c's
+    // velocity rows are the identity.
+    let arm = puma();
+    let q_e = DVector::from_vec(vec![0.0, -0.5, 0.8, 0.0, 0.6, 0.0]);
+    let lin = arm.linearize(&q_e).unwrap();
+    assert_eq!(lin.u_e, arm.gravity_torques(&q_e));
+    assert!(lin.u_e[1].abs() > 10.0, "{}", lin.u_e);
+    assert_eq!(lin.Ac.view((0, 6), (6, 6)), DMatrix::<f64>::identity(6, 6));
+    assert_eq!(lin.x_e.rows(0, 6), q_e);
+    // Under gravity A_c depends on the pose through ∂g/∂q: its q-block is
+    // −M⁻¹ ∂g/∂q, not zero.
+    assert!(lin.Ac.view((6, 0), (6, 6)).amax() > 1.0);
+}

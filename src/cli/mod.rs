@@ -552,10 +552,12 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
     if let Some(p) = o.poles {
         settings.poles = Some(p);
     }
-    settings.validate().map_err(|source| FileError::Invalid {
-        path: PathBuf::from("<command line>"),
-        source,
-    })?;
+    settings
+        .validate(plant.structure.Bf.nrows())
+        .map_err(|source| FileError::Invalid {
+            path: PathBuf::from("<command line>"),
+            source,
+        })?;
     let uses_ga = matches!(settings.method, Method::Hybrid | Method::Ga);
     let bar = if quiet || !uses_ga || !std::io::stderr().is_terminal() {
         ProgressBar::hidden()

@@ -29,8 +29,7 @@ use crate::conditions::{
 };
 use crate::ga::{self, Cost, CostFunction, GaError, History};
 use crate::linalg::LinalgError;
-use crate::model::ModelError;
-use crate::model::Plant;
+use crate::model::{Discretization, ModelError, Plant};
 use crate::observer::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 use crate::qp::{self, QpDesign, QpError, QpSettings, QpStatus};
 use crate::settings::{DesignSection, HardSpec, Method, Objective};
@@ -349,25 +348,38 @@ pub fn design(
     s: &DesignSection,
     on_generation: &(dyn Fn(usize, f64) + Sync),
 ) -> Result<Design, DesignError> {
-    s.validate()
+    let sys = System::of(plant)?;
+    design_system(&sys, plant.dt, plant.discretization, s, on_generation)
+}
+
+/// Design an observer for the discrete system `sys` sampled at `dt` (and
+/// discretised by `discretization`, which the observer file records): the
+/// same as [`design`] for a plant given by its linear model alone.
+pub fn design_system(
+    sys: &System,
+    dt: f64,
+    discretization: Discretization,
+    s: &DesignSection,
+    on_generation: &(dyn Fn(usize, f64) + Sync),
+) -> Result<Design, DesignError> {
+    s.validate(sys.n())
         .map_err(|e| DesignError::Settings(e.to_string()))?;
     let start = Instant::now();
-    let sys = System::of(plant)?;
-    check_structure(&sys)?;
-    let F0 = s.initial_f();
+    check_structure(sys)?;
+    let F0 = s.initial_f(sys.n());
     let (params, hard, hard_note, solver, evaluations, history, termination) = match s.method {
         Method::Qp => {
-            let (hard, note) = resolve_hard(&sys, &s.hard)?;
-            let d = require_success(qp::design_for_f(&sys, &F0, &hard, &s.weights, &s.qp)?)?;
+            let (hard, note) = resolve_hard(sys, &s.hard)?;
+            let d = require_success(qp::design_for_f(sys, &F0, &hard, &s.weights, &s.qp)?)?;
             let rec = stage_records(&d);
             (d.params, hard, note, rec, 1, None, None)
         }
         Method::Hybrid => {
-            let (hard, note) = resolve_hard(&sys, &s.hard)?;
+            let (hard, note) = resolve_hard(sys, &s.hard)?;
             let fault_to_noise = match s.objective {
                 Objective::Fitness24 => None,
                 Objective::FaultToNoise => {
-                    let nyquist = std::f64::consts::PI / plant.dt;
+                    let nyquist = std::f64::consts::PI / dt;
                     if s.band[1] > nyquist {
                         return Err(DesignError::Settings(format!(
                             "design.band: {} rad/s is above the Nyquist frequency π/Δt = {nyquist} rad/s",
@@ -384,13 +396,13 @@ pub fn design(
                     }
                     Some(FaultToNoiseGoal {
                         noise,
-                        band: s.band.map(|w| w * plant.dt),
-                        faults: analysis::visible_faults(&sys, &generic_F(sys.n()), &hard)?,
+                        band: s.band.map(|w| w * dt),
+                        faults: analysis::visible_faults(sys, &generic_F(sys.n()), &hard)?,
                     })
                 }
             };
             let problem = HybridProblem {
-                sys: &sys,
+                sys,
                 hard: &hard,
                 weights: s.weights,
                 rho_star: s.rho_star,
@@ -418,7 +430,7 @@ pub fn design(
                 None => note,
                 Some(goal) => {
                     let r = crate::fault_to_noise::FaultToNoise::of(
-                        &sys,
+                        sys,
                         &d.params,
                         &goal.noise,
                         goal.band,
@@ -447,11 +459,11 @@ pub fn design(
             )
         }
         Method::Ga => {
-            let (seed_hard, _) = resolve_hard(&sys, &s.hard)?;
+            let (seed_hard, _) = resolve_hard(sys, &s.hard)?;
             let seed_design =
-                require_success(qp::design_for_f(&sys, &F0, &seed_hard, &s.weights, &s.qp)?)?;
+                require_success(qp::design_for_f(sys, &F0, &seed_hard, &s.weights, &s.qp)?)?;
             let problem = FullProblem {
-                sys: &sys,
+                sys,
                 weights: s.weights,
                 rho_star: s.rho_star,
             };
@@ -489,7 +501,7 @@ pub fn design(
             } else {
                 generic_F(sys.n())
             };
-            let members = bank::members(&sys, &F0, &s.hard, &s.weights, &s.qp)?;
+            let members = bank::members(sys, &F0, &s.hard, &s.weights, &s.qp)?;
             // The stack holds exactly what every member holds.
             let hard: Vec<Condition> = DECOUPLING
                 .into_iter()
@@ -527,7 +539,7 @@ pub fn design(
             )
         }
         Method::Kinematic => {
-            let p = kinematic::observer(&sys, plant.dt, &s.poles_of(sys.n() / 2))?;
+            let p = kinematic::observer(sys, dt, &s.poles_of(sys.n() / 2))?;
             (
                 p,
                 vec![],
@@ -539,7 +551,7 @@ pub fn design(
             )
         }
         Method::Analytic => {
-            let p = analytic::chen_patton(&sys, &s.poles())?;
+            let p = analytic::chen_patton(sys, &s.poles_of(sys.n()))?;
             (
                 p,
                 DECOUPLING.to_vec(),
@@ -551,11 +563,11 @@ pub fn design(
             )
         }
     };
-    let conditions = ConditionReport::evaluate(&sys, &params)?;
+    let conditions = ConditionReport::evaluate(sys, &params)?;
     if conditions.spectral_radius.is_nan() || conditions.spectral_radius >= 1.0 {
         return Err(DesignError::Unstable(conditions.spectral_radius));
     }
-    let fitness = fitness_of(&sys, &params, s)?;
+    let fitness = fitness_of(sys, &params, s)?;
     Ok(Design {
         params,
         conditions,
@@ -572,7 +584,7 @@ pub fn design(
             termination,
         },
         history,
-        designed_for: PlantRecord::new(&sys, plant.dt, plant.discretization),
+        designed_for: PlantRecord::new(sys, dt, discretization),
     })
 }
 

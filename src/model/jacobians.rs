@@ -8,7 +8,7 @@
 
 #![allow(non_snake_case)]
 
-use super::{Coulomb, SerialArm};
+use super::{ContinuousModel, Coulomb, ModelError, SerialArm};
 use nalgebra::{Complex, DMatrix, DVector};
 
 /// The complex step: small enough that its square vanishes next to 1 in
@@ -98,5 +98,36 @@ impl SerialArm {
         let mut B = DMatrix::zeros(2 * n, n);
         B.view_mut((n, 0), (n, n)).copy_from(&minv);
         Some((A, B))
+    }
+
+    /// The linear model at rest at joint positions `q_e`: x_e = [q_e; 0],
+    /// held by u_e = g(q_e), the gravity torques; A_c and B_c there. As for
+    /// the closed-form arm ([`super::linearize`]), the Coulomb term's
+    /// derivative is taken as zero, so Coulomb friction is an unmodelled
+    /// bounded torque of the linear model.
+    pub fn linearize(&self, q_e: &DVector<f64>) -> Result<ContinuousModel, ModelError> {
+        let n = self.dof();
+        let qd = DVector::zeros(n);
+        let u_e = self.gravity_torques(q_e);
+        let residual = self.acceleration(q_e, &qd, &u_e, Coulomb::Sign).norm();
+        if !(residual.is_finite() && residual <= 1e-9) {
+            return Err(ModelError::NotAnEquilibrium { residual });
+        }
+        let (Ac, Bc) = self
+            .state_jacobians(q_e, &qd, &u_e, Coulomb::Sign)
+            .ok_or(ModelError::NonFinite { what: "M(q_e)" })?;
+        if Ac
+            .iter()
+            .chain(Bc.iter())
+            .chain(u_e.iter())
+            .any(|v| !v.is_finite())
+        {
+            return Err(ModelError::NonFinite {
+                what: "A_c, B_c or u_e",
+            });
+        }
+        let mut x_e = DVector::zeros(2 * n);
+        x_e.rows_mut(0, n).copy_from(q_e);
+        Ok(ContinuousModel { Ac, Bc, x_e, u_e })
     }
 }

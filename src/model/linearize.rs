@@ -4,7 +4,7 @@
 
 use super::ModelError;
 use super::{Coulomb, Dynamics, Input, State};
-use nalgebra::{DMatrix, Vector2};
+use nalgebra::{DMatrix, DVector, Vector2};
 
 /// The continuous-time linear model dx/dt = A_c x + B_c u of eq. (5).
 #[derive(Debug, Clone, PartialEq)]
@@ -13,8 +13,11 @@ pub struct ContinuousModel {
     pub Ac: DMatrix<f64>,
     /// B_c = ∂f/∂u at the equilibrium (n × m).
     pub Bc: DMatrix<f64>,
-    /// The equilibrium x_e.
-    pub x_e: State,
+    /// The equilibrium x_e = [q_e; 0].
+    pub x_e: DVector<f64>,
+    /// The input that holds it, u_e: zero for the paper's arm, the gravity
+    /// torques g(q_e) for an arm under gravity.
+    pub u_e: DVector<f64>,
 }
 
 /// The equilibrium x_e of f(x, 0) = 0 at the joint angles `q`.
@@ -58,5 +61,10 @@ pub fn linearize<D: Dynamics>(robot: &D, q: Vector2<f64>) -> Result<ContinuousMo
     if Ac.iter().chain(Bc.iter()).any(|v| !v.is_finite()) {
         return Err(ModelError::NonFinite { what: "A_c or B_c" });
     }
-    Ok(ContinuousModel { Ac, Bc, x_e })
+    Ok(ContinuousModel {
+        Ac,
+        Bc,
+        x_e: DVector::from_column_slice(x_e.as_slice()),
+        u_e: DVector::zeros(2),
+    })
 }

@@ -161,7 +161,7 @@ mod tests {
             plant.coulomb_smoothing,
             plant.dt,
             CompensationSettings::default(),
-            cont.x_e,
+            State::from_column_slice(cont.x_e.as_slice()),
             &disc.A,
             &disc.B,
             &DMatrix::identity(4, 4),

@@ -13,8 +13,7 @@ use crate::files;
 use crate::files::{FileError, Result};
 use crate::ga::{History, Termination};
 use crate::limits::MAX_OBSERVER_STATES;
-use crate::model::rows;
-use crate::model::{Discretization, Plant};
+use crate::model::{Discretization, Plant, State, rows};
 use crate::qp::QpStatus;
 use crate::settings::DesignSection;
 use serde::{Deserialize, Serialize};
@@ -290,7 +289,7 @@ impl ObserverFile {
                         plant.coulomb_smoothing,
                         plant.dt,
                         plant.compensation,
-                        cont.x_e,
+                        State::from_column_slice(cont.x_e.as_slice()),
                         &disc.A,
                         &disc.B,
                         &sys.C,
