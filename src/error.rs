@@ -43,6 +43,7 @@ impl Error {
             Error::Design(crate::design::DesignError::Structure(_))
             | Error::Design(crate::design::DesignError::Settings(_))
             | Error::Design(crate::design::DesignError::Analytic(_))
+            | Error::Design(crate::design::DesignError::Kinematic(_))
             | Error::Evaluation(crate::evaluate::EvalError::Settings(_))
             | Error::Evaluation(crate::evaluate::EvalError::Mismatch { .. })
             | Error::Evaluation(crate::evaluate::EvalError::Unstable { .. }) => 2,

@@ -95,11 +95,13 @@ fn the_shipped_torque_structure_matches_the_hand_derivation() {
 fn the_detectability_prediction_follows_lordens_bound() {
     use uio_fdi::design::predict::{PredictionSettings, predict};
     let p = DesignSpec::load(Path::new("designs/manipulator-2dof.yaml")).unwrap();
+    let sys = System::of(&p.plant).unwrap();
+    let predict = |s| predict(&sys, p.plant.dt, p.plant.discretization, &p.design, s);
     let s = PredictionSettings {
         false_alarm_rate: 1.0,
         within_s: 0.2,
     };
-    let (a, _) = predict(&p, s).unwrap();
+    let (a, _) = predict(s).unwrap();
     // f1, f2 cannot be seen under decoupling: no step is small enough.
     assert_eq!(&a.ratio[..2], &[0.0, 0.0]);
     assert!(a.smallest_step[0].is_infinite() && a.smallest_step[1].is_infinite());
@@ -112,13 +114,10 @@ fn the_detectability_prediction_follows_lordens_bound() {
     }
     // A laxer budget or a longer delay never asks for a larger step of the
     // same generator's SNR.
-    let (b, _) = predict(
-        &p,
-        PredictionSettings {
-            false_alarm_rate: 60.0,
-            ..s
-        },
-    )
+    let (b, _) = predict(PredictionSettings {
+        false_alarm_rate: 60.0,
+        ..s
+    })
     .unwrap();
     assert!(b.required_snr < a.required_snr);
 }

@@ -11,7 +11,6 @@ use serde::Serialize;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use uio_fdi::analysis;
-use uio_fdi::conditions::System;
 use uio_fdi::design;
 use uio_fdi::error::{Error, Result};
 use uio_fdi::files::{self, FileError};
@@ -19,7 +18,7 @@ use uio_fdi::model::{linear_models, rows};
 use uio_fdi::observer::{Compensation, ObserverFile};
 use uio_fdi::scenario::{Scenario, simulate_to_csv};
 use uio_fdi::settings::{HardSpec, Method, Objective};
-use uio_fdi::spec::{DesignSpec, Spec};
+use uio_fdi::spec::{AnySpec, DesignSpec};
 use uio_fdi::study;
 
 /// Output format of the reporting commands.
@@ -312,13 +311,13 @@ pub fn run(cli: Cli) -> Result<()> {
                     .into());
                 }
             };
-            let spec = DesignSpec::load(&spec_path)?;
-            let sys = System::of(&spec.plant)?;
+            let spec = AnySpec::load(&spec_path)?;
+            let sys = spec.system()?;
             let params = file.params(&sys).map_err(|source| FileError::Invalid {
                 path: observer.clone(),
                 source,
             })?;
-            let report = design::check(&sys, &params, &spec.design)?;
+            let report = design::check(&sys, &params, spec.design())?;
             match format {
                 Format::Yaml => print_stdout(&to_yaml(&report)),
                 Format::Table => print_stdout(&tables::check(&observer, &spec_path, &report)),
@@ -411,8 +410,8 @@ pub fn run(cli: Cli) -> Result<()> {
             false_alarm_rate,
             within,
         } => {
-            let loaded = DesignSpec::load(&spec)?;
-            let sys = System::of(&loaded.plant)?;
+            let loaded = AnySpec::load(&spec)?;
+            let sys = loaded.system()?;
             let a = analysis::analyze(&sys)?;
             let sel = analysis::select_feasible(&sys)?;
             let defaults = design::predict::PredictionSettings::default();
@@ -422,14 +421,20 @@ pub fn run(cli: Cli) -> Result<()> {
             };
             // Bad settings are refused; a design that fails leaves the
             // structural answers standing, with the reason instead.
-            ps.validate(loaded.plant.dt)
+            ps.validate(loaded.dt())
                 .map_err(|source| FileError::Invalid {
                     path: PathBuf::from("<command line>"),
                     source,
                 })?;
-            let prediction = design::predict::predict(&loaded, ps)
-                .map(|(p, _)| p)
-                .map_err(|e| format!("no prediction: the fault-to-noise design failed: {e}"));
+            let prediction = design::predict::predict(
+                &sys,
+                loaded.dt(),
+                loaded.discretization(),
+                loaded.design(),
+                ps,
+            )
+            .map(|(p, _)| p)
+            .map_err(|e| format!("no prediction: the fault-to-noise design failed: {e}"));
             #[derive(Serialize)]
             struct Out<'a> {
                 #[serde(flatten)]
@@ -500,10 +505,9 @@ pub(crate) fn command_line(field: &str, message: impl Into<String>) -> Error {
 }
 
 fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Result<()> {
-    let Spec {
-        plant,
-        design: mut settings,
-    } = DesignSpec::load(spec)?;
+    let loaded = AnySpec::load(spec)?;
+    let sys = loaded.system()?;
+    let mut settings = loaded.design().clone();
     if let Some(m) = o.method {
         settings.method = m.into();
     }
@@ -553,7 +557,7 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
         settings.poles = Some(p);
     }
     settings
-        .validate(plant.structure.Bf.nrows())
+        .validate(sys.n())
         .map_err(|source| FileError::Invalid {
             path: PathBuf::from("<command line>"),
             source,
@@ -573,10 +577,16 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
         b.set_prefix(format!("design {}", settings.method));
         b
     };
-    let d = design::design(&plant, &settings, &|g, best| {
-        bar.set_position(g as u64 + 1);
-        bar.set_message(format!("{best:.4e}"));
-    })?;
+    let d = design::design_system(
+        &sys,
+        loaded.dt(),
+        loaded.discretization(),
+        &settings,
+        &|g, best| {
+            bar.set_position(g as u64 + 1);
+            bar.set_message(format!("{best:.4e}"));
+        },
+    )?;
     bar.finish_and_clear();
     let out_dir = match output.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -586,8 +596,8 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
     if o.compensation == Some(CompensationArg::Nonlinear) {
         file.compensation = Compensation::Nonlinear;
         // Refuse now, not at the first evaluation, a plant it cannot run on.
-        let sys = System::of(&plant)?;
-        file.generator(output, String::new(), &plant, &sys, true)?;
+        let spec = loaded.robot(spec, "--compensation nonlinear")?;
+        file.generator(output, String::new(), &spec.plant, &sys, true)?;
     }
     file.save(output)?;
     if !quiet {

@@ -14,10 +14,10 @@
 //! prediction under those assumptions (white residual, the band's worst
 //! gain sustained): `evaluate` measures what a real test achieves.
 
-use super::{Design, DesignError, design};
+use super::{Design, DesignError, System, design_system};
 use crate::fields::SpecError;
+use crate::model::Discretization;
 use crate::settings::{DesignSection, Method, Objective};
-use crate::spec::Spec;
 
 /// Settings of a prediction.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -79,14 +79,20 @@ pub struct Prediction {
     pub smallest_step: Vec<f64>,
 }
 
-/// Predict for `spec`'s plant with noise variances from its
-/// `design.noise_variance` (default 0.01 per sensor).
-pub fn predict(spec: &Spec, s: PredictionSettings) -> Result<(Prediction, Design), DesignError> {
-    let plant = &spec.plant;
-    s.validate(plant.dt)
+/// Predict for the system `sys` sampled at `dt` (discretised by
+/// `discretization`), with the design settings `design` and noise
+/// variances from its `noise_variance` (default 0.01 per sensor).
+pub fn predict(
+    sys: &System,
+    dt: f64,
+    discretization: Discretization,
+    design: &DesignSection,
+    s: PredictionSettings,
+) -> Result<(Prediction, Design), DesignError> {
+    s.validate(dt)
         .map_err(|e| DesignError::Settings(e.to_string()))?;
-    let samples = s.within_s / plant.dt;
-    let nyquist = std::f64::consts::PI / plant.dt;
+    let samples = s.within_s / dt;
+    let nyquist = std::f64::consts::PI / dt;
     let band = [
         (1.0 / s.within_s).min(nyquist),
         (10.0 / s.within_s).min(nyquist),
@@ -95,27 +101,33 @@ pub fn predict(spec: &Spec, s: PredictionSettings) -> Result<(Prediction, Design
         method: Method::Hybrid,
         objective: Objective::FaultToNoise,
         band,
-        ..spec.design.clone()
+        ..design.clone()
     };
-    let d = design(plant, &settings, &|_, _| {})?;
-    let sys = super::System::of(plant)?;
+    let d = design_system(sys, dt, discretization, &settings, &|_, _| {})?;
     let noise = settings.noise(sys.l());
     let r = crate::fault_to_noise::FaultToNoise::of(
-        &sys,
+        sys,
         &d.params,
         &noise,
-        band.map(|w| w * plant.dt),
+        band.map(|w| w * dt),
         super::BAND_POINTS,
     )?;
     // A ratio at rounding level is a fault the decoupling hides (f1, f2 of
     // the paper's structure): not seen, rather than a step of 1e15.
     let top = r.ratio.iter().copied().fold(0.0, f64::max);
+    // A fault the hard conditions keep out of every residual (generically,
+    // as the analysis decides it) is not seen either, whatever rounding
+    // leaves of its ratio on a larger plant.
+    let (hard, _) = super::resolve_hard(sys, &settings.hard)?;
+    let visible =
+        crate::analysis::visible_faults(sys, &crate::analysis::generic_F(sys.n()), &hard)?;
     let ratio: Vec<f64> = r
         .ratio
         .iter()
-        .map(|q| if *q > 1e-9 * top { *q } else { 0.0 })
+        .zip(&visible)
+        .map(|(q, v)| if *v && *q > 1e-9 * top { *q } else { 0.0 })
         .collect();
-    let gamma = 3600.0 / (s.false_alarm_rate * plant.dt);
+    let gamma = 3600.0 / (s.false_alarm_rate * dt);
     let required_snr = (2.0 * gamma.ln() / samples).sqrt();
     let smallest_step = ratio
         .iter()

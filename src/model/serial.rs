@@ -16,8 +16,9 @@ use crate::fields::{SpecError, num};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use std::collections::BTreeMap;
 
-/// The largest number of moving joints an arm may have.
-pub const MAX_JOINTS: usize = 32;
+/// The largest number of moving joints an arm may have: two states each,
+/// within [`crate::limits::MAX_PLANT_STATES`].
+pub const MAX_JOINTS: usize = crate::limits::MAX_PLANT_STATES / 2;
 
 /// How a joint moves its child.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -8,10 +8,14 @@
 
 #![allow(non_snake_case)]
 
+mod models;
+
+pub use models::{AnySpec, ModelSpec};
+
 use crate::fields::{
     SpecError, check_finite, check_non_negative, check_squares, matrix_from_rows, num,
 };
-use crate::files::{self, FileError, Result};
+use crate::files::Result;
 use crate::model::{
     CompensationSettings, Discretization, EkfSettings, N_OUTPUTS, N_STATES, PidGains, Plant,
     ReferenceSpec, Structure, TwoLinkArm,
@@ -134,12 +138,14 @@ pub struct LinearizationSpec {
 }
 
 impl DesignSpec {
-    /// Read and validate a design spec file.
+    /// Read and validate a design spec file of the paper's closed-form
+    /// arm; a spec of another plant kind ([`AnySpec`]) is refused with a
+    /// message that says what runs on it.
     pub fn load(path: &Path) -> Result<Spec> {
-        let text = files::read_to_string(path)?;
-        let spec: DesignSpec = files::parse_yaml(&text, path)?;
-        spec.validate()
-            .map_err(|source| FileError::invalid(path, source))
+        AnySpec::load(path)?.robot(
+            path,
+            "simulation (scenarios, evaluate, calibrate, detect, linearize, report)",
+        )
     }
 
     /// Check every number and shape and build the [`Plant`] and its design

@@ -1,0 +1,460 @@
+//! Specs of plants other than the paper's closed-form arm: a plant given by
+//! its linear model (`plant: linear`), and a serial arm from URDF
+//! (`robot: {urdf: FILE}`). Both end as a discrete [`System`] that the
+//! design commands (`analyze`, `design`, `check`) run on; simulating them
+//! (scenarios, evaluation, calibration) needs the closed-form arm so far.
+
+#![allow(non_snake_case)]
+
+use super::{SamplingSpec, Spec, StructureSpec};
+use crate::conditions::System;
+use crate::fields::{SpecError, check_finite, check_non_negative, check_squares, matrix_from_rows};
+use crate::files::{self, FileError, Result};
+use crate::limits::MAX_PLANT_STATES;
+use crate::model::{
+    ContinuousModel, DiscreteModel, Discretization, SerialArm, Structure, discretize,
+};
+use crate::settings::DesignSection;
+use nalgebra::{DMatrix, DVector, Vector3};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// A validated spec of any plant kind.
+#[derive(Debug, Clone, PartialEq)]
+#[allow(clippy::large_enum_variant)]
+pub enum AnySpec {
+    /// The paper's closed-form 2-DOF arm: every command runs on it.
+    Robot(Spec),
+    /// A plant known by its linear model (given, or linearised from URDF).
+    Model(ModelSpec),
+}
+
+/// A plant known by its discrete linear model, and its design settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelSpec {
+    /// What the plant is, for messages: `a linear plant` or `the URDF arm …`.
+    pub kind: String,
+    /// The continuous model, when the spec gave one (or it was linearised).
+    pub continuous: Option<ContinuousModel>,
+    /// The discrete model.
+    pub discrete: DiscreteModel,
+    /// The fault / disturbance structure.
+    pub structure: Structure,
+    /// The serial arm it was linearised from, if any.
+    pub arm: Option<SerialArm>,
+    /// The `design:` section.
+    pub design: DesignSection,
+}
+
+impl AnySpec {
+    /// Read and validate a spec file of any plant kind.
+    pub fn load(path: &Path) -> Result<AnySpec> {
+        let text = files::read_to_string(path)?;
+        // The kind is read from the keys; a file that does not parse as
+        // YAML at all gets the robot schema's own message.
+        let kind = files::parse_yaml::<serde_yaml::Value>(&text, path)
+            .ok()
+            .map(|v| {
+                if v.get("plant").and_then(|p| p.as_str()) == Some("linear") {
+                    Kind::Linear
+                } else if v.get("robot").and_then(|r| r.get("urdf")).is_some() {
+                    Kind::Urdf
+                } else {
+                    Kind::Robot
+                }
+            })
+            .unwrap_or(Kind::Robot);
+        let invalid = |source| FileError::invalid(path, source);
+        match kind {
+            Kind::Robot => {
+                let spec: super::DesignSpec = files::parse_yaml(&text, path)?;
+                Ok(AnySpec::Robot(spec.validate().map_err(invalid)?))
+            }
+            Kind::Linear => {
+                let spec: LinearDesignSpec = files::parse_yaml(&text, path)?;
+                Ok(AnySpec::Model(spec.validate().map_err(invalid)?))
+            }
+            Kind::Urdf => {
+                let spec: UrdfDesignSpec = files::parse_yaml(&text, path)?;
+                let dir = path.parent().unwrap_or(Path::new(""));
+                Ok(AnySpec::Model(spec.validate(dir).map_err(|e| match e {
+                    UrdfSpecError::Spec(source) => invalid(source),
+                    UrdfSpecError::File(f) => f,
+                })?))
+            }
+        }
+    }
+
+    /// The discrete system the design commands run on.
+    pub fn system(&self) -> std::result::Result<System, crate::model::ModelError> {
+        match self {
+            AnySpec::Robot(s) => System::of(&s.plant),
+            AnySpec::Model(m) => Ok(System::new(&m.discrete, &m.structure)),
+        }
+    }
+
+    /// Sampling period (s).
+    pub fn dt(&self) -> f64 {
+        match self {
+            AnySpec::Robot(s) => s.plant.dt,
+            AnySpec::Model(m) => m.discrete.dt,
+        }
+    }
+
+    /// How the discrete model was obtained.
+    pub fn discretization(&self) -> Discretization {
+        match self {
+            AnySpec::Robot(s) => s.plant.discretization,
+            AnySpec::Model(m) => m.discrete.method,
+        }
+    }
+
+    /// The design settings.
+    pub fn design(&self) -> &DesignSection {
+        match self {
+            AnySpec::Robot(s) => &s.design,
+            AnySpec::Model(m) => &m.design,
+        }
+    }
+
+    /// The closed-form arm's spec, or why `what` cannot run on this plant.
+    pub fn robot(self, path: &Path, what: &str) -> Result<Spec> {
+        match self {
+            AnySpec::Robot(s) => Ok(s),
+            AnySpec::Model(m) => Err(FileError::invalid(
+                path,
+                SpecError::new(
+                    "plant",
+                    format!(
+                        "is {}: {what} runs on the paper's closed-form 2-DOF arm (robot: {{p, fd, fs}}) so far; analyze, design and check run on any plant",
+                        m.kind
+                    ),
+                ),
+            )),
+        }
+    }
+}
+
+enum Kind {
+    Robot,
+    Linear,
+    Urdf,
+}
+
+/// The `linear:` section: the continuous (A_c, B_c) or the discrete (A, B)
+/// model, and C.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LinearSection {
+    #[serde(rename = "A_c")]
+    ac: Option<Vec<Vec<f64>>>,
+    #[serde(rename = "B_c")]
+    bc: Option<Vec<Vec<f64>>>,
+    #[serde(rename = "A")]
+    a: Option<Vec<Vec<f64>>>,
+    #[serde(rename = "B")]
+    b: Option<Vec<Vec<f64>>>,
+    #[serde(rename = "C")]
+    c: Vec<Vec<f64>>,
+}
+
+/// A spec with `plant: linear`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LinearDesignSpec {
+    #[allow(dead_code)]
+    plant: String,
+    linear: LinearSection,
+    sampling: SamplingSpec,
+    structure: StructureSpec,
+    #[serde(default)]
+    design: DesignSection,
+}
+
+/// The number of states of a matrix given as rows, refused above the limit.
+fn states(field: &str, rows: &[Vec<f64>]) -> std::result::Result<usize, SpecError> {
+    let n = rows.len();
+    if n == 0 {
+        return Err(SpecError::new(
+            field,
+            "is empty: a plant has at least one state",
+        ));
+    }
+    if n > MAX_PLANT_STATES {
+        return Err(SpecError::new(
+            field,
+            format!(
+                "has {n} rows (states); at most {MAX_PLANT_STATES} are supported (a design's QP stages grow as n⁴)"
+            ),
+        ));
+    }
+    Ok(n)
+}
+
+fn check_dt(s: &SamplingSpec) -> std::result::Result<(), SpecError> {
+    check_finite("sampling.dt", &[s.dt])?;
+    if s.dt <= 0.0 {
+        return Err(SpecError::new(
+            "sampling.dt",
+            format!("must be positive, got {}", s.dt),
+        ));
+    }
+    Ok(())
+}
+
+/// The structure's four matrices for n states and l sensors.
+fn structure(s: &StructureSpec, n: usize, l: usize) -> std::result::Result<Structure, SpecError> {
+    let Df = matrix_from_rows(
+        "structure.Df",
+        &s.df,
+        (l, None),
+        &format!("l x r: l = {l} sensors, r faults"),
+    )?;
+    let r = Df.ncols();
+    let Bf = matrix_from_rows(
+        "structure.Bf",
+        &s.bf,
+        (n, Some(r)),
+        &format!("n x r: n = {n} states, r = {r} faults from Df"),
+    )?;
+    let Bd = matrix_from_rows(
+        "structure.Bd",
+        &s.bd,
+        (n, None),
+        &format!("n x j: n = {n} states, j disturbances"),
+    )?;
+    let j = Bd.ncols();
+    let Dd = matrix_from_rows(
+        "structure.Dd",
+        &s.dd,
+        (l, Some(j)),
+        &format!("l x j: l = {l} sensors, j = {j} disturbances from Bd"),
+    )?;
+    for (field, m) in [
+        ("structure.Bf", &Bf),
+        ("structure.Df", &Df),
+        ("structure.Bd", &Bd),
+        ("structure.Dd", &Dd),
+    ] {
+        check_squares(field, m)?;
+    }
+    Ok(Structure { Bf, Df, Bd, Dd })
+}
+
+fn finite_model(what: &str, ms: &[(&str, &DMatrix<f64>)]) -> std::result::Result<(), SpecError> {
+    for (name, m) in ms {
+        check_squares(what, m).map_err(|e| {
+            SpecError::new(what, format!("{name} of the linear model: {}", e.message))
+        })?;
+    }
+    Ok(())
+}
+
+impl LinearDesignSpec {
+    fn validate(&self) -> std::result::Result<ModelSpec, SpecError> {
+        if self.plant != "linear" {
+            return Err(SpecError::new(
+                "plant",
+                format!(
+                    "must be `linear` (or be left out for the robot), got `{}`",
+                    self.plant
+                ),
+            ));
+        }
+        check_dt(&self.sampling)?;
+        let l = &self.linear;
+        let (continuous, a_rows, b_rows, a_name, b_name) = match (&l.ac, &l.bc, &l.a, &l.b) {
+            (Some(a), Some(b), None, None) => (true, a, b, "linear.A_c", "linear.B_c"),
+            (None, None, Some(a), Some(b)) => (false, a, b, "linear.A", "linear.B"),
+            _ => {
+                return Err(SpecError::new(
+                    "linear",
+                    "give either the continuous model (A_c and B_c) or the discrete one (A and B), not both and not half",
+                ));
+            }
+        };
+        let n = states(a_name, a_rows)?;
+        let A = matrix_from_rows(
+            a_name,
+            a_rows,
+            (n, Some(n)),
+            &format!("n x n: n = {n} states"),
+        )?;
+        let B = matrix_from_rows(
+            b_name,
+            b_rows,
+            (n, None),
+            &format!("n x m: n = {n} states, m inputs"),
+        )?;
+        let C = matrix_from_rows(
+            "linear.C",
+            &l.c,
+            (l.c.len(), Some(n)),
+            &format!("l x n: l sensors, n = {n} states"),
+        )?;
+        if C.nrows() > MAX_PLANT_STATES {
+            return Err(SpecError::new(
+                "linear.C",
+                format!(
+                    "has {} sensors; at most {MAX_PLANT_STATES} are supported",
+                    C.nrows()
+                ),
+            ));
+        }
+        finite_model("linear", &[(a_name, &A), (b_name, &B), ("linear.C", &C)])?;
+        self.design.validate(n)?;
+        let structure = structure(&self.structure, n, C.nrows())?;
+        let (continuous, mut discrete) = if continuous {
+            let cont = ContinuousModel {
+                Ac: A,
+                Bc: B,
+                x_e: DVector::zeros(n),
+                u_e: DVector::zeros(0),
+            };
+            let disc = discretize(&cont, self.sampling.dt, self.sampling.discretization)
+                .map_err(|e| SpecError::new("linear", format!("cannot be discretised: {e}")))?;
+            (Some(cont), disc)
+        } else {
+            let disc = DiscreteModel {
+                A,
+                B,
+                C: DMatrix::identity(n, n),
+                dt: self.sampling.dt,
+                method: self.sampling.discretization,
+            };
+            (None, disc)
+        };
+        finite_model("linear", &[("A", &discrete.A), ("B", &discrete.B)])?;
+        discrete.C = C;
+        Ok(ModelSpec {
+            kind: format!(
+                "a linear plant ({n} states, {} sensors)",
+                discrete.C.nrows()
+            ),
+            continuous,
+            discrete,
+            structure,
+            arm: None,
+            design: self.design.clone(),
+        })
+    }
+}
+
+/// The `robot:` section of a URDF arm.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UrdfRobotSpec {
+    /// The URDF file, relative to the spec's folder.
+    urdf: PathBuf,
+    /// Gravitational acceleration in the base frame (m/s²; default none).
+    #[serde(default)]
+    gravity: [f64; 3],
+    /// Viscous friction per joint (default none).
+    #[serde(default)]
+    fd: Option<Vec<f64>>,
+    /// Coulomb friction per joint (default none).
+    #[serde(default)]
+    fs: Option<Vec<f64>>,
+}
+
+/// The `linearization:` section of a URDF arm: the rest pose.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UrdfLinearization {
+    /// Joint positions q_e (default all zero).
+    #[serde(default)]
+    q: Option<Vec<f64>>,
+}
+
+/// A spec whose robot is a URDF file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UrdfDesignSpec {
+    robot: UrdfRobotSpec,
+    sampling: SamplingSpec,
+    structure: StructureSpec,
+    #[serde(default)]
+    linearization: UrdfLinearization,
+    #[serde(default)]
+    design: DesignSection,
+}
+
+/// A URDF spec's failure: its own content, or the URDF file it names.
+enum UrdfSpecError {
+    Spec(SpecError),
+    File(FileError),
+}
+
+impl From<SpecError> for UrdfSpecError {
+    fn from(e: SpecError) -> Self {
+        UrdfSpecError::Spec(e)
+    }
+}
+
+impl UrdfDesignSpec {
+    fn validate(&self, dir: &Path) -> std::result::Result<ModelSpec, UrdfSpecError> {
+        let r = &self.robot;
+        check_finite("robot.gravity", &r.gravity)?;
+        check_dt(&self.sampling)?;
+        let path = dir.join(&r.urdf);
+        let text = files::read_to_string(&path).map_err(UrdfSpecError::File)?;
+        let arm = SerialArm::try_from_urdf(&text)
+            .map_err(|e| UrdfSpecError::File(FileError::invalid(&path, e)))?;
+        let n = arm.dof();
+        let per_joint =
+            |name: &str, v: &Option<Vec<f64>>| -> std::result::Result<Vec<f64>, SpecError> {
+                match v {
+                    None => Ok(vec![0.0; n]),
+                    Some(v) if v.len() != n => Err(SpecError::new(
+                        name,
+                        format!("has {} entries but the URDF arm has {n} joints", v.len()),
+                    )),
+                    Some(v) => {
+                        check_non_negative(name, v)?;
+                        Ok(v.clone())
+                    }
+                }
+            };
+        let fd = per_joint("robot.fd", &r.fd)?;
+        let fs = per_joint("robot.fs", &r.fs)?;
+        let arm = arm
+            .with_gravity(Vector3::from(r.gravity))
+            .with_friction(fd, fs)?;
+        let q = match &self.linearization.q {
+            None => vec![0.0; n],
+            Some(q) if q.len() != n => {
+                return Err(SpecError::new(
+                    "linearization.q",
+                    format!("has {} entries but the URDF arm has {n} joints", q.len()),
+                )
+                .into());
+            }
+            Some(q) => {
+                check_finite("linearization.q", q)?;
+                q.clone()
+            }
+        };
+        self.design.validate(2 * n)?;
+        let structure = structure(&self.structure, 2 * n, 2 * n)?;
+        let cont = arm.linearize(&DVector::from_vec(q)).map_err(|e| {
+            SpecError::new("linearization.q", format!("cannot linearise there: {e}"))
+        })?;
+        finite_model("robot", &[("A_c", &cont.Ac), ("B_c", &cont.Bc)])?;
+        let disc =
+            discretize(&cont, self.sampling.dt, self.sampling.discretization).map_err(|e| {
+                SpecError::new(
+                    "robot",
+                    format!("the linear model cannot be discretised: {e}"),
+                )
+            })?;
+        finite_model("robot", &[("A", &disc.A), ("B", &disc.B)])?;
+        Ok(ModelSpec {
+            kind: format!("the URDF arm `{}` ({n} joints)", arm.name),
+            continuous: Some(cont),
+            discrete: disc,
+            structure,
+            arm: Some(arm),
+            design: self.design.clone(),
+        })
+    }
+}

@@ -1,0 +1,186 @@
+//! Plants other than the paper's closed-form arm through the binary: a
+//! linear plant (`plant: linear`) and the 6-DOF PUMA 560 from URDF, with
+//! `analyze`, `design` and `check`; bad URDF and the commands that need the
+//! closed-form arm are refused with exit code 2.
+
+mod common;
+use common::{assert_fails, repo, run};
+use std::path::Path;
+
+fn ok(out: &std::process::Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn a_linear_plant_is_analysed_designed_and_checked() {
+    let spec = repo("designs/dc-motor.yaml");
+    let a = ok(&run(&["analyze", &spec, "--format", "yaml"]));
+    let v: serde_yaml::Value = serde_yaml::from_str(&a).unwrap();
+    // Three sensor faults, each detectable despite the load torque.
+    let det: Vec<bool> = serde_yaml::from_value(v["detectable"].clone()).unwrap();
+    assert_eq!(det, vec![true; 3], "{a}");
+    assert_eq!(v["base_rank"].as_u64(), Some(4), "{a}");
+    let dir = tempfile::tempdir().unwrap();
+    for method in ["hybrid", "qp", "analytic", "ga", "bank", "kinematic"] {
+        let out = dir.path().join(format!("{method}.observer.yaml"));
+        let mut args = vec![
+            "design",
+            &spec,
+            "-o",
+            out.to_str().unwrap(),
+            "--method",
+            method,
+            "--quiet",
+        ];
+        if matches!(method, "hybrid" | "ga") {
+            args.extend(["--generations", "3", "--population", "6"]);
+        }
+        let d = run(&args);
+        if method == "kinematic" {
+            // Three states are not joint angles and rates: refused, naming why.
+            assert_fails(&d, &["kinematic"]);
+            continue;
+        }
+        ok(&d);
+        let c = ok(&run(&["check", out.to_str().unwrap(), "--format", "yaml"]));
+        let v: serde_yaml::Value = serde_yaml::from_str(&c).unwrap();
+        let rho = v["spectral_radius"].as_f64().unwrap();
+        assert!(rho < 1.0, "{method}: {c}");
+    }
+}
+
+#[test]
+fn the_puma_is_designed_for_from_its_urdf() {
+    let spec = repo("designs/puma560.yaml");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("qp.observer.yaml");
+    ok(&run(&[
+        "design",
+        &spec,
+        "-o",
+        out.to_str().unwrap(),
+        "--method",
+        "qp",
+        "--quiet",
+    ]));
+    let c = ok(&run(&["check", out.to_str().unwrap(), "--format", "yaml"]));
+    let v: serde_yaml::Value = serde_yaml::from_str(&c).unwrap();
+    // (17)-(21) hold to rounding at F = ρ* I, 12 states.
+    for k in 17..=21 {
+        let r = v["residuals"][k.to_string().as_str()].as_f64().unwrap();
+        assert!(r < 1e-8, "({k}) = {r}: {c}");
+    }
+    let file = std::fs::read_to_string(&out).unwrap();
+    let f: serde_yaml::Value = serde_yaml::from_str(&file).unwrap();
+    assert_eq!(f["F"].as_sequence().unwrap().len(), 12);
+}
+
+fn urdf_spec(dir: &Path, urdf: &str) -> String {
+    let text = std::fs::read_to_string(repo("designs/puma560.yaml")).unwrap();
+    std::fs::write(dir.join("arm.urdf"), urdf).unwrap();
+    let p = dir.join("spec.yaml");
+    std::fs::write(&p, text.replace("robots/puma560-akb.urdf", "arm.urdf")).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn bad_urdf_is_refused_naming_the_link_or_joint() {
+    let dir = tempfile::tempdir().unwrap();
+    let puma = std::fs::read_to_string(repo("designs/robots/puma560-akb.urdf")).unwrap();
+    let cases: [(String, &[&str]); 5] = [
+        (
+            puma.replacen(r#"type="continuous""#, r#"type="planar""#, 1),
+            &["arm.urdf", "joint `joint1`", "planar"],
+        ),
+        (
+            puma.replace(r#"<mass value="4.8"/>"#, r#"<mass value="0"/>"#),
+            &["link `link3`", "mass must be positive"],
+        ),
+        (
+            puma.replace(r#"<mass value="4.8"/>"#, r#"<mass value="-1"/>"#),
+            &["link `link3`", "mass must be positive"],
+        ),
+        (
+            puma.replace(r#"ixx="0.066" ixy="0""#, r#"ixx="-0.066" ixy="0""#),
+            &["link `link3`", "not positive definite"],
+        ),
+        (
+            puma.replace(
+                "</robot>",
+                r#"<link name="extra"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <joint name="branch" type="continuous"><parent link="link2"/><child link="extra"/></joint></robot>"#,
+            ),
+            &["branched tree", "link2"],
+        ),
+    ];
+    for (urdf, needles) in cases {
+        let spec = urdf_spec(dir.path(), &urdf);
+        assert_fails(&run(&["analyze", &spec]), needles);
+    }
+    // A URDF file that is not there.
+    let text = std::fs::read_to_string(repo("designs/puma560.yaml")).unwrap();
+    let p = dir.path().join("missing.yaml");
+    std::fs::write(&p, text.replace("robots/puma560-akb.urdf", "nowhere.urdf")).unwrap();
+    assert_fails(
+        &run(&["analyze", p.to_str().unwrap()]),
+        &["nowhere.urdf", "cannot read"],
+    );
+    // Per-joint settings must match the arm.
+    let p = dir.path().join("fd.yaml");
+    let text = text.replace(
+        "robots/puma560-akb.urdf",
+        &repo("designs/robots/puma560-akb.urdf"),
+    );
+    std::fs::write(
+        &p,
+        text.replace(
+            "gravity: [0, 0, -9.81]",
+            "gravity: [0, 0, -9.81]\n  fd: [1, 2]",
+        ),
+    )
+    .unwrap();
+    assert_fails(
+        &run(&["analyze", p.to_str().unwrap()]),
+        &["robot.fd", "6 joints"],
+    );
+}
+
+#[test]
+fn simulation_commands_say_they_need_the_closed_form_arm() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("s.yaml");
+    std::fs::write(
+        &sc,
+        format!(
+            "spec: {}\nduration: 1\nseed: 1\nnoise_variance: [0.01, 0.01, 0.01, 0.01]\n",
+            repo("designs/dc-motor.yaml")
+        ),
+    )
+    .unwrap();
+    assert_fails(
+        &run(&["simulate", sc.to_str().unwrap(), "--csv", "/dev/null"]),
+        &[
+            "dc-motor.yaml",
+            "plant",
+            "a linear plant",
+            "closed-form 2-DOF arm",
+        ],
+    );
+    assert_fails(
+        &run(&["linearize", &repo("designs/puma560.yaml")]),
+        &["the URDF arm `puma560-akb` (6 joints)"],
+    );
+    // A linear plant's spec with a half model is refused naming it.
+    let text = std::fs::read_to_string(repo("designs/dc-motor.yaml")).unwrap();
+    let p = dir.path().join("half.yaml");
+    std::fs::write(&p, text.replace("  B_c:", "  B:")).unwrap();
+    assert_fails(
+        &run(&["analyze", p.to_str().unwrap()]),
+        &["linear", "not half"],
+    );
+}
