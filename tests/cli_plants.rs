@@ -78,6 +78,35 @@ fn the_puma_is_designed_for_from_its_urdf() {
     let file = std::fs::read_to_string(&out).unwrap();
     let f: serde_yaml::Value = serde_yaml::from_str(&file).unwrap();
     assert_eq!(f["F"].as_sequence().unwrap().len(), 12);
+    // Every other method runs on it too (small searches: the point is that
+    // they run and give stable observers, not their quality).
+    let poles = ["0.99"; 6].join(",");
+    for (method, extra) in [
+        ("hybrid", vec!["--generations", "1", "--population", "4"]),
+        ("ga", vec!["--generations", "1", "--population", "4"]),
+        ("analytic", vec![]),
+        ("bank", vec![]),
+        ("kinematic", vec!["--poles", poles.as_str()]),
+    ] {
+        let out = dir.path().join(format!("{method}.observer.yaml"));
+        let mut args = vec![
+            "design",
+            &spec,
+            "-o",
+            out.to_str().unwrap(),
+            "--method",
+            method,
+            "--quiet",
+        ];
+        args.extend(extra);
+        ok(&run(&args));
+        let c = ok(&run(&["check", out.to_str().unwrap(), "--format", "yaml"]));
+        let v: serde_yaml::Value = serde_yaml::from_str(&c).unwrap();
+        assert!(
+            v["spectral_radius"].as_f64().unwrap() < 1.0,
+            "{method}: {c}"
+        );
+    }
 }
 
 fn urdf_spec(dir: &Path, urdf: &str) -> String {

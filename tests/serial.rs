@@ -531,3 +531,29 @@ fn linearisation_matches_the_closed_form_and_holds_gravity() {
     // −M⁻¹ ∂g/∂q, not zero.
     assert!(lin.Ac.view((6, 0), (6, 6)).amax() > 1.0);
 }
+
+#[test]
+fn the_paper_closed_loop_runs_the_same_on_the_urdf_arm() {
+    use uio_fdi::model::TwoJointArm;
+    use uio_fdi::scenario::{ClosedLoop, Scenario};
+    // The whole paper scenario: PID, faults in the loop, disturbances,
+    // noise, the exact Coulomb sign with refined zero crossings.
+    let sc = Scenario::load(std::path::Path::new("designs/scenarios/paper.yaml")).unwrap();
+    let urdf = TwoJointArm::try_new(paper_urdf()).unwrap();
+    let (mut worst, mut n) = (0.0_f64, 0);
+    for (a, b) in ClosedLoop::new(&sc, 0).zip(ClosedLoop::with_truth(&sc, 0, urdf)) {
+        let (a, b) = (a.unwrap(), b.unwrap());
+        worst = worst.max((a.x - b.x).amax()).max((a.u - b.u).amax());
+        n += 1;
+    }
+    assert_eq!(n, sc.n_samples());
+    eprintln!("paper closed loop, URDF against closed form: largest difference {worst:e}");
+    assert!(worst < 1e-10, "largest difference in x or u: {worst:e}");
+    // Only a two-joint arm fits the 4-state interface.
+    assert!(
+        TwoJointArm::try_new(puma())
+            .unwrap_err()
+            .to_string()
+            .contains("6 joints")
+    );
+}

@@ -16,6 +16,7 @@ mod plant;
 mod rnea;
 mod serial;
 pub mod spatial;
+mod two_joint;
 
 pub use discretize::{DiscreteModel, discretize, expm};
 pub use linearize::{ContinuousModel, equilibrium, linearize};
@@ -25,6 +26,7 @@ pub use plant::{
     Discretization, N_INPUTS, N_OUTPUTS, N_STATES, PidGains, Plant, ReferenceSpec, Structure,
 };
 pub use serial::{Body, JointKind, MAX_JOINTS, SerialArm};
+pub use two_joint::TwoJointArm;
 
 use nalgebra::{Matrix4, Matrix4x2, Vector2, Vector4};
 

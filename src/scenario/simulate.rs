@@ -4,7 +4,7 @@ use super::SimError;
 use super::spec::{Entry, Scenario};
 use crate::files;
 use crate::files::Result;
-use crate::model::{Coulomb, Dynamics, Input, State, rk4_step};
+use crate::model::{Coulomb, Dynamics, Input, State, TwoLinkArm, rk4_step};
 use nalgebra::{Vector2, Vector4};
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
@@ -44,8 +44,12 @@ pub struct Sample {
 /// The noise of run `run` comes from ChaCha8 seeded with the scenario's seed
 /// on stream `run`, so each (seed, run) pair has its own reproducible stream,
 /// independent of how runs are spread over threads.
-pub struct ClosedLoop<'a> {
+///
+/// The true robot is the scenario's closed-form arm; [`ClosedLoop::with_truth`]
+/// puts any other [`Dynamics`] in its place.
+pub struct ClosedLoop<'a, D: Dynamics = TwoLinkArm> {
     scenario: &'a Scenario,
+    truth: D,
     sensors: Sensors,
     pid: Pid,
     x: State,
@@ -57,8 +61,16 @@ pub struct ClosedLoop<'a> {
 impl<'a> ClosedLoop<'a> {
     /// Start run number `run` of `scenario`.
     pub fn new(scenario: &'a Scenario, run: u64) -> Self {
+        ClosedLoop::with_truth(scenario, run, scenario.truth_arm)
+    }
+}
+
+impl<'a, D: Dynamics> ClosedLoop<'a, D> {
+    /// Start run number `run` of `scenario` with `truth` as the robot.
+    pub fn with_truth(scenario: &'a Scenario, run: u64, truth: D) -> Self {
         Self {
             scenario,
+            truth,
             sensors: Sensors::new(scenario, run),
             pid: Pid::new(&scenario.plant),
             x: State::from(scenario.initial_state),
@@ -143,7 +155,7 @@ pub fn disturbances(scenario: &Scenario, t: f64) -> (Vector2<f64>, Vector2<f64>)
     (rate, torque)
 }
 
-impl Iterator for ClosedLoop<'_> {
+impl<D: Dynamics> Iterator for ClosedLoop<'_, D> {
     type Item = Result<Sample, SimError>;
 
     fn next(&mut self) -> Option<Self::Item> {
@@ -171,7 +183,7 @@ impl Iterator for ClosedLoop<'_> {
         };
 
         let h = dt / sc.substeps as f64;
-        let arm = &sc.truth_arm;
+        let arm = &self.truth;
         let mut x = self.x;
         let rhs = |tau: f64, x: &State| {
             let (rate, torque) = disturbances(sc, tau);
