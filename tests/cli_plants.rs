@@ -213,3 +213,58 @@ fn simulation_commands_say_they_need_the_closed_form_arm() {
         &["linear", "not half"],
     );
 }
+
+#[test]
+fn absurd_or_inconsistent_linear_plants_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let rows = |n: usize, m: usize| {
+        format!(
+            "[{}]",
+            (0..n)
+                .map(|i| format!(
+                    "[{}]",
+                    (0..m)
+                        .map(|j| if i == j { "1" } else { "0" })
+                        .collect::<Vec<_>>()
+                        .join(",")
+                ))
+                .collect::<Vec<_>>()
+                .join(",")
+        )
+    };
+    let spec = |n: usize, c: &str| {
+        format!(
+            "plant: linear\nlinear:\n  A_c: {}\n  B_c: {}\n  C: {c}\nsampling: {{dt: 0.01}}\nstructure:\n  Bf: {}\n  Df: {}\n  Bd: {}\n  Dd: {}\n",
+            rows(n, n),
+            rows(n, 1),
+            rows(n, n),
+            rows(n, n),
+            rows(n, 1),
+            rows(n, 1)
+        )
+    };
+    // Too many states: refused before any matrix work, naming the limit.
+    let big = write("big.yaml", &spec(33, &rows(33, 33)));
+    assert_fails(
+        &run(&["analyze", &big]),
+        &["linear.A_c", "33", "at most 32"],
+    );
+    // C with the wrong number of columns.
+    let bad_c = write("c.yaml", &spec(3, &rows(3, 2)));
+    assert_fails(
+        &run(&["analyze", &bad_c]),
+        &["linear.C", "3x2", "n = 3 states"],
+    );
+    // A structure that does not fit the sensors.
+    let ok = spec(3, &rows(2, 3));
+    let bad_df = write("df.yaml", &ok);
+    assert_fails(
+        &run(&["analyze", &bad_df]),
+        &["structure.Df", "l = 2 sensors"],
+    );
+}
