@@ -57,6 +57,19 @@ fn a_linear_plant_is_analysed_designed_and_checked() {
 #[test]
 fn the_puma_is_designed_for_from_its_urdf() {
     let spec = repo("designs/puma560.yaml");
+    // linearize says which torques hold the rest pose under gravity.
+    let lin = ok(&run(&["linearize", &spec]));
+    let v: serde_yaml::Value = serde_yaml::from_str(&lin).unwrap();
+    let u_e: Vec<f64> = serde_yaml::from_value(v["equilibrium_input"].clone()).unwrap();
+    assert_eq!(u_e.len(), 6);
+    assert!(u_e[1] < -10.0 && u_e[0].abs() < 1e-12, "{u_e:?}");
+    assert_eq!(v["A"].as_sequence().unwrap().len(), 12);
+    let motor = ok(&run(&["linearize", &repo("designs/dc-motor.yaml")]));
+    // A linear plant has no gravity to hold: its given A_c is printed, no u_e.
+    assert!(
+        !motor.contains("equilibrium_input") && motor.contains("Ac:"),
+        "{motor}"
+    );
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("qp.observer.yaml");
     ok(&run(&[
@@ -201,8 +214,8 @@ fn simulation_commands_say_they_need_the_closed_form_arm() {
         ],
     );
     assert_fails(
-        &run(&["linearize", &repo("designs/puma560.yaml")]),
-        &["the URDF arm `puma560-akb` (6 joints)"],
+        &run(&["evaluate", "--scenario", sc.to_str().unwrap(), "--ekf"]),
+        &["a linear plant", "closed-form 2-DOF arm"],
     );
     // A linear plant's spec with a half model is refused naming it.
     let text = std::fs::read_to_string(repo("designs/dc-motor.yaml")).unwrap();

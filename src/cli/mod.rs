@@ -18,7 +18,7 @@ use uio_fdi::model::{linear_models, rows};
 use uio_fdi::observer::{Compensation, ObserverFile};
 use uio_fdi::scenario::{Scenario, simulate_to_csv};
 use uio_fdi::settings::{HardSpec, Method, Objective};
-use uio_fdi::spec::{AnySpec, DesignSpec};
+use uio_fdi::spec::AnySpec;
 use uio_fdi::study;
 
 /// Output format of the reporting commands.
@@ -210,9 +210,17 @@ enum Command {
 
 #[derive(Serialize)]
 struct LinearizeOutput {
-    equilibrium: Vec<f64>,
-    Ac: Vec<Vec<f64>>,
-    Bc: Vec<Vec<f64>>,
+    /// x_e (absent for a plant given by its discrete model).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    equilibrium: Option<Vec<f64>>,
+    /// u_e = g(q_e), the torques that hold a URDF arm at its rest pose
+    /// under gravity (the paper's arm has none, so it is not printed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    equilibrium_input: Option<Vec<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    Ac: Option<Vec<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    Bc: Option<Vec<Vec<f64>>>,
     A: Vec<Vec<f64>>,
     B: Vec<Vec<f64>>,
     C: Vec<Vec<f64>>,
@@ -224,12 +232,21 @@ struct LinearizeOutput {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Linearize { spec } => {
-            let plant = DesignSpec::load(&spec)?.plant;
-            let (cont, disc) = linear_models(&plant)?;
+            let (cont, disc, arm) = match AnySpec::load(&spec)? {
+                AnySpec::Robot(s) => {
+                    let (cont, disc) = linear_models(&s.plant)?;
+                    (Some(cont), disc, false)
+                }
+                AnySpec::Model(m) => (m.continuous, m.discrete, m.arm.is_some()),
+            };
             let out = LinearizeOutput {
-                equilibrium: cont.x_e.iter().copied().collect(),
-                Ac: rows(&cont.Ac),
-                Bc: rows(&cont.Bc),
+                equilibrium: cont.as_ref().map(|c| c.x_e.iter().copied().collect()),
+                equilibrium_input: cont
+                    .as_ref()
+                    .filter(|_| arm)
+                    .map(|c| c.u_e.iter().copied().collect()),
+                Ac: cont.as_ref().map(|c| rows(&c.Ac)),
+                Bc: cont.as_ref().map(|c| rows(&c.Bc)),
                 A: rows(&disc.A),
                 B: rows(&disc.B),
                 C: rows(&disc.C),

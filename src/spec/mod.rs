@@ -144,7 +144,7 @@ impl DesignSpec {
     pub fn load(path: &Path) -> Result<Spec> {
         AnySpec::load(path)?.robot(
             path,
-            "simulation (scenarios, evaluate, calibrate, detect, linearize, report)",
+            "simulation (scenarios, evaluate, calibrate, detect, report)",
         )
     }
 

@@ -1,7 +1,7 @@
 //! Specs of plants other than the paper's closed-form arm: a plant given by
 //! its linear model (`plant: linear`), and a serial arm from URDF
 //! (`robot: {urdf: FILE}`). Both end as a discrete [`System`] that the
-//! design commands (`analyze`, `design`, `check`) run on; simulating them
+//! design commands (`analyze`, `design`, `check`, `linearize`) run on; simulating them
 //! (scenarios, evaluation, calibration) needs the closed-form arm so far.
 
 #![allow(non_snake_case)]
@@ -126,7 +126,7 @@ impl AnySpec {
                 SpecError::new(
                     "plant",
                     format!(
-                        "is {}: {what} runs on the paper's closed-form 2-DOF arm (robot: {{p, fd, fs}}) so far; analyze, design and check run on any plant",
+                        "is {}: {what} runs on the paper's closed-form 2-DOF arm (robot: {{p, fd, fs}}) so far; analyze, design, check and linearize run on any plant",
                         m.kind
                     ),
                 ),
