@@ -22,6 +22,20 @@ fn puma(c: &mut Criterion) {
     g.bench_function("aba", |b| {
         b.iter(|| arm.forward_dynamics(black_box(&q), black_box(&qd), black_box(&tau)))
     });
+    let mut ws = uio_fdi::model::AbaWorkspace::new(6);
+    let mut qdd = vec![0.0; 6];
+    g.bench_function("aba_in_workspace", |b| {
+        b.iter(|| {
+            arm.forward_dynamics_in(
+                &mut ws,
+                black_box(q.as_slice()),
+                black_box(qd.as_slice()),
+                black_box(tau.as_slice()),
+                &mut qdd,
+            );
+            black_box(qdd[0])
+        })
+    });
     g.bench_function("rnea", |b| {
         b.iter(|| arm.inverse_dynamics(black_box(&q), black_box(&qd), black_box(&tau)))
     });

@@ -18,6 +18,7 @@ mod serial;
 pub mod spatial;
 mod two_joint;
 
+pub use aba::AbaWorkspace;
 pub use discretize::{DiscreteModel, discretize, expm};
 pub use linearize::{ContinuousModel, equilibrium, linearize};
 pub use manipulator::TwoLinkArm;
