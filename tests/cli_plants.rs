@@ -164,6 +164,10 @@ fn bad_urdf_is_refused_naming_the_link_or_joint() {
         let spec = urdf_spec(dir.path(), &urdf);
         assert_fails(&run(&["analyze", &spec]), needles);
     }
+    // Numbers that overflow in the dynamics (finite in the file).
+    let huge = puma.replace(r#"<mass value="4.8"/>"#, r#"<mass value="1e308"/>"#);
+    let spec = urdf_spec(dir.path(), &huge);
+    assert_fails(&run(&["analyze", &spec]), &["robot.urdf", "overflow"]);
     // A URDF file that is not there.
     let text = std::fs::read_to_string(repo("designs/puma560.yaml")).unwrap();
     let p = dir.path().join("missing.yaml");

@@ -109,7 +109,15 @@ impl SerialArm {
         let n = self.dof();
         let qd = DVector::zeros(n);
         let u_e = self.gravity_torques(q_e);
+        if u_e.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::NonFinite { what: "g(q_e)" });
+        }
         let residual = self.acceleration(q_e, &qd, &u_e, Coulomb::Sign).norm();
+        if residual.is_nan() {
+            return Err(ModelError::NonFinite {
+                what: "q̈ at the rest pose",
+            });
+        }
         if !(residual.is_finite() && residual <= 1e-9) {
             return Err(ModelError::NotAnEquilibrium { residual });
         }

@@ -436,8 +436,12 @@ impl UrdfDesignSpec {
         };
         self.design.validate(2 * n)?;
         let structure = structure(&self.structure, 2 * n, 2 * n)?;
-        let cont = arm.linearize(&DVector::from_vec(q)).map_err(|e| {
-            SpecError::new("linearization.q", format!("cannot linearise there: {e}"))
+        let cont = arm.linearize(&DVector::from_vec(q)).map_err(|e| match e {
+            crate::model::ModelError::NonFinite { .. } => SpecError::new(
+                "robot.urdf",
+                format!("the arm's numbers overflow in its dynamics: {e}"),
+            ),
+            e => SpecError::new("linearization.q", format!("cannot linearise there: {e}")),
         })?;
         finite_model("robot", &[("A_c", &cont.Ac), ("B_c", &cont.Bc)])?;
         let disc =
