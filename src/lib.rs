@@ -9,10 +9,15 @@
 //!
 //! 1. [`spec`]: the plant as a file — the 2-DOF arm's parameters (Table 1),
 //!    PID gains (Table 2), the reference q_d(t) = 1.5 sin(1.75 t), sampling
-//!    and the fault / disturbance structure (B_f, D_f, B_d, D_d) of eq. (10).
+//!    and the fault / disturbance structure (B_f, D_f, B_d, D_d) of eq. (10);
+//!    or a plant given by its linear model, or a serial arm from URDF
+//!    ([`spec::AnySpec`]). Its `design:` section is [`settings`]; every
+//!    reader reports through [`fields::SpecError`].
 //! 2. [`model`]: the nonlinear dynamics M(q) q̈ + C(q, q̇) = τ (eq. 1-4), the
 //!    linear model at rest ẋ = A_c x + B_c u (eq. 5-6) and its discretisation
-//!    x(k+1) = A x(k) + B u(k), y = C x (eq. 7-9).
+//!    x(k+1) = A x(k) + B u(k), y = C x (eq. 7-9); serial arms from URDF
+//!    with the recursive algorithms (RNEA, CRBA, ABA) and complex-step
+//!    Jacobians ([`model::SerialArm`]).
 //! 3. [`scenario`]: the true robot in closed loop with faults
 //!    y = x + f + noise and disturbances, integrated with RK4.
 //!
