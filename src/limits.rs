@@ -70,3 +70,7 @@ pub const MAX_OBSERVER_STATES: usize = 1024;
 /// of n² rows by about 2 n² unknowns, so their memory and time grow as n⁴
 /// (32 states: about 16 MB per condition and minutes per design).
 pub const MAX_PLANT_STATES: usize = 32;
+
+/// Most faults (columns of D_f) or disturbances (columns of B_d) a
+/// structure may have: the analysis tests every pair of faults.
+pub const MAX_STRUCTURE_COLUMNS: usize = 64;

@@ -277,6 +277,21 @@ fn absurd_or_inconsistent_linear_plants_are_refused() {
         &run(&["analyze", &bad_c]),
         &["linear.C", "3x2", "n = 3 states"],
     );
+    // More faults than the analysis can pair up.
+    let wide = spec(3, &rows(3, 3))
+        .replace(
+            &format!("  Df: {}", rows(3, 3)),
+            &format!("  Df: {}", rows(3, 65)),
+        )
+        .replace(
+            &format!("  Bf: {}", rows(3, 3)),
+            &format!("  Bf: {}", rows(3, 65)),
+        );
+    let wide = write("wide.yaml", &wide);
+    assert_fails(
+        &run(&["analyze", &wide]),
+        &["structure.Df", "65 columns", "at most 64"],
+    );
     // A structure that does not fit the sensors.
     let ok = spec(3, &rows(2, 3));
     let bad_df = write("df.yaml", &ok);

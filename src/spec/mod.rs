@@ -16,6 +16,7 @@ use crate::fields::{
     SpecError, check_finite, check_non_negative, check_squares, matrix_from_rows, num,
 };
 use crate::files::Result;
+use crate::limits::MAX_STRUCTURE_COLUMNS;
 use crate::model::{
     CompensationSettings, Discretization, EkfSettings, N_OUTPUTS, N_STATES, PidGains, Plant,
     ReferenceSpec, Structure, TwoLinkArm,
@@ -200,6 +201,7 @@ impl DesignSpec {
             (N_OUTPUTS, None),
             "l x r: l = 4 sensors, r faults",
         )?;
+        check_columns("structure.Df", &Df, "faults")?;
         let r_faults = Df.ncols();
         let Bf = matrix_from_rows(
             "structure.Bf",
@@ -213,6 +215,7 @@ impl DesignSpec {
             (N_STATES, None),
             "n x j: n = 4 states, j disturbances",
         )?;
+        check_columns("structure.Bd", &Bd, "disturbances")?;
         let j = Bd.ncols();
         let Dd = matrix_from_rows(
             "structure.Dd",
@@ -268,4 +271,23 @@ impl DesignSpec {
             design: self.design.clone(),
         })
     }
+}
+
+/// Refuse a structure matrix with more columns (faults or disturbances)
+/// than [`MAX_STRUCTURE_COLUMNS`]: the analysis compares every pair.
+pub(crate) fn check_columns(
+    field: &str,
+    m: &nalgebra::DMatrix<f64>,
+    what: &str,
+) -> std::result::Result<(), SpecError> {
+    if m.ncols() > MAX_STRUCTURE_COLUMNS {
+        return Err(SpecError::new(
+            field,
+            format!(
+                "has {} columns ({what}); at most {MAX_STRUCTURE_COLUMNS} are supported (the analysis compares every pair)",
+                m.ncols()
+            ),
+        ));
+    }
+    Ok(())
 }

@@ -210,6 +210,7 @@ fn structure(s: &StructureSpec, n: usize, l: usize) -> std::result::Result<Struc
         (l, None),
         &format!("l x r: l = {l} sensors, r faults"),
     )?;
+    super::check_columns("structure.Df", &Df, "faults")?;
     let r = Df.ncols();
     let Bf = matrix_from_rows(
         "structure.Bf",
@@ -223,6 +224,7 @@ fn structure(s: &StructureSpec, n: usize, l: usize) -> std::result::Result<Struc
         (n, None),
         &format!("n x j: n = {n} states, j disturbances"),
     )?;
+    super::check_columns("structure.Bd", &Bd, "disturbances")?;
     let j = Bd.ncols();
     let Dd = matrix_from_rows(
         "structure.Dd",
