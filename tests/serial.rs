@@ -557,3 +557,32 @@ fn the_paper_closed_loop_runs_the_same_on_the_urdf_arm() {
             .contains("6 joints")
     );
 }
+
+#[test]
+fn fixed_joints_before_the_first_moving_joint_only_place_the_chain() {
+    // Mount the paper arm on a world frame through a fixed joint that
+    // raises it and turns it about z: M(q) and c(q, q̇) do not change, and
+    // the links hanging from the world (none move) add nothing.
+    let text = std::fs::read_to_string("designs/robots/paper-2dof.urdf").unwrap();
+    let mounted = text.replace(
+        r#"<link name="base"/>"#,
+        r#"<link name="world"><inertial><mass value="50"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <joint name="mount" type="fixed">
+    <parent link="world"/>
+    <child link="base"/>
+    <origin xyz="0.3 -0.2 0.9" rpy="0 0 0.7"/>
+  </joint>
+  <link name="base"/>"#,
+    );
+    let mounted = SerialArm::try_from_urdf(&mounted).unwrap();
+    let arm = load("designs/robots/paper-2dof.urdf");
+    assert_eq!(mounted.dof(), 2);
+    assert_eq!(mounted.bodies[0].joint, "joint1");
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    for _ in 0..20 {
+        let q = random(&mut rng, 2, 3.0);
+        let qd = random(&mut rng, 2, 3.0);
+        assert!(rel(&mounted.mass_matrix(&q), &arm.mass_matrix(&q)) < 1e-14);
+        assert!((mounted.bias(&q, &qd) - arm.bias(&q, &qd)).amax() < 1e-12);
+    }
+}
