@@ -16,6 +16,29 @@ fn ok(out: &std::process::Output) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
+/// `design SPEC --method METHOD EXTRA..` into `dir`: the command's output,
+/// and the observer file it should have written.
+fn design(spec: &str, dir: &Path, method: &str, extra: &[&str]) -> (std::process::Output, String) {
+    let out = dir
+        .join(format!("{method}.observer.yaml"))
+        .display()
+        .to_string();
+    let mut args = vec!["design", spec, "-o", &out, "--method", method, "--quiet"];
+    args.extend(extra);
+    (run(&args), out)
+}
+
+/// `check` of an observer file as YAML; the observer must be stable.
+fn check_stable(observer: &str) -> serde_yaml::Value {
+    let c = ok(&run(&["check", observer, "--format", "yaml"]));
+    let v: serde_yaml::Value = serde_yaml::from_str(&c).unwrap();
+    assert!(
+        v["spectral_radius"].as_f64().unwrap() < 1.0,
+        "{observer}: {c}"
+    );
+    v
+}
+
 #[test]
 fn a_linear_plant_is_analysed_designed_and_checked() {
     let spec = repo("designs/dc-motor.yaml");
@@ -27,30 +50,19 @@ fn a_linear_plant_is_analysed_designed_and_checked() {
     assert_eq!(v["base_rank"].as_u64(), Some(4), "{a}");
     let dir = tempfile::tempdir().unwrap();
     for method in ["hybrid", "qp", "analytic", "ga", "bank", "kinematic"] {
-        let out = dir.path().join(format!("{method}.observer.yaml"));
-        let mut args = vec![
-            "design",
-            &spec,
-            "-o",
-            out.to_str().unwrap(),
-            "--method",
-            method,
-            "--quiet",
-        ];
-        if matches!(method, "hybrid" | "ga") {
-            args.extend(["--generations", "3", "--population", "6"]);
-        }
-        let d = run(&args);
+        let small: &[&str] = if matches!(method, "hybrid" | "ga") {
+            &["--generations", "3", "--population", "6"]
+        } else {
+            &[]
+        };
+        let (d, out) = design(&spec, dir.path(), method, small);
         if method == "kinematic" {
             // Three states are not joint angles and rates: refused, naming why.
             assert_fails(&d, &["kinematic"]);
             continue;
         }
         ok(&d);
-        let c = ok(&run(&["check", out.to_str().unwrap(), "--format", "yaml"]));
-        let v: serde_yaml::Value = serde_yaml::from_str(&c).unwrap();
-        let rho = v["spectral_radius"].as_f64().unwrap();
-        assert!(rho < 1.0, "{method}: {c}");
+        check_stable(&out);
     }
 }
 
@@ -71,22 +83,13 @@ fn the_puma_is_designed_for_from_its_urdf() {
         "{motor}"
     );
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("qp.observer.yaml");
-    ok(&run(&[
-        "design",
-        &spec,
-        "-o",
-        out.to_str().unwrap(),
-        "--method",
-        "qp",
-        "--quiet",
-    ]));
-    let c = ok(&run(&["check", out.to_str().unwrap(), "--format", "yaml"]));
-    let v: serde_yaml::Value = serde_yaml::from_str(&c).unwrap();
+    let (d, out) = design(&spec, dir.path(), "qp", &[]);
+    ok(&d);
+    let v = check_stable(&out);
     // (17)-(21) hold to rounding at F = ρ* I, 12 states.
     for k in 17..=21 {
         let r = v["residuals"][k.to_string().as_str()].as_f64().unwrap();
-        assert!(r < 1e-8, "({k}) = {r}: {c}");
+        assert!(r < 1e-8, "({k}) = {r}");
     }
     let file = std::fs::read_to_string(&out).unwrap();
     let f: serde_yaml::Value = serde_yaml::from_str(&file).unwrap();
@@ -101,24 +104,9 @@ fn the_puma_is_designed_for_from_its_urdf() {
         ("bank", vec![]),
         ("kinematic", vec!["--poles", poles.as_str()]),
     ] {
-        let out = dir.path().join(format!("{method}.observer.yaml"));
-        let mut args = vec![
-            "design",
-            &spec,
-            "-o",
-            out.to_str().unwrap(),
-            "--method",
-            method,
-            "--quiet",
-        ];
-        args.extend(extra);
-        ok(&run(&args));
-        let c = ok(&run(&["check", out.to_str().unwrap(), "--format", "yaml"]));
-        let v: serde_yaml::Value = serde_yaml::from_str(&c).unwrap();
-        assert!(
-            v["spectral_radius"].as_f64().unwrap() < 1.0,
-            "{method}: {c}"
-        );
+        let (d, out) = design(&spec, dir.path(), method, &extra);
+        ok(&d);
+        check_stable(&out);
     }
 }
 

@@ -182,56 +182,13 @@ impl DesignSpec {
         check_non_negative("controller.kd", &c.kd)?;
         check_non_negative("controller.ki", &c.ki)?;
         self.reference.validate()?;
-        check_finite("sampling.dt", &[self.sampling.dt])?;
-        if self.sampling.dt <= 0.0 {
-            return Err(SpecError::new(
-                "sampling.dt",
-                format!("must be positive, got {}", self.sampling.dt),
-            ));
-        }
+        self.sampling.validate()?;
         check_finite("linearization.q", &self.linearization.q)?;
         self.design.validate(N_STATES)?;
         self.ekf.validate().map_err(|m| SpecError::new("ekf", m))?;
         self.compensation.validate("compensation")?;
 
-        let s = &self.structure;
-        let Df = matrix_from_rows(
-            "structure.Df",
-            &s.df,
-            (N_OUTPUTS, None),
-            "l x r: l = 4 sensors, r faults",
-        )?;
-        check_columns("structure.Df", &Df, "faults")?;
-        let r_faults = Df.ncols();
-        let Bf = matrix_from_rows(
-            "structure.Bf",
-            &s.bf,
-            (N_STATES, Some(r_faults)),
-            &format!("n x r: n = 4 states, r = {r_faults} faults from Df"),
-        )?;
-        let Bd = matrix_from_rows(
-            "structure.Bd",
-            &s.bd,
-            (N_STATES, None),
-            "n x j: n = 4 states, j disturbances",
-        )?;
-        check_columns("structure.Bd", &Bd, "disturbances")?;
-        let j = Bd.ncols();
-        let Dd = matrix_from_rows(
-            "structure.Dd",
-            &s.dd,
-            (N_OUTPUTS, Some(j)),
-            &format!("l x j: l = 4 sensors, j = {j} disturbances from Bd"),
-        )?;
-
-        for (field, m) in [
-            ("structure.Bf", &Bf),
-            ("structure.Df", &Df),
-            ("structure.Bd", &Bd),
-            ("structure.Dd", &Dd),
-        ] {
-            check_squares(field, m)?;
-        }
+        let structure = self.structure.validate(N_STATES, N_OUTPUTS)?;
 
         let plant = Plant {
             arm: TwoLinkArm::new(r.p, r.fd, r.fs),
@@ -244,7 +201,7 @@ impl DesignSpec {
             reference: self.reference,
             dt: self.sampling.dt,
             discretization: self.sampling.discretization,
-            structure: Structure { Bf, Df, Bd, Dd },
+            structure,
             operating_q: Vector2::from(self.linearization.q),
             ekf: self.ekf,
             compensation: self.compensation,
@@ -253,19 +210,15 @@ impl DesignSpec {
         // can overflow in M(q)⁻¹, A_c or the discretisation.
         let (cont, disc) = crate::model::linear_models(&plant)
             .map_err(|e| SpecError::new("robot", format!("the linear model is unusable: {e}")))?;
-        for (what, m) in [
-            ("A_c", &cont.Ac),
-            ("B_c", &cont.Bc),
-            ("A", &disc.A),
-            ("B", &disc.B),
-        ] {
-            check_squares("robot", m).map_err(|e| {
-                SpecError::new(
-                    "robot",
-                    format!("{what} of the linear model: {}", e.message),
-                )
-            })?;
-        }
+        check_linear_model(
+            "robot",
+            &[
+                ("A_c", &cont.Ac),
+                ("B_c", &cont.Bc),
+                ("A", &disc.A),
+                ("B", &disc.B),
+            ],
+        )?;
         Ok(Spec {
             plant,
             design: self.design.clone(),
@@ -273,9 +226,82 @@ impl DesignSpec {
     }
 }
 
+impl SamplingSpec {
+    /// Check the sampling period.
+    pub(crate) fn validate(&self) -> std::result::Result<(), SpecError> {
+        check_finite("sampling.dt", &[self.dt])?;
+        if self.dt <= 0.0 {
+            return Err(SpecError::new(
+                "sampling.dt",
+                format!("must be positive, got {}", self.dt),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl StructureSpec {
+    /// The structure's four matrices for `n` states and `l` sensors, each
+    /// checked for its shape, size and finite squares.
+    pub(crate) fn validate(&self, n: usize, l: usize) -> std::result::Result<Structure, SpecError> {
+        let Df = matrix_from_rows(
+            "structure.Df",
+            &self.df,
+            (l, None),
+            &format!("l x r: l = {l} sensors, r faults"),
+        )?;
+        check_columns("structure.Df", &Df, "faults")?;
+        let r = Df.ncols();
+        let Bf = matrix_from_rows(
+            "structure.Bf",
+            &self.bf,
+            (n, Some(r)),
+            &format!("n x r: n = {n} states, r = {r} faults from Df"),
+        )?;
+        let Bd = matrix_from_rows(
+            "structure.Bd",
+            &self.bd,
+            (n, None),
+            &format!("n x j: n = {n} states, j disturbances"),
+        )?;
+        check_columns("structure.Bd", &Bd, "disturbances")?;
+        let j = Bd.ncols();
+        let Dd = matrix_from_rows(
+            "structure.Dd",
+            &self.dd,
+            (l, Some(j)),
+            &format!("l x j: l = {l} sensors, j = {j} disturbances from Bd"),
+        )?;
+        for (field, m) in [
+            ("structure.Bf", &Bf),
+            ("structure.Df", &Df),
+            ("structure.Bd", &Bd),
+            ("structure.Dd", &Dd),
+        ] {
+            check_squares(field, m)?;
+        }
+        Ok(Structure { Bf, Df, Bd, Dd })
+    }
+}
+
+/// Refuse a linear model whose matrices overflow when squared (huge but
+/// finite parameters can overflow in M(q)⁻¹, A_c or the discretisation);
+/// `field` names the spec section they came from.
+pub(crate) fn check_linear_model(
+    field: &str,
+    ms: &[(&str, &nalgebra::DMatrix<f64>)],
+) -> std::result::Result<(), SpecError> {
+    for (name, m) in ms {
+        check_squares(field, m).map_err(|e| {
+            SpecError::new(field, format!("{name} of the linear model: {}", e.message))
+        })?;
+    }
+    Ok(())
+}
+
 /// Refuse a structure matrix with more columns (faults or disturbances)
 /// than [`MAX_STRUCTURE_COLUMNS`]: the analysis compares every pair.
-pub(crate) fn check_columns(
+fn check_columns(
     field: &str,
     m: &nalgebra::DMatrix<f64>,
     what: &str,

@@ -6,9 +6,9 @@
 
 #![allow(non_snake_case)]
 
-use super::{SamplingSpec, Spec, StructureSpec};
+use super::{SamplingSpec, Spec, StructureSpec, check_linear_model};
 use crate::conditions::System;
-use crate::fields::{SpecError, check_finite, check_non_negative, check_squares, matrix_from_rows};
+use crate::fields::{SpecError, check_finite, check_non_negative, matrix_from_rows};
 use crate::files::{self, FileError, Result};
 use crate::limits::MAX_PLANT_STATES;
 use crate::model::{
@@ -162,6 +162,7 @@ struct LinearSection {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct LinearDesignSpec {
+    /// `linear`: [`AnySpec::load`] chose this schema by it.
     #[allow(dead_code)]
     plant: String,
     linear: LinearSection,
@@ -191,79 +192,9 @@ fn states(field: &str, rows: &[Vec<f64>]) -> std::result::Result<usize, SpecErro
     Ok(n)
 }
 
-fn check_dt(s: &SamplingSpec) -> std::result::Result<(), SpecError> {
-    check_finite("sampling.dt", &[s.dt])?;
-    if s.dt <= 0.0 {
-        return Err(SpecError::new(
-            "sampling.dt",
-            format!("must be positive, got {}", s.dt),
-        ));
-    }
-    Ok(())
-}
-
-/// The structure's four matrices for n states and l sensors.
-fn structure(s: &StructureSpec, n: usize, l: usize) -> std::result::Result<Structure, SpecError> {
-    let Df = matrix_from_rows(
-        "structure.Df",
-        &s.df,
-        (l, None),
-        &format!("l x r: l = {l} sensors, r faults"),
-    )?;
-    super::check_columns("structure.Df", &Df, "faults")?;
-    let r = Df.ncols();
-    let Bf = matrix_from_rows(
-        "structure.Bf",
-        &s.bf,
-        (n, Some(r)),
-        &format!("n x r: n = {n} states, r = {r} faults from Df"),
-    )?;
-    let Bd = matrix_from_rows(
-        "structure.Bd",
-        &s.bd,
-        (n, None),
-        &format!("n x j: n = {n} states, j disturbances"),
-    )?;
-    super::check_columns("structure.Bd", &Bd, "disturbances")?;
-    let j = Bd.ncols();
-    let Dd = matrix_from_rows(
-        "structure.Dd",
-        &s.dd,
-        (l, Some(j)),
-        &format!("l x j: l = {l} sensors, j = {j} disturbances from Bd"),
-    )?;
-    for (field, m) in [
-        ("structure.Bf", &Bf),
-        ("structure.Df", &Df),
-        ("structure.Bd", &Bd),
-        ("structure.Dd", &Dd),
-    ] {
-        check_squares(field, m)?;
-    }
-    Ok(Structure { Bf, Df, Bd, Dd })
-}
-
-fn finite_model(what: &str, ms: &[(&str, &DMatrix<f64>)]) -> std::result::Result<(), SpecError> {
-    for (name, m) in ms {
-        check_squares(what, m).map_err(|e| {
-            SpecError::new(what, format!("{name} of the linear model: {}", e.message))
-        })?;
-    }
-    Ok(())
-}
-
 impl LinearDesignSpec {
     fn validate(&self) -> std::result::Result<ModelSpec, SpecError> {
-        if self.plant != "linear" {
-            return Err(SpecError::new(
-                "plant",
-                format!(
-                    "must be `linear` (or be left out for the robot), got `{}`",
-                    self.plant
-                ),
-            ));
-        }
-        check_dt(&self.sampling)?;
+        self.sampling.validate()?;
         let l = &self.linear;
         let (continuous, a_rows, b_rows, a_name, b_name) = match (&l.ac, &l.bc, &l.a, &l.b) {
             (Some(a), Some(b), None, None) => (true, a, b, "linear.A_c", "linear.B_c"),
@@ -303,9 +234,9 @@ impl LinearDesignSpec {
                 ),
             ));
         }
-        finite_model("linear", &[(a_name, &A), (b_name, &B), ("linear.C", &C)])?;
+        check_linear_model("linear", &[(a_name, &A), (b_name, &B), ("linear.C", &C)])?;
         self.design.validate(n)?;
-        let structure = structure(&self.structure, n, C.nrows())?;
+        let structure = self.structure.validate(n, C.nrows())?;
         let (continuous, mut discrete) = if continuous {
             let cont = ContinuousModel {
                 Ac: A,
@@ -326,7 +257,7 @@ impl LinearDesignSpec {
             };
             (None, disc)
         };
-        finite_model("linear", &[("A", &discrete.A), ("B", &discrete.B)])?;
+        check_linear_model("linear", &[("A", &discrete.A), ("B", &discrete.B)])?;
         discrete.C = C;
         Ok(ModelSpec {
             kind: format!(
@@ -397,7 +328,7 @@ impl UrdfDesignSpec {
     fn validate(&self, dir: &Path) -> std::result::Result<ModelSpec, UrdfSpecError> {
         let r = &self.robot;
         check_finite("robot.gravity", &r.gravity)?;
-        check_dt(&self.sampling)?;
+        self.sampling.validate()?;
         let path = dir.join(&r.urdf);
         let text = files::read_to_string(&path).map_err(UrdfSpecError::File)?;
         let arm = SerialArm::try_from_urdf(&text)
@@ -437,7 +368,7 @@ impl UrdfDesignSpec {
             }
         };
         self.design.validate(2 * n)?;
-        let structure = structure(&self.structure, 2 * n, 2 * n)?;
+        let structure = self.structure.validate(2 * n, 2 * n)?;
         let cont = arm.linearize(&DVector::from_vec(q)).map_err(|e| match e {
             crate::model::ModelError::NonFinite { .. } => SpecError::new(
                 "robot.urdf",
@@ -445,7 +376,7 @@ impl UrdfDesignSpec {
             ),
             e => SpecError::new("linearization.q", format!("cannot linearise there: {e}")),
         })?;
-        finite_model("robot", &[("A_c", &cont.Ac), ("B_c", &cont.Bc)])?;
+        check_linear_model("robot", &[("A_c", &cont.Ac), ("B_c", &cont.Bc)])?;
         let disc =
             discretize(&cont, self.sampling.dt, self.sampling.discretization).map_err(|e| {
                 SpecError::new(
@@ -453,7 +384,7 @@ impl UrdfDesignSpec {
                     format!("the linear model cannot be discretised: {e}"),
                 )
             })?;
-        finite_model("robot", &[("A", &disc.A), ("B", &disc.B)])?;
+        check_linear_model("robot", &[("A", &disc.A), ("B", &disc.B)])?;
         Ok(ModelSpec {
             kind: format!("the URDF arm `{}` ({n} joints)", arm.name),
             continuous: Some(cont),
