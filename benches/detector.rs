@@ -32,7 +32,7 @@ fn per_sample(c: &mut Criterion) {
     let gens = vec![
         plain,
         compensated,
-        GeneratorSpec::ekf(&sc.plant, sc.noise_std.map(|v| v * v)),
+        GeneratorSpec::ekf(&sc.plant, &sc.noise_variances()).unwrap(),
     ];
     let plans: Vec<DetectorPlan> = gens
         .iter()

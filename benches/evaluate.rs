@@ -27,7 +27,7 @@ fn monte_carlo(c: &mut Criterion) {
             C: sys.C.clone(),
             compensation: None,
         },
-        GeneratorSpec::ekf(&sc.plant, sc.noise_std.map(|v| v * v)),
+        GeneratorSpec::ekf(&sc.plant, &sc.noise_variances()).unwrap(),
     ];
     let plans: Vec<DetectorPlan> = gens
         .iter()

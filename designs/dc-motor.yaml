@@ -20,13 +20,20 @@ linear:
       [0, 1, 0],
       [0, 0, 1]]
 
+# CHOSEN: the open-loop voltage of scenarios on this plant, u(t) = 6 sin(2 t) V.
+input:
+  amplitude: 6.0
+  omega: 2.0
+
 sampling:
   dt: 0.001                 # s
   discretization: zoh
 
 structure:
-  # One fault per sensor; the load torque enters the speed (1/J = 100).
+  # One fault per sensor; the load torque enters the speed. The structure
+  # is that of the discrete model (eq. 10): dt/J = 0.001/0.01 = 0.1 per
+  # N m held over a sample.
   Bf: [[0, 0, 0], [0, 0, 0], [0, 0, 0]]
   Df: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
-  Bd: [[0], [-100], [0]]
+  Bd: [[0], [-0.1], [0]]
   Dd: [[0], [0], [0]]

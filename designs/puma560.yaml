@@ -2,15 +2,29 @@
 # robots/puma560-akb.urdf (see the citation there). State x = [q1..q6,
 # dq1..dq6]; every state is measured (C = I12).
 #
-# analyze, design and check run on this spec; simulation needs the
-# closed-form 2-DOF arm so far. The hybrid design at the default GA
-# settings takes minutes here (12 states, 12 sensors).
+# Every command runs on this spec; scenarios/puma560.yaml simulates it.
+# The hybrid design at the default GA settings takes minutes here (12
+# states, 12 sensors).
 
 robot:
   urdf: robots/puma560-akb.urdf
   gravity: [0, 0, -9.81]     # m/s^2 in the base frame (z up)
   # No friction: the paper tabulates friction at the motors, not in this
   # link-side form. fd / fs take one value per joint.
+
+# CHOSEN: joint PIDs placed for a critically damped 15 rad/s loop on the
+# diagonal of M(q) at the zero pose (2.99, 2.58, 0.316, 1.7e-3, 6.4e-4,
+# 4e-5 kg m^2): kp = 225 M, kd = 30 M, ki = 2 kp. The integral holds the arm
+# against gravity; nothing feeds g(q) forward.
+controller:
+  kp: [673, 582, 71.0, 0.383, 0.144, 0.009]
+  kd: [89.7, 77.5, 9.47, 0.051, 0.0192, 0.0012]
+  ki: [1346, 1164, 142, 0.766, 0.288, 0.018]
+
+# Every joint tracks q_d(t) = 0.5 sin(1 t) rad.
+reference:
+  amplitude: 0.5
+  omega: 1.0
 
 sampling:
   dt: 0.01                   # s

@@ -20,7 +20,7 @@
 
 #![allow(non_snake_case)]
 
-use crate::model::{DiscreteModel, ModelError, linear_models};
+use crate::model::{DiscreteModel, ModelError, discrete_model};
 use crate::model::{Plant, Structure};
 use nalgebra::{Complex, DMatrix, Schur};
 use serde::{Deserialize, Serialize};
@@ -61,8 +61,7 @@ impl System {
     /// The linear system of a plant (eq. 9, 10): its discretised
     /// linearisation with its fault and disturbance structure.
     pub fn of(plant: &Plant) -> Result<Self, ModelError> {
-        let (_, disc) = linear_models(plant)?;
-        Ok(Self::new(&disc, &plant.structure))
+        Ok(Self::new(&discrete_model(plant)?, &plant.structure))
     }
 
     /// States n.

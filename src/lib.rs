@@ -10,9 +10,10 @@
 //! 1. [`spec`]: the plant as a file — the 2-DOF arm's parameters (Table 1),
 //!    PID gains (Table 2), the reference q_d(t) = 1.5 sin(1.75 t), sampling
 //!    and the fault / disturbance structure (B_f, D_f, B_d, D_d) of eq. (10);
-//!    or a plant given by its linear model, or a serial arm from URDF
-//!    ([`spec::AnySpec`]). Its `design:` section is [`settings`]; every
-//!    reader reports through [`fields::SpecError`].
+//!    or a plant given by its linear model (`plant: linear`), or a serial
+//!    arm from URDF (`robot: {urdf: …}`); each becomes a [`model::Plant`].
+//!    Its `design:` section is [`settings`]; every reader reports through
+//!    [`fields::SpecError`].
 //! 2. [`model`]: the nonlinear dynamics M(q) q̈ + C(q, q̇) = τ (eq. 1-4), the
 //!    linear model at rest ẋ = A_c x + B_c u (eq. 5-6) and its discretisation
 //!    x(k+1) = A x(k) + B u(k), y = C x (eq. 7-9); serial arms from URDF
@@ -36,8 +37,10 @@
 //!
 //! ## Conventions
 //!
-//! State x = [q1, q2, dq1, dq2] (rad, rad/s), input u = [τ1, τ2] (N m),
-//! every state measured (C = I4). Matrices in files are lists of rows.
+//! A robot's state is x = [q1..qn, dq1..dqn] (rad, rad/s; m, m/s for a
+//! prismatic joint), its input the joint torques u = [τ1..τn] (N m), and
+//! every state is measured (C = I); on the paper's arm n = 2. A linear
+//! plant's x, u and y are its own. Matrices in files are lists of rows.
 
 pub mod analysis;
 pub mod conditions;

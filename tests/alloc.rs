@@ -94,7 +94,7 @@ fn detector_step_does_not_allocate() {
     let gens = vec![
         file.generator(path, "hybrid".into(), &sc.plant, &sys, false)
             .unwrap(),
-        GeneratorSpec::ekf(&sc.plant, sc.noise_std.map(|v| v * v)),
+        GeneratorSpec::ekf(&sc.plant, &sc.noise_variances()).unwrap(),
     ];
     // Every test on each generator, accommodating, at a budget high
     // enough that alarms and diagnoses happen in the measured loop.

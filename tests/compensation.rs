@@ -18,7 +18,7 @@ fn residual_size(
     let mut sc = Scenario::load(Path::new(scenario)).unwrap();
     sc.faults.clear();
     sc.disturbances.clear();
-    sc.noise_std = [noise.sqrt(); 4];
+    sc.noise_std = vec![noise.sqrt(); 4];
     let sys = System::of(&sc.plant).unwrap();
     let mut file = ObserverFile::load(Path::new(observer)).unwrap();
     file.compensation = compensation;

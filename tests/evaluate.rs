@@ -18,12 +18,8 @@ use uio_fdi::observer::{Ekf, Measurement, ResidualGenerator, Uio};
 use uio_fdi::scenario::{ClosedLoop, Scenario, samples};
 use uio_fdi::settings::{HardSpec, Method};
 
-fn meas<'a>(y: &'a Vector4<f64>, u: &'a nalgebra::Vector2<f64>) -> Measurement<'a> {
-    Measurement {
-        y: y.as_slice(),
-        u: u.as_slice(),
-        truth: None,
-    }
+fn meas<'a>(y: &'a [f64], u: &'a [f64]) -> Measurement<'a> {
+    Measurement { y, u, truth: None }
 }
 
 fn scenario_file(dir: &Path, body: &str) -> Scenario {
@@ -114,7 +110,7 @@ fn ekf_estimation_error_converges_on_noise_free_data() {
     // R = 0.01 (the paper's noise level) so that the filter converges over
     // many samples instead of jumping to the first measurement.
     let mut ekf = Ekf::new(
-        plant.arm,
+        *plant.two_link().unwrap(),
         plant.observer_coulomb(),
         plant.dt,
         [1e-2; 4],
@@ -128,7 +124,7 @@ fn ekf_estimation_error_converges_on_noise_free_data() {
     for s in ClosedLoop::new(&sc, 0) {
         let s = s.unwrap();
         if let Some(pred) = x_true_next.take() {
-            let e: Vector4<f64> = s.x - pred;
+            let e: Vector4<f64> = Vector4::from_column_slice(&s.x) - pred;
             errors.push((s.t, e.norm()));
         }
         ekf.step(&meas(&s.y, &s.u), &mut r);
@@ -158,7 +154,7 @@ fn ekf_estimation_error_converges_on_noise_free_data() {
 }
 
 fn ekf(sc: &Scenario) -> GeneratorSpec {
-    GeneratorSpec::ekf(&sc.plant, sc.noise_std.map(|v| v * v))
+    GeneratorSpec::ekf(&sc.plant, &sc.noise_variances()).unwrap()
 }
 
 fn uio(name: &str, params: uio_fdi::conditions::UioParams) -> GeneratorSpec {
@@ -275,7 +271,7 @@ fn evaluation_settings_are_checked() {
 fn ekf_restart_after_a_numerical_failure_is_counted() {
     let plant = paper_plant();
     let mut ekf = Ekf::new(
-        plant.arm,
+        *plant.two_link().unwrap(),
         plant.observer_coulomb(),
         plant.dt,
         [1e-2; 4],
@@ -283,12 +279,12 @@ fn ekf_restart_after_a_numerical_failure_is_counted() {
     );
     let mut r = [0.0; 4];
     let u = nalgebra::Vector2::zeros();
-    ekf.step(&meas(&Vector4::zeros(), &u), &mut r);
+    ekf.step(&meas(&[0.0; 4], u.as_slice()), &mut r);
     assert_eq!(ekf.restarts(), 0);
     // A NaN measurement poisons the state; the filter restarts and says so.
-    ekf.step(&meas(&Vector4::new(f64::NAN, 0.0, 0.0, 0.0), &u), &mut r);
+    ekf.step(&meas(&[f64::NAN, 0.0, 0.0, 0.0], u.as_slice()), &mut r);
     assert_eq!(ekf.restarts(), 1);
-    ekf.step(&meas(&Vector4::new(0.1, 0.0, 0.0, 0.0), &u), &mut r);
+    ekf.step(&meas(&[0.1, 0.0, 0.0, 0.0], u.as_slice()), &mut r);
     assert!(ekf.estimate().iter().all(|v| v.is_finite()));
     assert!(r.iter().all(|v| v.is_finite()));
 }

@@ -4,7 +4,7 @@
 
 use nalgebra::{DMatrix, Vector2};
 use std::path::Path;
-use uio_fdi::model::{Coulomb, Dynamics, State, discretize, equilibrium, linear_models, linearize};
+use uio_fdi::model::{Coulomb, State, discretize, equilibrium, linear_models, linearize};
 use uio_fdi::model::{Discretization, Plant};
 use uio_fdi::spec::DesignSpec;
 
@@ -64,7 +64,7 @@ fn ac_3_4_is_0_6663_not_the_printed_0_6630() {
     let (cont, _) = linear_models(&p).unwrap();
     // At rest the velocity block of A_c is −M(0)⁻¹ diag(f_d), and the lower
     // block of B_c is M(0)⁻¹: so A_c(3,4) = −B_c(3,4) · f_d2 = 0.7572 · 0.88.
-    let from_bc = -cont.Bc[(2, 1)] * p.arm.fd[1];
+    let from_bc = -cont.Bc[(2, 1)] * p.two_link().unwrap().fd[1];
     assert!((cont.Ac[(2, 3)] - from_bc).abs() < 1e-12);
     assert!(
         (cont.Ac[(2, 3)] - 0.6663).abs() < 0.5e-4,
@@ -98,7 +98,7 @@ fn discrete_model_matches_eq_9_to_printed_precision() {
 #[test]
 fn euler_converges_to_zoh_quadratically_per_step() {
     let p = plant();
-    let cont = linearize(&p.arm, Vector2::zeros()).unwrap();
+    let cont = linearize(p.two_link().unwrap(), Vector2::zeros()).unwrap();
     let gap = |dt: f64| {
         let e = discretize(&cont, dt, Discretization::Euler).unwrap();
         let z = discretize(&cont, dt, Discretization::Zoh).unwrap();
@@ -120,7 +120,7 @@ fn euler_converges_to_zoh_quadratically_per_step() {
 fn zoh_matches_fine_euler_composition() {
     // exp(A_c dt) is the limit of (I + A_c dt/N)^N; check the ZOH A against it.
     let p = plant();
-    let cont = linearize(&p.arm, Vector2::zeros()).unwrap();
+    let cont = linearize(p.two_link().unwrap(), Vector2::zeros()).unwrap();
     let z = discretize(&cont, 0.01, Discretization::Zoh).unwrap();
     let n = 1 << 16;
     let step = DMatrix::identity(4, 4) + &cont.Ac * (0.01 / n as f64);
@@ -135,19 +135,20 @@ fn zoh_matches_fine_euler_composition() {
 fn equilibria_are_rest_poses() {
     let p = plant();
     for q in [Vector2::zeros(), Vector2::new(0.7, -1.2)] {
-        let x_e = equilibrium(&p.arm, q).unwrap();
+        let x_e = equilibrium(p.two_link().unwrap(), q).unwrap();
         assert_eq!(x_e, State::new(q.x, q.y, 0.0, 0.0));
     }
     // A moving arm is not at equilibrium.
     let moving = State::new(0.0, 0.0, 0.1, 0.0);
     assert!(
-        p.arm
-            .derivative(&moving, &Default::default(), Coulomb::Sign)
+        p.two_link()
+            .unwrap()
+            .rate(&moving, &Default::default(), Coulomb::Sign)
             .norm()
             > 0.0
     );
     // Away from q2 = 0 the inertia changes and so does A_c.
-    let bent = linearize(&p.arm, Vector2::new(0.0, 1.0)).unwrap();
-    let rest = linearize(&p.arm, Vector2::zeros()).unwrap();
+    let bent = linearize(p.two_link().unwrap(), Vector2::new(0.0, 1.0)).unwrap();
+    let rest = linearize(p.two_link().unwrap(), Vector2::zeros()).unwrap();
     assert!((bent.Ac - rest.Ac).norm() > 1e-2);
 }

@@ -6,7 +6,7 @@
 use nalgebra::{Complex, DMatrix, DVector, Matrix3, Matrix4, Vector2, Vector3, Vector4};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
-use uio_fdi::model::{Coulomb, Dynamics, SerialArm, TwoLinkArm};
+use uio_fdi::model::{Coulomb, SerialArm, TwoLinkArm};
 
 fn load(path: &str) -> SerialArm {
     SerialArm::try_from_urdf(&std::fs::read_to_string(path).unwrap()).unwrap()
@@ -61,11 +61,11 @@ fn the_paper_arm_as_urdf_is_the_closed_form() {
         // Forward dynamics and the linearisation's Jacobians.
         let x = Vector4::new(q[0], q[1], qd[0], qd[1]);
         let u = Vector2::new(tau[0], tau[1]);
-        let f = closed.derivative(&x, &u, coulomb);
+        let f = closed.rate(&x, &u, coulomb);
         let qdd = urdf.acceleration(&q, &qd, &tau, coulomb);
         assert!((qdd[0] - f[2]).abs().max((qdd[1] - f[3]).abs()) < 1e-10 * f.amax().max(1.0));
         let (A, B) = urdf.state_jacobians(&q, &qd, &tau, coulomb).unwrap();
-        let (Ac, Bc) = closed.jacobians(&x, &u, coulomb);
+        let (Ac, Bc) = closed.rate_jacobians(&x, &u, coulomb);
         let Ac = DMatrix::from_column_slice(4, 4, Ac.as_slice());
         let Bc = DMatrix::from_column_slice(4, 2, Bc.as_slice());
         assert!(rel(&A, &Ac) < 1e-10, "A: {A} vs {Ac}");
@@ -534,28 +534,26 @@ fn linearisation_matches_the_closed_form_and_holds_gravity() {
 
 #[test]
 fn the_paper_closed_loop_runs_the_same_on_the_urdf_arm() {
-    use uio_fdi::model::TwoJointArm;
     use uio_fdi::scenario::{ClosedLoop, Scenario};
     // The whole paper scenario: PID, faults in the loop, disturbances,
     // noise, the exact Coulomb sign with refined zero crossings.
     let sc = Scenario::load(std::path::Path::new("designs/scenarios/paper.yaml")).unwrap();
-    let urdf = TwoJointArm::try_new(paper_urdf()).unwrap();
+    let urdf = paper_urdf();
     let (mut worst, mut n) = (0.0_f64, 0);
     for (a, b) in ClosedLoop::new(&sc, 0).zip(ClosedLoop::with_truth(&sc, 0, urdf)) {
         let (a, b) = (a.unwrap(), b.unwrap());
-        worst = worst.max((a.x - b.x).amax()).max((a.u - b.u).amax());
+        let diff = |p: &[f64], q: &[f64]| {
+            p.iter()
+                .zip(q)
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, f64::max)
+        };
+        worst = worst.max(diff(&a.x, &b.x)).max(diff(&a.u, &b.u));
         n += 1;
     }
     assert_eq!(n, sc.n_samples());
     eprintln!("paper closed loop, URDF against closed form: largest difference {worst:e}");
     assert!(worst < 1e-10, "largest difference in x or u: {worst:e}");
-    // Only a two-joint arm fits the 4-state interface.
-    assert!(
-        TwoJointArm::try_new(puma())
-            .unwrap_err()
-            .to_string()
-            .contains("6 joints")
-    );
 }
 
 #[test]

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 use uio_fdi::model::rk4_step;
-use uio_fdi::model::{Coulomb, Dynamics, Input, State, TwoLinkArm};
+use uio_fdi::model::{Arm, Coulomb, Dynamics, Input, State, TwoLinkArm};
 use uio_fdi::scenario::SimError;
 use uio_fdi::scenario::{DEFAULT_SUBSTEPS, Scenario, Trace, simulate};
 
@@ -16,7 +16,7 @@ fn max_error(a: &Trace, b: &Trace) -> (f64, f64) {
         .iter()
         .zip(&b.samples)
         .fold((0.0, 0.0), |(eq, edq), (s, r)| {
-            let d = s.x - r.x;
+            let d: Vec<f64> = s.x.iter().zip(r.x.iter()).map(|(a, b)| a - b).collect();
             (
                 eq.max(d[0].abs().max(d[1].abs())),
                 edq.max(d[2].abs().max(d[3].abs())),
@@ -75,7 +75,7 @@ fn rk4_is_fourth_order_on_smooth_dynamics() {
     let run = |n: usize| {
         let h = 1.0 / n as f64;
         (0..n).fold(x0, |x, k| {
-            rk4_step(&x, k as f64 * h, h, |_, x| arm.derivative(x, &u, coulomb))
+            rk4_step(&x, k as f64 * h, h, |_, x| arm.rate(x, &u, coulomb))
         })
     };
     let reference = run(20_000);
@@ -92,13 +92,11 @@ fn kinetic_energy_does_not_grow_without_input() {
     let h = 1e-3;
     // Frictionless: the Coriolis forces do no work and energy is conserved.
     let free = TwoLinkArm::new([3.473, 0.193, 0.242], [0.0; 2], [0.0; 2]);
-    let e0 = free.kinetic_energy(&x0);
+    let e0 = free.kinetic_energy(x0.as_slice());
     let x = (0..5000).fold(x0, |x, k| {
-        rk4_step(&x, k as f64 * h, h, |_, x| {
-            free.derivative(x, &u, Coulomb::Off)
-        })
+        rk4_step(&x, k as f64 * h, h, |_, x| free.rate(x, &u, Coulomb::Off))
     });
-    assert!((free.kinetic_energy(&x) - e0).abs() < 1e-8 * e0);
+    assert!((free.kinetic_energy(x.as_slice()) - e0).abs() < 1e-8 * e0);
 
     // With the paper's friction (smoothed, and the exact sign) it only decreases.
     let arm = TwoLinkArm::new([3.473, 0.193, 0.242], [1.3, 0.88], [1.519, 0.932]);
@@ -107,11 +105,11 @@ fn kinetic_energy_does_not_grow_without_input() {
         (Coulomb::Sign, 1e-9),
     ] {
         let mut x = x0;
-        let mut e = arm.kinetic_energy(&x);
+        let mut e = arm.kinetic_energy(x.as_slice());
         let mut peak_after_rise: f64 = 0.0;
         for k in 0..5000 {
-            x = rk4_step(&x, k as f64 * h, h, |_, x| arm.derivative(x, &u, coulomb));
-            let next = arm.kinetic_energy(&x);
+            x = rk4_step(&x, k as f64 * h, h, |_, x| arm.rate(x, &u, coulomb));
+            let next = arm.kinetic_energy(x.as_slice());
             // The exact sign chatters at dq ≈ 0 with energy ~ (h f_s/M)² p2;
             // away from that the energy is strictly non-increasing.
             if next > e + slack {
@@ -124,15 +122,15 @@ fn kinetic_energy_does_not_grow_without_input() {
             "{coulomb:?}: energy rose to {peak_after_rise}"
         );
         assert!(
-            e < 1e-5 * arm.kinetic_energy(&x0),
+            e < 1e-5 * arm.kinetic_energy(x0.as_slice()),
             "{coulomb:?}: the arm comes to rest"
         );
     }
 }
 
-fn csv_bytes(t: &Trace) -> Vec<u8> {
+fn csv_bytes(sc: &Scenario, t: &Trace) -> Vec<u8> {
     let mut v = Vec::new();
-    t.write_csv_to(&mut v).unwrap();
+    t.write_csv_to(sc, &mut v).unwrap();
     v
 }
 
@@ -141,32 +139,37 @@ fn same_seed_same_bytes_across_threads() {
     let sc = load("paper");
     let mut short = sc.clone();
     short.duration = 10.0;
-    let here = csv_bytes(&simulate(&short, 3).unwrap());
+    let here = csv_bytes(&short, &simulate(&short, 3).unwrap());
     let there: Vec<Vec<u8>> = std::thread::scope(|s| {
         let hs: Vec<_> = (0..2)
-            .map(|_| s.spawn(|| csv_bytes(&simulate(&short, 3).unwrap())))
+            .map(|_| s.spawn(|| csv_bytes(&short, &simulate(&short, 3).unwrap())))
             .collect();
         hs.into_iter().map(|h| h.join().unwrap()).collect()
     });
     assert!(there.iter().all(|b| *b == here));
     // Another run index or seed is another noise stream.
-    assert_ne!(csv_bytes(&simulate(&short, 4).unwrap()), here);
+    assert_ne!(csv_bytes(&short, &simulate(&short, 4).unwrap()), here);
     let mut other_seed = short.clone();
     other_seed.seed += 1;
-    assert_ne!(csv_bytes(&simulate(&other_seed, 3).unwrap()), here);
+    assert_ne!(
+        csv_bytes(&other_seed, &simulate(&other_seed, 3).unwrap()),
+        here
+    );
 }
 
 #[test]
 fn faults_add_to_measurements_and_in_loop_moves_the_robot() {
     let mut sc = load("paper");
     sc.duration = 20.0;
-    sc.noise_std = [0.0; 4];
+    sc.noise_std = vec![0.0; 4];
     let in_loop = simulate(&sc, 0).unwrap();
     sc.faults_in_loop = false;
     let open = simulate(&sc, 0).unwrap();
     for (a, b) in in_loop.samples.iter().zip(&open.samples) {
         // Noise-free: y = x + f exactly.
-        assert_eq!(b.y, b.x + b.f);
+        for i in 0..4 {
+            assert_eq!(b.y[i], b.x[i] + b.f[i]);
+        }
         if b.t < 15.0 {
             assert_eq!(a.x, b.x, "identical before the first fault");
         }
@@ -197,7 +200,9 @@ fn noise_free_closed_loop_tracks_the_reference() {
     let sc = load("nominal");
     let tr = simulate(&sc, 0).unwrap();
     assert_eq!(tr.samples.len(), 10_001);
-    let [e1, e2] = tr.rms_tracking_error(&sc);
+    let [e1, e2] = tr.rms_tracking_error(&sc)[..] else {
+        panic!("two joints")
+    };
     // Ziegler-Nichols PID on a 1.5 rad, 1.75 rad/s sine: tracked within a
     // tenth of the amplitude (joint 1) and a fortieth (joint 2).
     assert!(e1 < 0.15 && e2 < 0.04, "{e1} {e2}");
@@ -206,7 +211,7 @@ fn noise_free_closed_loop_tracks_the_reference() {
 #[test]
 fn divergence_names_the_time() {
     let mut sc = load("nominal");
-    sc.plant.pid.kd = nalgebra::Vector2::new(1e6, 1e6);
+    sc.plant.control.as_mut().unwrap().pid.kd = nalgebra::DVector::from_element(2, 1e6);
     let err = simulate(&sc, 0).unwrap_err();
     let SimError::NonFinite { time, .. } = err;
     assert!(time > 0.0 && time < 1.0, "{time}");
@@ -225,7 +230,7 @@ fn streamed_csv_is_the_trace_csv() {
     let err = uio_fdi::scenario::simulate_to_csv(&sc, 3, &streamed).unwrap();
     let trace = uio_fdi::scenario::simulate(&sc, 3).unwrap();
     let mut whole = Vec::new();
-    trace.write_csv_to(&mut whole).unwrap();
+    trace.write_csv_to(&sc, &mut whole).unwrap();
     assert_eq!(std::fs::read(&streamed).unwrap(), whole);
     assert_eq!(err.samples() as usize, trace.samples.len());
     assert_eq!(err.rms(), trace.rms_tracking_error(&sc));
@@ -238,14 +243,18 @@ fn truth_scale_and_reference_change_the_robot_not_the_model() {
     let other = load("other-trajectory");
     // The spec (what observers and the EKF use) is the same; the simulated
     // robot is the spec's arm scaled.
-    assert_eq!(payload.plant.arm, base.plant.arm);
-    assert_eq!(base.truth_arm, base.plant.arm);
+    let spec_arm = base.plant.two_link().unwrap();
+    assert_eq!(payload.plant.two_link(), Some(spec_arm));
+    assert_eq!(base.truth_arm, Some(Arm::TwoLink(*spec_arm)));
+    let Some(Arm::TwoLink(truth)) = &payload.truth_arm else {
+        panic!("the payload's truth is the closed-form arm")
+    };
     for k in 0..3 {
-        assert!((payload.truth_arm.p[k] - 1.2 * base.plant.arm.p[k]).abs() < 1e-12);
+        assert!((truth.p[k] - 1.2 * spec_arm.p[k]).abs() < 1e-12);
     }
     for k in 0..2 {
-        assert!((payload.truth_arm.fs[k] - 1.5 * base.plant.arm.fs[k]).abs() < 1e-12);
-        assert_eq!(payload.truth_arm.fd[k], base.plant.arm.fd[k]);
+        assert!((truth.fs[k] - 1.5 * spec_arm.fs[k]).abs() < 1e-12);
+        assert_eq!(truth.fd[k], spec_arm.fd[k]);
     }
     // Same noise stream and faults, another robot: the torques differ.
     let mut same_noise = payload.clone();
@@ -258,19 +267,17 @@ fn truth_scale_and_reference_change_the_robot_not_the_model() {
         .samples
         .iter()
         .zip(&b.samples)
-        .map(|(s, r)| (s.u - r.u).abs().max())
+        .map(|(s, r)| (s.u[0] - r.u[0]).abs().max((s.u[1] - r.u[1]).abs()))
         .fold(0.0, f64::max);
     assert!(
         du > 0.1,
         "a 20 % payload moves the PID torques by {du} only"
     );
     // The other reference is tracked: q follows 0.8 sin(3 t), not the spec's.
-    assert_eq!(
-        (other.plant.reference.amplitude, other.plant.reference.omega),
-        (0.8, 3.0)
-    );
+    let reference = other.plant.control.as_ref().unwrap().reference;
+    assert_eq!((reference.amplitude, reference.omega), (0.8, 3.0));
     let mut clean = other.clone();
-    clean.noise_std = [0.0; 4];
+    clean.noise_std = vec![0.0; 4];
     clean.faults.clear();
     clean.disturbances.clear();
     let t = simulate(&clean, 0).unwrap();

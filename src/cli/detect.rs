@@ -421,7 +421,7 @@ fn generators(
     observers: &[(PathBuf, ObserverFile)],
     ekf: Option<&EkfArgs>,
     plant: &Plant,
-    noise_variance: [f64; 4],
+    noise_variance: &[f64],
     allow_mismatch: bool,
     context: &Path,
 ) -> Result<Vec<GeneratorSpec>> {
@@ -450,7 +450,8 @@ fn generators(
         gens.push(generator);
     }
     if let Some(flags) = ekf {
-        let mut g = GeneratorSpec::ekf(plant, noise_variance);
+        let mut g = GeneratorSpec::ekf(plant, noise_variance)
+            .map_err(|e| command_line("--ekf", e.message))?;
         if let GeneratorSpec::Ekf { settings, .. } = &mut g {
             flags.apply(settings)?;
         }
@@ -560,7 +561,7 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
             &observers,
             a.ekf.then_some(&a.ekf_settings),
             &on.plant,
-            on.noise_std.map(|v| v * v),
+            &on.noise_variances(),
             a.allow_spec_mismatch,
             &sc.path,
         )?;
@@ -570,7 +571,7 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
                 &observers,
                 None,
                 &sc.plant,
-                sc.noise_std.map(|v| v * v),
+                &sc.noise_variances(),
                 a.allow_spec_mismatch,
                 &sc.path,
             )?;
@@ -660,7 +661,7 @@ pub struct CalibrateArgs {
     /// Calibrate on this scenario's fault-free runs (faults removed, disturbances kept).
     #[arg(long, conflicts_with = "csv")]
     scenario: Option<PathBuf>,
-    /// Or on recorded fault-free logs (columns t, y1..y4, u1, u2).
+    /// Or on recorded fault-free logs (columns t, y1..yl, u1..um).
     #[arg(long, num_args = 1..)]
     csv: Vec<PathBuf>,
     /// With --csv: the design spec (sampling, and the arm for --ekf).
@@ -771,7 +772,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                 &observers,
                 a.ekf.then_some(&a.ekf_settings),
                 &sc.plant,
-                sc.noise_std.map(|v| v * v),
+                &sc.noise_variances(),
                 a.allow_spec_mismatch,
                 path,
             )?;
@@ -800,11 +801,12 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             };
             let plant = DesignSpec::load(spec)?.plant;
             let noise = if a.ekf {
-                if a.noise_variance.len() != 4 {
+                let l = plant.n_outputs();
+                if a.noise_variance.len() != l {
                     return Err(command_line(
                         "--noise-variance",
                         format!(
-                            "the EKF on logs needs the 4 sensors' noise variances, got {}",
+                            "the EKF on logs needs the {l} sensors' noise variances, got {}",
                             a.noise_variance.len()
                         ),
                     ));
@@ -817,20 +819,15 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                         ));
                     }
                 }
-                [
-                    a.noise_variance[0],
-                    a.noise_variance[1],
-                    a.noise_variance[2],
-                    a.noise_variance[3],
-                ]
+                a.noise_variance.clone()
             } else {
-                [0.0; 4]
+                vec![0.0; plant.n_outputs()]
             };
             let gens = generators(
                 &observers,
                 a.ekf.then_some(&a.ekf_settings),
                 &plant,
-                noise,
+                &noise,
                 a.allow_spec_mismatch,
                 spec,
             )?;
@@ -910,7 +907,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
 pub struct DetectArgs {
     /// Detector file (`uio-fdi calibrate`).
     detector: PathBuf,
-    /// The log to run on (columns t, y1..y4, u1, u2; others ignored).
+    /// The log to run on (columns t, y1..yl, u1..um as the detector reads them; others ignored).
     #[arg(long)]
     csv: PathBuf,
     /// Write the alarm intervals here (default stdout).

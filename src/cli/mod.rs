@@ -11,14 +11,15 @@ use serde::Serialize;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use uio_fdi::analysis;
+use uio_fdi::conditions::System;
 use uio_fdi::design;
 use uio_fdi::error::{Error, Result};
 use uio_fdi::files::{self, FileError};
-use uio_fdi::model::{linear_models, rows};
+use uio_fdi::model::{Arm, PlantModel, linear_models, rows};
 use uio_fdi::observer::{Compensation, ObserverFile};
 use uio_fdi::scenario::{Scenario, simulate_to_csv};
 use uio_fdi::settings::{HardSpec, Method, Objective};
-use uio_fdi::spec::AnySpec;
+use uio_fdi::spec::DesignSpec;
 use uio_fdi::study;
 
 /// Output format of the reporting commands.
@@ -232,13 +233,17 @@ struct LinearizeOutput {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Linearize { spec } => {
-            let (cont, disc, arm) = match AnySpec::load(&spec)? {
-                AnySpec::Robot(s) => {
-                    let (cont, disc) = linear_models(&s.plant)?;
-                    (Some(cont), disc, false)
+            let plant = DesignSpec::load(&spec)?.plant;
+            let (cont, disc) = match &plant.model {
+                PlantModel::Linear(l) => (l.continuous.clone(), l.discrete.clone()),
+                PlantModel::Arm(_) => {
+                    let (cont, disc) = linear_models(&plant)?;
+                    (Some(cont), disc)
                 }
-                AnySpec::Model(m) => (m.continuous, m.discrete, m.arm.is_some()),
             };
+            // The closed-form arm has no gravity: its u_e is zero, and
+            // its output has always left it out.
+            let arm = matches!(plant.arm(), Some(Arm::Serial(_)));
             let out = LinearizeOutput {
                 equilibrium: cont.as_ref().map(|c| c.x_e.iter().copied().collect()),
                 equilibrium_input: cont
@@ -267,7 +272,6 @@ pub fn run(cli: Cli) -> Result<()> {
                 sc.seed = seed;
             }
             let err = simulate_to_csv(&sc, run, &csv)?;
-            let [e1, e2] = err.rms();
             eprintln!(
                 "wrote {} samples ({} s, seed {}, run {run}) to {}",
                 err.samples(),
@@ -275,7 +279,15 @@ pub fn run(cli: Cli) -> Result<()> {
                 sc.seed,
                 csv.display()
             );
-            eprintln!("RMS tracking error q - q_d: joint 1 {e1:.6} rad, joint 2 {e2:.6} rad");
+            let rms = err.rms();
+            if !rms.is_empty() {
+                let joints: Vec<String> = rms
+                    .iter()
+                    .enumerate()
+                    .map(|(j, e)| format!("joint {} {e:.6} rad", j + 1))
+                    .collect();
+                eprintln!("RMS tracking error q - q_d: {}", joints.join(", "));
+            }
             Ok(())
         }
         Command::Design {
@@ -328,13 +340,13 @@ pub fn run(cli: Cli) -> Result<()> {
                     .into());
                 }
             };
-            let spec = AnySpec::load(&spec_path)?;
-            let sys = spec.system()?;
+            let spec = DesignSpec::load(&spec_path)?;
+            let sys = System::of(&spec.plant)?;
             let params = file.params(&sys).map_err(|source| FileError::Invalid {
                 path: observer.clone(),
                 source,
             })?;
-            let report = design::check(&sys, &params, spec.design())?;
+            let report = design::check(&sys, &params, &spec.design)?;
             match format {
                 Format::Yaml => print_stdout(&to_yaml(&report)),
                 Format::Table => print_stdout(&tables::check(&observer, &spec_path, &report)),
@@ -427,8 +439,8 @@ pub fn run(cli: Cli) -> Result<()> {
             false_alarm_rate,
             within,
         } => {
-            let loaded = AnySpec::load(&spec)?;
-            let sys = loaded.system()?;
+            let loaded = DesignSpec::load(&spec)?;
+            let sys = System::of(&loaded.plant)?;
             let a = analysis::analyze(&sys)?;
             let sel = analysis::select_feasible(&sys)?;
             let defaults = design::predict::PredictionSettings::default();
@@ -438,16 +450,16 @@ pub fn run(cli: Cli) -> Result<()> {
             };
             // Bad settings are refused; a design that fails leaves the
             // structural answers standing, with the reason instead.
-            ps.validate(loaded.dt())
+            ps.validate(loaded.plant.dt)
                 .map_err(|source| FileError::Invalid {
                     path: PathBuf::from("<command line>"),
                     source,
                 })?;
             let prediction = design::predict::predict(
                 &sys,
-                loaded.dt(),
-                loaded.discretization(),
-                loaded.design(),
+                loaded.plant.dt,
+                loaded.plant.discretization,
+                &loaded.design,
                 ps,
             )
             .map(|(p, _)| p)
@@ -522,9 +534,9 @@ pub(crate) fn command_line(field: &str, message: impl Into<String>) -> Error {
 }
 
 fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Result<()> {
-    let loaded = AnySpec::load(spec)?;
-    let sys = loaded.system()?;
-    let mut settings = loaded.design().clone();
+    let loaded = DesignSpec::load(spec)?;
+    let sys = System::of(&loaded.plant)?;
+    let mut settings = loaded.design.clone();
     if let Some(m) = o.method {
         settings.method = m.into();
     }
@@ -596,8 +608,8 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
     };
     let d = design::design_system(
         &sys,
-        loaded.dt(),
-        loaded.discretization(),
+        loaded.plant.dt,
+        loaded.plant.discretization,
         &settings,
         &|g, best| {
             bar.set_position(g as u64 + 1);
@@ -613,8 +625,7 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
     if o.compensation == Some(CompensationArg::Nonlinear) {
         file.compensation = Compensation::Nonlinear;
         // Refuse now, not at the first evaluation, a plant it cannot run on.
-        let spec = loaded.robot(spec, "--compensation nonlinear")?;
-        file.generator(output, String::new(), &spec.plant, &sys, true)?;
+        file.generator(output, String::new(), &loaded.plant, &sys, true)?;
     }
     file.save(output)?;
     if !quiet {

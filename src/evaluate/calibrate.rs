@@ -529,6 +529,10 @@ fn calibrate_data_blocks(
         Data::Scenario(sc) => sc.n_samples(),
         Data::Logs(l) => l.iter().map(Log::len).max().unwrap_or(0),
     };
+    let inputs = match data {
+        Data::Scenario(sc) => sc.plant.n_inputs(),
+        Data::Logs(l) => l.first().map_or(0, |l| l.inputs),
+    };
     // Pass 1: statistics per generator, bands per band plan.
     let band_templates: Vec<Option<BandCalibrator>> = plans
         .iter()
@@ -618,7 +622,7 @@ fn calibrate_data_blocks(
             settle,
             dt,
             sensors,
-            inputs: crate::model::N_INPUTS,
+            inputs,
             fits: vec![None; c],
             rules: vec![],
             roc: vec![],

@@ -523,7 +523,7 @@ pub fn check_inputs(
                     ("T", params.T.shape(), (q, nx)),
                     ("L1", params.L1.shape(), (params.L1.nrows(), q)),
                     ("L2", params.L2.shape(), (params.L1.nrows(), l)),
-                    ("J", params.J.shape(), (q, 2)),
+                    ("J", params.J.shape(), (q, sc.plant.n_inputs())),
                 ];
                 for (m, got, want) in shapes {
                     if got != want {

@@ -3,7 +3,7 @@
 #![allow(non_snake_case)]
 
 use super::ModelError;
-use super::{Coulomb, Dynamics, Input, State};
+use super::{Coulomb, Input, State, TwoLinkArm};
 use nalgebra::{DMatrix, DVector, Vector2};
 
 /// The continuous-time linear model dx/dt = A_c x + B_c u of eq. (5).
@@ -29,11 +29,9 @@ pub struct ContinuousModel {
 /// q = 0. This returns (q, 0) after checking f(x_e, 0) = 0 numerically, so a
 /// model with gravity added would be caught here rather than silently
 /// linearised away from an equilibrium.
-pub fn equilibrium<D: Dynamics>(robot: &D, q: Vector2<f64>) -> Result<State, ModelError> {
+pub fn equilibrium(robot: &TwoLinkArm, q: Vector2<f64>) -> Result<State, ModelError> {
     let x_e = State::new(q.x, q.y, 0.0, 0.0);
-    let residual = robot
-        .derivative(&x_e, &Input::zeros(), Coulomb::Sign)
-        .norm();
+    let residual = robot.rate(&x_e, &Input::zeros(), Coulomb::Sign).norm();
     if residual.is_finite() && residual <= 1e-12 {
         Ok(x_e)
     } else {
@@ -53,9 +51,9 @@ pub fn equilibrium<D: Dynamics>(robot: &D, q: Vector2<f64>) -> Result<State, Mod
 /// f_s/ε to the damping at rest, which for small ε is a huge, wrong damping
 /// for any motion larger than ε; that is why the smoothed model is reserved
 /// for observers that re-linearise along the trajectory, such as the EKF.)
-pub fn linearize<D: Dynamics>(robot: &D, q: Vector2<f64>) -> Result<ContinuousModel, ModelError> {
+pub fn linearize(robot: &TwoLinkArm, q: Vector2<f64>) -> Result<ContinuousModel, ModelError> {
     let x_e = equilibrium(robot, q)?;
-    let (a, b) = robot.jacobians(&x_e, &Input::zeros(), Coulomb::Sign);
+    let (a, b) = robot.rate_jacobians(&x_e, &Input::zeros(), Coulomb::Sign);
     let Ac = DMatrix::from_iterator(4, 4, a.iter().copied());
     let Bc = DMatrix::from_iterator(4, 2, b.iter().copied());
     if Ac.iter().chain(Bc.iter()).any(|v| !v.is_finite()) {

@@ -1,7 +1,7 @@
 //! The 2-DOF arm of eq. (2) (Paviglianiti et al., 2010; Table 1).
 
 use super::{Coulomb, Dynamics, Input, State};
-use nalgebra::{Matrix2, Matrix4, Matrix4x2, Vector2};
+use nalgebra::{DMatrix, Matrix2, Matrix4, Matrix4x2, Vector2};
 
 /// The planar two-link arm of eq. (1)-(4), without gravity (as in the paper):
 ///
@@ -55,9 +55,11 @@ impl TwoLinkArm {
     }
 }
 
-impl Dynamics for TwoLinkArm {
+impl TwoLinkArm {
+    /// f(x, u) on the fixed-size state (what [`Dynamics::derivative`]
+    /// computes, for the EKF and the compensation).
     #[inline]
-    fn derivative(&self, x: &State, u: &Input, coulomb: Coulomb) -> State {
+    pub fn rate(&self, x: &State, u: &Input, coulomb: Coulomb) -> State {
         // The hot path of every simulation: one sin_cos, M⁻¹ in closed form.
         let [p1, p2, p3] = self.p;
         let (dq1, dq2) = (x[2], x[3]);
@@ -78,7 +80,13 @@ impl Dynamics for TwoLinkArm {
         )
     }
 
-    fn jacobians(&self, x: &State, u: &Input, coulomb: Coulomb) -> (Matrix4<f64>, Matrix4x2<f64>) {
+    /// ∂f/∂x and ∂f/∂u on the fixed-size state.
+    pub fn rate_jacobians(
+        &self,
+        x: &State,
+        u: &Input,
+        coulomb: Coulomb,
+    ) -> (Matrix4<f64>, Matrix4x2<f64>) {
         // One sin_cos and one friction evaluation per joint (this runs at
         // every EKF substep); the same arithmetic as mass_inverse and bias.
         let [p1, p2, p3] = self.p;
@@ -117,9 +125,41 @@ impl Dynamics for TwoLinkArm {
         b.fixed_view_mut::<2, 2>(2, 0).copy_from(&minv);
         (a, b)
     }
+}
+
+impl Dynamics for TwoLinkArm {
+    type Workspace = ();
+
+    fn workspace(&self) {}
+
+    fn joints(&self) -> usize {
+        2
+    }
 
     #[inline]
-    fn kinetic_energy(&self, x: &State) -> f64 {
+    fn derivative(&self, _: &mut (), x: &[f64], u: &[f64], coulomb: Coulomb, dx: &mut [f64]) {
+        let f = self.rate(
+            &State::from_column_slice(x),
+            &Input::from_column_slice(u),
+            coulomb,
+        );
+        dx.copy_from_slice(f.as_slice());
+    }
+
+    fn jacobians(&self, x: &[f64], u: &[f64], coulomb: Coulomb) -> (DMatrix<f64>, DMatrix<f64>) {
+        let (a, b) = self.rate_jacobians(
+            &State::from_column_slice(x),
+            &Input::from_column_slice(u),
+            coulomb,
+        );
+        (
+            DMatrix::from_column_slice(4, 4, a.as_slice()),
+            DMatrix::from_column_slice(4, 2, b.as_slice()),
+        )
+    }
+
+    #[inline]
+    fn kinetic_energy(&self, x: &[f64]) -> f64 {
         let dq = Vector2::new(x[2], x[3]);
         0.5 * dq.dot(&(self.mass_matrix(x[1]) * dq))
     }
@@ -139,15 +179,14 @@ mod tests {
         let coulomb = Coulomb::Smooth { eps: 0.5 };
         let x = State::new(0.3, -1.1, 0.7, -0.4);
         let u = Input::new(1.5, -0.8);
-        let (a, b) = arm.jacobians(&x, &u, coulomb);
+        let (a, b) = arm.rate_jacobians(&x, &u, coulomb);
         let h = 1e-6;
         for j in 0..4 {
             let mut xp = x;
             let mut xm = x;
             xp[j] += h;
             xm[j] -= h;
-            let col =
-                (arm.derivative(&xp, &u, coulomb) - arm.derivative(&xm, &u, coulomb)) / (2.0 * h);
+            let col = (arm.rate(&xp, &u, coulomb) - arm.rate(&xm, &u, coulomb)) / (2.0 * h);
             for i in 0..4 {
                 assert!(
                     (a[(i, j)] - col[i]).abs() < 1e-7,
@@ -162,8 +201,7 @@ mod tests {
             let mut um = u;
             up[j] += h;
             um[j] -= h;
-            let col =
-                (arm.derivative(&x, &up, coulomb) - arm.derivative(&x, &um, coulomb)) / (2.0 * h);
+            let col = (arm.rate(&x, &up, coulomb) - arm.rate(&x, &um, coulomb)) / (2.0 * h);
             for i in 0..4 {
                 assert!((b[(i, j)] - col[i]).abs() < 1e-7, "B[{i}][{j}]");
             }

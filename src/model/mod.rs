@@ -15,8 +15,8 @@ mod observers;
 mod plant;
 mod rnea;
 mod serial;
+mod serial_dynamics;
 pub mod spatial;
-mod two_joint;
 
 pub use aba::AbaWorkspace;
 pub use discretize::{DiscreteModel, discretize, expm};
@@ -24,12 +24,13 @@ pub use linearize::{ContinuousModel, equilibrium, linearize};
 pub use manipulator::TwoLinkArm;
 pub use observers::{CompensationSettings, EkfResidual, EkfSettings};
 pub use plant::{
-    Discretization, N_INPUTS, N_OUTPUTS, N_STATES, PidGains, Plant, ReferenceSpec, Structure,
+    Arm, ArmWorkspace, Control, Discretization, LinearPlant, N_OUTPUTS, N_STATES, PidGains, Plant,
+    PlantModel, ReferenceSpec, Structure,
 };
 pub use serial::{Body, JointKind, MAX_JOINTS, SerialArm};
-pub use two_joint::TwoJointArm;
+pub use serial_dynamics::SerialWorkspace;
 
-use nalgebra::{Matrix4, Matrix4x2, Vector2, Vector4};
+use nalgebra::{DMatrix, Vector2, Vector4};
 
 /// Failures of the model stage (linearisation, discretisation).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -40,6 +41,9 @@ pub enum ModelError {
         /// Euclidean norm of f(x_e, 0).
         residual: f64,
     },
+    /// A linear plant given by its discrete model has no continuous one.
+    #[error("the plant was given by its discrete model (A, B) only, without A_c and B_c")]
+    NoContinuousModel,
     /// A matrix that must be finite is not.
     #[error("{what} has a non-finite entry")]
     NonFinite {
@@ -95,23 +99,115 @@ impl Coulomb {
     }
 }
 
-/// A robot whose state follows dx/dt = f(x, u) (eq. 4).
+/// A robot whose state x = [q; dq] (2n entries for n joints) follows
+/// dx/dt = f(x, u) with joint torques u (eq. 4).
+///
+/// Evaluating f may need scratch memory (the articulated-body algorithm
+/// does); the caller owns it as a [`Dynamics::Workspace`], so that a model
+/// can be shared between threads while each simulation integrates it
+/// without allocating.
 pub trait Dynamics {
-    /// f(x, u) with the given Coulomb model.
-    fn derivative(&self, x: &State, u: &Input, coulomb: Coulomb) -> State;
+    /// Scratch memory of [`Dynamics::derivative`].
+    type Workspace: Send;
 
-    /// The Jacobians ∂f/∂x and ∂f/∂u at (x, u).
-    fn jacobians(&self, x: &State, u: &Input, coulomb: Coulomb) -> (Matrix4<f64>, Matrix4x2<f64>);
+    /// A workspace for this model.
+    fn workspace(&self) -> Self::Workspace;
+
+    /// Number of joints n.
+    fn joints(&self) -> usize;
+
+    /// f(x, u) with the given Coulomb model, written into `dx` (2n entries).
+    fn derivative(
+        &self,
+        ws: &mut Self::Workspace,
+        x: &[f64],
+        u: &[f64],
+        coulomb: Coulomb,
+        dx: &mut [f64],
+    );
+
+    /// The Jacobians ∂f/∂x (2n × 2n) and ∂f/∂u (2n × n) at (x, u); non-finite
+    /// entries when the model breaks down there (M(q) not positive definite).
+    fn jacobians(&self, x: &[f64], u: &[f64], coulomb: Coulomb) -> (DMatrix<f64>, DMatrix<f64>);
 
     /// Kinetic energy ½ dqᵀ M(q) dq.
-    fn kinetic_energy(&self, x: &State) -> f64;
+    fn kinetic_energy(&self, x: &[f64]) -> f64;
 }
 
-/// Linearise `plant` at its operating point and discretise it per its spec.
+/// The scratch vectors of [`Rk4::step`] for one state dimension.
+#[derive(Debug, Clone)]
+pub struct Rk4 {
+    k: [Vec<f64>; 4],
+    tmp: Vec<f64>,
+}
+
+impl Rk4 {
+    /// Room for `n` states.
+    pub fn new(n: usize) -> Self {
+        Self {
+            k: std::array::from_fn(|_| vec![0.0; n]),
+            tmp: vec![0.0; n],
+        }
+    }
+
+    /// One RK4 step of length h of dx/dt = g(t, x) from `x` into `out`,
+    /// allocating nothing. `g(t, x, dx)` writes the derivative into `dx`.
+    ///
+    /// The arithmetic is that of [`rk4_step`] entry by entry, so the two
+    /// give the same bits on the same model.
+    #[inline]
+    pub fn step(
+        &mut self,
+        x: &[f64],
+        t: f64,
+        h: f64,
+        out: &mut [f64],
+        mut g: impl FnMut(f64, &[f64], &mut [f64]),
+    ) {
+        let [k1, k2, k3, k4] = &mut self.k;
+        let tmp = &mut self.tmp;
+        g(t, x, k1);
+        for i in 0..x.len() {
+            tmp[i] = x[i] + k1[i] * (0.5 * h);
+        }
+        g(t + 0.5 * h, tmp, k2);
+        for i in 0..x.len() {
+            tmp[i] = x[i] + k2[i] * (0.5 * h);
+        }
+        g(t + 0.5 * h, tmp, k3);
+        for i in 0..x.len() {
+            tmp[i] = x[i] + k3[i] * h;
+        }
+        g(t + h, tmp, k4);
+        for i in 0..x.len() {
+            out[i] = x[i] + (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]) * (h / 6.0);
+        }
+    }
+}
+
+/// Linearise `plant` at its operating point and discretise it per its spec;
+/// a linear plant's own models.
 pub fn linear_models(plant: &Plant) -> Result<(ContinuousModel, DiscreteModel), ModelError> {
-    let cont = linearize(&plant.arm, plant.operating_q)?;
-    let disc = discretize(&cont, plant.dt, plant.discretization)?;
-    Ok((cont, disc))
+    match &plant.model {
+        PlantModel::Arm(arm) => {
+            let cont = arm.linearize(plant.operating_q.as_slice())?;
+            let disc = discretize(&cont, plant.dt, plant.discretization)?;
+            Ok((cont, disc))
+        }
+        PlantModel::Linear(l) => match &l.continuous {
+            Some(c) => Ok((c.clone(), l.discrete.clone())),
+            None => Err(ModelError::NoContinuousModel),
+        },
+    }
+}
+
+/// The discrete model of `plant` (eq. 10): linearised and discretised for a
+/// robot, given for a linear plant.
+pub fn discrete_model(plant: &Plant) -> Result<DiscreteModel, ModelError> {
+    match &plant.model {
+        PlantModel::Linear(l) => Ok(l.discrete.clone()),
+        PlantModel::Arm(_) => Ok(linear_models(plant)?.1),
+    }
 }
 
 /// A matrix as a list of rows, the file format of every matrix.
@@ -119,7 +215,8 @@ pub fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
     m.row_iter().map(|r| r.iter().copied().collect()).collect()
 }
 
-/// One RK4 step of length h of dx/dt = g(t, x).
+/// One RK4 step of length h of dx/dt = g(t, x) on the 2-DOF arm's
+/// fixed-size state (the EKF and the nonlinear compensation).
 #[inline]
 pub fn rk4_step(x: &State, t: f64, h: f64, g: impl Fn(f64, &State) -> State) -> State {
     let k1 = g(t, x);

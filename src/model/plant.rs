@@ -4,16 +4,18 @@
 
 #![allow(non_snake_case)]
 
-use super::{CompensationSettings, Coulomb, EkfSettings, TwoLinkArm};
+use super::serial_dynamics::SerialWorkspace;
+use super::{
+    CompensationSettings, ContinuousModel, Coulomb, DiscreteModel, Dynamics, EkfSettings,
+    ModelError, SerialArm, TwoLinkArm,
+};
 use crate::fields::{SpecError, check_finite};
-use nalgebra::{DMatrix, Vector2};
+use nalgebra::{DMatrix, DVector, Vector2};
 use serde::{Deserialize, Serialize};
 
-/// Number of states of the 2-DOF arm, x = [q1, q2, dq1, dq2].
+/// Number of states of the paper's 2-DOF arm, x = [q1, q2, dq1, dq2].
 pub const N_STATES: usize = 4;
-/// Number of inputs (joint torques).
-pub const N_INPUTS: usize = 2;
-/// Number of sensors: every state is measured (C = I4, eq. 9).
+/// Number of sensors of the paper's arm: every state is measured (C = I4, eq. 9).
 pub const N_OUTPUTS: usize = 4;
 
 /// The sinusoidal joint reference.
@@ -53,15 +55,126 @@ impl std::fmt::Display for Discretization {
     }
 }
 
-/// PID gains, validated.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// PID gains per joint, validated.
+#[derive(Debug, Clone, PartialEq)]
 pub struct PidGains {
     /// Proportional gains.
-    pub kp: Vector2<f64>,
+    pub kp: DVector<f64>,
     /// Derivative gains.
-    pub kd: Vector2<f64>,
+    pub kd: DVector<f64>,
     /// Integral gains.
-    pub ki: Vector2<f64>,
+    pub ki: DVector<f64>,
+}
+
+/// A robot's joint controllers and the reference they track.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Control {
+    /// PID gains, one per joint.
+    pub pid: PidGains,
+    /// The joint reference q_d(t) = amplitude · sin(omega · t), every joint.
+    pub reference: ReferenceSpec,
+}
+
+/// The robot of a robot plant.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Arm {
+    /// The paper's closed-form 2-DOF arm, eq. (2).
+    TwoLink(TwoLinkArm),
+    /// A serial arm read from URDF.
+    Serial(SerialArm),
+}
+
+/// The scratch memory of an [`Arm`]'s dynamics.
+#[derive(Debug, Clone)]
+pub enum ArmWorkspace {
+    /// The closed form needs none.
+    TwoLink,
+    /// The articulated-body algorithm's (boxed: it is large, and made once
+    /// per simulation).
+    Serial(Box<SerialWorkspace>),
+}
+
+impl Arm {
+    /// The linear model at rest at joint angles `q` (n entries).
+    pub fn linearize(&self, q: &[f64]) -> Result<ContinuousModel, ModelError> {
+        match self {
+            Arm::TwoLink(a) => super::linearize(a, Vector2::from_column_slice(q)),
+            Arm::Serial(a) => a.linearize(&DVector::from_column_slice(q)),
+        }
+    }
+}
+
+impl Dynamics for Arm {
+    type Workspace = ArmWorkspace;
+
+    fn workspace(&self) -> ArmWorkspace {
+        match self {
+            Arm::TwoLink(_) => ArmWorkspace::TwoLink,
+            Arm::Serial(a) => ArmWorkspace::Serial(Box::new(a.workspace())),
+        }
+    }
+
+    fn joints(&self) -> usize {
+        match self {
+            Arm::TwoLink(a) => a.joints(),
+            Arm::Serial(a) => a.joints(),
+        }
+    }
+
+    #[inline]
+    fn derivative(
+        &self,
+        ws: &mut ArmWorkspace,
+        x: &[f64],
+        u: &[f64],
+        coulomb: Coulomb,
+        dx: &mut [f64],
+    ) {
+        match (self, ws) {
+            (Arm::TwoLink(a), _) => a.derivative(&mut (), x, u, coulomb, dx),
+            (Arm::Serial(a), ArmWorkspace::Serial(w)) => a.derivative(w, x, u, coulomb, dx),
+            (Arm::Serial(a), w) => {
+                *w = ArmWorkspace::Serial(Box::new(a.workspace()));
+                self.derivative(w, x, u, coulomb, dx)
+            }
+        }
+    }
+
+    fn jacobians(&self, x: &[f64], u: &[f64], coulomb: Coulomb) -> (DMatrix<f64>, DMatrix<f64>) {
+        match self {
+            Arm::TwoLink(a) => a.jacobians(x, u, coulomb),
+            Arm::Serial(a) => a.jacobians(x, u, coulomb),
+        }
+    }
+
+    fn kinetic_energy(&self, x: &[f64]) -> f64 {
+        match self {
+            Arm::TwoLink(a) => Dynamics::kinetic_energy(a, x),
+            Arm::Serial(a) => Dynamics::kinetic_energy(a, x),
+        }
+    }
+}
+
+/// A plant known by its linear model alone (`plant: linear`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearPlant {
+    /// The continuous model, when the spec gave one.
+    pub continuous: Option<ContinuousModel>,
+    /// The discrete model x(k+1) = A x + B u, y = C x.
+    pub discrete: DiscreteModel,
+    /// The open-loop input of its scenarios, u_i(t) = amplitude · sin(omega · t)
+    /// on every input (zero by default).
+    pub input: ReferenceSpec,
+}
+
+/// What a plant is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlantModel {
+    /// A robot arm: its state is x = [q; dq], its inputs the joint torques,
+    /// and every state is measured.
+    Arm(Arm),
+    /// A plant given by A, B, C.
+    Linear(LinearPlant),
 }
 
 /// The fault / disturbance structure of eq. (10), validated.
@@ -91,22 +204,24 @@ impl Structure {
 /// A validated plant: everything the model, simulator and observers need.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plant {
-    /// The nonlinear arm of eq. (1)-(4).
-    pub arm: TwoLinkArm,
+    /// The robot, or the linear model.
+    pub model: PlantModel,
+    /// What the plant is, for messages: `the paper's 2-DOF arm`, `the URDF
+    /// arm `puma560` (6 joints)`, `a linear plant (3 states, 3 sensors)`.
+    pub kind: String,
     /// Smoothing width for model-based observers.
     pub coulomb_smoothing: f64,
-    /// Controller gains.
-    pub pid: PidGains,
-    /// Reference amplitude and frequency.
-    pub reference: ReferenceSpec,
+    /// The joint controllers of a robot (a URDF spec may leave them out,
+    /// and then runs no scenario).
+    pub control: Option<Control>,
     /// Sampling period (s).
     pub dt: f64,
     /// Discretisation method.
     pub discretization: Discretization,
     /// Fault / disturbance structure.
     pub structure: Structure,
-    /// Joint angles of the linearisation point.
-    pub operating_q: Vector2<f64>,
+    /// Joint angles of the linearisation point (robots; empty otherwise).
+    pub operating_q: DVector<f64>,
     /// EKF baseline settings.
     pub ekf: EkfSettings,
     /// Nonlinear compensation settings.
@@ -121,9 +236,72 @@ impl Plant {
         }
     }
 
-    /// Reference angle and rate at time t.
+    /// Reference angle and rate at time t (at rest without a controller).
     pub fn reference_at(&self, t: f64) -> (f64, f64) {
-        let ReferenceSpec { amplitude, omega } = self.reference;
+        match &self.control {
+            Some(c) => c.reference.at(t),
+            None => (0.0, 0.0),
+        }
+    }
+
+    /// The robot arm, if the plant is one.
+    pub fn arm(&self) -> Option<&Arm> {
+        match &self.model {
+            PlantModel::Arm(a) => Some(a),
+            PlantModel::Linear(_) => None,
+        }
+    }
+
+    /// The paper's closed-form arm, if the plant is it.
+    pub fn two_link(&self) -> Option<&TwoLinkArm> {
+        match self.arm() {
+            Some(Arm::TwoLink(a)) => Some(a),
+            _ => None,
+        }
+    }
+
+    /// Number of states n.
+    pub fn n_states(&self) -> usize {
+        self.structure.Bf.nrows()
+    }
+
+    /// Number of sensors l.
+    pub fn n_outputs(&self) -> usize {
+        self.structure.Df.nrows()
+    }
+
+    /// Number of inputs m.
+    pub fn n_inputs(&self) -> usize {
+        match &self.model {
+            PlantModel::Arm(a) => a.joints(),
+            PlantModel::Linear(l) => l.discrete.B.ncols(),
+        }
+    }
+
+    /// The name of state i (0-based): q1..qn, dq1..dqn for a robot,
+    /// x1..xn otherwise.
+    pub fn state_label(&self, i: usize) -> String {
+        match &self.model {
+            PlantModel::Arm(a) if i < a.joints() => format!("q{}", i + 1),
+            PlantModel::Arm(a) => format!("dq{}", i + 1 - a.joints()),
+            PlantModel::Linear(_) => format!("x{}", i + 1),
+        }
+    }
+
+    /// What sensor i (0-based) measures, for messages: `q1`, `dq2`, or
+    /// `row 3 of C`.
+    pub fn sensor_meaning(&self, i: usize) -> String {
+        match &self.model {
+            PlantModel::Arm(_) => self.state_label(i),
+            PlantModel::Linear(_) => format!("row {} of C", i + 1),
+        }
+    }
+}
+
+impl ReferenceSpec {
+    /// amplitude · sin(omega · t) and its rate at t.
+    pub fn at(&self, t: f64) -> (f64, f64) {
+        let ReferenceSpec { amplitude, omega } = *self;
         (
             amplitude * (omega * t).sin(),
             amplitude * omega * (omega * t).cos(),

@@ -15,7 +15,7 @@
 #![allow(non_snake_case)]
 
 use crate::fields::SpecError;
-use crate::model::{CompensationSettings, Coulomb, Dynamics, Input, State, TwoLinkArm, rk4_step};
+use crate::model::{CompensationSettings, Coulomb, Input, State, TwoLinkArm, rk4_step};
 use nalgebra::{DMatrix, Matrix4, Matrix4x2};
 use serde::{Deserialize, Serialize};
 
@@ -134,7 +134,7 @@ impl NonlinearStep {
             eps: self.coulomb_smoothing,
         };
         (0..self.settings.substeps).fold(*x, |x, _| {
-            rk4_step(&x, 0.0, h, |_, x| self.arm.derivative(x, u, coulomb))
+            rk4_step(&x, 0.0, h, |_, x| self.arm.rate(x, u, coulomb))
         })
     }
 
@@ -157,7 +157,7 @@ mod tests {
         let (cont, disc) = crate::model::linear_models(&plant).unwrap();
         NonlinearStep::try_new(
             "o",
-            plant.arm,
+            *plant.two_link().unwrap(),
             plant.coulomb_smoothing,
             plant.dt,
             CompensationSettings::default(),
@@ -185,7 +185,7 @@ mod tests {
             (State::new(0.3, -0.2, 1.0, -0.5), Input::new(2.0, -1.0)),
             (State::new(-1.0, 1.2, 0.4, 0.8), Input::new(-3.0, 0.5)),
         ] {
-            let f = s.arm.derivative(&x, &u, coulomb);
+            let f = s.arm.rate(&x, &u, coulomb);
             let lin = (s.A - Matrix4::identity()) * x / s.dt + s.B * u / s.dt;
             let expected = (f - lin) * s.dt;
             let phi = s.phi(&x, &u);

@@ -3,7 +3,7 @@
 #![allow(non_snake_case)]
 
 use super::{Measurement, ResidualGenerator};
-use crate::model::{Coulomb, Dynamics, EkfResidual, EkfSettings, State, TwoLinkArm};
+use crate::model::{Coulomb, EkfResidual, EkfSettings, State, TwoLinkArm};
 use nalgebra::{Matrix4, Vector2, Vector4};
 
 /// A discrete EKF on the nonlinear arm (eq. 4) with the smoothed Coulomb
@@ -67,9 +67,9 @@ impl Ekf {
         let mut phi = Matrix4::identity();
         let mut x = self.x;
         for _ in 0..self.settings.substeps {
-            let (a, _) = self.arm.jacobians(&x, u, self.coulomb);
+            let (a, _) = self.arm.rate_jacobians(&x, u, self.coulomb);
             phi = (Matrix4::identity() + a * h) * phi;
-            x = crate::model::rk4_step(&x, 0.0, h, |_, x| self.arm.derivative(x, u, self.coulomb));
+            x = crate::model::rk4_step(&x, 0.0, h, |_, x| self.arm.rate(x, u, self.coulomb));
         }
         self.x = x;
         self.P = phi * self.P * phi.transpose() + self.Q;

@@ -280,12 +280,24 @@ impl ObserverFile {
         let compensation = match self.compensation {
             Compensation::None => None,
             Compensation::Nonlinear => {
+                let arm = plant.two_link().ok_or_else(|| {
+                    FileError::invalid(
+                        path,
+                        SpecError::new(
+                            "compensation",
+                            format!(
+                                "nonlinear compensation integrates the paper's closed-form 2-DOF arm; the plant is {}",
+                                plant.kind
+                            ),
+                        ),
+                    )
+                })?;
                 let (cont, disc) = crate::model::linear_models(plant)
                     .map_err(|e| FileError::invalid(path, SpecError::new("spec", e.to_string())))?;
                 Some(Box::new(
                     NonlinearStep::try_new(
                         "compensation",
-                        plant.arm,
+                        *arm,
                         plant.coulomb_smoothing,
                         plant.dt,
                         plant.compensation,
@@ -352,8 +364,8 @@ impl ObserverFile {
                     )
                 })?;
                 let p = p.plant;
-                let (_, disc) =
-                    crate::model::linear_models(&p).map_err(|e| invalid("spec", e.to_string()))?;
+                let disc =
+                    crate::model::discrete_model(&p).map_err(|e| invalid("spec", e.to_string()))?;
                 let s = System::new(&disc, &p.structure);
                 (
                     PlantRecord::new(&s, p.dt, p.discretization),

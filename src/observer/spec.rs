@@ -44,15 +44,29 @@ pub enum GeneratorSpec {
 impl GeneratorSpec {
     /// The EKF baseline named `ekf` on `plant`'s arm and EKF settings, with
     /// measurement-noise variances `noise_variance` (its R).
-    pub fn ekf(plant: &crate::model::Plant, noise_variance: [f64; 4]) -> Self {
-        GeneratorSpec::Ekf {
+    ///
+    /// The EKF integrates the paper's closed-form arm; on another plant
+    /// this says so, naming the plant.
+    pub fn ekf(plant: &crate::model::Plant, noise_variance: &[f64]) -> Result<Self, SpecError> {
+        let refuse = || {
+            SpecError::new(
+                "ekf",
+                format!(
+                    "the EKF baseline integrates the paper's closed-form 2-DOF arm; the plant is {}",
+                    plant.kind
+                ),
+            )
+        };
+        let arm = plant.two_link().ok_or_else(refuse)?;
+        let noise_variance = <[f64; 4]>::try_from(noise_variance).map_err(|_| refuse())?;
+        Ok(GeneratorSpec::Ekf {
             name: "ekf".into(),
-            arm: plant.arm,
+            arm: *arm,
             coulomb_smoothing: plant.coulomb_smoothing,
             dt: plant.dt,
             noise_variance,
             settings: plant.ekf,
-        }
+        })
     }
 
     /// Its name.

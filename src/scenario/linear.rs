@@ -1,19 +1,22 @@
-//! `truth: linear`: the spec's discrete model (eq. 10) in closed loop.
+//! A linear truth: the spec's discrete model (eq. 10) in closed loop
+//! (`truth: linear` on a robot), or a plant given by its linear model
+//! under its open-loop input.
 
 #![allow(non_snake_case)]
 
 use super::SimError;
 use super::simulate::{Pid, Sample, Sensors};
 use super::spec::{Entry, Scenario};
-use crate::model::State;
-use nalgebra::{DVector, Vector2, Vector4};
+use super::values::Values;
+use crate::model::PlantModel;
+use nalgebra::DVector;
 
-/// The linear closed loop, one sample per `next`, with the same sensors,
-/// noise streams and PID as [`super::ClosedLoop`].
+/// The linear loop, one sample per `next`, with the same sensors, noise
+/// streams and (on a robot) PID as [`super::ClosedLoop`].
 pub struct LinearLoop<'a> {
     scenario: &'a Scenario,
     sensors: Sensors,
-    pid: Pid,
+    pid: Option<Pid>,
     x: DVector<f64>,
     k: usize,
     n: usize,
@@ -21,7 +24,7 @@ pub struct LinearLoop<'a> {
 }
 
 impl<'a> LinearLoop<'a> {
-    /// Start run `run`; `None` unless the scenario has `truth: linear`.
+    /// Start run `run`; `None` unless the scenario's truth is linear.
     pub fn new(scenario: &'a Scenario, run: u64) -> Option<Self> {
         scenario.linear.as_ref()?;
         Some(Self {
@@ -47,15 +50,19 @@ impl Iterator for LinearLoop<'_> {
         let model = sc.linear.as_ref()?;
         let st = &sc.plant.structure;
         let t = self.k as f64 * sc.plant.dt;
+        let (l, m) = (model.C.nrows(), model.B.ncols());
+        let (nf, nd) = sc.sample_dims();
         // Fault k of the structure is the scenario's sensor k.
-        let (f4, noise) = self.sensors.read(sc, t);
-        let f = DVector::from_fn(st.n_faults(), |i, _| f4[i]);
+        let mut fs = Values::zeros(nf);
+        let mut noise = Values::zeros(l);
+        self.sensors.read(sc, t, &mut fs, &mut noise);
+        let f = DVector::from_fn(st.n_faults(), |i, _| fs[i]);
         let mut d = DVector::zeros(st.n_disturbances());
-        let mut torque = Vector2::<f64>::zeros();
-        let mut d2 = Vector2::<f64>::zeros();
+        let mut torque = DVector::<f64>::zeros(m);
+        let mut dd = Values::zeros(nd);
         for dist in &sc.disturbances {
             let v = dist.value(t);
-            d2[dist.channel] += v;
+            dd[dist.channel] += v;
             match dist.entry {
                 Entry::State => d[dist.channel] += v,
                 Entry::Torque => torque[dist.channel] += v,
@@ -63,28 +70,37 @@ impl Iterator for LinearLoop<'_> {
         }
         let clean = &model.C * &self.x + &st.Dd * &d;
         let y_clean = &clean + &st.Df * &f;
-        let y = Vector4::from_fn(|i, _| y_clean[i] + noise[i]);
-        let seen = if sc.faults_in_loop {
-            y
-        } else {
-            Vector4::from_fn(|i, _| clean[i] + noise[i])
-        };
-        let u = self.pid.control(sc.plant.reference_at(t), &seen);
+        let mut y = Values::zeros(l);
+        let mut seen = Values::zeros(l);
+        for i in 0..l {
+            y[i] = y_clean[i] + noise[i];
+            seen[i] = if sc.faults_in_loop {
+                y[i]
+            } else {
+                clean[i] + noise[i]
+            };
+        }
+        let mut u = Values::zeros(m);
+        match (&mut self.pid, &sc.plant.model) {
+            (_, PlantModel::Linear(lp)) => u.fill(lp.input.at(t).0),
+            (Some(pid), _) => pid.control(sc.plant.reference_at(t), &seen, &mut u),
+            (None, _) => {}
+        }
         let sample = Sample {
             t,
-            x: State::from_fn(|i, _| self.x[i]),
+            x: Values::from_slice(self.x.as_slice()),
             y,
             u,
-            f: Vector4::from_fn(|i, _| f.get(i).copied().unwrap_or(0.0)),
-            d: d2,
+            f: fs,
+            d: dd,
         };
-        let uu = DVector::from_column_slice(&[u.x + torque.x, u.y + torque.y]);
+        let uu = DVector::from_fn(m, |i, _| u[i] + torque[i]);
         let next = &model.A * &self.x + &model.B * uu + &st.Bf * &f + &st.Bd * &d;
         if next.iter().any(|v| !v.is_finite()) {
             self.failed = true;
             return Some(Err(SimError::NonFinite {
                 time: t + sc.plant.dt,
-                state: [next[0], next[1], next[2], next[3]],
+                state: next.iter().copied().collect(),
             }));
         }
         self.x = next;

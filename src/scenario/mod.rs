@@ -8,16 +8,18 @@
 mod linear;
 mod simulate;
 mod spec;
+mod values;
 
 pub use linear::LinearLoop;
 pub use simulate::{
-    CSV_HEADER, ClosedLoop, CsvRunError, Pid, Sample, Sensors, Trace, TrackingError, disturbances,
+    ClosedLoop, CsvRunError, Pid, Sample, Sensors, Trace, TrackingError, csv_header, disturbances,
     simulate, simulate_to_csv,
 };
 pub use spec::{
     DEFAULT_SUBSTEPS, Disturbance, DisturbanceSpec, Entry, Fault, FaultSpec, Profile, Scenario,
     ScenarioFile, Shape, Truth,
 };
+pub use values::{CAPACITY, Values};
 
 /// Failures of the closed-loop simulation.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -28,7 +30,7 @@ pub enum SimError {
         /// Simulation time of the first non-finite state.
         time: f64,
         /// The state at that time.
-        state: [f64; 4],
+        state: Vec<f64>,
     },
 }
 
@@ -39,6 +41,8 @@ pub fn samples(
 ) -> Box<dyn Iterator<Item = Result<Sample, SimError>> + Send + '_> {
     match LinearLoop::new(scenario, run) {
         Some(l) => Box::new(l),
+        // Not a linear truth: the scenario's validation made sure the plant
+        // is a robot with a controller.
         None => Box::new(ClosedLoop::new(scenario, run)),
     }
 }

@@ -2,10 +2,10 @@
 
 use super::SimError;
 use super::spec::{Entry, Scenario};
+use super::values::Values;
 use crate::files;
 use crate::files::Result;
-use crate::model::{Coulomb, Dynamics, Input, State, TwoLinkArm, rk4_step};
-use nalgebra::{Vector2, Vector4};
+use crate::model::{Arm, Coulomb, Dynamics, Rk4};
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -21,15 +21,17 @@ pub struct Sample {
     /// Time (s).
     pub t: f64,
     /// True state.
-    pub x: State,
-    /// Measurement y = x + f + noise.
-    pub y: Vector4<f64>,
+    pub x: Values,
+    /// Measurement y = x + f + noise (a robot), y = C x + D_f f + D_d d +
+    /// noise (a linear truth).
+    pub y: Values,
     /// Control input applied over [t, t + Δt).
-    pub u: Input,
-    /// Fault values.
-    pub f: Vector4<f64>,
-    /// Disturbance values per joint (whatever their entry).
-    pub d: Vector2<f64>,
+    pub u: Values,
+    /// Fault values: per sensor on a robot, per column of D_f on a linear
+    /// truth.
+    pub f: Values,
+    /// Disturbance values per channel (whatever their entry).
+    pub d: Values,
 }
 
 /// The closed loop of a scenario, one sample per call of `next`.
@@ -45,14 +47,23 @@ pub struct Sample {
 /// on stream `run`, so each (seed, run) pair has its own reproducible stream,
 /// independent of how runs are spread over threads.
 ///
-/// The true robot is the scenario's closed-form arm; [`ClosedLoop::with_truth`]
-/// puts any other [`Dynamics`] in its place.
-pub struct ClosedLoop<'a, D: Dynamics = TwoLinkArm> {
+/// The true robot is the scenario's arm; [`ClosedLoop::with_truth`] puts
+/// any other [`Dynamics`] in its place.
+pub struct ClosedLoop<'a, D: Dynamics = Arm> {
     scenario: &'a Scenario,
     truth: D,
+    ws: D::Workspace,
+    rk: Rk4,
     sensors: Sensors,
     pid: Pid,
-    x: State,
+    x: Vec<f64>,
+    next: Vec<f64>,
+    fine: Vec<f64>,
+    seen: Vec<f64>,
+    u: Vec<f64>,
+    rate: Vec<f64>,
+    torque: Vec<f64>,
+    tau: Vec<f64>,
     k: usize,
     n: usize,
     failed: bool,
@@ -60,20 +71,49 @@ pub struct ClosedLoop<'a, D: Dynamics = TwoLinkArm> {
 
 impl<'a> ClosedLoop<'a> {
     /// Start run number `run` of `scenario`.
+    ///
+    /// # Panics
+    /// If the scenario's plant is not a robot (see [`super::samples`],
+    /// which picks the loop for any plant).
     pub fn new(scenario: &'a Scenario, run: u64) -> Self {
-        ClosedLoop::with_truth(scenario, run, scenario.truth_arm)
+        let arm = scenario
+            .truth_arm
+            .clone()
+            .expect("a closed loop needs a robot: the scenario's plant is linear");
+        ClosedLoop::with_truth(scenario, run, arm)
     }
 }
 
 impl<'a, D: Dynamics> ClosedLoop<'a, D> {
     /// Start run number `run` of `scenario` with `truth` as the robot.
+    ///
+    /// # Panics
+    /// If `truth` has another number of joints than the scenario's plant
+    /// has inputs, or the plant has no controller (scenarios on a robot
+    /// without one are refused when read).
     pub fn with_truth(scenario: &'a Scenario, run: u64, truth: D) -> Self {
+        let j = truth.joints();
+        assert_eq!(
+            j,
+            scenario.plant.n_inputs(),
+            "the truth's joints and the plant's inputs"
+        );
+        let pid = Pid::new(&scenario.plant).expect("a robot scenario has a controller");
         Self {
             scenario,
+            ws: truth.workspace(),
             truth,
+            rk: Rk4::new(2 * j),
             sensors: Sensors::new(scenario, run),
-            pid: Pid::new(&scenario.plant),
-            x: State::from(scenario.initial_state),
+            pid,
+            x: scenario.initial_state.clone(),
+            next: vec![0.0; 2 * j],
+            fine: vec![0.0; 2 * j],
+            seen: vec![0.0; 2 * j],
+            u: vec![0.0; j],
+            rate: vec![0.0; j],
+            torque: vec![0.0; j],
+            tau: vec![0.0; j],
             k: 0,
             n: scenario.n_samples(),
             failed: false,
@@ -85,29 +125,34 @@ impl<'a, D: Dynamics> ClosedLoop<'a, D> {
 #[derive(Debug, Clone)]
 pub struct Pid {
     gains: crate::model::PidGains,
-    integral: Vector2<f64>,
+    integral: Vec<f64>,
     dt: f64,
 }
 
 impl Pid {
-    /// A controller for `plant` at rest.
-    pub fn new(plant: &crate::model::Plant) -> Self {
-        Self {
-            gains: plant.pid,
-            integral: Vector2::zeros(),
+    /// A controller for `plant` at rest; `None` if it has no controller.
+    pub fn new(plant: &crate::model::Plant) -> Option<Self> {
+        let c = plant.control.as_ref()?;
+        Some(Self {
+            integral: vec![0.0; c.pid.kp.len()],
+            gains: c.pid.clone(),
             dt: plant.dt,
-        }
+        })
     }
 
-    /// u = K_p e + K_d ė + K_i ∫e with e = q_d − y_q, ė = dq_d/dt − y_dq.
+    /// u = K_p e + K_d ė + K_i ∫e with e = q_d − y_q, ė = dq_d/dt − y_dq,
+    /// per joint, into `u`; `seen` is [y_q; y_dq].
     #[inline]
-    pub fn control(&mut self, reference: (f64, f64), seen: &Vector4<f64>) -> Input {
+    pub fn control(&mut self, reference: (f64, f64), seen: &[f64], u: &mut [f64]) {
         let (qd, dqd) = reference;
-        let e = Vector2::new(qd - seen[0], qd - seen[1]);
-        let de = Vector2::new(dqd - seen[2], dqd - seen[3]);
-        self.integral += e * self.dt;
+        let n = self.integral.len();
         let g = &self.gains;
-        g.kp.component_mul(&e) + g.kd.component_mul(&de) + g.ki.component_mul(&self.integral)
+        for j in 0..n {
+            let e = qd - seen[j];
+            let de = dqd - seen[n + j];
+            self.integral[j] += e * self.dt;
+            u[j] = g.kp[j] * e + g.kd[j] * de + g.ki[j] * self.integral[j];
+        }
     }
 }
 
@@ -124,27 +169,27 @@ impl Sensors {
         Self { rng }
     }
 
-    /// Fault values f(t) and noise v for one sample.
+    /// Fault values f(t) (indexed by each fault's sensor) into `f`, and one
+    /// draw of noise per sensor into `noise`.
     #[inline]
-    pub fn read(&mut self, scenario: &Scenario, t: f64) -> (Vector4<f64>, Vector4<f64>) {
-        let mut f = Vector4::zeros();
+    pub fn read(&mut self, scenario: &Scenario, t: f64, f: &mut [f64], noise: &mut [f64]) {
+        f.fill(0.0);
         for fault in &scenario.faults {
             f[fault.sensor] += fault.value(t);
         }
-        let mut noise = Vector4::zeros();
         for (i, std) in scenario.noise_std.iter().enumerate() {
             let z: f64 = StandardNormal.sample(&mut self.rng);
             noise[i] = std * z;
         }
-        (f, noise)
     }
 }
 
-/// Disturbances at t split by entry: (state-rate part, torque part).
+/// Disturbances at t split by entry into `rate` (the state-rate part, per
+/// channel) and `torque` (the torque part, per joint).
 #[inline]
-pub fn disturbances(scenario: &Scenario, t: f64) -> (Vector2<f64>, Vector2<f64>) {
-    let mut rate = Vector2::zeros();
-    let mut torque = Vector2::zeros();
+pub fn disturbances(scenario: &Scenario, t: f64, rate: &mut [f64], torque: &mut [f64]) {
+    rate.fill(0.0);
+    torque.fill(0.0);
     for d in &scenario.disturbances {
         let v = d.value(t);
         match d.entry {
@@ -152,7 +197,6 @@ pub fn disturbances(scenario: &Scenario, t: f64) -> (Vector2<f64>, Vector2<f64>)
             Entry::Torque => torque[d.channel] += v,
         }
     }
-    (rate, torque)
 }
 
 impl<D: Dynamics> Iterator for ClosedLoop<'_, D> {
@@ -166,56 +210,88 @@ impl<D: Dynamics> Iterator for ClosedLoop<'_, D> {
         let plant = &sc.plant;
         let dt = plant.dt;
         let t = self.k as f64 * dt;
+        let nx = self.x.len();
+        let joints = self.u.len();
 
-        let (f, noise) = self.sensors.read(sc, t);
-        let y = self.x + f + noise;
-        let seen = if sc.faults_in_loop { y } else { self.x + noise };
-        let u = self.pid.control(plant.reference_at(t), &seen);
+        let mut f = Values::zeros(nx);
+        let mut noise = Values::zeros(nx);
+        self.sensors.read(sc, t, &mut f, &mut noise);
+        let mut y = Values::zeros(nx);
+        for i in 0..nx {
+            y[i] = self.x[i] + f[i] + noise[i];
+            self.seen[i] = if sc.faults_in_loop {
+                y[i]
+            } else {
+                self.x[i] + noise[i]
+            };
+        }
+        self.pid
+            .control(plant.reference_at(t), &self.seen, &mut self.u);
 
-        let (rate0, torque0) = disturbances(sc, t);
+        disturbances(sc, t, &mut self.rate, &mut self.torque);
+        let mut d = Values::zeros(joints);
+        for j in 0..joints {
+            d[j] = self.rate[j] + self.torque[j];
+        }
         let sample = Sample {
             t,
-            x: self.x,
+            x: Values::from_slice(&self.x),
             y,
-            u,
+            u: Values::from_slice(&self.u),
             f,
-            d: rate0 + torque0,
+            d,
         };
 
         let h = dt / sc.substeps as f64;
-        let arm = &self.truth;
-        let mut x = self.x;
-        let rhs = |tau: f64, x: &State| {
-            let (rate, torque) = disturbances(sc, tau);
-            let mut dx = arm.derivative(x, &(u + torque), Coulomb::Sign);
-            dx[0] += rate.x;
-            dx[1] += rate.y;
-            dx
+        let Self {
+            truth,
+            ws,
+            rk,
+            x,
+            next,
+            fine,
+            u,
+            rate,
+            torque,
+            tau,
+            ..
+        } = self;
+        let mut rhs = |time: f64, x: &[f64], dx: &mut [f64]| {
+            disturbances(sc, time, rate, torque);
+            for j in 0..joints {
+                tau[j] = u[j] + torque[j];
+            }
+            truth.derivative(ws, x, tau, Coulomb::Sign, dx);
+            for j in 0..joints {
+                dx[j] += rate[j];
+            }
         };
         for s in 0..sc.substeps {
             let t0 = t + s as f64 * h;
-            let next = rk4_step(&x, t0, h, rhs);
+            rk.step(x, t0, h, next, &mut rhs);
             // The Coulomb sign jumps where a joint velocity crosses zero, and
             // RK4 across a jump is only first-order accurate. Crossings are
             // rare, so the substeps that contain one are redone on a grid
             // CROSSING_REFINE times finer, which shrinks that error as much
             // at almost no cost.
-            let crossed = (0..2).any(|j| x[2 + j].signum() != next[2 + j].signum());
-            x = if crossed {
+            let crossed = (0..joints).any(|j| x[joints + j].signum() != next[joints + j].signum());
+            if crossed {
                 let hf = h / CROSSING_REFINE as f64;
-                (0..CROSSING_REFINE).fold(x, |xf, i| rk4_step(&xf, t0 + i as f64 * hf, hf, rhs))
+                for i in 0..CROSSING_REFINE {
+                    rk.step(x, t0 + i as f64 * hf, hf, fine, &mut rhs);
+                    x.copy_from_slice(fine);
+                }
             } else {
-                next
-            };
+                x.copy_from_slice(next);
+            }
         }
-        if x.iter().any(|v| !v.is_finite()) {
+        if self.x.iter().any(|v| !v.is_finite()) {
             self.failed = true;
             return Some(Err(SimError::NonFinite {
                 time: t + dt,
-                state: [x[0], x[1], x[2], x[3]],
+                state: self.x.clone(),
             }));
         }
-        self.x = x;
         self.k += 1;
         Some(Ok(sample))
     }
@@ -237,25 +313,56 @@ pub fn simulate(scenario: &Scenario, run: u64) -> Result<Trace, SimError> {
     Ok(Trace { samples })
 }
 
-/// Column names of [`Trace::write_csv`].
-pub const CSV_HEADER: &str = "t,q1,q2,dq1,dq2,y1,y2,y3,y4,u1,u2,f1,f2,f3,f4,d1,d2";
+/// Column names of [`Trace::write_csv`] for `scenario`: t, the states
+/// (q1..qn, dq1..dqn for a robot, x1..xn otherwise), y1..yl, u1..um, the
+/// faults f1.. and the disturbances d1.. as a [`Sample`] holds them. For
+/// the paper's arm: `t,q1,q2,dq1,dq2,y1,y2,y3,y4,u1,u2,f1,f2,f3,f4,d1,d2`.
+pub fn csv_header(scenario: &Scenario) -> String {
+    let p = &scenario.plant;
+    let (nf, nd) = scenario.sample_dims();
+    let mut cols = vec!["t".to_string()];
+    cols.extend((0..p.n_states()).map(|i| p.state_label(i)));
+    cols.extend((1..=p.n_outputs()).map(|i| format!("y{i}")));
+    cols.extend((1..=p.n_inputs()).map(|i| format!("u{i}")));
+    cols.extend((1..=nf).map(|i| format!("f{i}")));
+    cols.extend((1..=nd).map(|i| format!("d{i}")));
+    cols.join(",")
+}
 
 fn write_row(w: &mut dyn Write, s: &Sample) -> std::io::Result<()> {
     write!(w, "{}", s.t)?;
-    for v in s.x.iter().chain(&s.y).chain(&s.u).chain(&s.f).chain(&s.d) {
+    for v in
+        s.x.iter()
+            .chain(&*s.y)
+            .chain(&*s.u)
+            .chain(&*s.f)
+            .chain(&*s.d)
+    {
         write!(w, ",{v}")?;
     }
     writeln!(w)
 }
 
-/// Running RMS of the tracking error q − q_d per joint (true angles).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+/// Running RMS of the tracking error q − q_d per joint (true angles); no
+/// joints on a plant that is not a robot.
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct TrackingError {
-    sum: [f64; 2],
+    sum: Vec<f64>,
     n: u64,
 }
 
 impl TrackingError {
+    /// Nothing seen yet, for `scenario`'s joints.
+    pub fn new(scenario: &Scenario) -> Self {
+        let joints = match scenario.plant.arm() {
+            Some(a) => a.joints(),
+            None => 0,
+        };
+        Self {
+            sum: vec![0.0; joints],
+            n: 0,
+        }
+    }
     /// Add one sample.
     pub fn add(&mut self, scenario: &Scenario, s: &Sample) {
         let (qd, _) = scenario.plant.reference_at(s.t);
@@ -265,9 +372,9 @@ impl TrackingError {
         self.n += 1;
     }
     /// RMS per joint so far.
-    pub fn rms(&self) -> [f64; 2] {
+    pub fn rms(&self) -> Vec<f64> {
         let n = self.n.max(1) as f64;
-        self.sum.map(|v| (v / n).sqrt())
+        self.sum.iter().map(|v| (v / n).sqrt()).collect()
     }
     /// Samples seen.
     pub fn samples(&self) -> u64 {
@@ -276,14 +383,14 @@ impl TrackingError {
 }
 
 impl Trace {
-    /// Write the run as CSV ([`CSV_HEADER`]), atomically.
-    pub fn write_csv(&self, path: &Path) -> Result<()> {
-        files::write_atomic(path, |w| self.write_csv_to(w))
+    /// Write the run of `scenario` as CSV ([`csv_header`]), atomically.
+    pub fn write_csv(&self, scenario: &Scenario, path: &Path) -> Result<()> {
+        files::write_atomic(path, |w| self.write_csv_to(scenario, w))
     }
 
     /// Write the CSV text to any writer.
-    pub fn write_csv_to(&self, w: &mut dyn Write) -> std::io::Result<()> {
-        writeln!(w, "{CSV_HEADER}")?;
+    pub fn write_csv_to(&self, scenario: &Scenario, w: &mut dyn Write) -> std::io::Result<()> {
+        writeln!(w, "{}", csv_header(scenario))?;
         for s in &self.samples {
             write_row(w, s)?;
         }
@@ -291,8 +398,8 @@ impl Trace {
     }
 
     /// RMS over the run of the tracking error q − q_d per joint (true angles).
-    pub fn rms_tracking_error(&self, scenario: &Scenario) -> [f64; 2] {
-        let mut e = TrackingError::default();
+    pub fn rms_tracking_error(&self, scenario: &Scenario) -> Vec<f64> {
+        let mut e = TrackingError::new(scenario);
         for s in &self.samples {
             e.add(scenario, s);
         }
@@ -312,7 +419,7 @@ pub enum CsvRunError {
     File(crate::files::FileError),
 }
 
-/// Simulate run `run` of `scenario` straight into a CSV file ([`CSV_HEADER`]),
+/// Simulate run `run` of `scenario` straight into a CSV file ([`csv_header`]),
 /// sample by sample: memory does not grow with the duration. The file is
 /// written atomically; a run that fails (diverges) leaves no file.
 pub fn simulate_to_csv(
@@ -321,9 +428,9 @@ pub fn simulate_to_csv(
     path: &Path,
 ) -> Result<TrackingError, CsvRunError> {
     let mut failure: Option<SimError> = None;
-    let mut err = TrackingError::default();
+    let mut err = TrackingError::new(scenario);
     let written = files::write_atomic(path, |w| {
-        writeln!(w, "{CSV_HEADER}")?;
+        writeln!(w, "{}", csv_header(scenario))?;
         for s in super::samples(scenario, run) {
             match s {
                 Ok(s) => {

@@ -6,8 +6,7 @@ use crate::fields::{check_finite, check_non_negative, num};
 use crate::files;
 use crate::files::{FileError, Result};
 use crate::limits::{MAX_SAMPLES_PER_RUN, MAX_STEPS_PER_RUN, MAX_SUBSTEPS};
-use crate::model::TwoLinkArm;
-use crate::model::{N_INPUTS, N_OUTPUTS, Plant, ReferenceSpec};
+use crate::model::{Arm, Dynamics, Plant, PlantModel, ReferenceSpec};
 use crate::spec::DesignSpec;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -27,7 +26,7 @@ pub struct ScenarioFile {
     /// Seed of the measurement noise.
     pub seed: u64,
     /// Variance of the zero-mean Gaussian noise of each sensor.
-    pub noise_variance: [f64; N_OUTPUTS],
+    pub noise_variance: Vec<f64>,
     /// Sensor faults.
     #[serde(default)]
     pub faults: Vec<FaultSpec>,
@@ -41,9 +40,10 @@ pub struct ScenarioFile {
     /// RK4 substeps per sampling period for the true robot.
     #[serde(default = "default_substeps")]
     pub substeps: usize,
-    /// Initial state [q1, q2, dq1, dq2] of the true robot.
+    /// Initial state of the true plant ([q1, q2, dq1, dq2] on the paper's
+    /// arm); all zero when left out.
     #[serde(default)]
-    pub initial_state: [f64; 4],
+    pub initial_state: Vec<f64>,
     /// What plays the robot: the nonlinear arm (default) or the spec's own
     /// discrete linear model, eq. (10).
     #[serde(default)]
@@ -82,8 +82,19 @@ impl Default for TruthScale {
 }
 
 impl TruthScale {
-    /// The spec's arm with these factors applied, checked.
-    fn apply(&self, arm: &TwoLinkArm) -> Result<TwoLinkArm, SpecError> {
+    /// The spec's arm with these factors applied, checked. Only the paper's
+    /// closed-form arm has the parameters p, fd, fs they scale.
+    fn apply(&self, arm: &Arm) -> Result<Arm, SpecError> {
+        let arm = match arm {
+            Arm::TwoLink(a) => a,
+            Arm::Serial(_) if *self == TruthScale::default() => return Ok(arm.clone()),
+            Arm::Serial(_) => {
+                return Err(SpecError::new(
+                    "truth_scale",
+                    "scales the paper's closed-form arm's p, fd and fs; a URDF arm's true robot is its own URDF file (edit a copy of it)",
+                ));
+            }
+        };
         for (name, v) in [("p", self.p), ("fd", self.fd), ("fs", self.fs)] {
             check_finite(&format!("truth_scale.{name}"), &[v])?;
             // Zero friction is a legitimate truth; a zero or negative inertia
@@ -102,11 +113,11 @@ impl TruthScale {
                 ));
             }
         }
-        Ok(TwoLinkArm::new(
+        Ok(Arm::TwoLink(crate::model::TwoLinkArm::new(
             arm.p.map(|v| v * self.p),
             arm.fd.map(|v| v * self.fd),
             arm.fs.map(|v| v * self.fs),
-        ))
+        )))
     }
 }
 
@@ -319,14 +330,15 @@ pub struct Scenario {
     pub spec_path: PathBuf,
     /// The plant: the spec, with the scenario's reference if it has one.
     pub plant: Plant,
-    /// The arm the simulated robot is: the spec's, scaled by `truth_scale`.
-    pub truth_arm: TwoLinkArm,
+    /// The arm the simulated robot is: the spec's, scaled by `truth_scale`
+    /// (`None` on a plant that is not a robot).
+    pub truth_arm: Option<Arm>,
     /// Duration (s).
     pub duration: f64,
     /// Noise seed.
     pub seed: u64,
     /// Noise standard deviation per sensor.
-    pub noise_std: [f64; N_OUTPUTS],
+    pub noise_std: Vec<f64>,
     /// Faults.
     pub faults: Vec<Fault>,
     /// Disturbances.
@@ -336,7 +348,7 @@ pub struct Scenario {
     /// RK4 substeps per sample.
     pub substeps: usize,
     /// Initial state.
-    pub initial_state: [f64; 4],
+    pub initial_state: Vec<f64>,
     /// What plays the robot.
     pub truth: Truth,
     /// The discrete linear model, for `truth: linear`.
@@ -364,6 +376,28 @@ impl Scenario {
     /// (at most [`MAX_SAMPLES_PER_RUN`], checked when the file is read).
     pub fn n_samples(&self) -> usize {
         (self.duration / self.plant.dt + 1e-9).floor() as usize + 1
+    }
+
+    /// The noise variance of each sensor (an EKF's R).
+    pub fn noise_variances(&self) -> Vec<f64> {
+        self.noise_std.iter().map(|v| v * v).collect()
+    }
+
+    /// How many faults and disturbances a [`super::Sample`] of this
+    /// scenario holds: per sensor on a robot, per column of D_f on a linear
+    /// truth; per joint on a robot, per column of B_d on a linear plant.
+    pub fn sample_dims(&self) -> (usize, usize) {
+        let p = &self.plant;
+        let nf = if self.linear.is_some() {
+            p.structure.n_faults()
+        } else {
+            p.n_outputs()
+        };
+        let nd = match p.arm() {
+            Some(a) => a.joints(),
+            None => p.structure.n_disturbances(),
+        };
+        (nf, nd)
     }
 
     /// The label of fault `i` in tables, files and figures: `f<sensor>`,
@@ -408,12 +442,19 @@ fn positive(field: String, v: f64) -> Result<f64, SpecError> {
 }
 
 impl FaultSpec {
-    fn validate(&self, field: &str) -> Result<Fault, SpecError> {
-        if !(1..=N_OUTPUTS).contains(&self.sensor) {
+    /// Check it against `plant`'s sensors.
+    fn validate(&self, field: &str, plant: &Plant) -> Result<Fault, SpecError> {
+        let l = plant.n_outputs();
+        if !(1..=l).contains(&self.sensor) {
+            let meaning = (0..l.min(4))
+                .map(|i| format!("y{} = {}", i + 1, plant.sensor_meaning(i)))
+                .collect::<Vec<_>>()
+                .join(", ");
+            let more = if l > 4 { ", …" } else { "" };
             return Err(SpecError::new(
                 format!("{field}.sensor"),
                 format!(
-                    "must be a sensor from 1 to {N_OUTPUTS} (y1 = q1, y2 = q2, y3 = dq1, y4 = dq2), got {}",
+                    "must be a sensor from 1 to {l} ({meaning}{more}), got {}",
                     self.sensor
                 ),
             ));
@@ -526,8 +567,43 @@ impl ScenarioFile {
                 ),
             ));
         }
+        let (n, l) = (plant.n_states(), plant.n_outputs());
+        if self.noise_variance.len() != l {
+            return Err(SpecError::new(
+                "noise_variance",
+                format!(
+                    "has {} entries; the plant ({}) has {l} sensors",
+                    self.noise_variance.len(),
+                    plant.kind
+                ),
+            ));
+        }
         check_non_negative("noise_variance", &self.noise_variance)?;
-        check_finite("initial_state", &self.initial_state)?;
+        let initial_state = if self.initial_state.is_empty() {
+            vec![0.0; n]
+        } else if self.initial_state.len() != n {
+            return Err(SpecError::new(
+                "initial_state",
+                format!(
+                    "has {} entries; the plant ({}) has {n} states",
+                    self.initial_state.len(),
+                    plant.kind
+                ),
+            ));
+        } else {
+            self.initial_state.clone()
+        };
+        check_finite("initial_state", &initial_state)?;
+        let is_linear_plant = matches!(plant.model, PlantModel::Linear(_));
+        if plant.arm().is_some() && plant.control.is_none() {
+            return Err(SpecError::new(
+                "spec",
+                format!(
+                    "{} has no `controller:` and `reference:`; a scenario on a robot runs it under its joint PID",
+                    plant.kind
+                ),
+            ));
+        }
         if self.substeps == 0 || self.substeps > MAX_SUBSTEPS {
             return Err(SpecError::new(
                 "substeps",
@@ -548,8 +624,9 @@ impl ScenarioFile {
             ));
         }
         let linear = match self.truth {
-            Truth::Nonlinear => None,
-            Truth::Linear => {
+            Truth::Nonlinear if !is_linear_plant => None,
+            // A plant known by its linear model has no other truth.
+            _ => {
                 let r = plant.structure.n_faults();
                 let j = plant.structure.n_disturbances();
                 if let Some((i, f)) = self.faults.iter().enumerate().find(|(_, f)| f.sensor > r) {
@@ -575,7 +652,7 @@ impl ScenarioFile {
                         ),
                     ));
                 }
-                let (_, disc) = crate::model::linear_models(&plant)
+                let disc = crate::model::discrete_model(&plant)
                     .map_err(|e| SpecError::new("truth", e.to_string()))?;
                 Some(disc)
             }
@@ -584,7 +661,7 @@ impl ScenarioFile {
             .faults
             .iter()
             .enumerate()
-            .map(|(i, f)| f.validate(&format!("faults[{i}]")))
+            .map(|(i, f)| f.validate(&format!("faults[{i}]"), &plant))
             .collect::<Result<Vec<_>, _>>()?;
         for (i, f) in faults.iter().enumerate() {
             if f.start >= self.duration {
@@ -619,11 +696,33 @@ impl ScenarioFile {
         let mut disturbances = Vec::with_capacity(self.disturbances.len());
         for (i, d) in self.disturbances.iter().enumerate() {
             let field = format!("disturbances[{i}]");
-            if !(1..=N_INPUTS).contains(&d.channel) {
-                return Err(SpecError::new(
-                    format!("{field}.channel"),
-                    format!("must be a joint, 1 or {N_INPUTS}, got {}", d.channel),
-                ));
+            match plant.arm() {
+                Some(a) if !(1..=a.joints()).contains(&d.channel) => {
+                    return Err(SpecError::new(
+                        format!("{field}.channel"),
+                        format!(
+                            "must be a joint from 1 to {}, got {}",
+                            a.joints(),
+                            d.channel
+                        ),
+                    ));
+                }
+                Some(_) => {}
+                None if d.entry == Entry::Torque => {
+                    return Err(SpecError::new(
+                        format!("{field}.entry"),
+                        "a plant given by its linear model has no joint torques: its disturbances enter through the columns of B_d and D_d (entry: state)",
+                    ));
+                }
+                None => {
+                    let j = plant.structure.n_disturbances();
+                    if !(1..=j).contains(&d.channel) {
+                        return Err(SpecError::new(
+                            format!("{field}.channel"),
+                            format!("must be a column of B_d, from 1 to {j}, got {}", d.channel),
+                        ));
+                    }
+                }
             }
             check_finite(&format!("{field}.magnitude"), &[d.magnitude])?;
             let end = check_interval(&field, d.start, d.end)?;
@@ -645,17 +744,46 @@ impl ScenarioFile {
                 entry: d.entry,
             });
         }
-        let truth_arm = self.truth_scale.apply(&plant.arm)?;
-        if self.truth == Truth::Linear && self.truth_scale != TruthScale::default() {
+        if linear.is_some() && self.truth_scale != TruthScale::default() {
             return Err(SpecError::new(
                 "truth_scale",
-                "scales the nonlinear arm's parameters and has no meaning with `truth: linear`",
+                "scales the nonlinear arm's parameters and has no meaning with `truth: linear` or on a linear plant",
             ));
         }
+        let truth_arm = plant.arm().map(|a| self.truth_scale.apply(a)).transpose()?;
         let mut plant = plant;
         if let Some(r) = self.reference {
             r.validate()?;
-            plant.reference = r;
+            match &mut plant.control {
+                Some(c) => c.reference = r,
+                None => {
+                    return Err(SpecError::new(
+                        "reference",
+                        format!(
+                            "{} has no joint reference; its input is the spec's `input:`",
+                            plant.kind
+                        ),
+                    ));
+                }
+            }
+        }
+        let (nf, nd) = (
+            if linear.is_some() {
+                plant.structure.n_faults()
+            } else {
+                l
+            },
+            plant.structure.n_disturbances(),
+        );
+        if nf.max(nd).max(plant.n_inputs()) > super::CAPACITY {
+            return Err(SpecError::new(
+                "spec",
+                format!(
+                    "has {nf} faults, {nd} disturbances and {} inputs; a simulation takes at most {} of each",
+                    plant.n_inputs(),
+                    super::CAPACITY
+                ),
+            ));
         }
         Ok(Scenario {
             path: path.to_path_buf(),
@@ -664,12 +792,12 @@ impl ScenarioFile {
             plant,
             duration: self.duration,
             seed: self.seed,
-            noise_std: self.noise_variance.map(f64::sqrt),
+            noise_std: self.noise_variance.iter().map(|v| v.sqrt()).collect(),
             faults,
             disturbances,
             faults_in_loop: self.faults_in_loop,
             substeps: self.substeps,
-            initial_state: self.initial_state,
+            initial_state,
             truth: self.truth,
             linear,
         })
@@ -679,6 +807,12 @@ impl ScenarioFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn plant() -> Plant {
+        DesignSpec::load(Path::new("designs/manipulator-2dof.yaml"))
+            .unwrap()
+            .plant
+    }
 
     fn fault(shape: Shape) -> FaultSpec {
         FaultSpec {
@@ -696,7 +830,7 @@ mod tests {
 
     #[test]
     fn profiles_have_their_shape() {
-        let step = fault(Shape::Step).validate("f").unwrap();
+        let step = fault(Shape::Step).validate("f", &plant()).unwrap();
         assert_eq!(step.value(0.99), 0.0);
         assert_eq!(step.value(1.0), -0.4);
         assert_eq!(step.value(9.0), 0.0);
@@ -705,7 +839,7 @@ mod tests {
             rise_time: Some(2.0),
             ..fault(Shape::Ramp)
         }
-        .validate("f")
+        .validate("f", &plant())
         .unwrap();
         assert!((ramp.value(2.0) + 0.2).abs() < 1e-15);
         assert_eq!(ramp.value(5.0), -0.4);
@@ -714,7 +848,7 @@ mod tests {
             rate: Some(0.1),
             ..fault(Shape::Drift)
         }
-        .validate("f")
+        .validate("f", &plant())
         .unwrap();
         assert!(
             (drift.value(6.0) + 0.5).abs() < 1e-15,
@@ -726,7 +860,7 @@ mod tests {
             duty: Some(0.25),
             ..fault(Shape::Intermittent)
         }
-        .validate("f")
+        .validate("f", &plant())
         .unwrap();
         assert_eq!(int.value(1.4), -0.4);
         assert_eq!(int.value(1.6), 0.0);
@@ -735,13 +869,15 @@ mod tests {
 
     #[test]
     fn shape_parameters_are_checked() {
-        let e = fault(Shape::Ramp).validate("faults[0]").unwrap_err();
+        let e = fault(Shape::Ramp)
+            .validate("faults[0]", &plant())
+            .unwrap_err();
         assert!(e.message.contains("rate"), "{e}");
         let e = FaultSpec {
             period: Some(1.0),
             ..fault(Shape::Step)
         }
-        .validate("faults[0]")
+        .validate("faults[0]", &plant())
         .unwrap_err();
         assert_eq!(e.field, "faults[0].period");
         let e = FaultSpec {
@@ -749,14 +885,14 @@ mod tests {
             duty: Some(1.5),
             ..fault(Shape::Intermittent)
         }
-        .validate("faults[0]")
+        .validate("faults[0]", &plant())
         .unwrap_err();
         assert_eq!(e.field, "faults[0].duty");
         let e = FaultSpec {
             end: Some(0.5),
             ..fault(Shape::Step)
         }
-        .validate("faults[0]")
+        .validate("faults[0]", &plant())
         .unwrap_err();
         assert_eq!(e.field, "faults[0].end");
     }

@@ -10,19 +10,17 @@
 
 mod models;
 
-pub use models::{AnySpec, ModelSpec};
-
 use crate::fields::{
     SpecError, check_finite, check_non_negative, check_squares, matrix_from_rows, num,
 };
 use crate::files::Result;
 use crate::limits::MAX_STRUCTURE_COLUMNS;
 use crate::model::{
-    CompensationSettings, Discretization, EkfSettings, N_OUTPUTS, N_STATES, PidGains, Plant,
-    ReferenceSpec, Structure, TwoLinkArm,
+    Arm, CompensationSettings, Control, Discretization, EkfSettings, N_OUTPUTS, N_STATES, PidGains,
+    Plant, PlantModel, ReferenceSpec, Structure, TwoLinkArm,
 };
 use crate::settings::DesignSection;
-use nalgebra::Vector2;
+use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -80,7 +78,7 @@ pub struct RobotSpec {
     pub coulomb_smoothing: f64,
 }
 
-fn default_coulomb_smoothing() -> f64 {
+pub(crate) fn default_coulomb_smoothing() -> f64 {
     0.01
 }
 
@@ -139,14 +137,11 @@ pub struct LinearizationSpec {
 }
 
 impl DesignSpec {
-    /// Read and validate a design spec file of the paper's closed-form
-    /// arm; a spec of another plant kind ([`AnySpec`]) is refused with a
-    /// message that says what runs on it.
+    /// Read and validate a design spec file of any plant kind: the paper's
+    /// closed-form arm (this schema), a URDF arm (`robot: {urdf: …}`) or a
+    /// linear plant (`plant: linear`).
     pub fn load(path: &Path) -> Result<Spec> {
-        AnySpec::load(path)?.robot(
-            path,
-            "simulation (scenarios, evaluate, calibrate, detect, report)",
-        )
+        models::load(path)
     }
 
     /// Check every number and shape and build the [`Plant`] and its design
@@ -191,18 +186,21 @@ impl DesignSpec {
         let structure = self.structure.validate(N_STATES, N_OUTPUTS)?;
 
         let plant = Plant {
-            arm: TwoLinkArm::new(r.p, r.fd, r.fs),
+            model: PlantModel::Arm(Arm::TwoLink(TwoLinkArm::new(r.p, r.fd, r.fs))),
+            kind: "the paper's closed-form 2-DOF arm".into(),
             coulomb_smoothing: r.coulomb_smoothing,
-            pid: PidGains {
-                kp: Vector2::from(c.kp),
-                kd: Vector2::from(c.kd),
-                ki: Vector2::from(c.ki),
-            },
-            reference: self.reference,
+            control: Some(Control {
+                pid: PidGains {
+                    kp: DVector::from_column_slice(&c.kp),
+                    kd: DVector::from_column_slice(&c.kd),
+                    ki: DVector::from_column_slice(&c.ki),
+                },
+                reference: self.reference,
+            }),
             dt: self.sampling.dt,
             discretization: self.sampling.discretization,
             structure,
-            operating_q: Vector2::from(self.linearization.q),
+            operating_q: DVector::from_column_slice(&self.linearization.q),
             ekf: self.ekf,
             compensation: self.compensation,
         };

@@ -1,136 +1,59 @@
 //! Specs of plants other than the paper's closed-form arm: a plant given by
 //! its linear model (`plant: linear`), and a serial arm from URDF
-//! (`robot: {urdf: FILE}`). Both end as a discrete [`System`] that the
-//! design commands (`analyze`, `design`, `check`, `linearize`) run on; simulating them
-//! (scenarios, evaluation, calibration) needs the closed-form arm so far.
+//! (`robot: {urdf: FILE}`). Both end as a [`Plant`] like the paper's arm:
+//! a URDF arm with `controller:` and `reference:` runs scenarios under its
+//! joint PID, and a linear plant under its open-loop `input:`.
 
 #![allow(non_snake_case)]
 
 use super::{SamplingSpec, Spec, StructureSpec, check_linear_model};
-use crate::conditions::System;
 use crate::fields::{SpecError, check_finite, check_non_negative, matrix_from_rows};
 use crate::files::{self, FileError, Result};
 use crate::limits::MAX_PLANT_STATES;
 use crate::model::{
-    ContinuousModel, DiscreteModel, Discretization, SerialArm, Structure, discretize,
+    Arm, CompensationSettings, ContinuousModel, Control, DiscreteModel, EkfSettings, LinearPlant,
+    PidGains, Plant, PlantModel, ReferenceSpec, SerialArm, discretize,
 };
 use crate::settings::DesignSection;
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
-/// A validated spec of any plant kind.
-#[derive(Debug, Clone, PartialEq)]
-#[allow(clippy::large_enum_variant)]
-pub enum AnySpec {
-    /// The paper's closed-form 2-DOF arm: every command runs on it.
-    Robot(Spec),
-    /// A plant known by its linear model (given, or linearised from URDF).
-    Model(ModelSpec),
-}
-
-/// A plant known by its discrete linear model, and its design settings.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ModelSpec {
-    /// What the plant is, for messages: `a linear plant` or `the URDF arm …`.
-    pub kind: String,
-    /// The continuous model, when the spec gave one (or it was linearised).
-    pub continuous: Option<ContinuousModel>,
-    /// The discrete model.
-    pub discrete: DiscreteModel,
-    /// The fault / disturbance structure.
-    pub structure: Structure,
-    /// The serial arm it was linearised from, if any.
-    pub arm: Option<SerialArm>,
-    /// The `design:` section.
-    pub design: DesignSection,
-}
-
-impl AnySpec {
-    /// Read and validate a spec file of any plant kind.
-    pub fn load(path: &Path) -> Result<AnySpec> {
-        let text = files::read_to_string(path)?;
-        // The kind is read from the keys; a file that does not parse as
-        // YAML at all gets the robot schema's own message.
-        let kind = files::parse_yaml::<serde_yaml::Value>(&text, path)
-            .ok()
-            .map(|v| {
-                if v.get("plant").and_then(|p| p.as_str()) == Some("linear") {
-                    Kind::Linear
-                } else if v.get("robot").and_then(|r| r.get("urdf")).is_some() {
-                    Kind::Urdf
-                } else {
-                    Kind::Robot
-                }
+/// Read and validate a spec file of any plant kind; the kind is read from
+/// the keys (`plant: linear`, `robot: {urdf: …}`, else the paper's arm).
+pub(super) fn load(path: &Path) -> Result<Spec> {
+    let text = files::read_to_string(path)?;
+    // A file that does not parse as YAML at all gets the robot schema's
+    // own message.
+    let kind = files::parse_yaml::<serde_yaml::Value>(&text, path)
+        .ok()
+        .map(|v| {
+            if v.get("plant").and_then(|p| p.as_str()) == Some("linear") {
+                Kind::Linear
+            } else if v.get("robot").and_then(|r| r.get("urdf")).is_some() {
+                Kind::Urdf
+            } else {
+                Kind::Robot
+            }
+        })
+        .unwrap_or(Kind::Robot);
+    let invalid = |source| FileError::invalid(path, source);
+    match kind {
+        Kind::Robot => {
+            let spec: super::DesignSpec = files::parse_yaml(&text, path)?;
+            spec.validate().map_err(invalid)
+        }
+        Kind::Linear => {
+            let spec: LinearDesignSpec = files::parse_yaml(&text, path)?;
+            spec.validate().map_err(invalid)
+        }
+        Kind::Urdf => {
+            let spec: UrdfDesignSpec = files::parse_yaml(&text, path)?;
+            let dir = path.parent().unwrap_or(Path::new(""));
+            spec.validate(dir).map_err(|e| match e {
+                UrdfSpecError::Spec(source) => invalid(source),
+                UrdfSpecError::File(f) => f,
             })
-            .unwrap_or(Kind::Robot);
-        let invalid = |source| FileError::invalid(path, source);
-        match kind {
-            Kind::Robot => {
-                let spec: super::DesignSpec = files::parse_yaml(&text, path)?;
-                Ok(AnySpec::Robot(spec.validate().map_err(invalid)?))
-            }
-            Kind::Linear => {
-                let spec: LinearDesignSpec = files::parse_yaml(&text, path)?;
-                Ok(AnySpec::Model(spec.validate().map_err(invalid)?))
-            }
-            Kind::Urdf => {
-                let spec: UrdfDesignSpec = files::parse_yaml(&text, path)?;
-                let dir = path.parent().unwrap_or(Path::new(""));
-                Ok(AnySpec::Model(spec.validate(dir).map_err(|e| match e {
-                    UrdfSpecError::Spec(source) => invalid(source),
-                    UrdfSpecError::File(f) => f,
-                })?))
-            }
-        }
-    }
-
-    /// The discrete system the design commands run on.
-    pub fn system(&self) -> std::result::Result<System, crate::model::ModelError> {
-        match self {
-            AnySpec::Robot(s) => System::of(&s.plant),
-            AnySpec::Model(m) => Ok(System::new(&m.discrete, &m.structure)),
-        }
-    }
-
-    /// Sampling period (s).
-    pub fn dt(&self) -> f64 {
-        match self {
-            AnySpec::Robot(s) => s.plant.dt,
-            AnySpec::Model(m) => m.discrete.dt,
-        }
-    }
-
-    /// How the discrete model was obtained.
-    pub fn discretization(&self) -> Discretization {
-        match self {
-            AnySpec::Robot(s) => s.plant.discretization,
-            AnySpec::Model(m) => m.discrete.method,
-        }
-    }
-
-    /// The design settings.
-    pub fn design(&self) -> &DesignSection {
-        match self {
-            AnySpec::Robot(s) => &s.design,
-            AnySpec::Model(m) => &m.design,
-        }
-    }
-
-    /// The closed-form arm's spec, or why `what` cannot run on this plant.
-    pub fn robot(self, path: &Path, what: &str) -> Result<Spec> {
-        match self {
-            AnySpec::Robot(s) => Ok(s),
-            AnySpec::Model(m) => Err(FileError::invalid(
-                path,
-                SpecError::new(
-                    "plant",
-                    format!(
-                        "is {}: {what} runs on the paper's closed-form 2-DOF arm (robot: {{p, fd, fs}}) so far; analyze, design, check and linearize run on any plant",
-                        m.kind
-                    ),
-                ),
-            )),
         }
     }
 }
@@ -168,8 +91,18 @@ struct LinearDesignSpec {
     linear: LinearSection,
     sampling: SamplingSpec,
     structure: StructureSpec,
+    /// The open-loop input of scenarios on this plant (default zero).
+    #[serde(default = "zero_input")]
+    input: ReferenceSpec,
     #[serde(default)]
     design: DesignSection,
+}
+
+fn zero_input() -> ReferenceSpec {
+    ReferenceSpec {
+        amplitude: 0.0,
+        omega: 0.0,
+    }
 }
 
 /// The number of states of a matrix given as rows, refused above the limit.
@@ -193,8 +126,10 @@ fn states(field: &str, rows: &[Vec<f64>]) -> std::result::Result<usize, SpecErro
 }
 
 impl LinearDesignSpec {
-    fn validate(&self) -> std::result::Result<ModelSpec, SpecError> {
+    fn validate(&self) -> std::result::Result<Spec, SpecError> {
         self.sampling.validate()?;
+        check_finite("input.amplitude", &[self.input.amplitude])?;
+        check_finite("input.omega", &[self.input.omega])?;
         let l = &self.linear;
         let (continuous, a_rows, b_rows, a_name, b_name) = match (&l.ac, &l.bc, &l.a, &l.b) {
             (Some(a), Some(b), None, None) => (true, a, b, "linear.A_c", "linear.B_c"),
@@ -225,6 +160,15 @@ impl LinearDesignSpec {
             (l.c.len(), Some(n)),
             &format!("l x n: l sensors, n = {n} states"),
         )?;
+        if B.ncols() > MAX_PLANT_STATES {
+            return Err(SpecError::new(
+                b_name,
+                format!(
+                    "has {} inputs; at most {MAX_PLANT_STATES} are supported",
+                    B.ncols()
+                ),
+            ));
+        }
         if C.nrows() > MAX_PLANT_STATES {
             return Err(SpecError::new(
                 "linear.C",
@@ -259,15 +203,27 @@ impl LinearDesignSpec {
         };
         check_linear_model("linear", &[("A", &discrete.A), ("B", &discrete.B)])?;
         discrete.C = C;
-        Ok(ModelSpec {
-            kind: format!(
-                "a linear plant ({n} states, {} sensors)",
-                discrete.C.nrows()
-            ),
-            continuous,
-            discrete,
-            structure,
-            arm: None,
+        let kind = format!(
+            "a linear plant ({n} states, {} sensors)",
+            discrete.C.nrows()
+        );
+        Ok(Spec {
+            plant: Plant {
+                model: PlantModel::Linear(LinearPlant {
+                    continuous,
+                    discrete,
+                    input: self.input,
+                }),
+                kind,
+                coulomb_smoothing: super::default_coulomb_smoothing(),
+                control: None,
+                dt: self.sampling.dt,
+                discretization: self.sampling.discretization,
+                structure,
+                operating_q: DVector::zeros(0),
+                ekf: EkfSettings::default(),
+                compensation: CompensationSettings::default(),
+            },
             design: self.design.clone(),
         })
     }
@@ -299,11 +255,26 @@ struct UrdfLinearization {
     q: Option<Vec<f64>>,
 }
 
+/// The joint PID gains of a URDF arm, one per joint.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UrdfControllerSpec {
+    kp: Vec<f64>,
+    kd: Vec<f64>,
+    ki: Vec<f64>,
+}
+
 /// A spec whose robot is a URDF file.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct UrdfDesignSpec {
     robot: UrdfRobotSpec,
+    /// Joint PID gains: scenarios need them (with `reference`).
+    #[serde(default)]
+    controller: Option<UrdfControllerSpec>,
+    /// The joint reference, every joint.
+    #[serde(default)]
+    reference: Option<ReferenceSpec>,
     sampling: SamplingSpec,
     structure: StructureSpec,
     #[serde(default)]
@@ -325,7 +296,7 @@ impl From<SpecError> for UrdfSpecError {
 }
 
 impl UrdfDesignSpec {
-    fn validate(&self, dir: &Path) -> std::result::Result<ModelSpec, UrdfSpecError> {
+    fn validate(&self, dir: &Path) -> std::result::Result<Spec, UrdfSpecError> {
         let r = &self.robot;
         check_finite("robot.gravity", &r.gravity)?;
         self.sampling.validate()?;
@@ -385,12 +356,58 @@ impl UrdfDesignSpec {
                 )
             })?;
         check_linear_model("robot", &[("A", &disc.A), ("B", &disc.B)])?;
-        Ok(ModelSpec {
-            kind: format!("the URDF arm `{}` ({n} joints)", arm.name),
-            continuous: Some(cont),
-            discrete: disc,
-            structure,
-            arm: Some(arm),
+        let control = match (&self.controller, &self.reference) {
+            (None, None) => None,
+            (Some(c), Some(r)) => {
+                r.validate()?;
+                let gains = |name: &str, v: &[f64]| {
+                    let name = format!("controller.{name}");
+                    if v.len() != n {
+                        return Err(SpecError::new(
+                            &name,
+                            format!("has {} entries but the URDF arm has {n} joints", v.len()),
+                        ));
+                    }
+                    check_non_negative(&name, v)?;
+                    Ok(DVector::from_column_slice(v))
+                };
+                Some(Control {
+                    pid: PidGains {
+                        kp: gains("kp", &c.kp)?,
+                        kd: gains("kd", &c.kd)?,
+                        ki: gains("ki", &c.ki)?,
+                    },
+                    reference: *r,
+                })
+            }
+            (Some(_), None) => {
+                return Err(SpecError::new(
+                    "reference",
+                    "is missing: a controller needs the reference it tracks",
+                )
+                .into());
+            }
+            (None, Some(_)) => {
+                return Err(SpecError::new(
+                    "controller",
+                    "is missing: a reference needs the joint PID that tracks it",
+                )
+                .into());
+            }
+        };
+        Ok(Spec {
+            plant: Plant {
+                kind: format!("the URDF arm `{}` ({n} joints)", arm.name),
+                model: PlantModel::Arm(Arm::Serial(arm)),
+                coulomb_smoothing: super::default_coulomb_smoothing(),
+                control,
+                dt: self.sampling.dt,
+                discretization: self.sampling.discretization,
+                structure,
+                operating_q: cont.x_e.rows(0, n).into_owned(),
+                ekf: EkfSettings::default(),
+                compensation: CompensationSettings::default(),
+            },
             design: self.design.clone(),
         })
     }

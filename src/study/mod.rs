@@ -677,7 +677,10 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
         // tracks the ROC levels, and it alone is compared at every budget.
         let ev_g = group_settings(g[0]);
         gens.truncate(ekf_index);
-        gens.push(GeneratorSpec::ekf(&sc.plant, sc.noise_std.map(|v| v * v)));
+        gens.push(
+            GeneratorSpec::ekf(&sc.plant, &sc.noise_variances())
+                .map_err(|e| crate::files::FileError::invalid(&sc.spec_path, e))?,
+        );
         let mut plans = named(&gens, if g[0] == 0 { &tests } else { &other_tests });
         for (i, f) in shipped_files.iter().enumerate() {
             let settle = (ev_g.settle / sc.plant.dt).round() as usize;
