@@ -1,7 +1,8 @@
 //! Plants other than the paper's closed-form arm through the binary: a
 //! linear plant (`plant: linear`) and the 6-DOF PUMA 560 from URDF, with
-//! `analyze`, `design` and `check`; bad URDF and the commands that need the
-//! closed-form arm are refused with exit code 2.
+//! `analyze`, `design`, `check`, `simulate`, `evaluate`, `calibrate` and
+//! `detect`; bad URDF, scenarios that do not fit the plant and the EKF
+//! (which needs the closed-form arm) are refused with exit code 2.
 
 mod common;
 use common::{assert_fails, repo, run};
@@ -184,38 +185,245 @@ fn bad_urdf_is_refused_naming_the_link_or_joint() {
     );
 }
 
+/// A scenario file in `dir` on the spec `spec` with the YAML `body`.
+fn scenario(dir: &Path, name: &str, spec: &str, body: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, format!("spec: {spec}\n{body}")).unwrap();
+    p.display().to_string()
+}
+
 #[test]
-fn simulation_commands_say_they_need_the_closed_form_arm() {
+fn the_linear_plant_is_simulated_calibrated_and_detected_on() {
     let dir = tempfile::tempdir().unwrap();
-    let sc = dir.path().join("s.yaml");
-    std::fs::write(
-        &sc,
-        format!(
-            "spec: {}\nduration: 1\nseed: 1\nnoise_variance: [0.01, 0.01, 0.01, 0.01]\n",
-            repo("designs/dc-motor.yaml")
-        ),
-    )
-    .unwrap();
-    assert_fails(
-        &run(&["simulate", sc.to_str().unwrap(), "--csv", "/dev/null"]),
-        &[
-            "dc-motor.yaml",
-            "plant",
-            "a linear plant",
-            "closed-form 2-DOF arm",
-        ],
+    let d = dir.path();
+    let sc = repo("designs/scenarios/dc-motor.yaml");
+    let csv = d.join("run.csv").display().to_string();
+    ok(&run(&["simulate", &sc, "--csv", &csv, "--run", "5"]));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("t,x1,x2,x3,y1,y2,y3,u1,f1,f2,f3,d1"),
+        "columns named from the plant"
     );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 10_001);
+    let at = |t: f64| rows.iter().find(|r| (r[0] - t).abs() < 1e-9).unwrap();
+    // The open-loop input u = 6 sin(2 t), the tachometer fault on f2 over
+    // [3, 5) s and the load torque over [5.5, 8) s.
+    assert!((at(1.0)[7] - 6.0 * 2.0f64.sin()).abs() < 1e-12);
+    assert_eq!((at(2.9)[9], at(4.0)[9], at(5.0)[9]), (0.0, 0.5, 0.0));
+    assert_eq!((at(5.0)[11], at(6.0)[11]), (0.0, 0.002));
+
+    let (dz, observer) = design(&repo("designs/dc-motor.yaml"), d, "qp", &[]);
+    ok(&dz);
+    let detector = d.join("dc.detector.yaml").display().to_string();
+    ok(&run(&[
+        "calibrate",
+        "--scenario",
+        &sc,
+        "--observer",
+        &observer,
+        "--test",
+        "cusum",
+        "--calibration-hours",
+        "0.3",
+        "-o",
+        &detector,
+    ]));
+    // On the run simulated above (not a calibration run): the tachometer
+    // is blamed while its fault acts.
+    let alarms = ok(&run(&["detect", &detector, "--csv", &csv]));
+    let blamed = |sensor: &str, from: f64, to: f64| {
+        alarms.lines().skip(1).any(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            let start: f64 = c[0].parse().unwrap();
+            c[3] == sensor && (from..to).contains(&start)
+        })
+    };
+    assert!(blamed("2", 3.0, 3.5), "{alarms}");
+    // The current sensor's fault raises an alarm of its own as it starts
+    // (residual 3; the first alarm still runs, so it is not isolated).
+    let raised = alarms.lines().skip(1).any(|l| {
+        let c: Vec<&str> = l.split(',').collect();
+        c[2] == "3" && (6.5..7.0).contains(&c[0].parse::<f64>().unwrap())
+    });
+    assert!(raised, "{alarms}");
+
+    // The EKF integrates the closed-form arm: refused, naming the plant.
     assert_fails(
-        &run(&["evaluate", "--scenario", sc.to_str().unwrap(), "--ekf"]),
+        &run(&["evaluate", "--scenario", &sc, "--ekf"]),
         &["a linear plant", "closed-form 2-DOF arm"],
     );
-    // A linear plant's spec with a half model is refused naming it.
-    let text = std::fs::read_to_string(repo("designs/dc-motor.yaml")).unwrap();
-    let p = dir.path().join("half.yaml");
-    std::fs::write(&p, text.replace("  B_c:", "  B:")).unwrap();
+    // Scenarios are checked against the plant's sizes and kind.
+    let spec = repo("designs/dc-motor.yaml");
+    for (body, needles) in [
+        (
+            "duration: 1\nseed: 1\nnoise_variance: [0.01, 0.01, 0.01, 0.01]\n",
+            &["noise_variance", "4 entries", "3 sensors"][..],
+        ),
+        (
+            "duration: 1\nseed: 1\nnoise_variance: [0, 0, 0]\ninitial_state: [1, 2]\n",
+            &["initial_state", "3 states"],
+        ),
+        (
+            "duration: 1\nseed: 1\nnoise_variance: [0, 0, 0]\nfaults: [{sensor: 4, shape: step, magnitude: 1, start: 0.5}]\n",
+            &["faults[0].sensor", "column k of Bf/Df", "3 faults"],
+        ),
+        (
+            "duration: 1\nseed: 1\nnoise_variance: [0, 0, 0]\ndisturbances: [{channel: 1, entry: torque, magnitude: 1, start: 0.5}]\n",
+            &["disturbances[0].entry", "B_d"],
+        ),
+        (
+            "duration: 1\nseed: 1\nnoise_variance: [0, 0, 0]\ndisturbances: [{channel: 2, magnitude: 1, start: 0.5}]\n",
+            &["disturbances[0].channel", "column c of Bd/Dd", "has 1"],
+        ),
+        (
+            "duration: 1\nseed: 1\nnoise_variance: [0, 0, 0]\nreference: {amplitude: 1, omega: 1}\n",
+            &["reference", "input"],
+        ),
+        (
+            "duration: 1\nseed: 1\nnoise_variance: [0, 0, 0]\ntruth_scale: {p: 2}\n",
+            &["truth_scale", "linear plant"],
+        ),
+    ] {
+        let p = scenario(d, "bad.yaml", &spec, body);
+        assert_fails(&run(&["simulate", &p, "--csv", "/dev/null"]), needles);
+    }
+}
+
+#[test]
+fn the_puma_runs_under_its_joint_pids() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = repo("designs/scenarios/puma560.yaml");
+    let csv = d.join("puma.csv").display().to_string();
+    let out = run(&["simulate", &sc, "--csv", &csv]);
+    let said = String::from_utf8_lossy(&out.stderr).into_owned();
+    ok(&out);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 1 + 12 + 12 + 6 + 12 + 6);
+    assert_eq!(
+        (header[1], header[7], header[12], header[13]),
+        ("q1", "dq1", "dq6", "y1")
+    );
+    // Every joint tracks 0.5 sin(t) under gravity within a fifth of the
+    // amplitude (the integral holds the arm up).
+    let rms: Vec<f64> = said
+        .lines()
+        .find(|l| l.starts_with("RMS tracking error"))
+        .unwrap()
+        .split("joint ")
+        .skip(1)
+        .map(|p| p.split_whitespace().nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(rms.len(), 6, "{said}");
+    assert!(rms.iter().all(|e| *e < 0.1), "{said}");
+
+    // A URDF spec without a controller runs no scenario, and says why.
+    let text = std::fs::read_to_string(repo("designs/puma560.yaml")).unwrap();
+    let start = text.find("controller:").unwrap();
+    let end = text.find("sampling:").unwrap();
+    let bare = format!("{}{}", &text[..start], &text[end..]).replace(
+        "robots/puma560-akb.urdf",
+        &repo("designs/robots/puma560-akb.urdf"),
+    );
+    let spec = d.join("bare.yaml");
+    std::fs::write(&spec, &bare).unwrap();
+    let noise = format!("[{}]", ["0"; 12].join(", "));
+    let p = scenario(
+        d,
+        "s.yaml",
+        spec.to_str().unwrap(),
+        &format!("duration: 1\nseed: 1\nnoise_variance: {noise}\n"),
+    );
     assert_fails(
-        &run(&["analyze", p.to_str().unwrap()]),
-        &["linear", "not half"],
+        &run(&["simulate", &p, "--csv", "/dev/null"]),
+        &["puma560", "controller", "reference"],
+    );
+    // Half a controller, or gains for the wrong number of joints.
+    let half = bare.replace(
+        "sampling:",
+        "reference: {amplitude: 1, omega: 1}\nsampling:",
+    );
+    std::fs::write(&spec, half).unwrap();
+    assert_fails(
+        &run(&["analyze", spec.to_str().unwrap()]),
+        &["controller", "missing"],
+    );
+    let short = text
+        .replace("kp: [673, 582, 71.0, 0.383, 0.144, 0.009]", "kp: [1, 2]")
+        .replace(
+            "robots/puma560-akb.urdf",
+            &repo("designs/robots/puma560-akb.urdf"),
+        );
+    std::fs::write(&spec, short).unwrap();
+    assert_fails(
+        &run(&["analyze", spec.to_str().unwrap()]),
+        &["controller.kp", "2 entries", "6 joints"],
+    );
+    // A faulty angle sensor beyond the twelve.
+    let p = scenario(
+        d,
+        "s.yaml",
+        &repo("designs/puma560.yaml"),
+        &format!(
+            "duration: 1\nseed: 1\nnoise_variance: {noise}\nfaults: [{{sensor: 13, shape: step, magnitude: 1, start: 0.5}}]\n"
+        ),
+    );
+    assert_fails(
+        &run(&["simulate", &p, "--csv", "/dev/null"]),
+        &["faults[0].sensor", "from 1 to 12", "y1 = q1"],
+    );
+}
+
+#[test]
+fn the_puma_is_evaluated() {
+    let dir = tempfile::tempdir().unwrap();
+    let (d, observer) = design(&repo("designs/puma560.yaml"), dir.path(), "qp", &[]);
+    ok(&d);
+    let out = ok(&run(&[
+        "evaluate",
+        "--scenario",
+        &repo("designs/scenarios/puma560.yaml"),
+        "--observer",
+        &observer,
+        "--test",
+        "cusum",
+        "--false-alarm-rate",
+        "10",
+        "--calibration-hours",
+        "0.2",
+        "--runs",
+        "4",
+        "--format",
+        "yaml",
+    ]));
+    let v: serde_yaml::Value = serde_yaml::from_str(&out).unwrap();
+    let r = &v["results"][0];
+    assert_eq!(r["scenario"].as_str(), Some("puma560"), "{out}");
+    // Both faults (an encoder offset on q2, a ramp on dq3) are found in
+    // every run, within the 5 s horizon.
+    let faults = r["faults"].as_sequence().unwrap();
+    assert_eq!(faults.len(), 2, "{out}");
+    for f in faults {
+        assert_eq!(f["detection_rate"].as_f64(), Some(1.0), "{out}");
+        assert!(f["max_delay_s"].as_f64().unwrap() < 5.0, "{out}");
+    }
+    // Twelve residual channels, thresholds from the budget: the six the
+    // design zeroes are never tested, the others finite.
+    let thr: Vec<f64> = serde_yaml::from_value(r["thresholds"].clone()).unwrap();
+    assert_eq!(thr.len(), 12);
+    let zero: Vec<bool> = serde_yaml::from_value(r["zero_by_design"].clone()).unwrap();
+    for (t, z) in thr.iter().zip(&zero) {
+        assert_eq!(t.is_finite(), !z, "{out}");
+    }
+    assert!(
+        r["held_out"]["false_alarms"]["per_hour"].as_f64().unwrap() < 20.0,
+        "{out}"
     );
 }
 

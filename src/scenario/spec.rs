@@ -633,7 +633,7 @@ impl ScenarioFile {
                     return Err(SpecError::new(
                         format!("faults[{i}].sensor"),
                         format!(
-                            "with truth: linear, fault k is column k of Bf/Df; the spec has {r} faults, got {}",
+                            "with a linear truth (`truth: linear`, or a plant given by its linear model), fault k is column k of Bf/Df; the spec has {r} faults, got {}",
                             f.sensor
                         ),
                     ));
@@ -647,7 +647,7 @@ impl ScenarioFile {
                     return Err(SpecError::new(
                         format!("disturbances[{i}].channel"),
                         format!(
-                            "with truth: linear, channel c is column c of Bd/Dd; the spec has {j}, got {}",
+                            "with a linear truth (`truth: linear`, or a plant given by its linear model), channel c is column c of Bd/Dd; the spec has {j}, got {}",
                             d.channel
                         ),
                     ));
