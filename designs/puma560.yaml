@@ -2,7 +2,7 @@
 # robots/puma560-akb.urdf (see the citation there). State x = [q1..q6,
 # dq1..dq6]; every state is measured (C = I12).
 #
-# Every command runs on this spec; scenarios/puma560.yaml simulates it.
+# Every command runs on this spec; scenarios/plants/puma560.yaml simulates it.
 # The hybrid design at the default GA settings takes minutes here (12
 # states, 12 sensors).
 

@@ -63,6 +63,27 @@ fn step_loop_does_not_allocate() {
 }
 
 #[test]
+fn the_six_joint_arm_steps_without_allocating() {
+    // The PUMA 560 from URDF: ABA in its workspace, gravity, six PIDs.
+    let sc = Scenario::load(Path::new("designs/scenarios/plants/puma560.yaml")).unwrap();
+    let mut short = sc.clone();
+    short.duration = 5.0;
+    let mut sim = ClosedLoop::new(&short, 0);
+    let first = sim.next().unwrap().unwrap();
+    assert_eq!(first.x.len(), 12);
+    let (allocs, n) = allocations_in(|| {
+        let mut n = 1;
+        for s in sim.by_ref() {
+            assert!(s.unwrap().x.iter().all(|v| v.is_finite()));
+            n += 1;
+        }
+        n
+    });
+    assert_eq!(n, short.n_samples());
+    assert_eq!(allocs, 0, "allocations inside the 6-DOF step loop");
+}
+
+#[test]
 fn the_counter_sees_an_allocation_on_this_thread() {
     // The canary: the same measurement around a loop that does allocate
     // must count it, or the test above would pass for the wrong reason.

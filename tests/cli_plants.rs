@@ -196,7 +196,7 @@ fn scenario(dir: &Path, name: &str, spec: &str, body: &str) -> String {
 fn the_linear_plant_is_simulated_calibrated_and_detected_on() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let sc = repo("designs/scenarios/dc-motor.yaml");
+    let sc = repo("designs/scenarios/plants/dc-motor.yaml");
     let csv = d.join("run.csv").display().to_string();
     ok(&run(&["simulate", &sc, "--csv", &csv, "--run", "5"]));
     let text = std::fs::read_to_string(&csv).unwrap();
@@ -298,7 +298,7 @@ fn the_linear_plant_is_simulated_calibrated_and_detected_on() {
 fn the_puma_runs_under_its_joint_pids() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let sc = repo("designs/scenarios/puma560.yaml");
+    let sc = repo("designs/scenarios/plants/puma560.yaml");
     let csv = d.join("puma.csv").display().to_string();
     let out = run(&["simulate", &sc, "--csv", &csv]);
     let said = String::from_utf8_lossy(&out.stderr).into_owned();
@@ -388,7 +388,7 @@ fn the_puma_is_evaluated() {
     let out = ok(&run(&[
         "evaluate",
         "--scenario",
-        &repo("designs/scenarios/puma560.yaml"),
+        &repo("designs/scenarios/plants/puma560.yaml"),
         "--observer",
         &observer,
         "--test",

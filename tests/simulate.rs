@@ -295,3 +295,50 @@ fn truth_scale_and_reference_change_the_robot_not_the_model() {
         "tracking error {err} vs {spec_err} against the spec's reference"
     );
 }
+
+#[test]
+fn puma_substeps_are_converged() {
+    // The PUMA scenario's `substeps` is the coarsest that meets the same
+    // tolerances as the 2-DOF default against a 100-substep run, over its
+    // first 40 s (the shoulder disturbance acts over [28, 32) s). Without
+    // the disturbance one substep is ample: RK4 is fourth-order on the
+    // smooth arm, and only the disturbance's edges, where the forcing
+    // jumps at a step's end point, make it first-order.
+    let mut sc = Scenario::load(Path::new("designs/scenarios/plants/puma560.yaml")).unwrap();
+    let shipped = sc.substeps;
+    sc.duration = 40.0;
+    let err = |sc: &Scenario, n: usize| {
+        let mut fine = sc.clone();
+        fine.substeps = 100;
+        let reference = simulate(&fine, 0).unwrap();
+        let mut coarse = sc.clone();
+        coarse.substeps = n;
+        let tr = simulate(&coarse, 0).unwrap();
+        tr.samples
+            .iter()
+            .zip(&reference.samples)
+            .fold((0.0f64, 0.0f64), |(eq, edq), (s, r)| {
+                let d = |i: usize| (s.x[i] - r.x[i]).abs();
+                (
+                    (0..6).map(d).fold(eq, f64::max),
+                    (6..12).map(d).fold(edq, f64::max),
+                )
+            })
+    };
+    let errors: Vec<(usize, f64, f64)> = [1, 2, 4, 10]
+        .into_iter()
+        .map(|n| {
+            let (eq, edq) = err(&sc, n);
+            (n, eq, edq)
+        })
+        .collect();
+    let chosen = errors
+        .iter()
+        .find(|(_, eq, edq)| *eq <= Q_TOL && *edq <= DQ_TOL)
+        .map(|e| e.0);
+    assert_eq!(chosen, Some(shipped), "{errors:?}");
+    let mut smooth = sc.clone();
+    smooth.disturbances.clear();
+    let (eq, edq) = err(&smooth, 1);
+    assert!(eq < 1e-3 * Q_TOL && edq < 1e-3 * DQ_TOL, "{eq} {edq}");
+}

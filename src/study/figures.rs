@@ -230,9 +230,22 @@ fn markers(r: &StudyResults) -> Vec<(f64, String)> {
 
 fn residuals(r: &StudyResults, d: &DetectorResult) -> Result<Image, FigureError> {
     let figure = format!("residuals_{}", d.generators.join("+"));
+    residual_figure(&figure, d, &markers(r), &|i| {
+        UNITS.get(i).unwrap_or(&"-").to_string()
+    })
+}
+
+/// Run 0's residuals of `d`, one panel per channel with its alarms shaded
+/// and the fault onsets `markers` marked; `unit(i)` labels channel i's axis.
+pub(super) fn residual_figure(
+    figure: &str,
+    d: &DetectorResult,
+    markers: &[(f64, String)],
+    unit: &dyn Fn(usize) -> String,
+) -> Result<Image, FigureError> {
     let Some(tr) = &d.trace else {
         return Err(FigureError::Empty {
-            figure,
+            figure: figure.to_string(),
             what: "run 0's trace".into(),
         });
     };
@@ -252,20 +265,20 @@ fn residuals(r: &StudyResults, d: &DetectorResult) -> Result<Image, FigureError>
             }
             Panel {
                 title,
-                y_label: format!("r{} ({})", i + 1, UNITS.get(i).unwrap_or(&"-")),
+                y_label: format!("r{} ({})", i + 1, unit(i)),
                 curves: vec![Curve {
                     name: format!("r{}", i + 1),
                     x: tr.t.clone(),
                     y: tr.r.iter().map(|v| v[i]).collect(),
                 }],
                 shaded: intervals(&tr.t, |k| tr.alarm[k][i]),
-                markers: markers(r),
+                markers: markers.to_vec(),
                 ..Default::default()
             }
         })
         .collect();
     report::line_panels(
-        &figure,
+        figure,
         &format!(
             "Residuals of {} on {}, run 0; alarms of {} at {} false alarm per hour",
             d.generators.join("+"),

@@ -7,6 +7,7 @@
 
 pub mod figures;
 pub mod index;
+pub mod plants;
 
 use crate::analysis::{self, Analysis};
 use crate::conditions::System;
@@ -311,11 +312,12 @@ pub enum Progress<'a> {
 }
 
 /// The stages of a report, in order.
-pub const STAGES: [&str; 6] = [
+pub const STAGES: [&str; 7] = [
     "designs",
     "analysis",
     "calibration",
     "evaluation",
+    "plants",
     "figures",
     "index",
 ];
@@ -475,6 +477,8 @@ pub struct StudyResults {
     /// The paper scenario (fault labels, onsets).
     #[serde(skip)]
     pub paper_scenario: Option<Scenario>,
+    /// The quick study of the other plants (`designs/scenarios/plants/`).
+    pub plants: Vec<plants::PlantStudy>,
 }
 
 fn invalid(path: &Path, field: &str, message: String) -> Error {
@@ -759,6 +763,8 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
         });
     }
     let truth = simulate(&scenarios[0], 0).map_err(Error::from)?;
+    stage("plants");
+    let plant_study = plants::run(s, progress)?;
     let detectors = calibrated
         .iter()
         .flat_map(|(first, cal)| {
@@ -821,6 +827,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
         full,
         truth: Some(truth),
         paper_scenario: Some(scenarios[0].clone()),
+        plants: plant_study,
     })
 }
 
@@ -913,10 +920,32 @@ pub fn write(r: &StudyResults, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resu
         let text = d.file.to_yaml(&path)?;
         out.add_bytes(&path, text.as_bytes())?;
     }
+    for p in &r.plants {
+        for d in &p.designs {
+            let path = out_dir
+                .join(plants::PLANTS_DIR)
+                .join("observers")
+                .join(format!("{}.observer.yaml", d.name));
+            let text = files::to_yaml(&d.file).map_err(|source| FileError::Yaml {
+                path: path.clone(),
+                source,
+            })?;
+            out.add_bytes(&path, text.as_bytes())?;
+        }
+    }
     progress(Progress::Stage("figures"));
-    let (pngs, failed) = figures::all(r);
+    let (pngs, mut failed) = figures::all(r);
+    let (plant_pngs, plant_failed) = plants::figures(&r.plants);
+    failed.extend(plant_failed);
     if !failed.is_empty() {
         return Err(Error::Report(failed));
+    }
+    let plant_captions: Vec<(String, String)> = plant_pngs
+        .iter()
+        .map(|(f, _, c)| (f.clone(), c.clone()))
+        .collect();
+    for (file, bytes, _) in &plant_pngs {
+        out.add_bytes(&out_dir.join(file), bytes)?;
     }
     let names: Vec<String> = pngs.iter().map(|(f, _, _)| f.clone()).collect();
     for (file, bytes, _) in &pngs {
@@ -926,6 +955,13 @@ pub fn write(r: &StudyResults, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resu
     let captions: Vec<(String, String)> = pngs.into_iter().map(|(f, _, c)| (f, c)).collect();
     let index = out_dir.join("README.md");
     out.add_bytes(&index, index::page(r, &captions).as_bytes())?;
+    if !r.plants.is_empty() {
+        let page = plants::page(&r.settings, &r.plants, &plant_captions);
+        out.add_bytes(
+            &out_dir.join(plants::PLANTS_DIR).join("README.md"),
+            page.as_bytes(),
+        )?;
+    }
     out.commit()?;
     Ok(StudyOutcome {
         figures: names,

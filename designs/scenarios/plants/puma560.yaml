@@ -1,4 +1,4 @@
-# The PUMA 560 of ../puma560.yaml under its joint PIDs for 60 s, with
+# The PUMA 560 of ../../puma560.yaml under its joint PIDs for 60 s, with
 # gravity, one fault on an angle sensor, one on a rate sensor, and a
 # torque disturbance on the shoulder.
 #
@@ -6,9 +6,10 @@
 # 0.01 rad/s (1e-4) on the rates; the faults and the disturbance are sized
 # a few noise levels up, where the 2-DOF study's faults sit too.
 
-spec: ../puma560.yaml
+spec: ../../puma560.yaml
 duration: 60.0
 seed: 7
+substeps: 4                  # see tests/simulate.rs: puma_substeps_are_converged
 noise_variance: [1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6,
                  1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4]
 
