@@ -59,7 +59,7 @@ fn per_sample(c: &mut Criterion) {
     let mut g = c.benchmark_group("detector");
     g.throughput(Throughput::Elements(n as u64));
     for d in &cal {
-        let file = d.file(0);
+        let file = d.file(0).expect("detector file");
         let mut det = file.detector().expect("detector");
         g.bench_function(format!("{}_paper_run", d.name.replace('/', "_")), |b| {
             b.iter(|| {

@@ -26,6 +26,14 @@ reference:
   amplitude: 0.5
   omega: 1.0
 
+# The EKF baseline (evaluate --ekf): one RK4 substep per sample. Without
+# Coulomb friction the arm's model is not stiff (the 2-DOF default of 8
+# substeps is for its smoothed Coulomb term), and each substep costs a
+# complex-step Jacobian of the 12-state model. Process noise: the default,
+# 1e-6 per sample on each angle and 1e-3 on each rate.
+ekf:
+  substeps: 1
+
 sampling:
   dt: 0.01                   # s
   discretization: euler

@@ -148,7 +148,7 @@ fn detector_step_does_not_allocate() {
     let cal = calibrate(&short, &gens, &plans, &s, &|_, _| {}).unwrap();
     let trace = uio_fdi::scenario::simulate(&short, 0).unwrap();
     for c in &cal {
-        let mut det = c.file(0).detector().unwrap();
+        let mut det = c.file(0).unwrap().detector().unwrap();
         // Warm up on the first samples (buffers reach their size).
         for s in &trace.samples[..300] {
             det.step(&Measurement {

@@ -252,10 +252,10 @@ fn the_linear_plant_is_simulated_calibrated_and_detected_on() {
     });
     assert!(raised, "{alarms}");
 
-    // The EKF integrates the closed-form arm: refused, naming the plant.
+    // The EKF integrates an arm's nonlinear model: refused, naming the plant.
     assert_fails(
         &run(&["evaluate", "--scenario", &sc, "--ekf"]),
-        &["a linear plant", "closed-form 2-DOF arm"],
+        &["a linear plant", "robot arm"],
     );
     // Scenarios are checked against the plant's sizes and kind.
     let spec = repo("designs/dc-motor.yaml");
@@ -385,12 +385,14 @@ fn the_puma_is_evaluated() {
     let dir = tempfile::tempdir().unwrap();
     let (d, observer) = design(&repo("designs/puma560.yaml"), dir.path(), "qp", &[]);
     ok(&d);
+    let sc = repo("designs/scenarios/plants/puma560.yaml");
     let out = ok(&run(&[
         "evaluate",
         "--scenario",
-        &repo("designs/scenarios/plants/puma560.yaml"),
+        &sc,
         "--observer",
         &observer,
+        "--ekf",
         "--test",
         "cusum",
         "--false-alarm-rate",
@@ -403,6 +405,56 @@ fn the_puma_is_evaluated() {
         "yaml",
     ]));
     let v: serde_yaml::Value = serde_yaml::from_str(&out).unwrap();
+    // The EKF on the 12-state arm (complex-step Jacobians of the URDF
+    // model) finds the encoder offset at once.
+    let ekf = &v["results"][1];
+    assert_eq!(ekf["detector"].as_str(), Some("ekf/cusum"), "{out}");
+    assert_eq!(
+        ekf["faults"][0]["detection_rate"].as_f64(),
+        Some(1.0),
+        "{out}"
+    );
+    assert!(
+        ekf["faults"][0]["max_delay_s"].as_f64().unwrap() < 0.1,
+        "{out}"
+    );
+    // It has no detector-file form on a URDF arm yet: calibrate says so
+    // before any run.
+    let det = dir.path().join("ekf.detector.yaml");
+    assert_fails(
+        &run(&[
+            "calibrate",
+            "--scenario",
+            &sc,
+            "--ekf",
+            "--test",
+            "cusum",
+            "-o",
+            det.to_str().unwrap(),
+        ]),
+        &["--ekf", "URDF arm", "detector file"],
+    );
+    assert!(!det.exists());
+    // Its process noise must have one entry per state.
+    let text = std::fs::read_to_string(repo("designs/puma560.yaml"))
+        .unwrap()
+        .replace(
+            "robots/puma560-akb.urdf",
+            &repo("designs/robots/puma560-akb.urdf"),
+        );
+    let spec = dir.path().join("q.yaml");
+    std::fs::write(
+        &spec,
+        text.replace(
+            "  substeps: 1",
+            "  substeps: 1\n  process_noise: [1, 2, 3, 4]",
+        ),
+    )
+    .unwrap();
+    assert_fails(
+        &run(&["analyze", spec.to_str().unwrap()]),
+        &["ekf.process_noise", "4 entries", "12 states"],
+    );
     let r = &v["results"][0];
     assert_eq!(r["scenario"].as_str(), Some("puma560"), "{out}");
     // Both faults (an encoder offset on q2, a ramp on dq3) are found in

@@ -99,7 +99,7 @@ fn a_compensated_generator_survives_its_detector_file_form() {
     let g = file
         .generator(path, "c".into(), &sc.plant, &sys, false)
         .unwrap();
-    let text = serde_yaml::to_string(&g.record()).unwrap();
+    let text = serde_yaml::to_string(&g.record().unwrap()).unwrap();
     assert!(text.contains("compensation:"), "{text}");
     let back: uio_fdi::observer::GeneratorRecord = serde_yaml::from_str(&text).unwrap();
     assert_eq!(back.spec("generators[0]").unwrap(), g);

@@ -110,14 +110,14 @@ fn ekf_estimation_error_converges_on_noise_free_data() {
     // R = 0.01 (the paper's noise level) so that the filter converges over
     // many samples instead of jumping to the first measurement.
     let mut ekf = Ekf::new(
-        *plant.two_link().unwrap(),
+        plant.arm().unwrap().clone(),
         plant.observer_coulomb(),
         plant.dt,
-        [1e-2; 4],
-        plant.ekf,
+        &[1e-2; 4],
+        plant.ekf.clone(),
     );
     let x0 = Vector4::new(0.3, -0.2, 1.0, -1.0);
-    ekf.start_at(x0);
+    ekf.start_at(x0.as_slice());
     let mut r = [0.0; 4];
     let mut errors = Vec::new();
     let mut x_true_next = None;
@@ -128,7 +128,7 @@ fn ekf_estimation_error_converges_on_noise_free_data() {
             errors.push((s.t, e.norm()));
         }
         ekf.step(&meas(&s.y, &s.u), &mut r);
-        x_true_next = Some(ekf.estimate());
+        x_true_next = Some(Vector4::from_column_slice(ekf.estimate().as_slice()));
     }
     let initial = x0.norm();
     let early = errors
@@ -271,11 +271,11 @@ fn evaluation_settings_are_checked() {
 fn ekf_restart_after_a_numerical_failure_is_counted() {
     let plant = paper_plant();
     let mut ekf = Ekf::new(
-        *plant.two_link().unwrap(),
+        plant.arm().unwrap().clone(),
         plant.observer_coulomb(),
         plant.dt,
-        [1e-2; 4],
-        plant.ekf,
+        &[1e-2; 4],
+        plant.ekf.clone(),
     );
     let mut r = [0.0; 4];
     let u = nalgebra::Vector2::zeros();

@@ -60,7 +60,7 @@ impl From<ReferenceArg> for Reference {
 /// Settings of the EKF over the spec's `ekf:` section.
 #[derive(Debug, Args)]
 pub struct EkfArgs {
-    /// With --ekf: the EKF's process-noise variances Q per sample (4 values, comma-separated) instead of the spec's ekf.process_noise.
+    /// With --ekf: the EKF's process-noise variances Q per sample (one per state, comma-separated) instead of the spec's ekf.process_noise.
     #[arg(long = "ekf-process-noise", value_delimiter = ',', requires = "ekf")]
     process_noise: Option<Vec<f64>>,
     /// With --ekf: RK4 substeps of the EKF's prediction instead of the spec's ekf.substeps.
@@ -72,12 +72,14 @@ impl EkfArgs {
     /// Lay the flags over `settings` and check the result.
     fn apply(&self, settings: &mut EkfSettings) -> Result<()> {
         if let Some(q) = &self.process_noise {
-            settings.process_noise = <[f64; 4]>::try_from(q.as_slice()).map_err(|_| {
-                command_line(
+            let n = settings.process_noise.len();
+            if q.len() != n {
+                return Err(command_line(
                     "--ekf-process-noise",
-                    format!("needs 4 variances (one per state), got {}", q.len()),
-                )
-            })?;
+                    format!("needs {n} variances (one per state), got {}", q.len()),
+                ));
+            }
+            settings.process_noise = q.clone();
         }
         if let Some(n) = self.substeps {
             settings.substeps = n;
@@ -460,6 +462,14 @@ fn generators(
     Ok(gens)
 }
 
+/// Refuse, before any run, a generator a detector file cannot hold.
+fn savable(gens: &[GeneratorSpec]) -> Result<()> {
+    for g in gens {
+        g.record().map_err(|e| command_line("--ekf", e.message))?;
+    }
+    Ok(())
+}
+
 /// One plan per generator and test.
 fn plans(
     gens: &[GeneratorSpec],
@@ -776,6 +786,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                 a.allow_spec_mismatch,
                 path,
             )?;
+            savable(&gens)?;
             let plan = DetectorPlan {
                 name: name.clone(),
                 generators: (0..gens.len()).collect(),
@@ -831,6 +842,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                 a.allow_spec_mismatch,
                 spec,
             )?;
+            savable(&gens)?;
             let block = s.calibration.block_seconds;
             if !(block.is_finite() && block > plant.dt) {
                 return Err(command_line(
@@ -869,7 +881,8 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
     let Some(c) = cal.pop() else {
         return Err(command_line("--test", "no detector was calibrated"));
     };
-    let file = c.file(0);
+    // `savable` refused what has no file form before calibrating.
+    let file = c.file(0).map_err(|e| command_line("--ekf", e.message))?;
     file.save(&a.output)?;
     if !a.quiet {
         let held = c

@@ -105,15 +105,20 @@ impl Calibrated {
         }
     }
 
-    /// The detector file of `rule`.
-    pub fn file(&self, rule: usize) -> DetectorFile {
+    /// The detector file of `rule`; refused for a generator that has no
+    /// file form (an EKF on a URDF arm).
+    pub fn file(&self, rule: usize) -> Result<DetectorFile, crate::fields::SpecError> {
         let r = &self.rules[rule];
-        DetectorFile {
+        Ok(DetectorFile {
             name: self.name.clone(),
             dt: self.dt,
             sensors: self.sensors,
             inputs: self.inputs,
-            generators: self.generators.iter().map(GeneratorSpec::record).collect(),
+            generators: self
+                .generators
+                .iter()
+                .map(GeneratorSpec::record)
+                .collect::<Result<_, _>>()?,
             test: self.test.clone(),
             calibration: self.calibration.clone(),
             standardizer: self.standardizer.clone(),
@@ -138,7 +143,7 @@ impl Calibrated {
                 lag1_after: self.lag1_after.clone(),
                 notes: self.notes.clone(),
             },
-        }
+        })
     }
 
     /// A calibrated detector read from a file: one rule, its recorded

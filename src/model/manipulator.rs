@@ -158,6 +158,23 @@ impl Dynamics for TwoLinkArm {
         )
     }
 
+    fn jacobians_into(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        coulomb: Coulomb,
+        a: &mut DMatrix<f64>,
+        b: &mut DMatrix<f64>,
+    ) {
+        let (ja, jb) = self.rate_jacobians(
+            &State::from_column_slice(x),
+            &Input::from_column_slice(u),
+            coulomb,
+        );
+        a.copy_from_slice(ja.as_slice());
+        b.copy_from_slice(jb.as_slice());
+    }
+
     #[inline]
     fn kinetic_energy(&self, x: &[f64]) -> f64 {
         let dq = Vector2::new(x[2], x[3]);

@@ -130,6 +130,21 @@ pub trait Dynamics {
     /// entries when the model breaks down there (M(q) not positive definite).
     fn jacobians(&self, x: &[f64], u: &[f64], coulomb: Coulomb) -> (DMatrix<f64>, DMatrix<f64>);
 
+    /// [`Dynamics::jacobians`] into `a` (2n × 2n) and `b` (2n × n); a model
+    /// whose Jacobians need no allocation overrides it to allocate nothing.
+    fn jacobians_into(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        coulomb: Coulomb,
+        a: &mut DMatrix<f64>,
+        b: &mut DMatrix<f64>,
+    ) {
+        let (ja, jb) = self.jacobians(x, u, coulomb);
+        a.copy_from(&ja);
+        b.copy_from(&jb);
+    }
+
     /// Kinetic energy ½ dqᵀ M(q) dq.
     fn kinetic_energy(&self, x: &[f64]) -> f64;
 }

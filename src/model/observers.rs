@@ -35,11 +35,12 @@ impl std::fmt::Display for EkfResidual {
 }
 
 /// EKF settings (the spec's `ekf:` section).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EkfSettings {
-    /// Diagonal of the process-noise covariance Q per sample.
-    pub process_noise: [f64; 4],
+    /// Diagonal of the process-noise covariance Q per sample, one entry
+    /// per state.
+    pub process_noise: Vec<f64>,
     /// Residual kind.
     pub residual: EkfResidual,
     /// RK4 substeps of the prediction over one sampling period (the smoothed
@@ -57,7 +58,7 @@ impl Default for EkfSettings {
             // Unmodelled Coulomb torque (up to 1.5 N m) moves the velocity by
             // ~M⁻¹ f_s Δt ≈ 0.07 rad/s per sample at worst: the rate states
             // get most of the process noise.
-            process_noise: [1e-6, 1e-6, 1e-3, 1e-3],
+            process_noise: vec![1e-6, 1e-6, 1e-3, 1e-3],
             residual: EkfResidual::Innovation,
             substeps: 8,
             initial_covariance: 1e-2,
@@ -67,6 +68,18 @@ impl Default for EkfSettings {
 }
 
 impl EkfSettings {
+    /// The defaults for an arm of `joints` joints: the same rule as the
+    /// paper's arm, 1e-6 per sample on every angle and 1e-3 on every rate
+    /// (unmodelled friction and model error move the rates).
+    pub fn for_joints(joints: usize) -> Self {
+        let mut q = vec![1e-6; joints];
+        q.extend(std::iter::repeat_n(1e-3, joints));
+        Self {
+            process_noise: q,
+            ..Self::default()
+        }
+    }
+
     /// Check every field; the message names it.
     pub fn validate(&self) -> Result<(), String> {
         if self

@@ -147,6 +147,20 @@ impl Dynamics for Arm {
         }
     }
 
+    fn jacobians_into(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        coulomb: Coulomb,
+        a: &mut DMatrix<f64>,
+        b: &mut DMatrix<f64>,
+    ) {
+        match self {
+            Arm::TwoLink(arm) => arm.jacobians_into(x, u, coulomb, a, b),
+            Arm::Serial(arm) => arm.jacobians_into(x, u, coulomb, a, b),
+        }
+    }
+
     fn kinetic_energy(&self, x: &[f64]) -> f64 {
         match self {
             Arm::TwoLink(a) => Dynamics::kinetic_energy(a, x),

@@ -1,148 +1,302 @@
-//! The extended Kalman filter baseline of section 5.1.
+//! The extended Kalman filter baseline of section 5.1, on any arm.
 
 #![allow(non_snake_case)]
 
 use super::{Measurement, ResidualGenerator};
-use crate::model::{Coulomb, EkfResidual, EkfSettings, State, TwoLinkArm};
-use nalgebra::{Matrix4, Vector2, Vector4};
+use crate::model::{Arm, ArmWorkspace, Coulomb, Dynamics, EkfResidual, EkfSettings, Rk4};
+use nalgebra::{DMatrix, DVector};
 
 /// A discrete EKF on the nonlinear arm (eq. 4) with the smoothed Coulomb
 /// term: the prediction integrates the model over Δt with RK4 substeps and
-/// propagates P with Φ = Π (I + h ∂f/∂x) (analytic Jacobians); the update is
-/// the Joseph form. Every state is measured (C = I). It knows nothing of the
-/// disturbances, which is the paper's point of comparison.
+/// propagates P with Φ = Π (I + h ∂f/∂x) (analytic Jacobians on the paper's
+/// arm, complex-step ones on a URDF arm); the update is the Joseph form.
+/// Every state is measured (C = I). It knows nothing of the disturbances,
+/// which is the paper's point of comparison.
+///
+/// On the paper's arm the arithmetic is that of the 4-state filter it
+/// replaced, entry by entry: its results are the same bits.
 #[derive(Debug, Clone)]
 pub struct Ekf {
-    arm: TwoLinkArm,
+    arm: Arm,
+    ws: ArmWorkspace,
+    rk: Rk4,
     coulomb: Coulomb,
     dt: f64,
     settings: EkfSettings,
-    Q: Matrix4<f64>,
-    R: Matrix4<f64>,
-    x: State,
-    P: Matrix4<f64>,
+    Q: DMatrix<f64>,
+    R: DMatrix<f64>,
+    x: DVector<f64>,
+    P: DMatrix<f64>,
     started: bool,
     restarts: u64,
+    /// Work arrays, so that a step allocates nothing on the paper's arm.
+    w: Work,
+}
+
+/// The EKF's scratch vectors and matrices (n states).
+#[derive(Debug, Clone)]
+struct Work {
+    next: Vec<f64>,
+    y: DVector<f64>,
+    innovation: DVector<f64>,
+    gain_x: DVector<f64>,
+    /// P + R, then its Cholesky factor; `None` only after a failed
+    /// factorisation gave its buffer away.
+    s: Option<DMatrix<f64>>,
+    inv: DMatrix<f64>,
+    k: DMatrix<f64>,
+    a: DMatrix<f64>,
+    b: DMatrix<f64>,
+    phi: DMatrix<f64>,
+    step: DMatrix<f64>,
+    t1: DMatrix<f64>,
+    t2: DMatrix<f64>,
+    t3: DMatrix<f64>,
+    tt: DMatrix<f64>,
+}
+
+impl Work {
+    fn new(n: usize, m: usize) -> Self {
+        let sq = || DMatrix::zeros(n, n);
+        Self {
+            next: vec![0.0; n],
+            y: DVector::zeros(n),
+            innovation: DVector::zeros(n),
+            gain_x: DVector::zeros(n),
+            s: Some(sq()),
+            inv: sq(),
+            k: sq(),
+            a: sq(),
+            b: DMatrix::zeros(n, m),
+            phi: sq(),
+            step: sq(),
+            t1: sq(),
+            t2: sq(),
+            t3: sq(),
+            tt: sq(),
+        }
+    }
+}
+
+/// δ_ij, so that I ± M is formed entry by entry as `I[i][j] ± M[i][j]`
+/// (the same bits as adding an identity matrix, signed zeros included).
+#[inline]
+fn delta(i: usize, j: usize) -> f64 {
+    if i == j { 1.0 } else { 0.0 }
 }
 
 impl Ekf {
-    /// An EKF for `arm` sampled at `dt` with measurement variances `noise_variance`.
+    /// An EKF for `arm` sampled at `dt` with measurement variances
+    /// `noise_variance` (one per state: every state is measured).
+    ///
+    /// # Panics
+    /// If `noise_variance` or the settings' process noise do not have one
+    /// entry per state ([`crate::observer::GeneratorSpec::ekf`] checks).
     pub fn new(
-        arm: TwoLinkArm,
+        arm: Arm,
         coulomb: Coulomb,
         dt: f64,
-        noise_variance: [f64; 4],
+        noise_variance: &[f64],
         settings: EkfSettings,
     ) -> Self {
-        let R = Matrix4::from_diagonal(&Vector4::from(
-            noise_variance.map(|v| v.max(settings.min_measurement_variance)),
+        let joints = arm.joints();
+        let n = 2 * joints;
+        assert!(
+            noise_variance.len() == n && settings.process_noise.len() == n,
+            "the EKF of a {n}-state arm takes {n} noise variances and process noises"
+        );
+        let R = DMatrix::from_diagonal(&DVector::from_iterator(
+            n,
+            noise_variance
+                .iter()
+                .map(|v| v.max(settings.min_measurement_variance)),
         ));
         Self {
+            ws: arm.workspace(),
             arm,
+            rk: Rk4::new(n),
             coulomb,
             dt,
-            Q: Matrix4::from_diagonal(&Vector4::from(settings.process_noise)),
+            Q: DMatrix::from_diagonal(&DVector::from_column_slice(&settings.process_noise)),
             R,
-            x: State::zeros(),
-            P: Matrix4::identity() * settings.initial_covariance,
+            x: DVector::zeros(n),
+            P: DMatrix::identity(n, n) * settings.initial_covariance,
             settings,
             started: false,
             restarts: 0,
+            w: Work::new(n, joints),
         }
     }
 
     /// The current estimate x̂(k+1|k) (after the last step's prediction).
-    pub fn estimate(&self) -> State {
-        self.x
+    pub fn estimate(&self) -> DVector<f64> {
+        self.x.clone()
     }
 
     /// Start from the estimate `x0` instead of the first measurement.
-    pub fn start_at(&mut self, x0: State) {
-        self.x = x0;
+    pub fn start_at(&mut self, x0: &[f64]) {
+        self.x.copy_from_slice(x0);
         self.started = true;
     }
 
-    fn predict(&mut self, u: &Vector2<f64>) {
+    fn n(&self) -> usize {
+        self.x.len()
+    }
+
+    /// x̂ over one sampling period by RK4 substeps, and P by
+    /// Φ = Π (I + h ∂f/∂x): P ← Φ P Φᵀ + Q.
+    fn predict(&mut self, u: &[f64]) {
+        let n = self.n();
         let h = self.dt / self.settings.substeps as f64;
-        let mut phi = Matrix4::identity();
-        let mut x = self.x;
+        let Self {
+            arm,
+            ws,
+            rk,
+            coulomb,
+            x,
+            P,
+            Q,
+            w,
+            ..
+        } = self;
+        w.phi.fill_with_identity();
         for _ in 0..self.settings.substeps {
-            let (a, _) = self.arm.rate_jacobians(&x, u, self.coulomb);
-            phi = (Matrix4::identity() + a * h) * phi;
-            x = crate::model::rk4_step(&x, 0.0, h, |_, x| self.arm.rate(x, u, self.coulomb));
+            arm.jacobians_into(x.as_slice(), u, *coulomb, &mut w.a, &mut w.b);
+            for j in 0..n {
+                for i in 0..n {
+                    w.step[(i, j)] = delta(i, j) + w.a[(i, j)] * h;
+                }
+            }
+            w.t1.gemm(1.0, &w.step, &w.phi, 0.0);
+            std::mem::swap(&mut w.phi, &mut w.t1);
+            rk.step(x.as_slice(), 0.0, h, &mut w.next, |_, x, dx| {
+                arm.derivative(ws, x, u, *coulomb, dx)
+            });
+            x.copy_from_slice(&w.next);
         }
-        self.x = x;
-        self.P = phi * self.P * phi.transpose() + self.Q;
+        w.t1.gemm(1.0, &w.phi, P, 0.0);
+        w.phi.transpose_to(&mut w.tt);
+        w.t2.gemm(1.0, &w.t1, &w.tt, 0.0);
+        for (p, (a, q)) in P.iter_mut().zip(w.t2.iter().zip(Q.iter())) {
+            *p = a + q;
+        }
+    }
+
+    fn restart(&mut self) {
+        self.x.fill(0.0);
+        self.P.fill_with_identity();
+        self.P *= self.settings.initial_covariance;
+        self.started = false;
+    }
+
+    /// The update: K = P S⁻¹ with S = P + R by Cholesky, x̂ += K ν, and P
+    /// in the Joseph form (I − K) P (I − K)ᵀ + K R Kᵀ.
+    fn update(&mut self) {
+        let n = self.n();
+        let mut s = self.w.s.take().unwrap_or_else(|| DMatrix::zeros(n, n));
+        for (s, (p, r)) in s.iter_mut().zip(self.P.iter().zip(self.R.iter())) {
+            *s = p + r;
+        }
+        // S is symmetric positive definite (P ⪰ 0, R ≻ 0); a failed
+        // factorisation means P has lost definiteness: restart the filter.
+        match s.cholesky() {
+            Some(ch) => {
+                let w = &mut self.w;
+                w.inv.fill_with_identity();
+                ch.solve_mut(&mut w.inv);
+                w.k.gemm(1.0, &self.P, &w.inv, 0.0);
+                w.s = Some(ch.unpack_dirty());
+            }
+            None => {
+                self.restart();
+                self.restarts += 1;
+                self.x.copy_from(&self.w.y);
+                self.started = true;
+                self.w.k.fill(0.0);
+            }
+        }
+        let w = &mut self.w;
+        w.gain_x.gemv(1.0, &w.k, &w.innovation, 0.0);
+        self.x += &w.gain_x;
+        for j in 0..n {
+            for i in 0..n {
+                w.step[(i, j)] = delta(i, j) - w.k[(i, j)];
+            }
+        }
+        w.t1.gemm(1.0, &w.step, &self.P, 0.0);
+        w.step.transpose_to(&mut w.tt);
+        w.t2.gemm(1.0, &w.t1, &w.tt, 0.0);
+        w.t1.gemm(1.0, &w.k, &self.R, 0.0);
+        w.k.transpose_to(&mut w.tt);
+        w.t3.gemm(1.0, &w.t1, &w.tt, 0.0);
+        for (p, (a, b)) in self.P.iter_mut().zip(w.t2.iter().zip(w.t3.iter())) {
+            *p = a + b;
+        }
     }
 }
 
 impl ResidualGenerator for Ekf {
     fn n_residuals(&self) -> usize {
-        4
+        self.n()
     }
 
     fn reset(&mut self) {
-        self.x = State::zeros();
-        self.P = Matrix4::identity() * self.settings.initial_covariance;
-        self.started = false;
+        self.restart();
     }
 
     fn step(&mut self, m: &Measurement<'_>, r: &mut [f64]) {
-        let y = &Vector4::from_column_slice(m.y);
-        let u = &Vector2::from_column_slice(m.u);
+        let n = self.n();
+        self.w.y.copy_from_slice(m.y);
         if !self.started {
-            self.x = *y;
+            self.x.copy_from(&self.w.y);
             self.started = true;
         }
-        let innovation = y - self.x;
-        let S = self.P + self.R;
-        // S is symmetric positive definite (P ⪰ 0, R ≻ 0); a failed
-        // factorisation means P has lost definiteness: restart the filter.
-        let K = match S.cholesky() {
-            Some(ch) => self.P * ch.inverse(),
-            None => {
-                self.reset();
-                self.restarts += 1;
-                self.x = *y;
-                self.started = true;
-                Matrix4::zeros()
+        for i in 0..n {
+            self.w.innovation[i] = self.w.y[i] - self.x[i];
+        }
+        self.update();
+        match self.settings.residual {
+            EkfResidual::Innovation => r.copy_from_slice(self.w.innovation.as_slice()),
+            EkfResidual::Posterior => {
+                for ((r, y), x) in r.iter_mut().zip(self.w.y.iter()).zip(self.x.iter()) {
+                    *r = y - x;
+                }
             }
-        };
-        self.x += K * innovation;
-        let ikc = Matrix4::identity() - K;
-        self.P = ikc * self.P * ikc.transpose() + K * self.R * K.transpose();
-        let res = match self.settings.residual {
-            EkfResidual::Innovation => innovation,
-            EkfResidual::Posterior => y - self.x,
             EkfResidual::StateError => match m.truth {
-                Some(x) => Vector4::from_column_slice(x) - self.x,
+                Some(truth) => {
+                    for ((r, t), x) in r.iter_mut().zip(truth).zip(self.x.iter()) {
+                        *r = t - x;
+                    }
+                }
                 // Refused before any run on recorded data; NaN is caught
                 // as a non-finite residual if it ever got here.
-                None => Vector4::repeat(f64::NAN),
+                None => r.fill(f64::NAN),
             },
-        };
-        r.copy_from_slice(res.as_slice());
-        self.predict(u);
+        }
+        self.predict(m.u);
         if self.x.iter().any(|v| !v.is_finite()) {
-            self.reset();
+            self.restart();
             self.restarts += 1;
         }
     }
 
     fn state_len(&self) -> usize {
-        4 + 16 + 1
+        let n = self.n();
+        n + n * n + 1
     }
 
     fn save_state(&self, out: &mut [f64]) {
-        out[..4].copy_from_slice(self.x.as_slice());
-        out[4..20].copy_from_slice(self.P.as_slice());
-        out[20] = if self.started { 1.0 } else { 0.0 };
+        let n = self.n();
+        out[..n].copy_from_slice(self.x.as_slice());
+        out[n..n + n * n].copy_from_slice(self.P.as_slice());
+        out[n + n * n] = if self.started { 1.0 } else { 0.0 };
     }
 
     fn load_state(&mut self, state: &[f64]) {
-        self.x.copy_from_slice(&state[..4]);
-        self.P.copy_from_slice(&state[4..20]);
-        self.started = state[20] != 0.0;
+        let n = self.n();
+        self.x.copy_from_slice(&state[..n]);
+        self.P.copy_from_slice(&state[n..n + n * n]);
+        self.started = state[n + n * n] != 0.0;
     }
 
     fn restarts(&self) -> u64 {

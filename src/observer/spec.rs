@@ -6,7 +6,9 @@
 use super::{Ekf, NonlinearStep, ResidualGenerator, Uio};
 use crate::conditions::UioParams;
 use crate::fields::{SpecError, matrix_from_rows};
-use crate::model::{CompensationSettings, Coulomb, EkfResidual, EkfSettings, TwoLinkArm, rows};
+use crate::model::{
+    Arm, CompensationSettings, Coulomb, EkfResidual, EkfSettings, TwoLinkArm, rows,
+};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
@@ -29,13 +31,13 @@ pub enum GeneratorSpec {
         /// Name in the results.
         name: String,
         /// The arm model the filter uses.
-        arm: TwoLinkArm,
+        arm: Arm,
         /// Width ε of the smoothed Coulomb term.
         coulomb_smoothing: f64,
         /// Sampling period (s).
         dt: f64,
         /// Measurement-noise variance per sensor (R).
-        noise_variance: [f64; 4],
+        noise_variance: Vec<f64>,
         /// Settings.
         settings: EkfSettings,
     },
@@ -45,27 +47,40 @@ impl GeneratorSpec {
     /// The EKF baseline named `ekf` on `plant`'s arm and EKF settings, with
     /// measurement-noise variances `noise_variance` (its R).
     ///
-    /// The EKF integrates the paper's closed-form arm; on another plant
-    /// this says so, naming the plant.
+    /// The EKF integrates a robot's nonlinear model, every state measured;
+    /// on a plant given by its linear model this says so, naming the plant.
     pub fn ekf(plant: &crate::model::Plant, noise_variance: &[f64]) -> Result<Self, SpecError> {
-        let refuse = || {
+        let arm = plant.arm().ok_or_else(|| {
             SpecError::new(
                 "ekf",
                 format!(
-                    "the EKF baseline integrates the paper's closed-form 2-DOF arm; the plant is {}",
+                    "the EKF baseline integrates a robot arm's nonlinear model; the plant is {}",
                     plant.kind
                 ),
             )
-        };
-        let arm = plant.two_link().ok_or_else(refuse)?;
-        let noise_variance = <[f64; 4]>::try_from(noise_variance).map_err(|_| refuse())?;
+        })?;
+        let n = plant.n_states();
+        for (what, len) in [
+            ("noise variances", noise_variance.len()),
+            (
+                "process noises (ekf.process_noise)",
+                plant.ekf.process_noise.len(),
+            ),
+        ] {
+            if len != n {
+                return Err(SpecError::new(
+                    "ekf",
+                    format!("the EKF of {} takes {n} {what}, got {len}", plant.kind),
+                ));
+            }
+        }
         Ok(GeneratorSpec::Ekf {
             name: "ekf".into(),
-            arm: *arm,
+            arm: arm.clone(),
             coulomb_smoothing: plant.coulomb_smoothing,
             dt: plant.dt,
-            noise_variance,
-            settings: plant.ekf,
+            noise_variance: noise_variance.to_vec(),
+            settings: plant.ekf.clone(),
         })
     }
 
@@ -101,7 +116,7 @@ impl GeneratorSpec {
     pub fn n_residuals(&self) -> usize {
         match self {
             GeneratorSpec::Uio { params, .. } => params.L1.nrows(),
-            GeneratorSpec::Ekf { .. } => 4,
+            GeneratorSpec::Ekf { noise_variance, .. } => noise_variance.len(),
         }
     }
 
@@ -109,7 +124,7 @@ impl GeneratorSpec {
     pub fn n_outputs(&self) -> usize {
         match self {
             GeneratorSpec::Uio { params, .. } => params.G.ncols(),
-            GeneratorSpec::Ekf { .. } => 4,
+            GeneratorSpec::Ekf { noise_variance, .. } => noise_variance.len(),
         }
     }
 
@@ -154,20 +169,21 @@ impl GeneratorSpec {
                 settings,
                 ..
             } => Box::new(Ekf::new(
-                *arm,
+                arm.clone(),
                 Coulomb::Smooth {
                     eps: *coulomb_smoothing,
                 },
                 *dt,
-                *noise_variance,
-                *settings,
+                noise_variance,
+                settings.clone(),
             )),
         }
     }
 
-    /// The file form of this generator.
-    pub fn record(&self) -> GeneratorRecord {
-        match self {
+    /// The file form of this generator. An EKF on a URDF arm has none
+    /// yet (the file would have to carry the arm), and says so.
+    pub fn record(&self) -> Result<GeneratorRecord, SpecError> {
+        Ok(match self {
             GeneratorSpec::Uio {
                 name,
                 params,
@@ -201,17 +217,25 @@ impl GeneratorSpec {
                 dt,
                 noise_variance,
                 settings,
-            } => GeneratorRecord::Ekf {
-                name: name.clone(),
-                p: arm.p,
-                fd: arm.fd,
-                fs: arm.fs,
-                coulomb_smoothing: *coulomb_smoothing,
-                dt: *dt,
-                noise_variance: *noise_variance,
-                settings: *settings,
-            },
-        }
+            } => {
+                let Arm::TwoLink(arm) = arm else {
+                    return Err(SpecError::new(
+                        name.as_str(),
+                        "an EKF on a URDF arm cannot be saved in a detector file yet (the file records the paper's arm by p, fd, fs); evaluate it with `evaluate --ekf`",
+                    ));
+                };
+                GeneratorRecord::Ekf {
+                    name: name.clone(),
+                    p: arm.p,
+                    fd: arm.fd,
+                    fs: arm.fs,
+                    coulomb_smoothing: *coulomb_smoothing,
+                    dt: *dt,
+                    noise_variance: noise_variance.clone(),
+                    settings: settings.clone(),
+                }
+            }
+        })
     }
 }
 
@@ -256,7 +280,7 @@ pub enum GeneratorRecord {
         /// Sampling period (s).
         dt: f64,
         /// R per sensor.
-        noise_variance: [f64; 4],
+        noise_variance: Vec<f64>,
         /// Settings.
         settings: EkfSettings,
     },
@@ -323,6 +347,17 @@ impl GeneratorRecord {
                 crate::fields::check_non_negative(&f("fd"), fd)?;
                 crate::fields::check_non_negative(&f("fs"), fs)?;
                 crate::fields::check_non_negative(&f("noise_variance"), noise_variance)?;
+                for (what, len) in [
+                    ("noise_variance", noise_variance.len()),
+                    ("settings.process_noise", settings.process_noise.len()),
+                ] {
+                    if len != 4 {
+                        return Err(SpecError::new(
+                            f(what),
+                            format!("has {len} entries; the paper's arm has 4 states"),
+                        ));
+                    }
+                }
                 for (name, v) in [("coulomb_smoothing", *coulomb_smoothing), ("dt", *dt)] {
                     if !(v.is_finite() && v > 0.0) {
                         return Err(SpecError::new(
@@ -343,11 +378,11 @@ impl GeneratorRecord {
                     .map_err(|m| SpecError::new(f("settings"), m))?;
                 Ok(GeneratorSpec::Ekf {
                     name: name.clone(),
-                    arm: TwoLinkArm::new(*p, *fd, *fs),
+                    arm: Arm::TwoLink(TwoLinkArm::new(*p, *fd, *fs)),
                     coulomb_smoothing: *coulomb_smoothing,
                     dt: *dt,
-                    noise_variance: *noise_variance,
-                    settings: *settings,
+                    noise_variance: noise_variance.clone(),
+                    settings: settings.clone(),
                 })
             }
         }

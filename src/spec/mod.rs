@@ -181,6 +181,15 @@ impl DesignSpec {
         check_finite("linearization.q", &self.linearization.q)?;
         self.design.validate(N_STATES)?;
         self.ekf.validate().map_err(|m| SpecError::new("ekf", m))?;
+        if self.ekf.process_noise.len() != N_STATES {
+            return Err(SpecError::new(
+                "ekf.process_noise",
+                format!(
+                    "has {} entries; the arm has {N_STATES} states (q1, q2, dq1, dq2)",
+                    self.ekf.process_noise.len()
+                ),
+            ));
+        }
         self.compensation.validate("compensation")?;
 
         let structure = self.structure.validate(N_STATES, N_OUTPUTS)?;
@@ -201,7 +210,7 @@ impl DesignSpec {
             discretization: self.sampling.discretization,
             structure,
             operating_q: DVector::from_column_slice(&self.linearization.q),
-            ekf: self.ekf,
+            ekf: self.ekf.clone(),
             compensation: self.compensation,
         };
         // Derived quantities must be finite too: huge but finite parameters

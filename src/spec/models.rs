@@ -11,8 +11,8 @@ use crate::fields::{SpecError, check_finite, check_non_negative, matrix_from_row
 use crate::files::{self, FileError, Result};
 use crate::limits::MAX_PLANT_STATES;
 use crate::model::{
-    Arm, CompensationSettings, ContinuousModel, Control, DiscreteModel, EkfSettings, LinearPlant,
-    PidGains, Plant, PlantModel, ReferenceSpec, SerialArm, discretize,
+    Arm, CompensationSettings, ContinuousModel, Control, DiscreteModel, EkfResidual, EkfSettings,
+    LinearPlant, PidGains, Plant, PlantModel, ReferenceSpec, SerialArm, discretize,
 };
 use crate::settings::DesignSection;
 use nalgebra::{DMatrix, DVector, Vector3};
@@ -244,6 +244,10 @@ struct UrdfRobotSpec {
     /// Coulomb friction per joint (default none).
     #[serde(default)]
     fs: Option<Vec<f64>>,
+    /// Width ε (rad/s) of the smoothed Coulomb term tanh(dq/ε) of the EKF
+    /// (the simulated robot uses sgn(dq)).
+    #[serde(default = "super::default_coulomb_smoothing")]
+    coulomb_smoothing: f64,
 }
 
 /// The `linearization:` section of a URDF arm: the rest pose.
@@ -264,6 +268,46 @@ struct UrdfControllerSpec {
     ki: Vec<f64>,
 }
 
+/// The `ekf:` section of a URDF arm: each setting optional, over the
+/// defaults for its number of joints.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UrdfEkfSpec {
+    process_noise: Option<Vec<f64>>,
+    residual: Option<EkfResidual>,
+    substeps: Option<usize>,
+    initial_covariance: Option<f64>,
+    min_measurement_variance: Option<f64>,
+}
+
+impl UrdfEkfSpec {
+    /// The settings for an arm of `n` joints, checked.
+    fn settings(&self, n: usize) -> std::result::Result<EkfSettings, SpecError> {
+        let d = EkfSettings::for_joints(n);
+        let e = EkfSettings {
+            process_noise: self.process_noise.clone().unwrap_or(d.process_noise),
+            residual: self.residual.unwrap_or(d.residual),
+            substeps: self.substeps.unwrap_or(d.substeps),
+            initial_covariance: self.initial_covariance.unwrap_or(d.initial_covariance),
+            min_measurement_variance: self
+                .min_measurement_variance
+                .unwrap_or(d.min_measurement_variance),
+        };
+        e.validate().map_err(|m| SpecError::new("ekf", m))?;
+        if e.process_noise.len() != 2 * n {
+            return Err(SpecError::new(
+                "ekf.process_noise",
+                format!(
+                    "has {} entries; the arm has {} states (q and dq of {n} joints)",
+                    e.process_noise.len(),
+                    2 * n
+                ),
+            ));
+        }
+        Ok(e)
+    }
+}
+
 /// A spec whose robot is a URDF file.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -275,6 +319,9 @@ struct UrdfDesignSpec {
     /// The joint reference, every joint.
     #[serde(default)]
     reference: Option<ReferenceSpec>,
+    /// Settings of the EKF baseline, each over [`EkfSettings::for_joints`].
+    #[serde(default)]
+    ekf: UrdfEkfSpec,
     sampling: SamplingSpec,
     structure: StructureSpec,
     #[serde(default)]
@@ -299,6 +346,13 @@ impl UrdfDesignSpec {
     fn validate(&self, dir: &Path) -> std::result::Result<Spec, UrdfSpecError> {
         let r = &self.robot;
         check_finite("robot.gravity", &r.gravity)?;
+        if !(r.coulomb_smoothing.is_finite() && r.coulomb_smoothing > 0.0) {
+            return Err(SpecError::new(
+                "robot.coulomb_smoothing",
+                format!("must be positive, got {}", r.coulomb_smoothing),
+            )
+            .into());
+        }
         self.sampling.validate()?;
         let path = dir.join(&r.urdf);
         let text = files::read_to_string(&path).map_err(UrdfSpecError::File)?;
@@ -395,17 +449,18 @@ impl UrdfDesignSpec {
                 .into());
             }
         };
+        let ekf = self.ekf.settings(n)?;
         Ok(Spec {
             plant: Plant {
                 kind: format!("the URDF arm `{}` ({n} joints)", arm.name),
                 model: PlantModel::Arm(Arm::Serial(arm)),
-                coulomb_smoothing: super::default_coulomb_smoothing(),
+                coulomb_smoothing: r.coulomb_smoothing,
                 control,
                 dt: self.sampling.dt,
                 discretization: self.sampling.discretization,
                 structure,
                 operating_q: cont.x_e.rows(0, n).into_owned(),
-                ekf: EkfSettings::default(),
+                ekf,
                 compensation: CompensationSettings::default(),
             },
             design: self.design.clone(),

@@ -228,7 +228,7 @@ fn rebuilt(
         .iter()
         .position(|r| r.rate == Some(f.rate))
         .unwrap_or(0);
-    let file = c.file(rule);
+    let file = c.file(rule).map_err(|e| FileError::invalid(&f.path, e))?;
     let same_as_shipped = if quick {
         None
     } else {
