@@ -548,3 +548,28 @@ fn absurd_or_inconsistent_linear_plants_are_refused() {
         &["structure.Df", "l = 2 sensors"],
     );
 }
+
+#[test]
+fn a_simulation_with_more_faults_than_a_sample_holds_is_refused() {
+    // 40 fault columns are a valid structure (at most 64), but a Sample
+    // holds at most 32 values per kind: the scenario says so.
+    let dir = tempfile::tempdir().unwrap();
+    let cols = |v: &str| format!("[{}]", vec![v; 40].join(", "));
+    let spec = format!(
+        "plant: linear\nlinear:\n  A_c: [[-1, 0, 0], [0, -1, 0], [0, 0, -1]]\n  B_c: [[1], [0], [0]]\n  C: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\nsampling: {{dt: 0.01}}\nstructure:\n  Bf: [{z}, {z}, {z}]\n  Df: [{o}, {z}, {z}]\n  Bd: [[0], [1], [0]]\n  Dd: [[0], [0], [0]]\n",
+        z = cols("0"),
+        o = cols("1"),
+    );
+    let p = dir.path().join("wide.yaml");
+    std::fs::write(&p, spec).unwrap();
+    let sc = scenario(
+        dir.path(),
+        "s.yaml",
+        p.to_str().unwrap(),
+        "duration: 1\nseed: 1\nnoise_variance: [0, 0, 0]\n",
+    );
+    assert_fails(
+        &run(&["simulate", &sc, "--csv", "/dev/null"]),
+        &["40 faults", "at most 32"],
+    );
+}

@@ -767,13 +767,17 @@ impl ScenarioFile {
                 }
             }
         }
+        // What a Sample holds (Scenario::sample_dims).
         let (nf, nd) = (
             if linear.is_some() {
                 plant.structure.n_faults()
             } else {
                 l
             },
-            plant.structure.n_disturbances(),
+            match plant.arm() {
+                Some(a) => a.joints(),
+                None => plant.structure.n_disturbances(),
+            },
         );
         if nf.max(nd).max(plant.n_inputs()) > super::CAPACITY {
             return Err(SpecError::new(
