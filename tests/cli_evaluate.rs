@@ -524,3 +524,30 @@ fn a_shipped_detector_without_its_scenario_or_unreadable_is_named() {
     std::fs::write(&elsewhere, "name: [not, a, detector]\n").unwrap();
     report(&["elsewhere.detector.yaml"]);
 }
+
+#[test]
+fn a_bad_plant_scenario_stops_the_report() {
+    // scenarios/plants/ is read with the 2-DOF scenarios, before the study
+    // spends its minutes: a scenario that does not fit its plant is named
+    // and nothing is written.
+    let dir = tempfile::tempdir().unwrap();
+    let designs = dir.path().join("designs");
+    copy_tree(std::path::Path::new("designs"), &designs);
+    let puma = designs.join("scenarios/plants/puma560.yaml");
+    let text = std::fs::read_to_string(&puma).unwrap();
+    std::fs::write(&puma, text.replace("{sensor: 9,", "{sensor: 13,")).unwrap();
+    let out = dir.path().join("r");
+    assert_fails(
+        &run(&[
+            "report",
+            "--designs",
+            designs.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quick",
+            "--quiet",
+        ]),
+        &["puma560.yaml", "faults[1].sensor", "from 1 to 12"],
+    );
+    assert!(!out.exists(), "a failed report wrote {}", out.display());
+}

@@ -561,6 +561,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
         .iter()
         .map(|p| Scenario::load(p))
         .collect::<Result<_, FileError>>()?;
+    let plant_scenarios = plants::load(s)?;
     // The study designs on its spec; scenarios of another spec (the torque
     // structure's) need observers designed for that spec, and are left out
     // here, said so in the index.
@@ -764,7 +765,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     }
     let truth = simulate(&scenarios[0], 0).map_err(Error::from)?;
     stage("plants");
-    let plant_study = plants::run(s, progress)?;
+    let plant_study = plants::run(s, plant_scenarios, progress)?;
     let detectors = calibrated
         .iter()
         .flat_map(|(first, cal)| {

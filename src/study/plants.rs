@@ -84,13 +84,22 @@ fn settings(s: &StudySettings) -> EvaluationSettings {
     e
 }
 
-/// Run the quick study on every plant scenario. Every scenario and spec is
-/// read first; nothing is written.
-pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Result<Vec<PlantStudy>> {
-    let scenarios: Vec<Scenario> = plant_scenarios(&s.designs)?
+/// Read and check every plant scenario (and the spec each names), so that
+/// the study refuses a bad one before any run.
+pub fn load(s: &StudySettings) -> Result<Vec<Scenario>> {
+    Ok(plant_scenarios(&s.designs)?
         .iter()
         .map(|p| Scenario::load(p))
-        .collect::<std::result::Result<_, _>>()?;
+        .collect::<std::result::Result<_, _>>()?)
+}
+
+/// Run the quick study on the plant scenarios [`load`] read; nothing is
+/// written.
+pub fn run(
+    s: &StudySettings,
+    scenarios: Vec<Scenario>,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<Vec<PlantStudy>> {
     let mut out = Vec::new();
     let ev = settings(s);
     let obs_dir = s.out.join(PLANTS_DIR).join("observers");
