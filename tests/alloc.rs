@@ -50,9 +50,9 @@ fn step_loop_does_not_allocate() {
     let first = sim.next().unwrap().unwrap();
     let (allocs, (n, checksum)) = allocations_in(|| {
         let mut n = 1;
-        let mut checksum = first.x.sum();
+        let mut checksum: f64 = first.x.iter().sum();
         for s in sim.by_ref() {
-            checksum += s.unwrap().x.sum();
+            checksum += s.unwrap().x.iter().sum::<f64>();
             n += 1;
         }
         (n, checksum)

@@ -493,6 +493,24 @@ fn copy_tree(from: &std::path::Path, to: &std::path::Path) {
     }
 }
 
+/// `report --quick` from `designs` into `out` fails cleanly naming every
+/// needle, and writes nothing.
+fn report_fails(designs: &std::path::Path, out: &std::path::Path, needles: &[&str]) {
+    assert_fails(
+        &run(&[
+            "report",
+            "--designs",
+            designs.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quick",
+            "--quiet",
+        ]),
+        needles,
+    );
+    assert!(!out.exists(), "a failed report wrote {}", out.display());
+}
+
 #[test]
 fn a_shipped_detector_without_its_scenario_or_unreadable_is_named() {
     // The report rebuilds designs/detectors/NAME.detector.yaml on
@@ -502,21 +520,7 @@ fn a_shipped_detector_without_its_scenario_or_unreadable_is_named() {
     let designs = dir.path().join("designs");
     copy_tree(std::path::Path::new("designs"), &designs);
     let out = dir.path().join("r");
-    let report = |needles: &[&str]| {
-        assert_fails(
-            &run(&[
-                "report",
-                "--designs",
-                designs.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--quick",
-                "--quiet",
-            ]),
-            needles,
-        );
-        assert!(!out.exists(), "a failed report wrote {}", out.display());
-    };
+    let report = |needles: &[&str]| report_fails(&designs, &out, needles);
     let shipped = designs.join("detectors/paper.detector.yaml");
     let elsewhere = designs.join("detectors/elsewhere.detector.yaml");
     std::fs::rename(&shipped, &elsewhere).unwrap();
@@ -536,18 +540,9 @@ fn a_bad_plant_scenario_stops_the_report() {
     let puma = designs.join("scenarios/plants/puma560.yaml");
     let text = std::fs::read_to_string(&puma).unwrap();
     std::fs::write(&puma, text.replace("{sensor: 9,", "{sensor: 13,")).unwrap();
-    let out = dir.path().join("r");
-    assert_fails(
-        &run(&[
-            "report",
-            "--designs",
-            designs.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quick",
-            "--quiet",
-        ]),
+    report_fails(
+        &designs,
+        &dir.path().join("r"),
         &["puma560.yaml", "faults[1].sensor", "from 1 to 12"],
     );
-    assert!(!out.exists(), "a failed report wrote {}", out.display());
 }

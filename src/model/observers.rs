@@ -53,30 +53,27 @@ pub struct EkfSettings {
 }
 
 impl Default for EkfSettings {
+    /// The paper's arm: [`EkfSettings::for_joints`] of 2.
     fn default() -> Self {
-        Self {
-            // Unmodelled Coulomb torque (up to 1.5 N m) moves the velocity by
-            // ~M⁻¹ f_s Δt ≈ 0.07 rad/s per sample at worst: the rate states
-            // get most of the process noise.
-            process_noise: vec![1e-6, 1e-6, 1e-3, 1e-3],
-            residual: EkfResidual::Innovation,
-            substeps: 8,
-            initial_covariance: 1e-2,
-            min_measurement_variance: 1e-12,
-        }
+        Self::for_joints(2)
     }
 }
 
 impl EkfSettings {
-    /// The defaults for an arm of `joints` joints: the same rule as the
-    /// paper's arm, 1e-6 per sample on every angle and 1e-3 on every rate
-    /// (unmodelled friction and model error move the rates).
+    /// The defaults for an arm of `joints` joints: 1e-6 per sample on
+    /// every angle and 1e-3 on every rate. On the paper's arm unmodelled
+    /// Coulomb torque (up to 1.5 N m) moves the velocity by ~M⁻¹ f_s Δt ≈
+    /// 0.07 rad/s per sample at worst: the rate states get most of the
+    /// process noise.
     pub fn for_joints(joints: usize) -> Self {
-        let mut q = vec![1e-6; joints];
-        q.extend(std::iter::repeat_n(1e-3, joints));
+        let mut process_noise = vec![1e-6; joints];
+        process_noise.extend(std::iter::repeat_n(1e-3, joints));
         Self {
-            process_noise: q,
-            ..Self::default()
+            process_noise,
+            residual: EkfResidual::Innovation,
+            substeps: 8,
+            initial_covariance: 1e-2,
+            min_measurement_variance: 1e-12,
         }
     }
 

@@ -345,7 +345,7 @@ fn write_row(w: &mut dyn Write, s: &Sample) -> std::io::Result<()> {
 
 /// Running RMS of the tracking error q − q_d per joint (true angles); no
 /// joints on a plant that is not a robot.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TrackingError {
     sum: Vec<f64>,
     n: u64,

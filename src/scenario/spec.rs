@@ -767,29 +767,7 @@ impl ScenarioFile {
                 }
             }
         }
-        // What a Sample holds (Scenario::sample_dims).
-        let (nf, nd) = (
-            if linear.is_some() {
-                plant.structure.n_faults()
-            } else {
-                l
-            },
-            match plant.arm() {
-                Some(a) => a.joints(),
-                None => plant.structure.n_disturbances(),
-            },
-        );
-        if nf.max(nd).max(plant.n_inputs()) > super::CAPACITY {
-            return Err(SpecError::new(
-                "spec",
-                format!(
-                    "has {nf} faults, {nd} disturbances and {} inputs; a simulation takes at most {} of each",
-                    plant.n_inputs(),
-                    super::CAPACITY
-                ),
-            ));
-        }
-        Ok(Scenario {
+        let sc = Scenario {
             path: path.to_path_buf(),
             spec_path,
             truth_arm,
@@ -804,7 +782,19 @@ impl ScenarioFile {
             initial_state,
             truth: self.truth,
             linear,
-        })
+        };
+        let (nf, nd) = sc.sample_dims();
+        let m = sc.plant.n_inputs();
+        if nf.max(nd).max(m) > super::CAPACITY {
+            return Err(SpecError::new(
+                "spec",
+                format!(
+                    "has {nf} faults, {nd} disturbances and {m} inputs; a simulation takes at most {} of each",
+                    super::CAPACITY
+                ),
+            ));
+        }
+        Ok(sc)
     }
 }
 

@@ -48,11 +48,6 @@ impl Values {
     pub fn as_mut_slice(&mut self) -> &mut [f64] {
         &mut self.v[..self.len]
     }
-
-    /// Sum of the entries.
-    pub fn sum(&self) -> f64 {
-        self.as_slice().iter().sum()
-    }
 }
 
 impl Deref for Values {

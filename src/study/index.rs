@@ -7,7 +7,7 @@ use crate::detection::TestKind;
 use crate::detection::budget::MeasuredRate;
 use std::fmt::Write as _;
 
-fn opt_s(v: Option<f64>) -> String {
+pub(super) fn opt_s(v: Option<f64>) -> String {
     v.map_or("–".into(), |x| format!("{x:.2} s"))
 }
 
@@ -45,7 +45,7 @@ fn row<'a>(
         .find(|x| x.detector == name && x.rate_per_hour == Some(budget) && x.scenario == scenario)
 }
 
-fn held(x: &ResultRow) -> String {
+pub(super) fn held(x: &ResultRow) -> String {
     match x.held_out {
         Some(h) => format!(
             "{} [≤ {}]",

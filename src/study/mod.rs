@@ -109,6 +109,20 @@ impl StudySettings {
         TestKind::ALL.iter().map(|&k| TestSettings::of(k)).collect()
     }
 
+    /// The evaluation settings of every group but the paper scenario's
+    /// (and of the other plants): [`OTHER_BUDGET`] only, no ROC levels,
+    /// and the default calibration length for it unless `quick`.
+    pub fn other_evaluation(&self) -> EvaluationSettings {
+        let mut e = self.evaluation();
+        e.calibration.roc_rates.clear();
+        e.calibration.false_alarm_rates = vec![OTHER_BUDGET];
+        if !self.quick {
+            e.calibration.hours = None;
+            e.calibration.held_out_hours = None;
+        }
+        e
+    }
+
     /// The tests calibrated for scenarios other than the paper's group:
     /// the two sequential tests (the comparison with the paper's bands is
     /// the paper scenario's; this keeps the report within two minutes).
@@ -616,34 +630,10 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     let feasible = analysis::select_feasible(&sys)?;
 
     // Generators and plans.
-    let mut gens: Vec<GeneratorSpec> = designs
-        .iter()
-        .map(|d| {
-            Ok(GeneratorSpec::Uio {
-                name: d.name.clone(),
-                params: d
-                    .file
-                    .params(&sys)
-                    .map_err(|e| invalid(&spec_path, &d.name, e.to_string()))?,
-                C: sys.C.clone(),
-                compensation: None,
-            })
-        })
-        .collect::<Result<_>>()?;
+    let mut gens = uio_generators(&designs, &sys, &spec_path)?;
     let ekf_index = gens.len();
     let other_tests = s.other_tests();
-    let named = |gens: &[GeneratorSpec], tests: &[TestSettings]| -> Vec<DetectorPlan> {
-        (0..gens.len())
-            .flat_map(|g| tests.iter().map(move |t| (g, t.clone())))
-            .map(|(g, t)| DetectorPlan {
-                name: format!("{}/{}", gens[g].name(), t.kind),
-                generators: vec![g],
-                test: t,
-                isolation,
-                rates: None,
-            })
-            .collect()
-    };
+    let named = |gens: &[GeneratorSpec], tests: &[TestSettings]| plans_for(gens, tests, isolation);
 
     // Shipped detectors calibrated on a group's scenario at one of its
     // budgets are rebuilt with that group: they share its runs.
@@ -655,16 +645,11 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     // Calibration per group; the EKF's R is the group's noise.
     let mut calibrated: Vec<(usize, Vec<Calibrated>)> = Vec::new();
     let group_settings = |first: usize| -> EvaluationSettings {
-        let mut e = ev.clone();
         if first != 0 {
-            e.calibration.roc_rates.clear();
-            e.calibration.false_alarm_rates = vec![OTHER_BUDGET];
-            if !s.quick {
-                e.calibration.hours = None;
-                e.calibration.held_out_hours = None;
-            }
+            s.other_evaluation()
+        } else {
+            ev.clone()
         }
-        e
     };
     let runs_of = |first: usize| {
         let e = group_settings(first);
@@ -832,6 +817,85 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     })
 }
 
+/// The designs as residual generators on `sys` (uncompensated UIOs);
+/// `spec_path` names the spec in messages.
+fn uio_generators(
+    designs: &[DesignSummary],
+    sys: &System,
+    spec_path: &Path,
+) -> Result<Vec<GeneratorSpec>> {
+    designs
+        .iter()
+        .map(|d| {
+            Ok(GeneratorSpec::Uio {
+                name: d.name.clone(),
+                params: d
+                    .file
+                    .params(sys)
+                    .map_err(|e| invalid(spec_path, &d.name, e.to_string()))?,
+                C: sys.C.clone(),
+                compensation: None,
+            })
+        })
+        .collect()
+}
+
+/// One detector per generator and test, named `GENERATOR/TEST`.
+fn plans_for(
+    gens: &[GeneratorSpec],
+    tests: &[TestSettings],
+    isolation: IsolationSettings,
+) -> Vec<DetectorPlan> {
+    (0..gens.len())
+        .flat_map(|g| tests.iter().map(move |t| (g, t.clone())))
+        .map(|(g, t)| DetectorPlan {
+            name: format!("{}/{}", gens[g].name(), t.kind),
+            generators: vec![g],
+            test: t,
+            isolation,
+            rates: None,
+        })
+        .collect()
+}
+
+/// Design `name` for `spec`'s plant with settings `st`, checked on `sys`;
+/// its observer file names the spec relative to `obs_dir`, where it goes.
+fn summarize_design(
+    spec: &Spec,
+    spec_path: &Path,
+    sys: &System,
+    st: &crate::settings::DesignSection,
+    name: String,
+    method: String,
+    obs_dir: &Path,
+) -> Result<DesignSummary> {
+    let d = design::design(&spec.plant, st, &|_, _| {})?;
+    Ok(DesignSummary {
+        name,
+        method,
+        check: design::check(sys, &d.params, &spec.design)?,
+        history: d.history.clone(),
+        file: d.to_file(Some(files::relative_path(spec_path, obs_dir))),
+    })
+}
+
+/// Stage each design's observer file as `dir/NAME.observer.yaml`.
+fn stage_observers<'a>(
+    out: &mut OutputSet,
+    dir: &Path,
+    designs: impl IntoIterator<Item = &'a DesignSummary>,
+) -> Result<()> {
+    for d in designs {
+        let path = dir.join(format!("{}.observer.yaml", d.name));
+        let text = files::to_yaml(&d.file).map_err(|source| FileError::Yaml {
+            path: path.clone(),
+            source,
+        })?;
+        out.add_bytes(&path, text.as_bytes())?;
+    }
+    Ok(())
+}
+
 fn make_designs(
     s: &StudySettings,
     spec: &Spec,
@@ -867,11 +931,13 @@ fn make_designs(
         if s.quick {
             st.ga.generations = 10;
         }
-        let d = design::design(&spec.plant, &st, &|_, _| {})?;
-        let file = d.to_file(Some(files::relative_path(spec_path, &obs_dir)));
-        out.push(DesignSummary {
-            name: name.into(),
-            method: format!(
+        out.push(summarize_design(
+            spec,
+            spec_path,
+            sys,
+            &st,
+            name.into(),
+            format!(
                 "{method}, hard {}",
                 match hard {
                     HardSpec::Feasible => "feasible".to_string(),
@@ -879,10 +945,8 @@ fn make_designs(
                     HardSpec::List(l) => format!("{l:?}"),
                 }
             ),
-            check: design::check(sys, &d.params, &spec.design)?,
-            history: d.history.clone(),
-            file,
-        });
+            &obs_dir,
+        )?);
     }
     Ok(out)
 }
@@ -902,16 +966,11 @@ pub struct StudyOutcome {
 pub fn write(r: &StudyResults, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Result<StudyOutcome> {
     let out_dir = &r.settings.out;
     let mut out = OutputSet::new();
-    for d in r.designs.iter().skip(1) {
-        let path = out_dir
-            .join("observers")
-            .join(format!("{}.observer.yaml", d.name));
-        let text = files::to_yaml(&d.file).map_err(|source| FileError::Yaml {
-            path: path.clone(),
-            source,
-        })?;
-        out.add_bytes(&path, text.as_bytes())?;
-    }
+    stage_observers(
+        &mut out,
+        &out_dir.join("observers"),
+        r.designs.iter().skip(1),
+    )?;
     for d in &r.shipped {
         let path = out_dir.join("detectors").join(
             d.path
@@ -921,18 +980,9 @@ pub fn write(r: &StudyResults, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resu
         let text = d.file.to_yaml(&path)?;
         out.add_bytes(&path, text.as_bytes())?;
     }
+    let plant_observers = out_dir.join(plants::PLANTS_DIR).join("observers");
     for p in &r.plants {
-        for d in &p.designs {
-            let path = out_dir
-                .join(plants::PLANTS_DIR)
-                .join("observers")
-                .join(format!("{}.observer.yaml", d.name));
-            let text = files::to_yaml(&d.file).map_err(|source| FileError::Yaml {
-                path: path.clone(),
-                source,
-            })?;
-            out.add_bytes(&path, text.as_bytes())?;
-        }
+        stage_observers(&mut out, &plant_observers, &p.designs)?;
     }
     progress(Progress::Stage("figures"));
     let (pngs, mut failed) = figures::all(r);

@@ -10,16 +10,16 @@
 //! study's own page and figures do not depend on it.
 
 use super::figures::{Figure, SHOWN_TEST, residual_figure};
+use super::index::{held, opt_s};
 use super::{
-    DesignSummary, OTHER_BUDGET, Progress, ResultRow, StudySettings, files_in, invalid, result_row,
+    DesignSummary, OTHER_BUDGET, Progress, ResultRow, StudySettings, files_in, plans_for,
+    result_row, summarize_design, uio_generators,
 };
 use crate::analysis::{self, Analysis};
 use crate::conditions::System;
-use crate::design;
-use crate::detection::{IsolationSettings, TestSettings};
+use crate::detection::IsolationSettings;
 use crate::error::{Error, Result};
-use crate::evaluate::{self, DetectorPlan, DetectorResult, EvaluationSettings};
-use crate::files;
+use crate::evaluate::{self, DetectorResult, EvaluationSettings};
 use crate::report::{self, Curve, FigureError, Image, Panel};
 use crate::scenario::{Scenario, Trace, simulate};
 use crate::settings::{HardSpec, Method};
@@ -69,19 +69,14 @@ pub fn plant_scenarios(designs: &Path) -> Result<Vec<std::path::PathBuf>> {
     Ok(v)
 }
 
-/// The evaluation settings of the plants: the study's, at [`OTHER_BUDGET`]
-/// only, with the calibration the other 2-DOF groups get.
+/// The evaluation settings of the plants: those of the 2-DOF study's
+/// other groups, with run 0's trace kept for the figures.
 fn settings(s: &StudySettings) -> EvaluationSettings {
-    let mut e = s.evaluation();
-    e.calibration.roc_rates.clear();
-    e.calibration.false_alarm_rates = vec![OTHER_BUDGET];
-    if !s.quick {
-        e.calibration.hours = None;
-        e.calibration.held_out_hours = None;
+    EvaluationSettings {
+        keep_trace: true,
+        track_roc: false,
+        ..s.other_evaluation()
     }
-    e.keep_trace = true;
-    e.track_roc = false;
-    e
 }
 
 /// Read and check every plant scenario (and the spec each names), so that
@@ -121,33 +116,22 @@ pub fn run(
             if s.quick {
                 st.ga.generations = st.ga.generations.min(5);
             }
-            let d = design::design(&sc.plant, &st, &|_, _| {})?;
-            designs.push(DesignSummary {
-                name: format!("{name}-{dname}"),
-                method: if method == Method::Kinematic {
-                    "kinematic (model-free: q against the integral of its measured rate)".into()
-                } else {
-                    format!("{method}, hard feasible")
-                },
-                check: design::check(&sys, &d.params, &spec.design)?,
-                history: d.history.clone(),
-                file: d.to_file(Some(files::relative_path(&sc.spec_path, &obs_dir))),
-            });
+            let label = if method == Method::Kinematic {
+                "kinematic (model-free: q against the integral of its measured rate)".into()
+            } else {
+                format!("{method}, hard feasible")
+            };
+            designs.push(summarize_design(
+                &spec,
+                &sc.spec_path,
+                &sys,
+                &st,
+                format!("{name}-{dname}"),
+                label,
+                &obs_dir,
+            )?);
         }
-        let mut gens = designs
-            .iter()
-            .map(|d| {
-                Ok(crate::observer::GeneratorSpec::Uio {
-                    name: d.name.clone(),
-                    params: d
-                        .file
-                        .params(&sys)
-                        .map_err(|e| invalid(&sc.spec_path, &d.name, e.to_string()))?,
-                    C: sys.C.clone(),
-                    compensation: None,
-                })
-            })
-            .collect::<Result<Vec<_>>>()?;
+        let mut gens = uio_generators(&designs, &sys, &sc.spec_path)?;
         // The EKF baseline on an arm (on a linear plant it has no model).
         if sc.plant.arm().is_some() {
             gens.push(
@@ -156,16 +140,7 @@ pub fn run(
                     .renamed(&format!("{name}-ekf")),
             );
         }
-        let plans: Vec<DetectorPlan> = (0..gens.len())
-            .flat_map(|g| s.other_tests().into_iter().map(move |t| (g, t)))
-            .map(|(g, t): (usize, TestSettings)| DetectorPlan {
-                name: format!("{}/{}", gens[g].name(), t.kind),
-                generators: vec![g],
-                test: t,
-                isolation: IsolationSettings::default(),
-                rates: None,
-            })
-            .collect();
+        let plans = plans_for(&gens, &s.other_tests(), IsolationSettings::default());
         progress(Progress::Stage("plants"));
         let cal = evaluate::calibrate(&sc, &gens, &plans, &ev, &|_, _| {})?;
         let full = evaluate::evaluate(&sc, &cal, &ev, &|| {})?;
@@ -202,6 +177,7 @@ fn truth_figure(p: &PlantStudy) -> std::result::Result<Image, FigureError> {
     let sc = &p.scenario_data;
     let t: Vec<f64> = p.truth.samples.iter().map(|s| s.t).collect();
     let mut sensors: Vec<usize> = sc.faults.iter().map(|f| f.sensor).collect();
+    sensors.sort_unstable();
     sensors.dedup();
     let faults = sensors
         .iter()
@@ -289,10 +265,6 @@ pub fn figures(plants: &[PlantStudy]) -> (Vec<Figure>, Vec<(String, String)>) {
     (ok, failed)
 }
 
-fn opt_s(v: Option<f64>) -> String {
-    v.map_or("–".into(), |x| format!("{x:.2} s"))
-}
-
 /// The page `plants/README.md`; `figures` are (file in the report, caption).
 pub fn page(s: &StudySettings, plants: &[PlantStudy], figures: &[(String, String)]) -> String {
     let ev = settings(s);
@@ -352,12 +324,7 @@ pub fn page(s: &StudySettings, plants: &[PlantStudy], figures: &[(String, String
             "---|".repeat(faults.len())
         );
         for r in &p.results {
-            let held = r.held_out.map_or("–".into(), |h| {
-                format!(
-                    "{:.2} [≤ {:.2}]",
-                    h.false_alarms.per_hour, h.false_alarms.upper_95_per_hour
-                )
-            });
+            let held = held(r);
             let cells: Vec<String> = r
                 .summary
                 .faults
