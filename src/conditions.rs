@@ -603,6 +603,38 @@ pub mod stages {
         pub condition: Condition,
         /// LHS (minus the target I for 22/23) as M θ + c.
         pub map: Affine,
+        /// The linear part of `map` in matrix form.
+        pub form: RowForm,
+    }
+
+    /// A term's linear part as Θ ↦ Θ R + F Θ S over the stage's unknown
+    /// matrix Θ = [T G] (stage 1) or [L1 L2] (stage 2), whose column-major
+    /// entries are θ. Only (18) has the F Θ S part; the QP uses the form to
+    /// find the hard conditions' null space row by row.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct RowForm {
+        /// Rows of Θ (n in stage 1, r in stage 2).
+        pub rows: usize,
+        /// R: (n + l) × (columns of the condition).
+        pub R: DMatrix<f64>,
+        /// (F, S) of the term F Θ S, if any.
+        pub coupling: Option<(DMatrix<f64>, DMatrix<f64>)>,
+    }
+
+    /// [top; bottom] stacked.
+    fn stack(top: &DMatrix<f64>, bottom: &DMatrix<f64>) -> DMatrix<f64> {
+        let mut m = DMatrix::zeros(top.nrows() + bottom.nrows(), top.ncols());
+        m.rows_mut(0, top.nrows()).copy_from(top);
+        m.rows_mut(top.nrows(), bottom.nrows()).copy_from(bottom);
+        m
+    }
+
+    fn form(rows: usize, R: DMatrix<f64>) -> RowForm {
+        RowForm {
+            rows,
+            R,
+            coupling: None,
+        }
     }
 
     fn rect_identity(r: usize, c: usize) -> DMatrix<f64> {
@@ -649,7 +681,9 @@ pub mod stages {
     #[allow(non_snake_case)]
     pub fn stage1_terms(sys: &System, F: &DMatrix<f64>) -> Vec<Term> {
         let len = stage1_len(sys);
-        let id = rect_identity(sys.n(), sys.r());
+        let n = sys.n();
+        let id = rect_identity(n, sys.r());
+        let l_rows = DMatrix::zeros(sys.l(), n);
         vec![
             Term {
                 condition: Condition::StatesOutOfE,
@@ -657,6 +691,11 @@ pub mod stages {
                     let (T, G) = unpack_stage1(sys, t);
                     &G * &sys.C - &T * &sys.A + F * &T
                 }),
+                form: RowForm {
+                    rows: n,
+                    R: stack(&-&sys.A, &sys.C),
+                    coupling: Some((F.clone(), stack(&DMatrix::identity(n, n), &l_rows))),
+                },
             },
             Term {
                 condition: Condition::DisturbanceOutOfE,
@@ -664,6 +703,7 @@ pub mod stages {
                     let (T, G) = unpack_stage1(sys, t);
                     &G * &sys.Dd - &T * &sys.Bd
                 }),
+                form: form(n, stack(&-&sys.Bd, &sys.Dd)),
             },
             Term {
                 condition: Condition::FaultsReachE,
@@ -671,6 +711,7 @@ pub mod stages {
                     let (T, G) = unpack_stage1(sys, t);
                     &G * &sys.Df - &T * &sys.Bf - &id
                 }),
+                form: form(n, stack(&-&sys.Bf, &sys.Df)),
             },
         ]
     }
@@ -679,7 +720,9 @@ pub mod stages {
     #[allow(non_snake_case)]
     pub fn stage2_terms(sys: &System, T: &DMatrix<f64>) -> Vec<Term> {
         let len = stage2_len(sys);
-        let id = rect_identity(sys.r(), sys.r());
+        let r = sys.r();
+        let id = rect_identity(r, r);
+        let n_rows = |cols: usize| DMatrix::zeros(sys.n(), cols);
         vec![
             Term {
                 condition: Condition::StatesOutOfR,
@@ -687,6 +730,7 @@ pub mod stages {
                     let (L1, L2) = unpack_stage2(sys, t);
                     &L2 * &sys.C + &L1 * T
                 }),
+                form: form(r, stack(T, &sys.C)),
             },
             Term {
                 condition: Condition::DisturbanceOutOfR,
@@ -694,6 +738,7 @@ pub mod stages {
                     let (_, L2) = unpack_stage2(sys, t);
                     &L2 * &sys.Dd
                 }),
+                form: form(r, stack(&n_rows(sys.j()), &sys.Dd)),
             },
             Term {
                 condition: Condition::FaultsReachR,
@@ -701,6 +746,7 @@ pub mod stages {
                     let (_, L2) = unpack_stage2(sys, t);
                     &L2 * &sys.Df - &id
                 }),
+                form: form(r, stack(&n_rows(r), &sys.Df)),
             },
         ]
     }

@@ -8,15 +8,25 @@
 //! (21) and ‖L2 D_f − I‖². This is the only module that uses clarabel.
 //!
 //! Every clarabel status is mapped to a [`QpStatus`]; only `Solved` counts
-//! as success. Equality constraints are first reduced to an orthonormal
-//! basis of their row space (they are often redundant, e.g. (21) is empty
-//! when D_d = 0), and a solved point is projected onto their null space, so
-//! that hard conditions hold to rounding; the residual is measured and
+//! as success. The hard conditions' null space is found one of two ways
+//! ([`NullSpace`]):
+//!
+//! - `svd`: the equality constraints are reduced to an orthonormal basis of
+//!   their row space by one SVD (they are often redundant, e.g. (21) is
+//!   empty when D_d = 0), clarabel solves with them, and the solved point is
+//!   projected onto their null space;
+//! - `rows` ([`rows`]): the null space comes row block by row block from the
+//!   conditions' matrix form, and clarabel solves the problem reduced to it,
+//!   without constraints; O(n³)-sized pieces instead of one O(n⁶) SVD.
+//!
+//! Either way hard conditions hold to rounding; the residual is measured and
 //! reported, and a residual above [`HARD_TOL`] is a failure, not a success.
 
 #![allow(non_snake_case)]
 
-use crate::conditions::stages::{self, Term};
+pub mod rows;
+
+use crate::conditions::stages::{self, RowForm, Term};
 use crate::conditions::{Condition, System, UioParams, Weights};
 use crate::linalg::{self, Affine, LinalgError};
 use clarabel::algebra::CscMatrix;
@@ -41,6 +51,8 @@ pub struct QpSettings {
     pub tolerance: f64,
     /// clarabel's iteration limit.
     pub max_iter: u32,
+    /// How the hard conditions' null space is found.
+    pub null_space: NullSpace,
 }
 
 impl Default for QpSettings {
@@ -49,9 +61,36 @@ impl Default for QpSettings {
             regularization: 1e-8,
             tolerance: 1e-10,
             max_iter: 200,
+            null_space: NullSpace::Auto,
         }
     }
 }
+
+/// How a stage finds the null space of its hard conditions.
+///
+/// Both give the same subspace and the same minimiser up to rounding; they
+/// differ in cost and in how the solve is posed to clarabel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NullSpace {
+    /// `svd` up to [`AUTO_ROWS_ABOVE`] unknowns, `rows` above.
+    Auto,
+    /// One SVD of the whole (row-normalised) hard map; clarabel gets its
+    /// row space as equality constraints and the solution is projected on
+    /// the null space. O(k³) in the stage's k unknowns.
+    Svd,
+    /// The hard map in matrix form Θ R + F Θ S, solved by row blocks of
+    /// the real Schur form of F ([`rows`]); clarabel solves the problem
+    /// reduced to the null space, without constraints. Falls back to `svd`
+    /// where a row block is rank deficient or ill conditioned.
+    Rows,
+}
+
+/// `auto` uses `rows` above this many unknowns in a stage. Below it the SVD
+/// takes well under a millisecond, and its global rank decision is the
+/// reference (the paper's 2-DOF arm has 32 unknowns per stage; a 12-state
+/// arm with 12 sensors 288, where the SVD is most of a design's time).
+pub const AUTO_ROWS_ABOVE: usize = 64;
 
 impl QpSettings {
     /// Check the settings; the message names the field.
@@ -206,7 +245,25 @@ pub fn constrained_least_squares(
     // otherwise push the (18) rows below the rank tolerance).
     let (rows, null) = linalg::row_and_null_space(&linalg::normalize_rows(&hard_map.M))?;
     let k = rows.nrows();
+    let (x, status, iterations) = clarabel_solve(&P, q.as_slice(), &rows, settings)?;
+    let mut theta = x;
+    if status.is_success() && k > 0 {
+        // Project onto the constraint null space: hard conditions to rounding.
+        let t = DMatrix::from_column_slice(n_params, 1, &theta);
+        theta = (&null * null.tr_mul(&t)).iter().copied().collect();
+    }
+    Ok(checked(theta, status, iterations, &hard_map))
+}
 
+/// minimise ½ xᵀ P x + qᵀ x subject to A x = 0 with clarabel: the point,
+/// our reading of its status and its iterations.
+fn clarabel_solve(
+    P: &DMatrix<f64>,
+    q: &[f64],
+    A: &DMatrix<f64>,
+    settings: &QpSettings,
+) -> Result<(Vec<f64>, QpStatus, u32), QpError> {
+    let k = A.nrows();
     let clarabel_settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .tol_gap_abs(settings.tolerance)
@@ -215,25 +272,75 @@ pub fn constrained_least_squares(
         .max_iter(settings.max_iter)
         .build()
         .map_err(|e| QpError::Setup(format!("{e:?}")))?;
-    let Pc = dense_csc(&P, true);
-    let Ac = dense_csc(&rows, false);
+    let Pc = dense_csc(P, true);
+    let Ac = dense_csc(A, false);
     let b = vec![0.0; k];
     let cones = if k > 0 {
         vec![SupportedConeT::ZeroConeT(k)]
     } else {
         vec![]
     };
-    let mut solver = DefaultSolver::new(&Pc, q.as_slice(), &Ac, &b, &cones, clarabel_settings)
+    let mut solver = DefaultSolver::new(&Pc, q, &Ac, &b, &cones, clarabel_settings)
         .map_err(|e| QpError::Setup(e.to_string()))?;
     solver.solve();
     let sol = &solver.solution;
-    let mut status = QpStatus::from_clarabel(sol.status);
-    let mut theta = sol.x.clone();
-    if status.is_success() && k > 0 {
-        // Project onto the constraint null space: hard conditions to rounding.
-        let t = DMatrix::from_column_slice(n_params, 1, &theta);
-        theta = (&null * null.tr_mul(&t)).iter().copied().collect();
+    Ok((
+        sol.x.clone(),
+        QpStatus::from_clarabel(sol.status),
+        sol.iterations,
+    ))
+}
+
+/// minimise Σ w_k ‖M_k θ + c_k‖² + ε‖θ‖² over θ = N φ, for an orthonormal
+/// basis N of the hard conditions' null space: an unconstrained QP in φ.
+pub fn reduced_least_squares(
+    soft: &[(f64, &Affine)],
+    hard: &[&Affine],
+    null: &DMatrix<f64>,
+    settings: &QpSettings,
+) -> Result<StageSolution, QpError> {
+    let (n_params, d) = null.shape();
+    // Nᵀ N = I, so the regulariser stays ε‖φ‖².
+    let mut P = DMatrix::identity(d, d) * (2.0 * settings.regularization);
+    let mut q = DMatrix::zeros(d, 1);
+    for (w, a) in soft {
+        if *w == 0.0 {
+            continue;
+        }
+        let MN = &a.M * null;
+        let c = DMatrix::from_column_slice(a.c.len(), 1, &a.c);
+        P += MN.transpose() * &MN * (2.0 * w);
+        q += MN.transpose() * c * (2.0 * w);
     }
+    if P.iter().chain(q.iter()).any(|v| !v.is_finite()) {
+        return Err(QpError::NonFinite);
+    }
+    let none = DMatrix::zeros(0, d);
+    let (phi, status, iterations) = clarabel_solve(&P, q.as_slice(), &none, settings)?;
+    let theta: Vec<f64> = if phi.len() == d {
+        (null * DMatrix::from_column_slice(d, 1, &phi))
+            .iter()
+            .copied()
+            .collect()
+    } else {
+        vec![f64::NAN; n_params]
+    };
+    Ok(checked(
+        theta,
+        status,
+        iterations,
+        &Affine::stack(n_params, hard.iter().copied()),
+    ))
+}
+
+/// The solution with its hard residual measured, and a success downgraded
+/// when that residual is above [`HARD_TOL`] or θ is not finite.
+fn checked(
+    theta: Vec<f64>,
+    mut status: QpStatus,
+    iterations: u32,
+    hard_map: &Affine,
+) -> StageSolution {
     // Measured per unit row, like the rank decision: each condition's
     // residual relative to the size of its own coefficients.
     let hard_residual = hard_map
@@ -258,15 +365,16 @@ pub fn constrained_least_squares(
             status
         };
     }
-    Ok(StageSolution {
+    StageSolution {
         theta,
         status,
-        iterations: sol.iterations,
+        iterations,
         hard_residual,
-    })
+    }
 }
 
-fn weight_of(condition: Condition, w: &Weights) -> f64 {
+/// The weight of (24) on a soft `condition`'s squares (0 for (16), (17)).
+pub fn weight_of(condition: Condition, w: &Weights) -> f64 {
     match condition {
         Condition::StatesOutOfE => w.w2,
         Condition::StatesOutOfR => w.w3,
@@ -278,7 +386,10 @@ fn weight_of(condition: Condition, w: &Weights) -> f64 {
     }
 }
 
-fn solve_terms(
+/// Solve one stage: `terms` of [`stages::stage1_terms`] or
+/// [`stages::stage2_terms`] with `len` unknowns, those in `hard` exactly and
+/// the rest weighted by `w`.
+pub fn solve_stage(
     terms: &[Term],
     hard: &[Condition],
     w: &Weights,
@@ -290,11 +401,22 @@ fn solve_terms(
         .filter(|t| !hard.contains(&t.condition))
         .map(|t| (weight_of(t.condition, w), &t.map))
         .collect();
-    let hard_maps: Vec<&Affine> = terms
+    let hard_terms: Vec<&Term> = terms
         .iter()
         .filter(|t| hard.contains(&t.condition))
-        .map(|t| &t.map)
         .collect();
+    let hard_maps: Vec<&Affine> = hard_terms.iter().map(|t| &t.map).collect();
+    let by_rows = match s.null_space {
+        NullSpace::Svd => false,
+        NullSpace::Rows => true,
+        NullSpace::Auto => len > AUTO_ROWS_ABOVE,
+    };
+    if by_rows && !hard_terms.is_empty() {
+        let forms: Vec<&RowForm> = hard_terms.iter().map(|t| &t.form).collect();
+        if let Some(null) = rows::null_space(&forms, len) {
+            return reduced_least_squares(&soft, &hard_maps, &null, s);
+        }
+    }
     constrained_least_squares(&soft, &hard_maps, len, s)
 }
 
@@ -325,7 +447,7 @@ pub fn design_for_f(
     w: &Weights,
     s: &QpSettings,
 ) -> Result<QpDesign, QpError> {
-    let stage1 = solve_terms(
+    let stage1 = solve_stage(
         &stages::stage1_terms(sys, F),
         hard,
         w,
@@ -333,7 +455,7 @@ pub fn design_for_f(
         s,
     )?;
     let (T, _) = stages::unpack_stage1(sys, &stage1.theta);
-    let stage2 = solve_terms(
+    let stage2 = solve_stage(
         &stages::stage2_terms(sys, &T),
         hard,
         w,

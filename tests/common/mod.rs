@@ -60,3 +60,13 @@ pub fn assert_fails(out: &std::process::Output, needles: &[&str]) {
         assert!(err.contains(n), "missing {n:?} in: {err}");
     }
 }
+
+/// The shipped PUMA 560 spec's system (12 states, 12 sensors, 6
+/// disturbances entering the angles).
+pub fn puma_system() -> System {
+    let p = DesignSpec::load(Path::new("designs/puma560.yaml"))
+        .unwrap()
+        .plant;
+    let (_, disc) = linear_models(&p).unwrap();
+    System::new(&disc, &p.structure)
+}
