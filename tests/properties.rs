@@ -28,6 +28,7 @@ fn validated(f: FaultSpec) -> uio_fdi::scenario::Fault {
         disturbances: vec![],
         faults_in_loop: true,
         substeps: 10,
+        edges: Default::default(),
         initial_state: vec![0.0; 4],
         truth: Default::default(),
         truth_scale: Default::default(),

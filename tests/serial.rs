@@ -383,6 +383,50 @@ fn fixed_links_are_lumped_into_the_body_they_hang_from() {
     }
 }
 
+/// A chain mixing revolute and prismatic joints about tilted axes, with
+/// offset origins, rotated joint frames, offset centres of mass and full
+/// inertia tensors: every term of the recursions in play.
+const MIXED: &str = r#"<robot name="mixed">
+  <link name="base"/>
+  <link name="a"><inertial><origin xyz="0.1 -0.05 0.2" rpy="0.1 0.2 0.3"/><mass value="3"/>
+    <inertia ixx="0.2" ixy="0.01" ixz="-0.02" iyy="0.15" iyz="0.03" izz="0.1"/></inertial></link>
+  <link name="b"><inertial><origin xyz="0 0.1 0.3"/><mass value="1.5"/>
+    <inertia ixx="0.05" ixy="-0.004" ixz="0.002" iyy="0.06" iyz="0.001" izz="0.02"/></inertial></link>
+  <link name="c"><inertial><origin xyz="0.05 0 0.1" rpy="-0.3 0 0.5"/><mass value="0.8"/>
+    <inertia ixx="0.01" ixy="0.001" ixz="0" iyy="0.012" iyz="-0.002" izz="0.008"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="a"/>
+    <origin xyz="0 0 0.4" rpy="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="prismatic"><parent link="a"/><child link="b"/>
+    <origin xyz="0.2 0.1 0" rpy="0.4 -0.2 0.1"/><axis xyz="0.3 0.5 0.8"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j3" type="revolute"><parent link="b"/><child link="c"/>
+    <origin xyz="0 0.3 0.1" rpy="-0.5 0.3 0"/><axis xyz="1 -1 0.5"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+</robot>"#;
+
+#[test]
+fn rnea_inverts_aba_on_prismatic_and_tilted_joints() {
+    let arm = SerialArm::try_from_urdf(MIXED)
+        .unwrap()
+        .with_gravity(nalgebra::Vector3::new(0.3, -0.2, -9.81));
+    let mut rng = ChaCha8Rng::seed_from_u64(15);
+    for _ in 0..200 {
+        let q = random(&mut rng, 3, 1.0);
+        let qd = random(&mut rng, 3, 3.0);
+        let tau = random(&mut rng, 3, 20.0);
+        let qdd = arm.forward_dynamics(&q, &qd, &tau);
+        let back = arm.inverse_dynamics(&q, &qd, &qdd);
+        assert!(
+            (&back - &tau).amax() < 1e-10 * tau.amax(),
+            "{back} vs {tau}"
+        );
+        let direct = arm
+            .mass_matrix(&q)
+            .cholesky()
+            .unwrap()
+            .solve(&(&tau - arm.bias(&q, &qd)));
+        assert!((&direct - &qdd).amax() < 1e-9 * qdd.amax().max(1.0));
+    }
+}
+
 fn refusal(urdf: &str) -> String {
     SerialArm::try_from_urdf(urdf).unwrap_err().to_string()
 }

@@ -4,7 +4,7 @@ use std::path::Path;
 use uio_fdi::model::rk4_step;
 use uio_fdi::model::{Arm, Coulomb, Dynamics, Input, State, TwoLinkArm};
 use uio_fdi::scenario::SimError;
-use uio_fdi::scenario::{DEFAULT_SUBSTEPS, Scenario, Trace, simulate};
+use uio_fdi::scenario::{DEFAULT_SUBSTEPS, Edges, Scenario, Trace, simulate};
 
 fn load(name: &str) -> Scenario {
     Scenario::load(Path::new(&format!("designs/scenarios/{name}.yaml"))).unwrap()
@@ -300,11 +300,14 @@ fn truth_scale_and_reference_change_the_robot_not_the_model() {
 fn puma_substeps_are_converged() {
     // The PUMA scenario's `substeps` is the coarsest that meets the same
     // tolerances as the 2-DOF default against a 100-substep run, over its
-    // first 40 s (the shoulder disturbance acts over [28, 32) s). Without
-    // the disturbance one substep is ample: RK4 is fourth-order on the
-    // smooth arm, and only the disturbance's edges, where the forcing
-    // jumps at a step's end point, make it first-order.
+    // first 40 s (the shoulder disturbance acts over [28, 32) s). RK4 is
+    // fourth-order on the smooth arm, and with `edges: split` (the default)
+    // on the piecewise-constant forcing too: one substep is within 1e-3 of
+    // the tolerances, as without the disturbance. With `edges: sampled` the
+    // disturbance's edges, where the forcing jumps at a step's end point,
+    // make RK4 first-order and one substep is not enough.
     let mut sc = Scenario::load(Path::new("designs/scenarios/plants/puma560.yaml")).unwrap();
+    assert_eq!(sc.edges, Edges::Split);
     let shipped = sc.substeps;
     sc.duration = 40.0;
     let err = |sc: &Scenario, n: usize| {
@@ -325,20 +328,33 @@ fn puma_substeps_are_converged() {
                 )
             })
     };
-    let errors: Vec<(usize, f64, f64)> = [1, 2, 4, 10]
-        .into_iter()
-        .map(|n| {
-            let (eq, edq) = err(&sc, n);
-            (n, eq, edq)
-        })
-        .collect();
-    let chosen = errors
-        .iter()
-        .find(|(_, eq, edq)| *eq <= Q_TOL && *edq <= DQ_TOL)
-        .map(|e| e.0);
+    let coarsest = |sc: &Scenario| {
+        let errors: Vec<(usize, f64, f64)> = [1, 2, 4, 10]
+            .into_iter()
+            .map(|n| {
+                let (eq, edq) = err(sc, n);
+                (n, eq, edq)
+            })
+            .collect();
+        let chosen = errors
+            .iter()
+            .find(|(_, eq, edq)| *eq <= Q_TOL && *edq <= DQ_TOL)
+            .map(|e| e.0);
+        (chosen, errors)
+    };
+    let (chosen, errors) = coarsest(&sc);
     assert_eq!(chosen, Some(shipped), "{errors:?}");
-    let mut smooth = sc.clone();
-    smooth.disturbances.clear();
-    let (eq, edq) = err(&smooth, 1);
+    let (eq, edq) = (errors[0].1, errors[0].2);
+    assert!(eq < 1e-3 * Q_TOL && edq < 1e-3 * DQ_TOL, "{eq} {edq}");
+    let mut sampled = sc.clone();
+    sampled.edges = Edges::Sampled;
+    let (chosen, errors) = coarsest(&sampled);
+    assert!(chosen.is_some_and(|n| n > 1), "{errors:?}");
+    // Edges strictly inside a step are split there.
+    let mut inside = sc.clone();
+    inside.duration = 33.0;
+    inside.disturbances[0].start = 28.0037;
+    inside.disturbances[0].end = 31.9961;
+    let (eq, edq) = err(&inside, 1);
     assert!(eq < 1e-3 * Q_TOL && edq < 1e-3 * DQ_TOL, "{eq} {edq}");
 }

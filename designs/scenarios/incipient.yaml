@@ -4,6 +4,9 @@
 spec: ../manipulator-2dof.yaml
 duration: 100.0
 seed: 3
+# The 2-DOF study's numbers were made with the disturbances sampled at
+# each RK4 stage; the default, split, is exact at their edges.
+edges: sampled
 noise_variance: [0.01, 0.01, 0.01, 0.01]
 faults:
   - {sensor: 1, magnitude: 0.2, start: 15, end: 30, shape: ramp, rise_time: 5}

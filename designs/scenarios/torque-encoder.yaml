@@ -6,6 +6,9 @@
 spec: ../manipulator-2dof-torque.yaml
 duration: 100.0
 seed: 4
+# The 2-DOF study's numbers were made with the disturbances sampled at
+# each RK4 stage; the default, split, is exact at their edges.
+edges: sampled
 noise_variance: [1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6]
 faults:
   - {sensor: 1, magnitude: 0.2, start: 15}

@@ -9,6 +9,9 @@
 spec: ../manipulator-2dof.yaml
 duration: 100.0
 seed: 2
+# The 2-DOF study's numbers were made with the disturbances sampled at
+# each RK4 stage; the default, split, is exact at their edges.
+edges: sampled
 noise_variance: [1.0e-6, 1.0e-6, 1.0e-6, 1.0e-6]
 faults:
   - {sensor: 1, magnitude: 0.2, start: 15}

@@ -1,58 +1,98 @@
 //! The articulated-body algorithm: forward dynamics q̈ = M(q)⁻¹ (τ − c − g)
 //! of a serial arm in O(n) (Featherstone 2008, §7.3), without friction.
 //!
-//! The work arrays live in an [`AbaWorkspace`], so that a simulator that
-//! keeps one calls [`SerialArm::forward_dynamics_in`] without allocating.
-//! Articulated inertias move to the parent frame blockwise (3 × 3 blocks
-//! rotated once, then the offset's cross products) rather than as two dense
-//! 6 × 6 products.
+//! It runs in base coordinates (Featherstone's "absolute coordinates",
+//! §7.3's remark): each body's inertia is moved to the base once, so the
+//! backward pass adds articulated inertias without transforming them, and
+//! velocities and accelerations add without transforms. In link
+//! coordinates each step of the backward pass moves a 6 × 6 articulated
+//! inertia to the parent frame, the costliest step of the algorithm. The
+//! work arrays live in an [`AbaWorkspace`], so that a simulator that keeps
+//! one calls [`SerialArm::forward_dynamics_in`] without allocating.
 
 #![allow(non_snake_case)]
 
+use super::JointKind;
 use super::SerialArm;
-use super::spatial::{Sv, Xform, skew};
-use nalgebra::{DVector, Matrix3, Matrix6, Vector3, Vector6};
+use super::spatial::{RigidInertia, Sv, skew};
+use nalgebra::{DVector, Matrix3, Vector3};
 
-fn v6(s: &Sv<f64>) -> Vector6<f64> {
-    Vector6::new(s.ang.x, s.ang.y, s.ang.z, s.lin.x, s.lin.y, s.lin.z)
+/// An articulated-body inertia as its 3 × 3 blocks [[A, B], [Bᵀ, C]]
+/// (A and C symmetric), acting on [ω; v].
+#[derive(Debug, Clone, Copy)]
+struct Blocks {
+    A: Matrix3<f64>,
+    B: Matrix3<f64>,
+    C: Matrix3<f64>,
 }
 
-fn sv(v: &Vector6<f64>) -> Sv<f64> {
-    Sv::new(
-        Vector3::new(v[0], v[1], v[2]),
-        Vector3::new(v[3], v[4], v[5]),
-    )
-}
+impl Blocks {
+    const ZERO: Self = Self {
+        A: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        B: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        C: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
 
-/// Xᵀ I X for a symmetric 6 × 6 `I` given in B coordinates and x = ᴮX_A:
-/// the same inertia in A coordinates.
-fn to_parent(I: &Matrix6<f64>, x: &Xform<f64>) -> Matrix6<f64> {
-    let E = &x.E;
-    let Et = E.transpose();
-    let A: Matrix3<f64> = I.fixed_view::<3, 3>(0, 0).into_owned();
-    let B: Matrix3<f64> = I.fixed_view::<3, 3>(0, 3).into_owned();
-    let C: Matrix3<f64> = I.fixed_view::<3, 3>(3, 3).into_owned();
-    let (A, B, C) = (Et * A * E, Et * B * E, Et * C * E);
-    let rx = skew(&x.r);
-    let tr = B + rx * C;
-    let tl = A - B * rx + rx * B.transpose() - rx * C * rx;
-    let mut out = Matrix6::zeros();
-    out.fixed_view_mut::<3, 3>(0, 0).copy_from(&tl);
-    out.fixed_view_mut::<3, 3>(0, 3).copy_from(&tr);
-    out.fixed_view_mut::<3, 3>(3, 0).copy_from(&tr.transpose());
-    out.fixed_view_mut::<3, 3>(3, 3).copy_from(&C);
-    out
+    #[inline]
+    fn apply(&self, m: &Sv<f64>) -> Sv<f64> {
+        Sv::new(
+            self.A * m.ang + self.B * m.lin,
+            self.B.tr_mul(&m.ang) + self.C * m.lin,
+        )
+    }
+
+    /// The rigid inertia `I` of a body whose frame has rotation `R` (body
+    /// to base coordinates) and origin `p` in the base: the same inertia in
+    /// base coordinates, about the base's origin.
+    #[inline]
+    /// Also returns its mass and first moment h in the base.
+    fn rigid_in_base(
+        I: &RigidInertia,
+        R: &Matrix3<f64>,
+        p: &Vector3<f64>,
+    ) -> (Self, f64, Vector3<f64>) {
+        // Ī_O = R Ī Rᵀ − m p× p× − p× h× − h× p× with h = R h_body, by the
+        // parallel-axis theorem; a× b× = b aᵀ − (a·b) 1 writes it without
+        // the cross-product matrices.
+        let h = R * I.h;
+        let m = I.m;
+        let ph = p.dot(&h);
+        let mut A = R * I.Ibar * R.transpose()
+            - (p * p.transpose()) * m
+            - h * p.transpose()
+            - p * h.transpose();
+        let diag = m * p.dot(p) + 2.0 * ph;
+        for k in 0..3 {
+            A[(k, k)] += diag;
+        }
+        let hO = p * m + h;
+        (
+            Self {
+                A,
+                B: skew(&hO),
+                C: Matrix3::from_diagonal_element(m),
+            },
+            m,
+            hO,
+        )
+    }
+
+    #[inline]
+    fn add(&mut self, o: &Self) {
+        self.A += o.A;
+        self.B += o.B;
+        self.C += o.C;
+    }
 }
 
 /// The work arrays of [`SerialArm::forward_dynamics_in`] for one arm.
 #[derive(Debug, Clone)]
 pub struct AbaWorkspace {
-    x: Vec<Xform<f64>>,
-    s: Vec<Vector6<f64>>,
-    c: Vec<Vector6<f64>>,
-    ia: Vec<Matrix6<f64>>,
-    pa: Vec<Vector6<f64>>,
-    u_col: Vec<Vector6<f64>>,
+    s: Vec<Sv<f64>>,
+    c: Vec<Sv<f64>>,
+    ia: Vec<Blocks>,
+    pa: Vec<Sv<f64>>,
+    u_col: Vec<Sv<f64>>,
     d: Vec<f64>,
     u: Vec<f64>,
 }
@@ -61,16 +101,19 @@ impl AbaWorkspace {
     /// Room for an arm of `n` joints.
     pub fn new(n: usize) -> Self {
         Self {
-            x: vec![Xform::identity(); n],
-            s: vec![Vector6::zeros(); n],
-            c: vec![Vector6::zeros(); n],
-            ia: vec![Matrix6::zeros(); n],
-            pa: vec![Vector6::zeros(); n],
-            u_col: vec![Vector6::zeros(); n],
+            s: vec![Sv::zero(); n],
+            c: vec![Sv::zero(); n],
+            ia: vec![Blocks::ZERO; n],
+            pa: vec![Sv::zero(); n],
+            u_col: vec![Sv::zero(); n],
             d: vec![0.0; n],
             u: vec![0.0; n],
         }
     }
+}
+
+fn dot(a: &Sv<f64>, b: &Sv<f64>) -> f64 {
+    a.ang.dot(&b.ang) + a.lin.dot(&b.lin)
 }
 
 impl SerialArm {
@@ -114,57 +157,98 @@ impl SerialArm {
             "the workspace is for {} joints, not {n}",
             ws.d.len()
         );
+        // Body i's frame in the base: rotation R (body to base coordinates)
+        // and origin p; everything below is in base coordinates.
+        let mut R = Matrix3::<f64>::identity();
+        let mut p = Vector3::<f64>::zeros();
         let mut v = Sv::<f64>::zero();
         for i in 0..n {
-            let x = self.joint_xform(i, q[i]);
-            let s = self.subspace::<f64>(i);
+            let b = &self.bodies[i];
+            // The joint frame at q = 0 (M: its rotation to base coordinates),
+            // then the joint's motion in it: for a revolute joint
+            // Rot(a, q) = c 1 + s a× + (1 − c) a aᵀ, and Rot a = a.
+            p += R * b.tree.r;
+            let M = R * b.tree.E.transpose();
+            let Ma = M * b.axis;
+            let s = match b.kind {
+                JointKind::Revolute => {
+                    let (sn, cs) = q[i].sin_cos();
+                    R = M * cs + (M * skew(&b.axis)) * sn + (Ma * (1.0 - cs)) * b.axis.transpose();
+                    Sv::new(Ma, p.cross(&Ma))
+                }
+                JointKind::Prismatic => {
+                    R = M;
+                    p += Ma * q[i];
+                    Sv::new(Vector3::zeros(), Ma)
+                }
+            };
             let vj = s.scale(qd[i]);
-            v = x.motion(&v) + vj;
-            ws.c[i] = v6(&v.cross_motion(&vj));
-            let I = &self.bodies[i].inertia;
-            ws.ia[i] = I.matrix();
-            ws.pa[i] = v6(&v.cross_force(&I.apply(&v)));
-            ws.x[i] = x;
-            ws.s[i] = v6(&s);
+            v = v + vj;
+            ws.c[i] = v.cross_motion(&vj);
+            let (I, m, h) = Blocks::rigid_in_base(&b.inertia, &R, &p);
+            // I v for a rigid body: (Ī ω + h × v, m v − h × ω).
+            let Iv = Sv::new(I.A * v.ang + h.cross(&v.lin), v.lin * m - h.cross(&v.ang));
+            ws.pa[i] = v.cross_force(&Iv);
+            ws.ia[i] = I;
+            ws.s[i] = s;
         }
         for i in (0..n).rev() {
-            let U = ws.ia[i] * ws.s[i];
-            let D = ws.s[i].dot(&U);
-            let u = tau[i] - ws.s[i].dot(&ws.pa[i]);
+            let s = ws.s[i];
+            let U = ws.ia[i].apply(&s);
+            let D = dot(&s, &U);
+            let u = tau[i] - dot(&s, &ws.pa[i]);
             ws.u_col[i] = U;
             ws.d[i] = D;
             ws.u[i] = u;
             if i > 0 {
-                let Ia: Matrix6<f64> = ws.ia[i] - U * U.transpose() / D;
-                let pa = ws.pa[i] + Ia * ws.c[i] + U * (u / D);
-                let moved = to_parent(&Ia, &ws.x[i]);
-                ws.ia[i - 1] += moved;
-                ws.pa[i - 1] += v6(&ws.x[i].force_back(&sv(&pa)));
+                // Iᵃ = I − U Uᵀ / D, blockwise.
+                let ia = &ws.ia[i];
+                let Ia = Blocks {
+                    A: ia.A - U.ang * (U.ang.transpose() / D),
+                    B: ia.B - U.ang * (U.lin.transpose() / D),
+                    C: ia.C - U.lin * (U.lin.transpose() / D),
+                };
+                let pa = ws.pa[i] + Ia.apply(&ws.c[i]) + U.scale(u / D);
+                ws.ia[i - 1].add(&Ia);
+                ws.pa[i - 1] = ws.pa[i - 1] + pa;
             }
         }
         let mut a = Sv::new(Vector3::zeros(), -self.gravity);
         for (i, out) in qdd.iter_mut().enumerate() {
-            let a1 = v6(&ws.x[i].motion(&a)) + ws.c[i];
-            *out = (ws.u[i] - ws.u_col[i].dot(&a1)) / ws.d[i];
-            a = sv(&(a1 + ws.s[i] * *out));
+            let a1 = a + ws.c[i];
+            *out = (ws.u[i] - dot(&ws.u_col[i], &a1)) / ws.d[i];
+            a = a1 + ws.s[i].scale(*out);
         }
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::spatial::{Xform, axis_angle};
     use super::*;
 
     #[test]
-    fn the_blockwise_transform_is_xt_i_x() {
+    fn a_rigid_inertia_in_base_coordinates_is_its_parallel_axis_transform() {
+        // ᴮX_A = (E, r) puts the body's frame at origin r with rotation Eᵀ.
         let x = Xform {
-            E: super::super::spatial::axis_angle(&Vector3::new(0.2, 0.9, -0.4).normalize(), 1.3),
+            E: axis_angle(&Vector3::new(0.2, 0.9, -0.4).normalize(), 1.3),
             r: Vector3::new(0.3, -0.8, 0.5),
         };
-        let mut I = Matrix6::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 * 0.1 - 0.4);
-        I = I * I.transpose() + Matrix6::identity();
-        let X = x.motion_matrix();
-        let want = X.transpose() * I * X;
-        assert!((to_parent(&I, &x) - want).amax() < 1e-13 * want.amax());
+        let I = RigidInertia::new(
+            2.5,
+            Vector3::new(0.1, -0.2, 0.05),
+            Matrix3::new(0.3, 0.01, -0.02, 0.01, 0.2, 0.03, -0.02, 0.03, 0.25),
+        );
+        let want = I.to_parent(&x);
+        let (got, m, h) = Blocks::rigid_in_base(&I, &x.E.transpose(), &x.r);
+        assert_eq!(m, 2.5);
+        assert!((h - want.h).amax() < 1e-14);
+        assert!(
+            (got.A - want.Ibar).amax() < 1e-14,
+            "{}",
+            (got.A - want.Ibar).amax()
+        );
+        assert!((got.B - skew(&want.h)).amax() < 1e-14);
+        assert!((got.C - Matrix3::from_diagonal_element(2.5)).amax() == 0.0);
     }
 }

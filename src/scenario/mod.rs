@@ -16,8 +16,8 @@ pub use simulate::{
     simulate, simulate_to_csv,
 };
 pub use spec::{
-    DEFAULT_SUBSTEPS, Disturbance, DisturbanceSpec, Entry, Fault, FaultSpec, Profile, Scenario,
-    ScenarioFile, Shape, Truth,
+    DEFAULT_SUBSTEPS, Disturbance, DisturbanceSpec, Edges, Entry, Fault, FaultSpec, Profile,
+    Scenario, ScenarioFile, Shape, Truth,
 };
 pub use values::{CAPACITY, Values};
 

@@ -1,7 +1,7 @@
 //! The true nonlinear robot under PID control, integrated with RK4.
 
 use super::SimError;
-use super::spec::{Entry, Scenario};
+use super::spec::{Edges, Entry, Scenario};
 use super::values::Values;
 use crate::files;
 use crate::files::Result;
@@ -256,8 +256,12 @@ impl<D: Dynamics> Iterator for ClosedLoop<'_, D> {
             tau,
             ..
         } = self;
+        // With split edges the forcing is the disturbances' value on the
+        // piece being integrated, read at its midpoint.
+        let piece = std::cell::Cell::new(f64::NAN);
+        let split = sc.edges == Edges::Split;
         let mut rhs = |time: f64, x: &[f64], dx: &mut [f64]| {
-            disturbances(sc, time, rate, torque);
+            disturbances(sc, if split { piece.get() } else { time }, rate, torque);
             for j in 0..joints {
                 tau[j] = u[j] + torque[j];
             }
@@ -268,21 +272,35 @@ impl<D: Dynamics> Iterator for ClosedLoop<'_, D> {
         };
         for s in 0..sc.substeps {
             let t0 = t + s as f64 * h;
-            rk.step(x, t0, h, next, &mut rhs);
-            // The Coulomb sign jumps where a joint velocity crosses zero, and
-            // RK4 across a jump is only first-order accurate. Crossings are
-            // rare, so the substeps that contain one are redone on a grid
-            // CROSSING_REFINE times finer, which shrinks that error as much
-            // at almost no cost.
-            let crossed = (0..joints).any(|j| x[joints + j].signum() != next[joints + j].signum());
-            if crossed {
-                let hf = h / CROSSING_REFINE as f64;
-                for i in 0..CROSSING_REFINE {
-                    rk.step(x, t0 + i as f64 * hf, hf, fine, &mut rhs);
-                    x.copy_from_slice(fine);
+            let t1 = t0 + h;
+            let mut a = t0;
+            while a < t1 {
+                let b = if split {
+                    sc.next_edge(a, t1).unwrap_or(t1)
+                } else {
+                    t1
+                };
+                piece.set(0.5 * (a + b));
+                // A whole substep is h itself, not t1 − t0 rounded.
+                let hp = if a == t0 && b == t1 { h } else { b - a };
+                rk.step(x, a, hp, next, &mut rhs);
+                // The Coulomb sign jumps where a joint velocity crosses zero,
+                // and RK4 across a jump is only first-order accurate.
+                // Crossings are rare, so the pieces that contain one are
+                // redone on a grid CROSSING_REFINE times finer, which shrinks
+                // that error as much at almost no cost.
+                let crossed =
+                    (0..joints).any(|j| x[joints + j].signum() != next[joints + j].signum());
+                if crossed {
+                    let hf = hp / CROSSING_REFINE as f64;
+                    for i in 0..CROSSING_REFINE {
+                        rk.step(x, a + i as f64 * hf, hf, fine, &mut rhs);
+                        x.copy_from_slice(fine);
+                    }
+                } else {
+                    x.copy_from_slice(next);
                 }
-            } else {
-                x.copy_from_slice(next);
+                a = b;
             }
         }
         if self.x.iter().any(|v| !v.is_finite()) {

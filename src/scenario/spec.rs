@@ -40,6 +40,9 @@ pub struct ScenarioFile {
     /// RK4 substeps per sampling period for the true robot.
     #[serde(default = "default_substeps")]
     pub substeps: usize,
+    /// How the integration meets a disturbance's edges.
+    #[serde(default)]
+    pub edges: Edges,
     /// Initial state of the true plant ([q1, q2, dq1, dq2] on the paper's
     /// arm); all zero when left out.
     #[serde(default)]
@@ -119,6 +122,23 @@ impl TruthScale {
             arm.fs.map(|v| v * self.fs),
         )))
     }
+}
+
+/// How the true robot's RK4 meets the disturbances' edges (their onsets and
+/// ends, where the forcing jumps).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Edges {
+    /// A substep is split at every edge strictly inside it, and each piece
+    /// takes the disturbances' value on its open interval: the forcing is
+    /// constant on every step, and RK4 keeps its order (exact edges).
+    #[default]
+    Split,
+    /// The disturbances are sampled at each RK4 stage's time, so an edge at
+    /// a step's end point enters that step's last stage: first-order there.
+    /// The 2-DOF study's scenarios keep it, so that their published numbers
+    /// stay as they were.
+    Sampled,
 }
 
 /// What plays the true robot in a scenario.
@@ -347,6 +367,8 @@ pub struct Scenario {
     pub faults_in_loop: bool,
     /// RK4 substeps per sample.
     pub substeps: usize,
+    /// How the integration meets the disturbances' edges.
+    pub edges: Edges,
     /// Initial state.
     pub initial_state: Vec<f64>,
     /// What plays the robot.
@@ -356,6 +378,18 @@ pub struct Scenario {
 }
 
 impl Scenario {
+    /// The first disturbance edge (onset or end) strictly inside (a, b),
+    /// edges within 1e-9 (b − a) of either end counting as on it.
+    #[inline]
+    pub fn next_edge(&self, a: f64, b: f64) -> Option<f64> {
+        let tol = 1e-9 * (b - a);
+        self.disturbances
+            .iter()
+            .flat_map(|d| [d.start, d.end])
+            .filter(|&e| e > a + tol && e < b - tol)
+            .min_by(f64::total_cmp)
+    }
+
     /// Read a scenario file and the design spec it names.
     pub fn load(path: &Path) -> Result<Scenario> {
         let text = files::read_to_string(path)?;
@@ -779,6 +813,7 @@ impl ScenarioFile {
             disturbances,
             faults_in_loop: self.faults_in_loop,
             substeps: self.substeps,
+            edges: self.edges,
             initial_state,
             truth: self.truth,
             linear,

@@ -7,6 +7,9 @@
 spec: ../../manipulator-2dof-torque.yaml
 duration: 100.0
 seed: 6
+# The 2-DOF study's numbers were made with the disturbances sampled at
+# each RK4 stage; the default, split, is exact at their edges.
+edges: sampled
 noise_variance: [0.01, 0.01, 0.01, 0.01]
 reference: {amplitude: 0.8, omega: 3.0}
 faults: []

@@ -7,6 +7,9 @@
 spec: ../../manipulator-2dof.yaml
 duration: 100.0
 seed: 2027
+# The 2-DOF study's numbers were made with the disturbances sampled at
+# each RK4 stage; the default, split, is exact at their edges.
+edges: sampled
 noise_variance: [0.01, 0.01, 0.01, 0.01]
 faults:
   - {sensor: 3, magnitude: -0.27, start: 14}

@@ -9,7 +9,7 @@
 spec: ../../puma560.yaml
 duration: 60.0
 seed: 7
-substeps: 4                  # see tests/simulate.rs: puma_substeps_are_converged
+substeps: 1                  # see tests/simulate.rs: puma_substeps_are_converged
 noise_variance: [1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6,
                  1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4]
 
