@@ -3,8 +3,9 @@
 # dq1..dq6]; every state is measured (C = I12).
 #
 # Every command runs on this spec; scenarios/plants/puma560.yaml simulates it.
-# The hybrid design at the default GA settings takes minutes here (12
-# states, 12 sensors).
+# The hybrid design at the default GA settings (32 x 60) takes about 12 s
+# on 2 cores here (12 states, 12 sensors); this spec's smaller search below
+# takes 0.4 s.
 
 robot:
   urdf: robots/puma560-akb.urdf
@@ -58,8 +59,9 @@ structure:
        [0,0,0,0,0,0], [0,0,0,0,0,0], [0,0,0,0,0,0], [0,0,0,0,0,0], [0,0,0,0,0,0], [0,0,0,0,0,0]]
 
 design:
-  # A smaller search than the 2-DOF default (32 x 60): each evaluation of
-  # the hybrid method solves QP stages with 288 and 288 unknowns here.
+  # A smaller search than the 2-DOF default (32 x 60), so that report's
+  # quick study of this arm stays quick: each evaluation of the hybrid
+  # method solves QP stages with 288 and 288 unknowns here.
   ga:
     population: 8
     generations: 10

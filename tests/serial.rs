@@ -186,21 +186,21 @@ fn free_motion_conserves_kinetic_energy() {
     assert!(q[5].abs() > 3.0, "{q}");
 }
 
-#[test]
-fn rnea_inverts_aba() {
-    let arm = puma();
-    let mut rng = ChaCha8Rng::seed_from_u64(14);
+/// RNEA(q, q̇, ABA(q, q̇, τ)) = τ to 1e-10, and ABA = M⁻¹ (τ − bias) by
+/// CRBA, at 200 random states.
+fn assert_rnea_inverts_aba(arm: &SerialArm, seed: u64, q_scale: f64, tau_scale: f64) {
+    let n = arm.dof();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
     for _ in 0..200 {
-        let q = random(&mut rng, 6, 3.0);
-        let qd = random(&mut rng, 6, 3.0);
-        let tau = random(&mut rng, 6, 50.0);
+        let q = random(&mut rng, n, q_scale);
+        let qd = random(&mut rng, n, 3.0);
+        let tau = random(&mut rng, n, tau_scale);
         let qdd = arm.forward_dynamics(&q, &qd, &tau);
         let back = arm.inverse_dynamics(&q, &qd, &qdd);
         assert!(
             (&back - &tau).amax() < 1e-10 * tau.amax(),
             "{back} vs {tau}"
         );
-        // And ABA agrees with M⁻¹ (τ − bias).
         let direct = arm
             .mass_matrix(&q)
             .cholesky()
@@ -208,6 +208,11 @@ fn rnea_inverts_aba() {
             .solve(&(&tau - arm.bias(&q, &qd)));
         assert!((&direct - &qdd).amax() < 1e-9 * qdd.amax().max(1.0));
     }
+}
+
+#[test]
+fn rnea_inverts_aba() {
+    assert_rnea_inverts_aba(&puma(), 14, 3.0, 50.0);
 }
 
 #[test]
@@ -407,24 +412,7 @@ fn rnea_inverts_aba_on_prismatic_and_tilted_joints() {
     let arm = SerialArm::try_from_urdf(MIXED)
         .unwrap()
         .with_gravity(nalgebra::Vector3::new(0.3, -0.2, -9.81));
-    let mut rng = ChaCha8Rng::seed_from_u64(15);
-    for _ in 0..200 {
-        let q = random(&mut rng, 3, 1.0);
-        let qd = random(&mut rng, 3, 3.0);
-        let tau = random(&mut rng, 3, 20.0);
-        let qdd = arm.forward_dynamics(&q, &qd, &tau);
-        let back = arm.inverse_dynamics(&q, &qd, &qdd);
-        assert!(
-            (&back - &tau).amax() < 1e-10 * tau.amax(),
-            "{back} vs {tau}"
-        );
-        let direct = arm
-            .mass_matrix(&q)
-            .cholesky()
-            .unwrap()
-            .solve(&(&tau - arm.bias(&q, &qd)));
-        assert!((&direct - &qdd).amax() < 1e-9 * qdd.amax().max(1.0));
-    }
+    assert_rnea_inverts_aba(&arm, 15, 1.0, 20.0);
 }
 
 fn refusal(urdf: &str) -> String {
