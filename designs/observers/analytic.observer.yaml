@@ -129,6 +129,7 @@ design:
       regularization: 1e-8
       tolerance: 1e-10
       max_iter: 200
+      null_space: auto
     ga:
       population: 32
       generations: 60

@@ -414,7 +414,13 @@ pub fn solve_stage(
     if by_rows && !hard_terms.is_empty() {
         let forms: Vec<&RowForm> = hard_terms.iter().map(|t| &t.form).collect();
         if let Some(null) = rows::null_space(&forms, len) {
-            return reduced_least_squares(&soft, &hard_maps, &null, s);
+            let reduced = reduced_least_squares(&soft, &hard_maps, &null, s)?;
+            // A basis that missed the hard conditions (a Schur form off by
+            // more than rounding, say) shows in the measured residual; the
+            // dense SVD then decides.
+            if reduced.status.is_success() {
+                return Ok(reduced);
+            }
         }
     }
     constrained_least_squares(&soft, &hard_maps, len, s)

@@ -17,8 +17,10 @@
 //!
 //! A K_b that is rank deficient or ill conditioned (its column-normalised
 //! form below [`BLOCK_RCOND`]), more constraints per row than unknowns, or a
-//! Schur form that does not converge: [`null_space`] returns `None` and the
-//! caller uses the dense SVD, whose rank decision is the reference.
+//! Schur form that does not converge or is not quasi-triangular:
+//! [`null_space`] returns `None` and the caller uses the dense SVD, whose
+//! rank decision is the reference. So does a reduced solve that fails, for
+//! instance on a hard residual above [`super::HARD_TOL`].
 
 #![allow(non_snake_case)]
 
@@ -178,6 +180,13 @@ fn coupled(R: &DMatrix<f64>, S: &DMatrix<f64>, F: &DMatrix<f64>) -> Option<DMatr
         return None;
     }
     let (U, sigma) = Schur::try_new(F.clone(), f64::EPSILON, SCHUR_MAX_ITER)?.unpack();
+    // The split reads Σ as quasi-upper-triangular: anything below its
+    // subdiagonal beyond rounding would be dropped, so such a form is left
+    // to the SVD.
+    let tiny = 16.0 * f64::EPSILON * sigma.amax();
+    if (0..p).any(|j| (j + 2..p).any(|i| sigma[(i, j)].abs() > tiny)) {
+        return None;
+    }
     let mut blocks = Vec::new();
     let mut i = 0;
     while i < p {
