@@ -3,7 +3,7 @@
 # dq1..dq6]; every state is measured (C = I12).
 #
 # Every command runs on this spec; scenarios/plants/puma560.yaml simulates it.
-# The hybrid design at the default GA settings (32 x 60) takes about 12 s
+# The hybrid design at the default GA settings (32 x 60) takes 12-16 s
 # on 2 cores here (12 states, 12 sensors); this spec's smaller search below
 # takes 0.4 s.
 
