@@ -68,8 +68,10 @@ impl Default for QpSettings {
 
 /// How a stage finds the null space of its hard conditions.
 ///
-/// Both give the same subspace and the same minimiser up to rounding; they
-/// differ in cost and in how the solve is posed to clarabel.
+/// Both give the same subspace and the same optimum (to 1e-10 relative in
+/// `tests/qp.rs`); they differ in cost and in how the solve is posed to
+/// clarabel, and so in where clarabel stops along directions that only the
+/// regulariser weighs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NullSpace {
@@ -82,7 +84,8 @@ pub enum NullSpace {
     /// The hard map in matrix form Θ R + F Θ S, solved by row blocks of
     /// the real Schur form of F ([`rows`]); clarabel solves the problem
     /// reduced to the null space, without constraints. Falls back to `svd`
-    /// where a row block is rank deficient or ill conditioned.
+    /// where a row block is rank deficient or ill conditioned, and where
+    /// the reduced solve fails.
     Rows,
 }
 
