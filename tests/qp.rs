@@ -201,7 +201,6 @@ fn row_blocks_and_the_dense_svd_solve_each_stage_alike() {
                         objective(terms, hard, &w, &x.theta),
                         objective(terms, hard, &w, &y.theta),
                     );
-                    eprintln!("{what}: {ox:e} {oy:e} {:e}", (ox - oy) / ox);
                     assert!(
                         (ox - oy).abs() <= 1e-9 * ox,
                         "{what}: svd {ox:e}, rows {oy:e}"
