@@ -69,10 +69,21 @@ fn yaml_results_and_csv_traces() {
             "lag1_autocorrelation_after",
             "false_alarms_per_hour",
             "disturbance_alarms_per_min",
+            "whole_run",
             "faults",
             "signature",
         ] {
             assert!(r.get(key).is_some(), "missing {key}");
+        }
+        let w = &r["whole_run"];
+        for key in [
+            "false_alarms",
+            "disturbance_alarms_per_min",
+            "alarms_per_detected_fault",
+            "wrong_diagnosis_run_fraction",
+            "mean_time_to_first_wrong_diagnosis_s",
+        ] {
+            assert!(w.get(key).is_some(), "missing whole_run.{key}");
         }
         assert_eq!(r["runs"].as_u64(), Some(3));
         let f = &r["faults"][0];
@@ -96,7 +107,7 @@ fn yaml_results_and_csv_traces() {
     assert!(text.starts_with("t,r1,r2,r3,r4,stat1,"), "{}", &text[..60]);
     assert_eq!(text.lines().count(), 10_002);
     let text = std::fs::read_to_string(alarms.join("ekf-glr@1__paper.csv")).unwrap();
-    assert!(text.starts_with("run,start,end,residual,sensor,size\n"));
+    assert!(text.starts_with("run,start,end,sensor,size,diagnosis,channels\n"));
 }
 
 #[test]
@@ -275,18 +286,55 @@ fn detect_on_a_simulated_log_reproduces_the_evaluation_of_that_run() {
         &at("found.png"),
     ]));
     let found = std::fs::read_to_string(dir.path().join("found.csv")).unwrap();
-    let want: Vec<String> = recorded
-        .lines()
-        .skip(1)
-        .filter_map(|l| l.strip_prefix(&format!("{run},")).map(str::to_string))
-        .collect();
+    let of_run = |recorded: &str| -> Vec<String> {
+        recorded
+            .lines()
+            .skip(1)
+            .filter_map(|l| l.strip_prefix(&format!("{run},")).map(str::to_string))
+            .collect()
+    };
+    let want = of_run(&recorded);
     let got: Vec<String> = found.lines().skip(1).map(str::to_string).collect();
     assert!(
         want.len() >= 2,
-        "too few alarms in run {run} to compare: {recorded}"
+        "too few alarm episodes in run {run} to compare: {recorded}"
     );
     assert_eq!(got, want, "detect vs evaluate, run {run}");
-    assert!(found.starts_with("start,end,residual,sensor,size\n"));
+    assert!(found.starts_with("start,end,sensor,size,diagnosis,channels\n"));
+    // The raw intervals, behind a flag, agree as well, and there are at
+    // least as many of them as episodes.
+    ok(&args(&[
+        "evaluate",
+        "--scenario",
+        &paper,
+        "--detector",
+        &at("d.detector.yaml"),
+        "--runs",
+        "3",
+        "--alarms-dir",
+        &at("raw"),
+        "--raw-alarms",
+        "--quiet",
+    ]));
+    ok(&args(&[
+        "detect",
+        &at("d.detector.yaml"),
+        "--csv",
+        &at("run.csv"),
+        "--raw",
+        "-o",
+        &at("found-raw.csv"),
+    ]));
+    let raw = std::fs::read_to_string(dir.path().join("raw/d@60__paper.csv")).unwrap();
+    let found_raw = std::fs::read_to_string(dir.path().join("found-raw.csv")).unwrap();
+    assert!(found_raw.starts_with("start,end,residual,sensor,size\n"));
+    let got_raw: Vec<String> = found_raw.lines().skip(1).map(str::to_string).collect();
+    assert_eq!(
+        got_raw,
+        of_run(&raw),
+        "detect --raw vs evaluate --raw-alarms"
+    );
+    assert!(got_raw.len() >= got.len());
     assert!(
         std::fs::metadata(dir.path().join("found.png"))
             .unwrap()
@@ -383,7 +431,10 @@ fn calibrate_on_recorded_logs_says_it_extrapolates() {
         "--csv",
         &at("faulty.csv"),
     ]));
-    assert!(out.starts_with("start,end,residual,sensor,size\n"), "{out}");
+    assert!(
+        out.starts_with("start,end,sensor,size,diagnosis,channels\n"),
+        "{out}"
+    );
 }
 
 /// A detector file evaluated on 10 runs of a scenario: its result (YAML)

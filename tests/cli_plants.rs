@@ -235,7 +235,7 @@ fn the_linear_plant_is_simulated_calibrated_and_detected_on() {
     ]));
     // On the run simulated above (not a calibration run): the tachometer
     // is blamed while its fault acts.
-    let alarms = ok(&run(&["detect", &detector, "--csv", &csv]));
+    let alarms = ok(&run(&["detect", &detector, "--csv", &csv, "--raw"]));
     let blamed = |sensor: &str, from: f64, to: f64| {
         alarms.lines().skip(1).any(|l| {
             let c: Vec<&str> = l.split(',').collect();

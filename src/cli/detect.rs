@@ -7,12 +7,13 @@ use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use uio_fdi::conditions::System;
 use uio_fdi::detection::{
-    ChannelTest, Hypotheses, IntervalTracker, IsolationSettings, Reference, Spread, TestKind,
-    TestSettings,
+    ChannelTest, EpisodeTracker, Hypotheses, IntervalTracker, IsolationSettings, Reference, Spread,
+    TestKind, TestSettings,
 };
 use uio_fdi::error::{Error, Result};
 use uio_fdi::evaluate::{
-    self, AlarmInterval, Calibrated, DetectorPlan, EvaluationSettings, write_intervals_csv,
+    self, AlarmInterval, Calibrated, DetectorPlan, EvaluationSettings, RunEpisode,
+    write_episodes_csv, write_intervals_csv,
 };
 use uio_fdi::fields::SpecError;
 use uio_fdi::files::FileError;
@@ -391,9 +392,12 @@ pub struct EvaluateArgs {
     /// Write run 0's residuals, statistics and alarms per (detector, scenario) as CSV here.
     #[arg(long)]
     csv_dir: Option<PathBuf>,
-    /// Write every run's alarm intervals per (detector, scenario) as CSV here.
+    /// Write every run's alarm episodes per (detector, scenario) as CSV here (consecutive alarms merged, with their diagnosis).
     #[arg(long)]
     alarms_dir: Option<PathBuf>,
+    /// With --alarms-dir: write the raw alarm intervals of each residual instead of the episodes.
+    #[arg(long, requires = "alarms_dir")]
+    raw_alarms: bool,
     /// Run observers on scenarios whose plant (dt, dimensions, structure, model) differs from the one they were designed for.
     #[arg(long)]
     allow_spec_mismatch: bool,
@@ -642,7 +646,11 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
             if let Some(dir) = &a.alarms_dir {
                 let dt = sc.plant.dt;
                 out.add(&dir.join(format!("{stem}.csv")), |w| {
-                    write_intervals_csv(w, &r.intervals, dt, 0.0, true)
+                    if a.raw_alarms {
+                        write_intervals_csv(w, &r.intervals, dt, 0.0, true)
+                    } else {
+                        write_episodes_csv(w, &r.episodes, dt, 0.0, true)
+                    }
                 })?;
             }
         }
@@ -923,9 +931,12 @@ pub struct DetectArgs {
     /// The log to run on (columns t, y1..yl, u1..um as the detector reads them; others ignored).
     #[arg(long)]
     csv: PathBuf,
-    /// Write the alarm intervals here (default stdout).
+    /// Write the alarm episodes here (default stdout): consecutive alarms merged into one, with its diagnosis.
     #[arg(short, long)]
     output: Option<PathBuf>,
+    /// Write the raw alarm intervals of each residual instead of the episodes.
+    #[arg(long)]
+    raw: bool,
     /// Draw residuals, statistics, thresholds and alarms to this PNG.
     #[arg(long)]
     plot: Option<PathBuf>,
@@ -941,6 +952,7 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
     let mut det = file.detector().map_err(invalid)?;
     let log = Log::read(&a.csv, file.sensors, file.inputs, file.dt)?;
     let mut tracker = IntervalTracker::new(det.core().channels());
+    let mut episodes = EpisodeTracker::new();
     let keep = a.plot.is_some();
     let mut trace = uio_fdi::evaluate::Trace {
         threshold: file.rule.threshold.clone(),
@@ -965,6 +977,7 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
             .into());
         }
         tracker.observe(&alarms);
+        episodes.observe(&alarms);
         if keep {
             trace.t.push(log.t0 + k as f64 * log.dt);
             trace.r.push(r.to_vec());
@@ -979,11 +992,19 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
         .collect();
     let mut out = OutputSet::new();
     let mut text = Vec::new();
-    write_intervals_csv(&mut text, &intervals, log.dt, log.t0, false).map_err(|source| {
-        FileError::Write {
-            path: PathBuf::from("<memory>"),
-            source,
-        }
+    let written = if a.raw {
+        write_intervals_csv(&mut text, &intervals, log.dt, log.t0, false)
+    } else {
+        let eps: Vec<RunEpisode> = episodes
+            .done
+            .into_iter()
+            .map(|episode| RunEpisode { run: 0, episode })
+            .collect();
+        write_episodes_csv(&mut text, &eps, log.dt, log.t0, false)
+    };
+    written.map_err(|source| FileError::Write {
+        path: PathBuf::from("<memory>"),
+        source,
     })?;
     if let Some(p) = &a.plot {
         let img = uio_fdi::study::figures::detection_plot(&file.name, &trace, &a.csv)

@@ -6,7 +6,7 @@ use uio_fdi::analysis::{Analysis, FeasibleSelection};
 use uio_fdi::conditions::Condition;
 use uio_fdi::design::CheckReport;
 use uio_fdi::evaluate::{DetectorResult, EvaluationSettings, HeldOut, RocPoint};
-use uio_fdi::metrics::{FaultSummary, Summary};
+use uio_fdi::metrics::{ChangeSummary, FaultSummary, Summary, WholeRun};
 
 /// The YAML of `evaluate`.
 #[derive(serde::Serialize)]
@@ -39,6 +39,9 @@ struct ResultRow<'a> {
     fault_free_time_s: f64,
     disturbance_time_s: f64,
     generator_restarts: u64,
+    whole_run: &'a WholeRun,
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    changes: &'a [ChangeSummary],
     faults: &'a [FaultSummary],
     signature: &'a [Vec<f64>],
     #[serde(skip_serializing_if = "<[_]>::is_empty")]
@@ -77,6 +80,8 @@ impl<'a> EvaluationOutput<'a> {
                         fault_free_time_s: s.fault_free_time_s,
                         disturbance_time_s: s.disturbance_time_s,
                         generator_restarts: s.generator_restarts,
+                        whole_run: &s.whole_run,
+                        changes: &s.changes,
                         faults: &s.faults,
                         signature: &s.signature,
                         roc: &p.roc,
@@ -124,8 +129,16 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[DetectorResult]) -> 
     let sw = width(|p| &p.scenario);
     let _ = writeln!(
         s,
-        "{:<dw$}{:>6}  {:<sw$}{:>5}{:>22}{:>9}{:>9}  per fault: detected / mean delay s / isolated",
-        "detector", "budget", "scenario", "runs", "held-out FA/h [UB]", "FA/h", "dist/min"
+        "{:<dw$}{:>6}  {:<sw$}{:>5}{:>22}{:>10}{:>10}{:>9}{:>8}  per fault: detected / mean delay s / isolated",
+        "detector",
+        "budget",
+        "scenario",
+        "runs",
+        "held-out FA/h [UB]",
+        "pre FA/h",
+        "all FA/h",
+        "dist/min",
+        "a/fault"
     );
     for p in results {
         let m = &p.summary;
@@ -156,18 +169,28 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[DetectorResult]) -> 
                 )
             })
             .unwrap_or_else(|| "-".into());
+        let w = &m.whole_run;
         let _ = writeln!(
             s,
-            "{:<dw$}{:>6}  {:<sw$}{:>5}{:>22}{:>9.2}{:>9.2}  {}",
+            "{:<dw$}{:>6}  {:<sw$}{:>5}{:>22}{:>10.2}{:>10.2}{:>9.2}{:>8}  {}",
             p.detector,
             budget,
             p.scenario,
             m.runs,
             held,
             m.false_alarms_per_hour,
-            m.disturbance_alarms_per_min,
+            w.false_alarms.per_hour,
+            w.disturbance_alarms_per_min,
+            opt(w.alarms_per_detected_fault),
             faults.join("  ")
         );
+        for c in &m.changes {
+            let _ = writeln!(
+                s,
+                "{:<dw$}        {} at {} s: a sensor named in {:.2} of runs, a model change in {:.2}",
+                "", c.label, c.time_s, c.sensor_alarm_run_fraction, c.model_change_run_fraction
+            );
+        }
     }
     let mut kinds: Vec<(String, String)> = Vec::new();
     for p in results {
@@ -177,6 +200,10 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[DetectorResult]) -> 
             }
         }
     }
+    let _ = writeln!(
+        s,
+        "pre FA/h: alarm starts per hour before the faults (fault- and disturbance-free); all FA/h: false alarm episodes per hour over the whole run outside fault windows and disturbances; dist/min: false episodes per minute of disturbance; a/fault: episodes per detected fault"
+    );
     for (g, k) in kinds {
         let _ = writeln!(s, "note: `{g}` is the {k}");
     }

@@ -310,7 +310,8 @@ impl DetectorCore {
                 // after the detector was quiet for the isolation window (a
                 // band chattering around a persistent fault is one episode).
                 let quiet = d.last_alarm.is_none_or(|l| k > l + window);
-                if started && d.pending.is_none() && quiet {
+                d.out.episode = started && quiet;
+                if d.out.episode && d.pending.is_none() {
                     d.pending = Some(k);
                 }
                 if d.out.alarm.iter().any(|a| *a) {
@@ -319,6 +320,7 @@ impl DetectorCore {
             } else {
                 d.out.started.fill(false);
                 d.out.starts = 0;
+                d.out.episode = false;
             }
             if let Some(alarm_k) = d.pending
                 && k >= alarm_k + window
@@ -350,6 +352,7 @@ impl DetectorCore {
                         size: 0.0,
                         onset_k: alarm_k,
                         gain: 0.0,
+                        model_change: false,
                     },
                 });
             }
@@ -496,6 +499,83 @@ impl IntervalTracker {
                 iv.sensor = d.sensor;
                 iv.size = d.sensor.map(|_| d.size);
             }
+        }
+    }
+}
+
+/// One alarm episode: the alarm intervals of every channel from the
+/// episode's first start until the next episode begins, merged, with the
+/// episode's diagnosis. What an operator sees as one alarm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Episode {
+    /// First sample in alarm.
+    pub start: usize,
+    /// First sample after the last of its intervals (none: in alarm at the end).
+    pub end: Option<usize>,
+    /// The channels (0-based) that alarmed in it, in order of their first start.
+    pub channels: Vec<usize>,
+    /// The sensor its diagnosis declared.
+    pub sensor: Option<usize>,
+    /// The estimated size.
+    pub size: Option<f64>,
+    /// Its diagnosis was a model change.
+    pub model_change: bool,
+    /// Whether a diagnosis was made for it.
+    pub diagnosed: bool,
+}
+
+/// Turns a detector's per-sample output into alarm episodes.
+#[derive(Debug, Clone, Default)]
+pub struct EpisodeTracker {
+    /// The episodes so far, in order of their start.
+    pub done: Vec<Episode>,
+    on: bool,
+}
+
+impl EpisodeTracker {
+    /// No episode yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Observe one sample's output.
+    pub fn observe(&mut self, a: &Alarms) {
+        let any = a.alarm.iter().any(|x| *x);
+        if a.episode {
+            self.done.push(Episode {
+                start: a.k,
+                end: None,
+                channels: vec![],
+                sensor: None,
+                size: None,
+                model_change: false,
+                diagnosed: false,
+            });
+        }
+        if let Some(e) = self.done.last_mut() {
+            for (c, s) in a.started.iter().enumerate() {
+                if *s && !e.channels.contains(&c) {
+                    e.channels.push(c);
+                }
+            }
+            if any {
+                e.end = None;
+            } else if self.on {
+                e.end = Some(a.k);
+            }
+        }
+        self.on = any;
+        if let Some(d) = &a.diagnosis
+            && let Some(e) = self
+                .done
+                .iter_mut()
+                .rev()
+                .find(|e| e.start == d.alarm_k && !e.diagnosed)
+        {
+            e.diagnosed = true;
+            e.sensor = d.sensor;
+            e.size = d.sensor.map(|_| d.size);
+            e.model_change = d.model_change;
         }
     }
 }

@@ -309,6 +309,11 @@ pub struct Diagnosis {
     pub onset_k: usize,
     /// Energy the hypothesis explains.
     pub gain: f64,
+    /// The alarm is explained by a change of the arm's model (a payload
+    /// picked up, a drift of its parameters) rather than by a sensor
+    /// fault: `sensor` is then none.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub model_change: bool,
 }
 
 /// Scratch space of [`fit`], sized once so that a fit allocates nothing.
@@ -362,6 +367,7 @@ pub fn fit(
         size: 0.0,
         onset_k: alarm_k,
         gain: 0.0,
+        model_change: false,
     };
     let hist = &scratch.history;
     let sums = &mut scratch.sums;
@@ -439,6 +445,7 @@ pub fn fit(
                         size: a / b,
                         onset_k: t0,
                         gain,
+                        model_change: false,
                     };
                 }
             }
@@ -520,6 +527,7 @@ mod tests {
             size: best.2,
             onset_k: best.3,
             gain: best.0,
+            model_change: false,
         }
     }
 

@@ -31,8 +31,8 @@ pub mod mixed;
 pub mod standardize;
 
 pub use detector::{
-    CoreParts, Detector, DetectorCore, DetectorFile, GeneratorSet, Interval, IntervalTracker,
-    Provenance,
+    CoreParts, Detector, DetectorCore, DetectorFile, Episode, EpisodeTracker, GeneratorSet,
+    Interval, IntervalTracker, Provenance,
 };
 
 /// What a detector says after a sample: alarms per channel, starts, and a
@@ -563,6 +563,11 @@ pub struct AlarmState {
     pub started: Vec<bool>,
     /// How many channels started an alarm at the last update.
     pub starts: usize,
+    /// An alarm episode began at the last sample: a channel started an
+    /// alarm after the detector had been quiet (no channel in alarm) for
+    /// longer than the isolation window. Every episode gets one diagnosis;
+    /// the alarms that follow within the window belong to it.
+    pub episode: bool,
 }
 
 impl AlarmState {
@@ -575,6 +580,7 @@ impl AlarmState {
             alarm: vec![false; channels],
             started: vec![false; channels],
             starts: 0,
+            episode: false,
         }
     }
 
@@ -584,6 +590,7 @@ impl AlarmState {
         self.alarm.fill(false);
         self.started.fill(false);
         self.starts = 0;
+        self.episode = false;
         self.diagnosis = None;
     }
 

@@ -32,7 +32,8 @@ mod monte_carlo;
 
 pub use calibrate::{Calibrated, HeldOut, calibrate, calibrate_on_logs};
 pub use monte_carlo::{
-    AlarmInterval, DetectorResult, RocPoint, Trace, evaluate, write_intervals_csv,
+    AlarmInterval, DetectorResult, RocPoint, RunEpisode, Trace, evaluate, write_episodes_csv,
+    write_intervals_csv,
 };
 
 use crate::conditions::{eigenvalues, spectral_radius};

@@ -3,7 +3,10 @@
 use super::calibrate::{Calibrated, Feed, HeldOut, core_of, drive_scenario, gather, offsets};
 use super::{EvalError, EvaluationSettings, RunId, fault_windows, in_run_order, scenario_name};
 use crate::detection::budget::MeasuredRate;
-use crate::detection::{Alarms, Detector, DetectorCore, GeneratorSet, Interval, IntervalTracker};
+use crate::detection::{
+    Alarms, Detector, DetectorCore, Episode, EpisodeTracker, GeneratorSet, Interval,
+    IntervalTracker,
+};
 use crate::metrics::{Aggregate, FaultWindow, RunAccumulator, SampleContext, Summary};
 use crate::observer::{GeneratorSpec, Measurement};
 use crate::scenario::Scenario;
@@ -212,11 +215,11 @@ pub(crate) fn held_out(
             let mut accs: Vec<(RunAccumulator, Vec<RunAccumulator>)> = shape
                 .iter()
                 .map(|&(c, l)| {
-                    let acc = || RunAccumulator::new(c, sensors, &[], settle, horizon);
+                    let acc = || RunAccumulator::new(c, sensors, &[], 0, settle, horizon);
                     (acc(), (0..l).map(|_| acc()).collect())
                 })
                 .collect();
-            let mut ctx = SampleContext::new(0, settle);
+            let mut ctx = SampleContext::new(&[], &[], settle, horizon);
             run_members(
                 clean,
                 RunId::HeldOut(i),
@@ -224,13 +227,13 @@ pub(crate) fn held_out(
                 &mut ms,
                 |j, f, a, _, core, first| {
                     if j == 0 {
-                        ctx.set(f.k, &[], horizon, f.disturbed, |_| false);
+                        ctx.set(f.k, f.disturbed, |_| false);
                     }
                     let (main, levels) = &mut accs[j];
-                    main.observe(&ctx, a.starts, None, None);
+                    main.observe(&ctx, a.starts, a.episode, None, None);
                     if first {
                         for (l, acc) in levels.iter_mut().enumerate() {
-                            acc.observe(&ctx, core.level_starts(l), None, None);
+                            acc.observe(&ctx, core.level_starts(l), false, None, None);
                         }
                     }
                 },
@@ -375,6 +378,58 @@ pub fn write_intervals_csv(
     Ok(())
 }
 
+/// An alarm episode of one Monte Carlo run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunEpisode {
+    /// Run index.
+    pub run: u64,
+    /// The episode.
+    pub episode: Episode,
+}
+
+/// Write alarm episodes as CSV (`run,start,end,sensor,size,diagnosis,channels`;
+/// times in s, sensor 1-based; diagnosis `sensor`, `model change`, `none`
+/// (no hypothesis explained it) or empty (not diagnosed before the end);
+/// channels the residuals that alarmed, `r1 r3`).
+pub fn write_episodes_csv(
+    w: &mut dyn std::io::Write,
+    episodes: &[RunEpisode],
+    dt: f64,
+    t0: f64,
+    with_run: bool,
+) -> std::io::Result<()> {
+    if with_run {
+        write!(w, "run,")?;
+    }
+    writeln!(w, "start,end,sensor,size,diagnosis,channels")?;
+    for e in episodes {
+        let ep = &e.episode;
+        if with_run {
+            write!(w, "{},", e.run)?;
+        }
+        let end = ep
+            .end
+            .map(|k| format!("{}", sample_time(t0, k, dt)))
+            .unwrap_or_default();
+        let sensor = ep.sensor.map(|s| (s + 1).to_string()).unwrap_or_default();
+        let size = ep.size.map(|s| s.to_string()).unwrap_or_default();
+        let diagnosis = match (ep.diagnosed, ep.model_change, ep.sensor) {
+            (false, _, _) => "",
+            (true, true, _) => "model change",
+            (true, false, Some(_)) => "sensor",
+            (true, false, None) => "none",
+        };
+        let channels: Vec<String> = ep.channels.iter().map(|c| format!("r{}", c + 1)).collect();
+        writeln!(
+            w,
+            "{},{end},{sensor},{size},{diagnosis},{}",
+            sample_time(t0, ep.start, dt),
+            channels.join(" ")
+        )?;
+    }
+    Ok(())
+}
+
 /// A point of a ROC curve: one threshold level.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RocPoint {
@@ -425,6 +480,8 @@ pub struct DetectorResult {
     pub trace: Option<Trace>,
     /// Every run's alarm intervals, when kept.
     pub intervals: Vec<AlarmInterval>,
+    /// Every run's alarm episodes, when kept.
+    pub episodes: Vec<RunEpisode>,
     /// Hours of fault-free data the thresholds were fitted on.
     pub calibration_hours: f64,
     /// Whether that was short of the budget's 10 / R.
@@ -439,6 +496,7 @@ struct RunOut {
     levels: Vec<Aggregate>,
     trace: Option<Trace>,
     intervals: Vec<Interval>,
+    episodes: Vec<Episode>,
 }
 
 /// Evaluate calibrated detectors on `scenario`'s Monte Carlo runs; `on_run`
@@ -468,6 +526,8 @@ pub fn evaluate(
     }
     let windows: Vec<FaultWindow> = fault_windows(&sc);
     let labels: Vec<String> = (0..sc.faults.len()).map(|i| sc.fault_label(i)).collect();
+    let changes: Vec<usize> = vec![];
+    let change_labels: Vec<(String, f64)> = vec![];
     let settle = super::settle_samples(s, dt);
     let horizon = (s.horizon / dt).round() as usize;
     let sensors = gens.first().map_or(0, GeneratorSpec::n_outputs);
@@ -488,7 +548,8 @@ pub fn evaluate(
         let mut accs: Vec<(RunAccumulator, Vec<RunAccumulator>)> = info
             .iter()
             .map(|&(_, _, c, l)| {
-                let acc = || RunAccumulator::new(c, sensors, &windows, settle, horizon);
+                let acc =
+                    || RunAccumulator::new(c, sensors, &windows, changes.len(), settle, horizon);
                 (acc(), (0..l).map(|_| acc()).collect())
             })
             .collect();
@@ -502,11 +563,11 @@ pub fn evaluate(
                 })
             })
             .collect();
-        let mut trackers: Vec<IntervalTracker> = info
+        let mut trackers: Vec<(IntervalTracker, EpisodeTracker)> = info
             .iter()
-            .map(|&(_, _, c, _)| IntervalTracker::new(c))
+            .map(|&(_, _, c, _)| (IntervalTracker::new(c), EpisodeTracker::new()))
             .collect();
-        let mut ctx = SampleContext::new(sc.faults.len(), settle);
+        let mut ctx = SampleContext::new(&windows, &changes, settle, horizon);
         let shared = run_members(
             &sc,
             RunId::Evaluation(run),
@@ -514,19 +575,24 @@ pub fn evaluate(
             &mut ms,
             |j, f, a, r, core, first| {
                 if j == 0 {
-                    ctx.set(f.k, &windows, horizon, f.disturbed, |i| {
-                        sc.faults[i].active(f.t)
-                    });
+                    ctx.set(f.k, f.disturbed, |i| sc.faults[i].active(f.t));
                 }
                 let (main, levels) = &mut accs[j];
-                main.observe(&ctx, a.starts, Some(&a.alarm), a.diagnosis.as_ref());
+                main.observe(
+                    &ctx,
+                    a.starts,
+                    a.episode,
+                    Some(&a.alarm),
+                    a.diagnosis.as_ref(),
+                );
                 if first && s.track_roc {
                     for (l, acc) in levels.iter_mut().enumerate() {
-                        acc.observe(&ctx, core.level_starts(l), None, None);
+                        acc.observe(&ctx, core.level_starts(l), false, None, None);
                     }
                 }
                 if s.keep_intervals {
-                    trackers[j].observe(a);
+                    trackers[j].0.observe(a);
+                    trackers[j].1.observe(a);
                 }
                 if let Some(tr) = traces[j].as_mut() {
                     tr.t.push(f.t);
@@ -557,22 +623,28 @@ pub fn evaluate(
                 },
                 levels: levels.into_iter().map(|x| x.finish(&ctx)).collect(),
                 trace,
-                intervals: tracker.done,
+                intervals: tracker.0.done,
+                episodes: tracker.1.done,
             })
             .collect())
     };
     let mut totals: Vec<Option<RunOut>> = info.iter().map(|_| None).collect();
-    let mut intervals: Vec<Vec<AlarmInterval>> = info.iter().map(|_| vec![]).collect();
+    let mut intervals: Vec<(Vec<AlarmInterval>, Vec<RunEpisode>)> =
+        info.iter().map(|_| (vec![], vec![])).collect();
     in_run_order(
         s.runs as u64,
         |run| one_run(run).map(|o| (run, o)),
         |(run, outs)| {
             for ((t, o), iv) in totals.iter_mut().zip(outs).zip(intervals.iter_mut()) {
-                iv.extend(
+                iv.0.extend(
                     o.intervals
                         .iter()
                         .map(|&interval| AlarmInterval { run, interval }),
                 );
+                iv.1.extend(o.episodes.iter().map(|e| RunEpisode {
+                    run,
+                    episode: e.clone(),
+                }));
                 *t = Some(match t.take() {
                     None => o,
                     Some(prev) => RunOut {
@@ -585,6 +657,7 @@ pub fn evaluate(
                             .collect(),
                         trace: prev.trace.or(o.trace),
                         intervals: vec![],
+                        episodes: vec![],
                     },
                 });
             }
@@ -594,14 +667,14 @@ pub fn evaluate(
     for ((&(i, rule, _, _), total), iv) in info.iter().zip(totals).zip(intervals) {
         let Some(total) = total else { continue };
         let c = &cal[i];
-        let summary = total.main.summary(dt, &labels);
+        let summary = total.main.summary(dt, &labels, &change_labels);
         let roc = if rule == 0 && s.track_roc {
             c.roc
                 .iter()
                 .zip(&total.levels)
                 .enumerate()
                 .map(|(l, ((rate, _), agg))| {
-                    let sm = agg.summary(dt, &labels);
+                    let sm = agg.summary(dt, &labels, &change_labels);
                     let nf = sm.faults.len().max(1) as f64;
                     let delays: Vec<f64> =
                         sm.faults.iter().filter_map(|f| f.mean_delay_s).collect();
@@ -641,7 +714,8 @@ pub fn evaluate(
             zero_by_design: c.standardizer.channels.iter().map(|ch| ch.zero).collect(),
             roc,
             trace: total.trace,
-            intervals: iv,
+            intervals: iv.0,
+            episodes: iv.1,
             calibration_hours: c.hours,
             extrapolated: c.extrapolated,
             calibration_source: c.source.clone(),
