@@ -33,6 +33,8 @@ fn validated(f: FaultSpec) -> uio_fdi::scenario::Fault {
         truth: Default::default(),
         truth_scale: Default::default(),
         reference: None,
+        family: None,
+        changes: vec![],
     };
     let plant =
         uio_fdi::spec::DesignSpec::load(std::path::Path::new("designs/manipulator-2dof.yaml"))

@@ -7,6 +7,7 @@ use uio_fdi::conditions::Condition;
 use uio_fdi::design::CheckReport;
 use uio_fdi::evaluate::{DetectorResult, EvaluationSettings, HeldOut, RocPoint};
 use uio_fdi::metrics::{ChangeSummary, FaultSummary, Summary, WholeRun};
+use uio_fdi::scenario::{ChangeSpec, FamilySpec};
 
 /// The YAML of `evaluate`.
 #[derive(serde::Serialize)]
@@ -24,6 +25,10 @@ struct ResultRow<'a> {
     false_alarm_budget_per_hour: Option<f64>,
     t_beta: Option<f64>,
     scenario: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    scenario_family: Option<&'a FamilySpec>,
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    scenario_changes: &'a [ChangeSpec],
     held_out: Option<HeldOut>,
     thresholds: &'a [f64],
     zero_by_design: &'a [bool],
@@ -65,6 +70,8 @@ impl<'a> EvaluationOutput<'a> {
                         false_alarm_budget_per_hour: p.rate,
                         t_beta: p.t_beta,
                         scenario: &p.scenario,
+                        scenario_family: p.family.as_ref(),
+                        scenario_changes: &p.changes,
                         held_out: p.held_out,
                         thresholds: &p.thresholds,
                         zero_by_design: &p.zero_by_design,

@@ -860,6 +860,13 @@ pub struct Provenance {
     pub lag1_before: Vec<f64>,
     /// Lag-1 autocorrelation of the whitened residual.
     pub lag1_after: Vec<f64>,
+    /// The family of true robots and conditions the calibration drew its
+    /// runs from (what the detector claims to cover), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub family: Option<crate::scenario::FamilySpec>,
+    /// The changes of the true robot during the calibration's runs.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub changes: Vec<crate::scenario::ChangeSpec>,
     /// Free text.
     pub notes: Vec<String>,
 }

@@ -13,7 +13,7 @@ use crate::detection::{
 };
 use crate::logs::Log;
 use crate::observer::{GeneratorSpec, Measurement};
-use crate::scenario::{Fault, Profile, Scenario, samples};
+use crate::scenario::{ChangeSpec, FamilySpec, Fault, Profile, Scenario, samples_of};
 
 /// The false-alarm rates a detector showed on held-out fault-free runs.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -81,6 +81,10 @@ pub struct Calibrated {
     pub extrapolated: bool,
     /// Per channel: lag-1 autocorrelation after prewhitening.
     pub lag1_after: Vec<f64>,
+    /// The family the calibration runs were drawn from.
+    pub family: Option<FamilySpec>,
+    /// The changes of the true robot in them.
+    pub changes: Vec<ChangeSpec>,
     /// Notes on the calibration.
     pub notes: Vec<String>,
 }
@@ -141,6 +145,8 @@ impl Calibrated {
                     .map(|c| c.lag1_before)
                     .collect(),
                 lag1_after: self.lag1_after.clone(),
+                family: self.family.clone(),
+                changes: self.changes.clone(),
                 notes: self.notes.clone(),
             },
         })
@@ -183,6 +189,8 @@ impl Calibrated {
             hours: p.calibration_hours,
             extrapolated: p.extrapolated,
             lag1_after: p.lag1_after.clone(),
+            family: p.family.clone(),
+            changes: p.changes.clone(),
             notes: p.notes.clone(),
         })
     }
@@ -228,13 +236,17 @@ pub(crate) fn drive_scenario(
 ) -> Result<(), EvalError> {
     let name = scenario_name(sc);
     let n = limit.unwrap_or(usize::MAX);
-    for (k, s) in samples(sc, run.stream()).take(n).enumerate() {
+    // The run's member of the scenario's family: its disturbances are the
+    // ones that act.
+    let member = sc.member(run.stream());
+    let disturbances = member.disturbances.clone();
+    for (k, s) in samples_of(member, run.stream()).take(n).enumerate() {
         let s = s.map_err(|source| EvalError::Simulation {
             scenario: name.clone(),
             run,
             source,
         })?;
-        let disturbed = sc.disturbances.iter().any(|d| d.active(s.t));
+        let disturbed = disturbances.iter().any(|d| d.active(s.t));
         f(&Feed {
             k,
             t: s.t,
@@ -496,9 +508,16 @@ fn calibrate_data(
         c.hours = hours;
         c.extrapolated = hours < want * (1.0 - 1e-9);
         c.source = format!(
-            "scenario {} (faults removed, disturbances kept)",
-            sc.path.display()
+            "scenario {} (faults removed, disturbances kept{})",
+            sc.path.display(),
+            if sc.is_family() {
+                "; a member of its family per run"
+            } else {
+                ""
+            }
         );
+        c.family = sc.family.clone();
+        c.changes = sc.changes.clone();
         if c.extrapolated {
             c.notes.push(format!(
                 "calibrated on {hours:.3} h of fault-free runs, less than the {want:.3} h (10 / budget) the thresholds should be fitted on: they extrapolate the Gumbel law of the per-run maxima"
@@ -637,6 +656,8 @@ fn calibrate_data_blocks(
             hours: 0.0,
             extrapolated: false,
             lag1_after: vec![0.0; c],
+            family: None,
+            changes: vec![],
             notes: vec![],
         });
     }

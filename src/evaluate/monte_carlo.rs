@@ -460,6 +460,10 @@ pub struct DetectorResult {
     pub t_beta: Option<f64>,
     /// Scenario name.
     pub scenario: String,
+    /// The scenario's family, when its runs are drawn from one.
+    pub family: Option<crate::scenario::FamilySpec>,
+    /// The scenario's changes of the true robot.
+    pub changes: Vec<crate::scenario::ChangeSpec>,
     /// Metrics on the scenario.
     pub summary: Summary,
     /// The raw counts.
@@ -526,8 +530,8 @@ pub fn evaluate(
     }
     let windows: Vec<FaultWindow> = fault_windows(&sc);
     let labels: Vec<String> = (0..sc.faults.len()).map(|i| sc.fault_label(i)).collect();
-    let changes: Vec<usize> = vec![];
-    let change_labels: Vec<(String, f64)> = vec![];
+    let changes: Vec<usize> = sc.change_samples();
+    let change_labels: Vec<(String, f64)> = sc.change_labels();
     let settle = super::settle_samples(s, dt);
     let horizon = (s.horizon / dt).round() as usize;
     let sensors = gens.first().map_or(0, GeneratorSpec::n_outputs);
@@ -700,6 +704,8 @@ pub fn evaluate(
             rate: r.rate,
             t_beta: r.t_beta,
             scenario: name.clone(),
+            family: sc.family.clone(),
+            changes: sc.changes.clone(),
             summary,
             aggregate: total.main,
             held_out: c.held_out.get(rule).copied(),

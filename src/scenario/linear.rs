@@ -14,7 +14,7 @@ use nalgebra::DVector;
 /// The linear loop, one sample per `next`, with the same sensors, noise
 /// streams and (on a robot) PID as [`super::ClosedLoop`].
 pub struct LinearLoop<'a> {
-    scenario: &'a Scenario,
+    scenario: std::borrow::Cow<'a, Scenario>,
     sensors: Sensors,
     pid: Option<Pid>,
     x: DVector<f64>,
@@ -24,18 +24,25 @@ pub struct LinearLoop<'a> {
 }
 
 impl<'a> LinearLoop<'a> {
-    /// Start run `run`; `None` unless the scenario's truth is linear.
+    /// Start run `run` (of its family's member for that run, if it
+    /// declares a family); `None` unless the scenario's truth is linear.
     pub fn new(scenario: &'a Scenario, run: u64) -> Option<Self> {
         scenario.linear.as_ref()?;
-        Some(Self {
-            scenario,
-            sensors: Sensors::new(scenario, run),
-            pid: Pid::new(&scenario.plant),
-            x: DVector::from_column_slice(&scenario.initial_state),
+        Some(Self::of_member(scenario.member(run), run))
+    }
+
+    /// Run a member already drawn on noise stream `run`; its truth must be
+    /// linear.
+    pub(crate) fn of_member(member: std::borrow::Cow<'a, Scenario>, run: u64) -> Self {
+        Self {
+            sensors: Sensors::new(&member, run),
+            pid: Pid::new(&member.plant),
+            x: DVector::from_column_slice(&member.initial_state),
             k: 0,
-            n: scenario.n_samples(),
+            n: member.n_samples(),
             failed: false,
-        })
+            scenario: member,
+        }
     }
 }
 
@@ -46,7 +53,7 @@ impl Iterator for LinearLoop<'_> {
         if self.failed || self.k >= self.n {
             return None;
         }
-        let sc = self.scenario;
+        let sc: &Scenario = &self.scenario;
         let model = sc.linear.as_ref()?;
         let st = &sc.plant.structure;
         let t = self.k as f64 * sc.plant.dt;

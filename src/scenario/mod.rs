@@ -5,11 +5,16 @@
 //! (so that Monte Carlo evaluation can stream them), and [`simulate`] collects
 //! a whole run into a [`Trace`].
 
+mod family;
 mod linear;
 mod simulate;
 mod spec;
 mod values;
 
+pub use family::{
+    ChangeSpec, DisturbanceRange, FAMILY_SALT, FamilySpec, MAX_PAYLOAD_KG, Payload, PayloadRange,
+    Range, ScaleRanges,
+};
 pub use linear::LinearLoop;
 pub use simulate::{
     ClosedLoop, CsvRunError, Pid, Sample, Sensors, Trace, TrackingError, csv_header, disturbances,
@@ -17,7 +22,7 @@ pub use simulate::{
 };
 pub use spec::{
     DEFAULT_SUBSTEPS, Disturbance, DisturbanceSpec, Edges, Entry, Fault, FaultSpec, Profile,
-    Scenario, ScenarioFile, Shape, Truth,
+    Scenario, ScenarioFile, Shape, Truth, TruthScale,
 };
 pub use values::{CAPACITY, Values};
 
@@ -34,15 +39,25 @@ pub enum SimError {
     },
 }
 
-/// The samples of run `run` of a scenario, whatever plays the robot.
+/// The samples of run `run` of a scenario, whatever plays the robot: its
+/// family's member for that run ([`Scenario::member`]).
 pub fn samples(
     scenario: &Scenario,
     run: u64,
 ) -> Box<dyn Iterator<Item = Result<Sample, SimError>> + Send + '_> {
-    match LinearLoop::new(scenario, run) {
-        Some(l) => Box::new(l),
-        // Not a linear truth: the scenario's validation made sure the plant
-        // is a robot with a controller.
-        None => Box::new(ClosedLoop::new(scenario, run)),
+    samples_of(scenario.member(run), run)
+}
+
+/// The samples of a member already drawn (see [`Scenario::member`]) on
+/// noise stream `run`.
+pub fn samples_of(
+    member: std::borrow::Cow<'_, Scenario>,
+    run: u64,
+) -> Box<dyn Iterator<Item = Result<Sample, SimError>> + Send + '_> {
+    if member.linear.is_some() {
+        return Box::new(LinearLoop::of_member(member, run));
     }
+    // Not a linear truth: the scenario's validation made sure the plant
+    // is a robot with a controller.
+    Box::new(ClosedLoop::of_member(member, run))
 }

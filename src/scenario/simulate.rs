@@ -9,6 +9,7 @@ use crate::model::{Arm, Coulomb, Dynamics, Rk4};
 use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use std::borrow::Cow;
 use std::io::Write;
 use std::path::Path;
 
@@ -50,8 +51,10 @@ pub struct Sample {
 /// The true robot is the scenario's arm; [`ClosedLoop::with_truth`] puts
 /// any other [`Dynamics`] in its place.
 pub struct ClosedLoop<'a, D: Dynamics = Arm> {
-    scenario: &'a Scenario,
+    scenario: Cow<'a, Scenario>,
     truth: D,
+    /// The changes of the true robot still to come, the next one last.
+    changes: Vec<(f64, D)>,
     ws: D::Workspace,
     rk: Rk4,
     sensors: Sensors,
@@ -70,17 +73,31 @@ pub struct ClosedLoop<'a, D: Dynamics = Arm> {
 }
 
 impl<'a> ClosedLoop<'a> {
-    /// Start run number `run` of `scenario`.
+    /// Start run number `run` of `scenario`: of its family's member for
+    /// that run, if it declares a family ([`Scenario::member`]).
     ///
     /// # Panics
     /// If the scenario's plant is not a robot (see [`super::samples`],
     /// which picks the loop for any plant).
     pub fn new(scenario: &'a Scenario, run: u64) -> Self {
-        let arm = scenario
+        Self::of_member(scenario.member(run), run)
+    }
+
+    /// Run a member already drawn on noise stream `run`, with its changes
+    /// of the true robot.
+    ///
+    /// # Panics
+    /// As [`ClosedLoop::new`].
+    pub fn of_member(member: Cow<'a, Scenario>, run: u64) -> Self {
+        let arm = member
             .truth_arm
             .clone()
             .expect("a closed loop needs a robot: the scenario's plant is linear");
-        ClosedLoop::with_truth(scenario, run, arm)
+        let mut changes = member.changed.clone();
+        changes.reverse();
+        let mut l = ClosedLoop::start(member, run, arm);
+        l.changes = changes;
+        l
     }
 }
 
@@ -92,6 +109,10 @@ impl<'a, D: Dynamics> ClosedLoop<'a, D> {
     /// has inputs, or the plant has no controller (scenarios on a robot
     /// without one are refused when read).
     pub fn with_truth(scenario: &'a Scenario, run: u64, truth: D) -> Self {
+        Self::start(Cow::Borrowed(scenario), run, truth)
+    }
+
+    fn start(scenario: Cow<'a, Scenario>, run: u64, truth: D) -> Self {
         let j = truth.joints();
         assert_eq!(
             j,
@@ -100,11 +121,11 @@ impl<'a, D: Dynamics> ClosedLoop<'a, D> {
         );
         let pid = Pid::new(&scenario.plant).expect("a robot scenario has a controller");
         Self {
-            scenario,
             ws: truth.workspace(),
             truth,
+            changes: vec![],
             rk: Rk4::new(2 * j),
-            sensors: Sensors::new(scenario, run),
+            sensors: Sensors::new(&scenario, run),
             pid,
             x: scenario.initial_state.clone(),
             next: vec![0.0; 2 * j],
@@ -117,6 +138,7 @@ impl<'a, D: Dynamics> ClosedLoop<'a, D> {
             k: 0,
             n: scenario.n_samples(),
             failed: false,
+            scenario,
         }
     }
 }
@@ -206,10 +228,21 @@ impl<D: Dynamics> Iterator for ClosedLoop<'_, D> {
         if self.failed || self.k >= self.n {
             return None;
         }
-        let sc = self.scenario;
-        let plant = &sc.plant;
-        let dt = plant.dt;
+        let dt = self.scenario.plant.dt;
         let t = self.k as f64 * dt;
+        // A change of the true robot acts from the first sample at or
+        // after its time on.
+        while self
+            .changes
+            .last()
+            .is_some_and(|(at, _)| t >= at - 1e-9 * dt)
+        {
+            if let Some((_, arm)) = self.changes.pop() {
+                self.truth = arm;
+            }
+        }
+        let sc: &Scenario = &self.scenario;
+        let plant = &sc.plant;
         let nx = self.x.len();
         let joints = self.u.len();
 

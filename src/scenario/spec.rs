@@ -1,6 +1,7 @@
 //! Scenario files (`designs/scenarios/*.yaml`): which plant, how long, what
 //! noise, which faults and disturbances, and how the controller sees them.
 
+use super::family::{ChangeSpec, FamilySpec};
 use crate::fields::SpecError;
 use crate::fields::{check_finite, check_non_negative, num};
 use crate::files;
@@ -60,6 +61,13 @@ pub struct ScenarioFile {
     /// detectors were not calibrated on).
     #[serde(default)]
     pub reference: Option<ReferenceSpec>,
+    /// What the scenario is unsure of: ranges drawn afresh for every run
+    /// (the robot's parameters, a payload, the noise, the disturbances).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub family: Option<FamilySpec>,
+    /// Changes of the true robot during a run (a payload picked up).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub changes: Vec<ChangeSpec>,
 }
 
 /// Factors on the spec's arm parameters for the simulated robot.
@@ -375,6 +383,13 @@ pub struct Scenario {
     pub truth: Truth,
     /// The discrete linear model, for `truth: linear`.
     pub linear: Option<crate::model::DiscreteModel>,
+    /// The family its runs are drawn from ([`Scenario::member`]); none on
+    /// a member itself.
+    pub family: Option<FamilySpec>,
+    /// Changes of the true robot during a run.
+    pub changes: Vec<ChangeSpec>,
+    /// On a member: the true robot from each change's time on.
+    pub changed: Vec<(f64, Arm)>,
 }
 
 impl Scenario {
@@ -817,7 +832,35 @@ impl ScenarioFile {
             initial_state,
             truth: self.truth,
             linear,
+            family: self.family.clone(),
+            changes: self.changes.clone(),
+            changed: vec![],
         };
+        if let Some(f) = &sc.family {
+            f.validate(sc.truth_arm.as_ref(), &sc.disturbances, sc.duration)?;
+        }
+        let mut last = 0.0;
+        for (i, c) in sc.changes.iter().enumerate() {
+            let field = format!("changes[{i}]");
+            c.validate(&field, sc.truth_arm.as_ref(), sc.duration)?;
+            if c.at <= last {
+                return Err(SpecError::new(
+                    format!("{field}.at"),
+                    format!(
+                        "changes must come in time order, got {} s after {} s",
+                        num(c.at),
+                        num(last)
+                    ),
+                ));
+            }
+            last = c.at;
+        }
+        if sc.linear.is_some() && !sc.changes.is_empty() {
+            return Err(SpecError::new(
+                "changes",
+                "change the true robot; a linear truth has no robot to change",
+            ));
+        }
         let (nf, nd) = sc.sample_dims();
         let m = sc.plant.n_inputs();
         if nf.max(nd).max(m) > super::CAPACITY {

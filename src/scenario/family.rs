@@ -1,0 +1,476 @@
+//! Families of true robots and conditions: a scenario that declares what it
+//! is unsure of (the robot's parameters, a payload, the sensors' noise, the
+//! disturbances) as ranges, drawn afresh for every run, and changes of the
+//! true robot in the middle of a run (a payload picked up at time t).
+//!
+//! Run `i` of a scenario (on noise stream `s`) draws its member from
+//! ChaCha8 seeded with the scenario's seed mixed with [`FAMILY_SALT`], on
+//! the same stream `s`: every run kind (statistics, thresholds, held-out,
+//! evaluation) has its own streams, so calibration, held-out and evaluation
+//! runs see disjoint members, and a run's member does not depend on how
+//! runs are spread over threads. Every range is uniform.
+
+use super::spec::{Disturbance, Scenario, TruthScale};
+use crate::fields::{SpecError, check_finite, num};
+use crate::model::spatial::RigidInertia;
+use crate::model::{Arm, TwoLinkArm};
+use nalgebra::{Matrix3, Vector3};
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+/// Mixed into the scenario's seed for the family's draws, so that they do
+/// not share a stream with the sensors' noise.
+pub const FAMILY_SALT: u64 = 0x6a09_e667_f3bc_c908;
+
+/// The heaviest payload a family or change may declare (kg): a bound on
+/// input numbers, far above any arm's rating.
+pub const MAX_PAYLOAD_KG: f64 = 1e4;
+
+/// A closed interval [low, high], drawn uniformly.
+pub type Range = [f64; 2];
+
+/// Ranges of the factors on the closed-form arm's parameters (one factor
+/// each per run: a payload scales p1..p3 together).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ScaleRanges {
+    /// Factor on the inertia parameters p1, p2, p3.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p: Option<Range>,
+    /// Factor on the viscous friction.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fd: Option<Range>,
+    /// Factor on the Coulomb friction.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fs: Option<Range>,
+}
+
+/// A point mass carried at a URDF arm's last body (the flange).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Payload {
+    /// Mass (kg).
+    pub mass: f64,
+    /// Its position in the last body's frame (m).
+    #[serde(default)]
+    pub offset: [f64; 3],
+}
+
+/// A payload of uncertain mass at a URDF arm's last body.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadRange {
+    /// Mass range (kg).
+    pub mass: Range,
+    /// Its position in the last body's frame (m).
+    #[serde(default)]
+    pub offset: [f64; 3],
+}
+
+/// Ranges of one of the scenario's disturbances (the same index in its
+/// `disturbances:` list); what is left out keeps the scenario's value.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceRange {
+    /// Its size (rad/s for `entry: state`, N m for `entry: torque`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub magnitude: Option<Range>,
+    /// Either sign, with equal probability.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub either_sign: bool,
+    /// Its onset (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<Range>,
+    /// How long it acts (s); its end is start + duration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration: Option<Range>,
+}
+
+/// What a scenario is unsure of (its `family:` section).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct FamilySpec {
+    /// The closed-form arm's parameters, as factors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth_scale: Option<ScaleRanges>,
+    /// A URDF arm's payload at its last body.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload: Option<PayloadRange>,
+    /// A factor on each moving link's inertia of a URDF arm (mass, first
+    /// moment and rotational inertia), drawn per link.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_mass_scale: Option<Range>,
+    /// A factor on every sensor's noise variance.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_scale: Option<Range>,
+    /// Per disturbance of the scenario, its ranges.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub disturbances: Vec<DisturbanceRange>,
+}
+
+/// A change of the true robot in the middle of a run (a `changes:` entry).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChangeSpec {
+    /// When it happens (s): the robot integrated from the first sample at
+    /// or after it is the changed one.
+    pub at: f64,
+    /// The closed-form arm's parameters from then on, as factors on the
+    /// run's own (a payload picked up: `{p: 1.3}`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth_scale: Option<TruthScale>,
+    /// A URDF arm picks up this payload at its last body.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload: Option<Payload>,
+}
+
+impl ChangeSpec {
+    /// A short label: `p x1.3 at 30 s`, `payload 2 kg at 30 s`.
+    pub fn label(&self) -> String {
+        let what = match (&self.truth_scale, &self.payload) {
+            (Some(s), _) => {
+                let mut v = vec![];
+                for (name, f) in [("p", s.p), ("fd", s.fd), ("fs", s.fs)] {
+                    if f != 1.0 {
+                        v.push(format!("{name} x{}", num(f)));
+                    }
+                }
+                if v.is_empty() {
+                    "no change".to_string()
+                } else {
+                    v.join(", ")
+                }
+            }
+            (None, Some(p)) => format!("payload {} kg", num(p.mass)),
+            (None, None) => "no change".to_string(),
+        };
+        format!("{what} at {} s", num(self.at))
+    }
+}
+
+fn check_range(field: &str, r: Range, min: f64, positive: bool) -> Result<(), SpecError> {
+    check_finite(field, &r)?;
+    if r[0] > r[1] {
+        return Err(SpecError::new(
+            field,
+            format!(
+                "is [low, high] and low must not exceed high, got [{}, {}]",
+                num(r[0]),
+                num(r[1])
+            ),
+        ));
+    }
+    if r[0] < min || (positive && r[0] <= 0.0) {
+        return Err(SpecError::new(
+            field,
+            format!(
+                "must be {} {}, got [{}, {}]",
+                if positive { "above" } else { "at least" },
+                num(min),
+                num(r[0]),
+                num(r[1])
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn check_payload(field: &str, mass: &[f64], offset: &[f64; 3]) -> Result<(), SpecError> {
+    check_finite(&format!("{field}.offset"), offset)?;
+    if mass.iter().any(|m| m.is_nan() || *m > MAX_PAYLOAD_KG) {
+        return Err(SpecError::new(
+            format!("{field}.mass"),
+            format!("must be at most {} kg", num(MAX_PAYLOAD_KG)),
+        ));
+    }
+    if offset.iter().any(|v| v.abs() > 1e3) {
+        return Err(SpecError::new(
+            format!("{field}.offset"),
+            "must be within 1000 m of the last body's frame",
+        ));
+    }
+    Ok(())
+}
+
+impl FamilySpec {
+    /// Check the ranges against the scenario's arm and disturbances.
+    pub fn validate(
+        &self,
+        arm: Option<&Arm>,
+        disturbances: &[Disturbance],
+        duration: f64,
+    ) -> Result<(), SpecError> {
+        let two_link = matches!(arm, Some(Arm::TwoLink(_)));
+        let serial = matches!(arm, Some(Arm::Serial(_)));
+        if let Some(s) = &self.truth_scale {
+            if !two_link {
+                return Err(SpecError::new(
+                    "family.truth_scale",
+                    "scales the paper's closed-form arm's p, fd and fs; a URDF arm takes family.payload and family.link_mass_scale",
+                ));
+            }
+            if let Some(r) = s.p {
+                check_range("family.truth_scale.p", r, 0.0, true)?;
+            }
+            if let Some(r) = s.fd {
+                check_range("family.truth_scale.fd", r, 0.0, false)?;
+            }
+            if let Some(r) = s.fs {
+                check_range("family.truth_scale.fs", r, 0.0, false)?;
+            }
+        }
+        for (name, present) in [
+            ("payload", self.payload.is_some()),
+            ("link_mass_scale", self.link_mass_scale.is_some()),
+        ] {
+            if present && !serial {
+                return Err(SpecError::new(
+                    format!("family.{name}"),
+                    "applies to a URDF arm (robot: {urdf: ...}); the closed-form arm takes family.truth_scale",
+                ));
+            }
+        }
+        if let Some(p) = &self.payload {
+            check_range("family.payload.mass", p.mass, 0.0, false)?;
+            check_payload("family.payload", &p.mass, &p.offset)?;
+        }
+        if let Some(r) = self.link_mass_scale {
+            check_range("family.link_mass_scale", r, 0.0, true)?;
+        }
+        if let Some(r) = self.noise_scale {
+            check_range("family.noise_scale", r, 0.0, false)?;
+        }
+        if self.disturbances.len() > disturbances.len() {
+            return Err(SpecError::new(
+                "family.disturbances",
+                format!(
+                    "has {} entries; the scenario has {} disturbances (entry i gives the ranges of disturbances[i])",
+                    self.disturbances.len(),
+                    disturbances.len()
+                ),
+            ));
+        }
+        for (i, (r, d)) in self.disturbances.iter().zip(disturbances).enumerate() {
+            let f = |m: &str| format!("family.disturbances[{i}].{m}");
+            if let Some(m) = r.magnitude {
+                check_range(&f("magnitude"), m, f64::NEG_INFINITY, false)?;
+            }
+            if let Some(s) = r.start {
+                check_range(&f("start"), s, 0.0, false)?;
+                if s[1] >= duration {
+                    return Err(SpecError::new(
+                        f("start"),
+                        format!(
+                            "must end before the end of the run ({} s), got [{}, {}]",
+                            num(duration),
+                            num(s[0]),
+                            num(s[1])
+                        ),
+                    ));
+                }
+            }
+            if let Some(s) = r.duration {
+                check_range(&f("duration"), s, 0.0, true)?;
+            }
+            if r.duration.is_none() && r.start.is_some() && d.end.is_finite() {
+                // The scenario's own end would not follow a drawn start.
+                return Err(SpecError::new(
+                    f("duration"),
+                    "a drawn start needs a drawn duration when the disturbance ends",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Draw run `stream`'s member into `m` (a copy of the scenario).
+    fn draw(&self, m: &mut Scenario, stream: u64) {
+        let mut rng = ChaCha8Rng::seed_from_u64(m.seed ^ FAMILY_SALT);
+        rng.set_stream(stream);
+        let mut u = |r: Range| -> f64 {
+            let x: f64 = rng.random();
+            r[0] + (r[1] - r[0]) * x
+        };
+        if let Some(s) = &self.truth_scale
+            && let Some(Arm::TwoLink(a)) = &m.truth_arm
+        {
+            let p = s.p.map_or(1.0, &mut u);
+            let fd = s.fd.map_or(1.0, &mut u);
+            let fs = s.fs.map_or(1.0, &mut u);
+            m.truth_arm = Some(Arm::TwoLink(TwoLinkArm::new(
+                a.p.map(|v| v * p),
+                a.fd.map(|v| v * fd),
+                a.fs.map(|v| v * fs),
+            )));
+        }
+        if let Some(Arm::Serial(arm)) = &mut m.truth_arm {
+            if let Some(r) = self.link_mass_scale {
+                for b in &mut arm.bodies {
+                    let k = u(r);
+                    b.inertia = RigidInertia {
+                        m: b.inertia.m * k,
+                        h: b.inertia.h * k,
+                        Ibar: b.inertia.Ibar * k,
+                    };
+                }
+            }
+            if let Some(p) = &self.payload {
+                let mass = u(p.mass);
+                add_payload(arm, mass, &p.offset);
+            }
+        }
+        if let Some(r) = self.noise_scale {
+            let k = u(r).sqrt();
+            for s in &mut m.noise_std {
+                *s *= k;
+            }
+        }
+        for (r, d) in self.disturbances.iter().zip(m.disturbances.iter_mut()) {
+            if let Some(mr) = r.magnitude {
+                d.magnitude = u(mr);
+            }
+            if r.either_sign && u([0.0, 1.0]) < 0.5 {
+                d.magnitude = -d.magnitude;
+            }
+            let length = d.end - d.start;
+            if let Some(s) = r.start {
+                d.start = u(s);
+            }
+            match r.duration {
+                Some(l) => d.end = d.start + u(l),
+                None => d.end = d.start + length,
+            }
+        }
+    }
+}
+
+/// Add a point mass `mass` at `offset` (in the last body's frame) to `arm`.
+fn add_payload(arm: &mut crate::model::SerialArm, mass: f64, offset: &[f64; 3]) {
+    if let Some(b) = arm.bodies.last_mut() {
+        let point = RigidInertia::new(mass, Vector3::from(*offset), Matrix3::zeros());
+        b.inertia = b.inertia.plus(&point);
+    }
+}
+
+/// A validated change of the true robot.
+impl ChangeSpec {
+    /// Check it against the scenario's arm and duration; `field` names it.
+    pub fn validate(&self, field: &str, arm: Option<&Arm>, duration: f64) -> Result<(), SpecError> {
+        check_finite(&format!("{field}.at"), &[self.at])?;
+        if !(self.at > 0.0 && self.at < duration) {
+            return Err(SpecError::new(
+                format!("{field}.at"),
+                format!(
+                    "must be inside the run (0, {}) s, got {}",
+                    num(duration),
+                    num(self.at)
+                ),
+            ));
+        }
+        match (&self.truth_scale, &self.payload, arm) {
+            (Some(_), Some(_), _) | (None, None, _) => Err(SpecError::new(
+                field,
+                "a change is either a truth_scale (the closed-form arm) or a payload (a URDF arm)",
+            )),
+            (Some(s), None, Some(Arm::TwoLink(_))) => {
+                for (name, v) in [("p", s.p), ("fd", s.fd), ("fs", s.fs)] {
+                    check_finite(&format!("{field}.truth_scale.{name}"), &[v])?;
+                    if v < 0.0 || (name == "p" && v == 0.0) {
+                        return Err(SpecError::new(
+                            format!("{field}.truth_scale.{name}"),
+                            format!("must be positive, got {}", num(v)),
+                        ));
+                    }
+                }
+                Ok(())
+            }
+            (None, Some(p), Some(Arm::Serial(_))) => {
+                if p.mass.is_nan() || p.mass < 0.0 {
+                    return Err(SpecError::new(
+                        format!("{field}.payload.mass"),
+                        format!("must be non-negative, got {}", num(p.mass)),
+                    ));
+                }
+                check_payload(&format!("{field}.payload"), &[p.mass], &p.offset)
+            }
+            (Some(_), None, _) => Err(SpecError::new(
+                format!("{field}.truth_scale"),
+                "scales the paper's closed-form arm; a URDF arm's change is a payload",
+            )),
+            (None, Some(_), _) => Err(SpecError::new(
+                format!("{field}.payload"),
+                "is carried by a URDF arm; the closed-form arm's change is a truth_scale",
+            )),
+        }
+    }
+
+    /// The run's true robot `arm` after this change.
+    pub fn apply(&self, arm: &Arm) -> Arm {
+        match (arm, &self.truth_scale, &self.payload) {
+            (Arm::TwoLink(a), Some(s), _) => Arm::TwoLink(TwoLinkArm::new(
+                a.p.map(|v| v * s.p),
+                a.fd.map(|v| v * s.fd),
+                a.fs.map(|v| v * s.fs),
+            )),
+            (Arm::Serial(a), _, Some(p)) => {
+                let mut a = a.clone();
+                add_payload(&mut a, p.mass, &p.offset);
+                Arm::Serial(a)
+            }
+            // Refused when read (`validate`).
+            (other, _, _) => other.clone(),
+        }
+    }
+}
+
+impl Scenario {
+    /// Whether runs of this scenario differ by more than their noise: a
+    /// family to draw from, or changes of the robot.
+    pub fn is_family(&self) -> bool {
+        self.family.is_some() || !self.changes.is_empty()
+    }
+
+    /// The scenario run on noise stream `stream` plays: its family's member
+    /// for that stream (the scenario itself when it declares none), with
+    /// the changed robots of its `changes` resolved.
+    pub fn member(&self, stream: u64) -> std::borrow::Cow<'_, Scenario> {
+        if !self.is_family() {
+            return std::borrow::Cow::Borrowed(self);
+        }
+        let mut m = self.clone();
+        if let Some(f) = &self.family {
+            f.draw(&mut m, stream);
+        }
+        m.family = None;
+        m.changed = match &m.truth_arm {
+            Some(arm) => {
+                let mut now = arm.clone();
+                self.changes
+                    .iter()
+                    .map(|c| {
+                        now = c.apply(&now);
+                        (c.at, now.clone())
+                    })
+                    .collect()
+            }
+            None => vec![],
+        };
+        std::borrow::Cow::Owned(m)
+    }
+
+    /// The samples at which the true robot changes, and their labels with
+    /// the times (s).
+    pub fn change_samples(&self) -> Vec<usize> {
+        let dt = self.plant.dt;
+        self.changes
+            .iter()
+            .map(|c| ((c.at / dt) - 1e-9).ceil().max(0.0) as usize)
+            .collect()
+    }
+
+    /// Labels and times of the changes, for the metrics.
+    pub fn change_labels(&self) -> Vec<(String, f64)> {
+        self.changes.iter().map(|c| (c.label(), c.at)).collect()
+    }
+}
