@@ -235,7 +235,10 @@ fn detect_on_a_simulated_log_reproduces_the_evaluation_of_that_run() {
     let paper = repo("designs/scenarios/paper.yaml");
     // A detector with every moving part: two generators, the GLR, the
     // hypothesis fit and accommodation, at a budget that also alarms
-    // outside the faults.
+    // outside the faults. Aimed at a fifth of it: accommodating a false
+    // alarm removes a bias that is not there, a step the detector finds
+    // again, and the held-out check (which counts those) refuses a
+    // detector aimed at the usual half.
     let mut cal = args(&[
         "calibrate",
         "--scenario",
@@ -245,6 +248,8 @@ fn detect_on_a_simulated_log_reproduces_the_evaluation_of_that_run() {
         "--ekf",
         "--test",
         "glr",
+        "--safety",
+        "0.2",
         "--false-alarm-rate",
         "60",
         "--accommodate",
@@ -596,4 +601,175 @@ fn a_bad_plant_scenario_stops_the_report() {
         &dir.path().join("r"),
         &["puma560.yaml", "faults[1].sensor", "from 1 to 12"],
     );
+}
+
+#[test]
+fn the_drift_bound_is_measured_from_the_calibration_runs_and_recorded() {
+    let dir = tempfile::tempdir().unwrap();
+    let at = |p: &str| dir.path().join(p).display().to_string();
+    let calibrate = |scenario: &str, out: &str| {
+        ok(&args(&[
+            "calibrate",
+            "--scenario",
+            &repo(scenario),
+            "--observer",
+            &repo("designs/observers/kinematic-trapezoid.observer.yaml"),
+            "--test",
+            "glr",
+            "--reference",
+            "drift",
+            "--max-drift",
+            "auto",
+            "--drift-margin",
+            "1.5",
+            "--allow-spec-mismatch",
+            "--calibration-hours",
+            "0.2",
+            "--held-out-hours",
+            "0.05",
+            "--stats-runs",
+            "6",
+            "-o",
+            &at(out),
+        ]))
+    };
+    let read = |out: &str| -> (f64, f64) {
+        let v: serde_yaml::Value =
+            serde_yaml::from_str(&std::fs::read_to_string(at(out)).unwrap()).unwrap();
+        let g = &v["test"]["glr"];
+        (
+            g["auto_drift"]["measured"].as_f64().unwrap(),
+            g["max_drift"].as_f64().unwrap(),
+        )
+    };
+    // The paper scenario's fastest rate disturbance is 0.25 rad/s: the
+    // kinematic residual ramps at 0.0025 rad per sample while it acts.
+    let (_, err) = calibrate("designs/scenarios/paper.yaml", "a.yaml");
+    assert!(
+        err.contains("drift bound from the calibration runs"),
+        "{err}"
+    );
+    let (measured, bound) = read("a.yaml");
+    assert!((0.0024..0.003).contains(&measured), "{measured}");
+    assert!((bound - 1.5 * measured).abs() < 1e-15, "{bound}");
+    // Without disturbances what is measured is the noise's own slope over
+    // 2 s, a quarter of that.
+    calibrate("designs/scenarios/fault-free.yaml", "b.yaml");
+    let (quiet, _) = read("b.yaml");
+    assert!(quiet < 0.3 * measured, "{quiet} vs {measured}");
+    // Bad values are named.
+    assert_fails(
+        &run(&[
+            "calibrate",
+            "--scenario",
+            &repo("designs/scenarios/paper.yaml"),
+            "--observer",
+            &repo("designs/observers/kinematic-trapezoid.observer.yaml"),
+            "--max-drift",
+            "fast",
+            "-o",
+            &at("c.yaml"),
+        ]),
+        &["--max-drift", "`fast`", "auto"],
+    );
+    assert_fails(
+        &run(&[
+            "calibrate",
+            "--scenario",
+            &repo("designs/scenarios/paper.yaml"),
+            "--observer",
+            &repo("designs/observers/kinematic-trapezoid.observer.yaml"),
+            "--reference",
+            "drift",
+            "--max-drift",
+            "auto",
+            "--drift-margin",
+            "0.5",
+            "--allow-spec-mismatch",
+            "-o",
+            &at("c.yaml"),
+        ]),
+        &["auto_drift.margin", "between 1 and 100"],
+    );
+}
+
+#[test]
+fn a_detector_that_breaks_its_budget_held_out_is_refused_and_a_family_is_recorded() {
+    let dir = tempfile::tempdir().unwrap();
+    let at = |p: &str| dir.path().join(p).display().to_string();
+    // A family of true robots (the paper's arm, 20 % on its inertia, 50 %
+    // on its friction) and a detector of it: the file records the family.
+    let family = at("family.yaml");
+    std::fs::write(
+        &family,
+        std::fs::read_to_string(repo("designs/scenarios/fault-free.yaml"))
+            .unwrap()
+            .replace(
+                "spec: ../manipulator-2dof.yaml",
+                &format!(
+                    "spec: {}\nfamily:\n  truth_scale: {{p: [0.8, 1.2], fd: [0.5, 1.5], fs: [0.5, 1.5]}}\n  noise_scale: [0.8, 1.2]",
+                    repo("designs/manipulator-2dof.yaml")
+                ),
+            ),
+    )
+    .unwrap();
+    let calibrate = |observer: &str, extra: &[&str]| {
+        let mut a = args(&[
+            "calibrate",
+            "--scenario",
+            &family,
+            "--observer",
+            &repo(observer),
+            "--test",
+            "cusum",
+            "--allow-spec-mismatch",
+            "--stats-runs",
+            "3",
+            "--signature-runs",
+            "1",
+            "-o",
+            &at("d.yaml"),
+        ]);
+        a.extend(extra.iter().map(|s| s.to_string()));
+        run(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let out = calibrate(
+        "designs/observers/kinematic-trapezoid.observer.yaml",
+        &["--calibration-hours", "0.1", "--held-out-hours", "0.05"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(at("d.yaml")).unwrap();
+    let v: serde_yaml::Value = serde_yaml::from_str(&text).unwrap();
+    let f = &v["provenance"]["family"];
+    assert_eq!(f["truth_scale"]["p"][1].as_f64(), Some(1.2), "{text}");
+    assert_eq!(f["noise_scale"][0].as_f64(), Some(0.8));
+    assert!(v["provenance"]["tail_checks"].as_sequence().is_some());
+    assert_eq!(v["provenance"]["budget_held"].as_bool(), Some(true));
+    // A model-based observer fitted on three members of the family, aimed
+    // at the full budget of 60 per hour: on 0.3 h held out (other members)
+    // it raises thousands per hour. It is refused, and nothing is written.
+    std::fs::remove_file(at("d.yaml")).unwrap();
+    let out = calibrate(
+        "designs/observers/hybrid.observer.yaml",
+        &[
+            "--false-alarm-rate",
+            "60",
+            "--safety",
+            "1",
+            "--calibration-hours",
+            "0.05",
+            "--min-runs",
+            "3",
+            "--held-out-hours",
+            "0.3",
+        ],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("breaks its budget of 60"), "{err}");
+    assert!(!std::path::Path::new(&at("d.yaml")).exists());
 }

@@ -7,8 +7,8 @@ use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use uio_fdi::conditions::System;
 use uio_fdi::detection::{
-    ChannelTest, EpisodeTracker, Hypotheses, IntervalTracker, IsolationSettings, Reference, Spread,
-    TestKind, TestSettings,
+    AutoDrift, ChannelTest, EpisodeTracker, Hypotheses, IntervalTracker, IsolationSettings,
+    Reference, Spread, TestKind, TestSettings,
 };
 use uio_fdi::error::{Error, Result};
 use uio_fdi::evaluate::{
@@ -151,6 +151,24 @@ fn parse_channel_test(v: &str) -> std::result::Result<ChannelTestArg, String> {
     })
 }
 
+/// A `--max-drift` value: a rate, or measured from the calibration data.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MaxDrift {
+    /// Residual units per sample.
+    Rate(f64),
+    /// The steepest slope of the calibration runs, with a margin.
+    Auto,
+}
+
+fn parse_max_drift(v: &str) -> std::result::Result<MaxDrift, String> {
+    if v == "auto" {
+        return Ok(MaxDrift::Auto);
+    }
+    v.parse::<f64>()
+        .map(MaxDrift::Rate)
+        .map_err(|_| format!("`{v}`: expected a number (residual units per sample) or `auto`"))
+}
+
 /// Hypotheses fitted after an alarm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum HypothesesArg {
@@ -187,9 +205,12 @@ pub struct TestArgs {
     /// GLR longest post-jump segment (samples).
     #[arg(long)]
     max_length: Option<usize>,
-    /// GLR with the drift reference: the fastest change of slope a disturbance may put on the residual (residual units per sample, e.g. rad/s x dt for the kinematic residual); a jump must then beat every such drift.
-    #[arg(long)]
-    max_drift: Option<f64>,
+    /// GLR with the drift reference: the fastest change of slope a disturbance may put on the residual (residual units per sample, e.g. rad/s x dt for the kinematic residual), or `auto`: the steepest slope of the calibration runs' residuals times --drift-margin; a jump must then beat every such drift.
+    #[arg(long, value_parser = parse_max_drift, allow_hyphen_values = true)]
+    max_drift: Option<MaxDrift>,
+    /// With --max-drift auto: the bound is the steepest slope measured times this (default 1.25).
+    #[arg(long, allow_hyphen_values = true)]
+    drift_margin: Option<f64>,
     /// GLR with the drift reference: kappa >= 1 in min(J, kappa (J - D)), so that beating the best drift needs a kappa-times lower threshold than beating noise.
     #[arg(long)]
     drift_weight: Option<f64>,
@@ -249,8 +270,16 @@ impl TestArgs {
         if let Some(v) = self.max_length {
             t.glr.max_length = v;
         }
-        if let Some(v) = self.max_drift {
-            t.glr.max_drift = v;
+        match self.max_drift {
+            Some(MaxDrift::Rate(v)) => t.glr.max_drift = v,
+            Some(MaxDrift::Auto) => {
+                let mut a = AutoDrift::default();
+                if let Some(m) = self.drift_margin {
+                    a.margin = m;
+                }
+                t.glr.auto_drift = Some(a);
+            }
+            None => {}
         }
         if let Some(v) = self.drift_weight {
             t.glr.drift_weight = v;
@@ -889,6 +918,19 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
     let Some(c) = cal.pop() else {
         return Err(command_line("--test", "no detector was calibrated"));
     };
+    if c.budget_held.first() == Some(&Some(false)) {
+        for n in &c.notes {
+            say(&format!("  note: {n}"));
+        }
+        let h = &c.held_out[0].false_alarms;
+        return Err(evaluate::EvalError::BudgetBroken {
+            name: c.name.clone(),
+            budget: c.rules[0].rate.unwrap_or(f64::NAN),
+            alarms: h.alarms,
+            hours: h.hours,
+        }
+        .into());
+    }
     // `savable` refused what has no file form before calibrating.
     let file = c.file(0).map_err(|e| command_line("--ekf", e.message))?;
     file.save(&a.output)?;

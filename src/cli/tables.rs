@@ -5,6 +5,7 @@ use std::path::Path;
 use uio_fdi::analysis::{Analysis, FeasibleSelection};
 use uio_fdi::conditions::Condition;
 use uio_fdi::design::CheckReport;
+use uio_fdi::detection::budget::TailCheck;
 use uio_fdi::evaluate::{DetectorResult, EvaluationSettings, HeldOut, RocPoint};
 use uio_fdi::metrics::{ChangeSummary, FaultSummary, Summary, WholeRun};
 use uio_fdi::scenario::{ChangeSpec, FamilySpec};
@@ -30,6 +31,10 @@ struct ResultRow<'a> {
     #[serde(skip_serializing_if = "<[_]>::is_empty")]
     scenario_changes: &'a [ChangeSpec],
     held_out: Option<HeldOut>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    budget_held: Option<bool>,
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    tail_checks: &'a [Option<TailCheck>],
     thresholds: &'a [f64],
     zero_by_design: &'a [bool],
     lag1_autocorrelation_before: &'a [f64],
@@ -73,6 +78,8 @@ impl<'a> EvaluationOutput<'a> {
                         scenario_family: p.family.as_ref(),
                         scenario_changes: &p.changes,
                         held_out: p.held_out,
+                        budget_held: p.budget_held,
+                        tail_checks: &p.tail_checks,
                         thresholds: &p.thresholds,
                         zero_by_design: &p.zero_by_design,
                         lag1_autocorrelation_before: &p.lag1_before,
@@ -171,8 +178,14 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[DetectorResult]) -> 
             .held_out
             .map(|h| {
                 format!(
-                    "{:.2} [{:.2}]",
-                    h.false_alarms.per_hour, h.false_alarms.upper_95_per_hour
+                    "{:.2} [{:.2}]{}",
+                    h.false_alarms.per_hour,
+                    h.false_alarms.upper_95_per_hour,
+                    if p.budget_held == Some(false) {
+                        "!"
+                    } else {
+                        ""
+                    }
                 )
             })
             .unwrap_or_else(|| "-".into());
@@ -219,6 +232,23 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[DetectorResult]) -> 
             s,
             "note: `{}` was calibrated on {:.2} h of fault-free data, less than 10 / budget: its thresholds extrapolate",
             p.detector, p.calibration_hours
+        );
+    }
+    for p in results.iter().filter(|p| p.budget_held == Some(false)) {
+        let _ = writeln!(
+            s,
+            "warning: `{}` breaks its budget on held-out runs (marked !): its held-out count is significantly above budget x hours",
+            p.detector
+        );
+    }
+    for p in results
+        .iter()
+        .filter(|p| p.tail_checks.iter().flatten().any(|t| !t.gumbel_holds))
+    {
+        let _ = writeln!(
+            s,
+            "note: `{}`: the Gumbel law does not fit the calibration maxima of some residuals; their thresholds are the conservative fallback (`--format yaml`: tail_checks)",
+            p.detector
         );
     }
     for p in results.iter().filter(|p| p.summary.generator_restarts > 0) {

@@ -854,6 +854,16 @@ pub struct Provenance {
     /// Per channel: the Gumbel law of the block maxima (none for a channel
     /// zero by design or a t_β band).
     pub fits: Vec<Option<super::budget::Gumbel>>,
+    /// Per channel: how well the Gumbel law fits the maxima (a likelihood
+    /// ratio against a GEV and an Anderson-Darling test); where it does
+    /// not, the threshold is the most conservative of the Gumbel, GEV and
+    /// empirical ones.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tail_checks: Vec<Option<super::budget::TailCheck>>,
+    /// Whether the held-out rate is consistent with the budget (not
+    /// significantly above it at 5 %).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub budget_held: Option<bool>,
     /// The false-alarm rate measured on held-out fault-free runs, if any.
     pub held_out: Option<super::budget::MeasuredRate>,
     /// Lag-1 autocorrelation per channel before and after prewhitening.

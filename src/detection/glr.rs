@@ -501,6 +501,7 @@ mod tests {
             release: 0.5,
             max_drift: 0.0,
             drift_weight: 1.0,
+            auto_drift: None,
         };
         let mut g = Glr::new(Standardizer::unit(1), s);
         let mut stat = [0.0];
@@ -640,6 +641,7 @@ mod tests {
             release: 0.5,
             max_drift: 0.05,
             drift_weight: 1.5,
+            auto_drift: None,
         };
         let mut g = Glr::new(Standardizer::unit(1), s);
         let (mut x, mut stat) = (vec![], [0.0]);

@@ -249,6 +249,39 @@ pub struct GlrSettings {
     /// within the budget. 1 (the default): J − D alone.
     #[serde(skip_serializing_if = "is_one")]
     pub drift_weight: f64,
+    /// With the `drift` reference: take `max_drift` from the calibration
+    /// data (the steepest slope its residuals show, with a margin) instead
+    /// of the setting; the calibration records what it measured.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub auto_drift: Option<AutoDrift>,
+}
+
+/// The drift bound of a GLR `drift` test measured on the calibration runs:
+/// the largest least-squares slope of any of the test's residuals over a
+/// sliding window (disturbances included, faults removed), times a margin.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AutoDrift {
+    /// The bound is the largest slope seen times this (≥ 1).
+    pub margin: f64,
+    /// The window the slopes are fitted over (s): long enough that the
+    /// noise's own slope is small against a disturbance's, short enough to
+    /// lie inside one.
+    pub window_s: f64,
+    /// What the calibration measured: the largest slope (residual units per
+    /// sample); none before calibration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measured: Option<f64>,
+}
+
+impl Default for AutoDrift {
+    fn default() -> Self {
+        Self {
+            margin: 1.25,
+            window_s: 2.0,
+            measured: None,
+        }
+    }
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -268,6 +301,7 @@ impl Default for GlrSettings {
             release: 0.5,
             max_drift: 0.0,
             drift_weight: 1.0,
+            auto_drift: None,
         }
     }
 }
@@ -437,6 +471,26 @@ impl TestSettings {
                 "glr.drift_weight needs reference: drift, got reference: {}",
                 g.reference
             ));
+        }
+        if let Some(a) = &g.auto_drift {
+            if g.reference != Reference::Drift {
+                return Err(format!(
+                    "glr.auto_drift needs reference: drift, got reference: {}",
+                    g.reference
+                ));
+            }
+            if !(a.margin.is_finite() && (1.0..=100.0).contains(&a.margin)) {
+                return Err(format!(
+                    "glr.auto_drift.margin must be between 1 and 100, got {}",
+                    a.margin
+                ));
+            }
+            if !(a.window_s.is_finite() && a.window_s > 0.0 && a.window_s <= 3600.0) {
+                return Err(format!(
+                    "glr.auto_drift.window_s must be in (0, 3600] s, got {}",
+                    a.window_s
+                ));
+            }
         }
         if g.max_drift > 0.0 && g.reference != Reference::Drift {
             return Err(format!(

@@ -2,11 +2,13 @@
 //! from the budgets, signatures, held-out false-alarm rates.
 
 use super::{
-    DetectorPlan, EvalError, EvaluationSettings, RunId, fault_free, in_run_order, scenario_name,
-    settle_samples, threshold_runs,
+    CalibrationSettings, DetectorPlan, EvalError, EvaluationSettings, RunId, fault_free,
+    in_run_order, scenario_name, settle_samples, threshold_runs,
 };
 use crate::detection::bands::{BandCalibSettings, Calibrator as BandCalibrator, RunCalibrator};
-use crate::detection::budget::{Gumbel, MeasuredRate};
+use crate::detection::budget::{
+    AD_CRITICAL_5, Gumbel, LR_CRITICAL_5, MeasuredRate, Tail, TailCheck, ThresholdSource,
+};
 use crate::detection::{
     AlarmRule, CoreParts, DetectorCore, DetectorFile, GeneratorSet, IsolationSettings, Provenance,
     ResidualStats, ResidualTest, Signatures, Standardizer, TestCalibration, TestKind, TestSettings,
@@ -65,6 +67,12 @@ pub struct Calibrated {
     pub inputs: usize,
     /// Per channel: the Gumbel fit of the block maxima.
     pub fits: Vec<Option<Gumbel>>,
+    /// Per channel: how well that fit holds.
+    pub tail_checks: Vec<Option<TailCheck>>,
+    /// Per rule: whether its held-out rate is consistent with its budget
+    /// ([`crate::detection::budget::within_budget`]; none without held-out
+    /// runs or a budget).
+    pub budget_held: Vec<Option<bool>>,
     /// One set of thresholds per budget (or t_β).
     pub rules: Vec<BudgetRule>,
     /// Thresholds of the ROC rates, tracked for detection only.
@@ -137,6 +145,8 @@ impl Calibrated {
                 calibration_hours: self.hours,
                 extrapolated: self.extrapolated,
                 fits: self.fits.clone(),
+                tail_checks: self.tail_checks.clone(),
+                budget_held: self.budget_held.get(rule).copied().flatten(),
                 held_out: self.held_out.get(rule).map(|h| h.false_alarms),
                 lag1_before: self
                     .standardizer
@@ -169,6 +179,8 @@ impl Calibrated {
             sensors: file.sensors,
             inputs: file.inputs,
             fits: p.fits.clone(),
+            tail_checks: p.tail_checks.clone(),
+            budget_held: vec![p.budget_held],
             rules: vec![BudgetRule {
                 rate: p.false_alarm_rate_per_hour,
                 t_beta: p.t_beta,
@@ -580,12 +592,20 @@ fn calibrate_data_blocks(
         .map(|g| ResidualStats::new(g.n_residuals(), lags))
         .collect();
     let mut bands = band_templates.clone();
+    // The drift bounds to measure: the slope windows (samples) asked for.
+    let slope_windows = auto_drift_windows(plans, dt);
+    let total_channels: usize = gens.iter().map(GeneratorSpec::n_residuals).sum();
+    let mut slopes: Vec<Vec<f64>> = vec![vec![0.0; total_channels]; slope_windows.len()];
     in_run_order(
         stats_runs as u64,
         |i| {
             let mut st: Vec<ResidualStats> = gens
                 .iter()
                 .map(|g| ResidualStats::new(g.n_residuals(), lags))
+                .collect();
+            let mut sl: Vec<SlopeTracker> = slope_windows
+                .iter()
+                .map(|&w| SlopeTracker::new(w, total_channels))
                 .collect();
             let mut runs: Vec<Option<RunCalibrator>> = band_templates
                 .iter()
@@ -597,6 +617,9 @@ fn calibrate_data_blocks(
                     for (g, acc) in st.iter_mut().enumerate() {
                         let (at, n) = offs[g];
                         acc.push(&r[at..at + n]);
+                    }
+                    for t in &mut sl {
+                        t.push(r);
                     }
                 }
                 for (p, rc) in plans.iter().zip(runs.iter_mut()) {
@@ -612,11 +635,17 @@ fn calibrate_data_blocks(
                 runs.into_iter()
                     .map(|r| r.map(RunCalibrator::finish))
                     .collect::<Vec<_>>(),
+                sl.into_iter().map(|t| t.max).collect::<Vec<_>>(),
             ))
         },
-        |(st, rs)| {
+        |(st, rs, sl)| {
             for (a, b) in stats.iter_mut().zip(&st) {
                 a.merge(b);
+            }
+            for (a, b) in slopes.iter_mut().zip(sl) {
+                for (x, y) in a.iter_mut().zip(b) {
+                    *x = x.max(y);
+                }
             }
             for (b, r) in bands.iter_mut().zip(rs) {
                 if let (Some(b), Some(r)) = (b, r) {
@@ -635,10 +664,12 @@ fn calibrate_data_blocks(
         };
         let c = standardizer.len();
         let sensors = gens[p.generators[0]].n_outputs();
+        let mut notes = vec![];
+        let test = resolve_auto_drift(p, &offs, &slope_windows, &slopes, dt, &mut notes);
         cal.push(Calibrated {
             name: p.name.clone(),
             generators: p.generators.iter().map(|&g| gens[g].clone()).collect(),
-            test: p.test.clone(),
+            test,
             isolation: p.isolation,
             calibration,
             standardizer,
@@ -648,6 +679,8 @@ fn calibrate_data_blocks(
             sensors,
             inputs,
             fits: vec![None; c],
+            tail_checks: vec![None; c],
+            budget_held: vec![],
             rules: vec![],
             roc: vec![],
             held_out: vec![],
@@ -658,7 +691,7 @@ fn calibrate_data_blocks(
             lag1_after: vec![0.0; c],
             family: None,
             changes: vec![],
-            notes: vec![],
+            notes,
         });
     }
 
@@ -791,81 +824,259 @@ fn calibrate_data_blocks(
             .iter()
             .map(|(a, b)| if *b > 0.0 { a / b } else { 0.0 })
             .collect();
-        let zero: Vec<bool> = c.standardizer.channels.iter().map(|ch| ch.zero).collect();
-        let active = zero.iter().filter(|z| !**z).count().max(1);
-        if tests_wanted[j] {
-            for (ch, m) in maxima[j].iter().enumerate() {
-                c.fits[ch] = if zero[ch] {
-                    None
-                } else {
-                    Gumbel::fit(m, block_s)
-                };
-            }
-        }
-        let level = |rate_per_hour: f64| -> Vec<f64> {
-            let per_channel = s.calibration.safety * rate_per_hour / 3600.0 / active as f64;
-            (0..zero.len())
-                .map(|ch| {
-                    if zero[ch] {
-                        return f64::INFINITY;
-                    }
-                    match &c.fits[ch] {
-                        Some(g) => g.threshold(per_channel),
-                        // No spread in the maxima (a noise-free run, say):
-                        // twice the largest statistic seen.
-                        None => {
-                            let top = maxima[j][ch].iter().copied().fold(0.0, f64::max);
-                            2.0 * top + 1e-12
-                        }
-                    }
-                })
-                .collect()
-        };
-        let rule = |threshold: Vec<f64>| AlarmRule {
-            threshold,
-            release: c.test.release(),
-            debounce: c.test.debounce(),
-        };
-        if c.test.kind.is_band()
-            && let Some(t) = s.calibration.t_beta
-        {
-            let th = zero
-                .iter()
-                .map(|z| if *z { f64::INFINITY } else { t })
-                .collect();
-            c.rules.push(BudgetRule {
-                rate: None,
-                t_beta: Some(t),
-                rule: rule(th),
-            });
-        } else {
-            let rates = plans[j]
-                .rates
-                .as_ref()
-                .unwrap_or(&s.calibration.false_alarm_rates);
-            for &r in rates {
-                c.rules.push(BudgetRule {
-                    rate: Some(r),
-                    t_beta: None,
-                    rule: rule(level(r)),
-                });
-            }
-        }
-        if tests_wanted[j] {
-            c.roc = s
-                .calibration
-                .roc_rates
-                .iter()
-                .map(|&r| (r, rule(level(r))))
-                .collect();
-        }
-        if c.fits.iter().zip(&zero).any(|(f, z)| f.is_none() && !z) && tests_wanted[j] {
-            c.notes.push(
-                "a channel's maxima had no spread (noise-free data?): its threshold is twice the largest statistic seen".into(),
-            );
-        }
+        let rates = plans[j]
+            .rates
+            .as_ref()
+            .unwrap_or(&s.calibration.false_alarm_rates);
+        set_thresholds(
+            c,
+            &maxima[j],
+            block_s,
+            &s.calibration,
+            rates,
+            tests_wanted[j],
+        );
     }
     Ok(cal)
+}
+
+/// The slope windows (samples at `dt`) of every automatic drift bound the
+/// plans ask for, each once.
+fn auto_drift_windows(plans: &[DetectorPlan], dt: f64) -> Vec<usize> {
+    let mut w: Vec<usize> = plans
+        .iter()
+        .flat_map(|p| {
+            std::iter::once(&p.test.glr)
+                .filter(|_| p.test.kind == TestKind::Glr)
+                .chain(
+                    p.test
+                        .channels
+                        .iter()
+                        .filter(|t| t.kind == TestKind::Glr)
+                        .map(|t| &t.glr),
+                )
+                .filter_map(|g| g.auto_drift)
+                .map(|a| ((a.window_s / dt).round() as usize).max(3))
+        })
+        .collect();
+    w.sort_unstable();
+    w.dedup();
+    w
+}
+
+/// The largest least-squares slope over a sliding window of `w` samples,
+/// per channel, in O(1) per sample: Σ r and Σ j r over the window slide.
+struct SlopeTracker {
+    w: usize,
+    ring: Vec<f64>,
+    s0: Vec<f64>,
+    s1: Vec<f64>,
+    k: usize,
+    max: Vec<f64>,
+}
+
+impl SlopeTracker {
+    fn new(w: usize, channels: usize) -> Self {
+        Self {
+            w,
+            ring: vec![0.0; w * channels],
+            s0: vec![0.0; channels],
+            s1: vec![0.0; channels],
+            k: 0,
+            max: vec![0.0; channels],
+        }
+    }
+
+    fn push(&mut self, r: &[f64]) {
+        let (w, c) = (self.w, self.s0.len());
+        let slot = (self.k % w) * c;
+        let k = self.k as f64;
+        for (ch, &v) in r.iter().enumerate().take(c) {
+            if self.k >= w {
+                let old = self.ring[slot + ch];
+                self.s0[ch] -= old;
+                self.s1[ch] -= (k - w as f64) * old;
+            }
+            self.ring[slot + ch] = v;
+            self.s0[ch] += v;
+            self.s1[ch] += k * v;
+        }
+        self.k += 1;
+        if self.k >= w {
+            let wf = w as f64;
+            let centre = k - (wf - 1.0) / 2.0;
+            let sxx = wf * (wf * wf - 1.0) / 12.0;
+            for ch in 0..c {
+                let slope = (self.s1[ch] - centre * self.s0[ch]) / sxx;
+                self.max[ch] = self.max[ch].max(slope.abs());
+            }
+        }
+    }
+}
+
+/// `p`'s test with every automatic drift bound resolved from the largest
+/// slopes measured (per slope window, per channel of all generators), and
+/// a note of each in `notes`.
+fn resolve_auto_drift(
+    p: &DetectorPlan,
+    offs: &[(usize, usize)],
+    windows: &[usize],
+    slopes: &[Vec<f64>],
+    dt: f64,
+    notes: &mut Vec<String>,
+) -> TestSettings {
+    let mut test = p.test.clone();
+    // The plan's channel c is generator channel `global[c]`.
+    let global: Vec<usize> = p
+        .generators
+        .iter()
+        .flat_map(|&g| offs[g].0..offs[g].0 + offs[g].1)
+        .collect();
+    let owner = test.channel_owner(global.len());
+    let mut resolve = |g: &mut crate::detection::GlrSettings, of: Option<usize>, label: String| {
+        let Some(a) = g.auto_drift.as_mut() else {
+            return;
+        };
+        let w = ((a.window_s / dt).round() as usize).max(3);
+        let Some(at) = windows.iter().position(|&x| x == w) else {
+            return;
+        };
+        let steepest = (0..global.len())
+            .filter(|&c| owner[c] == of)
+            .map(|c| slopes[at][global[c]])
+            .fold(0.0, f64::max);
+        a.measured = Some(steepest);
+        g.max_drift = steepest * a.margin;
+        notes.push(format!(
+            "{label}: drift bound from the calibration runs: their steepest slope over {} s windows is {steepest:.3e} per sample ({:.3e} per s), so max_drift = {:.3e} per sample (x {} margin); a faster disturbance is taken for a sensor step",
+            a.window_s,
+            steepest / dt,
+            g.max_drift,
+            a.margin
+        ));
+    };
+    if test.kind == TestKind::Glr {
+        resolve(&mut test.glr, None, "glr".into());
+    }
+    for (i, t) in test.channels.iter_mut().enumerate() {
+        if t.kind == TestKind::Glr {
+            let chans: Vec<String> = t.channels.iter().map(|c| format!("r{c}")).collect();
+            resolve(&mut t.glr, Some(i), format!("glr on {}", chans.join(", ")));
+        }
+    }
+    test
+}
+
+/// Fit the tail of each channel's block `maxima` (blocks `block_s` long)
+/// and set `c`'s thresholds for each budget of `rates` (and its ROC
+/// levels), or the bands' t_β. Where the Gumbel law does not fit a
+/// channel's maxima, its threshold is the most conservative of the
+/// Gumbel, GEV and empirical ones ([`Tail::threshold`]), and a note says so.
+fn set_thresholds(
+    c: &mut Calibrated,
+    maxima: &[Vec<f64>],
+    block_s: f64,
+    cs: &CalibrationSettings,
+    rates: &[f64],
+    fitted: bool,
+) {
+    let zero: Vec<bool> = c.standardizer.channels.iter().map(|ch| ch.zero).collect();
+    let active = zero.iter().filter(|z| !**z).count().max(1);
+    let tails: Vec<Option<Tail>> = maxima
+        .iter()
+        .zip(&zero)
+        .map(|(m, z)| {
+            if *z || !fitted {
+                None
+            } else {
+                Tail::fit(m, block_s)
+            }
+        })
+        .collect();
+    if fitted {
+        c.fits = tails.iter().map(|t| t.as_ref().map(|t| t.gumbel)).collect();
+        c.tail_checks = tails.iter().map(|t| t.as_ref().map(|t| t.check)).collect();
+    }
+    let mut sources = vec![ThresholdSource::Gumbel; zero.len()];
+    let mut level = |rate_per_hour: f64| -> Vec<f64> {
+        let per_channel = cs.safety * rate_per_hour / 3600.0 / active as f64;
+        (0..zero.len())
+            .map(|ch| {
+                if zero[ch] {
+                    return f64::INFINITY;
+                }
+                match &tails[ch] {
+                    Some(t) => {
+                        let (h, src) = t.threshold(per_channel);
+                        if src != ThresholdSource::Gumbel {
+                            sources[ch] = src;
+                        }
+                        h
+                    }
+                    // No spread in the maxima (a noise-free run, say):
+                    // twice the largest statistic seen.
+                    None => {
+                        let top = maxima[ch].iter().copied().fold(0.0, f64::max);
+                        2.0 * top + 1e-12
+                    }
+                }
+            })
+            .collect()
+    };
+    let rule = |threshold: Vec<f64>| AlarmRule {
+        threshold,
+        release: c.test.release(),
+        debounce: c.test.debounce(),
+    };
+    if c.test.kind.is_band()
+        && let Some(t) = cs.t_beta
+    {
+        let th = zero
+            .iter()
+            .map(|z| if *z { f64::INFINITY } else { t })
+            .collect();
+        c.rules.push(BudgetRule {
+            rate: None,
+            t_beta: Some(t),
+            rule: rule(th),
+        });
+    } else {
+        for &r in rates {
+            let th = level(r);
+            c.rules.push(BudgetRule {
+                rate: Some(r),
+                t_beta: None,
+                rule: rule(th),
+            });
+        }
+    }
+    if fitted {
+        c.roc = cs.roc_rates.iter().map(|&r| (r, rule(level(r)))).collect();
+    }
+    if fitted && tails.iter().zip(&zero).any(|(t, z)| t.is_none() && !z) {
+        c.notes.push(
+            "a channel's maxima had no spread (noise-free data?): its threshold is twice the largest statistic seen".into(),
+        );
+    }
+    for (ch, t) in tails.iter().enumerate() {
+        let Some(t) = t.as_ref().filter(|t| !t.check.gumbel_holds) else {
+            continue;
+        };
+        let k = &t.check;
+        c.notes.push(format!(
+            "warning: the Gumbel law does not fit the {} block maxima of r{} (likelihood ratio against a GEV of shape {:.3}: {:.2}, limit {LR_CRITICAL_5}; Anderson-Darling {:.3}, limit {AD_CRITICAL_5}): its threshold is the most conservative of the Gumbel, GEV and empirical ones ({})",
+            k.blocks,
+            ch + 1,
+            k.shape,
+            k.likelihood_ratio,
+            k.anderson_darling,
+            match sources[ch] {
+                ThresholdSource::Gumbel => "the Gumbel one, the highest here",
+                ThresholdSource::Gev => "the GEV's",
+                ThresholdSource::Empirical => "the empirical one",
+            }
+        ));
+    }
 }
 
 /// The lags, in samples, of the signature injections.

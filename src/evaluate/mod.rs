@@ -302,6 +302,22 @@ pub enum EvalError {
         /// What failed.
         message: String,
     },
+    /// A calibrated detector broke its budget on held-out runs: it was not
+    /// kept.
+    #[error(
+        "`{name}` breaks its budget of {budget} false alarms per hour on held-out runs: {alarms} alarms in {hours:.2} h ({:.2} per hour), significantly more (at 5 %) than the budget allows; it was not written. Calibrate on more hours, or on the family of robots and conditions it must cover",
+        *.alarms as f64 / .hours
+    )]
+    BudgetBroken {
+        /// Detector.
+        name: String,
+        /// Its budget (per hour).
+        budget: f64,
+        /// Held-out alarms.
+        alarms: u64,
+        /// Held-out hours.
+        hours: f64,
+    },
     /// The model stage failed.
     #[error(transparent)]
     Model(#[from] ModelError),

@@ -2,7 +2,7 @@
 
 use super::calibrate::{Calibrated, Feed, HeldOut, core_of, drive_scenario, gather, offsets};
 use super::{EvalError, EvaluationSettings, RunId, fault_windows, in_run_order, scenario_name};
-use crate::detection::budget::MeasuredRate;
+use crate::detection::budget::{MeasuredRate, within_budget};
 use crate::detection::{
     Alarms, Detector, DetectorCore, Episode, EpisodeTracker, GeneratorSet, Interval,
     IntervalTracker,
@@ -284,6 +284,19 @@ pub(crate) fn held_out(
             c.roc_held_out = levels.iter().map(|a| rate(a).false_alarms).collect();
         }
     }
+    for c in cal.iter_mut() {
+        c.budget_held = c
+            .rules
+            .iter()
+            .zip(&c.held_out)
+            .map(|(r, h)| {
+                let f = &h.false_alarms;
+                r.rate
+                    .filter(|_| f.hours > 0.0)
+                    .map(|b| within_budget(f.alarms, f.hours, b))
+            })
+            .collect();
+    }
     Ok(())
 }
 
@@ -470,6 +483,11 @@ pub struct DetectorResult {
     pub aggregate: Aggregate,
     /// The detector's held-out rates.
     pub held_out: Option<HeldOut>,
+    /// Whether they are consistent with its budget (none without held-out
+    /// runs or a budget).
+    pub budget_held: Option<bool>,
+    /// Per channel: how well the Gumbel law fits the calibration's maxima.
+    pub tail_checks: Vec<Option<crate::detection::budget::TailCheck>>,
     /// Thresholds per channel.
     pub thresholds: Vec<f64>,
     /// Lag-1 autocorrelation per channel before prewhitening.
@@ -709,6 +727,8 @@ pub fn evaluate(
             summary,
             aggregate: total.main,
             held_out: c.held_out.get(rule).copied(),
+            budget_held: c.budget_held.get(rule).copied().flatten(),
+            tail_checks: c.tail_checks.clone(),
             thresholds: r.rule.threshold.clone(),
             lag1_before: c
                 .standardizer
