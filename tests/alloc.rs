@@ -116,10 +116,20 @@ fn detector_step_does_not_allocate() {
         file.generator(path, "hybrid".into(), &sc.plant, &sys, false)
             .unwrap(),
         GeneratorSpec::ekf(&sc.plant, &sc.noise_variances()).unwrap(),
+        GeneratorSpec::momentum(
+            &sc.plant,
+            uio_fdi::observer::MomentumSettings {
+                adapt: Some(Default::default()),
+                ..Default::default()
+            },
+        )
+        .unwrap(),
     ];
     // Every test on each generator, accommodating, at a budget high
-    // enough that alarms and diagnoses happen in the measured loop.
-    let plans: Vec<DetectorPlan> = TestKind::ALL
+    // enough that alarms and diagnoses happen in the measured loop; the
+    // sequential tests on the momentum observer with verified
+    // accommodation (the test's state is saved and replayed too).
+    let mut plans: Vec<DetectorPlan> = TestKind::ALL
         .iter()
         .enumerate()
         .map(|(i, &k)| DetectorPlan {
@@ -133,6 +143,19 @@ fn detector_step_does_not_allocate() {
             rates: None,
         })
         .collect();
+    for k in [TestKind::Cusum, TestKind::Glr] {
+        plans.push(DetectorPlan {
+            name: format!("momentum/{k}"),
+            generators: vec![0, 2],
+            test: TestSettings::of(k),
+            isolation: IsolationSettings {
+                accommodate: true,
+                verify: true,
+                ..Default::default()
+            },
+            rates: None,
+        });
+    }
     let s = EvaluationSettings {
         calibration: CalibrationSettings {
             false_alarm_rates: vec![3600.0],

@@ -773,3 +773,47 @@ fn a_detector_that_breaks_its_budget_held_out_is_refused_and_a_family_is_recorde
     assert!(err.contains("breaks its budget of 60"), "{err}");
     assert!(!std::path::Path::new(&at("d.yaml")).exists());
 }
+
+#[test]
+fn the_momentum_observer_s_flags_are_checked() {
+    let paper = repo("designs/scenarios/paper.yaml");
+    let puma = repo("designs/scenarios/plants/puma560.yaml");
+    assert_fails(
+        &run(&[
+            "evaluate",
+            "--scenario",
+            &paper,
+            "--momentum",
+            "--momentum-gain",
+            "0",
+        ]),
+        &["--momentum", "momentum.gain"],
+    );
+    assert_fails(
+        &run(&[
+            "evaluate",
+            "--scenario",
+            &paper,
+            "--momentum",
+            "--momentum-adapt",
+            "--rls-memory",
+            "-3",
+        ]),
+        &["momentum.adapt.memory_s"],
+    );
+    // Online estimation is the closed-form arm's; the PUMA's observer runs
+    // on its URDF model.
+    assert_fails(
+        &run(&[
+            "evaluate",
+            "--scenario",
+            &puma,
+            "--momentum",
+            "--momentum-adapt",
+        ]),
+        &["momentum.adapt", "closed-form"],
+    );
+    // A flag of the observer without it is refused by the parser.
+    let out = run(&["evaluate", "--scenario", &paper, "--momentum-gain", "3"]);
+    assert_eq!(out.status.code(), Some(2));
+}

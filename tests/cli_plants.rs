@@ -257,6 +257,11 @@ fn the_linear_plant_is_simulated_calibrated_and_detected_on() {
         &run(&["evaluate", "--scenario", &sc, "--ekf"]),
         &["a linear plant", "robot arm"],
     );
+    // So does the momentum observer.
+    assert_fails(
+        &run(&["evaluate", "--scenario", &sc, "--momentum"]),
+        &["--momentum", "momentum observer", "a linear plant"],
+    );
     // Scenarios are checked against the plant's sizes and kind.
     let spec = repo("designs/dc-motor.yaml");
     for (body, needles) in [

@@ -440,3 +440,90 @@ fn the_hypothesis_fit_isolates_and_sizes_a_step_on_a_linear_plant() {
         );
     }
 }
+
+#[test]
+fn a_test_rewound_to_a_saved_state_and_fed_the_same_samples_gives_the_same_bits() {
+    // What accommodation with verification relies on: GLR (every
+    // reference), CUSUM and several tests side by side, on coloured
+    // residuals through a prewhitening filter.
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let channels = 3;
+    let std = Standardizer::new(
+        (0..channels)
+            .map(|c| uio_fdi::detection::standardize::ChannelStandardizer {
+                mean: 0.1 * c as f64,
+                std: 1.0 + c as f64,
+                ar: vec![0.5, -0.2],
+                innovation_std: 0.9,
+                zero: false,
+                lag1_before: 0.4,
+            })
+            .collect(),
+    );
+    let mut kinds: Vec<TestSettings> = [
+        Reference::Level,
+        Reference::Trend,
+        Reference::Extrapolated,
+        Reference::Drift,
+    ]
+    .iter()
+    .map(|&reference| TestSettings {
+        glr: GlrSettings {
+            reference,
+            reference_length: 40,
+            max_length: 24,
+            max_drift: if reference == Reference::Drift {
+                0.05
+            } else {
+                0.0
+            },
+            ..GlrSettings::default()
+        },
+        ..TestSettings::of(TestKind::Glr)
+    })
+    .collect();
+    kinds.push(TestSettings::of(TestKind::Cusum));
+    kinds.push(TestSettings {
+        channels: vec![uio_fdi::detection::ChannelTest {
+            channels: vec![2],
+            kind: TestKind::Cusum,
+            cusum: CusumSettings::default(),
+            glr: GlrSettings::default(),
+        }],
+        ..kinds[0].clone()
+    });
+    let samples: Vec<Vec<f64>> = (0..900)
+        .map(|k| {
+            (0..channels)
+                .map(|c| normal(&mut rng) + if k > 500 { 0.8 * c as f64 } else { 0.0 })
+                .collect()
+        })
+        .collect();
+    for settings in &kinds {
+        let cal = TestCalibration::Standardized(std.clone());
+        let mut t = uio_fdi::detection::build_test(settings, &cal);
+        let rewind = 200;
+        t.allow_rewind(rewind);
+        let mut stat = vec![0.0; channels];
+        let (mut saved, saved_at) = (Vec::new(), 450);
+        let mut first = Vec::new();
+        for (k, r) in samples.iter().enumerate() {
+            if k == saved_at {
+                assert!(t.save_state(&mut saved), "{}", settings.label());
+            }
+            t.step(k, r, &mut stat);
+            if k >= saved_at && k < saved_at + rewind {
+                first.push(stat.clone());
+            }
+            if k + 1 == saved_at + rewind {
+                // Back to the saved state, and the same samples again.
+                let read = t.load_state(&saved);
+                assert_eq!(read, saved.len(), "{}", settings.label());
+                for (j, r) in samples[saved_at..=k].iter().enumerate() {
+                    t.step(saved_at + j, r, &mut stat);
+                    assert_eq!(stat, first[j], "{} at {}", settings.label(), saved_at + j);
+                }
+            }
+        }
+    }
+}

@@ -21,7 +21,7 @@ use uio_fdi::files::OutputSet;
 use uio_fdi::logs::Log;
 use uio_fdi::model::EkfSettings;
 use uio_fdi::model::Plant;
-use uio_fdi::observer::{GeneratorSpec, Measurement, ObserverFile};
+use uio_fdi::observer::{GeneratorSpec, Measurement, MomentumSettings, ObserverFile, RlsSettings};
 use uio_fdi::scenario::Scenario;
 use uio_fdi::spec::DesignSpec;
 
@@ -89,6 +89,56 @@ impl EkfArgs {
         settings
             .validate()
             .map_err(|e| command_line("--ekf-process-noise / --ekf-substeps", e))
+    }
+}
+
+/// The generalized momentum observer's flags.
+#[derive(Debug, Args)]
+pub struct MomentumArgs {
+    /// Also the generalized momentum observer on the spec's arm (its residual: the external torque per joint, low-passed at --momentum-gain).
+    #[arg(long)]
+    momentum: bool,
+    /// With --momentum: its gain K (1/s; default 2).
+    #[arg(long, requires = "momentum", allow_hyphen_values = true)]
+    momentum_gain: Option<f64>,
+    /// With --momentum: estimate the arm's base parameters online (recursive least squares with forgetting; the paper's arm).
+    #[arg(long, requires = "momentum")]
+    momentum_adapt: bool,
+    /// With --momentum-adapt: the estimate's memory (s; default 20).
+    #[arg(long, requires = "momentum_adapt", allow_hyphen_values = true)]
+    rls_memory: Option<f64>,
+    /// With --momentum-adapt: the prior standard deviation of each parameter relative to the spec's value (default 0.5).
+    #[arg(long, requires = "momentum_adapt", allow_hyphen_values = true)]
+    rls_prior: Option<f64>,
+    /// With --momentum: the width of the smoothed Coulomb term tanh(rate / eps) of its model (default 0.05).
+    #[arg(long, requires = "momentum", allow_hyphen_values = true)]
+    momentum_coulomb: Option<f64>,
+}
+
+impl MomentumArgs {
+    /// The settings, if the observer was asked for.
+    fn settings(&self) -> Option<MomentumSettings> {
+        if !self.momentum {
+            return None;
+        }
+        let mut s = MomentumSettings::default();
+        if let Some(k) = self.momentum_gain {
+            s.gain = k;
+        }
+        if let Some(e) = self.momentum_coulomb {
+            s.coulomb_smoothing = e;
+        }
+        if self.momentum_adapt {
+            let mut r = RlsSettings::default();
+            if let Some(m) = self.rls_memory {
+                r.memory_s = m;
+            }
+            if let Some(p) = self.rls_prior {
+                r.prior = p;
+            }
+            s.adapt = Some(r);
+        }
+        Some(s)
     }
 }
 
@@ -223,6 +273,9 @@ pub struct TestArgs {
     /// Remove a diagnosed fault from the measurements from then on.
     #[arg(long)]
     accommodate: bool,
+    /// With --accommodate: replay the test with the generators and keep a correction only if it explains the alarm (an alarm no correction explains is reported as such, or as a model change when only model-based residuals alarmed).
+    #[arg(long, requires = "accommodate")]
+    verify: bool,
     /// Samples after an alarm before the hypotheses are fitted.
     #[arg(long)]
     isolation_window: Option<usize>,
@@ -296,6 +349,7 @@ impl TestArgs {
     fn isolation(&self) -> IsolationSettings {
         let mut i = IsolationSettings {
             accommodate: self.accommodate,
+            verify: self.verify,
             ..IsolationSettings::default()
         };
         if let Some(v) = self.isolation_window {
@@ -387,6 +441,8 @@ pub struct EvaluateArgs {
     ekf: bool,
     #[command(flatten)]
     ekf_settings: EkfArgs,
+    #[command(flatten)]
+    momentum: MomentumArgs,
     /// Calibrated detector files (`uio-fdi calibrate`), evaluated as they are.
     #[arg(long = "detector", num_args = 1..)]
     detectors: Vec<PathBuf>,
@@ -455,6 +511,7 @@ fn bar(quiet: bool, len: u64, label: &str) -> ProgressBar {
 fn generators(
     observers: &[(PathBuf, ObserverFile)],
     ekf: Option<&EkfArgs>,
+    momentum: Option<MomentumSettings>,
     plant: &Plant,
     noise_variance: &[f64],
     allow_mismatch: bool,
@@ -491,6 +548,12 @@ fn generators(
             flags.apply(settings)?;
         }
         gens.push(g);
+    }
+    if let Some(m) = momentum {
+        gens.push(
+            GeneratorSpec::momentum(plant, m)
+                .map_err(|e| command_line("--momentum", format!("{}: {}", e.field, e.message)))?,
+        );
     }
     Ok(gens)
 }
@@ -548,10 +611,10 @@ fn detector_for(
 }
 
 pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
-    if a.observers.is_empty() && !a.ekf && a.detectors.is_empty() {
+    if a.observers.is_empty() && !a.ekf && !a.momentum.momentum && a.detectors.is_empty() {
         return Err(command_line(
-            "--observer / --ekf / --detector",
-            "nothing to evaluate: give at least one --observer, --ekf or --detector",
+            "--observer / --ekf / --momentum / --detector",
+            "nothing to evaluate: give at least one --observer, --ekf, --momentum or --detector",
         ));
     }
     let mut s = EvaluationSettings::default();
@@ -603,6 +666,7 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
         let gens = generators(
             &observers,
             a.ekf.then_some(&a.ekf_settings),
+            a.momentum.settings(),
             &on.plant,
             &on.noise_variances(),
             a.allow_spec_mismatch,
@@ -612,6 +676,7 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
             // The observers must fit the evaluated scenario too.
             generators(
                 &observers,
+                None,
                 None,
                 &sc.plant,
                 &sc.noise_variances(),
@@ -728,6 +793,8 @@ pub struct CalibrateArgs {
     ekf: bool,
     #[command(flatten)]
     ekf_settings: EkfArgs,
+    #[command(flatten)]
+    momentum: MomentumArgs,
     /// The test (default glr).
     #[arg(long)]
     test: Option<TestKind>,
@@ -766,10 +833,10 @@ fn detector_name(path: &Path) -> String {
 }
 
 pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
-    if a.observers.is_empty() && !a.ekf {
+    if a.observers.is_empty() && !a.ekf && !a.momentum.momentum {
         return Err(command_line(
-            "--observer / --ekf",
-            "a detector needs residuals: give at least one --observer or --ekf",
+            "--observer / --ekf / --momentum",
+            "a detector needs residuals: give at least one --observer, --ekf or --momentum",
         ));
     }
     let mut s = EvaluationSettings::default();
@@ -818,6 +885,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             let gens = generators(
                 &observers,
                 a.ekf.then_some(&a.ekf_settings),
+                a.momentum.settings(),
                 &sc.plant,
                 &sc.noise_variances(),
                 a.allow_spec_mismatch,
@@ -874,6 +942,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             let gens = generators(
                 &observers,
                 a.ekf.then_some(&a.ekf_settings),
+                a.momentum.settings(),
                 &plant,
                 &noise,
                 a.allow_spec_mismatch,

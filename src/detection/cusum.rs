@@ -55,6 +55,24 @@ impl ResidualTest for Cusum {
         Some(&self.z)
     }
 
+    fn save_state(&self, out: &mut Vec<f64>) -> bool {
+        self.standardizer.save_state(out);
+        out.extend_from_slice(&self.up);
+        out.extend_from_slice(&self.down);
+        out.extend_from_slice(&self.z);
+        true
+    }
+
+    fn load_state(&mut self, s: &[f64]) -> usize {
+        let mut at = self.standardizer.load_state(s);
+        for v in [&mut self.up, &mut self.down, &mut self.z] {
+            let n = v.len();
+            v.copy_from_slice(&s[at..at + n]);
+            at += n;
+        }
+        at
+    }
+
     fn step(&mut self, _k: usize, r: &[f64], stat: &mut [f64]) {
         self.standardizer.whiten(r, &mut self.z);
         for (c, s) in stat.iter_mut().enumerate().take(r.len()) {

@@ -94,6 +94,8 @@ struct Decider {
     pending: Option<usize>,
     /// The last sample in which any channel was in alarm.
     last_alarm: Option<usize>,
+    /// The channels that alarmed since the current episode began.
+    episode_channels: Vec<bool>,
 }
 
 /// A detector after the residual generators: one test, one or more sets
@@ -114,6 +116,9 @@ pub struct DetectorCore {
     /// Samples since the start or the last restart: alarms wait for `settle`.
     since_start: usize,
     next_k: usize,
+    /// Whether the test's state can be saved and rewound (accommodation
+    /// replays it with the generators instead of restarting it).
+    rewindable: bool,
 }
 
 impl DetectorCore {
@@ -192,6 +197,12 @@ impl DetectorCore {
             .map(|s| s.responses(whitener))
             .unwrap_or_default();
         let history = History::new(c, parts.isolation.history());
+        let mut test = test;
+        let rewindable = parts.isolation.verify && {
+            // A rewind goes back at most two checkpoint spans.
+            test.allow_rewind(2 * parts.isolation.signature_length() + 2);
+            test.save_state(&mut Vec::new())
+        };
         let deciders = parts
             .rules
             .iter()
@@ -200,6 +211,7 @@ impl DetectorCore {
                 out: AlarmState::new(c),
                 pending: None,
                 last_alarm: None,
+                episode_channels: vec![false; c],
             })
             .collect();
         Ok(Self {
@@ -213,8 +225,70 @@ impl DetectorCore {
             scaled: vec![0.0; c],
             since_start: 0,
             next_k: 0,
+            rewindable,
             parts,
         })
+    }
+
+    /// Save the test's running state into `out` (for a rewind); false if
+    /// it cannot be rewound.
+    fn save_test(&self, out: &mut Vec<f64>) -> bool {
+        out.clear();
+        self.rewindable && self.test.save_state(out)
+    }
+
+    /// Go back to a state saved by [`save_test`](Self::save_test), to be
+    /// fed the same samples again by [`replay`](Self::replay); the fit's
+    /// history starts over from it.
+    fn load_test(&mut self, state: &[f64]) {
+        self.test.load_state(state);
+        self.history.clear();
+    }
+
+    /// Feed a residual vector again after a rewind: the test and the
+    /// fit's history see it, the alarms do not.
+    fn replay(&mut self, r: &[f64]) {
+        self.test.step(self.next_k, r, &mut self.stat);
+        match self.test.whitened() {
+            Some(z) => self.history.push(z),
+            None => self.history.push(r),
+        }
+    }
+
+    /// Whether the test's statistic is within the first set of thresholds
+    /// on every channel: after a rewound accommodation, whether the
+    /// correction explained the alarm.
+    fn quiet_now(&self) -> bool {
+        self.stat
+            .iter()
+            .zip(&self.deciders[0].rule.threshold)
+            .all(|(s, h)| s <= h)
+    }
+
+    /// The channels that alarmed in the first decider's current episode.
+    fn episode_channels(&self) -> &[bool] {
+        &self.deciders[0].episode_channels
+    }
+
+    /// Replace the diagnosis of the last sample (of the first decider).
+    fn amend_diagnosis(&mut self, d: Diagnosis) {
+        self.deciders[0].out.diagnosis = Some(d);
+    }
+
+    /// After a rewound accommodation: the alarms start quiet and the next
+    /// start begins a new episode (the corrected residuals are another
+    /// story); the test goes on from its replayed state, without the
+    /// settling time a restart waits for.
+    fn resume(&mut self) {
+        for d in &mut self.deciders {
+            let (k, diagnosis) = (d.out.k, d.out.diagnosis);
+            d.out.reset();
+            d.out.k = k;
+            d.out.diagnosis = diagnosis;
+            d.pending = None;
+            d.last_alarm = None;
+        }
+        self.levels.reset();
     }
 
     /// The parts it was made of.
@@ -313,6 +387,10 @@ impl DetectorCore {
                 d.out.episode = started && quiet;
                 if d.out.episode && d.pending.is_none() {
                     d.pending = Some(k);
+                    d.episode_channels.fill(false);
+                }
+                for (e, s) in d.episode_channels.iter_mut().zip(&d.out.started) {
+                    *e |= *s;
                 }
                 if d.out.alarm.iter().any(|a| *a) {
                     d.last_alarm = Some(k);
@@ -395,6 +473,13 @@ impl GeneratorSet {
     pub fn reset(&mut self) {
         for g in &mut self.gens {
             g.reset();
+        }
+    }
+
+    /// Tell every generator the arm's model changed.
+    pub fn model_changed(&mut self) {
+        for g in &mut self.gens {
+            g.model_changed();
         }
     }
 
@@ -595,6 +680,8 @@ impl EpisodeTracker {
 /// the generators from the current measurement would.
 struct Replay {
     span: usize,
+    /// Per checkpoint: the test's state, and whether it could be saved.
+    tests: [(Vec<f64>, bool); 2],
     /// Values per fed sample: corrected y, u, and the true state if known.
     row: usize,
     ny: usize,
@@ -612,6 +699,7 @@ impl Replay {
     fn new(span: usize, state_len: usize) -> Self {
         Self {
             span: span.max(1),
+            tests: [(Vec::new(), false), (Vec::new(), false)],
             row: 0,
             ny: 0,
             nu: 0,
@@ -631,12 +719,14 @@ impl Replay {
     }
 
     /// Before sample `k` is fed: a checkpoint if one is due.
-    fn checkpoint(&mut self, k: usize, gens: &GeneratorSet) {
+    fn checkpoint(&mut self, k: usize, gens: &GeneratorSet, core: Option<&DetectorCore>) {
         if !k.is_multiple_of(self.span) {
             return;
         }
         let slot = (k / self.span) % 2;
         gens.save_state(&mut self.checkpoints[slot].1);
+        let (state, ok) = &mut self.tests[slot];
+        *ok = core.is_some_and(|c| c.save_test(state));
         self.checkpoints[slot].0 = Some(k);
         // Keep the rows from the older checkpoint on.
         let oldest = self
@@ -671,29 +761,35 @@ impl Replay {
 
     /// Go back to the last checkpoint at or before `onset` and feed the
     /// samples up to `k` (exclusive) again, with `correction(j)` removed
-    /// from sensor `sensor` from the onset on. False if no checkpoint
-    /// reaches back that far (the generators are then left as they are).
+    /// from sensor `sensor` from the onset on: through the generators, and
+    /// through the core's test where its state was saved (`Some(true)`;
+    /// `Some(false)`: the generators alone). `None` if no checkpoint
+    /// reaches back that far (both are then left as they are).
     fn rewind(
         &mut self,
         gens: &mut GeneratorSet,
+        mut core: Option<&mut DetectorCore>,
         k: usize,
         sensor: usize,
         onset: usize,
         correction: impl Fn(usize) -> f64,
-    ) -> bool {
-        let Some(slot) = (0..2)
+    ) -> Option<bool> {
+        let slot = (0..2)
             .filter(|&i| self.checkpoints[i].0.is_some_and(|c| c <= onset))
-            .max_by_key(|&i| self.checkpoints[i].0)
-        else {
-            return false;
-        };
+            .max_by_key(|&i| self.checkpoints[i].0)?;
         let from = self.checkpoints[slot].0.unwrap_or(0);
         gens.load_state(&self.checkpoints[slot].1);
+        let test = self.tests[slot].1 && core.is_some();
+        if test && let Some(c) = core.as_deref_mut() {
+            c.load_test(&self.tests[slot].0);
+        }
         let (ny, nu, nt, row) = (self.ny, self.nu, self.nt, self.row);
         for j in from..k {
             if j > from && j.is_multiple_of(self.span) {
                 let s = (j / self.span) % 2;
                 gens.save_state(&mut self.checkpoints[s].1);
+                let (state, ok) = &mut self.tests[s];
+                *ok = test && core.as_deref().is_some_and(|c| c.save_test(state));
                 self.checkpoints[s].0 = Some(j);
             }
             let at = (j - self.base) * row;
@@ -701,13 +797,16 @@ impl Replay {
                 self.rows[at + sensor] -= correction(j);
             }
             let r = &self.rows[at..at + row];
-            gens.step(&Measurement {
+            let res = gens.step(&Measurement {
                 y: &r[..ny],
                 u: &r[ny..ny + nu],
                 truth: (nt > 0).then_some(&r[ny + nu..]),
             });
+            if test && let Some(c) = core.as_deref_mut() {
+                c.replay(res);
+            }
         }
-        true
+        Some(test)
     }
 }
 
@@ -723,6 +822,9 @@ pub struct Detector {
     k: usize,
     /// With accommodation: the checkpoints to replay from.
     replay: Option<Replay>,
+    /// Per residual channel: whether it rests on the arm's dynamic model
+    /// (a change of the model can move it) rather than on the kinematics.
+    model_channels: Vec<bool>,
 }
 
 impl Detector {
@@ -734,6 +836,10 @@ impl Detector {
         let replay = iso
             .accommodate
             .then(|| Replay::new(iso.signature_length(), gens.state_len()));
+        let model_channels = generators
+            .iter()
+            .flat_map(|g| std::iter::repeat_n(g.model_based(), g.n_residuals()))
+            .collect();
         Self {
             gens,
             core,
@@ -742,6 +848,7 @@ impl Detector {
             y: vec![0.0; l],
             k: 0,
             replay,
+            model_channels,
         }
     }
 
@@ -793,46 +900,113 @@ impl Detector {
             truth: m.truth,
         };
         if let Some(rp) = &mut self.replay {
-            rp.checkpoint(self.k, &self.gens);
+            rp.checkpoint(self.k, &self.gens, Some(&self.core));
             rp.record(&corrected);
         }
         let r = self.gens.step(&corrected);
         self.k += 1;
         let d = self.core.step(r).diagnosis;
-        if let Some(rp) = &mut self.replay
-            && let Some(d) = d
-            && let Some(s) = d.sensor
-            && s < self.bias.len()
+        if let Some(d) = d
+            && self.replay.is_some()
         {
-            let (dt, t0) = (self.dt, d.onset_k);
-            let correction = move |j: usize| match d.shape {
-                Shape::Step => d.size,
-                Shape::Ramp => d.size * (j - t0) as f64 * dt,
-            };
-            if !rp.rewind(&mut self.gens, self.k, s, t0, correction) {
-                // No checkpoint before the onset (a diagnosis reaching
-                // further back than the isolation settings allow): start
-                // the generators again on the corrected measurements.
-                self.gens.reset();
-            }
-            match d.shape {
-                Shape::Step => self.bias[s].0 += d.size,
-                Shape::Ramp => {
-                    // The ramp so far, up to the new onset, becomes a step;
-                    // from the onset on both slopes go on together.
-                    let (_, slope, from) = self.bias[s];
-                    if slope != 0.0 {
-                        self.bias[s].0 += slope * (t0 as f64 - from as f64) * self.dt;
-                    }
-                    self.bias[s].1 += d.size;
-                    self.bias[s].2 = t0;
-                }
-            }
-            // The test starts again on the corrected residuals; the
-            // diagnosis stays in this sample's output.
-            self.core.restart();
+            self.accommodate(d);
         }
         self.core.output()
+    }
+}
+
+impl Detector {
+    /// Remove diagnosed fault `d` from the measurements: replay the
+    /// generators (and the test, where its state was saved) from the last
+    /// checkpoint before its onset on corrected measurements. Where the
+    /// test can be replayed, a sensor fault must persist and the correction
+    /// must explain it: a channel is still in alarm when the diagnosis is
+    /// made (a transient that ended by itself is no sensor bias), and the
+    /// statistic is below every threshold once corrected. Otherwise the correction
+    /// is withdrawn (replayed back) and the diagnosis says so: a model
+    /// change when only the model-based channels alarmed (the generators
+    /// that estimate the model then start their estimate over), no sensor
+    /// otherwise.
+    fn accommodate(&mut self, d: Diagnosis) {
+        let Some(rp) = &mut self.replay else {
+            return;
+        };
+        let persists = self.core.output().alarm.iter().any(|a| *a);
+
+        let Some(s) = d
+            .sensor
+            .filter(|&s| s < self.bias.len() && (persists || !self.core.rewindable))
+        else {
+            self.unexplained(d);
+            return;
+        };
+        let (dt, t0) = (self.dt, d.onset_k);
+        let correction = move |j: usize| match d.shape {
+            Shape::Step => d.size,
+            Shape::Ramp => d.size * (j - t0) as f64 * dt,
+        };
+        let core = Some(&mut self.core);
+        let rewound = rp.rewind(&mut self.gens, core, self.k, s, t0, correction);
+        if rewound == Some(true) && !self.core.quiet_now() {
+            // The correction does not explain the alarm: back to the
+            // measurements as they were.
+            let back = move |j: usize| -correction(j);
+            let core = Some(&mut self.core);
+            rp.rewind(&mut self.gens, core, self.k, s, t0, back);
+            self.unexplained(d);
+            return;
+        }
+        if rewound.is_none() {
+            // No checkpoint before the onset (a diagnosis reaching further
+            // back than the isolation settings allow): start the
+            // generators again on the corrected measurements.
+            self.gens.reset();
+        }
+        match d.shape {
+            Shape::Step => self.bias[s].0 += d.size,
+            Shape::Ramp => {
+                // The ramp so far, up to the new onset, becomes a step;
+                // from the onset on both slopes go on together.
+                let (_, slope, from) = self.bias[s];
+                if slope != 0.0 {
+                    self.bias[s].0 += slope * (t0 as f64 - from as f64) * self.dt;
+                }
+                self.bias[s].1 += d.size;
+                self.bias[s].2 = t0;
+            }
+        }
+        // The test goes on from its replayed state, or, where it could not
+        // be saved, starts again on the corrected residuals; the diagnosis
+        // stays in this sample's output.
+        if rewound == Some(true) {
+            self.core.resume();
+        } else {
+            self.core.restart();
+        }
+    }
+
+    /// An alarm no sensor correction explains: a model change when only
+    /// model-based channels alarmed, else an alarm of no known sensor.
+    fn unexplained(&mut self, d: Diagnosis) {
+        if !self.core.rewindable {
+            // Without verification a diagnosis stands as the fit made it.
+            return;
+        }
+        let chans = self.core.episode_channels();
+        let any = chans.iter().any(|c| *c);
+        let model = any
+            && chans
+                .iter()
+                .zip(&self.model_channels)
+                .all(|(alarmed, model)| !alarmed || *model);
+        if model {
+            self.gens.model_changed();
+        }
+        self.core.amend_diagnosis(Diagnosis {
+            sensor: None,
+            model_change: model,
+            ..d
+        });
     }
 }
 
@@ -1136,7 +1310,7 @@ mod tests {
                 u: &[0.0, 0.0],
                 truth: None,
             };
-            rp.checkpoint(k, &a);
+            rp.checkpoint(k, &a, None);
             rp.record(&m);
             a.step(&m);
             let c = clean(k);
@@ -1148,12 +1322,21 @@ mod tests {
             let done = k + 1;
             if done == 991 {
                 // Too far back: before the older checkpoint kept.
-                assert!(!rp.rewind(&mut a.clone_for_test(), done, 0, done - 3 * span, |_| 0.3));
-                assert!(rp.rewind(&mut a, done, 0, 950, |_| 0.3));
+                let far = rp.rewind(
+                    &mut a.clone_for_test(),
+                    None,
+                    done,
+                    0,
+                    done - 3 * span,
+                    |_| 0.3,
+                );
+                assert!(far.is_none());
+                assert!(rp.rewind(&mut a, None, done, 0, 950, |_| 0.3).is_some());
                 bias.0 = 0.3;
             }
             if done == 1530 {
-                assert!(rp.rewind(&mut a, done, 2, 1500, |j| 0.5 * (j - 1500) as f64 * dt));
+                let ramp = |j: usize| 0.5 * (j - 1500) as f64 * dt;
+                assert!(rp.rewind(&mut a, None, done, 2, 1500, ramp).is_some());
                 bias.1 = 0.5;
             }
             let (sa, sb) = (state(&a), state(&b));

@@ -127,6 +127,8 @@ pub struct Glr {
     after: Vec<usize>,
     /// κ of the drift statistic min(J, κ (J − D)).
     weight: f64,
+    /// The longest post-jump segment.
+    max_length: usize,
 }
 
 impl Glr {
@@ -206,6 +208,7 @@ impl Glr {
             before,
             after,
             weight: s.drift_weight,
+            max_length: s.max_length,
         }
     }
 }
@@ -425,6 +428,44 @@ impl ResidualTest for Glr {
 
     fn whitened(&self) -> Option<&[f64]> {
         Some(&self.z)
+    }
+
+    fn allow_rewind(&mut self, samples: usize) {
+        // The rows a rewound test reads again must survive the samples fed
+        // since its state was saved: the ring holds both.
+        let c = self.total.len();
+        let cap = (self.p + self.max_length + 1 + samples).next_power_of_two();
+        if cap > self.mask + 1 {
+            self.mask = cap - 1;
+            self.buf = vec![0.0; cap * c];
+            if !self.tbuf.is_empty() {
+                self.tbuf = vec![0.0; cap * c];
+            }
+            self.seen = 0;
+            self.total.fill(0.0);
+            self.ttotal.fill(0.0);
+        }
+    }
+
+    fn save_state(&self, out: &mut Vec<f64>) -> bool {
+        self.standardizer.save_state(out);
+        out.push(self.seen as f64);
+        out.extend_from_slice(&self.total);
+        out.extend_from_slice(&self.ttotal);
+        out.extend_from_slice(&self.z);
+        true
+    }
+
+    fn load_state(&mut self, s: &[f64]) -> usize {
+        let mut at = self.standardizer.load_state(s);
+        self.seen = s[at] as usize;
+        at += 1;
+        for v in [&mut self.total, &mut self.ttotal, &mut self.z] {
+            let n = v.len();
+            v.copy_from_slice(&s[at..at + n]);
+            at += n;
+        }
+        at
     }
 }
 

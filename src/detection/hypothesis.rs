@@ -232,6 +232,15 @@ pub struct IsolationSettings {
     /// Remove the estimated fault from the measurements after a diagnosis,
     /// so that a second fault is not masked by the first.
     pub accommodate: bool,
+    /// With `accommodate`: replay the test with the generators (no restart
+    /// and no settling time after a correction), and keep a correction only
+    /// if it explains the alarm: a channel is still in alarm when the
+    /// diagnosis is made (a transient is no sensor bias), and the corrected
+    /// residuals no longer exceed any threshold. An alarm no correction
+    /// explains is reported as such, as a model change when only
+    /// model-based residuals alarmed.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub verify: bool,
 }
 
 impl Default for IsolationSettings {
@@ -247,6 +256,7 @@ impl Default for IsolationSettings {
             hypotheses: Hypotheses::Step,
             min_gain: 10.83,
             accommodate: false,
+            verify: false,
         }
     }
 }
@@ -271,6 +281,11 @@ impl IsolationSettings {
                 "isolation.min_gain must be non-negative, got {}",
                 self.min_gain
             ));
+        }
+        if self.verify && !self.accommodate {
+            return Err(
+                "isolation.verify checks accommodation and needs isolation.accommodate".into(),
+            );
         }
         if self.reference == Reference::Drift {
             return Err(

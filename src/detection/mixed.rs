@@ -100,6 +100,32 @@ impl ResidualTest for Mixed {
     fn whitened(&self) -> Option<&[f64]> {
         Some(&self.z)
     }
+
+    fn allow_rewind(&mut self, samples: usize) {
+        for g in &mut self.groups {
+            g.test.allow_rewind(samples);
+        }
+    }
+
+    fn save_state(&self, out: &mut Vec<f64>) -> bool {
+        for g in &self.groups {
+            if !g.test.save_state(out) {
+                return false;
+            }
+        }
+        out.extend_from_slice(&self.z);
+        true
+    }
+
+    fn load_state(&mut self, s: &[f64]) -> usize {
+        let mut at = 0;
+        for g in &mut self.groups {
+            at += g.test.load_state(&s[at..]);
+        }
+        let n = self.z.len();
+        self.z.copy_from_slice(&s[at..at + n]);
+        at + n
+    }
 }
 
 #[cfg(test)]

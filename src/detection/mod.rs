@@ -57,6 +57,24 @@ pub trait ResidualTest: Send {
     fn whitened(&self) -> Option<&[f64]> {
         None
     }
+    /// Let the test's state be rewound by up to `samples` samples (see
+    /// [`save_state`](Self::save_state)): a test with a ring of past
+    /// samples makes it long enough. Called once, before the first sample.
+    fn allow_rewind(&mut self, _samples: usize) {}
+    /// Append the running state to `out` (no allocation once `out` has the
+    /// capacity); false if this test's state cannot be saved (it is then
+    /// reset where a detector would rewind it). Loaded back with
+    /// [`load_state`](Self::load_state) and fed the same number of samples
+    /// again (at most the rewind allowed), the test goes on as if it had
+    /// been fed the new samples from the saved one on.
+    fn save_state(&self, _out: &mut Vec<f64>) -> bool {
+        false
+    }
+    /// Continue from a state written by [`save_state`](Self::save_state);
+    /// the number of values it read.
+    fn load_state(&mut self, _state: &[f64]) -> usize {
+        0
+    }
 }
 
 /// Which test.

@@ -364,6 +364,29 @@ impl Standardizer {
         self.seen = 0;
     }
 
+    /// Append the prewhitening filters' state to `out`.
+    pub fn save_state(&self, out: &mut Vec<f64>) {
+        out.push(self.head as f64);
+        out.push(self.seen as f64);
+        for p in &self.past {
+            out.extend_from_slice(p);
+        }
+    }
+
+    /// Continue from a state written by [`save_state`](Self::save_state);
+    /// the number of values read.
+    pub fn load_state(&mut self, s: &[f64]) -> usize {
+        self.head = s[0] as usize;
+        self.seen = s[1] as usize;
+        let mut at = 2;
+        for p in &mut self.past {
+            let n = p.len();
+            p.copy_from_slice(&s[at..at + n]);
+            at += n;
+        }
+        at
+    }
+
     /// (r − μ) / σ per channel, not prewhitened (0 for channels zero by design).
     pub fn scaled(&self, r: &[f64], out: &mut [f64]) {
         for ((o, ch), v) in out.iter_mut().zip(&self.channels).zip(r) {

@@ -41,4 +41,8 @@ pub trait ResidualGenerator: Send {
     fn needs_truth(&self) -> bool {
         false
     }
+    /// The detector diagnosed a change of the arm's model (a payload picked
+    /// up): a generator that estimates the model starts its estimate over
+    /// (forgets what it learnt before the change at once). Others ignore it.
+    fn model_changed(&mut self) {}
 }

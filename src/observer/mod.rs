@@ -6,6 +6,7 @@ mod compensation;
 mod ekf;
 mod file;
 mod generator;
+mod momentum;
 mod spec;
 mod uio;
 
@@ -13,5 +14,6 @@ pub use compensation::{Compensation, NonlinearStep};
 pub use ekf::Ekf;
 pub use file::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 pub use generator::{Measurement, ResidualGenerator};
+pub use momentum::{Momentum, MomentumSettings, RlsSettings, TWO_LINK_PARAMETERS, two_link_theta};
 pub use spec::{GeneratorRecord, GeneratorSpec};
 pub use uio::Uio;

@@ -3,9 +3,10 @@
 
 #![allow(non_snake_case)]
 
-use super::{Ekf, NonlinearStep, ResidualGenerator, Uio};
+use super::{Ekf, Momentum, MomentumSettings, NonlinearStep, ResidualGenerator, Uio};
 use crate::conditions::UioParams;
 use crate::fields::{SpecError, matrix_from_rows};
+use crate::model::Dynamics;
 use crate::model::{
     Arm, CompensationSettings, Coulomb, EkfResidual, EkfSettings, TwoLinkArm, rows,
 };
@@ -41,9 +42,64 @@ pub enum GeneratorSpec {
         /// Settings.
         settings: EkfSettings,
     },
+    /// The generalized momentum observer on the arm's model.
+    Momentum {
+        /// Name in the results.
+        name: String,
+        /// The arm model it holds (the start of its estimate, with online
+        /// estimation).
+        arm: Arm,
+        /// Sampling period (s).
+        dt: f64,
+        /// Settings.
+        settings: MomentumSettings,
+    },
 }
 
 impl GeneratorSpec {
+    /// The generalized momentum observer named `momentum` on `plant`'s arm:
+    /// it needs the joint torques and every angle and rate measured (y =
+    /// [q; q̇]); online estimation needs the paper's closed-form arm, whose
+    /// base parameters it estimates.
+    pub fn momentum(
+        plant: &crate::model::Plant,
+        settings: MomentumSettings,
+    ) -> Result<Self, SpecError> {
+        let arm = plant.arm().ok_or_else(|| {
+            SpecError::new(
+                "momentum",
+                format!(
+                    "the momentum observer needs a robot arm's model; the plant is {}",
+                    plant.kind
+                ),
+            )
+        })?;
+        if plant.n_outputs() != plant.n_states() {
+            return Err(SpecError::new(
+                "momentum",
+                "the momentum observer reads every joint angle and rate (C = I)",
+            ));
+        }
+        settings
+            .validate()
+            .map_err(|m| SpecError::new("momentum", m))?;
+        if settings.adapt.is_some() && !matches!(arm, Arm::TwoLink(_)) {
+            return Err(SpecError::new(
+                "momentum.adapt",
+                format!(
+                    "online estimation of the base parameters is written for the paper's closed-form arm; {} runs the momentum observer on its nominal model only",
+                    plant.kind
+                ),
+            ));
+        }
+        Ok(GeneratorSpec::Momentum {
+            name: "momentum".into(),
+            arm: arm.clone(),
+            dt: plant.dt,
+            settings,
+        })
+    }
+
     /// The EKF baseline named `ekf` on `plant`'s arm and EKF settings, with
     /// measurement-noise variances `noise_variance` (its R).
     ///
@@ -87,16 +143,18 @@ impl GeneratorSpec {
     /// Its name.
     pub fn name(&self) -> &str {
         match self {
-            GeneratorSpec::Uio { name, .. } | GeneratorSpec::Ekf { name, .. } => name,
+            GeneratorSpec::Uio { name, .. }
+            | GeneratorSpec::Ekf { name, .. }
+            | GeneratorSpec::Momentum { name, .. } => name,
         }
     }
 
     /// The same generator under another name.
     pub fn renamed(mut self, new: &str) -> Self {
         match &mut self {
-            GeneratorSpec::Uio { name, .. } | GeneratorSpec::Ekf { name, .. } => {
-                *name = new.to_string()
-            }
+            GeneratorSpec::Uio { name, .. }
+            | GeneratorSpec::Ekf { name, .. }
+            | GeneratorSpec::Momentum { name, .. } => *name = new.to_string(),
         }
         self
     }
@@ -109,6 +167,17 @@ impl GeneratorSpec {
             GeneratorSpec::Ekf { settings, .. } => {
                 format!("EKF with the {} residual", settings.residual)
             }
+            GeneratorSpec::Momentum { settings, .. } => format!(
+                "generalized momentum observer (K = {} 1/s{})",
+                settings.gain,
+                match &settings.adapt {
+                    Some(a) => format!(
+                        ", base parameters estimated online, memory {} s",
+                        a.memory_s
+                    ),
+                    None => String::new(),
+                }
+            ),
         }
     }
 
@@ -117,6 +186,7 @@ impl GeneratorSpec {
         match self {
             GeneratorSpec::Uio { params, .. } => params.L1.nrows(),
             GeneratorSpec::Ekf { noise_variance, .. } => noise_variance.len(),
+            GeneratorSpec::Momentum { arm, .. } => arm.joints(),
         }
     }
 
@@ -125,6 +195,23 @@ impl GeneratorSpec {
         match self {
             GeneratorSpec::Uio { params, .. } => params.G.ncols(),
             GeneratorSpec::Ekf { noise_variance, .. } => noise_variance.len(),
+            GeneratorSpec::Momentum { arm, .. } => 2 * arm.joints(),
+        }
+    }
+
+    /// Whether its residual rests on the arm's dynamic model (the EKF, the
+    /// momentum observer, a UIO of the linearised model) rather than on the
+    /// kinematics alone (the kinematic observer, whose residual no model
+    /// error reaches): the channels a change of the model can move.
+    pub fn model_based(&self) -> bool {
+        match self {
+            GeneratorSpec::Uio {
+                params,
+                C,
+                compensation,
+                ..
+            } => compensation.is_some() || !is_kinematic(params, C),
+            GeneratorSpec::Ekf { .. } | GeneratorSpec::Momentum { .. } => true,
         }
     }
 
@@ -135,6 +222,8 @@ impl GeneratorSpec {
                 .as_ref()
                 .map_or(0, |c| c.settings.substeps as u64),
             GeneratorSpec::Ekf { settings, .. } => settings.substeps as u64,
+            // Its model is evaluated once per sample.
+            GeneratorSpec::Momentum { .. } => 1,
         }
     }
 
@@ -143,6 +232,7 @@ impl GeneratorSpec {
         match self {
             GeneratorSpec::Uio { .. } => false,
             GeneratorSpec::Ekf { settings, .. } => settings.residual == EkfResidual::StateError,
+            GeneratorSpec::Momentum { .. } => false,
         }
     }
 
@@ -177,6 +267,9 @@ impl GeneratorSpec {
                 noise_variance,
                 settings.clone(),
             )),
+            GeneratorSpec::Momentum {
+                arm, dt, settings, ..
+            } => Box::new(Momentum::new(arm, *dt, *settings)),
         }
     }
 
@@ -235,8 +328,35 @@ impl GeneratorSpec {
                     settings: settings.clone(),
                 }
             }
+            GeneratorSpec::Momentum {
+                name,
+                arm,
+                dt,
+                settings,
+            } => {
+                let Arm::TwoLink(arm) = arm else {
+                    return Err(SpecError::new(
+                        name.as_str(),
+                        "a momentum observer on a URDF arm cannot be saved in a detector file yet (the file records the paper's arm by p, fd, fs); evaluate it with `evaluate --momentum`",
+                    ));
+                };
+                GeneratorRecord::Momentum {
+                    name: name.clone(),
+                    p: arm.p,
+                    fd: arm.fd,
+                    fs: arm.fs,
+                    dt: *dt,
+                    settings: *settings,
+                }
+            }
         })
     }
+}
+
+/// Whether the UIO of `params` uses the kinematics alone: it reads no input
+/// (J = 0) and has no nonlinear compensation, as the kinematic observer.
+fn is_kinematic(params: &UioParams, _c: &DMatrix<f64>) -> bool {
+    params.J.iter().all(|v| *v == 0.0)
 }
 
 /// A residual generator as written in a detector file.
@@ -283,6 +403,22 @@ pub enum GeneratorRecord {
         noise_variance: Vec<f64>,
         /// Settings.
         settings: EkfSettings,
+    },
+    /// The generalized momentum observer on the paper's arm.
+    Momentum {
+        /// Name.
+        name: String,
+        /// Inertia parameters p1..p3 (the start of the estimate, with
+        /// online estimation).
+        p: [f64; 3],
+        /// Viscous friction.
+        fd: [f64; 2],
+        /// Coulomb friction.
+        fs: [f64; 2],
+        /// Sampling period (s).
+        dt: f64,
+        /// Settings.
+        settings: MomentumSettings,
     },
 }
 
@@ -383,6 +519,41 @@ impl GeneratorRecord {
                     dt: *dt,
                     noise_variance: noise_variance.clone(),
                     settings: settings.clone(),
+                })
+            }
+            GeneratorRecord::Momentum {
+                name,
+                p,
+                fd,
+                fs,
+                dt,
+                settings,
+            } => {
+                let f = |m: &str| format!("{field}.{m}");
+                crate::fields::check_non_negative(&f("p"), p)?;
+                crate::fields::check_non_negative(&f("fd"), fd)?;
+                crate::fields::check_non_negative(&f("fs"), fs)?;
+                if !(dt.is_finite() && *dt > 0.0) {
+                    return Err(SpecError::new(
+                        f("dt"),
+                        format!("must be positive, got {dt}"),
+                    ));
+                }
+                let det = p[0] * p[1] - p[1] * p[1] - p[2] * p[2];
+                if !(p[1] > 0.0 && det > 0.0 && det.is_finite()) {
+                    return Err(SpecError::new(
+                        f("p"),
+                        "the inertia matrix is not positive definite for every q",
+                    ));
+                }
+                settings
+                    .validate()
+                    .map_err(|m| SpecError::new(f("settings"), m))?;
+                Ok(GeneratorSpec::Momentum {
+                    name: name.clone(),
+                    arm: Arm::TwoLink(TwoLinkArm::new(*p, *fd, *fs)),
+                    dt: *dt,
+                    settings: *settings,
                 })
             }
         }
