@@ -288,3 +288,55 @@ fn ekf_restart_after_a_numerical_failure_is_counted() {
     assert!(ekf.estimate().iter().all(|v| v.is_finite()));
     assert!(r.iter().all(|v| v.is_finite()));
 }
+
+#[test]
+fn the_fixed_size_ekf_of_the_paper_s_arm_gives_the_general_filter_s_bits() {
+    // The Monte Carlo runs use the fixed-size filter on the closed-form
+    // arm; every residual of a faulty, disturbed paper run, each residual
+    // kind, and the state it saves, are the general filter's to the bit.
+    let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).unwrap();
+    let plant = &sc.plant;
+    let Some(uio_fdi::model::Arm::TwoLink(arm)) = plant.arm() else {
+        unreachable!()
+    };
+    for residual in [
+        uio_fdi::model::EkfResidual::Innovation,
+        uio_fdi::model::EkfResidual::Posterior,
+        uio_fdi::model::EkfResidual::StateError,
+    ] {
+        let mut settings = plant.ekf.clone();
+        settings.residual = residual;
+        settings.substeps = 4;
+        let noise = sc.noise_variances();
+        let mut general = Ekf::new(
+            plant.arm().unwrap().clone(),
+            plant.observer_coulomb(),
+            plant.dt,
+            &noise,
+            settings.clone(),
+        );
+        let mut fixed = uio_fdi::observer::TwoLinkEkf::new(
+            *arm,
+            plant.observer_coulomb(),
+            plant.dt,
+            &noise,
+            settings,
+        );
+        let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+        let (mut sa, mut sb) = (vec![0.0; general.state_len()], vec![0.0; fixed.state_len()]);
+        for s in samples(&sc, 3) {
+            let s = s.unwrap();
+            let m = Measurement {
+                y: &s.y,
+                u: &s.u,
+                truth: Some(&s.x),
+            };
+            general.step(&m, &mut a);
+            fixed.step(&m, &mut b);
+            assert_eq!(a, b, "{residual} at t = {}", s.t);
+        }
+        general.save_state(&mut sa);
+        fixed.save_state(&mut sb);
+        assert_eq!(sa, sb, "{residual}");
+    }
+}

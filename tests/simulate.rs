@@ -358,3 +358,53 @@ fn puma_substeps_are_converged() {
     let (eq, edq) = err(&inside, 1);
     assert!(eq < 1e-3 * Q_TOL && edq < 1e-3 * DQ_TOL, "{eq} {edq}");
 }
+
+/// The closed-form arm behind the general [`Dynamics`] interface only, so
+/// that the closed loop takes its general path.
+struct Hidden(TwoLinkArm);
+
+impl Dynamics for Hidden {
+    type Workspace = ();
+    fn workspace(&self) {}
+    fn joints(&self) -> usize {
+        2
+    }
+    fn derivative(&self, _: &mut (), x: &[f64], u: &[f64], coulomb: Coulomb, dx: &mut [f64]) {
+        self.0.derivative(&mut (), x, u, coulomb, dx)
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        coulomb: Coulomb,
+    ) -> (nalgebra::DMatrix<f64>, nalgebra::DMatrix<f64>) {
+        self.0.jacobians(x, u, coulomb)
+    }
+    fn kinetic_energy(&self, x: &[f64]) -> f64 {
+        self.0.kinetic_energy(x)
+    }
+}
+
+#[test]
+fn the_fixed_size_loop_of_the_closed_form_arm_gives_the_general_loop_s_bits() {
+    // Sampled edges (the 2-DOF study's), load torques, and split edges
+    // with an edge strictly inside a substep.
+    for (name, split) in [("paper", false), ("torque-paper", false), ("paper", true)] {
+        let mut sc = load(name);
+        sc.duration = 30.0;
+        if split {
+            sc.edges = Edges::Split;
+            sc.disturbances[0].start = 5.0037;
+        }
+        let Some(Arm::TwoLink(arm)) = sc.truth_arm.clone() else {
+            unreachable!()
+        };
+        let fast: Vec<_> = uio_fdi::scenario::ClosedLoop::new(&sc, 2)
+            .map(|s| s.unwrap())
+            .collect();
+        let general: Vec<_> = uio_fdi::scenario::ClosedLoop::with_truth(&sc, 2, Hidden(arm))
+            .map(|s| s.unwrap())
+            .collect();
+        assert_eq!(fast, general, "{name}, split {split}");
+    }
+}

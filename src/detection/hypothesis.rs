@@ -338,6 +338,9 @@ pub struct FitScratch {
     pub history: Vec<f64>,
     /// Per channel: the reference segment's Σ y and Σ (x − x̄) y.
     sums: Vec<(f64, f64)>,
+    /// Per response (sensor × shape): its product with the samples after
+    /// the onset tried.
+    dots: Vec<f64>,
 }
 
 impl FitScratch {
@@ -346,6 +349,7 @@ impl FitScratch {
         Self {
             history: Vec::with_capacity(s.history() * channels),
             sums: vec![(0.0, 0.0); channels],
+            dots: Vec::with_capacity(2 * crate::limits::MAX_PLANT_STATES),
         }
     }
 }
@@ -430,17 +434,46 @@ pub fn fit(
         }
         prev_first = Some(first);
         let post = &hist[(first + p) * ch..(first + p + len) * ch];
+        // Every response's product with the post-onset samples, four at a
+        // time: each sum runs in the same order as alone (the same bits),
+        // the four side by side.
+        let responses = sig.step.len() * shapes.len();
+        let vector = |i: usize| -> &[f64] {
+            let (sensor, shape) = (i / shapes.len(), shapes[i % shapes.len()]);
+            match shape {
+                Shape::Step => &sig.step[sensor][..len * ch],
+                Shape::Ramp => &sig.ramp[sensor][..len * ch],
+            }
+        };
+        let dots = &mut scratch.dots;
+        dots.clear();
+        let mut i = 0;
+        while i + 4 <= responses {
+            let (v0, v1, v2, v3) = (vector(i), vector(i + 1), vector(i + 2), vector(i + 3));
+            let mut acc = [-0.0f64; 4];
+            for (j, x) in post.iter().enumerate() {
+                acc[0] += x * v0[j];
+                acc[1] += x * v1[j];
+                acc[2] += x * v2[j];
+                acc[3] += x * v3[j];
+            }
+            dots.extend_from_slice(&acc);
+            i += 4;
+        }
+        for r in i..responses {
+            dots.push(post.iter().zip(vector(r)).map(|(x, w)| x * w).sum());
+        }
         for sensor in 0..sig.step.len() {
-            for &shape in shapes {
-                let (v, vs) = match shape {
-                    Shape::Step => (&sig.step[sensor], &sig.step_sums[sensor]),
-                    Shape::Ramp => (&sig.ramp[sensor], &sig.ramp_sums[sensor]),
+            for (si, &shape) in shapes.iter().enumerate() {
+                let vs = match shape {
+                    Shape::Step => &sig.step_sums[sensor],
+                    Shape::Ramp => &sig.ramp_sums[sensor],
                 };
                 let b = vs.energy[len];
                 if b <= 1e-300 {
                     continue;
                 }
-                let mut a: f64 = post.iter().zip(&v[..len * ch]).map(|(x, w)| x * w).sum();
+                let mut a = dots[sensor * shapes.len() + si];
                 for (c, &(sy, sxy)) in sums.iter().enumerate() {
                     let mean = sy / pf;
                     let slope = match s.reference {

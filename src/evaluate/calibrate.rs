@@ -15,7 +15,7 @@ use crate::detection::{
 };
 use crate::logs::Log;
 use crate::observer::{GeneratorSpec, Measurement};
-use crate::scenario::{ChangeSpec, FamilySpec, Fault, Profile, Scenario, samples_of};
+use crate::scenario::{ChangeSpec, FamilySpec, Fault, Profile, Run, Sample, Scenario};
 
 /// The false-alarm rates a detector showed on held-out fault-free runs.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -252,12 +252,20 @@ pub(crate) fn drive_scenario(
     // ones that act.
     let member = sc.member(run.stream());
     let disturbances = member.disturbances.clone();
-    for (k, s) in samples_of(member, run.stream()).take(n).enumerate() {
-        let s = s.map_err(|source| EvalError::Simulation {
-            scenario: name.clone(),
-            run,
-            source,
-        })?;
+    let mut source = Run::of(member, run.stream());
+    let mut s = Sample::empty();
+    for k in 0..n {
+        match source.next_into(&mut s) {
+            None => break,
+            Some(Err(source)) => {
+                return Err(EvalError::Simulation {
+                    scenario: name.clone(),
+                    run,
+                    source,
+                });
+            }
+            Some(Ok(())) => {}
+        }
         let disturbed = disturbances.iter().any(|d| d.active(s.t));
         f(&Feed {
             k,

@@ -60,12 +60,34 @@ impl TwoLinkArm {
     /// computes, for the EKF and the compensation).
     #[inline]
     pub fn rate(&self, x: &State, u: &Input, coulomb: Coulomb) -> State {
+        let (sg1, _) = coulomb.eval(x[2]);
+        let (sg2, _) = coulomb.eval(x[3]);
+        self.rate_from(x, u, x[1].sin_cos(), [sg1, sg2])
+    }
+
+    /// [`rate`](Self::rate) and [`rate_jacobians`](Self::rate_jacobians) at
+    /// one point, their sine, cosine and friction terms computed once: the
+    /// same bits as the two calls.
+    #[inline]
+    pub fn rate_with_jacobians(
+        &self,
+        x: &State,
+        u: &Input,
+        coulomb: Coulomb,
+    ) -> (State, Matrix4<f64>, Matrix4x2<f64>) {
+        let sc = x[1].sin_cos();
+        let f1 = coulomb.eval(x[2]);
+        let f2 = coulomb.eval(x[3]);
+        let (a, b) = self.jacobians_from(x, u, sc, [f1, f2]);
+        (self.rate_from(x, u, sc, [f1.0, f2.0]), a, b)
+    }
+
+    /// f(x, u) from sin q2, cos q2 and the Coulomb terms.
+    #[inline]
+    fn rate_from(&self, x: &State, u: &Input, (s, c): (f64, f64), [sg1, sg2]: [f64; 2]) -> State {
         // The hot path of every simulation: one sin_cos, M⁻¹ in closed form.
         let [p1, p2, p3] = self.p;
         let (dq1, dq2) = (x[2], x[3]);
-        let (s, c) = x[1].sin_cos();
-        let (sg1, _) = coulomb.eval(dq1);
-        let (sg2, _) = coulomb.eval(dq2);
         let r1 =
             u.x - (-p3 * s * (2.0 * dq1 * dq2 + dq2 * dq2) + self.fd[0] * dq1 + self.fs[0] * sg1);
         let r2 = u.y - (p3 * s * dq1 * dq1 + self.fd[1] * dq2 + self.fs[1] * sg2);
@@ -87,13 +109,24 @@ impl TwoLinkArm {
         u: &Input,
         coulomb: Coulomb,
     ) -> (Matrix4<f64>, Matrix4x2<f64>) {
+        let sc = x[1].sin_cos();
+        self.jacobians_from(x, u, sc, [coulomb.eval(x[2]), coulomb.eval(x[3])])
+    }
+
+    /// ∂f/∂x and ∂f/∂u from sin q2, cos q2 and the Coulomb terms with their
+    /// derivatives.
+    #[inline]
+    fn jacobians_from(
+        &self,
+        x: &State,
+        u: &Input,
+        (s, c): (f64, f64),
+        [(sg1, dsg1), (sg2, dsg2)]: [(f64, f64); 2],
+    ) -> (Matrix4<f64>, Matrix4x2<f64>) {
         // One sin_cos and one friction evaluation per joint (this runs at
         // every EKF substep); the same arithmetic as mass_inverse and bias.
         let [p1, p2, p3] = self.p;
-        let (q2, dq1, dq2) = (x[1], x[2], x[3]);
-        let (s, c) = q2.sin_cos();
-        let (sg1, dsg1) = coulomb.eval(dq1);
-        let (sg2, dsg2) = coulomb.eval(dq2);
+        let (dq1, dq2) = (x[2], x[3]);
         let m = Matrix2::new(p1 + 2.0 * p3 * c, p2 + p3 * c, p2 + p3 * c, p2);
         let det = m.m11 * m.m22 - m.m12 * m.m21;
         let minv = Matrix2::new(m.m22, -m.m12, -m.m21, m.m11) / det;
@@ -173,6 +206,10 @@ impl Dynamics for TwoLinkArm {
         );
         a.copy_from_slice(ja.as_slice());
         b.copy_from_slice(jb.as_slice());
+    }
+
+    fn two_link(&self) -> Option<&TwoLinkArm> {
+        Some(self)
     }
 
     #[inline]

@@ -147,6 +147,12 @@ pub trait Dynamics {
 
     /// Kinetic energy ½ dqᵀ M(q) dq.
     fn kinetic_energy(&self, x: &[f64]) -> f64;
+
+    /// The paper's closed-form arm, if this is it: simulators integrate it
+    /// in fixed-size arithmetic (the same bits, faster).
+    fn two_link(&self) -> Option<&TwoLinkArm> {
+        None
+    }
 }
 
 /// The scratch vectors of [`Rk4::step`] for one state dimension.

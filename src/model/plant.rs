@@ -161,6 +161,13 @@ impl Dynamics for Arm {
         }
     }
 
+    fn two_link(&self) -> Option<&TwoLinkArm> {
+        match self {
+            Arm::TwoLink(a) => Some(a),
+            Arm::Serial(_) => None,
+        }
+    }
+
     fn kinetic_energy(&self, x: &[f64]) -> f64 {
         match self {
             Arm::TwoLink(a) => Dynamics::kinetic_energy(a, x),

@@ -307,3 +307,191 @@ impl ResidualGenerator for Ekf {
         self.settings.residual == EkfResidual::StateError
     }
 }
+
+/// The EKF of [`Ekf`] on the paper's closed-form arm, in fixed-size 4 × 4
+/// arithmetic: the same operations in the same order (the general filter
+/// was written to give the 4-state filter's bits, and a test checks that
+/// this one gives the general one's), without the general filter's
+/// dynamic sizes and dispatch: the Monte Carlo runs' hot loop.
+#[derive(Debug, Clone)]
+pub struct TwoLinkEkf {
+    arm: crate::model::TwoLinkArm,
+    coulomb: Coulomb,
+    dt: f64,
+    settings: EkfSettings,
+    Q: nalgebra::Matrix4<f64>,
+    R: nalgebra::Matrix4<f64>,
+    x: crate::model::State,
+    P: nalgebra::Matrix4<f64>,
+    started: bool,
+    restarts: u64,
+}
+
+impl TwoLinkEkf {
+    /// As [`Ekf::new`] on the closed-form arm.
+    ///
+    /// # Panics
+    /// If `noise_variance` or the settings' process noise do not have four
+    /// entries.
+    pub fn new(
+        arm: crate::model::TwoLinkArm,
+        coulomb: Coulomb,
+        dt: f64,
+        noise_variance: &[f64],
+        settings: EkfSettings,
+    ) -> Self {
+        use nalgebra::{Matrix4, Vector4};
+        assert!(
+            noise_variance.len() == 4 && settings.process_noise.len() == 4,
+            "the paper's arm's EKF takes 4 noise variances and process noises"
+        );
+        let R = Matrix4::from_diagonal(&Vector4::from_iterator(
+            noise_variance
+                .iter()
+                .map(|v| v.max(settings.min_measurement_variance)),
+        ));
+        Self {
+            arm,
+            coulomb,
+            dt,
+            Q: Matrix4::from_diagonal(&Vector4::from_column_slice(&settings.process_noise)),
+            R,
+            x: crate::model::State::zeros(),
+            P: Matrix4::identity() * settings.initial_covariance,
+            settings,
+            started: false,
+            restarts: 0,
+        }
+    }
+
+    fn restart(&mut self) {
+        self.x = crate::model::State::zeros();
+        self.P = nalgebra::Matrix4::identity() * self.settings.initial_covariance;
+        self.started = false;
+    }
+
+    fn predict(&mut self, u: &crate::model::Input) {
+        let h = self.dt / self.settings.substeps as f64;
+        let mut phi = nalgebra::Matrix4::identity();
+        let mut x = self.x;
+        let (arm, coulomb) = (self.arm, self.coulomb);
+        for _ in 0..self.settings.substeps {
+            // The Jacobians and RK4's first stage are at the same point:
+            // their trigonometry and friction are computed once.
+            let (k1, a, _) = arm.rate_with_jacobians(&x, u, coulomb);
+            let mut step = nalgebra::Matrix4::zeros();
+            for j in 0..4 {
+                for i in 0..4 {
+                    step[(i, j)] = delta(i, j) + a[(i, j)] * h;
+                }
+            }
+            phi = step * phi;
+            // `rk4_step`'s arithmetic with its first stage given.
+            let k2 = arm.rate(&(x + k1 * (0.5 * h)), u, coulomb);
+            let k3 = arm.rate(&(x + k2 * (0.5 * h)), u, coulomb);
+            let k4 = arm.rate(&(x + k3 * h), u, coulomb);
+            x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        }
+        self.x = x;
+        let t1 = phi * self.P;
+        let t2 = t1 * phi.transpose();
+        for (p, (a, q)) in self.P.iter_mut().zip(t2.iter().zip(self.Q.iter())) {
+            *p = a + q;
+        }
+    }
+}
+
+impl ResidualGenerator for TwoLinkEkf {
+    fn n_residuals(&self) -> usize {
+        4
+    }
+
+    fn reset(&mut self) {
+        self.restart();
+    }
+
+    fn step(&mut self, m: &Measurement<'_>, r: &mut [f64]) {
+        use nalgebra::Matrix4;
+        let y = crate::model::State::from_column_slice(m.y);
+        if !self.started {
+            self.x = y;
+            self.started = true;
+        }
+        let innovation = y - self.x;
+        let mut s = Matrix4::zeros();
+        for (s, (p, r)) in s.iter_mut().zip(self.P.iter().zip(self.R.iter())) {
+            *s = p + r;
+        }
+        let k = match s.cholesky() {
+            Some(ch) => {
+                let mut inv = Matrix4::identity();
+                ch.solve_mut(&mut inv);
+                self.P * inv
+            }
+            None => {
+                self.restart();
+                self.restarts += 1;
+                self.x = y;
+                self.started = true;
+                Matrix4::zeros()
+            }
+        };
+        self.x += k * innovation;
+        let mut step = Matrix4::zeros();
+        for j in 0..4 {
+            for i in 0..4 {
+                step[(i, j)] = delta(i, j) - k[(i, j)];
+            }
+        }
+        let t2 = step * self.P * step.transpose();
+        let t3 = k * self.R * k.transpose();
+        for (p, (a, b)) in self.P.iter_mut().zip(t2.iter().zip(t3.iter())) {
+            *p = a + b;
+        }
+        match self.settings.residual {
+            EkfResidual::Innovation => r.copy_from_slice(innovation.as_slice()),
+            EkfResidual::Posterior => {
+                for ((r, y), x) in r.iter_mut().zip(y.iter()).zip(self.x.iter()) {
+                    *r = y - x;
+                }
+            }
+            EkfResidual::StateError => match m.truth {
+                Some(truth) => {
+                    for ((r, t), x) in r.iter_mut().zip(truth).zip(self.x.iter()) {
+                        *r = t - x;
+                    }
+                }
+                None => r.fill(f64::NAN),
+            },
+        }
+        self.predict(&crate::model::Input::from_column_slice(m.u));
+        if self.x.iter().any(|v| !v.is_finite()) {
+            self.restart();
+            self.restarts += 1;
+        }
+    }
+
+    fn state_len(&self) -> usize {
+        4 + 16 + 1
+    }
+
+    fn save_state(&self, out: &mut [f64]) {
+        out[..4].copy_from_slice(self.x.as_slice());
+        out[4..20].copy_from_slice(self.P.as_slice());
+        out[20] = if self.started { 1.0 } else { 0.0 };
+    }
+
+    fn load_state(&mut self, state: &[f64]) {
+        self.x.copy_from_slice(&state[..4]);
+        self.P.copy_from_slice(&state[4..20]);
+        self.started = state[20] != 0.0;
+    }
+
+    fn restarts(&self) -> u64 {
+        self.restarts
+    }
+
+    fn needs_truth(&self) -> bool {
+        self.settings.residual == EkfResidual::StateError
+    }
+}

@@ -11,7 +11,7 @@ mod spec;
 mod uio;
 
 pub use compensation::{Compensation, NonlinearStep};
-pub use ekf::Ekf;
+pub use ekf::{Ekf, TwoLinkEkf};
 pub use file::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 pub use generator::{Measurement, ResidualGenerator};
 pub use momentum::{Momentum, MomentumSettings, RlsSettings, TWO_LINK_PARAMETERS, two_link_theta};

@@ -3,7 +3,7 @@
 
 #![allow(non_snake_case)]
 
-use super::{Ekf, Momentum, MomentumSettings, NonlinearStep, ResidualGenerator, Uio};
+use super::{Ekf, Momentum, MomentumSettings, NonlinearStep, ResidualGenerator, TwoLinkEkf, Uio};
 use crate::conditions::UioParams;
 use crate::fields::{SpecError, matrix_from_rows};
 use crate::model::Dynamics;
@@ -258,15 +258,28 @@ impl GeneratorSpec {
                 noise_variance,
                 settings,
                 ..
-            } => Box::new(Ekf::new(
-                arm.clone(),
-                Coulomb::Smooth {
+            } => {
+                let coulomb = Coulomb::Smooth {
                     eps: *coulomb_smoothing,
-                },
-                *dt,
-                noise_variance,
-                settings.clone(),
-            )),
+                };
+                match arm {
+                    // The same bits in fixed-size arithmetic, faster.
+                    Arm::TwoLink(a) => Box::new(TwoLinkEkf::new(
+                        *a,
+                        coulomb,
+                        *dt,
+                        noise_variance,
+                        settings.clone(),
+                    )),
+                    _ => Box::new(Ekf::new(
+                        arm.clone(),
+                        coulomb,
+                        *dt,
+                        noise_variance,
+                        settings.clone(),
+                    )),
+                }
+            }
             GeneratorSpec::Momentum {
                 arm, dt, settings, ..
             } => Box::new(Momentum::new(arm, *dt, *settings)),

@@ -114,6 +114,29 @@ impl ResidualGenerator for Uio {
 fn mul_add(out: &mut [f64], a: &DMatrix<f64>, x: &[f64], accumulate: bool) {
     let n = out.len();
     debug_assert_eq!((a.nrows(), a.ncols()), (n, x.len()));
+    if n == 4 {
+        // The paper's arm: four rows in registers, the same operations in
+        // the same order as the general loop below.
+        let o: &mut [f64; 4] = out.try_into().expect("four rows");
+        let mut acc = *o;
+        for (j, (col, &xj)) in a.as_slice().chunks_exact(4).zip(x).enumerate() {
+            let col: &[f64; 4] = col.try_into().expect("four rows");
+            if j == 0 && !accumulate {
+                for i in 0..4 {
+                    acc[i] = col[i] * xj;
+                }
+            } else {
+                for i in 0..4 {
+                    acc[i] += col[i] * xj;
+                }
+            }
+        }
+        if x.is_empty() && !accumulate {
+            acc = [0.0; 4];
+        }
+        *o = acc;
+        return;
+    }
     for (j, (col, &xj)) in a.as_slice().chunks_exact(n).zip(x).enumerate() {
         if j == 0 && !accumulate {
             for (o, &aij) in out.iter_mut().zip(col) {

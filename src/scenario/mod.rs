@@ -54,10 +54,40 @@ pub fn samples_of(
     member: std::borrow::Cow<'_, Scenario>,
     run: u64,
 ) -> Box<dyn Iterator<Item = Result<Sample, SimError>> + Send + '_> {
-    if member.linear.is_some() {
-        return Box::new(LinearLoop::of_member(member, run));
+    match Run::of(member, run) {
+        Run::Linear(l) => Box::new(l),
+        Run::Closed(c) => Box::new(c),
     }
-    // Not a linear truth: the scenario's validation made sure the plant
-    // is a robot with a controller.
-    Box::new(ClosedLoop::of_member(member, run))
+}
+
+/// One run of a scenario's member, whatever plays the robot, sample by
+/// sample into a caller's [`Sample`] ([`Run::next_into`]).
+// One per run, on the stack; the large variant is the common one (a robot
+// in closed loop), so boxing it would only add an indirection per sample.
+#[allow(clippy::large_enum_variant)]
+pub enum Run<'a> {
+    /// A robot in closed loop.
+    Closed(ClosedLoop<'a>),
+    /// A linear truth.
+    Linear(LinearLoop<'a>),
+}
+
+impl<'a> Run<'a> {
+    /// Run `run` (its noise stream) of a member already drawn.
+    pub fn of(member: std::borrow::Cow<'a, Scenario>, run: u64) -> Self {
+        if member.linear.is_some() {
+            return Run::Linear(LinearLoop::of_member(member, run));
+        }
+        // Not a linear truth: the scenario's validation made sure the
+        // plant is a robot with a controller.
+        Run::Closed(ClosedLoop::of_member(member, run))
+    }
+
+    /// The next sample into `out`; `None` at the end of the run.
+    pub fn next_into(&mut self, out: &mut Sample) -> Option<Result<(), SimError>> {
+        match self {
+            Run::Closed(c) => c.next_into(out),
+            Run::Linear(l) => l.next().map(|r| r.map(|s| *out = s)),
+        }
+    }
 }

@@ -35,6 +35,20 @@ pub struct Sample {
     pub d: Values,
 }
 
+impl Sample {
+    /// A sample with no entries, to be filled by a loop's `next_into`.
+    pub fn empty() -> Self {
+        Self {
+            t: 0.0,
+            x: Values::zeros(0),
+            y: Values::zeros(0),
+            u: Values::zeros(0),
+            f: Values::zeros(0),
+            d: Values::zeros(0),
+        }
+    }
+}
+
 /// The closed loop of a scenario, one sample per call of `next`.
 ///
 /// At each sample t_k = k Δt the sensors read y = x + f + v with Gaussian v;
@@ -63,6 +77,7 @@ pub struct ClosedLoop<'a, D: Dynamics = Arm> {
     next: Vec<f64>,
     fine: Vec<f64>,
     seen: Vec<f64>,
+    noise: Values,
     u: Vec<f64>,
     rate: Vec<f64>,
     torque: Vec<f64>,
@@ -131,6 +146,7 @@ impl<'a, D: Dynamics> ClosedLoop<'a, D> {
             next: vec![0.0; 2 * j],
             fine: vec![0.0; 2 * j],
             seen: vec![0.0; 2 * j],
+            noise: Values::zeros(2 * j),
             u: vec![0.0; j],
             rate: vec![0.0; j],
             torque: vec![0.0; j],
@@ -225,6 +241,15 @@ impl<D: Dynamics> Iterator for ClosedLoop<'_, D> {
     type Item = Result<Sample, SimError>;
 
     fn next(&mut self) -> Option<Self::Item> {
+        let mut s = Sample::empty();
+        self.next_into(&mut s).map(|r| r.map(|()| s))
+    }
+}
+
+impl<D: Dynamics> ClosedLoop<'_, D> {
+    /// The next sample, written into `out` (no sample is built or moved:
+    /// the Monte Carlo runs' loop); `None` at the end of the run.
+    pub fn next_into(&mut self, out: &mut Sample) -> Option<Result<(), SimError>> {
         if self.failed || self.k >= self.n {
             return None;
         }
@@ -246,36 +271,37 @@ impl<D: Dynamics> Iterator for ClosedLoop<'_, D> {
         let nx = self.x.len();
         let joints = self.u.len();
 
-        let mut f = Values::zeros(nx);
-        let mut noise = Values::zeros(nx);
-        self.sensors.read(sc, t, &mut f, &mut noise);
-        let mut y = Values::zeros(nx);
+        out.t = t;
+        out.f.zero_to(nx);
+        self.noise.zero_to(nx);
+        self.sensors.read(sc, t, &mut out.f, &mut self.noise);
+        out.y.zero_to(nx);
         for i in 0..nx {
-            y[i] = self.x[i] + f[i] + noise[i];
+            out.y[i] = self.x[i] + out.f[i] + self.noise[i];
             self.seen[i] = if sc.faults_in_loop {
-                y[i]
+                out.y[i]
             } else {
-                self.x[i] + noise[i]
+                self.x[i] + self.noise[i]
             };
         }
         self.pid
             .control(plant.reference_at(t), &self.seen, &mut self.u);
 
         disturbances(sc, t, &mut self.rate, &mut self.torque);
-        let mut d = Values::zeros(joints);
+        out.d.zero_to(joints);
         for j in 0..joints {
-            d[j] = self.rate[j] + self.torque[j];
+            out.d[j] = self.rate[j] + self.torque[j];
         }
-        let sample = Sample {
-            t,
-            x: Values::from_slice(&self.x),
-            y,
-            u: Values::from_slice(&self.u),
-            f,
-            d,
-        };
+        out.x.assign(&self.x);
+        out.u.assign(&self.u);
 
         let h = dt / sc.substeps as f64;
+        if let Some(arm) = self.truth.two_link().copied() {
+            let mut x = crate::model::State::from_column_slice(&self.x);
+            integrate_two_link(sc, &arm, t, h, [self.u[0], self.u[1]], &mut x);
+            self.x.copy_from_slice(x.as_slice());
+            return self.finish(t + dt);
+        }
         let Self {
             truth,
             ws,
@@ -336,15 +362,81 @@ impl<D: Dynamics> Iterator for ClosedLoop<'_, D> {
                 a = b;
             }
         }
+        self.finish(t + dt)
+    }
+
+    /// After the sample's integration: done, or the failure at `time` if
+    /// the state left the finite numbers.
+    fn finish(&mut self, time: f64) -> Option<Result<(), SimError>> {
         if self.x.iter().any(|v| !v.is_finite()) {
             self.failed = true;
             return Some(Err(SimError::NonFinite {
-                time: t + dt,
+                time,
                 state: self.x.clone(),
             }));
         }
         self.k += 1;
-        Some(Ok(sample))
+        Some(Ok(()))
+    }
+}
+
+/// One sampling period of the paper's closed-form arm from `x` at `t`,
+/// torque `u` held, in `substeps` of `h`: the general loop's arithmetic
+/// (split or sampled edges, the Coulomb crossings refined) in fixed-size
+/// vectors, which gives its bits (tested) without its dispatch.
+fn integrate_two_link(
+    sc: &Scenario,
+    arm: &crate::model::TwoLinkArm,
+    t: f64,
+    h: f64,
+    u: [f64; 2],
+    x: &mut crate::model::State,
+) {
+    use crate::model::{Input, State, rk4_step};
+    let split = sc.edges == Edges::Split;
+    let rhs = |time: f64, x: &State| -> State {
+        // As `disturbances`, on two joints, without slices.
+        let (mut rate, mut torque) = ([0.0; 2], [0.0; 2]);
+        for d in &sc.disturbances {
+            let v = d.value(time);
+            match d.entry {
+                Entry::State => rate[d.channel & 1] += v,
+                Entry::Torque => torque[d.channel & 1] += v,
+            }
+        }
+        let tau = Input::new(u[0] + torque[0], u[1] + torque[1]);
+        let mut dx = arm.rate(x, &tau, Coulomb::Sign);
+        dx[0] += rate[0];
+        dx[1] += rate[1];
+        dx
+    };
+    for s in 0..sc.substeps {
+        let t0 = t + s as f64 * h;
+        let t1 = t0 + h;
+        let mut a = t0;
+        while a < t1 {
+            let b = if split {
+                sc.next_edge(a, t1).unwrap_or(t1)
+            } else {
+                t1
+            };
+            // With split edges the forcing is the disturbances' value on
+            // the piece, read at its midpoint.
+            let piece = 0.5 * (a + b);
+            let g = |time: f64, x: &State| rhs(if split { piece } else { time }, x);
+            let hp = if a == t0 && b == t1 { h } else { b - a };
+            let next = rk4_step(x, a, hp, g);
+            let crossed = (0..2).any(|j| x[2 + j].signum() != next[2 + j].signum());
+            if crossed {
+                let hf = hp / CROSSING_REFINE as f64;
+                for i in 0..CROSSING_REFINE {
+                    *x = rk4_step(x, a + i as f64 * hf, hf, g);
+                }
+            } else {
+                *x = next;
+            }
+            a = b;
+        }
     }
 }
 

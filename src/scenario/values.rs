@@ -39,6 +39,27 @@ impl Values {
         v
     }
 
+    /// `len` zeros in place (nothing is allocated or moved).
+    ///
+    /// # Panics
+    /// As [`Values::zeros`].
+    #[inline]
+    pub fn zero_to(&mut self, len: usize) {
+        assert!(
+            len <= CAPACITY,
+            "{len} values exceed the capacity {CAPACITY}"
+        );
+        self.len = len;
+        self.v[..len].fill(0.0);
+    }
+
+    /// A copy of `s` in place.
+    #[inline]
+    pub fn assign(&mut self, s: &[f64]) {
+        self.zero_to(s.len());
+        self.v[..s.len()].copy_from_slice(s);
+    }
+
     /// The entries.
     pub fn as_slice(&self) -> &[f64] {
         &self.v[..self.len]
