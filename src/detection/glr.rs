@@ -247,7 +247,7 @@ impl Glr {
             Reference::Drift => {
                 for cand in have {
                     for (c, st) in stat.iter_mut().enumerate() {
-                        let v = self.drift_stat(i, c0 + c, cand.l);
+                        let v = self.drift_stat(i, c0 + c, cand.l, *st);
                         *st = if v > *st { v } else { *st };
                     }
                 }
@@ -307,8 +307,14 @@ impl Glr {
     /// (times counted from k, so that the sums stay small), and a column v
     /// then removes ⟨v, x⟩² / ⟨v, v⟩ from the residual sum of squares, or
     /// 2 s ⟨v, x⟩ − s² ⟨v, v⟩ with its coefficient s clamped to the bound.
+    ///
+    /// Only the largest statistic over the candidates matters: one that
+    /// cannot exceed `floor` (the largest so far) returns as soon as that
+    /// is certain, with a value at most `floor` (its jump's gain is below
+    /// it, or a drift already explains enough of it), which leaves the
+    /// maximum, and so the statistic, as it is, at a fraction of the work.
     #[inline(always)]
-    fn drift_stat(&self, i: usize, c: usize, l: usize) -> f64 {
+    fn drift_stat(&self, i: usize, c: usize, l: usize, floor: f64) -> f64 {
         let (nc, mask) = (self.total.len(), self.mask);
         let rows = |back: usize| {
             let at = ((i - back) & mask) * nc + c;
@@ -342,14 +348,24 @@ impl Glr {
         }
         let jump = ux * ux / uu;
         let b = self.drift[c];
-        if b <= 0.0 {
+        if b <= 0.0 || jump <= floor {
             return jump;
         }
+        // The drift gain above which min(J, κ (J − D)) ≤ floor.
+        let enough = jump - floor / self.weight;
         // A drift starting at τ = k − m has the values 1..=m on the m
         // newest samples: Σ h = m(m+1)/2, Σ h² = m(m+1)(2m+1)/6,
         // Σ h (t − k) = Σ h² − m Σ h, and Σ h x = Σ_{t>τ} t x_t − τ Σ_{t>τ} x_t.
         let mut best = 0.0f64;
-        let mut try_m = |m: usize| {
+        // τ = j − m before the jump (k − τ = l − 1 + m), and τ = j + m
+        // inside the post segment (k − τ = l − 1 − m).
+        let starts = self.before.iter().map(|&m| l - 1 + m).chain(
+            self.after
+                .iter()
+                .take_while(|&&m| m + 2 <= l)
+                .map(|&m| l - 1 - m),
+        );
+        for m in starts {
             let (cm, tm) = rows(m);
             let mf = m as f64;
             let h = mf * (mf + 1.0) / 2.0;
@@ -360,15 +376,11 @@ impl Glr {
                 let s = (vx / vv).clamp(-b, b);
                 let gain = 2.0 * s * vx - s * s * vv;
                 best = if gain > best { gain } else { best };
+                if best >= enough {
+                    // At most `floor`: this candidate cannot win.
+                    break;
+                }
             }
-        };
-        // τ = j − m before the jump (k − τ = l − 1 + m), and τ = j + m
-        // inside the post segment (k − τ = l − 1 − m).
-        for &m in &self.before {
-            try_m(l - 1 + m);
-        }
-        for &m in self.after.iter().take_while(|&&m| m + 2 <= l) {
-            try_m(l - 1 - m);
         }
         jump.min(self.weight * (jump - best))
     }

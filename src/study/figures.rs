@@ -59,15 +59,9 @@ fn intervals(t: &[f64], on: impl Fn(usize) -> bool) -> Vec<(f64, f64)> {
 
 /// Draw every figure; returns the figures made and those that failed.
 pub fn all(r: &StudyResults) -> (Vec<Figure>, Vec<(String, String)>) {
-    let mut ok = Vec::new();
-    let mut failed = Vec::new();
-    let mut emit = |file: String, caption: String, img: Result<Image, FigureError>| match img
-        .map_err(|e| e.to_string())
-        .and_then(|im| im.to_png())
-        .and_then(|b| report::verify_png_bytes(&b, &file).map(|_| b))
-    {
-        Ok(bytes) => ok.push((file, bytes, caption)),
-        Err(e) => failed.push((file, e)),
+    let mut drawn = Vec::new();
+    let mut emit = |file: String, caption: String, img: Result<Image, FigureError>| {
+        drawn.push((file, caption, img))
     };
     let budget = super::BUDGETS[0];
     emit(
@@ -158,6 +152,34 @@ pub fn all(r: &StudyResults) -> (Vec<Figure>, Vec<(String, String)>) {
         "conditions (16)-(23) of each design as grouped bars on a log scale".into(),
         conditions(r),
     );
+    encode(drawn)
+}
+
+/// Encode and check drawn figures as PNG, side by side (the encoding is
+/// most of a figure's time), in their order: the figures, and the ones
+/// that failed with why.
+pub fn encode(
+    drawn: Vec<(String, String, Result<Image, FigureError>)>,
+) -> (Vec<Figure>, Vec<(String, String)>) {
+    use rayon::prelude::*;
+    let done: Vec<(String, String, Result<Vec<u8>, String>)> = drawn
+        .into_par_iter()
+        .map(|(file, caption, img)| {
+            let bytes = img
+                .map_err(|e| e.to_string())
+                .and_then(|im| im.to_png())
+                .and_then(|b| report::verify_png_bytes(&b, &file).map(|_| b));
+            (file, caption, bytes)
+        })
+        .collect();
+    let mut ok = Vec::new();
+    let mut failed = Vec::new();
+    for (file, caption, bytes) in done {
+        match bytes {
+            Ok(b) => ok.push((file, b, caption)),
+            Err(e) => failed.push((file, e)),
+        }
+    }
     (ok, failed)
 }
 
