@@ -15,12 +15,14 @@
 //!   the `horizon` after a change of the true robot (a payload picked up)
 //!   is matched to that change; every other one is a **false alarm**,
 //!   before, between or after the faults;
-//! - **detection**: the first episode matched to a fault; the delay is its
-//!   first sample minus the onset. An alarm still on from before the onset
-//!   does not count. Later episodes matched to the same fault are its
-//!   **fragmentation** (alarms per detected fault);
-//! - **isolation**: the diagnosis of that first episode (decided
-//!   `isolation.window` samples later) names the fault's sensor; the
+//! - **detection**: the first alarm start inside a fault's window, on any
+//!   residual; the delay is that sample minus the onset. An alarm still on
+//!   from before the onset does not count. The episodes matched to the
+//!   fault are its alarms (more than one per detected fault is
+//!   **fragmentation**);
+//! - **isolation**: the diagnosis that the detecting start triggered
+//!   (decided `isolation.window` samples later; a start inside an earlier
+//!   episode triggers none) names the fault's sensor; the
 //!   **confusion** matrix counts, per fault, the sensor declared (or none:
 //!   no alarm, no hypothesis fitted, or a model change), and the estimated
 //!   sizes of the correct declarations are summed;
@@ -319,6 +321,14 @@ impl RunAccumulator {
                     f.alarm[c] += u64::from(*a);
                 }
             }
+            // Detection: the first alarm start in the window, on any
+            // residual, whether or not it begins an episode (a fault may
+            // start its alarm while an earlier one's still runs; it is then
+            // detected, not isolated: that start gets no diagnosis).
+            if starts > 0 && f.detected_at.is_none() && k >= f.from && k < f.to {
+                f.detected_at = Some(k - f.window.onset);
+                f.alarm_k = Some(k);
+            }
         }
     }
 
@@ -327,12 +337,7 @@ impl RunAccumulator {
         let k = ctx.k;
         let class = match ctx.place {
             Place::Fault(i) => {
-                let f = &mut self.faults[i];
-                f.episodes += 1;
-                if f.detected_at.is_none() && k >= f.from && k < f.to {
-                    f.detected_at = Some(k - f.window.onset);
-                    f.alarm_k = Some(k);
-                }
+                self.faults[i].episodes += 1;
                 Class::Fault(i)
             }
             Place::Recovery => Class::Recovery,

@@ -137,6 +137,28 @@ provenance:
       scale: 27.794361592520694
       block_s: 98.01
       blocks: 368
+  tail_checks:
+    - blocks: 368
+      likelihood_ratio: 3.7652839858403695
+      shape: -0.07796408082973766
+      anderson_darling: 0.5507941507290683
+      gumbel_holds: true
+    - blocks: 368
+      likelihood_ratio: 0.33107705037878077
+      shape: -0.021708366954198213
+      anderson_darling: 0.1855606278625851
+      gumbel_holds: true
+    - blocks: 368
+      likelihood_ratio: 9.934933559885394
+      shape: -0.12208718541241996
+      anderson_darling: 1.1221779072965006
+      gumbel_holds: false
+    - blocks: 368
+      likelihood_ratio: 26.570308320210188
+      shape: -0.17357833639990203
+      anderson_darling: 3.351963303757699
+      gumbel_holds: false
+  budget_held: true
   held_out:
     alarms: 0
     hours: 8.485466666666667
@@ -144,4 +166,4 @@ provenance:
     upper_95_per_hour: 0.3530427248417675
   lag1_before: [-0.3095923982964138, -0.29034242130169613, 0.5567972686084643, 0.9872453829023229]
   lag1_after: [-0.04297420122335695, -0.025625567941129943, -0.2628268238797041, -0.0936227700116174]
-  notes: ["calibrated on 10.018 h of fault-free runs, less than the 1000.000 h (10 / budget) the thresholds should be fitted on: they extrapolate the Gumbel law of the per-run maxima"]
+  notes: ["warning: the Gumbel law does not fit r3's 368 block maxima (likelihood ratio against a GEV of shape -0.122: 9.93, limit 3.841; Anderson-Darling 1.122, limit 0.757); its threshold is the highest of the Gumbel, GEV and empirical ones: the Gumbel one", "warning: the Gumbel law does not fit r4's 368 block maxima (likelihood ratio against a GEV of shape -0.174: 26.57, limit 3.841; Anderson-Darling 3.352, limit 0.757); its threshold is the highest of the Gumbel, GEV and empirical ones: the Gumbel one", "calibrated on 10.018 h of fault-free runs, less than the 1000.000 h (10 / budget) the thresholds should be fitted on: they extrapolate the Gumbel law of the per-run maxima"]

@@ -79,7 +79,7 @@ standardizer:
       zero: false
       lag1_before: 0.07914536452761363
 rule:
-  threshold: [33.689709829204205, 32.725032705779114]
+  threshold: [33.689709829204205, 38.15556924586124]
   release: 0.5
   debounce: 1
 signatures:
@@ -116,11 +116,23 @@ provenance:
       scale: 2.782866958938955
       block_s: 98.01
       blocks: 368
+  tail_checks:
+    - blocks: 368
+      likelihood_ratio: 1.5375552128882646
+      shape: 0.04808385828010563
+      anderson_darling: 0.19631021297863024
+      gumbel_holds: true
+    - blocks: 368
+      likelihood_ratio: 6.143171470031348
+      shape: 0.08199087717556267
+      anderson_darling: 0.5363726798538415
+      gumbel_holds: false
+  budget_held: true
   held_out:
-    alarms: 12
+    alarms: 10
     hours: 8.485466666666667
-    per_hour: 1.4141826809761002
-    upper_95_per_hour: 2.2912787350035773
+    per_hour: 1.1784855674800836
+    upper_95_per_hour: 1.9989730561731307
   lag1_before: [0.06146943942077575, 0.07914536452761363]
   lag1_after: [0.07479837991042936, 0.07610182011055143]
-  notes: []
+  notes: ["warning: the Gumbel law does not fit r2's 368 block maxima (likelihood ratio against a GEV of shape 0.082: 6.14, limit 3.841; Anderson-Darling 0.536, limit 0.757); its threshold is the highest of the Gumbel, GEV and empirical ones: the empirical one"]

@@ -209,6 +209,38 @@ provenance:
       scale: 0.5816912275976618
       block_s: 98.01
       blocks: 368
+  tail_checks:
+    - blocks: 368
+      likelihood_ratio: 0.0022160925335015236
+      shape: 0.0018684689367327412
+      anderson_darling: 0.18276731348784353
+      gumbel_holds: true
+    - blocks: 368
+      likelihood_ratio: 1.5039055238927812
+      shape: 0.040849150447259674
+      anderson_darling: 0.31153135693272754
+      gumbel_holds: true
+    - blocks: 368
+      likelihood_ratio: 0.015883492222769746
+      shape: -0.005002815051957833
+      anderson_darling: 0.17009286664704137
+      gumbel_holds: true
+    - blocks: 368
+      likelihood_ratio: 3.3705259366615223
+      shape: -0.06581566415285586
+      anderson_darling: 0.8511208345239061
+      gumbel_holds: false
+    - blocks: 368
+      likelihood_ratio: 0.5510399485466451
+      shape: 0.028740319432558486
+      anderson_darling: 0.3843837077930253
+      gumbel_holds: true
+    - blocks: 368
+      likelihood_ratio: 0.25447023218225695
+      shape: -0.019826495651873846
+      anderson_darling: 0.32599274105363435
+      gumbel_holds: true
+  budget_held: true
   held_out:
     alarms: 7
     hours: 8.485466666666667
@@ -216,4 +248,4 @@ provenance:
     upper_95_per_hour: 1.5494862355751937
   lag1_before: [0.8402674243359803, 0.9163162051433728, -0.13469299588902683, -0.14207253309702733, 0.002355350578942309, -0.008233199351654766]
   lag1_after: [0.8397687160439955, 0.9166529660424573, -0.012581008295149429, -0.00871283743119862, -0.0022381117527071645, 0.0032104050889024483]
-  notes: []
+  notes: ["warning: the Gumbel law does not fit r4's 368 block maxima (likelihood ratio against a GEV of shape -0.066: 3.37, limit 3.841; Anderson-Darling 0.851, limit 0.757); its threshold is the highest of the Gumbel, GEV and empirical ones: the Gumbel one"]

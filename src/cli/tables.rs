@@ -207,8 +207,8 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[DetectorResult]) -> 
         for c in &m.changes {
             let _ = writeln!(
                 s,
-                "{:<dw$}        {} at {} s: a sensor named in {:.2} of runs, a model change in {:.2}",
-                "", c.label, c.time_s, c.sensor_alarm_run_fraction, c.model_change_run_fraction
+                "{:<dw$}        {}: a sensor named in {:.2} of runs, a model change in {:.2}",
+                "", c.label, c.sensor_alarm_run_fraction, c.model_change_run_fraction
             );
         }
     }

@@ -1006,7 +1006,8 @@ fn set_thresholds(
         c.tail_checks = tails.iter().map(|t| t.as_ref().map(|t| t.check)).collect();
     }
     let mut sources = vec![ThresholdSource::Gumbel; zero.len()];
-    let mut level = |rate_per_hour: f64| -> Vec<f64> {
+    // What set each channel's threshold at the budgets (not the ROC levels).
+    let mut level = |rate_per_hour: f64, record: bool| -> Vec<f64> {
         let per_channel = cs.safety * rate_per_hour / 3600.0 / active as f64;
         (0..zero.len())
             .map(|ch| {
@@ -1016,7 +1017,7 @@ fn set_thresholds(
                 match &tails[ch] {
                     Some(t) => {
                         let (h, src) = t.threshold(per_channel);
-                        if src != ThresholdSource::Gumbel {
+                        if record && src != ThresholdSource::Gumbel {
                             sources[ch] = src;
                         }
                         h
@@ -1050,7 +1051,7 @@ fn set_thresholds(
         });
     } else {
         for &r in rates {
-            let th = level(r);
+            let th = level(r, true);
             c.rules.push(BudgetRule {
                 rate: Some(r),
                 t_beta: None,
@@ -1059,7 +1060,11 @@ fn set_thresholds(
         }
     }
     if fitted {
-        c.roc = cs.roc_rates.iter().map(|&r| (r, rule(level(r)))).collect();
+        c.roc = cs
+            .roc_rates
+            .iter()
+            .map(|&r| (r, rule(level(r, false))))
+            .collect();
     }
     if fitted && tails.iter().zip(&zero).any(|(t, z)| t.is_none() && !z) {
         c.notes.push(
@@ -1072,14 +1077,14 @@ fn set_thresholds(
         };
         let k = &t.check;
         c.notes.push(format!(
-            "warning: the Gumbel law does not fit the {} block maxima of r{} (likelihood ratio against a GEV of shape {:.3}: {:.2}, limit {LR_CRITICAL_5}; Anderson-Darling {:.3}, limit {AD_CRITICAL_5}): its threshold is the most conservative of the Gumbel, GEV and empirical ones ({})",
-            k.blocks,
+            "warning: the Gumbel law does not fit r{}'s {} block maxima (likelihood ratio against a GEV of shape {:.3}: {:.2}, limit {LR_CRITICAL_5}; Anderson-Darling {:.3}, limit {AD_CRITICAL_5}); its threshold is the highest of the Gumbel, GEV and empirical ones: {}",
             ch + 1,
+            k.blocks,
             k.shape,
             k.likelihood_ratio,
             k.anderson_darling,
             match sources[ch] {
-                ThresholdSource::Gumbel => "the Gumbel one, the highest here",
+                ThresholdSource::Gumbel => "the Gumbel one",
                 ThresholdSource::Gev => "the GEV's",
                 ThresholdSource::Empirical => "the empirical one",
             }

@@ -418,10 +418,49 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
             f(&d.lag1_after)
         );
     }
-    let notes: Vec<&String> = r.detectors.iter().flat_map(|d| &d.notes).collect();
+    let broken: Vec<String> = r
+        .detectors
+        .iter()
+        .flat_map(|d| {
+            d.budgets
+                .iter()
+                .filter(|b| b.budget_held == Some(false))
+                .map(move |b| {
+                    let h = b.held_out.map(|h| h.false_alarms);
+                    format!(
+                        "`{}` on {} at {} per hour ({})",
+                        d.detector,
+                        d.calibrated_on,
+                        b.rate_per_hour.unwrap_or(f64::NAN),
+                        h.map_or_else(String::new, |h| format!(
+                            "{} alarms in {:.2} h held out",
+                            h.alarms, h.hours
+                        ))
+                    )
+                })
+        })
+        .collect();
+    let _ = writeln!(
+        o,
+        "\nBudgets checked on the held-out runs (a count significantly above budget x hours, Poisson at 5 %, breaks it): {}.",
+        if broken.is_empty() {
+            "every detector of the study kept its budgets".to_string()
+        } else {
+            format!("broken by {}", broken.join("; "))
+        }
+    );
+    let notes: Vec<String> = r
+        .detectors
+        .iter()
+        .flat_map(|d| {
+            d.notes
+                .iter()
+                .map(move |n| format!("`{}` on {}: {n}", d.detector, d.calibrated_on))
+        })
+        .collect();
     if !notes.is_empty() {
         let mut uniq: Vec<&String> = Vec::new();
-        for n in notes {
+        for n in &notes {
             if !uniq.contains(&n) {
                 uniq.push(n);
             }

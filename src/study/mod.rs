@@ -399,6 +399,8 @@ pub struct BudgetSummary {
     pub thresholds: Vec<f64>,
     /// Held-out rates.
     pub held_out: Option<HeldOut>,
+    /// Whether they are consistent with the budget (none without one).
+    pub budget_held: Option<bool>,
 }
 
 /// One detector at one budget on one scenario, for tables and YAML.
@@ -770,6 +772,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
                         rate_per_hour: r.rate,
                         thresholds: r.rule.threshold.clone(),
                         held_out: c.held_out.get(i).copied(),
+                        budget_held: c.budget_held.get(i).copied().flatten(),
                     })
                     .collect(),
                 lag1_before: c
