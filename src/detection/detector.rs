@@ -280,13 +280,21 @@ impl DetectorCore {
     /// story); the test goes on from its replayed state, without the
     /// settling time a restart waits for.
     fn resume(&mut self) {
+        self.quiet_alarms(true);
+    }
+
+    /// Every decider quiet, its sample count and last diagnosis kept;
+    /// `new_episode`: the next start begins an episode whatever came before.
+    fn quiet_alarms(&mut self, new_episode: bool) {
         for d in &mut self.deciders {
             let (k, diagnosis) = (d.out.k, d.out.diagnosis);
             d.out.reset();
             d.out.k = k;
             d.out.diagnosis = diagnosis;
             d.pending = None;
-            d.last_alarm = None;
+            if new_episode {
+                d.last_alarm = None;
+            }
         }
         self.levels.reset();
     }
@@ -315,14 +323,7 @@ impl DetectorCore {
     /// Restart the test and the alarm states (the sample count goes on).
     fn restart(&mut self) {
         self.test.reset();
-        for d in &mut self.deciders {
-            let (k, diagnosis) = (d.out.k, d.out.diagnosis);
-            d.out.reset();
-            d.out.k = k;
-            d.out.diagnosis = diagnosis;
-            d.pending = None;
-        }
-        self.levels.reset();
+        self.quiet_alarms(false);
         self.history.clear();
         self.since_start = 0;
     }

@@ -492,9 +492,7 @@ impl GeneratorRecord {
                 settings,
             } => {
                 let f = |m: &str| format!("{field}.{m}");
-                crate::fields::check_non_negative(&f("p"), p)?;
-                crate::fields::check_non_negative(&f("fd"), fd)?;
-                crate::fields::check_non_negative(&f("fs"), fs)?;
+                let arm = two_link_record(field, p, fd, fs)?;
                 crate::fields::check_non_negative(&f("noise_variance"), noise_variance)?;
                 for (what, len) in [
                     ("noise_variance", noise_variance.len()),
@@ -515,19 +513,12 @@ impl GeneratorRecord {
                         ));
                     }
                 }
-                let det = p[0] * p[1] - p[1] * p[1] - p[2] * p[2];
-                if !(p[1] > 0.0 && det > 0.0 && det.is_finite()) {
-                    return Err(SpecError::new(
-                        f("p"),
-                        "the inertia matrix is not positive definite for every q",
-                    ));
-                }
                 settings
                     .validate()
                     .map_err(|m| SpecError::new(f("settings"), m))?;
                 Ok(GeneratorSpec::Ekf {
                     name: name.clone(),
-                    arm: Arm::TwoLink(TwoLinkArm::new(*p, *fd, *fs)),
+                    arm: Arm::TwoLink(arm),
                     coulomb_smoothing: *coulomb_smoothing,
                     dt: *dt,
                     noise_variance: noise_variance.clone(),
@@ -543,20 +534,11 @@ impl GeneratorRecord {
                 settings,
             } => {
                 let f = |m: &str| format!("{field}.{m}");
-                crate::fields::check_non_negative(&f("p"), p)?;
-                crate::fields::check_non_negative(&f("fd"), fd)?;
-                crate::fields::check_non_negative(&f("fs"), fs)?;
+                let arm = two_link_record(field, p, fd, fs)?;
                 if !(dt.is_finite() && *dt > 0.0) {
                     return Err(SpecError::new(
                         f("dt"),
                         format!("must be positive, got {dt}"),
-                    ));
-                }
-                let det = p[0] * p[1] - p[1] * p[1] - p[2] * p[2];
-                if !(p[1] > 0.0 && det > 0.0 && det.is_finite()) {
-                    return Err(SpecError::new(
-                        f("p"),
-                        "the inertia matrix is not positive definite for every q",
                     ));
                 }
                 settings
@@ -564,13 +546,36 @@ impl GeneratorRecord {
                     .map_err(|m| SpecError::new(f("settings"), m))?;
                 Ok(GeneratorSpec::Momentum {
                     name: name.clone(),
-                    arm: Arm::TwoLink(TwoLinkArm::new(*p, *fd, *fs)),
+                    arm: Arm::TwoLink(arm),
                     dt: *dt,
                     settings: *settings,
                 })
             }
         }
     }
+}
+
+/// The paper's arm as a detector file records it (p, f_d, f_s), checked:
+/// no negative parameter, M(q) positive definite for every q; `field`
+/// prefixes messages.
+fn two_link_record(
+    field: &str,
+    p: &[f64; 3],
+    fd: &[f64; 2],
+    fs: &[f64; 2],
+) -> Result<TwoLinkArm, SpecError> {
+    let f = |m: &str| format!("{field}.{m}");
+    crate::fields::check_non_negative(&f("p"), p)?;
+    crate::fields::check_non_negative(&f("fd"), fd)?;
+    crate::fields::check_non_negative(&f("fs"), fs)?;
+    let det = p[0] * p[1] - p[1] * p[1] - p[2] * p[2];
+    if !(p[1] > 0.0 && det > 0.0 && det.is_finite()) {
+        return Err(SpecError::new(
+            f("p"),
+            "the inertia matrix is not positive definite for every q",
+        ));
+    }
+    Ok(TwoLinkArm::new(*p, *fd, *fs))
 }
 
 /// The nonlinear compensation of an observer as written in a detector file:
