@@ -1058,3 +1058,63 @@ fn channel_tests_and_ekf_settings_are_checked() {
         &["bad.detector.yaml", "channel 9 does not exist"],
     );
 }
+
+#[test]
+fn momentum_records_in_detector_files_are_checked() {
+    // A detector of the momentum observer with online estimation, saved,
+    // then edited: a negative friction, an inertia that is not positive
+    // definite, a zero gain, a verify without accommodation are each named.
+    let dir = tempfile::tempdir().unwrap();
+    let paper = common::repo("designs/scenarios/paper.yaml");
+    let out = dir.path().join("m.detector.yaml");
+    let ok = run(&[
+        "calibrate",
+        "--scenario",
+        &paper,
+        "--momentum",
+        "--momentum-adapt",
+        "--test",
+        "cusum",
+        "--false-alarm-rate",
+        "60",
+        "--calibration-hours",
+        "0.05",
+        "--held-out-hours",
+        "0.05",
+        "--stats-runs",
+        "2",
+        "--signature-runs",
+        "1",
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.contains("kind: momentum"), "{text}");
+    for (from, to, want) in [
+        ("fd: [1.3, 0.88]", "fd: [-1.3, 0.88]", "generators[0].fd"),
+        (
+            "p: [3.473, 0.193, 0.242]",
+            "p: [3.473, 0.193, 2.0]",
+            "generators[0].p",
+        ),
+        ("gain: 2.0", "gain: 0.0", "momentum.gain"),
+        (
+            "accommodate: false",
+            "accommodate: false\n  verify: true",
+            "isolation.verify",
+        ),
+    ] {
+        assert!(text.contains(from), "{from} in {text}");
+        let bad = write(dir.path(), "bad.detector.yaml", &text.replacen(from, to, 1));
+        refused(
+            &["detect", bad.to_str().unwrap(), "--csv", "none.csv"],
+            &["bad.detector.yaml", want],
+        );
+    }
+}
