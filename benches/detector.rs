@@ -3,13 +3,17 @@
 //! published UIO, the same with nonlinear compensation, and the EKF, each
 //! with the GLR test, calibrated once.
 //! Goals: a UIO with GLR under 1 µs per sample, the EKF with GLR under 10 µs.
+//! The `shipped` group runs the shipped detectors of families
+//! (`designs/detectors/*-robust.detector.yaml`) on run 0 of their own
+//! scenarios, faults, disturbances and accommodation included: goals 10 µs
+//! per sample for `paper-robust`, 50 µs for `puma560-robust`.
 //! The `test` group times the sequential tests alone.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;
 use uio_fdi::conditions::System;
-use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
+use uio_fdi::detection::{DetectorFile, IsolationSettings, TestKind, TestSettings};
 use uio_fdi::evaluate::{CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate};
 use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement, ObserverFile};
 use uio_fdi::scenario::{Scenario, simulate};
@@ -80,6 +84,38 @@ fn per_sample(c: &mut Criterion) {
     g.finish();
 }
 
+/// The shipped detectors of families on run 0 of their scenarios.
+fn shipped(c: &mut Criterion) {
+    let mut g = c.benchmark_group("shipped");
+    for name in ["paper-robust", "torque-robust", "puma560-robust"] {
+        let file = DetectorFile::load(Path::new(&format!(
+            "designs/detectors/{name}.detector.yaml"
+        )))
+        .expect("detector file");
+        let sc = Scenario::load(Path::new(&format!("designs/scenarios/robust/{name}.yaml")))
+            .expect("scenario");
+        let trace = simulate(&sc, 0).expect("simulation");
+        let mut det = file.detector().expect("detector");
+        g.throughput(Throughput::Elements(trace.samples.len() as u64));
+        g.bench_function(format!("{name}_run0"), |b| {
+            b.iter(|| {
+                det.reset();
+                let mut alarms = 0usize;
+                for s in &trace.samples {
+                    let a = det.step(&Measurement {
+                        y: s.y.as_slice(),
+                        u: s.u.as_slice(),
+                        truth: None,
+                    });
+                    alarms += a.started.iter().filter(|x| **x).count();
+                }
+                black_box(alarms)
+            })
+        });
+    }
+    g.finish();
+}
+
 /// The sequential tests alone on four channels of white noise: what a test
 /// adds per sample to any generator.
 fn tests_alone(c: &mut Criterion) {
@@ -115,5 +151,5 @@ fn tests_alone(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, per_sample, tests_alone);
+criterion_group!(benches, per_sample, shipped, tests_alone);
 criterion_main!(benches);

@@ -381,6 +381,7 @@ fn isolation_trials(isolation: IsolationSettings, size: f64) -> Vec<(usize, Diag
         signatures: Some(signatures),
         isolation,
         settle: 500,
+        model_channels: vec![],
     })
     .unwrap();
     let onset = 1000;

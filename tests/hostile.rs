@@ -1109,6 +1109,11 @@ fn momentum_records_in_detector_files_are_checked() {
             "accommodate: false\n  verify: true",
             "isolation.verify",
         ),
+        (
+            "accommodate: false",
+            "accommodate: false\n  model_weight: 0.0",
+            "isolation.model_weight",
+        ),
     ] {
         assert!(text.contains(from), "{from} in {text}");
         let bad = write(dir.path(), "bad.detector.yaml", &text.replacen(from, to, 1));

@@ -291,6 +291,9 @@ pub struct TestArgs {
     /// Hypotheses fitted after an alarm.
     #[arg(long, value_enum)]
     hypotheses: Option<HypothesesArg>,
+    /// The weight (0-1] of the model-based residuals in the hypothesis fit when some are model-free (default 1): under model error they ring with the arm's real response to a faulty measurement.
+    #[arg(long)]
+    isolation_model_weight: Option<f64>,
 }
 
 impl TestArgs {
@@ -363,6 +366,9 @@ impl TestArgs {
         }
         if let Some(v) = self.isolation_reference_length {
             i.reference_length = v;
+        }
+        if let Some(v) = self.isolation_model_weight {
+            i.model_weight = v;
         }
         if let Some(v) = self.hypotheses {
             i.hypotheses = match v {

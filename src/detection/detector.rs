@@ -84,6 +84,9 @@ pub struct CoreParts {
     pub isolation: IsolationSettings,
     /// Samples at the start of a run without alarms (observer start-up).
     pub settle: usize,
+    /// Per residual channel: whether it rests on the arm's model (empty:
+    /// none does), what `isolation.model_weight` weighs.
+    pub model_channels: Vec<bool>,
 }
 
 /// One set of thresholds on the test's statistic: alarms and diagnoses.
@@ -119,6 +122,18 @@ pub struct DetectorCore {
     /// Whether the test's state can be saved and rewound (accommodation
     /// replays it with the generators instead of restarting it).
     rewindable: bool,
+}
+
+/// The hypothesis fit's weight per channel: `isolation.model_weight` on
+/// the model-based channels when some channels are model-free, else 1.
+fn fit_weights(parts: &CoreParts) -> Vec<f64> {
+    let m = &parts.model_channels;
+    if m.iter().all(|b| *b) {
+        return vec![];
+    }
+    m.iter()
+        .map(|&b| if b { parts.isolation.model_weight } else { 1.0 })
+        .collect()
 }
 
 impl DetectorCore {
@@ -194,7 +209,7 @@ impl DetectorCore {
         let responses = parts
             .signatures
             .as_ref()
-            .map(|s| s.responses(whitener))
+            .map(|s| s.responses(whitener, &fit_weights(&parts)))
             .unwrap_or_default();
         let history = History::new(c, parts.isolation.history());
         let mut test = test;
@@ -258,11 +273,12 @@ impl DetectorCore {
     /// Whether the test's statistic is within the first set of thresholds
     /// on every channel: after a rewound accommodation, whether the
     /// correction explained the alarm.
-    fn quiet_now(&self) -> bool {
+    fn quiet_now(&self, among: impl Fn(usize) -> bool) -> bool {
         self.stat
             .iter()
             .zip(&self.deciders[0].rule.threshold)
-            .all(|(s, h)| s <= h)
+            .enumerate()
+            .all(|(c, (s, h))| !among(c) || s <= h)
     }
 
     /// The channels that alarmed in the first decider's current episode.
@@ -828,6 +844,14 @@ pub struct Detector {
     model_channels: Vec<bool>,
 }
 
+/// Per residual channel of `generators`: whether it is model-based.
+pub fn model_channels(generators: &[GeneratorSpec]) -> Vec<bool> {
+    generators
+        .iter()
+        .flat_map(|g| std::iter::repeat_n(g.model_based(), g.n_residuals()))
+        .collect()
+}
+
 impl Detector {
     /// A detector of `generators` and a core; `dt` for ramp accommodation.
     pub fn new(generators: &[GeneratorSpec], core: DetectorCore, dt: f64) -> Self {
@@ -837,10 +861,7 @@ impl Detector {
         let replay = iso
             .accommodate
             .then(|| Replay::new(iso.signature_length(), gens.state_len()));
-        let model_channels = generators
-            .iter()
-            .flat_map(|g| std::iter::repeat_n(g.model_based(), g.n_residuals()))
-            .collect();
+        let model_channels = model_channels(generators);
         Self {
             gens,
             core,
@@ -948,7 +969,12 @@ impl Detector {
         };
         let core = Some(&mut self.core);
         let rewound = rp.rewind(&mut self.gens, core, self.k, s, t0, correction);
-        if rewound == Some(true) && !self.core.quiet_now() {
+        // The model-free channels judge a correction where there are any:
+        // the arm's real response to the faulty measurement (the controller
+        // acting on it) rings in the model-based ones as model error.
+        let model = &self.model_channels;
+        let judged = |c: usize| !model.get(c).copied().unwrap_or(false) || model.iter().all(|m| *m);
+        if rewound == Some(true) && !self.core.quiet_now(judged) {
             // The correction does not explain the alarm: back to the
             // measurements as they were.
             let back = move |j: usize| -correction(j);
@@ -1023,6 +1049,10 @@ pub struct Provenance {
     pub t_beta: Option<f64>,
     /// Fault-free time the thresholds were fitted on (h).
     pub calibration_hours: f64,
+    /// The fraction of the budget the thresholds aimed at, when not the
+    /// default 0.5 (`--safety`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub safety: Option<f64>,
     /// Whether that was less than 10 / budget (the thresholds then
     /// extrapolate the fitted tail).
     pub extrapolated: bool,
@@ -1140,6 +1170,7 @@ impl DetectorFile {
             signatures: self.signatures.clone(),
             isolation: self.isolation,
             settle: self.settle,
+            model_channels: vec![],
         }
     }
 
@@ -1205,7 +1236,11 @@ impl DetectorFile {
     /// A running detector.
     pub fn detector(&self) -> std::result::Result<Detector, SpecError> {
         let specs = self.generator_specs()?;
-        let core = DetectorCore::new(self.parts()).map_err(|m| SpecError::new("detector", m))?;
+        let parts = CoreParts {
+            model_channels: model_channels(&specs),
+            ..self.parts()
+        };
+        let core = DetectorCore::new(parts).map_err(|m| SpecError::new("detector", m))?;
         Ok(Detector::new(&specs, core, self.dt))
     }
 

@@ -109,7 +109,7 @@ impl Signatures {
     /// on whitened residuals. The filters are linear and the responses
     /// start from zero, so a fault's effect on the whitened residual is
     /// the filtered signature.
-    pub fn responses(&self, whitener: Option<&Standardizer>) -> Responses {
+    pub fn responses(&self, whitener: Option<&Standardizer>, weights: &[f64]) -> Responses {
         let ch = self.channels;
         let whiten = |s: &Vec<f64>| -> Vec<f64> {
             let Some(w) = whitener else {
@@ -135,11 +135,12 @@ impl Signatures {
             }
             out
         };
-        Responses::new(
+        Responses::weighted(
             self.length,
             self.channels,
             self.step.iter().map(whiten).collect(),
             self.ramps().iter().map(whiten).collect(),
+            weights,
         )
     }
 }
@@ -178,7 +179,9 @@ struct Sums {
 }
 
 impl Sums {
-    fn of(v: &[f64], length: usize, ch: usize) -> Self {
+    /// The sums of `v` weighted per channel by `w` (Σ w v, Σ τ w v and
+    /// Σ w v²).
+    fn of(v: &[f64], length: usize, ch: usize, w: &dyn Fn(usize) -> f64) -> Self {
         let mut s0 = vec![0.0; (length + 1) * ch];
         let mut s1 = vec![0.0; (length + 1) * ch];
         let mut energy = vec![0.0; length + 1];
@@ -186,9 +189,10 @@ impl Sums {
             let x = &v[tau * ch..(tau + 1) * ch];
             let mut e = energy[tau];
             for c in 0..ch {
-                s0[(tau + 1) * ch + c] = s0[tau * ch + c] + x[c];
-                s1[(tau + 1) * ch + c] = s1[tau * ch + c] + tau as f64 * x[c];
-                e += x[c] * x[c];
+                let wx = w(c) * x[c];
+                s0[(tau + 1) * ch + c] = s0[tau * ch + c] + wx;
+                s1[(tau + 1) * ch + c] = s1[tau * ch + c] + tau as f64 * wx;
+                e += wx * x[c];
             }
             energy[tau + 1] = e;
         }
@@ -199,14 +203,37 @@ impl Sums {
 impl Responses {
     /// Responses of `length` samples × `channels` per sensor, row-major.
     pub fn new(length: usize, channels: usize, step: Vec<Vec<f64>>, ramp: Vec<Vec<f64>>) -> Self {
-        let sums = |v: &Vec<Vec<f64>>| -> Vec<Sums> {
-            v.iter().map(|x| Sums::of(x, length, channels)).collect()
+        Self::weighted(length, channels, step, ramp, &[])
+    }
+
+    /// Responses fitted by weighted least squares: channel c's squared
+    /// errors count `weights[c]` times (1 where `weights` is short). The
+    /// fit's products Σ Δ·v run on v scaled by the weight and its energy
+    /// on Σ w v², so that the estimated size is still in sensor units.
+    pub fn weighted(
+        length: usize,
+        channels: usize,
+        mut step: Vec<Vec<f64>>,
+        mut ramp: Vec<Vec<f64>>,
+        weights: &[f64],
+    ) -> Self {
+        let w = |c: usize| weights.get(c).copied().unwrap_or(1.0);
+        let sums = |v: &mut Vec<Vec<f64>>| -> Vec<Sums> {
+            v.iter_mut()
+                .map(|x| {
+                    let s = Sums::of(x, length, channels, &w);
+                    for (i, v) in x.iter_mut().enumerate() {
+                        *v *= w(i % channels.max(1));
+                    }
+                    s
+                })
+                .collect()
         };
         Self {
             length,
             channels,
-            step_sums: sums(&step),
-            ramp_sums: sums(&ramp),
+            step_sums: sums(&mut step),
+            ramp_sums: sums(&mut ramp),
             step,
             ramp,
         }
@@ -241,6 +268,24 @@ pub struct IsolationSettings {
     /// model-based residuals alarmed.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub verify: bool,
+    /// The weight of the model-based residuals' squared errors in the fit
+    /// (0 < w ≤ 1; the model-free ones weigh 1; where every residual is
+    /// model-based all weigh 1). Under model error the arm's real response
+    /// to a faulty measurement rings in the model-based residuals far
+    /// beyond their calibrated noise and would decide the fit; a low
+    /// weight lets the model-free residuals name the sensor and the
+    /// model-based ones break the ties those cannot (a rate-sensor step
+    /// against a rate disturbance).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub model_weight: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
 }
 
 impl Default for IsolationSettings {
@@ -257,6 +302,7 @@ impl Default for IsolationSettings {
             min_gain: 10.83,
             accommodate: false,
             verify: false,
+            model_weight: 1.0,
         }
     }
 }
@@ -280,6 +326,12 @@ impl IsolationSettings {
             return Err(format!(
                 "isolation.min_gain must be non-negative, got {}",
                 self.min_gain
+            ));
+        }
+        if !(self.model_weight > 0.0 && self.model_weight <= 1.0) {
+            return Err(format!(
+                "isolation.model_weight must be in (0, 1], got {}",
+                self.model_weight
             ));
         }
         if self.verify && !self.accommodate {
@@ -520,8 +572,10 @@ mod tests {
         hist: &[f64],
         alarm_k: usize,
         now: usize,
+        weights: &[f64],
     ) -> Diagnosis {
         let ch = sig.channels;
+        let w = |i: usize| weights.get(i % ch).copied().unwrap_or(1.0);
         let have = hist.len() / ch;
         let p = s.reference_length;
         let mut best = (0.0, None, 0.0, alarm_k, Shape::Step);
@@ -559,8 +613,17 @@ mod tests {
                     if shape == Shape::Ramp && s.hypotheses == Hypotheses::Step {
                         continue;
                     }
-                    let a: f64 = delta.iter().zip(v).map(|(d, v)| d * v).sum();
-                    let b: f64 = v[..len * ch].iter().map(|v| v * v).sum();
+                    let a: f64 = delta
+                        .iter()
+                        .zip(v)
+                        .enumerate()
+                        .map(|(i, (d, v))| w(i) * d * v)
+                        .sum();
+                    let b: f64 = v[..len * ch]
+                        .iter()
+                        .enumerate()
+                        .map(|(i, v)| w(i) * v * v)
+                        .sum();
                     if a * a / b > best.0 {
                         best = (a * a / b, Some(sensor), a / b, t0, shape);
                     }
@@ -608,7 +671,7 @@ mod tests {
                 step,
                 source: "random".into(),
             };
-            let responses = sig.responses(None);
+            let responses = sig.responses(None, &[]);
             // A drifting history with a step on sensor 2's signature from
             // sample `onset`; `now` is the newest sample.
             let have = s.history();
@@ -627,7 +690,24 @@ mod tests {
             let mut scratch = FitScratch::new(ch, &s);
             scratch.history.extend_from_slice(&hist);
             let fast = fit(&responses, &s, &mut scratch, alarm_k, now);
-            let slow = direct(&responses, &s, &hist, alarm_k, now);
+            let slow = direct(&responses, &s, &hist, alarm_k, now, &[]);
+            // Weighted least squares: the sliding fit on weighted
+            // responses is the direct one with the weights; unit weights
+            // are the unweighted fit, bit for bit.
+            let weights = [1.0, 0.2, 0.05];
+            let heavy = sig.responses(None, &weights);
+            let mut scratch_w = FitScratch::new(ch, &s);
+            scratch_w.history.extend_from_slice(&hist);
+            let fast_w = fit(&heavy, &s, &mut scratch_w, alarm_k, now);
+            let slow_w = direct(&responses, &s, &hist, alarm_k, now, &weights);
+            assert_eq!(
+                (fast_w.sensor, fast_w.onset_k),
+                (slow_w.sensor, slow_w.onset_k)
+            );
+            assert!((fast_w.gain - slow_w.gain).abs() < 1e-9 * slow_w.gain);
+            assert!((fast_w.size - slow_w.size).abs() < 1e-9 * slow_w.size.abs());
+            assert_ne!(fast_w.gain, fast.gain);
+            assert_eq!(sig.responses(None, &[1.0; 3]), responses);
             assert_eq!(
                 (fast.sensor, fast.shape, fast.onset_k),
                 (slow.sensor, slow.shape, slow.onset_k),

@@ -85,6 +85,8 @@ pub struct Calibrated {
     pub source: String,
     /// Fault-free time the thresholds were fitted on (h).
     pub hours: f64,
+    /// The fraction of the budget the thresholds aimed at.
+    pub safety: f64,
     /// Whether that was short of 10 / the smallest budget.
     pub extrapolated: bool,
     /// Per channel: lag-1 autocorrelation after prewhitening.
@@ -114,6 +116,7 @@ impl Calibrated {
             signatures: self.signatures.clone(),
             isolation: self.isolation,
             settle: self.settle,
+            model_channels: crate::detection::detector::model_channels(&self.generators),
         }
     }
 
@@ -143,6 +146,10 @@ impl Calibrated {
                 false_alarm_rate_per_hour: r.rate,
                 t_beta: r.t_beta,
                 calibration_hours: self.hours,
+                // Recorded when not the default, so that a rebuild aims
+                // its thresholds where this calibration did.
+                safety: (self.safety != super::CalibrationSettings::default().safety)
+                    .then_some(self.safety),
                 extrapolated: self.extrapolated,
                 fits: self.fits.clone(),
                 tail_checks: self.tail_checks.clone(),
@@ -180,6 +187,9 @@ impl Calibrated {
             inputs: file.inputs,
             fits: p.fits.clone(),
             tail_checks: p.tail_checks.clone(),
+            safety: p
+                .safety
+                .unwrap_or(super::CalibrationSettings::default().safety),
             budget_held: vec![p.budget_held],
             rules: vec![BudgetRule {
                 rate: p.false_alarm_rate_per_hour,
@@ -695,6 +705,7 @@ fn calibrate_data_blocks(
             roc_held_out: vec![],
             source: String::new(),
             hours: 0.0,
+            safety: s.calibration.safety,
             extrapolated: false,
             lag1_after: vec![0.0; c],
             family: None,

@@ -142,6 +142,17 @@ pub fn all(r: &StudyResults) -> (Vec<Figure>, Vec<(String, String)>) {
         ),
         sizes(r, budget),
     );
+    if let Some(img) = robustness(r) {
+        emit(
+            "robustness.png".into(),
+            format!(
+                "the shipped detectors of the paper's arm against a model error of size e on {} (true inertia × (1 + e), friction × (1 + {}e); the detectors keep the spec's model): false alarm episodes per hour over the whole run (log; 0 drawn at 0.1), mean detection and isolation rates over the faults",
+                r.paper,
+                super::robust::FRICTION_PER_ERROR
+            ),
+            img,
+        );
+    }
     emit(
         "ga_convergence.png".into(),
         "best and mean fitness (24) per generation of the hybrid, hybrid-none and ga designs (log scale)".into(),
@@ -737,4 +748,69 @@ pub fn detection_plot(
         &panels,
         (1300, h),
     )
+}
+
+/// Whole-run false alarms, detection and isolation against the model
+/// error, one curve per detector of the sweep (none without a sweep).
+fn robustness(r: &StudyResults) -> Option<Result<Image, FigureError>> {
+    let plant = r
+        .robustness
+        .plants
+        .iter()
+        .find(|p| p.rows.iter().any(|x| x.model_error.is_some()))?;
+    let mut names: Vec<&str> = Vec::new();
+    for x in &plant.rows {
+        if x.model_error.is_some() && !names.contains(&x.detector.as_str()) {
+            names.push(&x.detector);
+        }
+    }
+    let mean = |v: Vec<f64>| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let curve = |name: &str, y: &dyn Fn(&crate::metrics::Summary) -> f64| {
+        let pts: Vec<(f64, f64)> = plant
+            .rows
+            .iter()
+            .filter(|x| x.detector == name)
+            .filter_map(|x| x.model_error.map(|e| (e, y(&x.summary))))
+            .collect();
+        Curve {
+            name: name.to_string(),
+            x: pts.iter().map(|p| p.0).collect(),
+            y: pts.iter().map(|p| p.1).collect(),
+        }
+    };
+    let panel =
+        |title: &str, label: &str, scale, y: &dyn Fn(&crate::metrics::Summary) -> f64| LinePanel {
+            title: title.into(),
+            labels: ("model error e (-)".into(), label.into()),
+            curves: names.iter().map(|n| curve(n, y)).collect(),
+            scale,
+            x_range: None,
+        };
+    let panels = [
+        panel(
+            "false alarms",
+            "false alarm episodes per hour, whole run (log)",
+            Scale::LogY,
+            &|s| s.whole_run.false_alarms.per_hour.max(0.1),
+        ),
+        panel(
+            "detection",
+            "mean detection rate (-)",
+            Scale::Linear,
+            &|s| mean(s.faults.iter().map(|f| f.detection_rate).collect()),
+        ),
+        panel(
+            "isolation",
+            "mean isolation rate (-)",
+            Scale::Linear,
+            &|s| mean(s.faults.iter().map(|f| f.isolation_rate).collect()),
+        ),
+    ];
+    Some(report::lines_grid(
+        "robustness",
+        &format!("Detectors against model error on {}", r.paper),
+        &panels,
+        (1, 3),
+        (1800, 650),
+    ))
 }

@@ -387,6 +387,8 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
         let _ = writeln!(o);
     }
 
+    robustness(&mut o, r);
+
     let _ = writeln!(o, "## What this says about the paper's claims\n");
     for line in claims(r) {
         let _ = writeln!(o, "- {line}");
@@ -590,4 +592,56 @@ fn claims(r: &StudyResults) -> Vec<String> {
         ));
     }
     out
+}
+
+/// The robustness section: detectors calibrated on a family against the
+/// nominal ones, whole-run scoring.
+fn robustness(o: &mut String, r: &StudyResults) {
+    if r.settings.quick {
+        let _ = writeln!(
+            o,
+            "## Robustness: families of true robots\n\nLeft out of a quick study: the detectors calibrated on families (`designs/scenarios/robust/`) are rebuilt and compared by `uio-fdi report`.\n"
+        );
+        return;
+    }
+    if r.robustness.plants.is_empty() {
+        return;
+    }
+    let _ = writeln!(o, "## Robustness: families of true robots\n");
+    let _ = writeln!(
+        o,
+        "Each detector calibrated on a family (`scenarios/robust/NAME.yaml`: the true robot, the noise and the disturbances drawn afresh per run) against the shipped detectors of the same plant calibrated on one nominal scenario, on the nominal scenario, on every robust scenario of that plant and, on the closed-form arm, on the nominal scenario with a model error of size e (inertia × (1 + e), friction × (1 + {}e); the detectors keep the spec's model). {} runs each. Every alarm is scored: all FA/h counts the false alarm episodes over the whole run outside the fault windows and disturbances [95 % upper bound]; dist./min the false episodes per minute of disturbance; a/fault the episodes per detected fault; per fault: detection rate / mean delay / 95th-percentile delay / isolation rate. The settings of the robust detectors were tuned on `scenarios/training/robust/`, never on these scenarios.\n",
+        super::robust::FRICTION_PER_ERROR,
+        r.settings.runs
+    );
+    let _ = writeln!(
+        o,
+        "| detector | scenario | all FA/h | dist./min | a/fault | wrong diagnoses (runs) | faults |"
+    );
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|");
+    for p in &r.robustness.plants {
+        for x in &p.rows {
+            let s = &x.summary;
+            let w = &s.whole_run;
+            let cells: Vec<String> = s
+                .faults
+                .iter()
+                .map(|f| format!("{} {}", f.label, fault_cell(f)))
+                .collect();
+            let _ = writeln!(
+                o,
+                "| {} | {} | {} [≤ {}] | {:.2} | {} | {:.2} | {} |",
+                x.detector,
+                x.scenario,
+                rate(w.false_alarms.per_hour),
+                rate(w.false_alarms.upper_95_per_hour),
+                w.disturbance_alarms_per_min,
+                w.alarms_per_detected_fault
+                    .map_or("–".into(), |v| format!("{v:.2}")),
+                w.wrong_diagnosis_run_fraction,
+                cells.join("; ")
+            );
+        }
+    }
+    let _ = writeln!(o);
 }

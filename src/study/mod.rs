@@ -8,6 +8,7 @@
 pub mod figures;
 pub mod index;
 pub mod plants;
+pub mod robust;
 
 use crate::analysis::{self, Analysis};
 use crate::conditions::System;
@@ -161,6 +162,8 @@ struct ShippedFile {
     rate: f64,
     /// The scenario it is calibrated on.
     scenario: Scenario,
+    /// Whether that scenario is a family's (`scenarios/robust/`).
+    robust: bool,
 }
 
 /// Every `designs/detectors/*.detector.yaml`, with its scenario.
@@ -184,17 +187,32 @@ fn load_shipped(s: &StudySettings) -> Result<Vec<ShippedFile>> {
                     .to_string()
             })
             .unwrap_or_default();
-        let sc_path = s.designs.join("scenarios").join(format!("{stem}.yaml"));
-        if !sc_path.is_file() {
-            return Err(invalid(
-                &path,
-                "name",
-                format!(
-                    "a shipped detector NAME.detector.yaml is calibrated on scenarios/NAME.yaml; {} does not exist",
-                    sc_path.display()
-                ),
-            ));
-        }
+        // A nominal detector's scenario, or a family's (robust/).
+        let scenarios = s.designs.join("scenarios");
+        let nominal = scenarios.join(format!("{stem}.yaml"));
+        let family = scenarios.join("robust").join(format!("{stem}.yaml"));
+        let (sc_path, robust) = match (nominal.is_file(), family.is_file()) {
+            (true, false) => (nominal, false),
+            (false, true) => (family, true),
+            (both, _) => {
+                return Err(invalid(
+                    &path,
+                    "name",
+                    format!(
+                        "a shipped detector NAME.detector.yaml is calibrated on scenarios/NAME.yaml or scenarios/robust/NAME.yaml; {}",
+                        if both {
+                            "both exist".to_string()
+                        } else {
+                            format!(
+                                "neither {} nor {} exists",
+                                nominal.display(),
+                                family.display()
+                            )
+                        }
+                    ),
+                ));
+            }
+        };
         let scenario = Scenario::load(&sc_path)?;
         let Some(rate) = file.provenance.false_alarm_rate_per_hour else {
             return Err(invalid(
@@ -213,6 +231,7 @@ fn load_shipped(s: &StudySettings) -> Result<Vec<ShippedFile>> {
             from,
             rate,
             scenario,
+            robust,
         });
     }
     Ok(out)
@@ -278,6 +297,11 @@ fn rebuild_alone(
             // The recorded hours are whole threshold runs; asking for a
             // hair less asks for the same number of runs.
             hours: Some(f.file.provenance.calibration_hours * (1.0 - 1e-9)),
+            safety: f
+                .file
+                .provenance
+                .safety
+                .unwrap_or(CalibrationSettings::default().safety),
             ..CalibrationSettings::default()
         }
     };
@@ -326,11 +350,12 @@ pub enum Progress<'a> {
 }
 
 /// The stages of a report, in order.
-pub const STAGES: [&str; 7] = [
+pub const STAGES: [&str; 8] = [
     "designs",
     "analysis",
     "calibration",
     "evaluation",
+    "robustness",
     "plants",
     "figures",
     "index",
@@ -482,6 +507,8 @@ pub struct StudyResults {
     pub results: Vec<ResultRow>,
     /// The shipped detectors, rebuilt and evaluated.
     pub shipped: Vec<ShippedDetector>,
+    /// The detectors calibrated on families against the nominal ones.
+    pub robustness: robust::Robustness,
     /// The paper scenario's name.
     pub paper: String,
     /// Full results (traces, delay histograms) for the figures.
@@ -530,9 +557,21 @@ pub fn shipped_scenarios(designs: &Path) -> Result<Vec<PathBuf>> {
     Ok(v)
 }
 
+/// The scenarios of `designs/scenarios/robust/` (none without it).
+fn robust_scenarios(designs: &Path) -> Result<Vec<Scenario>> {
+    let dir = designs.join("scenarios").join("robust");
+    if !dir.is_dir() {
+        return Ok(vec![]);
+    }
+    files_in(&dir, |p| p.extension().is_some_and(|x| x == "yaml"))?
+        .iter()
+        .map(|p| Ok(Scenario::load(p)?))
+        .collect()
+}
+
 /// The path with links and `..` resolved (as given if it cannot be), so
 /// that two spellings of one spec file compare equal.
-fn canonical(p: &Path) -> PathBuf {
+pub(crate) fn canonical(p: &Path) -> PathBuf {
     std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
 }
 
@@ -639,7 +678,12 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
 
     // Shipped detectors calibrated on a group's scenario at one of its
     // budgets are rebuilt with that group: they share its runs.
-    let shipped_files = load_shipped(s)?;
+    // A quick study leaves the detectors of families out (their rebuilds
+    // and the robustness section are most of its time); the page says so.
+    let shipped_files: Vec<ShippedFile> = load_shipped(s)?
+        .into_iter()
+        .filter(|f| !(s.quick && f.robust))
+        .collect();
     let mut with_group: Vec<Option<usize>> = vec![None; shipped_files.len()];
 
     stage("calibration");
@@ -750,6 +794,19 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
             })?,
         });
     }
+    stage("robustness");
+    let robust_scenarios = robust_scenarios(&s.designs)?;
+    let robustness = robust::run(
+        s,
+        &shipped,
+        &shipped_files
+            .iter()
+            .map(|f| &f.scenario)
+            .collect::<Vec<_>>(),
+        &shipped_files.iter().map(|f| f.robust).collect::<Vec<_>>(),
+        &robust_scenarios,
+        &|done, total| progress(Progress::Runs { done, total }),
+    )?;
     let truth = simulate(&scenarios[0], 0).map_err(Error::from)?;
     stage("plants");
     let plant_study = plants::run(s, plant_scenarios, progress)?;
@@ -812,6 +869,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
         detectors,
         results,
         shipped,
+        robustness,
         paper,
         full,
         truth: Some(truth),
