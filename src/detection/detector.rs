@@ -271,8 +271,8 @@ impl DetectorCore {
     }
 
     /// Whether the test's statistic is within the first set of thresholds
-    /// on every channel: after a rewound accommodation, whether the
-    /// correction explained the alarm.
+    /// on every channel `among` takes: after a rewound accommodation,
+    /// whether the correction explained the alarm.
     fn quiet_now(&self, among: impl Fn(usize) -> bool) -> bool {
         self.stat
             .iter()

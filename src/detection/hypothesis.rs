@@ -263,7 +263,9 @@ pub struct IsolationSettings {
     /// and no settling time after a correction), and keep a correction only
     /// if it explains the alarm: a channel is still in alarm when the
     /// diagnosis is made (a transient is no sensor bias), and the corrected
-    /// residuals no longer exceed any threshold. An alarm no correction
+    /// residuals no longer exceed any threshold (of the model-free
+    /// residuals, where there are some: the arm's real response to the
+    /// faulty measurement rings in the model-based ones). An alarm no correction
     /// explains is reported as such, as a model change when only
     /// model-based residuals alarmed.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]

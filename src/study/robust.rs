@@ -174,3 +174,33 @@ pub fn run(
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    #[test]
+    fn the_model_error_scales_the_true_arm_only() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("designs");
+        let paper = Scenario::load(&dir.join("scenarios/paper.yaml")).unwrap();
+        let Some(Arm::TwoLink(a)) = &paper.truth_arm else {
+            panic!("the paper's arm is the closed form");
+        };
+        let heavy = with_model_error(&paper, 0.2).unwrap();
+        let Some(Arm::TwoLink(b)) = &heavy.truth_arm else {
+            panic!("still the closed form");
+        };
+        // e = 0.2: the 20 % heavier, 50 % stickier arm.
+        for (x, y) in a.p.iter().zip(&b.p) {
+            assert!((y / x - 1.2).abs() < 1e-12);
+        }
+        for (x, y) in a.fd.iter().chain(&a.fs).zip(b.fd.iter().chain(&b.fs)) {
+            assert!((y / x - 1.5).abs() < 1e-12);
+        }
+        // The detectors' model, the spec's plant, is untouched.
+        assert_eq!(heavy.plant, paper.plant);
+        let puma = Scenario::load(&dir.join("scenarios/robust/puma560-robust.yaml")).unwrap();
+        assert!(with_model_error(&puma, 0.2).is_none());
+    }
+}
