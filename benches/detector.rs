@@ -13,10 +13,10 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;
 use uio_fdi::conditions::System;
-use uio_fdi::detection::{DetectorFile, IsolationSettings, TestKind, TestSettings};
+use uio_fdi::detection::{Detector, DetectorFile, IsolationSettings, TestKind, TestSettings};
 use uio_fdi::evaluate::{CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate};
 use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement, ObserverFile};
-use uio_fdi::scenario::{Scenario, simulate};
+use uio_fdi::scenario::{Scenario, Trace, simulate};
 
 fn per_sample(c: &mut Criterion) {
     let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).expect("scenario");
@@ -66,22 +66,25 @@ fn per_sample(c: &mut Criterion) {
         let file = d.file(0).expect("detector file");
         let mut det = file.detector().expect("detector");
         g.bench_function(format!("{}_paper_run", d.name.replace('/', "_")), |b| {
-            b.iter(|| {
-                det.reset();
-                let mut alarms = 0usize;
-                for s in &trace.samples {
-                    let a = det.step(&Measurement {
-                        y: s.y.as_slice(),
-                        u: s.u.as_slice(),
-                        truth: None,
-                    });
-                    alarms += a.started.iter().filter(|x| **x).count();
-                }
-                black_box(alarms)
-            })
+            b.iter(|| black_box(alarms_over(&mut det, &trace)))
         });
     }
     g.finish();
+}
+
+/// Run `det` from its start over `trace`: the alarm starts it raised.
+fn alarms_over(det: &mut Detector, trace: &Trace) -> usize {
+    det.reset();
+    let mut alarms = 0usize;
+    for s in &trace.samples {
+        let a = det.step(&Measurement {
+            y: s.y.as_slice(),
+            u: s.u.as_slice(),
+            truth: None,
+        });
+        alarms += a.started.iter().filter(|x| **x).count();
+    }
+    alarms
 }
 
 /// The shipped detectors of families on run 0 of their scenarios.
@@ -98,19 +101,7 @@ fn shipped(c: &mut Criterion) {
         let mut det = file.detector().expect("detector");
         g.throughput(Throughput::Elements(trace.samples.len() as u64));
         g.bench_function(format!("{name}_run0"), |b| {
-            b.iter(|| {
-                det.reset();
-                let mut alarms = 0usize;
-                for s in &trace.samples {
-                    let a = det.step(&Measurement {
-                        y: s.y.as_slice(),
-                        u: s.u.as_slice(),
-                        truth: None,
-                    });
-                    alarms += a.started.iter().filter(|x| **x).count();
-                }
-                black_box(alarms)
-            })
+            b.iter(|| black_box(alarms_over(&mut det, &trace)))
         });
     }
     g.finish();

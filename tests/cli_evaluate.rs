@@ -258,19 +258,37 @@ fn detect_on_a_simulated_log_reproduces_the_evaluation_of_that_run() {
     ]);
     cal.extend(quick(&[]).into_iter().skip(2)); // no --runs for calibrate
     ok(&cal);
-    ok(&args(&[
-        "evaluate",
-        "--scenario",
-        &paper,
-        "--detector",
-        &at("d.detector.yaml"),
-        "--runs",
-        "3",
-        "--alarms-dir",
-        &at("alarms"),
-        "--quiet",
-    ]));
-    let recorded = std::fs::read_to_string(dir.path().join("alarms/d@60__paper.csv")).unwrap();
+    // What `evaluate --alarms-dir DIR` with `extra` flags wrote for the
+    // detector, and what `detect` with `extra` flags wrote to `out`.
+    let evaluated = |alarms: &str, extra: &[&str]| -> String {
+        let base = [
+            "evaluate",
+            "--scenario",
+            &paper,
+            "--detector",
+            &at("d.detector.yaml"),
+            "--runs",
+            "3",
+            "--alarms-dir",
+            &at(alarms),
+            "--quiet",
+        ];
+        ok(&args(&[&base[..], extra].concat()));
+        std::fs::read_to_string(dir.path().join(alarms).join("d@60__paper.csv")).unwrap()
+    };
+    let detected = |out: &str, extra: &[&str]| -> String {
+        let base = [
+            "detect",
+            &at("d.detector.yaml"),
+            "--csv",
+            &at("run.csv"),
+            "-o",
+            &at(out),
+        ];
+        ok(&args(&[&base[..], extra].concat()));
+        std::fs::read_to_string(dir.path().join(out)).unwrap()
+    };
+    let recorded = evaluated("alarms", &[]);
     let run = 2;
     ok(&args(&[
         "simulate",
@@ -280,17 +298,7 @@ fn detect_on_a_simulated_log_reproduces_the_evaluation_of_that_run() {
         "--run",
         &run.to_string(),
     ]));
-    ok(&args(&[
-        "detect",
-        &at("d.detector.yaml"),
-        "--csv",
-        &at("run.csv"),
-        "-o",
-        &at("found.csv"),
-        "--plot",
-        &at("found.png"),
-    ]));
-    let found = std::fs::read_to_string(dir.path().join("found.csv")).unwrap();
+    let found = detected("found.csv", &["--plot", &at("found.png")]);
     let of_run = |recorded: &str| -> Vec<String> {
         recorded
             .lines()
@@ -308,30 +316,8 @@ fn detect_on_a_simulated_log_reproduces_the_evaluation_of_that_run() {
     assert!(found.starts_with("start,end,sensor,size,diagnosis,channels\n"));
     // The raw intervals, behind a flag, agree as well, and there are at
     // least as many of them as episodes.
-    ok(&args(&[
-        "evaluate",
-        "--scenario",
-        &paper,
-        "--detector",
-        &at("d.detector.yaml"),
-        "--runs",
-        "3",
-        "--alarms-dir",
-        &at("raw"),
-        "--raw-alarms",
-        "--quiet",
-    ]));
-    ok(&args(&[
-        "detect",
-        &at("d.detector.yaml"),
-        "--csv",
-        &at("run.csv"),
-        "--raw",
-        "-o",
-        &at("found-raw.csv"),
-    ]));
-    let raw = std::fs::read_to_string(dir.path().join("raw/d@60__paper.csv")).unwrap();
-    let found_raw = std::fs::read_to_string(dir.path().join("found-raw.csv")).unwrap();
+    let raw = evaluated("raw", &["--raw-alarms"]);
+    let found_raw = detected("found-raw.csv", &["--raw"]);
     assert!(found_raw.starts_with("start,end,residual,sensor,size\n"));
     let got_raw: Vec<String> = found_raw.lines().skip(1).map(str::to_string).collect();
     assert_eq!(

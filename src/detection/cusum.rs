@@ -64,13 +64,8 @@ impl ResidualTest for Cusum {
     }
 
     fn load_state(&mut self, s: &[f64]) -> usize {
-        let mut at = self.standardizer.load_state(s);
-        for v in [&mut self.up, &mut self.down, &mut self.z] {
-            let n = v.len();
-            v.copy_from_slice(&s[at..at + n]);
-            at += n;
-        }
-        at
+        let at = self.standardizer.load_state(s);
+        super::read_into(s, at, [&mut self.up, &mut self.down, &mut self.z])
     }
 
     fn step(&mut self, _k: usize, r: &[f64], stat: &mut [f64]) {

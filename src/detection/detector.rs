@@ -124,16 +124,29 @@ pub struct DetectorCore {
     rewindable: bool,
 }
 
-/// The hypothesis fit's weight per channel: `isolation.model_weight` on
-/// the model-based channels when some channels are model-free, else 1.
-fn fit_weights(parts: &CoreParts) -> Vec<f64> {
-    let m = &parts.model_channels;
-    if m.iter().all(|b| *b) {
-        return vec![];
+impl CoreParts {
+    /// Whether channel `c` is model-based while some channel is
+    /// model-free: the model-free ones then name the sensor (the arm's
+    /// real response to a faulty measurement rings in the model-based
+    /// ones as model error), so `c` weighs `isolation.model_weight` in the
+    /// hypothesis fit and does not judge a verified correction.
+    fn discounted(&self, c: usize) -> bool {
+        let m = &self.model_channels;
+        m.get(c).copied().unwrap_or(false) && m.iter().any(|b| !b)
     }
-    m.iter()
-        .map(|&b| if b { parts.isolation.model_weight } else { 1.0 })
-        .collect()
+
+    /// The hypothesis fit's weight per channel (empty: all 1).
+    fn fit_weights(&self) -> Vec<f64> {
+        (0..self.model_channels.len())
+            .map(|c| {
+                if self.discounted(c) {
+                    self.isolation.model_weight
+                } else {
+                    1.0
+                }
+            })
+            .collect()
+    }
 }
 
 impl DetectorCore {
@@ -209,7 +222,7 @@ impl DetectorCore {
         let responses = parts
             .signatures
             .as_ref()
-            .map(|s| s.responses(whitener, &fit_weights(&parts)))
+            .map(|s| s.responses(whitener, &parts.fit_weights()))
             .unwrap_or_default();
         let history = History::new(c, parts.isolation.history());
         let mut test = test;
@@ -839,9 +852,6 @@ pub struct Detector {
     k: usize,
     /// With accommodation: the checkpoints to replay from.
     replay: Option<Replay>,
-    /// Per residual channel: whether it rests on the arm's dynamic model
-    /// (a change of the model can move it) rather than on the kinematics.
-    model_channels: Vec<bool>,
 }
 
 /// Per residual channel of `generators`: whether it is model-based.
@@ -861,7 +871,6 @@ impl Detector {
         let replay = iso
             .accommodate
             .then(|| Replay::new(iso.signature_length(), gens.state_len()));
-        let model_channels = model_channels(generators);
         Self {
             gens,
             core,
@@ -870,7 +879,6 @@ impl Detector {
             y: vec![0.0; l],
             k: 0,
             replay,
-            model_channels,
         }
     }
 
@@ -944,7 +952,8 @@ impl Detector {
     /// test can be replayed, a sensor fault must persist and the correction
     /// must explain it: a channel is still in alarm when the diagnosis is
     /// made (a transient that ended by itself is no sensor bias), and the
-    /// statistic is below every threshold once corrected. Otherwise the correction
+    /// statistic is below every threshold once corrected (of the channels
+    /// not [discounted](CoreParts::discounted)). Otherwise the correction
     /// is withdrawn (replayed back) and the diagnosis says so: a model
     /// change when only the model-based channels alarmed (the generators
     /// that estimate the model then start their estimate over), no sensor
@@ -969,12 +978,8 @@ impl Detector {
         };
         let core = Some(&mut self.core);
         let rewound = rp.rewind(&mut self.gens, core, self.k, s, t0, correction);
-        // The model-free channels judge a correction where there are any:
-        // the arm's real response to the faulty measurement (the controller
-        // acting on it) rings in the model-based ones as model error.
-        let model = &self.model_channels;
-        let judged = |c: usize| !model.get(c).copied().unwrap_or(false) || model.iter().all(|m| *m);
-        if rewound == Some(true) && !self.core.quiet_now(judged) {
+        let parts = &self.core.parts;
+        if rewound == Some(true) && !self.core.quiet_now(|c| !parts.discounted(c)) {
             // The correction does not explain the alarm: back to the
             // measurements as they were.
             let back = move |j: usize| -correction(j);
@@ -1024,7 +1029,7 @@ impl Detector {
         let model = any
             && chans
                 .iter()
-                .zip(&self.model_channels)
+                .zip(&self.core.parts.model_channels)
                 .all(|(alarmed, model)| !alarmed || *model);
         if model {
             self.gens.model_changed();

@@ -472,12 +472,7 @@ impl ResidualTest for Glr {
         let mut at = self.standardizer.load_state(s);
         self.seen = s[at] as usize;
         at += 1;
-        for v in [&mut self.total, &mut self.ttotal, &mut self.z] {
-            let n = v.len();
-            v.copy_from_slice(&s[at..at + n]);
-            at += n;
-        }
-        at
+        super::read_into(s, at, [&mut self.total, &mut self.ttotal, &mut self.z])
     }
 }
 

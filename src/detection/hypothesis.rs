@@ -278,16 +278,8 @@ pub struct IsolationSettings {
     /// weight lets the model-free residuals name the sensor and the
     /// model-based ones break the ties those cannot (a rate-sensor step
     /// against a rate disturbance).
-    #[serde(default = "one", skip_serializing_if = "is_one")]
+    #[serde(skip_serializing_if = "super::is_one")]
     pub model_weight: f64,
-}
-
-fn one() -> f64 {
-    1.0
-}
-
-fn is_one(v: &f64) -> bool {
-    *v == 1.0
 }
 
 impl Default for IsolationSettings {

@@ -122,9 +122,7 @@ impl ResidualTest for Mixed {
         for g in &mut self.groups {
             at += g.test.load_state(&s[at..]);
         }
-        let n = self.z.len();
-        self.z.copy_from_slice(&s[at..at + n]);
-        at + n
+        super::read_into(s, at, [&mut self.z])
     }
 }
 

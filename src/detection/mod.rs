@@ -302,6 +302,21 @@ impl Default for AutoDrift {
     }
 }
 
+/// Fill each of `into` in turn from `s` starting at `at` (a test's saved
+/// state, as its `save_state` wrote them); the position after them.
+fn read_into<'a>(
+    s: &[f64],
+    mut at: usize,
+    into: impl IntoIterator<Item = &'a mut Vec<f64>>,
+) -> usize {
+    for v in into {
+        let n = v.len();
+        v.copy_from_slice(&s[at..at + n]);
+        at += n;
+    }
+    at
+}
+
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }

@@ -378,13 +378,7 @@ impl Standardizer {
     pub fn load_state(&mut self, s: &[f64]) -> usize {
         self.head = s[0] as usize;
         self.seen = s[1] as usize;
-        let mut at = 2;
-        for p in &mut self.past {
-            let n = p.len();
-            p.copy_from_slice(&s[at..at + n]);
-            at += n;
-        }
-        at
+        super::read_into(s, 2, &mut self.past)
     }
 
     /// (r − μ) / σ per channel, not prewhitened (0 for channels zero by design).

@@ -12,8 +12,8 @@
 
 use super::spec::{Disturbance, Scenario, TruthScale};
 use crate::fields::{SpecError, check_finite, num};
+use crate::model::Arm;
 use crate::model::spatial::RigidInertia;
-use crate::model::{Arm, TwoLinkArm};
 use nalgebra::{Matrix3, Vector3};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
@@ -295,14 +295,12 @@ impl FamilySpec {
         if let Some(s) = &self.truth_scale
             && let Some(Arm::TwoLink(a)) = &m.truth_arm
         {
-            let p = s.p.map_or(1.0, &mut u);
-            let fd = s.fd.map_or(1.0, &mut u);
-            let fs = s.fs.map_or(1.0, &mut u);
-            m.truth_arm = Some(Arm::TwoLink(TwoLinkArm::new(
-                a.p.map(|v| v * p),
-                a.fd.map(|v| v * fd),
-                a.fs.map(|v| v * fs),
-            )));
+            let scale = TruthScale {
+                p: s.p.map_or(1.0, &mut u),
+                fd: s.fd.map_or(1.0, &mut u),
+                fs: s.fs.map_or(1.0, &mut u),
+            };
+            m.truth_arm = Some(Arm::TwoLink(scale.on(a)));
         }
         if let Some(Arm::Serial(arm)) = &mut m.truth_arm {
             if let Some(r) = self.link_mass_scale {
@@ -408,11 +406,7 @@ impl ChangeSpec {
     /// The run's true robot `arm` after this change.
     pub fn apply(&self, arm: &Arm) -> Arm {
         match (arm, &self.truth_scale, &self.payload) {
-            (Arm::TwoLink(a), Some(s), _) => Arm::TwoLink(TwoLinkArm::new(
-                a.p.map(|v| v * s.p),
-                a.fd.map(|v| v * s.fd),
-                a.fs.map(|v| v * s.fs),
-            )),
+            (Arm::TwoLink(a), Some(s), _) => Arm::TwoLink(s.on(a)),
             (Arm::Serial(a), _, Some(p)) => {
                 let mut a = a.clone();
                 add_payload(&mut a, p.mass, &p.offset);

@@ -329,39 +329,25 @@ impl<D: Dynamics> ClosedLoop<'_, D> {
                 dx[j] += rate[j];
             }
         };
-        for s in 0..sc.substeps {
-            let t0 = t + s as f64 * h;
-            let t1 = t0 + h;
-            let mut a = t0;
-            while a < t1 {
-                let b = if split {
-                    sc.next_edge(a, t1).unwrap_or(t1)
-                } else {
-                    t1
-                };
-                piece.set(0.5 * (a + b));
-                // A whole substep is h itself, not t1 − t0 rounded.
-                let hp = if a == t0 && b == t1 { h } else { b - a };
-                rk.step(x, a, hp, next, &mut rhs);
-                // The Coulomb sign jumps where a joint velocity crosses zero,
-                // and RK4 across a jump is only first-order accurate.
-                // Crossings are rare, so the pieces that contain one are
-                // redone on a grid CROSSING_REFINE times finer, which shrinks
-                // that error as much at almost no cost.
-                let crossed =
-                    (0..joints).any(|j| x[joints + j].signum() != next[joints + j].signum());
-                if crossed {
-                    let hf = hp / CROSSING_REFINE as f64;
-                    for i in 0..CROSSING_REFINE {
-                        rk.step(x, a + i as f64 * hf, hf, fine, &mut rhs);
-                        x.copy_from_slice(fine);
-                    }
-                } else {
-                    x.copy_from_slice(next);
+        pieces(sc, t, h, |a, hp, mid| {
+            piece.set(mid);
+            rk.step(x, a, hp, next, &mut rhs);
+            // The Coulomb sign jumps where a joint velocity crosses zero,
+            // and RK4 across a jump is only first-order accurate. Crossings
+            // are rare, so the pieces that contain one are redone on a grid
+            // CROSSING_REFINE times finer, which shrinks that error as much
+            // at almost no cost.
+            let crossed = (0..joints).any(|j| x[joints + j].signum() != next[joints + j].signum());
+            if crossed {
+                let hf = hp / CROSSING_REFINE as f64;
+                for i in 0..CROSSING_REFINE {
+                    rk.step(x, a + i as f64 * hf, hf, fine, &mut rhs);
+                    x.copy_from_slice(fine);
                 }
-                a = b;
+            } else {
+                x.copy_from_slice(next);
             }
-        }
+        });
         self.finish(t + dt)
     }
 
@@ -395,7 +381,8 @@ fn integrate_two_link(
     use crate::model::{Input, State, rk4_step};
     let split = sc.edges == Edges::Split;
     let rhs = |time: f64, x: &State| -> State {
-        // As `disturbances`, on two joints, without slices.
+        // As `disturbances`, on two joints, without slices (a channel is
+        // 0 or 1, checked when read: `& 1` spares the bounds check).
         let (mut rate, mut torque) = ([0.0; 2], [0.0; 2]);
         for d in &sc.disturbances {
             let v = d.value(time);
@@ -410,6 +397,30 @@ fn integrate_two_link(
         dx[1] += rate[1];
         dx
     };
+    pieces(sc, t, h, |a, hp, mid| {
+        // With split edges the forcing is the disturbances' value on the
+        // piece, read at its midpoint.
+        let g = |time: f64, x: &State| rhs(if split { mid } else { time }, x);
+        let next = rk4_step(x, a, hp, g);
+        let crossed = (0..2).any(|j| x[2 + j].signum() != next[2 + j].signum());
+        if crossed {
+            let hf = hp / CROSSING_REFINE as f64;
+            for i in 0..CROSSING_REFINE {
+                *x = rk4_step(x, a + i as f64 * hf, hf, g);
+            }
+        } else {
+            *x = next;
+        }
+    });
+}
+
+/// The pieces one sampling period from `t` is integrated in: `substeps`
+/// of `h`, each split at the disturbances' edges inside it when the
+/// scenario splits them. `step(a, hp, mid)` integrates the piece starting
+/// at `a` of length `hp` (a whole substep is h itself, not t1 − t0
+/// rounded) whose midpoint is `mid`.
+fn pieces(sc: &Scenario, t: f64, h: f64, mut step: impl FnMut(f64, f64, f64)) {
+    let split = sc.edges == Edges::Split;
     for s in 0..sc.substeps {
         let t0 = t + s as f64 * h;
         let t1 = t0 + h;
@@ -420,21 +431,8 @@ fn integrate_two_link(
             } else {
                 t1
             };
-            // With split edges the forcing is the disturbances' value on
-            // the piece, read at its midpoint.
-            let piece = 0.5 * (a + b);
-            let g = |time: f64, x: &State| rhs(if split { piece } else { time }, x);
             let hp = if a == t0 && b == t1 { h } else { b - a };
-            let next = rk4_step(x, a, hp, g);
-            let crossed = (0..2).any(|j| x[2 + j].signum() != next[2 + j].signum());
-            if crossed {
-                let hf = hp / CROSSING_REFINE as f64;
-                for i in 0..CROSSING_REFINE {
-                    *x = rk4_step(x, a + i as f64 * hf, hf, g);
-                }
-            } else {
-                *x = next;
-            }
+            step(a, hp, 0.5 * (a + b));
             a = b;
         }
     }

@@ -124,11 +124,16 @@ impl TruthScale {
                 ));
             }
         }
-        Ok(Arm::TwoLink(crate::model::TwoLinkArm::new(
+        Ok(Arm::TwoLink(self.on(arm)))
+    }
+
+    /// The closed-form arm `arm` with these factors on its parameters.
+    pub fn on(&self, arm: &crate::model::TwoLinkArm) -> crate::model::TwoLinkArm {
+        crate::model::TwoLinkArm::new(
             arm.p.map(|v| v * self.p),
             arm.fd.map(|v| v * self.fd),
             arm.fs.map(|v| v * self.fs),
-        )))
+        )
     }
 }
 

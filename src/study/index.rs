@@ -22,6 +22,16 @@ fn fault_cell(f: &crate::metrics::FaultSummary) -> String {
     )
 }
 
+/// Every fault's cell with its label, `; `-separated.
+fn fault_cells(s: &crate::metrics::Summary) -> String {
+    let cells: Vec<String> = s
+        .faults
+        .iter()
+        .map(|f| format!("{} {}", f.label, fault_cell(f)))
+        .collect();
+    cells.join("; ")
+}
+
 fn rate(v: f64) -> String {
     if v == 0.0 {
         "0".into()
@@ -359,12 +369,6 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
         let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");
         for d in &r.shipped {
             for x in &d.results {
-                let cells: Vec<String> = x
-                    .summary
-                    .faults
-                    .iter()
-                    .map(|f| format!("{} {}", f.label, fault_cell(f)))
-                    .collect();
                 let _ = writeln!(
                     o,
                     "| {} | {} | {} | {} | {} | {} | {:.2} | {} | {} |",
@@ -375,7 +379,7 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
                     x.scenario,
                     held(x),
                     x.summary.disturbance_alarms_per_min,
-                    cells.join("; "),
+                    fault_cells(&x.summary),
                     match d.same_as_shipped {
                         Some(true) => "the shipped file, byte for byte",
                         Some(false) => "differs from the shipped file",
@@ -623,11 +627,6 @@ fn robustness(o: &mut String, r: &StudyResults) {
         for x in &p.rows {
             let s = &x.summary;
             let w = &s.whole_run;
-            let cells: Vec<String> = s
-                .faults
-                .iter()
-                .map(|f| format!("{} {}", f.label, fault_cell(f)))
-                .collect();
             let _ = writeln!(
                 o,
                 "| {} | {} | {} [≤ {}] | {:.2} | {} | {:.2} | {} |",
@@ -639,7 +638,7 @@ fn robustness(o: &mut String, r: &StudyResults) {
                 w.alarms_per_detected_fault
                     .map_or("–".into(), |v| format!("{v:.2}")),
                 w.wrong_diagnosis_run_fraction,
-                cells.join("; ")
+                fault_cells(s)
             );
         }
     }

@@ -799,11 +799,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     let robustness = robust::run(
         s,
         &shipped,
-        &shipped_files
-            .iter()
-            .map(|f| &f.scenario)
-            .collect::<Vec<_>>(),
-        &shipped_files.iter().map(|f| f.robust).collect::<Vec<_>>(),
+        &shipped_files,
         &robust_scenarios,
         &|done, total| progress(Progress::Runs { done, total }),
     )?;

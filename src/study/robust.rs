@@ -9,12 +9,12 @@
 //! the "20 % heavier, 50 % stickier" arm. The detectors keep the
 //! spec's model.
 
-use super::{ShippedDetector, StudySettings};
+use super::{ShippedDetector, ShippedFile, StudySettings};
 use crate::error::Result;
 use crate::evaluate::{self, Calibrated, EvaluationSettings};
 use crate::metrics::Summary;
-use crate::model::{Arm, TwoLinkArm};
-use crate::scenario::Scenario;
+use crate::model::Arm;
+use crate::scenario::{Scenario, TruthScale};
 use serde::Serialize;
 use std::borrow::Cow;
 
@@ -61,80 +61,92 @@ pub fn with_model_error(sc: &Scenario, e: f64) -> Option<Scenario> {
     let Some(Arm::TwoLink(a)) = &sc.truth_arm else {
         return None;
     };
-    let (p, f) = (1.0 + e, 1.0 + FRICTION_PER_ERROR * e);
+    let f = 1.0 + FRICTION_PER_ERROR * e;
+    let scale = TruthScale {
+        p: 1.0 + e,
+        fd: f,
+        fs: f,
+    };
     let mut out = sc.clone();
-    out.truth_arm = Some(Arm::TwoLink(TwoLinkArm::new(
-        a.p.map(|v| v * p),
-        a.fd.map(|v| v * f),
-        a.fs.map(|v| v * f),
-    )));
+    out.truth_arm = Some(Arm::TwoLink(scale.on(a)));
     Some(out)
 }
 
-/// Evaluate the shipped detectors: per plant with a robust detector, the
-/// robust and nominal detectors of that plant on the nominal scenarios,
-/// the robust scenarios and (closed-form arm) the model-error sweep.
-/// `robust[i]` says whether `shipped[i]` was calibrated on a family;
-/// `scenarios[i]` is the scenario it was calibrated on.
-pub fn run(
+/// Evaluate the shipped detectors: per plant with a detector of a family,
+/// every shipped detector of that plant on its nominal scenarios, its
+/// robust scenarios and (the study's own arm) the model-error sweep.
+/// `shipped[i]` is the rebuild of `files[i]`.
+pub(super) fn run(
     s: &StudySettings,
     shipped: &[ShippedDetector],
-    scenarios: &[&Scenario],
-    robust: &[bool],
+    files: &[ShippedFile],
     robust_scenarios: &[Scenario],
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Robustness> {
     let mut plants: Vec<(std::path::PathBuf, Vec<usize>)> = Vec::new();
-    for (i, sc) in scenarios.iter().enumerate() {
-        let spec = super::canonical(&sc.spec_path);
+    for (i, f) in files.iter().enumerate() {
+        let spec = super::canonical(&f.scenario.spec_path);
         match plants.iter_mut().find(|(p, _)| *p == spec) {
             Some((_, v)) => v.push(i),
             None => plants.push((spec, vec![i])),
         }
     }
-    // Scored after the longest settling time of the detectors compared.
-    let settle = shipped
-        .iter()
-        .map(|d| d.file.settle as f64 * d.file.dt)
-        .fold(EvaluationSettings::default().settle, f64::max);
-    let e = EvaluationSettings {
-        runs: s.runs,
-        settle,
-        ..EvaluationSettings::default()
-    };
+    let own_arm = super::canonical(&s.designs.join("manipulator-2dof.yaml"));
     let mut out = Robustness::default();
     for (spec, members) in plants {
-        if !members.iter().any(|&i| robust[i]) {
+        if !members.iter().any(|&i| files[i].robust) {
             continue;
         }
         let cal: Vec<Calibrated> = members
             .iter()
-            .map(|&i| Calibrated::from_file(&shipped[i].file))
-            .collect::<std::result::Result<_, _>>()
-            .map_err(|source| crate::files::FileError::Invalid {
-                path: shipped[members[0]].path.clone(),
-                source,
-            })?;
+            .map(|&i| {
+                Calibrated::from_file(&shipped[i].file).map_err(|source| {
+                    crate::files::FileError::Invalid {
+                        path: shipped[i].path.clone(),
+                        source,
+                    }
+                })
+            })
+            .collect::<std::result::Result<_, _>>()?;
+        // Scored after the longest settling time of the detectors compared.
+        let settle = members
+            .iter()
+            .map(|&i| files[i].file.settle as f64 * files[i].file.dt)
+            .fold(EvaluationSettings::default().settle, f64::max);
+        let e = EvaluationSettings {
+            runs: s.runs,
+            settle,
+            ..EvaluationSettings::default()
+        };
         // The nominal scenarios first; the first is the sweep's e = 0.
-        let mut on: Vec<(Cow<'_, Scenario>, Option<f64>)> = Vec::new();
-        for &i in &members {
-            if !robust[i] {
-                let first = on.is_empty() && scenarios[i].family.is_none();
-                on.push((Cow::Borrowed(scenarios[i]), first.then_some(0.0)));
-            }
-        }
-        for sc in robust_scenarios {
-            if super::canonical(&sc.spec_path) == spec {
-                on.push((Cow::Borrowed(sc), None));
-            }
-        }
-        // The sweep on the study's own arm, left out of a quick study.
-        let sweep = !s.quick && spec == super::canonical(&s.designs.join("manipulator-2dof.yaml"));
-        if let Some((nominal, _)) = on.first().filter(|(_, e)| sweep && e.is_some()) {
-            let nominal = nominal.clone().into_owned();
+        let nominal: Vec<&Scenario> = members
+            .iter()
+            .filter(|&&i| !files[i].robust)
+            .map(|&i| &files[i].scenario)
+            .collect();
+        let swept = nominal
+            .first()
+            .filter(|sc| !s.quick && spec == own_arm && sc.family.is_none());
+        let mut on: Vec<(Cow<'_, Scenario>, Option<f64>)> = nominal
+            .iter()
+            .enumerate()
+            .map(|(j, sc)| {
+                (
+                    Cow::Borrowed(*sc),
+                    (j == 0 && swept.is_some()).then_some(0.0),
+                )
+            })
+            .collect();
+        on.extend(
+            robust_scenarios
+                .iter()
+                .filter(|sc| super::canonical(&sc.spec_path) == spec)
+                .map(|sc| (Cow::Borrowed(sc), None)),
+        );
+        if let Some(sc) = swept {
             for &err in MODEL_ERRORS.iter().skip(1) {
-                if let Some(sc) = with_model_error(&nominal, err) {
-                    on.push((Cow::Owned(sc), Some(err)));
+                if let Some(m) = with_model_error(sc, err) {
+                    on.push((Cow::Owned(m), Some(err)));
                 }
             }
         }
@@ -159,10 +171,10 @@ pub fn run(
                 });
             }
         }
-        let names = |want: bool| -> Vec<String> {
+        let names = |robust: bool| -> Vec<String> {
             members
                 .iter()
-                .filter(|&&i| robust[i] == want)
+                .filter(|&&i| files[i].robust == robust)
                 .map(|&i| shipped[i].name.clone())
                 .collect()
         };
