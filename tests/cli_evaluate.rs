@@ -644,27 +644,17 @@ fn the_drift_bound_is_measured_from_the_calibration_runs_and_recorded() {
     let (quiet, _) = read("b.yaml");
     assert!(quiet < 0.3 * measured, "{quiet} vs {measured}");
     // Bad values are named.
-    assert_fails(
-        &run(&[
-            "calibrate",
-            "--scenario",
-            &repo("designs/scenarios/paper.yaml"),
-            "--observer",
-            &repo("designs/observers/kinematic-trapezoid.observer.yaml"),
-            "--max-drift",
-            "fast",
-            "-o",
-            &at("c.yaml"),
-        ]),
-        &["--max-drift", "`fast`", "auto"],
-    );
-    assert_fails(
-        &run(&[
-            "calibrate",
-            "--scenario",
-            &repo("designs/scenarios/paper.yaml"),
-            "--observer",
-            &repo("designs/observers/kinematic-trapezoid.observer.yaml"),
+    let refused = |flags: &[&str], want: &[&str]| {
+        let paper = repo("designs/scenarios/paper.yaml");
+        let kinematic = repo("designs/observers/kinematic-trapezoid.observer.yaml");
+        let out = at("c.yaml");
+        let base = ["calibrate", "--scenario", &paper, "--observer", &kinematic];
+        let tail = ["-o", out.as_str()];
+        assert_fails(&run(&[&base[..], flags, &tail[..]].concat()), want);
+    };
+    refused(&["--max-drift", "fast"], &["--max-drift", "`fast`", "auto"]);
+    refused(
+        &[
             "--reference",
             "drift",
             "--max-drift",
@@ -672,9 +662,7 @@ fn the_drift_bound_is_measured_from_the_calibration_runs_and_recorded() {
             "--drift-margin",
             "0.5",
             "--allow-spec-mismatch",
-            "-o",
-            &at("c.yaml"),
-        ]),
+        ],
         &["auto_drift.margin", "between 1 and 100"],
     );
 }
