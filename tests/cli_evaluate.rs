@@ -790,4 +790,28 @@ fn the_momentum_observer_s_flags_are_checked() {
     // A flag of the observer without it is refused by the parser.
     let out = run(&["evaluate", "--scenario", &paper, "--momentum-gain", "3"]);
     assert_eq!(out.status.code(), Some(2));
+    // A model change is told from a sensor fault by model-free residuals
+    // beside model-based ones: the momentum observer alone has none.
+    assert_fails(
+        &run(&[
+            "evaluate",
+            "--scenario",
+            &paper,
+            "--momentum",
+            "--model-change",
+        ]),
+        &["isolation.model_change", "model-free"],
+    );
+    assert_fails(
+        &run(&[
+            "evaluate",
+            "--scenario",
+            &paper,
+            "--momentum",
+            "--model-change",
+            "--model-change-z",
+            "-1",
+        ]),
+        &["isolation.model_change_z"],
+    );
 }

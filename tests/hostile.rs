@@ -1063,7 +1063,8 @@ fn channel_tests_and_ekf_settings_are_checked() {
 fn momentum_records_in_detector_files_are_checked() {
     // A detector of the momentum observer with online estimation, saved,
     // then edited: a negative friction, an inertia that is not positive
-    // definite, a zero gain, a verify without accommodation are each named.
+    // definite, a zero gain, a verify without accommodation, a bound with
+    // a coefficient too many or none fitted are each named.
     let dir = tempfile::tempdir().unwrap();
     let paper = common::repo("designs/scenarios/paper.yaml");
     let out = dir.path().join("m.detector.yaml");
@@ -1073,6 +1074,7 @@ fn momentum_records_in_detector_files_are_checked() {
         &paper,
         "--momentum",
         "--momentum-adapt",
+        "--momentum-bound",
         "--test",
         "cusum",
         "--false-alarm-rate",
@@ -1114,6 +1116,11 @@ fn momentum_records_in_detector_files_are_checked() {
             "accommodate: false\n  model_weight: 0.0",
             "isolation.model_weight",
         ),
+        (
+            "vel: [",
+            "vel: [0.5, ",
+            "momentum.bound.vel needs one value per joint",
+        ),
     ] {
         assert!(text.contains(from), "{from} in {text}");
         let bad = write(dir.path(), "bad.detector.yaml", &text.replacen(from, to, 1));
@@ -1122,4 +1129,26 @@ fn momentum_records_in_detector_files_are_checked() {
             &["bad.detector.yaml", want],
         );
     }
+    // The bound's coefficients removed: a file carries a fitted bound.
+    let unfitted: String = text
+        .lines()
+        .filter(|l| {
+            !["c: [", "acc: [", "vel: ["]
+                .iter()
+                .any(|k| l.trim_start().starts_with(k))
+        })
+        .map(|l| {
+            if l.trim() == "bound:" {
+                format!("{l} {{}}\n")
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    assert!(unfitted.contains("bound: {}"), "{unfitted}");
+    let bad = write(dir.path(), "bad.detector.yaml", &unfitted);
+    refused(
+        &["detect", bad.to_str().unwrap(), "--csv", "none.csv"],
+        &["bad.detector.yaml", "settings.bound", "has no coefficients"],
+    );
 }

@@ -93,7 +93,7 @@ fn the_urdf_arm_gives_the_closed_form_s_residual() {
     let urdf = Arm::Serial(arm);
     let s = MomentumSettings::default();
     let closed = residuals(
-        &mut Momentum::new(sc.plant.arm().unwrap(), sc.plant.dt, s),
+        &mut Momentum::new(sc.plant.arm().unwrap(), sc.plant.dt, s.clone()),
         &heavier,
     );
     let serial = residuals(&mut Momentum::new(&urdf, sc.plant.dt, s), &heavier);
@@ -191,5 +191,62 @@ fn online_estimation_on_noisy_closed_loop_runs_of_a_family() {
         );
         let tol = if i < 3 { 0.03 } else { 0.2 };
         assert!((g - w).abs() < tol * w.abs(), "θ{}: {g} vs {w}", i + 1);
+    }
+}
+
+#[test]
+fn a_fitted_state_bound_takes_the_motion_out_of_a_model_error() {
+    // A 30 % heavier true arm: the residual is the filtered 0.3 M(q) q̈,
+    // large where the arm accelerates.
+    let (sc, t) = run_with([1.3, 1.0, 1.0], 30.0);
+    let arm = sc.plant.arm().unwrap();
+    let mut raw = Momentum::new(arm, sc.plant.dt, MomentumSettings::default());
+    let mut fit = uio_fdi::observer::BoundFit::new(2);
+    let mut r = vec![0.0; 2];
+    let (mut rs, mut acc, mut vel) = (vec![], vec![], vec![]);
+    for s in &t.samples {
+        raw.step(
+            &Measurement {
+                y: &s.y,
+                u: &s.u,
+                truth: None,
+            },
+            &mut r,
+        );
+        let (a, v) = raw.features();
+        fit.push(&r, a, v);
+        rs.push(r.clone());
+        acc.push(a);
+        vel.push(v);
+    }
+    let bound = fit.solve().unwrap();
+    assert!(bound.acc.iter().all(|a| *a > 0.0), "{bound:?}");
+    let settings = MomentumSettings {
+        bound: Some(bound.clone()),
+        ..MomentumSettings::default()
+    };
+    let divided = residuals(&mut Momentum::new(arm, sc.plant.dt, settings), &t);
+    let from = 200;
+    for ch in 0..2 {
+        // The division is the one the features say, sample by sample.
+        for k in 1..rs.len() {
+            let want = rs[k][ch] / bound.scale(ch, acc[k], vel[k]);
+            assert!(
+                (divided[k][ch] - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                "{k}"
+            );
+        }
+        // The error grows with the motion and the bound with it: the raw
+        // residual peaks at many times the bound's rest value c, the
+        // divided one at a fraction of the raw peak.
+        let peak = |v: &[Vec<f64>]| v[from..].iter().map(|r| r[ch].abs()).fold(0.0, f64::max);
+        let (before, after) = (peak(&rs), peak(&divided));
+        let c = bound.c[ch];
+        eprintln!(
+            "joint {}: peak |r| {before:.3} -> {after:.3} N m (c = {c:.3})",
+            ch + 1
+        );
+        assert!(before > 4.0 * c, "{before} against c = {c}");
+        assert!(after < 0.3 * before, "{before} -> {after}");
     }
 }

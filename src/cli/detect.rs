@@ -21,7 +21,9 @@ use uio_fdi::files::OutputSet;
 use uio_fdi::logs::Log;
 use uio_fdi::model::EkfSettings;
 use uio_fdi::model::Plant;
-use uio_fdi::observer::{GeneratorSpec, Measurement, MomentumSettings, ObserverFile, RlsSettings};
+use uio_fdi::observer::{
+    GeneratorSpec, Measurement, MomentumSettings, ObserverFile, RlsSettings, StateBound,
+};
 use uio_fdi::scenario::Scenario;
 use uio_fdi::spec::DesignSpec;
 
@@ -110,6 +112,9 @@ pub struct MomentumArgs {
     /// With --momentum-adapt: the prior standard deviation of each parameter relative to the spec's value (default 0.5).
     #[arg(long, requires = "momentum_adapt", allow_hyphen_values = true)]
     rls_prior: Option<f64>,
+    /// With --momentum: divide each joint's residual by a state-dependent bound c + a |q''| + b |q'| (rates low-passed by the observer), fitted on the calibration runs.
+    #[arg(long, requires = "momentum")]
+    momentum_bound: bool,
     /// With --momentum: the width of the smoothed Coulomb term tanh(rate / eps) of its model (default 0.05).
     #[arg(long, requires = "momentum", allow_hyphen_values = true)]
     momentum_coulomb: Option<f64>,
@@ -127,6 +132,9 @@ impl MomentumArgs {
         }
         if let Some(e) = self.momentum_coulomb {
             s.coulomb_smoothing = e;
+        }
+        if self.momentum_bound {
+            s.bound = Some(StateBound::default());
         }
         if self.momentum_adapt {
             let mut r = RlsSettings::default();
@@ -294,6 +302,12 @@ pub struct TestArgs {
     /// The weight (0-1] of the model-based residuals in the hypothesis fit when some are model-free (default 1): under model error they ring with the arm's real response to a faulty measurement.
     #[arg(long)]
     isolation_model_weight: Option<f64>,
+    /// Fit a model change beside the sensor faults (an arbitrary signal on the model-based residuals, none on the model-free ones); where it explains more, the diagnosis is a model change.
+    #[arg(long)]
+    model_change: bool,
+    /// With --model-change: a fault explains the model-based residuals when what it leaves on n terms is below n + z sqrt(2n) (default 3.09).
+    #[arg(long, requires = "model_change", allow_hyphen_values = true)]
+    model_change_z: Option<f64>,
 }
 
 impl TestArgs {
@@ -353,6 +367,7 @@ impl TestArgs {
         let mut i = IsolationSettings {
             accommodate: self.accommodate,
             verify: self.verify,
+            model_change: self.model_change,
             ..IsolationSettings::default()
         };
         if let Some(v) = self.isolation_window {
@@ -369,6 +384,9 @@ impl TestArgs {
         }
         if let Some(v) = self.isolation_model_weight {
             i.model_weight = v;
+        }
+        if let Some(v) = self.model_change_z {
+            i.model_change_z = v;
         }
         if let Some(v) = self.hypotheses {
             i.hypotheses = match v {

@@ -213,6 +213,11 @@ impl DetectorCore {
             }
         }
         parts.isolation.validate()?;
+        if parts.isolation.model_change && !(0..c).any(|i| parts.discounted(i)) {
+            return Err(
+                "isolation.model_change needs model-based and model-free residuals (a momentum observer or EKF beside a kinematic observer, say)".into(),
+            );
+        }
         parts.test.validate_channels(c)?;
         let test = super::build_test(&parts.test, &parts.calibration);
         let whitener = match &parts.calibration {
@@ -222,7 +227,18 @@ impl DetectorCore {
         let responses = parts
             .signatures
             .as_ref()
-            .map(|s| s.responses(whitener, &parts.fit_weights()))
+            .map(|s| {
+                let r = s.responses(whitener, &parts.fit_weights());
+                if parts.isolation.model_change {
+                    r.with_model_channels(
+                        (0..parts.model_channels.len())
+                            .map(|c| parts.discounted(c))
+                            .collect(),
+                    )
+                } else {
+                    r
+                }
+            })
             .unwrap_or_default();
         let history = History::new(c, parts.isolation.history());
         let mut test = test;
@@ -444,12 +460,19 @@ impl DetectorCore {
                                 self.parts.standardizer.scaled(&self.scaled, row);
                             }
                         }
-                        hypothesis::fit(
+                        let fitted = hypothesis::fit(
                             &self.responses,
                             &self.parts.isolation,
                             &mut self.scratch,
                             alarm_k,
                             k,
+                        );
+                        model_change(
+                            fitted,
+                            &self.responses,
+                            &self.parts,
+                            &self.scratch,
+                            &d.episode_channels,
                         )
                     }
                     None => Diagnosis {
@@ -466,6 +489,43 @@ impl DetectorCore {
             }
         }
         &self.deciders[0].out
+    }
+}
+
+/// With `isolation.model_change`: the fit's sensor `d` becomes a model
+/// change when only model-based channels alarmed (`alarmed`) and that
+/// sensor's fault does not explain them: what it leaves on n standardised
+/// terms ([`hypothesis::model_misfit`]) is above n + z √(2n), z =
+/// `isolation.model_change_z`.
+fn model_change(
+    d: Diagnosis,
+    sig: &hypothesis::Responses,
+    parts: &CoreParts,
+    scratch: &hypothesis::FitScratch,
+    alarmed: &[bool],
+) -> Diagnosis {
+    if !parts.isolation.model_change {
+        return d;
+    }
+    let model_only = alarmed.iter().any(|a| *a)
+        && alarmed
+            .iter()
+            .enumerate()
+            .all(|(c, a)| !a || parts.discounted(c));
+    let Some((rss, n)) =
+        hypothesis::model_misfit(sig, &parts.isolation, scratch, &d).filter(|_| model_only)
+    else {
+        return d;
+    };
+    let n = n as f64;
+    if rss > n + parts.isolation.model_change_z * (2.0 * n).sqrt() {
+        Diagnosis {
+            sensor: None,
+            model_change: true,
+            ..d
+        }
+    } else {
+        d
     }
 }
 
@@ -1026,11 +1086,12 @@ impl Detector {
         }
         let chans = self.core.episode_channels();
         let any = chans.iter().any(|c| *c);
-        let model = any
-            && chans
-                .iter()
-                .zip(&self.core.parts.model_channels)
-                .all(|(alarmed, model)| !alarmed || *model);
+        let model = d.model_change
+            || any
+                && chans
+                    .iter()
+                    .zip(&self.core.parts.model_channels)
+                    .all(|(alarmed, model)| !alarmed || *model);
         if model {
             self.gens.model_changed();
         }
@@ -1175,7 +1236,12 @@ impl DetectorFile {
             signatures: self.signatures.clone(),
             isolation: self.isolation,
             settle: self.settle,
-            model_channels: vec![],
+            // Generators that do not parse have no channels to weigh;
+            // `check` names what is wrong with them.
+            model_channels: self
+                .generator_specs()
+                .map(|g| model_channels(&g))
+                .unwrap_or_default(),
         }
     }
 
@@ -1241,11 +1307,7 @@ impl DetectorFile {
     /// A running detector.
     pub fn detector(&self) -> std::result::Result<Detector, SpecError> {
         let specs = self.generator_specs()?;
-        let parts = CoreParts {
-            model_channels: model_channels(&specs),
-            ..self.parts()
-        };
-        let core = DetectorCore::new(parts).map_err(|m| SpecError::new("detector", m))?;
+        let core = DetectorCore::new(self.parts()).map_err(|m| SpecError::new("detector", m))?;
         Ok(Detector::new(&specs, core, self.dt))
     }
 

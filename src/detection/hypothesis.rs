@@ -164,6 +164,10 @@ pub struct Responses {
     /// without another pass over the response.
     step_sums: Vec<Sums>,
     ramp_sums: Vec<Sums>,
+    /// Per channel: whether it is model-based (empty: not known).
+    model: Vec<bool>,
+    /// Per channel: its weight in the fit (empty: all 1).
+    weights: Vec<f64>,
 }
 
 /// Running sums of one response v(τ) (row-major `length × channels`),
@@ -236,7 +240,15 @@ impl Responses {
             ramp_sums: sums(&mut ramp),
             step,
             ramp,
+            model: vec![],
+            weights: (0..channels).map(w).collect(),
         }
+    }
+
+    /// The same responses, knowing which channels are model-based.
+    pub fn with_model_channels(mut self, model: Vec<bool>) -> Self {
+        self.model = model;
+        self
     }
 }
 
@@ -280,6 +292,36 @@ pub struct IsolationSettings {
     /// against a rate disturbance).
     #[serde(skip_serializing_if = "super::is_one")]
     pub model_weight: f64,
+    /// Tell a model change from a sensor fault: an alarm of the
+    /// model-based residuals alone is a model change when the fault the
+    /// fit names does not explain them ([`model_misfit`]: what it leaves
+    /// is more than noise). A sensor's fault has the shape its signature
+    /// gives (a rate sensor's step is a jump of the momentum residual that
+    /// decays with the observer's gain); a change of the arm follows the
+    /// motion. Needs model-based and model-free residuals.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub model_change: bool,
+    /// With `model_change`: a fault explains the model-based residuals
+    /// when what it leaves on n standardised terms is below n + z √(2n).
+    /// CHOSEN: 3.09, the χ² law's 99.9 % point in its normal
+    /// approximation (training runs: at 6 the pickup named a sensor in 5 %
+    /// of runs instead of 1 %, at 12 in 45 %).
+    #[serde(
+        default = "default_model_change_z",
+        skip_serializing_if = "is_default_z"
+    )]
+    pub model_change_z: f64,
+}
+
+/// The default of [`IsolationSettings::model_change_z`].
+pub const MODEL_CHANGE_Z: f64 = 3.09;
+
+fn default_model_change_z() -> f64 {
+    MODEL_CHANGE_Z
+}
+
+fn is_default_z(z: &f64) -> bool {
+    *z == MODEL_CHANGE_Z
 }
 
 impl Default for IsolationSettings {
@@ -297,6 +339,8 @@ impl Default for IsolationSettings {
             accommodate: false,
             verify: false,
             model_weight: 1.0,
+            model_change: false,
+            model_change_z: MODEL_CHANGE_Z,
         }
     }
 }
@@ -326,6 +370,12 @@ impl IsolationSettings {
             return Err(format!(
                 "isolation.model_weight must be in (0, 1], got {}",
                 self.model_weight
+            ));
+        }
+        if !(self.model_change_z.is_finite() && self.model_change_z >= 0.0) {
+            return Err(format!(
+                "isolation.model_change_z must be finite and non-negative, got {}",
+                self.model_change_z
             ));
         }
         if self.verify && !self.accommodate {
@@ -551,6 +601,61 @@ pub fn fit(
     best
 }
 
+/// How far diagnosis `d`'s fault is from explaining the model-based
+/// channels, on the history `scratch` holds from its fit: the sum of
+/// squares of those residuals about their reference line less the fault's
+/// response, and the number of terms in it (samples × channels). On
+/// standardised residuals a fault that explains them leaves noise, about
+/// one per term. None without a sensor, model channels or enough history.
+pub fn model_misfit(
+    sig: &Responses,
+    s: &IsolationSettings,
+    scratch: &FitScratch,
+    d: &Diagnosis,
+) -> Option<(f64, usize)> {
+    let sensor = d.sensor?;
+    if sig.model.is_empty() {
+        return None;
+    }
+    let ch = sig.channels;
+    let hist = &scratch.history;
+    let have = hist.len() / ch.max(1);
+    let p = s.reference_length;
+    let len = d.decided_k.checked_sub(d.onset_k)? + 1;
+    let back_ref = len - 1 + p;
+    if len > sig.length || back_ref >= have {
+        return None;
+    }
+    let first = have - 1 - back_ref;
+    let v = match d.shape {
+        Shape::Step => &sig.step[sensor],
+        Shape::Ramp => &sig.ramp[sensor],
+    };
+    let pf = p as f64;
+    let xm = (pf - 1.0) / 2.0;
+    let (mut rss, mut terms) = (0.0, 0);
+    for c in (0..ch).filter(|&c| sig.model.get(c).copied().unwrap_or(false)) {
+        let y = |row: usize| hist[row * ch + c];
+        let mean = (0..p).map(|x| y(first + x)).sum::<f64>() / pf;
+        let slope = match s.reference {
+            Reference::Level => 0.0,
+            _ => {
+                let sxx = pf * (pf * pf - 1.0) / 12.0;
+                (0..p).map(|x| (x as f64 - xm) * y(first + x)).sum::<f64>() / sxx
+            }
+        };
+        // The stored responses are scaled by the channel's fit weight.
+        let w = sig.weights.get(c).copied().unwrap_or(1.0);
+        for tau in 0..len {
+            let line = mean + slope * (pf + tau as f64 - xm);
+            let e = y(first + p + tau) - line - d.size * v[tau * ch + c] / w;
+            rss += e * e;
+            terms += 1;
+        }
+    }
+    Some((rss, terms))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -634,6 +739,70 @@ mod tests {
             gain: best.0,
             model_change: false,
         }
+    }
+
+    #[test]
+    fn a_fault_leaves_noise_on_the_model_channels_a_model_change_does_not() {
+        // Channel 0 model-free, 1 model-based (weight 0.1). Sensor 0's
+        // fault: a step on channel 0 and a jump decaying on channel 1.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
+        let (ch, s) = (
+            2,
+            IsolationSettings {
+                window: 30,
+                max_onset_lag: 20,
+                reference_length: 60,
+                reference: Reference::Level,
+                min_gain: 0.0,
+                ..IsolationSettings::default()
+            },
+        );
+        let length = s.signature_length();
+        let step = vec![
+            (0..length)
+                .flat_map(|t| [1.0, 8.0 * (-(t as f64) / 20.0).exp()])
+                .collect::<Vec<f64>>(),
+        ];
+        let sig = Signatures {
+            length,
+            channels: ch,
+            dt: 0.01,
+            step,
+            source: "made up".into(),
+        };
+        let responses = sig
+            .responses(None, &[1.0, 0.1])
+            .with_model_channels(vec![false, true]);
+        let (now, alarm_k, onset) = (1000, 1000 - s.window, 1000 - s.window - 5);
+        let misfit = |model_change: bool, normal: &mut dyn FnMut() -> f64| {
+            let have = s.history();
+            let mut scratch = FitScratch::new(ch, &s);
+            for row in 0..have {
+                let k = now + 1 + row - have;
+                let (mut a, mut b) = (normal(), normal());
+                if k >= onset {
+                    let tau = k - onset;
+                    if model_change {
+                        // A slow rise on the model channel alone.
+                        b += 0.2 * tau as f64;
+                    } else {
+                        a += 1.5 * sig.step[0][tau * ch];
+                        b += 1.5 * sig.step[0][tau * ch + 1];
+                    }
+                }
+                scratch.history.extend_from_slice(&[a, b]);
+            }
+            let d = fit(&responses, &s, &mut scratch, alarm_k, now);
+            assert_eq!(d.sensor, Some(0));
+            let (rss, n) = model_misfit(&responses, &s, &scratch, &d).unwrap();
+            (rss, n as f64)
+        };
+        let limit = |n: f64| n + MODEL_CHANGE_Z * (2.0 * n).sqrt();
+        let (fault, n) = misfit(false, &mut normal);
+        assert!(fault < limit(n), "a fault's misfit {fault} on {n} terms");
+        let (change, n) = misfit(true, &mut normal);
+        assert!(change > 3.0 * limit(n), "a model change's misfit {change} on {n} terms");
     }
 
     #[test]

@@ -338,13 +338,13 @@ fn non_finite(
 }
 
 /// The calibration data.
-enum Data<'a> {
+pub(super) enum Data<'a> {
     Scenario(&'a Scenario),
     Logs(&'a [Log]),
 }
 
 impl Data<'_> {
-    fn name(&self) -> String {
+    pub(super) fn name(&self) -> String {
         match self {
             Data::Scenario(sc) => scenario_name(sc),
             Data::Logs(l) => l
@@ -355,7 +355,7 @@ impl Data<'_> {
     }
 
     /// Feed run `i` of a pass (a scenario run on that pass's streams, or log i).
-    fn drive(
+    pub(super) fn drive(
         &self,
         run: RunId,
         f: impl FnMut(&Feed<'_>) -> Result<(), EvalError>,
@@ -414,7 +414,12 @@ pub fn calibrate(
     let stats_runs = s.calibration.stats_runs;
     let thr_runs = threshold_runs(sc, s);
     let held = super::held_out_runs(sc, s);
-    let total = stats_runs + thr_runs + held + s.calibration.signature_runs;
+    let fit_runs = if gens.iter().any(super::bound_fit::bounded) {
+        stats_runs
+    } else {
+        0
+    };
+    let total = fit_runs + stats_runs + thr_runs + held + s.calibration.signature_runs;
     let done = std::sync::atomic::AtomicUsize::new(0);
     let tick = || {
         progress(
@@ -423,6 +428,8 @@ pub fn calibrate(
         )
     };
     let per_run = (sc.duration - s.settle).max(sc.plant.dt);
+    let settle = settle_samples(s, sc.plant.dt);
+    let gens = &super::bound_fit::fit_bounds(&data, gens, fit_runs, settle, &tick)?;
     let mut cal = calibrate_data(&data, gens, plans, s, stats_runs, thr_runs, per_run, &tick)?;
     let noise: Vec<f64> = sc.noise_std.to_vec();
     signatures_from_scenario(&clean, gens, plans, s, &noise, &mut cal, &tick)?;
@@ -472,6 +479,8 @@ pub fn calibrate_on_logs(
     }
     let block = ((block_s / dt).round() as usize).max(1);
     let data = Data::Logs(logs);
+    let settle = settle_samples(s, dt);
+    let gens = &super::bound_fit::fit_bounds(&data, gens, logs.len(), settle, &|| {})?;
     let mut cal = calibrate_data_blocks(
         &data,
         gens,

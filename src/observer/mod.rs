@@ -1,7 +1,8 @@
 //! Observers: the observer file format (eq. 11 parameters plus how they were
 //! obtained), the residual-generator trait, the UIO of eq. (11) and the EKF
-//! baseline.
+//! baseline, the generalized momentum observer and its state-dependent bound.
 
+pub mod bound;
 mod compensation;
 mod ekf;
 mod file;
@@ -10,6 +11,7 @@ mod momentum;
 mod spec;
 mod uio;
 
+pub use bound::{BoundFit, StateBound};
 pub use compensation::{Compensation, NonlinearStep};
 pub use ekf::{Ekf, TwoLinkEkf};
 pub use file::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};

@@ -32,6 +32,7 @@
 
 #![allow(non_snake_case)]
 
+use super::bound::{StateBound, features};
 use super::{Measurement, ResidualGenerator};
 use crate::model::{Arm, Coulomb, SerialArm, TwoLinkArm};
 use serde::{Deserialize, Serialize};
@@ -66,7 +67,7 @@ impl Default for RlsSettings {
 }
 
 /// Settings of the generalized momentum observer.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MomentumSettings {
     /// K (1/s): the residual is the external torque low-passed at K.
@@ -77,6 +78,10 @@ pub struct MomentumSettings {
     /// Estimate the arm's base parameters online (the paper's arm).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub adapt: Option<RlsSettings>,
+    /// Divide each residual by its state-dependent bound (see
+    /// [`super::bound`]); empty coefficients ask calibration to fit them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bound: Option<StateBound>,
 }
 
 impl Default for MomentumSettings {
@@ -85,6 +90,7 @@ impl Default for MomentumSettings {
             gain: 2.0,
             coulomb_smoothing: 0.05,
             adapt: None,
+            bound: None,
         }
     }
 }
@@ -209,7 +215,8 @@ pub struct Momentum {
     prior_std: Vec<f64>,
     // The running state, laid out in `state` (see `save_state`):
     // [k, u_prev (n), τ_f (n), s (n), p_prev (n), β_prev (n),
-    //  Y_p prev (n np), Y_β prev (n np), W (n np), θ̂ (np), P (np²)].
+    //  Y_p prev (n np), Y_β prev (n np), W (n np), θ̂ (np), P (np²),
+    //  H[q̇] (n)].
     state: Vec<f64>,
     // Scratch.
     p: Vec<f64>,
@@ -217,6 +224,7 @@ pub struct Momentum {
     yp: Vec<f64>,
     yb: Vec<f64>,
     pw: Vec<f64>,
+    rates_before: Vec<f64>,
 }
 
 /// Offsets of the parts of [`Momentum`]'s state.
@@ -231,6 +239,7 @@ struct Layout {
     w: usize,
     theta: usize,
     cov: usize,
+    rates: usize,
     len: usize,
 }
 
@@ -246,6 +255,7 @@ impl Layout {
         let w = yb + n * np;
         let theta = w + n * np;
         let cov = theta + np;
+        let rates = cov + np * np;
         Self {
             u,
             tf,
@@ -257,7 +267,8 @@ impl Layout {
             w,
             theta,
             cov,
-            len: cov + np * np,
+            rates,
+            len: rates + n,
         }
     }
 }
@@ -282,6 +293,7 @@ impl Momentum {
         let mut m = Self {
             model,
             a: (-settings.gain * dt).exp(),
+            rates_before: vec![0.0; n],
             settings,
             dt,
             n,
@@ -344,6 +356,40 @@ impl Momentum {
                 Model::serial_terms(arm, q, qd, coulomb, &mut self.p, &mut self.beta);
             }
         }
+    }
+
+    /// Filter the rates `qd` (H, the residual's own low-pass) and, with a
+    /// fitted bound, divide the residuals by it (see [`super::bound`]).
+    fn bound(&mut self, qd: &[f64], r: &mut [f64]) {
+        let l = Layout::of(self.n, self.np);
+        let first = self.state[0] == 0.0;
+        let h = &mut self.state[l.rates..l.rates + self.n];
+        self.rates_before.copy_from_slice(h);
+        for (f, v) in h.iter_mut().zip(qd) {
+            *f = if first {
+                *v
+            } else {
+                self.a * *f + (1.0 - self.a) * v
+            };
+        }
+        let Some(b) = self.settings.bound.as_ref().filter(|b| !b.is_unfitted()) else {
+            return;
+        };
+        let (acc, vel) = features(&self.rates_before, h, self.dt);
+        let acc = if first { 0.0 } else { acc };
+        for (i, ri) in r.iter_mut().enumerate().take(self.n) {
+            *ri /= b.scale(i, acc, vel);
+        }
+    }
+
+    /// The features (‖q̈‖, ‖q̇‖) of the last sample (for fitting a bound).
+    pub fn features(&self) -> (f64, f64) {
+        let l = Layout::of(self.n, self.np);
+        let h = &self.state[l.rates..l.rates + self.n];
+        if self.state[0] <= 1.0 {
+            return (0.0, features(h, h, self.dt).1);
+        }
+        features(&self.rates_before, h, self.dt)
     }
 
     /// One RLS step on the observation τ_f = W θ (rows of W in `self.state`).
@@ -438,6 +484,7 @@ impl ResidualGenerator for Momentum {
         } else {
             r[..n].fill(0.0);
         }
+        self.bound(&qd[..n], r);
         let st = &mut self.state;
         st[l.p..l.p + n].copy_from_slice(&self.p);
         st[l.b..l.b + n].copy_from_slice(&self.beta);

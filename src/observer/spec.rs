@@ -83,6 +83,10 @@ impl GeneratorSpec {
         settings
             .validate()
             .map_err(|m| SpecError::new("momentum", m))?;
+        if let Some(b) = &settings.bound {
+            b.validate(arm.joints())
+                .map_err(|m| SpecError::new("momentum.bound", m))?;
+        }
         if settings.adapt.is_some() && !matches!(arm, Arm::TwoLink(_)) {
             return Err(SpecError::new(
                 "momentum.adapt",
@@ -282,7 +286,7 @@ impl GeneratorSpec {
             }
             GeneratorSpec::Momentum {
                 arm, dt, settings, ..
-            } => Box::new(Momentum::new(arm, *dt, *settings)),
+            } => Box::new(Momentum::new(arm, *dt, settings.clone())),
         }
     }
 
@@ -359,7 +363,7 @@ impl GeneratorSpec {
                     fd: arm.fd,
                     fs: arm.fs,
                     dt: *dt,
-                    settings: *settings,
+                    settings: settings.clone(),
                 }
             }
         })
@@ -544,11 +548,21 @@ impl GeneratorRecord {
                 settings
                     .validate()
                     .map_err(|m| SpecError::new(f("settings"), m))?;
+                if let Some(b) = &settings.bound {
+                    b.validate(2)
+                        .map_err(|m| SpecError::new(f("settings.bound"), m))?;
+                    if b.is_unfitted() {
+                        return Err(SpecError::new(
+                            f("settings.bound"),
+                            "has no coefficients: a detector file carries a fitted bound (calibrate with --momentum-bound fits one)",
+                        ));
+                    }
+                }
                 Ok(GeneratorSpec::Momentum {
                     name: name.clone(),
                     arm: Arm::TwoLink(arm),
                     dt: *dt,
-                    settings: *settings,
+                    settings: settings.clone(),
                 })
             }
         }
