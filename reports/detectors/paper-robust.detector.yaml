@@ -160,6 +160,7 @@ isolation:
   accommodate: true
   verify: true
   model_weight: 0.1
+  model_change: true
 settle: 500
 provenance:
   source: "scenario designs/scenarios/robust/paper-robust.yaml (faults removed, disturbances kept; a member of its family per run)"
@@ -208,10 +209,10 @@ provenance:
       gumbel_holds: true
   budget_held: true
   held_out:
-    alarms: 9
+    alarms: 2
     hours: 8.870694444444444
-    per_hour: 1.0145767117067748
-    upper_95_per_hour: 1.7704607593547936
+    per_hour: 0.2254614914903944
+    upper_95_per_hour: 0.7097295100514853
   lag1_before: [0.9245078483768, 0.9541315169307804, 0.0015588022542821368, 0.1354220350403618]
   lag1_after: [0.9399627931200145, 0.9367464421736519, -0.0003580160705366342, 0.13927660988843749]
   family:

@@ -802,7 +802,10 @@ mod tests {
         let (fault, n) = misfit(false, &mut normal);
         assert!(fault < limit(n), "a fault's misfit {fault} on {n} terms");
         let (change, n) = misfit(true, &mut normal);
-        assert!(change > 3.0 * limit(n), "a model change's misfit {change} on {n} terms");
+        assert!(
+            change > 3.0 * limit(n),
+            "a model change's misfit {change} on {n} terms"
+        );
     }
 
     #[test]
