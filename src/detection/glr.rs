@@ -129,6 +129,10 @@ pub struct Glr {
     weight: f64,
     /// The longest post-jump segment.
     max_length: usize,
+    /// Per channel (drift only): the candidate that gave the statistic at
+    /// the last sample, tried first at the next: a high maximum early lets
+    /// the others stop sooner. The maximum is the same in any order.
+    last_best: Vec<usize>,
 }
 
 impl Glr {
@@ -209,6 +213,7 @@ impl Glr {
             after,
             weight: s.drift_weight,
             max_length: s.max_length,
+            last_best: vec![0; if drifting { c } else { 0 }],
         }
     }
 }
@@ -220,7 +225,7 @@ impl Glr {
     /// The statistic of channels `c0 .. c0 + N` at ring position `i` (the
     /// newest sum's): the largest over the candidates of δ̂² / Var(δ̂).
     #[inline(always)]
-    fn chunk<const N: usize>(&self, i: usize, c0: usize) -> [f64; N] {
+    fn chunk<const N: usize>(&mut self, i: usize, c0: usize) -> [f64; N] {
         let nc = self.total.len();
         let (buf, mask, p) = (&self.buf, self.mask, self.p);
         let h = p / 2;
@@ -245,11 +250,22 @@ impl Glr {
         let have = self.candidates.iter().take_while(|c| i >= c.l + p);
         match self.reference {
             Reference::Drift => {
-                for cand in have {
-                    for (c, st) in stat.iter_mut().enumerate() {
-                        let v = self.drift_stat(i, c0 + c, cand.l, *st);
-                        *st = if v > *st { v } else { *st };
+                let n = have.count();
+                for (c, st) in stat.iter_mut().enumerate() {
+                    if n == 0 {
+                        break;
                     }
+                    let first = self.last_best[c0 + c].min(n - 1);
+                    let order = std::iter::once(first).chain((0..n).filter(|&j| j != first));
+                    let mut best = first;
+                    for j in order {
+                        let v = self.drift_stat(i, c0 + c, self.candidates[j].l, *st);
+                        if v > *st {
+                            *st = v;
+                            best = j;
+                        }
+                    }
+                    self.last_best[c0 + c] = best;
                 }
             }
             Reference::Level => {
