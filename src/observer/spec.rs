@@ -172,7 +172,7 @@ impl GeneratorSpec {
                 format!("EKF with the {} residual", settings.residual)
             }
             GeneratorSpec::Momentum { settings, .. } => format!(
-                "generalized momentum observer (K = {} 1/s{})",
+                "generalized momentum observer (K = {} 1/s{}{})",
                 settings.gain,
                 match &settings.adapt {
                     Some(a) => format!(
@@ -180,6 +180,10 @@ impl GeneratorSpec {
                         a.memory_s
                     ),
                     None => String::new(),
+                },
+                match &settings.bound {
+                    Some(_) => ", divided by its state-dependent bound",
+                    None => "",
                 }
             ),
         }
