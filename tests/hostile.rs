@@ -1151,4 +1151,28 @@ fn momentum_records_in_detector_files_are_checked() {
         &["detect", bad.to_str().unwrap(), "--csv", "none.csv"],
         &["bad.detector.yaml", "settings.bound", "has no coefficients"],
     );
+    // The file as calibrated runs on a recorded log.
+    let csv = dir.path().join("run.csv");
+    let sim = run(&["simulate", &paper, "--csv", csv.to_str().unwrap()]);
+    assert!(
+        sim.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    let det = run(&[
+        "detect",
+        out.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        det.status.success(),
+        "{}",
+        String::from_utf8_lossy(&det.stderr)
+    );
+    let alarms = String::from_utf8_lossy(&det.stdout);
+    assert!(
+        alarms.starts_with("start,end,sensor,size,diagnosis"),
+        "{alarms}"
+    );
 }
