@@ -135,16 +135,18 @@ impl CoreParts {
         m.get(c).copied().unwrap_or(false) && m.iter().any(|b| !b)
     }
 
+    /// [`discounted`](Self::discounted), per channel.
+    fn discounted_mask(&self) -> Vec<bool> {
+        (0..self.model_channels.len())
+            .map(|c| self.discounted(c))
+            .collect()
+    }
+
     /// The hypothesis fit's weight per channel (empty: all 1).
     fn fit_weights(&self) -> Vec<f64> {
-        (0..self.model_channels.len())
-            .map(|c| {
-                if self.discounted(c) {
-                    self.isolation.model_weight
-                } else {
-                    1.0
-                }
-            })
+        self.discounted_mask()
+            .into_iter()
+            .map(|d| if d { self.isolation.model_weight } else { 1.0 })
             .collect()
     }
 }
@@ -213,11 +215,7 @@ impl DetectorCore {
             }
         }
         parts.isolation.validate()?;
-        if parts.isolation.model_change && !(0..c).any(|i| parts.discounted(i)) {
-            return Err(
-                "isolation.model_change needs model-based and model-free residuals (a momentum observer or EKF beside a kinematic observer, say)".into(),
-            );
-        }
+        parts.isolation.check_model_change(&parts.model_channels)?;
         parts.test.validate_channels(c)?;
         let test = super::build_test(&parts.test, &parts.calibration);
         let whitener = match &parts.calibration {
@@ -230,11 +228,7 @@ impl DetectorCore {
             .map(|s| {
                 let r = s.responses(whitener, &parts.fit_weights());
                 if parts.isolation.model_change {
-                    r.with_model_channels(
-                        (0..parts.model_channels.len())
-                            .map(|c| parts.discounted(c))
-                            .collect(),
-                    )
+                    r.with_model_channels(parts.discounted_mask())
                 } else {
                     r
                 }
@@ -915,9 +909,9 @@ pub struct Detector {
 }
 
 /// Per residual channel of `generators`: whether it is model-based.
-pub fn model_channels(generators: &[GeneratorSpec]) -> Vec<bool> {
+pub fn model_channels<'a>(generators: impl IntoIterator<Item = &'a GeneratorSpec>) -> Vec<bool> {
     generators
-        .iter()
+        .into_iter()
         .flat_map(|g| std::iter::repeat_n(g.model_based(), g.n_residuals()))
         .collect()
 }

@@ -392,6 +392,18 @@ impl IsolationSettings {
         Ok(())
     }
 
+    /// With `model_change`: whether the residuals, model-based where
+    /// `model_channels` says so, are a mix of both kinds it needs.
+    pub fn check_model_change(&self, model_channels: &[bool]) -> Result<(), String> {
+        let kind = |m: bool| model_channels.contains(&m);
+        if self.model_change && !(kind(true) && kind(false)) {
+            return Err(
+                "isolation.model_change needs model-based and model-free residuals (a momentum observer or EKF beside a kinematic observer, say)".into(),
+            );
+        }
+        Ok(())
+    }
+
     /// Samples of history the fit needs.
     pub fn history(&self) -> usize {
         self.reference_length + self.max_onset_lag + self.window + 1
@@ -450,6 +462,51 @@ impl FitScratch {
     }
 }
 
+/// The reference segment of p samples before an onset, x = 0..p−1 oldest
+/// first: its sums and the line through them, the same for the fit and
+/// for what a fitted fault leaves.
+#[derive(Debug, Clone, Copy)]
+struct ReferenceLine {
+    p: usize,
+    pf: f64,
+    /// Centre x̄ of x = 0..p−1.
+    xm: f64,
+    /// Σ (x − x̄)².
+    sxx: f64,
+}
+
+impl ReferenceLine {
+    fn new(p: usize) -> Self {
+        let pf = p as f64;
+        Self {
+            p,
+            pf,
+            xm: (pf - 1.0) / 2.0,
+            sxx: pf * (pf * pf - 1.0) / 12.0,
+        }
+    }
+
+    /// Σ y and Σ (x − x̄) y of the segment's samples `y(x)`.
+    fn sums(&self, y: impl Fn(usize) -> f64) -> (f64, f64) {
+        let (mut a, mut b) = (0.0, 0.0);
+        for x in 0..self.p {
+            let v = y(x);
+            a += v;
+            b += (x as f64 - self.xm) * v;
+        }
+        (a, b)
+    }
+
+    /// The line's mean and slope from those sums, under `reference`.
+    fn line(&self, (sy, sxy): (f64, f64), reference: Reference) -> (f64, f64) {
+        let slope = match reference {
+            Reference::Level => 0.0,
+            Reference::Trend | Reference::Extrapolated | Reference::Drift => sxy / self.sxx,
+        };
+        (sy / self.pf, slope)
+    }
+}
+
 /// Fit every hypothesis. `scratch.history` holds the last `have` residual
 /// vectors on the scale of `sig` (standardised, or whitened), oldest
 /// first, the newest being sample `now`.
@@ -486,9 +543,8 @@ pub fn fit(
     };
     let hist = &scratch.history;
     let sums = &mut scratch.sums;
-    let pf = p as f64;
-    let xm = (pf - 1.0) / 2.0; // centre of x = 0..p−1 (oldest first)
-    let sxx = pf * (pf * pf - 1.0) / 12.0;
+    let reference = ReferenceLine::new(p);
+    let (pf, xm) = (reference.pf, reference.xm);
     let y = |row: usize, c: usize| hist[row * ch + c];
     // The oldest reference row of the previous onset tried.
     let mut prev_first: Option<usize> = None;
@@ -517,14 +573,8 @@ pub fn fit(
                 }
             }
             _ => {
-                for (c, (sy, sxy)) in sums.iter_mut().enumerate() {
-                    let (mut a, mut b) = (0.0, 0.0);
-                    for x in 0..p {
-                        let v = y(first + x, c);
-                        a += v;
-                        b += (x as f64 - xm) * v;
-                    }
-                    (*sy, *sxy) = (a, b);
+                for (c, sum) in sums.iter_mut().enumerate() {
+                    *sum = reference.sums(|x| y(first + x, c));
                 }
             }
         }
@@ -570,12 +620,8 @@ pub fn fit(
                     continue;
                 }
                 let mut a = dots[sensor * shapes.len() + si];
-                for (c, &(sy, sxy)) in sums.iter().enumerate() {
-                    let mean = sy / pf;
-                    let slope = match s.reference {
-                        Reference::Level => 0.0,
-                        Reference::Trend | Reference::Extrapolated | Reference::Drift => sxy / sxx,
-                    };
+                for (c, &sum) in sums.iter().enumerate() {
+                    let (mean, slope) = reference.line(sum, s.reference);
                     a -= (mean + slope * (pf - xm)) * vs.s0[len * ch + c]
                         + slope * vs.s1[len * ch + c];
                 }
@@ -631,23 +677,16 @@ pub fn model_misfit(
         Shape::Step => &sig.step[sensor],
         Shape::Ramp => &sig.ramp[sensor],
     };
-    let pf = p as f64;
-    let xm = (pf - 1.0) / 2.0;
+    let reference = ReferenceLine::new(p);
     let (mut rss, mut terms) = (0.0, 0);
     for c in (0..ch).filter(|&c| sig.model.get(c).copied().unwrap_or(false)) {
         let y = |row: usize| hist[row * ch + c];
-        let mean = (0..p).map(|x| y(first + x)).sum::<f64>() / pf;
-        let slope = match s.reference {
-            Reference::Level => 0.0,
-            _ => {
-                let sxx = pf * (pf * pf - 1.0) / 12.0;
-                (0..p).map(|x| (x as f64 - xm) * y(first + x)).sum::<f64>() / sxx
-            }
-        };
+        let sums = reference.sums(|x| y(first + x));
+        let (mean, slope) = reference.line(sums, s.reference);
         // The stored responses are scaled by the channel's fit weight.
         let w = sig.weights.get(c).copied().unwrap_or(1.0);
         for tau in 0..len {
-            let line = mean + slope * (pf + tau as f64 - xm);
+            let line = mean + slope * (reference.pf + tau as f64 - reference.xm);
             let e = y(first + p + tau) - line - d.size * v[tau * ch + c] / w;
             rss += e * e;
             terms += 1;

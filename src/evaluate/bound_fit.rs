@@ -20,7 +20,8 @@ pub(super) fn fit_bounds(
     if wanted.is_empty() {
         return Ok(gens.to_vec());
     }
-    let fresh = |g: usize| -> (Momentum, usize) {
+    // The observer as it runs before its bound is known.
+    let unbounded = |g: usize| -> Momentum {
         let GeneratorSpec::Momentum {
             arm, dt, settings, ..
         } = &gens[g]
@@ -29,19 +30,17 @@ pub(super) fn fit_bounds(
         };
         let mut s = settings.clone();
         s.bound = None;
-        (Momentum::new(arm, *dt, s), gens[g].n_residuals())
+        Momentum::new(arm, *dt, s)
     };
-    let mut fits: Vec<BoundFit> = wanted.iter().map(|&g| BoundFit::new(fresh(g).1)).collect();
+    let joints = |g: usize| gens[g].n_residuals();
+    let mut fits: Vec<BoundFit> = wanted.iter().map(|&g| BoundFit::new(joints(g))).collect();
     let name = data.name();
     in_run_order(
         runs as u64,
         |i| {
             let mut obs: Vec<(Momentum, Vec<f64>, BoundFit)> = wanted
                 .iter()
-                .map(|&g| {
-                    let (m, n) = fresh(g);
-                    (m, vec![0.0; n], BoundFit::new(n))
-                })
+                .map(|&g| (unbounded(g), vec![0.0; joints(g)], BoundFit::new(joints(g))))
                 .collect();
             data.drive(RunId::Calibration(i), |s| {
                 let m = Measurement {

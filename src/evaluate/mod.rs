@@ -490,13 +490,10 @@ pub fn check_inputs(
         p.test
             .validate_channels(channels)
             .map_err(|m| EvalError::Settings(format!("{}: {m}", p.name)))?;
-        let kinds = |model: bool| p.generators.iter().any(|&g| gens[g].model_based() == model);
-        if p.isolation.model_change && !(kinds(true) && kinds(false)) {
-            return bad(format!(
-                "{}: isolation.model_change needs model-based and model-free residuals (a momentum observer or EKF beside a kinematic observer, say)",
-                p.name
-            ));
-        }
+        let own = p.generators.iter().map(|&g| &gens[g]);
+        p.isolation
+            .check_model_change(&crate::detection::detector::model_channels(own))
+            .map_err(|m| EvalError::Settings(format!("{}: {m}", p.name)))?;
         if p.test.kind == TestKind::Adaptive && n as u64 > MAX_ADAPTIVE_SAMPLES {
             return bad(format!(
                 "the adaptive band stores one band per sample; runs of {n} samples exceed its limit of {MAX_ADAPTIVE_SAMPLES}: use the fixed or online band"

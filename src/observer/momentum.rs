@@ -225,6 +225,8 @@ pub struct Momentum {
     yb: Vec<f64>,
     pw: Vec<f64>,
     rates_before: Vec<f64>,
+    /// (‖q̈‖, ‖q̇‖) of the last sample, what a bound divides by.
+    features: (f64, f64),
 }
 
 /// Offsets of the parts of [`Momentum`]'s state.
@@ -294,6 +296,7 @@ impl Momentum {
             model,
             a: (-settings.gain * dt).exp(),
             rates_before: vec![0.0; n],
+            features: (0.0, 0.0),
             settings,
             dt,
             n,
@@ -372,24 +375,19 @@ impl Momentum {
                 self.a * *f + (1.0 - self.a) * v
             };
         }
+        let (acc, vel) = features(&self.rates_before, h, self.dt);
+        self.features = (if first { 0.0 } else { acc }, vel);
         let Some(b) = self.settings.bound.as_ref().filter(|b| !b.is_unfitted()) else {
             return;
         };
-        let (acc, vel) = features(&self.rates_before, h, self.dt);
-        let acc = if first { 0.0 } else { acc };
         for (i, ri) in r.iter_mut().enumerate().take(self.n) {
-            *ri /= b.scale(i, acc, vel);
+            *ri /= b.scale(i, self.features.0, self.features.1);
         }
     }
 
     /// The features (‖q̈‖, ‖q̇‖) of the last sample (for fitting a bound).
     pub fn features(&self) -> (f64, f64) {
-        let l = Layout::of(self.n, self.np);
-        let h = &self.state[l.rates..l.rates + self.n];
-        if self.state[0] <= 1.0 {
-            return (0.0, features(h, h, self.dt).1);
-        }
-        features(&self.rates_before, h, self.dt)
+        self.features
     }
 
     /// One RLS step on the observation τ_f = W θ (rows of W in `self.state`).
