@@ -752,66 +752,43 @@ fn a_detector_that_breaks_its_budget_held_out_is_refused_and_a_family_is_recorde
 fn the_momentum_observer_s_flags_are_checked() {
     let paper = repo("designs/scenarios/paper.yaml");
     let puma = repo("designs/scenarios/plants/puma560.yaml");
-    assert_fails(
-        &run(&[
-            "evaluate",
-            "--scenario",
+    for (scenario, flags, needles) in [
+        (
             &paper,
-            "--momentum",
-            "--momentum-gain",
-            "0",
-        ]),
-        &["--momentum", "momentum.gain"],
-    );
-    assert_fails(
-        &run(&[
-            "evaluate",
-            "--scenario",
+            &["--momentum-gain", "0"][..],
+            &["--momentum", "momentum.gain"][..],
+        ),
+        (
             &paper,
-            "--momentum",
-            "--momentum-adapt",
-            "--rls-memory",
-            "-3",
-        ]),
-        &["momentum.adapt.memory_s"],
-    );
-    // Online estimation is the closed-form arm's; the PUMA's observer runs
-    // on its URDF model.
-    assert_fails(
-        &run(&[
-            "evaluate",
-            "--scenario",
+            &["--momentum-adapt", "--rls-memory", "-3"],
+            &["momentum.adapt.memory_s"],
+        ),
+        // Online estimation is the closed-form arm's; the PUMA's observer
+        // runs on its URDF model.
+        (
             &puma,
-            "--momentum",
-            "--momentum-adapt",
-        ]),
-        &["momentum.adapt", "closed-form"],
-    );
+            &["--momentum-adapt"],
+            &["momentum.adapt", "closed-form"],
+        ),
+        // A model change is told from a sensor fault by model-free
+        // residuals beside model-based ones: the momentum observer alone
+        // has none.
+        (
+            &paper,
+            &["--model-change"],
+            &["isolation.model_change", "model-free"],
+        ),
+        (
+            &paper,
+            &["--model-change", "--model-change-z", "-1"],
+            &["isolation.model_change_z"],
+        ),
+    ] {
+        let mut args = vec!["evaluate", "--scenario", scenario, "--momentum"];
+        args.extend_from_slice(flags);
+        assert_fails(&run(&args), needles);
+    }
     // A flag of the observer without it is refused by the parser.
     let out = run(&["evaluate", "--scenario", &paper, "--momentum-gain", "3"]);
     assert_eq!(out.status.code(), Some(2));
-    // A model change is told from a sensor fault by model-free residuals
-    // beside model-based ones: the momentum observer alone has none.
-    assert_fails(
-        &run(&[
-            "evaluate",
-            "--scenario",
-            &paper,
-            "--momentum",
-            "--model-change",
-        ]),
-        &["isolation.model_change", "model-free"],
-    );
-    assert_fails(
-        &run(&[
-            "evaluate",
-            "--scenario",
-            &paper,
-            "--momentum",
-            "--model-change",
-            "--model-change-z",
-            "-1",
-        ]),
-        &["isolation.model_change_z"],
-    );
 }

@@ -4,7 +4,7 @@
 //! quickly, without a panic.
 
 mod common;
-use common::{assert_fails, repo, run};
+use common::{assert_fails, assert_ok, repo, run};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
@@ -1068,7 +1068,7 @@ fn momentum_records_in_detector_files_are_checked() {
     let dir = tempfile::tempdir().unwrap();
     let paper = common::repo("designs/scenarios/paper.yaml");
     let out = dir.path().join("m.detector.yaml");
-    let ok = run(&[
+    assert_ok(run(&[
         "calibrate",
         "--scenario",
         &paper,
@@ -1090,12 +1090,7 @@ fn momentum_records_in_detector_files_are_checked() {
         "-q",
         "-o",
         out.to_str().unwrap(),
-    ]);
-    assert!(
-        ok.status.success(),
-        "{}",
-        String::from_utf8_lossy(&ok.stderr)
-    );
+    ]));
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(text.contains("kind: momentum"), "{text}");
     for (from, to, want) in [
@@ -1153,23 +1148,13 @@ fn momentum_records_in_detector_files_are_checked() {
     );
     // The file as calibrated runs on a recorded log.
     let csv = dir.path().join("run.csv");
-    let sim = run(&["simulate", &paper, "--csv", csv.to_str().unwrap()]);
-    assert!(
-        sim.status.success(),
-        "{}",
-        String::from_utf8_lossy(&sim.stderr)
-    );
-    let det = run(&[
+    assert_ok(run(&["simulate", &paper, "--csv", csv.to_str().unwrap()]));
+    let det = assert_ok(run(&[
         "detect",
         out.to_str().unwrap(),
         "--csv",
         csv.to_str().unwrap(),
-    ]);
-    assert!(
-        det.status.success(),
-        "{}",
-        String::from_utf8_lossy(&det.stderr)
-    );
+    ]));
     let alarms = String::from_utf8_lossy(&det.stdout);
     assert!(
         alarms.starts_with("start,end,sensor,size,diagnosis"),

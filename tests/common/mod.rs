@@ -51,6 +51,16 @@ pub fn repo(p: &str) -> String {
         .to_string()
 }
 
+/// Assert a success, showing stderr if not; the output.
+pub fn assert_ok(out: std::process::Output) -> std::process::Output {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// Assert a clean failure: exit code 2, no panic, stderr containing every `needle`.
 pub fn assert_fails(out: &std::process::Output, needles: &[&str]) {
     let err = String::from_utf8_lossy(&out.stderr);
