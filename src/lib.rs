@@ -59,10 +59,12 @@ pub mod metrics;
 pub mod model;
 pub mod observer;
 pub mod qp;
+#[cfg(feature = "report")]
 pub mod report;
 pub mod scenario;
 pub mod settings;
 pub mod spec;
+#[cfg(feature = "report")]
 pub mod study;
 
 pub use error::{Error, Result};
