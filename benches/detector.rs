@@ -14,7 +14,7 @@ use std::hint::black_box;
 use std::path::Path;
 use uio_fdi::conditions::System;
 use uio_fdi::detection::{Detector, DetectorFile, IsolationSettings, TestKind, TestSettings};
-use uio_fdi::evaluate::{CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate};
+use uio_fdi::evaluate::{self, CalibrationSettings, EvaluationSettings, calibrate};
 use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement, ObserverFile};
 use uio_fdi::scenario::{Scenario, Trace, simulate};
 
@@ -38,17 +38,11 @@ fn per_sample(c: &mut Criterion) {
         compensated,
         GeneratorSpec::ekf(&sc.plant, &sc.noise_variances()).unwrap(),
     ];
-    let plans: Vec<DetectorPlan> = gens
-        .iter()
-        .enumerate()
-        .map(|(g, spec)| DetectorPlan {
-            name: format!("{}/glr", spec.name()),
-            generators: vec![g],
-            test: TestSettings::of(TestKind::Glr),
-            isolation: IsolationSettings::default(),
-            rates: None,
-        })
-        .collect();
+    let plans = evaluate::plans_for(
+        &gens,
+        &[TestSettings::of(TestKind::Glr)],
+        IsolationSettings::default(),
+    );
     let s = EvaluationSettings {
         calibration: CalibrationSettings {
             hours: Some(0.2),

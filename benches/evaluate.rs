@@ -9,9 +9,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::path::Path;
 use uio_fdi::conditions::System;
 use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
-use uio_fdi::evaluate::{
-    CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate, evaluate,
-};
+use uio_fdi::evaluate::{CalibrationSettings, EvaluationSettings, calibrate, evaluate, plans_for};
 use uio_fdi::observer::{GeneratorSpec, ObserverFile};
 use uio_fdi::scenario::Scenario;
 
@@ -29,17 +27,11 @@ fn monte_carlo(c: &mut Criterion) {
         },
         GeneratorSpec::ekf(&sc.plant, &sc.noise_variances()).unwrap(),
     ];
-    let plans: Vec<DetectorPlan> = gens
-        .iter()
-        .enumerate()
-        .map(|(g, spec)| DetectorPlan {
-            name: format!("{}/glr", spec.name()),
-            generators: vec![g],
-            test: TestSettings::of(TestKind::Glr),
-            isolation: IsolationSettings::default(),
-            rates: None,
-        })
-        .collect();
+    let plans = plans_for(
+        &gens,
+        &[TestSettings::of(TestKind::Glr)],
+        IsolationSettings::default(),
+    );
     let s = EvaluationSettings {
         runs: 20,
         calibration: CalibrationSettings {

@@ -61,6 +61,61 @@ impl Log {
         self.len() as f64 * self.dt
     }
 
+    /// A log from samples in memory: `y` row-major with `sensors` values per
+    /// sample, `u` with `inputs`, the first sample at `t0`, `dt` apart. The
+    /// same checks as [`read`](Self::read): as many samples in both, finite
+    /// values, at least one and at most [`MAX_LOG_SAMPLES`] samples.
+    pub fn from_samples(
+        t0: f64,
+        dt: f64,
+        y: Vec<f64>,
+        u: Vec<f64>,
+        sensors: usize,
+        inputs: usize,
+    ) -> std::result::Result<Log, SpecError> {
+        let bad = |field: &str, m: String| Err(SpecError::new(field, m));
+        if !(dt.is_finite() && dt > 0.0) || !t0.is_finite() {
+            return bad(
+                "dt",
+                format!("dt must be positive and t0 finite, got {dt} and {t0}"),
+            );
+        }
+        if sensors == 0 || y.len() % sensors != 0 || u.len() != y.len() / sensors * inputs {
+            return bad(
+                "samples",
+                format!(
+                    "{} measurements and {} inputs are not whole samples of {sensors} and {inputs}",
+                    y.len(),
+                    u.len()
+                ),
+            );
+        }
+        let n = y.len() / sensors;
+        if n == 0 || n > MAX_LOG_SAMPLES {
+            return bad(
+                "samples",
+                format!("a log has 1 to {MAX_LOG_SAMPLES} samples, got {n}"),
+            );
+        }
+        for (name, v, width) in [("y", &y, sensors), ("u", &u, inputs)] {
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return bad(
+                    &format!("{name}[{}, {}]", i / width, i % width),
+                    format!("must be finite, got {}", v[i]),
+                );
+            }
+        }
+        Ok(Log {
+            path: PathBuf::from("<memory>"),
+            t0,
+            dt,
+            sensors,
+            inputs,
+            y,
+            u,
+        })
+    }
+
     /// Read a log with `sensors` measurement and `inputs` input columns,
     /// sampled at `dt` (rows must be `dt` apart within 1e-6 relative).
     pub fn read(path: &Path, sensors: usize, inputs: usize, dt: f64) -> Result<Log> {

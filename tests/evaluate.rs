@@ -167,18 +167,8 @@ fn uio(name: &str, params: uio_fdi::conditions::UioParams) -> GeneratorSpec {
 }
 
 fn plans(gens: &[GeneratorSpec], kinds: &[TestKind]) -> Vec<DetectorPlan> {
-    gens.iter()
-        .enumerate()
-        .flat_map(|(g, spec)| {
-            kinds.iter().map(move |&k| DetectorPlan {
-                name: format!("{}/{k}", spec.name()),
-                generators: vec![g],
-                test: TestSettings::of(k),
-                isolation: IsolationSettings::default(),
-                rates: None,
-            })
-        })
-        .collect()
+    let tests: Vec<TestSettings> = kinds.iter().map(|&k| TestSettings::of(k)).collect();
+    uio_fdi::evaluate::plans_for(gens, &tests, IsolationSettings::default())
 }
 
 fn small() -> EvaluationSettings {

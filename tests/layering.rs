@@ -1,5 +1,5 @@
 //! The library's top-level modules import one another without cycles, and
-//! the README's layout section shows their graph as it is.
+//! DEVELOPERS.md shows their graph as it is.
 //!
 //! A module's dependencies are the `crate::<module>` paths in its code
 //! (comments are left out: a doc link is not a dependency). The binary's
@@ -149,7 +149,7 @@ fn layers(g: &Graph) -> BTreeMap<String, usize> {
     memo
 }
 
-/// The graph as the README prints it: one line per module, lowest layer
+/// The graph as DEVELOPERS.md prints it: one line per module, lowest layer
 /// first, each with what it imports.
 fn render(g: &Graph) -> String {
     let l = layers(g);
@@ -212,20 +212,21 @@ fn the_readme_shows_the_module_graph_as_it_is() {
     let g = graph();
     assert!(find_cycle(&g).is_none(), "see the cycle test");
     let readme =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("DEVELOPERS.md"))
+            .unwrap();
     let (open, close) = (
         "<!-- module-graph -->\n```text\n",
         "```\n<!-- /module-graph -->",
     );
     let start = readme
         .find(open)
-        .expect("README.md has a <!-- module-graph --> block")
+        .expect("DEVELOPERS.md has a <!-- module-graph --> block")
         + open.len();
     let end = start + readme[start..].find(close).expect("the block is closed");
     let want = render(&g);
     assert_eq!(
         &readme[start..end],
         want,
-        "the README's module graph is out of date; it should read:\n{want}"
+        "the module graph in DEVELOPERS.md is out of date; it should read:\n{want}"
     );
 }

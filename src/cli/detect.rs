@@ -1,29 +1,25 @@
 //! `evaluate`, `calibrate` and `detect`: detectors at a false-alarm budget.
 
-use super::{Format, command_line, observer_name, print_stdout, say, tables, to_yaml};
+use super::{Format, command_line, print_stdout, say, tables, to_yaml};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use uio_fdi::conditions::System;
 use uio_fdi::detection::{
-    AutoDrift, ChannelTest, EpisodeTracker, Hypotheses, IntervalTracker, IsolationSettings,
-    Reference, Spread, TestKind, TestSettings,
+    AutoDrift, ChannelTest, Hypotheses, IsolationSettings, Reference, Spread, TestKind,
+    TestSettings,
 };
 use uio_fdi::error::{Error, Result};
 use uio_fdi::evaluate::{
-    self, AlarmInterval, Calibrated, DetectorPlan, EvaluationSettings, RunEpisode,
-    write_episodes_csv, write_intervals_csv,
+    self, Calibrated, Calibration, EkfOverrides, EkfSetting, EvaluationSettings, GeneratorChoice,
+    GeneratorError, write_episodes_csv, write_intervals_csv,
 };
 use uio_fdi::fields::SpecError;
 use uio_fdi::files::FileError;
 use uio_fdi::files::OutputSet;
 use uio_fdi::logs::Log;
-use uio_fdi::model::EkfSettings;
 use uio_fdi::model::Plant;
-use uio_fdi::observer::{
-    GeneratorSpec, Measurement, MomentumSettings, ObserverFile, RlsSettings, StateBound,
-};
+use uio_fdi::observer::{GeneratorSpec, MomentumSettings, RlsSettings, StateBound};
 use uio_fdi::scenario::Scenario;
 use uio_fdi::spec::DesignSpec;
 
@@ -72,25 +68,12 @@ pub struct EkfArgs {
 }
 
 impl EkfArgs {
-    /// Lay the flags over `settings` and check the result.
-    fn apply(&self, settings: &mut EkfSettings) -> Result<()> {
-        if let Some(q) = &self.process_noise {
-            let n = settings.process_noise.len();
-            if q.len() != n {
-                return Err(command_line(
-                    "--ekf-process-noise",
-                    format!("needs {n} variances (one per state), got {}", q.len()),
-                ));
-            }
-            settings.process_noise = q.clone();
+    /// The flags as the library's overrides of the spec's settings.
+    fn overrides(&self) -> EkfOverrides {
+        EkfOverrides {
+            process_noise: self.process_noise.clone(),
+            substeps: self.substeps,
         }
-        if let Some(n) = self.substeps {
-            settings.substeps = n;
-        }
-        // The message names the field (ekf.substeps, ekf.process_noise).
-        settings
-            .validate()
-            .map_err(|e| command_line("--ekf-process-noise / --ekf-substeps", e))
     }
 }
 
@@ -363,6 +346,27 @@ impl TestArgs {
         t
     }
 
+    /// The main test (default GLR) with its per-channel tests.
+    fn main_test(&self, kind: Option<TestKind>, channel_tests: &[ChannelTestArg]) -> TestSettings {
+        let mut test = self.settings(kind.unwrap_or(TestSettings::default().kind));
+        test.channels = channel_tests
+            .iter()
+            .map(|c| {
+                let mut t = self.settings(c.kind);
+                if let Some(r) = c.reference {
+                    t.glr.reference = r;
+                }
+                ChannelTest {
+                    channels: c.channels.clone(),
+                    kind: c.kind,
+                    cusum: t.cusum,
+                    glr: t.glr,
+                }
+            })
+            .collect();
+        test
+    }
+
     fn isolation(&self) -> IsolationSettings {
         let mut i = IsolationSettings {
             accommodate: self.accommodate,
@@ -530,85 +534,44 @@ fn bar(quiet: bool, len: u64, label: &str) -> ProgressBar {
     b
 }
 
-/// The residual generators of observer files and the EKF for `sc`, each
-/// checked (shape, stability, designed-for plant).
-fn generators(
-    observers: &[(PathBuf, ObserverFile)],
+/// The residual generators the flags ask for.
+fn choice(
+    observers: &[PathBuf],
     ekf: Option<&EkfArgs>,
-    momentum: Option<MomentumSettings>,
-    plant: &Plant,
-    noise_variance: &[f64],
+    momentum: &MomentumArgs,
     allow_mismatch: bool,
-    context: &Path,
-) -> Result<Vec<GeneratorSpec>> {
-    let sys = System::of(plant)?;
-    let mut gens = Vec::new();
-    for (path, file) in observers {
-        let name = observer_name(path);
-        if gens.iter().any(|g: &GeneratorSpec| g.name() == name) {
-            return Err(command_line(
-                "--observer",
-                format!("two observers are named `{name}`: rename one of the files"),
-            ));
-        }
-        let generator = file
-            .generator(path, name, plant, &sys, allow_mismatch)
-            .map_err(|e| match e {
-                FileError::Invalid { path, source } => FileError::Invalid {
-                    path,
-                    source: SpecError::new(
-                        source.field.clone(),
-                        format!("{} ({})", source.message, context.display()),
-                    ),
-                },
-                other => other,
-            })?;
-        gens.push(generator);
+) -> Result<GeneratorChoice> {
+    let mut c = GeneratorChoice {
+        ekf: ekf.map(EkfArgs::overrides),
+        momentum: momentum.settings(),
+        allow_mismatch,
+        ..GeneratorChoice::default()
+    };
+    for p in observers {
+        c = c.observer_file(p).map_err(flagged)?;
     }
-    if let Some(flags) = ekf {
-        let mut g = GeneratorSpec::ekf(plant, noise_variance)
-            .map_err(|e| command_line("--ekf", e.message))?;
-        if let GeneratorSpec::Ekf { settings, .. } = &mut g {
-            flags.apply(settings)?;
-        }
-        gens.push(g);
-    }
-    if let Some(m) = momentum {
-        gens.push(
-            GeneratorSpec::momentum(plant, m)
-                .map_err(|e| command_line("--momentum", format!("{}: {}", e.field, e.message)))?,
-        );
-    }
-    Ok(gens)
+    Ok(c)
 }
 
-/// Refuse, before any run, a generator a detector file cannot hold.
-fn savable(gens: &[GeneratorSpec]) -> Result<()> {
-    for g in gens {
-        g.record().map_err(|e| command_line("--ekf", e.message))?;
-    }
-    Ok(())
-}
-
-/// One plan per generator and test.
-fn plans(
-    gens: &[GeneratorSpec],
-    tests: &[TestSettings],
-    iso: IsolationSettings,
-) -> Vec<DetectorPlan> {
-    let mut out = Vec::new();
-    for (g, spec) in gens.iter().enumerate() {
-        for t in tests {
-            out.push(DetectorPlan {
-                name: format!("{}/{}", spec.name(), t.kind),
-                generators: vec![g],
-                test: t.clone(),
-                isolation: iso,
-                rates: None,
-            });
+/// A generator error, with the flag that asked for the generator.
+fn flagged(e: GeneratorError) -> Error {
+    match e {
+        GeneratorError::Observer(f) => f.into(),
+        GeneratorError::Model(m) => m.into(),
+        GeneratorError::DuplicateName(_) => command_line("--observer", e.to_string()),
+        GeneratorError::Ekf { setting, message } => {
+            let flag = match setting {
+                EkfSetting::Plant => "--ekf",
+                EkfSetting::ProcessNoise => "--ekf-process-noise",
+                EkfSetting::Settings => "--ekf-process-noise / --ekf-substeps",
+            };
+            command_line(flag, message)
         }
+        GeneratorError::Momentum(s) => {
+            command_line("--momentum", format!("{}: {}", s.field, s.message))
+        }
+        GeneratorError::NotSavable(m) => command_line("--ekf", m),
     }
-    out
 }
 
 /// A detector file for evaluation, checked against the scenario.
@@ -668,11 +631,12 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
         .iter()
         .map(|p| Scenario::load(p))
         .collect::<Result<_, FileError>>()?;
-    let observers: Vec<(PathBuf, ObserverFile)> = a
-        .observers
-        .iter()
-        .map(|p| Ok((p.clone(), ObserverFile::load(p)?)))
-        .collect::<Result<_, FileError>>()?;
+    let choice = choice(
+        &a.observers,
+        a.ekf.then_some(&a.ekf_settings),
+        &a.momentum,
+        a.allow_spec_mismatch,
+    )?;
     let detector_files: Vec<(PathBuf, uio_fdi::detection::DetectorFile)> = a
         .detectors
         .iter()
@@ -687,28 +651,21 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
     let mut work = Vec::new();
     for sc in &scenarios {
         let on = cal_scenario.as_ref().unwrap_or(sc);
-        let gens = generators(
-            &observers,
-            a.ekf.then_some(&a.ekf_settings),
-            a.momentum.settings(),
-            &on.plant,
-            &on.noise_variances(),
-            a.allow_spec_mismatch,
-            &sc.path,
-        )?;
-        if cal_scenario.is_some() && !observers.is_empty() {
+        let gens = choice
+            .build_for(&on.plant, &on.noise_variances(), Some(&sc.path))
+            .map_err(flagged)?;
+        if cal_scenario.is_some() && !choice.observers.is_empty() {
             // The observers must fit the evaluated scenario too.
-            generators(
-                &observers,
-                None,
-                None,
-                &sc.plant,
-                &sc.noise_variances(),
-                a.allow_spec_mismatch,
-                &sc.path,
-            )?;
+            let observers = GeneratorChoice {
+                ekf: None,
+                momentum: None,
+                ..choice.clone()
+            };
+            observers
+                .build_for(&sc.plant, &sc.noise_variances(), Some(&sc.path))
+                .map_err(flagged)?;
         }
-        let pl = plans(&gens, &tests, iso);
+        let pl = evaluate::plans_for(&gens, &tests, iso);
         evaluate::check_inputs(on, &gens, &pl, &s)?;
         evaluate::check_inputs(sc, &gens, &[], &s)?;
         let loaded: Vec<Calibrated> = detector_files
@@ -719,16 +676,12 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
     }
     let total: usize = work
         .iter()
-        .map(|(sc, on, gens, pl, _)| {
+        .map(|(_, on, gens, pl, _)| {
             let cal = if gens.is_empty() || pl.is_empty() {
                 0
             } else {
-                s.calibration.stats_runs
-                    + evaluate::threshold_runs(on, &s)
-                    + evaluate::held_out_runs(on, &s)
-                    + s.calibration.signature_runs
+                evaluate::calibration_runs(on, gens, &s)
             };
-            let _ = sc;
             cal + s.runs
         })
         .sum();
@@ -776,7 +729,7 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
     }
     pb.finish_and_clear();
     let text = match a.format {
-        Format::Yaml => to_yaml(&tables::EvaluationOutput::new(&s, &results)),
+        Format::Yaml => to_yaml(&evaluate::EvaluationOutput::new(&s, &results)),
         Format::Table => tables::evaluation(&s, &results),
     };
     match &a.output {
@@ -877,60 +830,36 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             "a detector file has one budget: give one rate",
         ));
     }
-    let mut test = a
-        .tests
-        .settings(a.test.unwrap_or(TestSettings::default().kind));
-    test.channels = a
-        .channel_tests
-        .iter()
-        .map(|c| {
-            let mut t = a.tests.settings(c.kind);
-            if let Some(r) = c.reference {
-                t.glr.reference = r;
-            }
-            ChannelTest {
-                channels: c.channels.clone(),
-                kind: c.kind,
-                cusum: t.cusum,
-                glr: t.glr,
-            }
-        })
-        .collect();
-    let iso = a.tests.isolation();
-    let observers: Vec<(PathBuf, ObserverFile)> = a
-        .observers
-        .iter()
-        .map(|p| Ok((p.clone(), ObserverFile::load(p)?)))
-        .collect::<Result<_, FileError>>()?;
+    let choice = choice(
+        &a.observers,
+        a.ekf.then_some(&a.ekf_settings),
+        &a.momentum,
+        a.allow_spec_mismatch,
+    )?;
     let name = a.name.clone().unwrap_or_else(|| detector_name(&a.output));
-    let (mut cal, context) = match (&a.scenario, a.csv.is_empty()) {
+    let calibration = |gens: Vec<GeneratorSpec>| -> Result<Calibration> {
+        evaluate::check_savable(&gens).map_err(flagged)?;
+        Ok(Calibration {
+            settings: s.clone(),
+            ..Calibration::new(name.clone(), gens)
+                .test(a.tests.main_test(a.test, &a.channel_tests))
+                .isolation(a.tests.isolation())
+        })
+    };
+    let (c, context) = match (&a.scenario, a.csv.is_empty()) {
         (Some(path), true) => {
             let sc = Scenario::load(path)?;
-            let gens = generators(
-                &observers,
-                a.ekf.then_some(&a.ekf_settings),
-                a.momentum.settings(),
-                &sc.plant,
-                &sc.noise_variances(),
-                a.allow_spec_mismatch,
-                path,
-            )?;
-            savable(&gens)?;
-            let plan = DetectorPlan {
-                name: name.clone(),
-                generators: (0..gens.len()).collect(),
-                test,
-                isolation: iso,
-                rates: None,
+            let gens = choice
+                .build_for(&sc.plant, &sc.noise_variances(), Some(path))
+                .map_err(flagged)?;
+            let pb = bar(a.quiet, 0, "calibrate");
+            let progress = |_: usize, total: usize| {
+                pb.set_length(total as u64);
+                pb.inc(1)
             };
-            let total = s.calibration.stats_runs
-                + evaluate::threshold_runs(&sc, &s)
-                + evaluate::held_out_runs(&sc, &s)
-                + s.calibration.signature_runs;
-            let pb = bar(a.quiet, total as u64, "calibrate");
-            let c = evaluate::calibrate(&sc, &gens, &[plan], &s, &|_, _| pb.inc(1))?;
+            let c = calibration(gens)?.on_scenario(&sc, Some(&progress));
             pb.finish_and_clear();
-            (c, path.display().to_string())
+            (kept(c)?, path.display().to_string())
         }
         (None, false) => {
             let Some(spec) = &a.spec else {
@@ -940,39 +869,10 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                 ));
             };
             let plant = DesignSpec::load(spec)?.plant;
-            let noise = if a.ekf {
-                let l = plant.n_outputs();
-                if a.noise_variance.len() != l {
-                    return Err(command_line(
-                        "--noise-variance",
-                        format!(
-                            "the EKF on logs needs the {l} sensors' noise variances, got {}",
-                            a.noise_variance.len()
-                        ),
-                    ));
-                }
-                for v in &a.noise_variance {
-                    if !(v.is_finite() && *v >= 0.0) {
-                        return Err(command_line(
-                            "--noise-variance",
-                            format!("must be non-negative numbers, got {v}"),
-                        ));
-                    }
-                }
-                a.noise_variance.clone()
-            } else {
-                vec![0.0; plant.n_outputs()]
-            };
-            let gens = generators(
-                &observers,
-                a.ekf.then_some(&a.ekf_settings),
-                a.momentum.settings(),
-                &plant,
-                &noise,
-                a.allow_spec_mismatch,
-                spec,
-            )?;
-            savable(&gens)?;
+            let noise = log_noise(a, &plant)?;
+            let gens = choice
+                .build_for(&plant, &noise, Some(spec))
+                .map_err(flagged)?;
             let block = s.calibration.block_seconds;
             if !(block.is_finite() && block > plant.dt) {
                 return Err(command_line(
@@ -985,21 +885,8 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                 .iter()
                 .map(|p| Log::read(p, 4, 2, plant.dt))
                 .collect::<Result<_, FileError>>()?;
-            let plan = DetectorPlan {
-                name: name.clone(),
-                generators: (0..gens.len()).collect(),
-                test,
-                isolation: iso,
-                rates: None,
-            };
-            if gens.iter().any(GeneratorSpec::needs_truth) {
-                return Err(command_line(
-                    "--ekf",
-                    "the spec's ekf.residual is state_error, which needs the true state: logs do not have it",
-                ));
-            }
-            let c = evaluate::calibrate_on_logs(&logs, &gens, &[plan], &s)?;
-            (c, format!("{} log(s)", logs.len()))
+            let c = calibration(gens)?.on_logs(&logs);
+            (kept(c)?, format!("{} log(s)", logs.len()))
         }
         _ => {
             return Err(command_line(
@@ -1008,54 +895,79 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             ));
         }
     };
-    let Some(c) = cal.pop() else {
-        return Err(command_line("--test", "no detector was calibrated"));
-    };
-    if c.budget_held.first() == Some(&Some(false)) {
-        for n in &c.notes {
-            say(&format!("  note: {n}"));
-        }
-        let h = &c.held_out[0].false_alarms;
-        return Err(evaluate::EvalError::BudgetBroken {
-            name: c.name.clone(),
-            budget: c.rules[0].rate.unwrap_or(f64::NAN),
-            alarms: h.alarms,
-            hours: h.hours,
-        }
-        .into());
-    }
-    // `savable` refused what has no file form before calibrating.
+    // `check_savable` refused what has no file form before calibrating.
     let file = c.file(0).map_err(|e| command_line("--ekf", e.message))?;
     file.save(&a.output)?;
     if !a.quiet {
-        let held = c
-            .held_out
-            .first()
-            .map(|h| {
-                format!(
-                    "held-out false alarms {:.2} per hour [95 % upper bound {:.2}] over {:.2} h",
-                    h.false_alarms.per_hour, h.false_alarms.upper_95_per_hour, h.false_alarms.hours
-                )
-            })
-            .unwrap_or_else(|| "no held-out runs".into());
-        say(&format!(
-            "{}: {} on {} channel(s) of {}, calibrated on {context} ({:.2} h{}); {held}",
-            a.output.display(),
-            c.test.label(),
-            c.standardizer.len(),
-            c.generators
-                .iter()
-                .map(|g| g.name())
-                .collect::<Vec<_>>()
-                .join(" + "),
-            c.hours,
-            if c.extrapolated { ", extrapolated" } else { "" }
-        ));
+        say(&calibration_summary(&a.output, &c, &context));
         for n in &c.notes {
             say(&format!("  note: {n}"));
         }
     }
     Ok(())
+}
+
+/// A calibration that broke its budget prints its notes before the error.
+fn kept(c: std::result::Result<Calibrated, evaluate::EvalError>) -> Result<Calibrated> {
+    if let Err(evaluate::EvalError::BudgetBroken { notes, .. }) = &c {
+        for n in notes {
+            say(&format!("  note: {n}"));
+        }
+    }
+    Ok(c?)
+}
+
+/// With --csv: the EKF's noise variances (R), checked; zeros without the EKF.
+fn log_noise(a: &CalibrateArgs, plant: &Plant) -> Result<Vec<f64>> {
+    let l = plant.n_outputs();
+    if !a.ekf {
+        return Ok(vec![0.0; l]);
+    }
+    if a.noise_variance.len() != l {
+        return Err(command_line(
+            "--noise-variance",
+            format!(
+                "the EKF on logs needs the {l} sensors' noise variances, got {}",
+                a.noise_variance.len()
+            ),
+        ));
+    }
+    for v in &a.noise_variance {
+        if !(v.is_finite() && *v >= 0.0) {
+            return Err(command_line(
+                "--noise-variance",
+                format!("must be non-negative numbers, got {v}"),
+            ));
+        }
+    }
+    Ok(a.noise_variance.clone())
+}
+
+/// The line `calibrate` prints of the detector it wrote.
+fn calibration_summary(output: &Path, c: &Calibrated, context: &str) -> String {
+    let held = c
+        .held_out
+        .first()
+        .map(|h| {
+            format!(
+                "held-out false alarms {:.2} per hour [95 % upper bound {:.2}] over {:.2} h",
+                h.false_alarms.per_hour, h.false_alarms.upper_95_per_hour, h.false_alarms.hours
+            )
+        })
+        .unwrap_or_else(|| "no held-out runs".into());
+    format!(
+        "{}: {} on {} channel(s) of {}, calibrated on {context} ({:.2} h{}); {held}",
+        output.display(),
+        c.test.label(),
+        c.standardizer.len(),
+        c.generators
+            .iter()
+            .map(|g| g.name())
+            .collect::<Vec<_>>()
+            .join(" + "),
+        c.hours,
+        if c.extrapolated { ", extrapolated" } else { "" }
+    )
 }
 
 /// `detect`'s arguments.
@@ -1086,63 +998,29 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
     file.runs_on_recorded_data().map_err(invalid)?;
     let mut det = file.detector().map_err(invalid)?;
     let log = Log::read(&a.csv, file.sensors, file.inputs, file.dt)?;
-    let mut tracker = IntervalTracker::new(det.core().channels());
-    let mut episodes = EpisodeTracker::new();
-    let keep = a.plot.is_some();
-    let mut trace = uio_fdi::evaluate::Trace {
-        threshold: file.rule.threshold.clone(),
-        ..Default::default()
-    };
-    for k in 0..log.len() {
-        let m = Measurement {
-            y: log.y(k),
-            u: log.u(k),
-            truth: None,
-        };
-        let alarms = det.step(&m).clone();
-        let r = det.residuals();
-        if r.iter().any(|v| !v.is_finite()) {
-            return Err(FileError::Invalid {
+    let run =
+        evaluate::run_log(&mut det, &log, &file.rule.threshold, a.plot.is_some()).map_err(|e| {
+            FileError::Invalid {
                 path: a.csv.clone(),
                 source: SpecError::new(
-                    format!("line {}", k + 2),
+                    format!("line {}", e.sample + 2),
                     "the residuals are not finite at this sample",
                 ),
             }
-            .into());
-        }
-        tracker.observe(&alarms);
-        episodes.observe(&alarms);
-        if keep {
-            trace.t.push(log.t0 + k as f64 * log.dt);
-            trace.r.push(r.to_vec());
-            trace.statistic.push(det.statistic().to_vec());
-            trace.alarm.push(alarms.alarm.clone());
-        }
-    }
-    let intervals: Vec<AlarmInterval> = tracker
-        .done
-        .iter()
-        .map(|&interval| AlarmInterval { run: 0, interval })
-        .collect();
+        })?;
     let mut out = OutputSet::new();
     let mut text = Vec::new();
     let written = if a.raw {
-        write_intervals_csv(&mut text, &intervals, log.dt, log.t0, false)
+        write_intervals_csv(&mut text, &run.intervals, log.dt, log.t0, false)
     } else {
-        let eps: Vec<RunEpisode> = episodes
-            .done
-            .into_iter()
-            .map(|episode| RunEpisode { run: 0, episode })
-            .collect();
-        write_episodes_csv(&mut text, &eps, log.dt, log.t0, false)
+        write_episodes_csv(&mut text, &run.episodes, log.dt, log.t0, false)
     };
     written.map_err(|source| FileError::Write {
         path: PathBuf::from("<memory>"),
         source,
     })?;
-    if let Some(p) = &a.plot {
-        let img = uio_fdi::study::figures::detection_plot(&file.name, &trace, &a.csv)
+    if let (Some(p), Some(trace)) = (&a.plot, &run.trace) {
+        let img = uio_fdi::study::figures::detection_plot(&file.name, trace, &a.csv)
             .map_err(|e| Error::Report(vec![(p.display().to_string(), e.to_string())]))?;
         let bytes = img
             .to_png()

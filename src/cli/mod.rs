@@ -494,19 +494,6 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
-/// An observer's name in results: its file name without `.yaml` and `.observer`.
-pub(crate) fn observer_name(path: &Path) -> String {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let name = name
-        .strip_suffix(".yaml")
-        .or_else(|| name.strip_suffix(".yml"))
-        .unwrap_or(&name);
-    name.strip_suffix(".observer").unwrap_or(name).to_string()
-}
-
 pub(crate) fn to_yaml<T: Serialize>(v: &T) -> String {
     files::to_yaml(v).expect("plain data serialises")
 }

@@ -398,6 +398,25 @@ fn residuals(
     })
 }
 
+/// Runs that fit the momentum observers' bounds, if any has one.
+fn bound_fit_runs(gens: &[GeneratorSpec], s: &EvaluationSettings) -> usize {
+    if gens.iter().any(super::bound_fit::bounded) {
+        s.calibration.stats_runs
+    } else {
+        0
+    }
+}
+
+/// The runs [`calibrate`] simulates for `gens` on `sc` (the `total` its
+/// progress reports).
+pub fn calibration_runs(sc: &Scenario, gens: &[GeneratorSpec], s: &EvaluationSettings) -> usize {
+    bound_fit_runs(gens, s)
+        + s.calibration.stats_runs
+        + threshold_runs(sc, s)
+        + super::held_out_runs(sc, s)
+        + s.calibration.signature_runs
+}
+
 /// Calibrate every plan on the fault-free version of `sc` (faults removed,
 /// disturbances kept), including held-out runs. `progress(done, total)`
 /// counts runs.
@@ -414,12 +433,8 @@ pub fn calibrate(
     let stats_runs = s.calibration.stats_runs;
     let thr_runs = threshold_runs(sc, s);
     let held = super::held_out_runs(sc, s);
-    let fit_runs = if gens.iter().any(super::bound_fit::bounded) {
-        stats_runs
-    } else {
-        0
-    };
-    let total = fit_runs + stats_runs + thr_runs + held + s.calibration.signature_runs;
+    let fit_runs = bound_fit_runs(gens, s);
+    let total = calibration_runs(sc, gens, s);
     let done = std::sync::atomic::AtomicUsize::new(0);
     let tick = || {
         progress(

@@ -30,11 +30,18 @@
 mod bound_fit;
 mod calibrate;
 mod monte_carlo;
+mod output;
+mod plan;
 
-pub use calibrate::{Calibrated, HeldOut, calibrate, calibrate_on_logs};
+pub use calibrate::{Calibrated, HeldOut, calibrate, calibrate_on_logs, calibration_runs};
 pub use monte_carlo::{
     AlarmInterval, DetectorResult, RocPoint, RunEpisode, Trace, evaluate, write_episodes_csv,
     write_intervals_csv,
+};
+pub use output::EvaluationOutput;
+pub use plan::{
+    Calibration, EkfOverrides, EkfSetting, GeneratorChoice, GeneratorError, LogRun, NonFinite,
+    check_savable, observer_name, plans_for, run_log,
 };
 
 use crate::conditions::{eigenvalues, spectral_radius};
@@ -318,6 +325,8 @@ pub enum EvalError {
         alarms: u64,
         /// Held-out hours.
         hours: f64,
+        /// The calibration's notes (how its thresholds were set).
+        notes: Vec<String>,
     },
     /// The model stage failed.
     #[error(transparent)]

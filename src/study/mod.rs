@@ -17,7 +17,7 @@ use crate::detection::{DetectorFile, IsolationSettings, TestKind, TestSettings};
 use crate::error::{Error, Result};
 use crate::evaluate::{
     self, Calibrated, CalibrationSettings, DetectorPlan, DetectorResult, EvaluationSettings,
-    HeldOut, RocPoint,
+    HeldOut, RocPoint, plans_for,
 };
 use crate::fields::SpecError;
 use crate::files::FileError;
@@ -893,24 +893,6 @@ fn uio_generators(
                 C: sys.C.clone(),
                 compensation: None,
             })
-        })
-        .collect()
-}
-
-/// One detector per generator and test, named `GENERATOR/TEST`.
-fn plans_for(
-    gens: &[GeneratorSpec],
-    tests: &[TestSettings],
-    isolation: IsolationSettings,
-) -> Vec<DetectorPlan> {
-    (0..gens.len())
-        .flat_map(|g| tests.iter().map(move |t| (g, t.clone())))
-        .map(|(g, t)| DetectorPlan {
-            name: format!("{}/{}", gens[g].name(), t.kind),
-            generators: vec![g],
-            test: t,
-            isolation,
-            rates: None,
         })
         .collect()
 }

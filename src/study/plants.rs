@@ -12,13 +12,14 @@
 use super::figures::{Figure, SHOWN_TEST, residual_figure};
 use super::index::{held, opt_s};
 use super::{
-    DesignSummary, OTHER_BUDGET, Progress, ResultRow, StudySettings, files_in, plans_for,
-    result_row, summarize_design, uio_generators,
+    DesignSummary, OTHER_BUDGET, Progress, ResultRow, StudySettings, files_in, result_row,
+    summarize_design, uio_generators,
 };
 use crate::analysis::{self, Analysis};
 use crate::conditions::System;
 use crate::detection::IsolationSettings;
 use crate::error::{Error, Result};
+use crate::evaluate::plans_for;
 use crate::evaluate::{self, DetectorResult, EvaluationSettings};
 use crate::report::{self, Curve, FigureError, Image, Panel};
 use crate::scenario::{Scenario, Trace, simulate};
