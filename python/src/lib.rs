@@ -1,0 +1,510 @@
+//! `import uio_fdi`: the toolkit from Python. Every function here calls the
+//! same library functions as the `uio-fdi` command, so the numbers are the
+//! same to the bit (`tests/test_cli_parity.py`).
+
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use std::path::{Path, PathBuf};
+use uio_fdi::design;
+use uio_fdi::detection::{self, Alarms, DetectorFile, TestKind, TestSettings};
+use uio_fdi::error::Error;
+use uio_fdi::evaluate::{
+    self, Calibrated, Calibration, EvaluationOutput, EvaluationSettings, GeneratorChoice,
+};
+use uio_fdi::files;
+use uio_fdi::logs::Log;
+use uio_fdi::observer::{Measurement, MomentumSettings};
+use uio_fdi::scenario::{self, Scenario as RsScenario};
+use uio_fdi::settings::Method;
+use uio_fdi::spec::DesignSpec;
+
+pyo3::create_exception!(
+    uio_fdi,
+    InputError,
+    PyValueError,
+    "Bad input: a file, a field, a shape or a number (the CLI's exit code 2)."
+);
+pyo3::create_exception!(
+    uio_fdi,
+    ComputationError,
+    PyRuntimeError,
+    "A computation that failed on valid input (the CLI's exit code 1)."
+);
+
+/// The library's error as the Python exception of its class.
+fn py_err(e: impl Into<Error>) -> PyErr {
+    let e: Error = e.into();
+    if e.exit_code() == 2 {
+        InputError::new_err(e.to_string())
+    } else {
+        ComputationError::new_err(e.to_string())
+    }
+}
+
+fn input_err(message: impl Into<String>) -> PyErr {
+    InputError::new_err(message.into())
+}
+
+/// A serialisable value as Python objects (dicts, lists, floats, ...).
+fn to_python<'py>(py: Python<'py>, v: &serde_yaml::Value) -> PyResult<Bound<'py, PyAny>> {
+    use serde_yaml::Value;
+    Ok(match v {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => b.into_pyobject(py)?.to_owned().into_any(),
+        Value::Number(n) => match (n.as_i64(), n.as_u64(), n.as_f64()) {
+            (Some(i), _, _) => i.into_pyobject(py)?.into_any(),
+            (None, Some(u), _) => u.into_pyobject(py)?.into_any(),
+            (_, _, f) => f.unwrap_or(f64::NAN).into_pyobject(py)?.into_any(),
+        },
+        Value::String(s) => s.into_pyobject(py)?.into_any(),
+        Value::Sequence(items) => {
+            let list = PyList::empty(py);
+            for item in items {
+                list.append(to_python(py, item)?)?;
+            }
+            list.into_any()
+        }
+        Value::Mapping(m) => {
+            let dict = PyDict::new(py);
+            for (k, item) in m {
+                dict.set_item(to_python(py, k)?, to_python(py, item)?)?;
+            }
+            dict.into_any()
+        }
+        Value::Tagged(t) => to_python(py, &t.value)?,
+    })
+}
+
+fn serialised<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> PyResult<Bound<'py, PyAny>> {
+    let value = serde_yaml::to_value(v).map_err(|e| ComputationError::new_err(e.to_string()))?;
+    to_python(py, &value)
+}
+
+/// Row-major `flat` (rows of `width` values) as an n × width array.
+fn matrix<'py>(
+    py: Python<'py>,
+    flat: Vec<f64>,
+    width: usize,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let n = flat.len().checked_div(width).unwrap_or(0);
+    let a = Array2::from_shape_vec((n, width), flat)
+        .map_err(|e| ComputationError::new_err(e.to_string()))?;
+    Ok(a.into_pyarray(py))
+}
+
+/// A scenario: the true robot, its noise, faults and disturbances.
+#[pyclass(module = "uio_fdi")]
+struct Scenario {
+    inner: RsScenario,
+}
+
+#[pymethods]
+impl Scenario {
+    /// Load a scenario file (YAML).
+    #[staticmethod]
+    fn load(path: PathBuf) -> PyResult<Self> {
+        Ok(Self {
+            inner: RsScenario::load(&path).map_err(py_err)?,
+        })
+    }
+
+    /// The sampling period (s).
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.plant.dt
+    }
+
+    /// The duration of a run (s).
+    #[getter]
+    fn duration(&self) -> f64 {
+        self.inner.duration
+    }
+
+    /// The noise variances of the sensors.
+    #[getter]
+    fn noise_variance(&self) -> Vec<f64> {
+        self.inner.noise_variances()
+    }
+
+    /// Simulate run `run` (its own noise stream): a dict of arrays with one
+    /// row per sample, `t`, `x` (true state), `y` (measurements), `u`
+    /// (torques), `f` (faults), `d` (disturbances).
+    #[pyo3(signature = (run = 0))]
+    fn simulate<'py>(&self, py: Python<'py>, run: u64) -> PyResult<Bound<'py, PyDict>> {
+        let trace = py
+            .detach(|| scenario::simulate(&self.inner, run))
+            .map_err(py_err)?;
+        let s = &trace.samples;
+        let out = PyDict::new(py);
+        out.set_item(
+            "t",
+            s.iter().map(|x| x.t).collect::<Vec<_>>().into_pyarray(py),
+        )?;
+        let column = |get: fn(&scenario::Sample) -> &[f64]| {
+            let width = s.first().map_or(0, |x| get(x).len());
+            let flat: Vec<f64> = s.iter().flat_map(|x| get(x).iter().copied()).collect();
+            (flat, width)
+        };
+        for (name, get) in [
+            (
+                "x",
+                (|x: &scenario::Sample| &x.x[..]) as fn(&scenario::Sample) -> &[f64],
+            ),
+            ("y", |x| &x.y[..]),
+            ("u", |x| &x.u[..]),
+            ("f", |x| &x.f[..]),
+            ("d", |x| &x.d[..]),
+        ] {
+            let (flat, width) = column(get);
+            out.set_item(name, matrix(py, flat, width)?)?;
+        }
+        Ok(out)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Scenario({}, dt={} s, duration={} s)",
+            self.inner.path.display(),
+            self.inner.plant.dt,
+            self.inner.duration
+        )
+    }
+}
+
+/// A calibrated detector: residual generators, a test with thresholds,
+/// isolation. `step` takes one sample, `run` a whole log. (Its generators
+/// and tests are not thread-safe objects: it stays on the thread that made
+/// it.)
+#[pyclass(module = "uio_fdi", unsendable)]
+struct Detector {
+    file: DetectorFile,
+    runtime: detection::Detector,
+}
+
+impl Detector {
+    fn from_file(file: DetectorFile) -> PyResult<Self> {
+        let runtime = file.detector().map_err(|e| input_err(e.to_string()))?;
+        Ok(Self { file, runtime })
+    }
+
+    fn check_sample(&self, y: &[f64], u: &[f64]) -> PyResult<()> {
+        if y.len() != self.file.sensors || u.len() != self.file.inputs {
+            return Err(input_err(format!(
+                "the detector reads {} measurements and {} inputs per sample, got {} and {}",
+                self.file.sensors,
+                self.file.inputs,
+                y.len(),
+                u.len()
+            )));
+        }
+        Ok(())
+    }
+}
+
+fn alarms_dict<'py>(
+    py: Python<'py>,
+    a: &Alarms,
+    det: &detection::Detector,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("alarm", a.alarm.clone())?;
+    d.set_item("residuals", det.residuals().to_vec().into_pyarray(py))?;
+    d.set_item("statistic", det.statistic().to_vec().into_pyarray(py))?;
+    Ok(d)
+}
+
+#[pymethods]
+impl Detector {
+    /// Load a detector file (`uio-fdi calibrate`).
+    #[staticmethod]
+    fn load(path: PathBuf) -> PyResult<Self> {
+        Self::from_file(DetectorFile::load(&path).map_err(py_err)?)
+    }
+
+    /// Save as a detector file.
+    fn save(&self, path: PathBuf) -> PyResult<()> {
+        self.file.save(&path).map_err(py_err)
+    }
+
+    /// The detector's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.file.name.clone()
+    }
+
+    /// The sampling period it runs at (s).
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.file.dt
+    }
+
+    /// The thresholds per channel.
+    #[getter]
+    fn threshold(&self) -> Vec<f64> {
+        self.file.rule.threshold.clone()
+    }
+
+    /// Back to the state before the first sample.
+    fn reset(&mut self) {
+        self.runtime.reset();
+    }
+
+    /// One sample: measurements `y` and inputs `u`. Returns a dict with
+    /// `alarm` (per channel), `residuals` and `statistic`.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        y: PyReadonlyArray1<'py, f64>,
+        u: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (y, u) = (y.as_slice()?, u.as_slice()?);
+        self.check_sample(y, u)?;
+        let m = Measurement { y, u, truth: None };
+        let a = self.runtime.step(&m).clone();
+        alarms_dict(py, &a, &self.runtime)
+    }
+
+    /// A whole log from the detector's current state: `Y` (samples ×
+    /// sensors) and `U` (samples × inputs) at the detector's dt, the first
+    /// sample at `t0`. Returns a dict: `episodes` (consecutive alarms merged,
+    /// with their diagnosis; samples 0-based), `intervals` (the raw alarm
+    /// intervals per channel), and the arrays `residuals`, `statistic` and
+    /// `alarm` per sample.
+    #[pyo3(signature = (Y, U, t0 = 0.0))]
+    #[allow(non_snake_case)]
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        Y: PyReadonlyArray2<'py, f64>,
+        U: PyReadonlyArray2<'py, f64>,
+        t0: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (ny, nu) = (Y.as_array().dim(), U.as_array().dim());
+        let (ny, nu) = ([ny.0, ny.1], [nu.0, nu.1]);
+        if ny[0] != nu[0] {
+            return Err(input_err(format!(
+                "Y has {} samples and U {}: they must have as many",
+                ny[0], nu[0]
+            )));
+        }
+        if ny[1] != self.file.sensors || nu[1] != self.file.inputs {
+            return Err(input_err(format!(
+                "the detector reads {} measurements and {} inputs per sample, Y has {} columns and U {}",
+                self.file.sensors, self.file.inputs, ny[1], nu[1]
+            )));
+        }
+        let log = Log::from_samples(
+            t0,
+            self.file.dt,
+            Y.as_array().iter().copied().collect(),
+            U.as_array().iter().copied().collect(),
+            self.file.sensors,
+            self.file.inputs,
+        )
+        .map_err(|e| input_err(e.to_string()))?;
+        let threshold = self.file.rule.threshold.clone();
+        let run = evaluate::run_log(&mut self.runtime, &log, &threshold, true)
+            .map_err(|e| ComputationError::new_err(e.to_string()))?;
+        let out = PyDict::new(py);
+        let episodes: Vec<_> = run.episodes.iter().map(|e| &e.episode).collect();
+        out.set_item("episodes", serialised(py, &episodes)?)?;
+        let intervals: Vec<_> = run.intervals.iter().map(|i| &i.interval).collect();
+        out.set_item("intervals", serialised(py, &intervals)?)?;
+        if let Some(tr) = run.trace {
+            let c = tr.r.first().map_or(0, Vec::len);
+            out.set_item("residuals", matrix(py, tr.r.concat(), c)?)?;
+            out.set_item("statistic", matrix(py, tr.statistic.concat(), c)?)?;
+            let alarm: Vec<Vec<bool>> = tr.alarm;
+            out.set_item("alarm", alarm)?;
+        }
+        Ok(out)
+    }
+
+    /// The detector file's content as a dict.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        serialised(py, &self.file)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Detector({}, {} channel(s), dt={} s)",
+            self.file.name,
+            self.file.rule.threshold.len(),
+            self.file.dt
+        )
+    }
+}
+
+/// The generators of `observers` (paths), the EKF and the momentum observer.
+fn choice(observers: Vec<PathBuf>, ekf: bool, momentum: bool) -> PyResult<GeneratorChoice> {
+    let mut c = GeneratorChoice::default();
+    for p in &observers {
+        c = c.observer_file(p).map_err(|e| input_err(e.to_string()))?;
+    }
+    if ekf {
+        c = c.ekf();
+    }
+    if momentum {
+        c = c.momentum(MomentumSettings::default());
+    }
+    if c.is_empty() {
+        return Err(input_err(
+            "a detector needs residuals: give observers, ekf=True or momentum=True",
+        ));
+    }
+    Ok(c)
+}
+
+fn test_kind(test: &str) -> PyResult<TestKind> {
+    TestKind::ALL
+        .iter()
+        .copied()
+        .find(|k| k.to_string() == test)
+        .ok_or_else(|| {
+            input_err(format!(
+                "test: unknown test `{test}`; one of {}",
+                TestKind::ALL.map(|k| k.to_string()).join(", ")
+            ))
+        })
+}
+
+/// Calibrate a detector on `scenario`'s fault-free runs (faults removed,
+/// disturbances kept): the residuals of `observers` (observer files), the
+/// EKF and the momentum observer, concatenated, under `test`, at `budget`
+/// false alarms per hour, checked on held-out runs.
+#[pyfunction]
+#[pyo3(signature = (scenario, observers = Vec::new(), *, ekf = false, momentum = false, test = "glr", budget = 1.0, hours = None, held_out_hours = None, settle = None, name = "detector"))]
+#[allow(clippy::too_many_arguments)]
+fn calibrate(
+    py: Python<'_>,
+    scenario: PathBuf,
+    observers: Vec<PathBuf>,
+    ekf: bool,
+    momentum: bool,
+    test: &str,
+    budget: f64,
+    hours: Option<f64>,
+    held_out_hours: Option<f64>,
+    settle: Option<f64>,
+    name: &str,
+) -> PyResult<Detector> {
+    let sc = RsScenario::load(&scenario).map_err(py_err)?;
+    let gens = choice(observers, ekf, momentum)?
+        .build_for(&sc.plant, &sc.noise_variances(), Some(&scenario))
+        .map_err(|e| input_err(e.to_string()))?;
+    let mut cal = Calibration::new(name, gens)
+        .test(TestSettings::of(test_kind(test)?))
+        .budget(budget);
+    cal.settings.calibration.hours = hours;
+    cal.settings.calibration.held_out_hours = held_out_hours;
+    if let Some(s) = settle {
+        cal.settings.settle = s;
+    }
+    let c: Calibrated = py.detach(|| cal.on_scenario(&sc, None)).map_err(py_err)?;
+    Detector::from_file(c.file(0).map_err(|e| input_err(e.to_string()))?)
+}
+
+/// Evaluate detector files on `scenario`'s Monte Carlo runs. Returns the
+/// results as `uio-fdi evaluate --format yaml` writes them: a dict with
+/// `settings` and one row per detector in `results`; with `yaml=True`, that
+/// YAML text itself.
+#[pyfunction]
+#[pyo3(signature = (scenario, detectors, *, runs = 100, seed = None, yaml = false))]
+fn evaluate_detectors<'py>(
+    py: Python<'py>,
+    scenario: PathBuf,
+    detectors: Vec<PathBuf>,
+    runs: usize,
+    seed: Option<u64>,
+    yaml: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let sc = RsScenario::load(&scenario).map_err(py_err)?;
+    // The CLI's defaults: they are part of the YAML.
+    let s = EvaluationSettings {
+        runs,
+        seed,
+        ..EvaluationSettings::default()
+    };
+    let cal: Vec<Calibrated> = detectors
+        .iter()
+        .map(|p| {
+            let file = DetectorFile::load(p).map_err(py_err)?;
+            Calibrated::from_file(&file).map_err(|e| input_err(format!("{}: {e}", p.display())))
+        })
+        .collect::<PyResult<_>>()?;
+    let results = py
+        .detach(|| evaluate::evaluate(&sc, &cal, &s, &|| {}))
+        .map_err(py_err)?;
+    let out = EvaluationOutput::new(&s, &results);
+    if yaml {
+        // The CLI's YAML writer (flow-style short sequences).
+        let text = files::to_yaml(&out).map_err(|e| ComputationError::new_err(e.to_string()))?;
+        return Ok(text.into_pyobject(py)?.into_any());
+    }
+    serialised(py, &out)
+}
+
+/// Design an observer for the plant of `spec` (a design spec file) with the
+/// spec's `design:` settings, `method` overriding its method, and write it
+/// to `output`. Returns the design's summary.
+#[pyfunction(name = "design")]
+#[pyo3(signature = (spec, output, method = None))]
+fn design_observer<'py>(
+    py: Python<'py>,
+    spec: PathBuf,
+    output: PathBuf,
+    method: Option<&str>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let loaded = DesignSpec::load(&spec).map_err(py_err)?;
+    let mut settings = loaded.design.clone();
+    if let Some(m) = method {
+        settings.method = serde_yaml::from_str::<Method>(m).map_err(|_| {
+            input_err(format!(
+                "method: unknown method `{m}`; one of hybrid, ga, qp, analytic, bank, kinematic"
+            ))
+        })?;
+    }
+    let n = loaded.plant.n_states();
+    settings
+        .validate(n)
+        .map_err(|e| input_err(format!("design.{}: {}", e.field, e.message)))?;
+    let d = py
+        .detach(|| design::design(&loaded.plant, &settings, &|_, _| {}))
+        .map_err(py_err)?;
+    let dir = match output.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    d.to_file(Some(files::relative_path(&spec, &dir)))
+        .save(&output)
+        .map_err(py_err)?;
+    let out = PyDict::new(py);
+    out.set_item("method", d.record.method.to_string())?;
+    out.set_item("fitness", d.fitness.total)?;
+    out.set_item("spectral_radius", d.conditions.spectral_radius)?;
+    out.set_item("output", output)?;
+    Ok(out)
+}
+
+/// The observer name the library gives the file at `path`.
+#[pyfunction]
+fn observer_name(path: PathBuf) -> String {
+    evaluate::observer_name(Path::new(&path))
+}
+
+#[pymodule(name = "uio_fdi")]
+fn uio_fdi_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("InputError", m.py().get_type::<InputError>())?;
+    m.add("ComputationError", m.py().get_type::<ComputationError>())?;
+    m.add_class::<Scenario>()?;
+    m.add_class::<Detector>()?;
+    m.add_function(wrap_pyfunction!(calibrate, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate_detectors, m)?)?;
+    m.add_function(wrap_pyfunction!(design_observer, m)?)?;
+    m.add_function(wrap_pyfunction!(observer_name, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,99 @@
+"""The Python API: arrays in and out, the same detector step by step and in
+one batch, errors as exceptions that name what is wrong."""
+
+import numpy as np
+import pytest
+
+import uio_fdi
+from conftest import DESIGNS
+
+PAPER = DESIGNS / "scenarios" / "paper.yaml"
+PAPER_DETECTOR = DESIGNS / "detectors" / "paper.detector.yaml"
+
+
+@pytest.fixture(scope="module")
+def run0():
+    return uio_fdi.Scenario.load(PAPER).simulate(0)
+
+
+def test_simulate_gives_one_row_per_sample(run0):
+    sc = uio_fdi.Scenario.load(PAPER)
+    n = int(round(sc.duration / sc.dt)) + 1
+    assert run0["t"].shape == (n,)
+    assert run0["y"].shape == (n, 4) and run0["u"].shape == (n, 2)
+    assert run0["f"].shape == (n, 4) and run0["d"].shape == (n, 2)
+    # The paper's f1 is a 0.2 rad step on the q1 encoder from 15 s.
+    assert run0["f"][int(20 / sc.dt), 0] == pytest.approx(0.2)
+    assert run0["f"][int(10 / sc.dt), 0] == 0.0
+    # Another run draws other noise; the same run the same noise.
+    assert not np.array_equal(sc.simulate(1)["y"], run0["y"])
+    assert np.array_equal(sc.simulate(0)["y"], run0["y"])
+
+
+def test_the_shipped_detector_finds_f1_on_the_q1_encoder(run0):
+    det = uio_fdi.Detector.load(PAPER_DETECTOR)
+    out = det.run(run0["y"], run0["u"])
+    first = out["episodes"][0]
+    onset = 15.0
+    assert onset <= first["start"] * det.dt <= onset + 1.0
+    assert first["sensor"] == 0  # 0-based: the q1 encoder
+    assert out["residuals"].shape == (len(run0["t"]), len(det.threshold))
+
+
+def test_step_by_step_is_the_batch_to_the_bit(run0):
+    batch = uio_fdi.Detector.load(PAPER_DETECTOR).run(run0["y"], run0["u"])
+    det = uio_fdi.Detector.load(PAPER_DETECTOR)
+    for k in range(2000):
+        s = det.step(run0["y"][k], run0["u"][k])
+        assert np.array_equal(s["residuals"], batch["residuals"][k])
+        assert s["alarm"] == batch["alarm"][k]
+    det.reset()
+    again = det.run(run0["y"], run0["u"])
+    assert np.array_equal(again["statistic"], batch["statistic"])
+
+
+def test_bad_input_raises_input_error(run0, tmp_path):
+    det = uio_fdi.Detector.load(PAPER_DETECTOR)
+    with pytest.raises(uio_fdi.InputError, match="4 measurements and 2 inputs"):
+        det.run(run0["y"][:, :3], run0["u"])
+    with pytest.raises(uio_fdi.InputError, match="as many"):
+        det.run(run0["y"][:10], run0["u"][:9])
+    y = run0["y"][:10].copy()
+    y[3, 1] = np.nan
+    with pytest.raises(uio_fdi.InputError, match=r"y\[3, 1\]"):
+        det.run(y, run0["u"][:10])
+    with pytest.raises(uio_fdi.InputError, match="4 measurements"):
+        det.step(np.zeros(3), np.zeros(2))
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("spec: nowhere.yaml\nduration: 10\n")
+    with pytest.raises(uio_fdi.InputError, match="bad.yaml"):
+        uio_fdi.Scenario.load(bad)
+    with pytest.raises(uio_fdi.InputError, match="unknown test"):
+        uio_fdi.calibrate(PAPER, ekf=True, test="wavy")
+    with pytest.raises(uio_fdi.InputError, match="needs residuals"):
+        uio_fdi.calibrate(PAPER)
+
+
+def test_calibrate_save_load_and_evaluate(tmp_path, run0):
+    det = uio_fdi.calibrate(
+        PAPER,
+        [DESIGNS / "observers" / "hybrid.observer.yaml"],
+        test="glr",
+        budget=60.0,
+        hours=0.2,
+        held_out_hours=0.2,
+        name="hybrid-glr",
+    )
+    assert det.name == "hybrid-glr"
+    path = tmp_path / "hybrid.detector.yaml"
+    det.save(path)
+    loaded = uio_fdi.Detector.load(path)
+    a = det.run(run0["y"], run0["u"])
+    b = loaded.run(run0["y"], run0["u"])
+    assert a["episodes"] == b["episodes"]
+    assert np.array_equal(a["statistic"], b["statistic"])
+    res = uio_fdi.evaluate_detectors(PAPER, [path], runs=3)
+    row = res["results"][0]
+    assert row["detector"] == "hybrid-glr" and row["runs"] == 3
+    assert len(row["faults"]) == 4
+    assert all(0.0 <= f["detection_rate"] <= 1.0 for f in row["faults"])

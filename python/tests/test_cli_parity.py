@@ -1,0 +1,56 @@
+"""The Python package and the `uio-fdi` command give the same alarms and the
+same statistics, to the bit, on the same detector and log."""
+
+import csv
+
+import numpy as np
+
+import uio_fdi
+from conftest import DESIGNS
+
+PAPER = DESIGNS / "scenarios" / "paper.yaml"
+DETECTOR = DESIGNS / "detectors" / "paper-robust.detector.yaml"
+ROBUST = DESIGNS / "scenarios" / "robust" / "paper-robust.yaml"
+
+
+def test_detect_gives_the_same_episodes(cli, tmp_path):
+    log = tmp_path / "run.csv"
+    cli("simulate", ROBUST, "--run", 3, "--csv", log)
+    alarms = tmp_path / "alarms.csv"
+    cli("detect", DETECTOR, "--csv", log, "-o", alarms)
+    with open(alarms) as f:
+        rows = list(csv.DictReader(f))
+    # The same log, read back from the CSV the command read.
+    with open(log) as f:
+        data = list(csv.DictReader(f))
+    y = np.array([[float(r[f"y{i}"]) for i in range(1, 5)] for r in data])
+    u = np.array([[float(r[f"u{i}"]) for i in range(1, 3)] for r in data])
+    t0 = float(data[0]["t"])
+    det = uio_fdi.Detector.load(DETECTOR)
+    episodes = det.run(y, u, t0)["episodes"]
+    assert len(rows) == len(episodes) > 0
+    for row, ep in zip(rows, episodes):
+        assert float(row["start"]) == t0 + ep["start"] * det.dt
+        assert row["sensor"] == ("" if ep["sensor"] is None else str(ep["sensor"] + 1))
+        assert (row["size"] == "") == (ep["size"] is None)
+        if ep["size"] is not None:
+            assert float(row["size"]) == ep["size"]
+
+
+def test_simulate_gives_the_same_samples(cli, tmp_path):
+    log = tmp_path / "run.csv"
+    cli("simulate", PAPER, "--csv", log)
+    with open(log) as f:
+        data = list(csv.DictReader(f))
+    run = uio_fdi.Scenario.load(PAPER).simulate(0)
+    y = np.array([[float(r[f"y{i}"]) for i in range(1, 5)] for r in data])
+    assert np.array_equal(y, run["y"])
+
+
+def test_evaluate_gives_the_same_yaml(cli):
+    args = ["--scenario", PAPER, "--detector", DESIGNS / "detectors" / "paper.detector.yaml"]
+    text = cli("evaluate", *args, "--runs", 4, "--format", "yaml", "--quiet")
+    ours = uio_fdi.evaluate_detectors(
+        PAPER, [DESIGNS / "detectors" / "paper.detector.yaml"], runs=4, yaml=True
+    )
+    assert ours == text

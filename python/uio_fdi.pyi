@@ -1,0 +1,107 @@
+"""Type stubs of `uio_fdi`, the Python bindings of the uio-fdi toolkit."""
+
+from os import PathLike
+from typing import Any, Optional, Sequence, TypedDict, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+StrPath = Union[str, PathLike[str]]
+Array = npt.NDArray[np.float64]
+
+class InputError(ValueError):
+    """Bad input: a file, a field, a shape or a number (the CLI's exit code 2)."""
+
+class ComputationError(RuntimeError):
+    """A computation that failed on valid input (the CLI's exit code 1)."""
+
+class Run(TypedDict):
+    t: Array  # (n,) time (s)
+    x: Array  # (n, states) true state
+    y: Array  # (n, sensors) measurements
+    u: Array  # (n, inputs) torques
+    f: Array  # (n, faults) fault values
+    d: Array  # (n, disturbances) disturbance values
+
+class Episode(TypedDict):
+    start: int  # first sample in alarm (0-based)
+    end: Optional[int]  # first sample after it; None: still in alarm at the end
+    channels: list[int]  # residual channels (0-based) that alarmed
+    sensor: Optional[int]  # the diagnosed sensor (0-based)
+    size: Optional[float]  # its estimated size
+    model_change: bool  # diagnosed as a change of the robot, not a sensor fault
+    diagnosed: bool
+
+class Interval(TypedDict):
+    start: int  # first sample in alarm (0-based)
+    end: Optional[int]
+    channel: int  # residual channel (0-based)
+    sensor: Optional[int]  # the diagnosis of its episode (0-based)
+    size: Optional[float]
+    diagnosed: bool
+
+class Step(TypedDict):
+    alarm: list[bool]
+    residuals: Array
+    statistic: Array
+
+class Detection(TypedDict):
+    episodes: list[Episode]
+    intervals: list[Interval]
+    residuals: Array  # (n, channels)
+    statistic: Array  # (n, channels)
+    alarm: list[list[bool]]
+
+class Scenario:
+    """A scenario: the true robot, its noise, faults and disturbances."""
+    @staticmethod
+    def load(path: StrPath) -> Scenario: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def duration(self) -> float: ...
+    @property
+    def noise_variance(self) -> list[float]: ...
+    def simulate(self, run: int = 0) -> Run: ...
+
+class Detector:
+    """A calibrated detector; stays on the thread that made it."""
+    @staticmethod
+    def load(path: StrPath) -> Detector: ...
+    def save(self, path: StrPath) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def threshold(self) -> list[float]: ...
+    def reset(self) -> None: ...
+    def step(self, y: Array, u: Array) -> Step: ...
+    def run(self, Y: Array, U: Array, t0: float = 0.0) -> Detection: ...
+    def to_dict(self) -> dict[str, Any]: ...
+
+def calibrate(
+    scenario: StrPath,
+    observers: Sequence[StrPath] = ...,
+    *,
+    ekf: bool = False,
+    momentum: bool = False,
+    test: str = "glr",
+    budget: float = 1.0,
+    hours: Optional[float] = None,
+    held_out_hours: Optional[float] = None,
+    settle: Optional[float] = None,
+    name: str = "detector",
+) -> Detector: ...
+def evaluate_detectors(
+    scenario: StrPath,
+    detectors: Sequence[StrPath],
+    *,
+    runs: int = 100,
+    seed: Optional[int] = None,
+    yaml: bool = False,
+) -> Any: ...
+def design(spec: StrPath, output: StrPath, method: Optional[str] = None) -> dict[str, Any]: ...
+def observer_name(path: StrPath) -> str: ...
