@@ -68,3 +68,9 @@ pub mod spec;
 pub mod study;
 
 pub use error::{Error, Result};
+
+// The README's Rust example runs as a doctest (from the crate's root, where
+// its paths point).
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -3,7 +3,7 @@
 //! An input that asks for more is refused with a message naming the field,
 //! before any work starts: the toolkit never tries to allocate 13 TB or to
 //! integrate 10¹² substeps because a file said so. The bounds are generous
-//! for real studies and listed in the README.
+//! for real studies and listed in docs/cli.md.
 
 /// Largest input file (YAML) read, in bytes.
 pub const MAX_INPUT_BYTES: u64 = 16 << 20;
