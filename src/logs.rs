@@ -74,13 +74,14 @@ impl Log {
         inputs: usize,
     ) -> std::result::Result<Log, SpecError> {
         let bad = |field: &str, m: String| Err(SpecError::new(field, m));
-        if !(dt.is_finite() && dt > 0.0) || !t0.is_finite() {
+        if !(dt.is_finite() && dt > 0.0 && t0.is_finite()) {
             return bad(
                 "dt",
                 format!("dt must be positive and t0 finite, got {dt} and {t0}"),
             );
         }
-        if sensors == 0 || y.len() % sensors != 0 || u.len() != y.len() / sensors * inputs {
+        if sensors == 0 || !y.len().is_multiple_of(sensors) || u.len() != y.len() / sensors * inputs
+        {
             return bad(
                 "samples",
                 format!(
@@ -254,6 +255,21 @@ impl Log {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn samples_in_memory_are_checked_as_a_file_is() {
+        let ok = Log::from_samples(1.0, 0.01, vec![0.0; 8], vec![0.0; 4], 4, 2).unwrap();
+        assert_eq!((ok.len(), ok.y(1).len(), ok.u(1).len()), (2, 4, 2));
+        let mut y = vec![0.0; 8];
+        y[5] = f64::NAN;
+        let e = Log::from_samples(0.0, 0.01, y, vec![0.0; 4], 4, 2).unwrap_err();
+        assert_eq!(e.field, "y[1, 1]");
+        let e = Log::from_samples(0.0, 0.01, vec![0.0; 7], vec![0.0; 4], 4, 2).unwrap_err();
+        assert!(e.message.contains("not whole samples"), "{}", e.message);
+        let e = Log::from_samples(0.0, 0.01, vec![], vec![], 4, 2).unwrap_err();
+        assert!(e.message.contains("got 0"), "{}", e.message);
+        assert!(Log::from_samples(0.0, 0.0, vec![0.0; 4], vec![0.0; 2], 4, 2).is_err());
+    }
 
     #[test]
     fn reads_by_header_and_checks_spacing() {
