@@ -351,6 +351,39 @@ impl Staged {
     }
 }
 
+/// Refuse, before any long work, an output that cannot be written: a
+/// folder where a file goes (`want_dir` false), a file where a folder goes
+/// (`want_dir` true), or a path under an existing file. Whether the
+/// permissions allow the write is left to the write itself.
+pub fn check_output(path: &Path, want_dir: bool) -> Result<()> {
+    let refuse = |message: &str| FileError::Write {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(message.to_string()),
+    };
+    if let Ok(meta) = std::fs::metadata(path) {
+        if want_dir && !meta.is_dir() {
+            return Err(refuse("it exists and is not a folder"));
+        }
+        if !want_dir && meta.is_dir() {
+            return Err(refuse("it is a folder, not a file"));
+        }
+    }
+    let mut parent = path.parent();
+    while let Some(p) = parent.filter(|p| !p.as_os_str().is_empty()) {
+        if let Ok(meta) = std::fs::metadata(p) {
+            if !meta.is_dir() {
+                return Err(refuse(&format!(
+                    "`{}` is a file, not a folder",
+                    p.display()
+                )));
+            }
+            break;
+        }
+        parent = p.parent();
+    }
+    Ok(())
+}
+
 /// Write a file atomically: the content goes to a temporary file in the
 /// target's directory, which is renamed over the target only once it is
 /// complete, so an interrupted run never leaves a half-written file.
@@ -587,6 +620,21 @@ mod tests {
         assert_eq!(flow_depth("a: [[1, 2], [3]]\n").0, 2);
         assert_eq!(flow_depth("a: '[[[' # [[[[\nb: \"[\\\"[\"\n").0, 0);
         assert_eq!(flow_depth("a: 'it''s [' \nb: [{x: [1]}]\n"), (3, 2));
+    }
+
+    #[test]
+    fn outputs_that_cannot_be_written_are_refused_before_any_work() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("plain.txt");
+        std::fs::write(&file, "x").unwrap();
+        let msg = |r: Result<()>| r.unwrap_err().to_string();
+        assert!(msg(check_output(&file, true)).contains("not a folder"));
+        assert!(msg(check_output(dir.path(), false)).contains("is a folder"));
+        let under = file.join("sub/out.yaml");
+        assert!(msg(check_output(&under, false)).contains("is a file, not a folder"));
+        check_output(&dir.path().join("new/deeper"), true).unwrap();
+        check_output(&file, false).unwrap();
+        check_output(dir.path(), true).unwrap();
     }
 
     #[test]

@@ -288,3 +288,48 @@ fn bad_flags_are_usage_errors() {
     let out = run(&["simulate", "x.yaml", "--csv", "o.csv", "--run", "-3"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn outputs_that_cannot_be_written_are_refused_before_the_work() {
+    // Each would run minutes of simulation before writing; each is refused
+    // first, with exit 2, naming the path, and writes nothing.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("plain.txt");
+    std::fs::write(&file, "keep").unwrap();
+    let f = file.display().to_string();
+    let d = dir.path().display().to_string();
+    let d = d.trim_end_matches('/').to_string();
+    let under = file.join("x.yaml").display().to_string();
+    let paper = common::repo("designs/scenarios/paper.yaml");
+    let hybrid = common::repo("designs/observers/hybrid.observer.yaml");
+    let cases: [(Vec<&str>, [&str; 2]); 4] = [
+        (
+            vec!["report", "--quick", "--out", &f, "-q"],
+            [&f, "is not a folder"],
+        ),
+        (
+            vec![
+                "calibrate",
+                "--scenario",
+                &paper,
+                "--observer",
+                &hybrid,
+                "-o",
+                &d,
+            ],
+            [&d, "is a folder"],
+        ),
+        (
+            vec!["evaluate", "--scenario", &paper, "--ekf", "--csv-dir", &f],
+            [&f, "is not a folder"],
+        ),
+        (
+            vec!["evaluate", "--scenario", &paper, "--ekf", "-o", &under],
+            [&under, "is a file, not a folder"],
+        ),
+    ];
+    for (args, needles) in cases {
+        assert_fails(&run(&args), &needles);
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep");
+}

@@ -534,6 +534,16 @@ fn bar(quiet: bool, len: u64, label: &str) -> ProgressBar {
     b
 }
 
+/// Refuse, before any run, outputs that cannot be written: (path, is a folder).
+fn check_outputs(outputs: &[(&Option<PathBuf>, bool)]) -> Result<()> {
+    for (path, dir) in outputs {
+        if let Some(p) = path {
+            uio_fdi::files::check_output(p, *dir)?;
+        }
+    }
+    Ok(())
+}
+
 /// The residual generators the flags ask for.
 fn choice(
     observers: &[PathBuf],
@@ -625,6 +635,11 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
     };
     let tests: Vec<TestSettings> = kinds.iter().map(|&k| a.tests.settings(k)).collect();
     let iso = a.tests.isolation();
+    check_outputs(&[
+        (&a.output, false),
+        (&a.csv_dir, true),
+        (&a.alarms_dir, true),
+    ])?;
     // Read and check every input before any run.
     let scenarios: Vec<Scenario> = a
         .scenarios
@@ -830,6 +845,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             "a detector file has one budget: give one rate",
         ));
     }
+    check_outputs(&[(&Some(a.output.clone()), false)])?;
     let choice = choice(
         &a.observers,
         a.ekf.then_some(&a.ekf_settings),
@@ -990,6 +1006,7 @@ pub struct DetectArgs {
 }
 
 pub fn run_detect(a: &DetectArgs) -> Result<()> {
+    check_outputs(&[(&a.output, false), (&a.plot, false)])?;
     let file = uio_fdi::detection::DetectorFile::load(&a.detector)?;
     let invalid = |source: SpecError| FileError::Invalid {
         path: a.detector.clone(),
