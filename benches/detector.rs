@@ -13,9 +13,10 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;
 use uio_fdi::conditions::System;
+use uio_fdi::design::ObserverFile;
 use uio_fdi::detection::{Detector, DetectorFile, IsolationSettings, TestKind, TestSettings};
 use uio_fdi::evaluate::{self, CalibrationSettings, EvaluationSettings, calibrate};
-use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement, ObserverFile};
+use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement};
 use uio_fdi::scenario::{Scenario, Trace, simulate};
 
 fn per_sample(c: &mut Criterion) {

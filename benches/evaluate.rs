@@ -8,9 +8,10 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::path::Path;
 use uio_fdi::conditions::System;
+use uio_fdi::design::ObserverFile;
 use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
 use uio_fdi::evaluate::{CalibrationSettings, EvaluationSettings, calibrate, evaluate, plans_for};
-use uio_fdi::observer::{GeneratorSpec, ObserverFile};
+use uio_fdi::observer::GeneratorSpec;
 use uio_fdi::scenario::Scenario;
 
 fn monte_carlo(c: &mut Criterion) {

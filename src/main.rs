@@ -23,7 +23,7 @@ fn main() -> ExitCode {
                 }
                 source = s.source();
             }
-            cli::say(&text);
+            cli::say(&cli::in_flags(&text));
             ExitCode::from(e.exit_code())
         }
     }

@@ -280,7 +280,7 @@ impl DesignSection {
                     return Err(SpecError::new(
                         "design.poles",
                         format!(
-                            "method kinematic needs one pole per joint ({}), got {} (give them with --poles, e.g. --poles 0.999,0.999)",
+                            "method kinematic needs one pole per joint ({}), got {} (give them as `design.poles`, e.g. [0.999, 0.999])",
                             n / 2,
                             p.len()
                         ),

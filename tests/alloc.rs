@@ -101,9 +101,10 @@ fn the_counter_sees_an_allocation_on_this_thread() {
 #[test]
 fn detector_step_does_not_allocate() {
     use uio_fdi::conditions::System;
+    use uio_fdi::design::ObserverFile;
     use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
     use uio_fdi::evaluate::{CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate};
-    use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement, ObserverFile};
+    use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement};
     let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).unwrap();
     let mut short = sc.clone();
     short.duration = 30.0;

@@ -3,7 +3,8 @@
 
 use std::path::Path;
 use uio_fdi::conditions::System;
-use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement, ObserverFile};
+use uio_fdi::design::ObserverFile;
+use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement};
 use uio_fdi::scenario::{Scenario, samples};
 
 /// RMS and maximum over residuals and samples after 2 s of the residual of

@@ -7,8 +7,8 @@ use common::*;
 use nalgebra::DMatrix;
 use std::path::Path;
 use uio_fdi::conditions::{Condition, ConditionReport, System, UioParams, fitness};
+use uio_fdi::design::ObserverFile;
 use uio_fdi::design::{self, analytic::chen_patton};
-use uio_fdi::observer::ObserverFile;
 use uio_fdi::qp::{QpSettings, design_for_f};
 use uio_fdi::settings::{DesignSection, HardSpec, Method};
 

@@ -9,8 +9,8 @@ use rand::rngs::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use std::path::Path;
 use uio_fdi::conditions::System;
+use uio_fdi::design::ObserverFile;
 use uio_fdi::fault_to_noise::FaultToNoise;
-use uio_fdi::observer::ObserverFile;
 use uio_fdi::spec::DesignSpec;
 
 #[test]

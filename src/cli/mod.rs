@@ -13,10 +13,11 @@ use std::path::{Path, PathBuf};
 use uio_fdi::analysis;
 use uio_fdi::conditions::System;
 use uio_fdi::design;
+use uio_fdi::design::ObserverFile;
 use uio_fdi::error::{Error, Result};
 use uio_fdi::files::{self, FileError};
 use uio_fdi::model::{Arm, PlantModel, linear_models, rows};
-use uio_fdi::observer::{Compensation, ObserverFile};
+use uio_fdi::observer::Compensation;
 use uio_fdi::scenario::{Scenario, simulate_to_csv};
 use uio_fdi::settings::{HardSpec, Method, Objective};
 use uio_fdi::spec::DesignSpec;
@@ -367,6 +368,9 @@ pub fn run(cli: Cli) -> Result<()> {
                 return Err(command_line("--runs", "must be at least 1"));
             }
             let defaults = study::StudySettings::default();
+            if format != Format::Yaml {
+                files::check_output(out.as_deref().unwrap_or(&defaults.out), true)?;
+            }
             let settings = study::StudySettings::new(
                 designs.unwrap_or(defaults.designs),
                 out.unwrap_or(defaults.out),
@@ -450,11 +454,13 @@ pub fn run(cli: Cli) -> Result<()> {
             };
             // Bad settings are refused; a design that fails leaves the
             // structural answers standing, with the reason instead.
-            ps.validate(loaded.plant.dt)
-                .map_err(|source| FileError::Invalid {
-                    path: PathBuf::from("<command line>"),
-                    source,
-                })?;
+            ps.validate(loaded.plant.dt).map_err(|e| {
+                let flag = match e.field.as_str() {
+                    "false_alarm_rate" => "--false-alarm-rate",
+                    _ => "--within",
+                };
+                command_line(flag, e.message)
+            })?;
             let prediction = design::predict::predict(
                 &sys,
                 loaded.plant.dt,
@@ -629,6 +635,23 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
         ));
     }
     Ok(())
+}
+
+/// The library's messages name its settings (`allow_mismatch`,
+/// `momentum.bound`); the command line names the flags that set them.
+const SETTING_FLAGS: [(&str, &str); 3] = [
+    ("`allow_mismatch`", "`--allow-spec-mismatch`"),
+    ("`momentum.bound`", "`--momentum-bound`"),
+    ("`design.poles`", "`--poles` (or the spec's `design.poles`)"),
+];
+
+/// `text` with the library's setting names replaced by the flags.
+pub fn in_flags(text: &str) -> String {
+    SETTING_FLAGS
+        .iter()
+        .fold(text.to_string(), |t, (setting, flag)| {
+            t.replace(setting, flag)
+        })
 }
 
 /// One line (or several) to stderr. A closed stderr is not worth a panic.

@@ -11,6 +11,10 @@
 //! - `kinematic`: each joint angle against the trapezoidal integral of its
 //!   measured rate ([`kinematic::observer`]), model-free.
 //!
+//! A design is saved as an observer file ([`ObserverFile`]: the matrices,
+//! how they were obtained, the plant they were designed for); the file turns
+//! back into a runtime generator with [`ObserverFile::generator`].
+//!
 //! No design with ρ(F) ≥ 1 is returned: the GA ranks such members as
 //! inadmissible and fails rather than return one, and every method checks
 //! the final ρ(F).
@@ -20,6 +24,7 @@
 pub mod analytic;
 pub mod bank;
 pub mod kinematic;
+mod observer_file;
 pub mod predict;
 
 use crate::analysis::{self, generic_F};
@@ -30,10 +35,10 @@ use crate::conditions::{
 use crate::ga::{self, Cost, CostFunction, GaError, History};
 use crate::linalg::LinalgError;
 use crate::model::{Discretization, ModelError, Plant};
-use crate::observer::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 use crate::qp::{self, QpDesign, QpError, QpSettings, QpStatus};
 use crate::settings::{DesignSection, HardSpec, Method, Objective};
 use nalgebra::DMatrix;
+pub use observer_file::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 use std::path::PathBuf;
 use std::time::Instant;
 

@@ -3,7 +3,6 @@
 
 #![allow(non_snake_case)]
 
-use super::{Compensation, GeneratorSpec, NonlinearStep};
 use crate::conditions::{
     Condition, ConditionReport, System, UioParams, Weights, eigenvalues, spectral_radius,
 };
@@ -14,6 +13,7 @@ use crate::files::{FileError, Result};
 use crate::ga::{History, Termination};
 use crate::limits::MAX_OBSERVER_STATES;
 use crate::model::{Discretization, Plant, State, rows};
+use crate::observer::{Compensation, GeneratorSpec, NonlinearStep};
 use crate::qp::QpStatus;
 use crate::settings::DesignSection;
 use serde::{Deserialize, Serialize};
@@ -359,7 +359,7 @@ impl ObserverFile {
                     invalid(
                         "spec",
                         format!(
-                            "the spec this observer names cannot be read ({e}); pass --allow-spec-mismatch to run it anyway"
+                            "the spec this observer names cannot be read ({e}); set `allow_mismatch` to run it anyway"
                         ),
                     )
                 })?;
@@ -378,7 +378,7 @@ impl ObserverFile {
         recorded.compare(&actual).map_err(|m| {
             invalid(
                 &source,
-                format!("{m}; pass --allow-spec-mismatch if you mean to run it on this plant"),
+                format!("{m}; set `allow_mismatch` if you mean to run it on this plant"),
             )
         })?;
         Ok(params)

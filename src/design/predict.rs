@@ -38,12 +38,11 @@ impl Default for PredictionSettings {
 }
 
 impl PredictionSettings {
-    /// Check the settings for sampling period `dt`; the field is named as
-    /// the `analyze` flag that sets it.
+    /// Check the settings for sampling period `dt`.
     pub fn validate(&self, dt: f64) -> Result<(), SpecError> {
         if !(self.false_alarm_rate.is_finite() && self.false_alarm_rate > 0.0) {
             return Err(SpecError::new(
-                "--false-alarm-rate",
+                "false_alarm_rate",
                 format!(
                     "must be a positive rate per hour, got {}",
                     self.false_alarm_rate
@@ -52,7 +51,7 @@ impl PredictionSettings {
         }
         if !(self.within_s.is_finite() && self.within_s >= dt) {
             return Err(SpecError::new(
-                "--within",
+                "within_s",
                 format!(
                     "must be at least one sampling period ({dt} s), got {} s",
                     self.within_s

@@ -2,7 +2,7 @@
 //! ([`crate::observer::bound`]) on fault-free calibration runs, before the
 //! statistics and thresholds are taken on the divided residuals.
 
-use super::calibrate::Data;
+use super::drive::Data;
 use super::{EvalError, RunId, in_run_order};
 use crate::observer::{BoundFit, GeneratorSpec, Measurement, Momentum, ResidualGenerator};
 

@@ -29,11 +29,13 @@
 
 mod bound_fit;
 mod calibrate;
+mod drive;
 mod monte_carlo;
 mod output;
 mod plan;
 
-pub use calibrate::{Calibrated, HeldOut, calibrate, calibrate_on_logs, calibration_runs};
+pub use calibrate::{calibrate, calibrate_on_logs, calibration_runs};
+pub use drive::{Calibrated, HeldOut};
 pub use monte_carlo::{
     AlarmInterval, DetectorResult, RocPoint, RunEpisode, Trace, evaluate, write_episodes_csv,
     write_intervals_csv,

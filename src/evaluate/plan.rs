@@ -36,6 +36,7 @@ use super::{
     calibrate_on_logs,
 };
 use crate::conditions::System;
+use crate::design::ObserverFile;
 use crate::detection::{
     EpisodeTracker, IntervalTracker, IsolationSettings, TestSettings, detector::Detector,
 };
@@ -43,7 +44,7 @@ use crate::fields::SpecError;
 use crate::files::FileError;
 use crate::logs::Log;
 use crate::model::{EkfSettings, ModelError, Plant};
-use crate::observer::{GeneratorSpec, Measurement, MomentumSettings, ObserverFile};
+use crate::observer::{GeneratorSpec, Measurement, MomentumSettings};
 use crate::scenario::Scenario;
 use std::path::{Path, PathBuf};
 

@@ -3,9 +3,28 @@
 #![allow(non_snake_case)]
 
 use super::ContinuousModel;
-use super::Discretization;
 use super::ModelError;
 use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+/// How the continuous linear model is discretised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Discretization {
+    /// Forward Euler, eq. (7)-(8): A = I + A_c Δt, B = B_c Δt.
+    Euler,
+    /// Exact zero-order hold through the exponential of [[A_c, B_c], [0, 0]] Δt.
+    Zoh,
+}
+
+impl std::fmt::Display for Discretization {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Discretization::Euler => "euler",
+            Discretization::Zoh => "zoh",
+        })
+    }
+}
 
 /// The discrete model x(k+1) = A x(k) + B u(k), y(k) = C x(k) of eq. (9).
 #[derive(Debug, Clone, PartialEq)]

@@ -19,13 +19,13 @@ mod serial_dynamics;
 pub mod spatial;
 
 pub use aba::AbaWorkspace;
-pub use discretize::{DiscreteModel, discretize, expm};
+pub use discretize::{DiscreteModel, Discretization, discretize, expm};
 pub use linearize::{ContinuousModel, equilibrium, linearize};
 pub use manipulator::TwoLinkArm;
 pub use observers::{CompensationSettings, EkfResidual, EkfSettings};
 pub use plant::{
-    Arm, ArmWorkspace, Control, Discretization, LinearPlant, N_OUTPUTS, N_STATES, PidGains, Plant,
-    PlantModel, ReferenceSpec, Structure,
+    Arm, ArmWorkspace, Control, LinearPlant, N_OUTPUTS, N_STATES, PidGains, Plant, PlantModel,
+    ReferenceSpec, Structure,
 };
 pub use serial::{Body, JointKind, MAX_JOINTS, SerialArm};
 pub use serial_dynamics::SerialWorkspace;

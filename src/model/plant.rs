@@ -6,8 +6,8 @@
 
 use super::serial_dynamics::SerialWorkspace;
 use super::{
-    CompensationSettings, ContinuousModel, Coulomb, DiscreteModel, Dynamics, EkfSettings,
-    ModelError, SerialArm, TwoLinkArm,
+    CompensationSettings, ContinuousModel, Coulomb, DiscreteModel, Discretization, Dynamics,
+    EkfSettings, ModelError, SerialArm, TwoLinkArm,
 };
 use crate::fields::{SpecError, check_finite};
 use nalgebra::{DMatrix, DVector, Vector2};
@@ -33,25 +33,6 @@ impl ReferenceSpec {
     pub fn validate(&self) -> Result<(), SpecError> {
         check_finite("reference.amplitude", &[self.amplitude])?;
         check_finite("reference.omega", &[self.omega])
-    }
-}
-
-/// How the continuous linear model is discretised.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Discretization {
-    /// Forward Euler, eq. (7)-(8): A = I + A_c Δt, B = B_c Δt.
-    Euler,
-    /// Exact zero-order hold through the exponential of [[A_c, B_c], [0, 0]] Δt.
-    Zoh,
-}
-
-impl std::fmt::Display for Discretization {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Discretization::Euler => "euler",
-            Discretization::Zoh => "zoh",
-        })
     }
 }
 

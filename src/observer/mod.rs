@@ -1,11 +1,12 @@
-//! Observers: the observer file format (eq. 11 parameters plus how they were
-//! obtained), the residual-generator trait, the UIO of eq. (11) and the EKF
-//! baseline, the generalized momentum observer and its state-dependent bound.
+//! Observers at run time: the residual-generator trait, the UIO of eq. (11)
+//! and the EKF baseline, the generalized momentum observer and its
+//! state-dependent bound. The observer *file* format, which records how a
+//! design was obtained (GA history, QP statuses), lives in
+//! [`crate::design`], so that the runtime never depends on the solvers.
 
 pub mod bound;
 mod compensation;
 mod ekf;
-mod file;
 mod generator;
 mod momentum;
 mod spec;
@@ -14,7 +15,6 @@ mod uio;
 pub use bound::{BoundFit, StateBound};
 pub use compensation::{Compensation, NonlinearStep};
 pub use ekf::{Ekf, TwoLinkEkf};
-pub use file::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 pub use generator::{Measurement, ResidualGenerator};
 pub use momentum::{Momentum, MomentumSettings, RlsSettings, TWO_LINK_PARAMETERS, two_link_theta};
 pub use spec::{GeneratorRecord, GeneratorSpec};

@@ -335,7 +335,7 @@ impl GeneratorSpec {
                 let Arm::TwoLink(arm) = arm else {
                     return Err(SpecError::new(
                         name.as_str(),
-                        "an EKF on a URDF arm cannot be saved in a detector file yet (the file records the paper's arm by p, fd, fs); evaluate it with `evaluate --ekf`",
+                        "an EKF on a URDF arm cannot be saved in a detector file yet (the file records the paper's arm by p, fd, fs); it can be evaluated, not saved",
                     ));
                 };
                 GeneratorRecord::Ekf {
@@ -358,7 +358,7 @@ impl GeneratorSpec {
                 let Arm::TwoLink(arm) = arm else {
                     return Err(SpecError::new(
                         name.as_str(),
-                        "a momentum observer on a URDF arm cannot be saved in a detector file yet (the file records the paper's arm by p, fd, fs); evaluate it with `evaluate --momentum`",
+                        "a momentum observer on a URDF arm cannot be saved in a detector file yet (the file records the paper's arm by p, fd, fs); it can be evaluated, not saved",
                     ));
                 };
                 GeneratorRecord::Momentum {
@@ -558,7 +558,7 @@ impl GeneratorRecord {
                     if b.is_unfitted() {
                         return Err(SpecError::new(
                             f("settings.bound"),
-                            "has no coefficients: a detector file carries a fitted bound (calibrate with --momentum-bound fits one)",
+                            "has no coefficients: a detector file carries a fitted bound (a calibration with `momentum.bound` set fits one)",
                         ));
                     }
                 }

@@ -10,13 +10,10 @@
 //! runs see disjoint members, and a run's member does not depend on how
 //! runs are spread over threads. Every range is uniform.
 
-use super::spec::{Disturbance, Scenario, TruthScale};
 use crate::fields::{SpecError, check_finite, num};
 use crate::model::Arm;
 use crate::model::spatial::RigidInertia;
 use nalgebra::{Matrix3, Vector3};
-use rand::rngs::ChaCha8Rng;
-use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 /// Mixed into the scenario's seed for the family's draws, so that they do
@@ -26,6 +23,73 @@ pub const FAMILY_SALT: u64 = 0x6a09_e667_f3bc_c908;
 /// The heaviest payload a family or change may declare (kg): a bound on
 /// input numbers, far above any arm's rating.
 pub const MAX_PAYLOAD_KG: f64 = 1e4;
+
+/// Factors on the spec's arm parameters for the simulated robot.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TruthScale {
+    /// On the inertia parameters p1, p2, p3 (a payload scales all three).
+    pub p: f64,
+    /// On the viscous friction f_d1, f_d2.
+    pub fd: f64,
+    /// On the Coulomb friction f_s1, f_s2.
+    pub fs: f64,
+}
+
+impl Default for TruthScale {
+    fn default() -> Self {
+        Self {
+            p: 1.0,
+            fd: 1.0,
+            fs: 1.0,
+        }
+    }
+}
+
+impl TruthScale {
+    /// The spec's arm with these factors applied, checked. Only the paper's
+    /// closed-form arm has the parameters p, fd, fs they scale.
+    pub(super) fn apply(&self, arm: &Arm) -> Result<Arm, SpecError> {
+        let arm = match arm {
+            Arm::TwoLink(a) => a,
+            Arm::Serial(_) if *self == TruthScale::default() => return Ok(arm.clone()),
+            Arm::Serial(_) => {
+                return Err(SpecError::new(
+                    "truth_scale",
+                    "scales the paper's closed-form arm's p, fd and fs; a URDF arm's true robot is its own URDF file (edit a copy of it)",
+                ));
+            }
+        };
+        for (name, v) in [("p", self.p), ("fd", self.fd), ("fs", self.fs)] {
+            check_finite(&format!("truth_scale.{name}"), &[v])?;
+            // Zero friction is a legitimate truth; a zero or negative inertia
+            // is not a robot.
+            if v < 0.0 || (name == "p" && v == 0.0) {
+                return Err(SpecError::new(
+                    format!("truth_scale.{name}"),
+                    format!(
+                        "must be {}, got {v}",
+                        if name == "p" {
+                            "positive"
+                        } else {
+                            "non-negative"
+                        }
+                    ),
+                ));
+            }
+        }
+        Ok(Arm::TwoLink(self.on(arm)))
+    }
+
+    /// The closed-form arm `arm` with these factors on its parameters.
+    pub fn on(&self, arm: &crate::model::TwoLinkArm) -> crate::model::TwoLinkArm {
+        crate::model::TwoLinkArm::new(
+            arm.p.map(|v| v * self.p),
+            arm.fd.map(|v| v * self.fd),
+            arm.fs.map(|v| v * self.fs),
+        )
+    }
+}
 
 /// A closed interval [low, high], drawn uniformly.
 pub type Range = [f64; 2];
@@ -194,11 +258,12 @@ fn check_payload(field: &str, mass: &[f64], offset: &[f64; 3]) -> Result<(), Spe
 }
 
 impl FamilySpec {
-    /// Check the ranges against the scenario's arm and disturbances.
+    /// Check the ranges against the scenario's arm and its disturbances'
+    /// ends (infinite: until the end of the run).
     pub fn validate(
         &self,
         arm: Option<&Arm>,
-        disturbances: &[Disturbance],
+        disturbance_ends: &[f64],
         duration: f64,
     ) -> Result<(), SpecError> {
         let two_link = matches!(arm, Some(Arm::TwoLink(_)));
@@ -241,17 +306,17 @@ impl FamilySpec {
         if let Some(r) = self.noise_scale {
             check_range("family.noise_scale", r, 0.0, false)?;
         }
-        if self.disturbances.len() > disturbances.len() {
+        if self.disturbances.len() > disturbance_ends.len() {
             return Err(SpecError::new(
                 "family.disturbances",
                 format!(
                     "has {} entries; the scenario has {} disturbances (entry i gives the ranges of disturbances[i])",
                     self.disturbances.len(),
-                    disturbances.len()
+                    disturbance_ends.len()
                 ),
             ));
         }
-        for (i, (r, d)) in self.disturbances.iter().zip(disturbances).enumerate() {
+        for (i, (r, end)) in self.disturbances.iter().zip(disturbance_ends).enumerate() {
             let f = |m: &str| format!("family.disturbances[{i}].{m}");
             if let Some(m) = r.magnitude {
                 check_range(&f("magnitude"), m, f64::NEG_INFINITY, false)?;
@@ -273,7 +338,7 @@ impl FamilySpec {
             if let Some(s) = r.duration {
                 check_range(&f("duration"), s, 0.0, true)?;
             }
-            if r.duration.is_none() && r.start.is_some() && d.end.is_finite() {
+            if r.duration.is_none() && r.start.is_some() && end.is_finite() {
                 // The scenario's own end would not follow a drawn start.
                 return Err(SpecError::new(
                     f("duration"),
@@ -283,68 +348,10 @@ impl FamilySpec {
         }
         Ok(())
     }
-
-    /// Draw run `stream`'s member into `m` (a copy of the scenario).
-    fn draw(&self, m: &mut Scenario, stream: u64) {
-        let mut rng = ChaCha8Rng::seed_from_u64(m.seed ^ FAMILY_SALT);
-        rng.set_stream(stream);
-        let mut u = |r: Range| -> f64 {
-            let x: f64 = rng.random();
-            r[0] + (r[1] - r[0]) * x
-        };
-        if let Some(s) = &self.truth_scale
-            && let Some(Arm::TwoLink(a)) = &m.truth_arm
-        {
-            let scale = TruthScale {
-                p: s.p.map_or(1.0, &mut u),
-                fd: s.fd.map_or(1.0, &mut u),
-                fs: s.fs.map_or(1.0, &mut u),
-            };
-            m.truth_arm = Some(Arm::TwoLink(scale.on(a)));
-        }
-        if let Some(Arm::Serial(arm)) = &mut m.truth_arm {
-            if let Some(r) = self.link_mass_scale {
-                for b in &mut arm.bodies {
-                    let k = u(r);
-                    b.inertia = RigidInertia {
-                        m: b.inertia.m * k,
-                        h: b.inertia.h * k,
-                        Ibar: b.inertia.Ibar * k,
-                    };
-                }
-            }
-            if let Some(p) = &self.payload {
-                let mass = u(p.mass);
-                add_payload(arm, mass, &p.offset);
-            }
-        }
-        if let Some(r) = self.noise_scale {
-            let k = u(r).sqrt();
-            for s in &mut m.noise_std {
-                *s *= k;
-            }
-        }
-        for (r, d) in self.disturbances.iter().zip(m.disturbances.iter_mut()) {
-            if let Some(mr) = r.magnitude {
-                d.magnitude = u(mr);
-            }
-            if r.either_sign && u([0.0, 1.0]) < 0.5 {
-                d.magnitude = -d.magnitude;
-            }
-            let length = d.end - d.start;
-            if let Some(s) = r.start {
-                d.start = u(s);
-            }
-            match r.duration {
-                Some(l) => d.end = d.start + u(l),
-                None => d.end = d.start + length,
-            }
-        }
-    }
 }
 
 /// Add a point mass `mass` at `offset` (in the last body's frame) to `arm`.
-fn add_payload(arm: &mut crate::model::SerialArm, mass: f64, offset: &[f64; 3]) {
+pub(super) fn add_payload(arm: &mut crate::model::SerialArm, mass: f64, offset: &[f64; 3]) {
     if let Some(b) = arm.bodies.last_mut() {
         let point = RigidInertia::new(mass, Vector3::from(*offset), Matrix3::zeros());
         b.inertia = b.inertia.plus(&point);
@@ -415,56 +422,5 @@ impl ChangeSpec {
             // Refused when read (`validate`).
             (other, _, _) => other.clone(),
         }
-    }
-}
-
-impl Scenario {
-    /// Whether runs of this scenario differ by more than their noise: a
-    /// family to draw from, or changes of the robot.
-    pub fn is_family(&self) -> bool {
-        self.family.is_some() || !self.changes.is_empty()
-    }
-
-    /// The scenario run on noise stream `stream` plays: its family's member
-    /// for that stream (the scenario itself when it declares none), with
-    /// the changed robots of its `changes` resolved.
-    pub fn member(&self, stream: u64) -> std::borrow::Cow<'_, Scenario> {
-        if !self.is_family() {
-            return std::borrow::Cow::Borrowed(self);
-        }
-        let mut m = self.clone();
-        if let Some(f) = &self.family {
-            f.draw(&mut m, stream);
-        }
-        m.family = None;
-        m.changed = match &m.truth_arm {
-            Some(arm) => {
-                let mut now = arm.clone();
-                self.changes
-                    .iter()
-                    .map(|c| {
-                        now = c.apply(&now);
-                        (c.at, now.clone())
-                    })
-                    .collect()
-            }
-            None => vec![],
-        };
-        std::borrow::Cow::Owned(m)
-    }
-
-    /// The samples at which the true robot changes, and their labels with
-    /// the times (s).
-    pub fn change_samples(&self) -> Vec<usize> {
-        let dt = self.plant.dt;
-        self.changes
-            .iter()
-            .map(|c| ((c.at / dt) - 1e-9).ceil().max(0.0) as usize)
-            .collect()
-    }
-
-    /// Labels and times of the changes, for the metrics.
-    pub fn change_labels(&self) -> Vec<(String, f64)> {
-        self.changes.iter().map(|c| (c.label(), c.at)).collect()
     }
 }

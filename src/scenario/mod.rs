@@ -7,13 +7,14 @@
 
 mod family;
 mod linear;
+mod members;
 mod simulate;
 mod spec;
 mod values;
 
 pub use family::{
     ChangeSpec, DisturbanceRange, FAMILY_SALT, FamilySpec, MAX_PAYLOAD_KG, Payload, PayloadRange,
-    Range, ScaleRanges,
+    Range, ScaleRanges, TruthScale,
 };
 pub use linear::LinearLoop;
 pub use simulate::{
@@ -22,7 +23,7 @@ pub use simulate::{
 };
 pub use spec::{
     DEFAULT_SUBSTEPS, Disturbance, DisturbanceSpec, Edges, Entry, Fault, FaultSpec, Profile,
-    Scenario, ScenarioFile, Shape, Truth, TruthScale,
+    Scenario, ScenarioFile, Shape, Truth,
 };
 pub use values::{CAPACITY, Values};
 

@@ -1,7 +1,7 @@
 //! Scenario files (`designs/scenarios/*.yaml`): which plant, how long, what
 //! noise, which faults and disturbances, and how the controller sees them.
 
-use super::family::{ChangeSpec, FamilySpec};
+use super::family::{ChangeSpec, FamilySpec, TruthScale};
 use crate::fields::SpecError;
 use crate::fields::{check_finite, check_non_negative, num};
 use crate::files;
@@ -68,73 +68,6 @@ pub struct ScenarioFile {
     /// Changes of the true robot during a run (a payload picked up).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub changes: Vec<ChangeSpec>,
-}
-
-/// Factors on the spec's arm parameters for the simulated robot.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TruthScale {
-    /// On the inertia parameters p1, p2, p3 (a payload scales all three).
-    pub p: f64,
-    /// On the viscous friction f_d1, f_d2.
-    pub fd: f64,
-    /// On the Coulomb friction f_s1, f_s2.
-    pub fs: f64,
-}
-
-impl Default for TruthScale {
-    fn default() -> Self {
-        Self {
-            p: 1.0,
-            fd: 1.0,
-            fs: 1.0,
-        }
-    }
-}
-
-impl TruthScale {
-    /// The spec's arm with these factors applied, checked. Only the paper's
-    /// closed-form arm has the parameters p, fd, fs they scale.
-    fn apply(&self, arm: &Arm) -> Result<Arm, SpecError> {
-        let arm = match arm {
-            Arm::TwoLink(a) => a,
-            Arm::Serial(_) if *self == TruthScale::default() => return Ok(arm.clone()),
-            Arm::Serial(_) => {
-                return Err(SpecError::new(
-                    "truth_scale",
-                    "scales the paper's closed-form arm's p, fd and fs; a URDF arm's true robot is its own URDF file (edit a copy of it)",
-                ));
-            }
-        };
-        for (name, v) in [("p", self.p), ("fd", self.fd), ("fs", self.fs)] {
-            check_finite(&format!("truth_scale.{name}"), &[v])?;
-            // Zero friction is a legitimate truth; a zero or negative inertia
-            // is not a robot.
-            if v < 0.0 || (name == "p" && v == 0.0) {
-                return Err(SpecError::new(
-                    format!("truth_scale.{name}"),
-                    format!(
-                        "must be {}, got {v}",
-                        if name == "p" {
-                            "positive"
-                        } else {
-                            "non-negative"
-                        }
-                    ),
-                ));
-            }
-        }
-        Ok(Arm::TwoLink(self.on(arm)))
-    }
-
-    /// The closed-form arm `arm` with these factors on its parameters.
-    pub fn on(&self, arm: &crate::model::TwoLinkArm) -> crate::model::TwoLinkArm {
-        crate::model::TwoLinkArm::new(
-            arm.p.map(|v| v * self.p),
-            arm.fd.map(|v| v * self.fd),
-            arm.fs.map(|v| v * self.fs),
-        )
-    }
 }
 
 /// How the true robot's RK4 meets the disturbances' edges (their onsets and
@@ -842,7 +775,8 @@ impl ScenarioFile {
             changed: vec![],
         };
         if let Some(f) = &sc.family {
-            f.validate(sc.truth_arm.as_ref(), &sc.disturbances, sc.duration)?;
+            let ends: Vec<f64> = sc.disturbances.iter().map(|d| d.end).collect();
+            f.validate(sc.truth_arm.as_ref(), &ends, sc.duration)?;
         }
         let mut last = 0.0;
         for (i, c) in sc.changes.iter().enumerate() {

@@ -12,6 +12,7 @@ pub mod robust;
 
 use crate::analysis::{self, Analysis};
 use crate::conditions::System;
+use crate::design::ObserverFile;
 use crate::design::{self, CheckReport};
 use crate::detection::{DetectorFile, IsolationSettings, TestKind, TestSettings};
 use crate::error::{Error, Result};
@@ -24,7 +25,7 @@ use crate::files::FileError;
 use crate::files::{self, OutputSet};
 use crate::ga::History;
 use crate::metrics::Summary;
-use crate::observer::{GeneratorSpec, ObserverFile};
+use crate::observer::GeneratorSpec;
 use crate::scenario::{Scenario, Trace, simulate};
 use crate::settings::{HardSpec, Method};
 use crate::spec::{DesignSpec, Spec};
