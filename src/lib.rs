@@ -42,6 +42,8 @@
 //! every state is measured (C = I); on the paper's arm n = 2. A linear
 //! plant's x, u and y are its own. Matrices in files are lists of rows.
 
+#![warn(missing_docs)]
+
 pub mod analysis;
 pub mod conditions;
 pub mod design;

@@ -205,7 +205,7 @@ pub struct Calibrator {
     runs: usize,
 }
 
-/// One run's contribution to a [`Calibration`].
+/// One run's contribution to a [`Calibrator`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunStats {
     count: u64,

@@ -20,7 +20,7 @@
 //!    Poisson upper bound.
 //!
 //! [`evaluate`] then runs the scenario itself (run i on stream i): each
-//! sample's alarms and diagnoses go to a [`RunAccumulator`]; runs are
+//! sample's alarms and diagnoses go to a [`crate::metrics::RunAccumulator`]; runs are
 //! spread over threads by rayon and merged in run order, so the result is
 //! the same whatever the thread count, and memory does not grow with the
 //! number of runs.

@@ -11,7 +11,7 @@
 //!
 //! The features come from the measured rates, low-passed by the observer's
 //! own filter (the residual sees the model error through it too):
-//! ‖q̇‖ = ‖H[q̇]‖, ‖q̈‖ = ‖(H[q̇](k) − H[q̇](k−1)) / Δt‖.
+//! ‖q̇‖ = ‖H\[q̇\]‖, ‖q̈‖ = ‖(H\[q̇\](k) − H\[q̇\](k−1)) / Δt‖.
 //!
 //! The coefficients are fitted on fault-free calibration runs by least
 //! squares of |r_i| on [1, ‖q̈‖, ‖q̇‖] with a_i, b_i ≥ 0 (the best of the

@@ -492,7 +492,7 @@ pub struct Heatmap {
     pub rows: Vec<String>,
     /// Column labels.
     pub cols: Vec<String>,
-    /// values[row][col].
+    /// `values[row][col]`.
     pub values: Vec<Vec<f64>>,
 }
 
@@ -607,7 +607,7 @@ pub struct BoxStats {
     pub high: f64,
 }
 
-/// Box plots in groups: groups[g] = (group label, boxes), one colour per
+/// Box plots in groups: `groups[g]` = (group label, boxes), one colour per
 /// box index (with its legend name in `box_names`).
 pub fn box_plot(
     figure: &str,
@@ -733,14 +733,14 @@ where
     Ok(())
 }
 
-/// Grouped bars: values[g][s] for group g and series s.
+/// Grouped bars: `values[g][s]` for group g and series s.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BarGroups {
     /// Group labels (x axis).
     pub groups: Vec<String>,
     /// Series names (legend).
     pub series: Vec<String>,
-    /// values[group][series].
+    /// `values[group][series]`.
     pub values: Vec<Vec<f64>>,
 }
 

@@ -606,7 +606,7 @@ fn groups(scenarios: &[Scenario]) -> Vec<Vec<usize>> {
 
 /// Run the study; `progress` is told as each stage starts and as runs
 /// finish. Every input (spec, published observer, scenarios) is read and
-/// checked first. Nothing is written: see [`write`].
+/// checked first. Nothing is written: see [`write()`].
 pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Result<StudyResults> {
     let stage = |name: &str| progress(Progress::Stage(name));
     let spec_path = s.designs.join("manipulator-2dof.yaml");
@@ -991,7 +991,7 @@ fn make_designs(
     Ok(out)
 }
 
-/// What [`write`] produced.
+/// What [`write()`] produced.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StudyOutcome {
     /// Figures written (file names in the output folder).
