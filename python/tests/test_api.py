@@ -97,3 +97,14 @@ def test_calibrate_save_load_and_evaluate(tmp_path, run0):
     assert row["detector"] == "hybrid-glr" and row["runs"] == 3
     assert len(row["faults"]) == 4
     assert all(0.0 <= f["detection_rate"] <= 1.0 for f in row["faults"])
+
+
+def test_design_writes_an_observer_the_detector_can_use(tmp_path):
+    out = tmp_path / "qp.observer.yaml"
+    d = uio_fdi.design(DESIGNS / "manipulator-2dof.yaml", out, method="qp")
+    assert d["method"] == "qp" and 0.0 <= d["spectral_radius"] < 1.0
+    assert out.exists() and uio_fdi.observer_name(out) == "qp"
+    det = uio_fdi.calibrate(PAPER, [out], budget=60.0, hours=0.1, test="cusum")
+    assert len(det.threshold) > 0
+    with pytest.raises(uio_fdi.InputError, match="unknown method"):
+        uio_fdi.design(DESIGNS / "manipulator-2dof.yaml", out, method="magic")
