@@ -363,140 +363,156 @@ pub fn run(cli: Cli) -> Result<()> {
             quick,
             quiet,
             format,
-        } => {
-            if runs == Some(0) {
-                return Err(command_line("--runs", "must be at least 1"));
-            }
-            let defaults = study::StudySettings::default();
-            if format != Format::Yaml {
-                files::check_output(out.as_deref().unwrap_or(&defaults.out), true)?;
-            }
-            let settings = study::StudySettings::new(
-                designs.unwrap_or(defaults.designs),
-                out.unwrap_or(defaults.out),
-                runs,
-                quick,
-            );
-            let terminal = std::io::stderr().is_terminal();
-            let bar = if quiet || !terminal {
-                ProgressBar::hidden()
-            } else {
-                let b = ProgressBar::new(study::STAGES.len() as u64);
-                b.set_style(
-                    ProgressStyle::with_template("report [{bar:20}] {pos}/{len} {msg} ({elapsed})")
-                        .expect("valid template")
-                        .progress_chars("=> "),
-                );
-                b
-            };
-            let start = std::time::Instant::now();
-            // Without a terminal (CI logs, pipes) one line per stage, and
-            // within the evaluation stage one per tenth of the runs.
-            let lines = !quiet && !terminal;
-            // Runs are counted within calibration and within evaluation:
-            // say which.
-            let current = std::sync::Mutex::new(String::new());
-            let progress = |p: study::Progress<'_>| match p {
-                study::Progress::Stage(stage) => {
-                    if let Ok(mut c) = current.lock() {
-                        *c = stage.to_string();
-                    }
-                    bar.set_position(
-                        study::STAGES.iter().position(|s| *s == stage).unwrap_or(0) as u64
-                    );
-                    bar.set_message(stage.to_string());
-                    if lines {
-                        say(&format!(
-                            "report: {stage} ({:.1} s)",
-                            start.elapsed().as_secs_f64()
-                        ));
-                    }
-                }
-                study::Progress::Runs { done, total } => {
-                    let stage = current.lock().map(|c| c.clone()).unwrap_or_default();
-                    bar.set_message(format!("{stage}: run {done}/{total}"));
-                    if lines && (done * 10 / total.max(1) != (done - 1) * 10 / total.max(1)) {
-                        say(&format!("report: {stage}: run {done}/{total}"));
-                    }
-                }
-            };
-            let results = study::run(&settings, &progress)?;
-            if format == Format::Yaml {
-                bar.finish_and_clear();
-                return print_stdout(&to_yaml(&results));
-            }
-            let outcome = study::write(&results, &progress)?;
-            bar.finish_and_clear();
-            if !quiet {
-                say(&format!(
-                    "wrote {} figures and {} in {:.1} s",
-                    outcome.figures.len(),
-                    outcome.index.display(),
-                    start.elapsed().as_secs_f64()
-                ));
-            }
-            Ok(())
-        }
+        } => run_report(out, designs, runs, quick, quiet, format),
         Command::Analyze {
             spec,
             format,
             false_alarm_rate,
             within,
-        } => {
-            let loaded = DesignSpec::load(&spec)?;
-            let sys = System::of(&loaded.plant)?;
-            let a = analysis::analyze(&sys)?;
-            let sel = analysis::select_feasible(&sys)?;
-            let defaults = design::predict::PredictionSettings::default();
-            let ps = design::predict::PredictionSettings {
-                false_alarm_rate: false_alarm_rate.unwrap_or(defaults.false_alarm_rate),
-                within_s: within.unwrap_or(defaults.within_s),
-            };
-            // Bad settings are refused; a design that fails leaves the
-            // structural answers standing, with the reason instead.
-            ps.validate(loaded.plant.dt).map_err(|e| {
-                let flag = match e.field.as_str() {
-                    "false_alarm_rate" => "--false-alarm-rate",
-                    _ => "--within",
-                };
-                command_line(flag, e.message)
-            })?;
-            let prediction = design::predict::predict(
-                &sys,
-                loaded.plant.dt,
-                loaded.plant.discretization,
-                &loaded.design,
-                ps,
-            )
-            .map(|(p, _)| p)
-            .map_err(|e| format!("no prediction: the fault-to-noise design failed: {e}"));
-            #[derive(Serialize)]
-            struct Out<'a> {
-                #[serde(flatten)]
-                analysis: &'a analysis::Analysis,
-                feasible: &'a analysis::FeasibleSelection,
-                #[serde(skip_serializing_if = "Option::is_none")]
-                prediction: Option<&'a design::predict::Prediction>,
-                #[serde(skip_serializing_if = "Option::is_none")]
-                prediction_failed: Option<&'a str>,
+        } => run_analyze(spec, format, false_alarm_rate, within),
+    }
+}
+
+/// `report`: the whole study, written to `out`.
+fn run_report(
+    out: Option<PathBuf>,
+    designs: Option<PathBuf>,
+    runs: Option<usize>,
+    quick: bool,
+    quiet: bool,
+    format: Format,
+) -> Result<()> {
+    if runs == Some(0) {
+        return Err(command_line("--runs", "must be at least 1"));
+    }
+    let defaults = study::StudySettings::default();
+    if format != Format::Yaml {
+        files::check_output(out.as_deref().unwrap_or(&defaults.out), true)?;
+    }
+    let settings = study::StudySettings::new(
+        designs.unwrap_or(defaults.designs),
+        out.unwrap_or(defaults.out),
+        runs,
+        quick,
+    );
+    let terminal = std::io::stderr().is_terminal();
+    let bar = if quiet || !terminal {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new(study::STAGES.len() as u64);
+        b.set_style(
+            ProgressStyle::with_template("report [{bar:20}] {pos}/{len} {msg} ({elapsed})")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        b
+    };
+    let start = std::time::Instant::now();
+    // Without a terminal (CI logs, pipes) one line per stage, and
+    // within the evaluation stage one per tenth of the runs.
+    let lines = !quiet && !terminal;
+    // Runs are counted within calibration and within evaluation:
+    // say which.
+    let current = std::sync::Mutex::new(String::new());
+    let progress = |p: study::Progress<'_>| match p {
+        study::Progress::Stage(stage) => {
+            if let Ok(mut c) = current.lock() {
+                *c = stage.to_string();
             }
-            match format {
-                Format::Yaml => print_stdout(&to_yaml(&Out {
-                    analysis: &a,
-                    feasible: &sel,
-                    prediction: prediction.as_ref().ok(),
-                    prediction_failed: prediction.as_ref().err().map(String::as_str),
-                })),
-                Format::Table => print_stdout(&format!(
-                    "{}{}",
-                    tables::analysis(&spec, &a, &sel),
-                    match &prediction {
-                        Ok(p) => tables::prediction(p),
-                        Err(m) => format!("{m}\n"),
-                    }
-                )),
+            bar.set_position(study::STAGES.iter().position(|s| *s == stage).unwrap_or(0) as u64);
+            bar.set_message(stage.to_string());
+            if lines {
+                say(&format!(
+                    "report: {stage} ({:.1} s)",
+                    start.elapsed().as_secs_f64()
+                ));
             }
         }
+        study::Progress::Runs { done, total } => {
+            let stage = current.lock().map(|c| c.clone()).unwrap_or_default();
+            bar.set_message(format!("{stage}: run {done}/{total}"));
+            if lines && (done * 10 / total.max(1) != (done - 1) * 10 / total.max(1)) {
+                say(&format!("report: {stage}: run {done}/{total}"));
+            }
+        }
+    };
+    let results = study::run(&settings, &progress)?;
+    if format == Format::Yaml {
+        bar.finish_and_clear();
+        return print_stdout(&to_yaml(&results));
+    }
+    let outcome = study::write(&results, &progress)?;
+    bar.finish_and_clear();
+    if !quiet {
+        say(&format!(
+            "wrote {} figures and {} in {:.1} s",
+            outcome.figures.len(),
+            outcome.index.display(),
+            start.elapsed().as_secs_f64()
+        ));
+    }
+    Ok(())
+}
+
+/// `analyze`: what any UIO can achieve for the spec's structure.
+fn run_analyze(
+    spec: PathBuf,
+    format: Format,
+    false_alarm_rate: Option<f64>,
+    within: Option<f64>,
+) -> Result<()> {
+    let loaded = DesignSpec::load(&spec)?;
+    let sys = System::of(&loaded.plant)?;
+    let a = analysis::analyze(&sys)?;
+    let sel = analysis::select_feasible(&sys)?;
+    let defaults = design::predict::PredictionSettings::default();
+    let ps = design::predict::PredictionSettings {
+        false_alarm_rate: false_alarm_rate.unwrap_or(defaults.false_alarm_rate),
+        within_s: within.unwrap_or(defaults.within_s),
+    };
+    // Bad settings are refused; a design that fails leaves the
+    // structural answers standing, with the reason instead.
+    ps.validate(loaded.plant.dt).map_err(|e| {
+        let flag = match e.field.as_str() {
+            "false_alarm_rate" => "--false-alarm-rate",
+            _ => "--within",
+        };
+        command_line(flag, e.message)
+    })?;
+    let prediction = design::predict::predict(
+        &sys,
+        loaded.plant.dt,
+        loaded.plant.discretization,
+        &loaded.design,
+        ps,
+    )
+    .map(|(p, _)| p)
+    .map_err(|e| format!("no prediction: the fault-to-noise design failed: {e}"));
+    #[derive(Serialize)]
+    struct Out<'a> {
+        #[serde(flatten)]
+        analysis: &'a analysis::Analysis,
+        feasible: &'a analysis::FeasibleSelection,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        prediction: Option<&'a design::predict::Prediction>,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        prediction_failed: Option<&'a str>,
+    }
+    match format {
+        Format::Yaml => print_stdout(&to_yaml(&Out {
+            analysis: &a,
+            feasible: &sel,
+            prediction: prediction.as_ref().ok(),
+            prediction_failed: prediction.as_ref().err().map(String::as_str),
+        })),
+        Format::Table => print_stdout(&format!(
+            "{}{}",
+            tables::analysis(&spec, &a, &sel),
+            match &prediction {
+                Ok(p) => tables::prediction(p),
+                Err(m) => format!("{m}\n"),
+            }
+        )),
     }
 }
 
