@@ -94,6 +94,8 @@ def calibrate(
     held_out_hours: Optional[float] = None,
     settle: Optional[float] = None,
     name: str = "detector",
+    test_settings: Optional[dict[str, Any]] = None,
+    isolation: Optional[dict[str, Any]] = None,
 ) -> Detector: ...
 def evaluate_detectors(
     scenario: StrPath,

@@ -6,10 +6,10 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyBool, PyDict, PyList};
 use std::path::{Path, PathBuf};
 use uio_fdi::design;
-use uio_fdi::detection::{self, Alarms, DetectorFile, TestKind, TestSettings};
+use uio_fdi::detection::{self, Alarms, DetectorFile, IsolationSettings, TestKind, TestSettings};
 use uio_fdi::error::Error;
 use uio_fdi::evaluate::{
     self, Calibrated, Calibration, EvaluationOutput, EvaluationSettings, GeneratorChoice,
@@ -76,6 +76,75 @@ fn to_python<'py>(py: Python<'py>, v: &serde_yaml::Value) -> PyResult<Bound<'py,
         }
         Value::Tagged(t) => to_python(py, &t.value)?,
     })
+}
+
+/// A Python value (dicts, lists, numbers, strings, None) as YAML data.
+fn from_python(v: &Bound<'_, PyAny>) -> PyResult<serde_yaml::Value> {
+    use serde_yaml::Value;
+    if v.is_none() {
+        return Ok(Value::Null);
+    }
+    if let Ok(b) = v.cast::<PyBool>() {
+        return Ok(Value::Bool(b.is_true()));
+    }
+    if let Ok(i) = v.extract::<i64>() {
+        return Ok(Value::Number(i.into()));
+    }
+    if let Ok(f) = v.extract::<f64>() {
+        return Ok(Value::Number(f.into()));
+    }
+    if let Ok(t) = v.extract::<String>() {
+        return Ok(Value::String(t));
+    }
+    if let Ok(d) = v.cast::<PyDict>() {
+        let mut m = serde_yaml::Mapping::new();
+        for (k, item) in d.iter() {
+            m.insert(from_python(&k)?, from_python(&item)?);
+        }
+        return Ok(Value::Mapping(m));
+    }
+    if let Ok(items) = v.extract::<Vec<Bound<'_, PyAny>>>() {
+        return Ok(Value::Sequence(
+            items.iter().map(from_python).collect::<PyResult<_>>()?,
+        ));
+    }
+    Err(input_err(format!(
+        "cannot read {} as settings",
+        v.get_type().name()?
+    )))
+}
+
+/// `base` with the entries of `over` laid over it, nested maps merged.
+fn merged(base: serde_yaml::Value, over: serde_yaml::Value) -> serde_yaml::Value {
+    use serde_yaml::Value;
+    match (base, over) {
+        (Value::Mapping(mut b), Value::Mapping(o)) => {
+            for (k, v) in o {
+                let next = match b.remove(&k) {
+                    Some(old) => merged(old, v),
+                    None => v,
+                };
+                b.insert(k, next);
+            }
+            Value::Mapping(b)
+        }
+        (_, o) => o,
+    }
+}
+
+/// `defaults` with a dict of overrides from Python, checked as a file's
+/// section would be (unknown keys refused); `what` names it in errors.
+fn overridden<T>(defaults: &T, over: Option<&Bound<'_, PyDict>>, what: &str) -> PyResult<T>
+where
+    T: Clone + serde::Serialize + serde::de::DeserializeOwned,
+{
+    let Some(over) = over else {
+        return Ok(defaults.clone());
+    };
+    let base =
+        serde_yaml::to_value(defaults).map_err(|e| ComputationError::new_err(e.to_string()))?;
+    serde_yaml::from_value(merged(base, from_python(over.as_any())?))
+        .map_err(|e| input_err(format!("{what}: {e}")))
 }
 
 fn serialised<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> PyResult<Bound<'py, PyAny>> {
@@ -374,9 +443,12 @@ fn test_kind(test: &str) -> PyResult<TestKind> {
 /// Calibrate a detector on `scenario`'s fault-free runs (faults removed,
 /// disturbances kept): the residuals of `observers` (observer files), the
 /// EKF and the momentum observer, concatenated, under `test`, at `budget`
-/// false alarms per hour, checked on held-out runs.
+/// false alarms per hour, checked on held-out runs. `test_settings` and
+/// `isolation` are dicts laid over the test's and the isolation's defaults,
+/// with the keys of a detector file (e.g. `{"glr": {"reference": "level"}}`,
+/// `{"accommodate": True}`).
 #[pyfunction]
-#[pyo3(signature = (scenario, observers = Vec::new(), *, ekf = false, momentum = false, test = "glr", budget = 1.0, hours = None, held_out_hours = None, settle = None, name = "detector"))]
+#[pyo3(signature = (scenario, observers = Vec::new(), *, ekf = false, momentum = false, test = "glr", budget = 1.0, hours = None, held_out_hours = None, settle = None, name = "detector", test_settings = None, isolation = None))]
 #[allow(clippy::too_many_arguments)]
 fn calibrate(
     py: Python<'_>,
@@ -390,13 +462,22 @@ fn calibrate(
     held_out_hours: Option<f64>,
     settle: Option<f64>,
     name: &str,
+    test_settings: Option<&Bound<'_, PyDict>>,
+    isolation: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Detector> {
     let sc = RsScenario::load(&scenario).map_err(py_err)?;
     let gens = choice(observers, ekf, momentum)?
         .build_for(&sc.plant, &sc.noise_variances(), Some(&scenario))
         .map_err(|e| input_err(e.to_string()))?;
+    let test = overridden(
+        &TestSettings::of(test_kind(test)?),
+        test_settings,
+        "test_settings",
+    )?;
+    let isolation = overridden(&IsolationSettings::default(), isolation, "isolation")?;
     let mut cal = Calibration::new(name, gens)
-        .test(TestSettings::of(test_kind(test)?))
+        .test(test)
+        .isolation(isolation)
         .budget(budget);
     cal.settings.calibration.hours = hours;
     cal.settings.calibration.held_out_hours = held_out_hours;

@@ -108,3 +108,21 @@ def test_design_writes_an_observer_the_detector_can_use(tmp_path):
     assert len(det.threshold) > 0
     with pytest.raises(uio_fdi.InputError, match="unknown method"):
         uio_fdi.design(DESIGNS / "manipulator-2dof.yaml", out, method="magic")
+
+
+def test_calibrate_takes_test_and_isolation_settings_as_dicts():
+    kw = dict(ekf=True, test="glr", budget=60.0, hours=0.1)
+    det = uio_fdi.calibrate(
+        PAPER,
+        test_settings={"glr": {"reference": "level", "max_length": 100}},
+        isolation={"max_onset_lag": 40},
+        **kw,
+    )
+    d = det.to_dict()
+    text = repr(d)
+    assert "'reference': 'level'" in text and "'max_length': 100" in text
+    assert "'max_onset_lag': 40" in text
+    with pytest.raises(uio_fdi.InputError, match="test_settings.*wavy"):
+        uio_fdi.calibrate(PAPER, test_settings={"glr": {"wavy": 1}}, **kw)
+    with pytest.raises(uio_fdi.InputError, match="isolation"):
+        uio_fdi.calibrate(PAPER, isolation={"window": "wide"}, **kw)
