@@ -63,3 +63,82 @@ fn the_readme_is_short_and_links_only_to_files_that_exist() {
         "README.md links to {links} files, expected the docs and the figure"
     );
 }
+
+/// The `uio-fdi` command lines of the shell blocks of `text`, continuation
+/// lines joined.
+fn commands(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut in_sh = false;
+    let mut current = String::new();
+    for line in text.lines() {
+        let t = line.trim();
+        if t.starts_with("```") {
+            in_sh = t == "```sh";
+            continue;
+        }
+        if !in_sh {
+            continue;
+        }
+        if !current.is_empty() || t.starts_with("uio-fdi ") {
+            current.push_str(t.trim_end_matches('\\'));
+            current.push(' ');
+            if !t.ends_with('\\') {
+                out.push(std::mem::take(&mut current));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn every_flag_the_docs_show_is_a_flag_of_its_command() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut docs = vec![root.join("README.md")];
+    for e in std::fs::read_dir(root.join("docs")).unwrap() {
+        docs.push(e.unwrap().path());
+    }
+    let mut helps = std::collections::BTreeMap::new();
+    let mut checked = 0;
+    for doc in docs {
+        let text = std::fs::read_to_string(&doc).unwrap();
+        for cmd in commands(&text) {
+            let cmd = cmd.split('#').next().unwrap();
+            let mut words = cmd.split_whitespace().skip(1);
+            let Some(sub) = words.next() else { continue };
+            if sub.starts_with('<') {
+                continue; // `uio-fdi <command> --help`
+            }
+            let help = helps.entry(sub.to_string()).or_insert_with(|| {
+                let out = std::process::Command::new(env!("CARGO_BIN_EXE_uio-fdi"))
+                    .args([sub, "--help"])
+                    .output()
+                    .unwrap();
+                assert!(
+                    out.status.success(),
+                    "{}: `uio-fdi {sub}` is no command",
+                    doc.display()
+                );
+                String::from_utf8_lossy(&out.stdout).into_owned()
+            });
+            for w in words {
+                let w = w.trim_start_matches(['[', '(']);
+                if let Some(flag) = w.strip_prefix("--") {
+                    let flag: String = flag
+                        .chars()
+                        .take_while(|c| c.is_ascii_alphanumeric() || *c == '-')
+                        .collect();
+                    assert!(
+                        help.contains(&format!("--{flag}")),
+                        "{} shows `uio-fdi {sub} --{flag}`, which {sub} does not take",
+                        doc.display()
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        checked > 50,
+        "only {checked} flags found in the docs' commands"
+    );
+}
