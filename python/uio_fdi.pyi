@@ -97,12 +97,18 @@ def calibrate(
     test_settings: Optional[dict[str, Any]] = None,
     isolation: Optional[dict[str, Any]] = None,
 ) -> Detector: ...
-def evaluate_detectors(
-    scenario: StrPath,
-    detectors: Sequence[StrPath],
+def evaluate(
+    scenarios: Sequence[StrPath],
+    observers: Sequence[StrPath] = ...,
     *,
-    runs: int = 100,
-    seed: Optional[int] = None,
+    ekf: bool = False,
+    momentum: bool = False,
+    tests: Optional[Sequence[str]] = None,
+    detectors: Sequence[StrPath] = ...,
+    calibrate_on: Optional[StrPath] = None,
+    settings: Optional[dict[str, Any]] = None,
+    test_settings: Optional[dict[str, Any]] = None,
+    isolation: Optional[dict[str, Any]] = None,
     yaml: bool = False,
 ) -> Any: ...
 def design(spec: StrPath, output: StrPath, method: Optional[str] = None) -> dict[str, Any]: ...

@@ -12,7 +12,8 @@ use uio_fdi::design;
 use uio_fdi::detection::{self, Alarms, DetectorFile, IsolationSettings, TestKind, TestSettings};
 use uio_fdi::error::Error;
 use uio_fdi::evaluate::{
-    self, Calibrated, Calibration, EvaluationOutput, EvaluationSettings, GeneratorChoice,
+    self, Calibrated, Calibration, Comparison, ComparisonError, EvalError, EvaluationOutput,
+    EvaluationSettings, GeneratorChoice,
 };
 use uio_fdi::files;
 use uio_fdi::logs::Log;
@@ -488,38 +489,84 @@ fn calibrate(
     Detector::from_file(c.file(0).map_err(|e| input_err(e.to_string()))?)
 }
 
-/// Evaluate detector files on `scenario`'s Monte Carlo runs. Returns the
-/// results as `uio-fdi evaluate --format yaml` writes them: a dict with
+/// Compare detectors on `scenarios`' Monte Carlo runs, as `uio-fdi evaluate`
+/// does: the generators of `observers` (observer files), the EKF and the
+/// momentum observer, each under every test of `tests` (names; default
+/// all), calibrated on each scenario's fault-free runs (or on
+/// `calibrate_on`), beside the calibrated `detectors` (detector files).
+/// `settings`, `test_settings` and `isolation` are dicts laid over the
+/// defaults (e.g. `{"runs": 20, "calibration": {"hours": 1.0}}`). Returns
+/// the results as `evaluate --format yaml` writes them: a dict with
 /// `settings` and one row per detector in `results`; with `yaml=True`, that
 /// YAML text itself.
-#[pyfunction]
-#[pyo3(signature = (scenario, detectors, *, runs = 100, seed = None, yaml = false))]
-fn evaluate_detectors<'py>(
+#[pyfunction(name = "evaluate")]
+#[pyo3(signature = (scenarios, observers = Vec::new(), *, ekf = false, momentum = false, tests = None, detectors = Vec::new(), calibrate_on = None, settings = None, test_settings = None, isolation = None, yaml = false))]
+#[allow(clippy::too_many_arguments)]
+fn compare<'py>(
     py: Python<'py>,
-    scenario: PathBuf,
+    scenarios: Vec<PathBuf>,
+    observers: Vec<PathBuf>,
+    ekf: bool,
+    momentum: bool,
+    tests: Option<Vec<String>>,
     detectors: Vec<PathBuf>,
-    runs: usize,
-    seed: Option<u64>,
+    calibrate_on: Option<PathBuf>,
+    settings: Option<&Bound<'py, PyDict>>,
+    test_settings: Option<&Bound<'py, PyDict>>,
+    isolation: Option<&Bound<'py, PyDict>>,
     yaml: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let sc = RsScenario::load(&scenario).map_err(py_err)?;
-    // The CLI's defaults: they are part of the YAML.
-    let s = EvaluationSettings {
-        runs,
-        seed,
-        ..EvaluationSettings::default()
-    };
-    let cal: Vec<Calibrated> = detectors
+    let load = |p: &PathBuf| RsScenario::load(p).map_err(py_err);
+    let scenarios: Vec<RsScenario> = scenarios.iter().map(load).collect::<PyResult<_>>()?;
+    let mut generators = GeneratorChoice::default();
+    for p in &observers {
+        generators = generators
+            .observer_file(p)
+            .map_err(|e| input_err(e.to_string()))?;
+    }
+    if ekf {
+        generators = generators.ekf();
+    }
+    if momentum {
+        generators = generators.momentum(MomentumSettings::default());
+    }
+    let mut c = Comparison::new(scenarios, generators);
+    c.calibrate_on = calibrate_on.as_ref().map(load).transpose()?;
+    if let Some(names) = tests {
+        c.tests = names
+            .iter()
+            .map(|t| {
+                overridden(
+                    &TestSettings::of(test_kind(t)?),
+                    test_settings,
+                    "test_settings",
+                )
+            })
+            .collect::<PyResult<_>>()?;
+    } else if test_settings.is_some() {
+        c.tests = c
+            .tests
+            .iter()
+            .map(|t| overridden(t, test_settings, "test_settings"))
+            .collect::<PyResult<_>>()?;
+    }
+    c.isolation = overridden(&IsolationSettings::default(), isolation, "isolation")?;
+    c.settings = overridden(&EvaluationSettings::default(), settings, "settings")?;
+    c.detectors = detectors
         .iter()
         .map(|p| {
             let file = DetectorFile::load(p).map_err(py_err)?;
             Calibrated::from_file(&file).map_err(|e| input_err(format!("{}: {e}", p.display())))
         })
         .collect::<PyResult<_>>()?;
+    let units = c.prepare().map_err(|e| match e {
+        ComparisonError::Generator(g) => input_err(g.to_string()),
+        ComparisonError::Eval(e) => py_err(e),
+    })?;
     let results = py
-        .detach(|| evaluate::evaluate(&sc, &cal, &s, &|| {}))
+        .detach(|| c.run(&units, &|| {}, &mut |_, _| Ok::<(), EvalError>(())))
         .map_err(py_err)?;
-    let out = EvaluationOutput::new(&s, &results);
+    let out = EvaluationOutput::new(&c.settings, &results);
     if yaml {
         // The CLI's YAML writer (flow-style short sequences).
         let text = files::to_yaml(&out).map_err(|e| ComputationError::new_err(e.to_string()))?;
@@ -584,7 +631,7 @@ fn uio_fdi_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
     m.add_class::<Detector>()?;
     m.add_function(wrap_pyfunction!(calibrate, m)?)?;
-    m.add_function(wrap_pyfunction!(evaluate_detectors, m)?)?;
+    m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(design_observer, m)?)?;
     m.add_function(wrap_pyfunction!(observer_name, m)?)?;
     Ok(())

@@ -92,7 +92,7 @@ def test_calibrate_save_load_and_evaluate(tmp_path, run0):
     b = loaded.run(run0["y"], run0["u"])
     assert a["episodes"] == b["episodes"]
     assert np.array_equal(a["statistic"], b["statistic"])
-    res = uio_fdi.evaluate_detectors(PAPER, [path], runs=3)
+    res = uio_fdi.evaluate([PAPER], detectors=[path], settings={"runs": 3})
     row = res["results"][0]
     assert row["detector"] == "hybrid-glr" and row["runs"] == 3
     assert len(row["faults"]) == 4

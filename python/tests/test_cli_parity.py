@@ -50,7 +50,24 @@ def test_simulate_gives_the_same_samples(cli, tmp_path):
 def test_evaluate_gives_the_same_yaml(cli):
     args = ["--scenario", PAPER, "--detector", DESIGNS / "detectors" / "paper.detector.yaml"]
     text = cli("evaluate", *args, "--runs", 4, "--format", "yaml", "--quiet")
-    ours = uio_fdi.evaluate_detectors(
-        PAPER, [DESIGNS / "detectors" / "paper.detector.yaml"], runs=4, yaml=True
+    ours = uio_fdi.evaluate(
+        [PAPER], detectors=[DESIGNS / "detectors" / "paper.detector.yaml"], settings={"runs": 4}, yaml=True
     )
     assert ours == text
+
+
+def test_evaluate_calibrates_the_same_detectors(cli):
+    # Generators under two tests, calibrated here and there: the same YAML.
+    hybrid = DESIGNS / "observers" / "hybrid.observer.yaml"
+    text = cli(
+        "evaluate", "--scenario", PAPER, "--observer", hybrid, "--ekf", "--test", "glr,cusum",
+        "--runs", 3, "--false-alarm-rate", 60, "--calibration-hours", 0.1,
+        "--stats-runs", 3, "--signature-runs", 1, "--format", "yaml", "--quiet",
+    )
+    ours = uio_fdi.evaluate(
+        [PAPER], [hybrid], ekf=True, tests=["glr", "cusum"], yaml=True,
+        settings={"runs": 3, "calibration": {"false_alarm_rates": [60.0], "hours": 0.1,
+                                             "stats_runs": 3, "signature_runs": 1}},
+    )
+    assert ours == text
+    assert ours.count("detector: ") == 4

@@ -11,8 +11,8 @@ use uio_fdi::detection::{
 };
 use uio_fdi::error::{Error, Result};
 use uio_fdi::evaluate::{
-    self, Calibrated, Calibration, EkfOverrides, EkfSetting, EvaluationSettings, GeneratorChoice,
-    GeneratorError, write_episodes_csv, write_intervals_csv,
+    self, Calibrated, Calibration, Comparison, ComparisonError, EkfOverrides, EkfSetting,
+    EvaluationSettings, GeneratorChoice, GeneratorError, write_episodes_csv, write_intervals_csv,
 };
 use uio_fdi::fields::SpecError;
 use uio_fdi::files::FileError;
@@ -584,27 +584,49 @@ fn flagged(e: GeneratorError) -> Error {
     }
 }
 
-/// A detector file for evaluation, checked against the scenario.
-fn detector_for(
-    path: &Path,
-    file: &uio_fdi::detection::DetectorFile,
-    sc: &Scenario,
-) -> Result<Calibrated> {
-    let invalid = |field: &str, message: String| {
-        Error::from(FileError::invalid(path, SpecError::new(field, message)))
-    };
-    if (file.dt - sc.plant.dt).abs() > 1e-12 * sc.plant.dt {
-        return Err(invalid(
-            "dt",
-            format!(
-                "the detector samples at dt = {} s, scenario {} at {} s",
-                file.dt,
-                sc.path.display(),
-                sc.plant.dt
-            ),
-        ));
+/// A calibrated detector's file, for evaluation as it is.
+fn load_detector(path: &Path) -> Result<Calibrated> {
+    let file = uio_fdi::detection::DetectorFile::load(path)?;
+    Calibrated::from_file(&file).map_err(|source| FileError::invalid(path, source).into())
+}
+
+/// A comparison's error, with the flags of its generators.
+fn compared(e: ComparisonError) -> Error {
+    match e {
+        ComparisonError::Generator(g) => flagged(g),
+        ComparisonError::Eval(e) => e.into(),
     }
-    Calibrated::from_file(file).map_err(|source| FileError::invalid(path, source).into())
+}
+
+/// Stage the per-run CSV files of one scenario's results (--csv-dir, --alarms-dir).
+fn stage_run_csv(
+    a: &EvaluateArgs,
+    out: &mut OutputSet,
+    sc: &Scenario,
+    results: &[evaluate::DetectorResult],
+) -> Result<()> {
+    for r in results {
+        let stem = format!(
+            "{}{}__{}",
+            r.detector.replace('/', "-"),
+            r.rate.map(|v| format!("@{v}")).unwrap_or_default(),
+            r.scenario
+        );
+        if let (Some(dir), Some(tr)) = (&a.csv_dir, &r.trace) {
+            out.add(&dir.join(format!("{stem}.csv")), |w| tr.write_csv_to(w))?;
+        }
+        if let Some(dir) = &a.alarms_dir {
+            let dt = sc.plant.dt;
+            out.add(&dir.join(format!("{stem}.csv")), |w| {
+                if a.raw_alarms {
+                    write_intervals_csv(w, &r.intervals, dt, 0.0, true)
+                } else {
+                    write_episodes_csv(w, &r.episodes, dt, 0.0, true)
+                }
+            })?;
+        }
+    }
+    Ok(())
 }
 
 pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
@@ -646,106 +668,37 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
         .iter()
         .map(|p| Scenario::load(p))
         .collect::<Result<_, FileError>>()?;
-    let choice = choice(
+    let generators = choice(
         &a.observers,
         a.ekf.then_some(&a.ekf_settings),
         &a.momentum,
         a.allow_spec_mismatch,
     )?;
-    let detector_files: Vec<(PathBuf, uio_fdi::detection::DetectorFile)> = a
-        .detectors
-        .iter()
-        .map(|p| Ok((p.clone(), uio_fdi::detection::DetectorFile::load(p)?)))
-        .collect::<Result<_, FileError>>()?;
-    let cal_scenario = a
+    let mut c = Comparison::new(scenarios, generators);
+    c.calibrate_on = a
         .calibration_scenario
         .as_ref()
         .map(|p| Scenario::load(p))
         .transpose()?;
-    // Per scenario: where it is calibrated, its generators, the loaded detectors.
-    let mut work = Vec::new();
-    for sc in &scenarios {
-        let on = cal_scenario.as_ref().unwrap_or(sc);
-        let gens = choice
-            .build_for(&on.plant, &on.noise_variances(), Some(&sc.path))
-            .map_err(flagged)?;
-        if cal_scenario.is_some() && !choice.observers.is_empty() {
-            // The observers must fit the evaluated scenario too.
-            let observers = GeneratorChoice {
-                ekf: None,
-                momentum: None,
-                ..choice.clone()
-            };
-            observers
-                .build_for(&sc.plant, &sc.noise_variances(), Some(&sc.path))
-                .map_err(flagged)?;
-        }
-        let pl = evaluate::plans_for(&gens, &tests, iso);
-        evaluate::check_inputs(on, &gens, &pl, &s)?;
-        evaluate::check_inputs(sc, &gens, &[], &s)?;
-        let loaded: Vec<Calibrated> = detector_files
-            .iter()
-            .map(|(p, f)| detector_for(p, f, sc))
-            .collect::<Result<_>>()?;
-        work.push((sc, on, gens, pl, loaded));
-    }
-    let total: usize = work
+    c.tests = tests;
+    c.isolation = iso;
+    c.detectors = a
+        .detectors
         .iter()
-        .map(|(_, on, gens, pl, _)| {
-            let cal = if gens.is_empty() || pl.is_empty() {
-                0
-            } else {
-                evaluate::calibration_runs(on, gens, &s)
-            };
-            cal + s.runs
-        })
-        .sum();
-    let pb = bar(a.quiet, total as u64, "evaluate");
-    // Calibrations shared by scenarios calibrated on the same scenario.
-    let mut shared: Option<Vec<Calibrated>> = None;
+        .map(|p| load_detector(p))
+        .collect::<Result<_>>()?;
+    c.settings = s;
+    let units = c.prepare().map_err(compared)?;
+    let pb = bar(a.quiet, c.total_runs(&units) as u64, "evaluate");
     let mut out = OutputSet::new();
-    let mut results = Vec::new();
-    for (sc, on, gens, pl, loaded) in &work {
-        let mut cal = if gens.is_empty() {
-            vec![]
-        } else if cal_scenario.is_some() && shared.is_some() {
-            shared.clone().unwrap_or_default()
-        } else {
-            let c = evaluate::calibrate(on, gens, pl, &s, &|_, _| pb.inc(1))?;
-            if cal_scenario.is_some() {
-                shared = Some(c.clone());
-            }
-            c
-        };
-        cal.extend(loaded.iter().cloned());
-        let res = evaluate::evaluate(sc, &cal, &s, &|| pb.inc(1))?;
-        for r in &res {
-            let stem = format!(
-                "{}{}__{}",
-                r.detector.replace('/', "-"),
-                r.rate.map(|v| format!("@{v}")).unwrap_or_default(),
-                r.scenario
-            );
-            if let (Some(dir), Some(tr)) = (&a.csv_dir, &r.trace) {
-                out.add(&dir.join(format!("{stem}.csv")), |w| tr.write_csv_to(w))?;
-            }
-            if let Some(dir) = &a.alarms_dir {
-                let dt = sc.plant.dt;
-                out.add(&dir.join(format!("{stem}.csv")), |w| {
-                    if a.raw_alarms {
-                        write_intervals_csv(w, &r.intervals, dt, 0.0, true)
-                    } else {
-                        write_episodes_csv(w, &r.episodes, dt, 0.0, true)
-                    }
-                })?;
-            }
-        }
-        results.extend(res);
-    }
+    let results = c.run(&units, &|| pb.inc(1), &mut |sc, res| {
+        stage_run_csv(a, &mut out, sc, res)
+    })?;
+    let s = &c.settings;
     pb.finish_and_clear();
     let text = match a.format {
-        Format::Yaml => to_yaml(&evaluate::EvaluationOutput::new(&s, &results)),
-        Format::Table => tables::evaluation(&s, &results),
+        Format::Yaml => to_yaml(&evaluate::EvaluationOutput::new(s, &results)),
+        Format::Table => tables::evaluation(s, &results),
     };
     match &a.output {
         Some(path) => {

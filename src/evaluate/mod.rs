@@ -29,12 +29,14 @@
 
 mod bound_fit;
 mod calibrate;
+mod comparison;
 mod drive;
 mod monte_carlo;
 mod output;
 mod plan;
 
 pub use calibrate::{calibrate, calibrate_on_logs, calibration_runs};
+pub use comparison::{Comparison, ComparisonError, OnResults, Unit};
 pub use drive::{Calibrated, HeldOut};
 pub use monte_carlo::{
     AlarmInterval, DetectorResult, RocPoint, RunEpisode, Trace, evaluate, write_episodes_csv,
