@@ -26,7 +26,8 @@
 
 use super::{
     Calibrated, DetectorPlan, DetectorResult, EvalError, EvaluationSettings, GeneratorChoice,
-    GeneratorError, calibrate, calibration_runs, check_inputs, evaluate, plans_for,
+    GeneratorError, calibrate, calibration_runs, check_dt, check_inputs, evaluate, plans_for,
+    scenario_name,
 };
 use crate::detection::{IsolationSettings, TestKind, TestSettings};
 use crate::observer::GeneratorSpec;
@@ -123,7 +124,7 @@ impl Comparison {
             check_inputs(on, &generators, &plans, &self.settings)?;
             check_inputs(sc, &generators, &[], &self.settings)?;
             for d in &self.detectors {
-                check_dt(d, sc)?;
+                check_dt(d, sc.plant.dt, &scenario_name(sc))?;
             }
             units.push(Unit {
                 scenario: i,
@@ -184,19 +185,4 @@ impl Comparison {
         }
         Ok(results)
     }
-}
-
-/// A detector samples at the scenario's period.
-fn check_dt(d: &Calibrated, sc: &Scenario) -> Result<(), EvalError> {
-    if (d.dt - sc.plant.dt).abs() > 1e-12 * sc.plant.dt {
-        return Err(EvalError::Mismatch {
-            name: d.name.clone(),
-            scenario: super::scenario_name(sc),
-            message: format!(
-                "the detector samples at dt = {} s, the scenario at {} s",
-                d.dt, sc.plant.dt
-            ),
-        });
-    }
-    Ok(())
 }

@@ -447,6 +447,21 @@ pub fn held_out_runs(sc: &Scenario, s: &EvaluationSettings) -> usize {
     }
 }
 
+/// A calibrated detector samples at the period `dt` of the scenario `scenario`.
+pub(crate) fn check_dt(c: &Calibrated, dt: f64, scenario: &str) -> Result<(), EvalError> {
+    if (c.dt - dt).abs() > 1e-12 * dt {
+        return Err(EvalError::Mismatch {
+            name: c.name.clone(),
+            scenario: scenario.to_string(),
+            message: format!(
+                "the detector samples at dt = {} s, the scenario at {} s",
+                c.dt, dt
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Check the settings, the generators and the plans against a scenario
 /// before any run: shapes, a stable F, test settings, and the work they
 /// imply.

@@ -244,16 +244,7 @@ pub fn evaluate(
     super::check_inputs(&sc, &gens, &[], s)?;
     let dt = sc.plant.dt;
     for c in cal {
-        if (c.dt - dt).abs() > 1e-12 * dt {
-            return Err(EvalError::Mismatch {
-                name: c.name.clone(),
-                scenario: name.clone(),
-                message: format!(
-                    "the detector samples at dt = {} s, the scenario at {} s",
-                    c.dt, dt
-                ),
-            });
-        }
+        super::check_dt(c, dt, &name)?;
     }
     let windows: Vec<FaultWindow> = fault_windows(&sc);
     let labels: Vec<String> = (0..sc.faults.len()).map(|i| sc.fault_label(i)).collect();
