@@ -792,13 +792,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
     if let Some(b) = a.block_seconds {
         s.calibration.block_seconds = b;
     }
-    if s.calibration.false_alarm_rates.len() > 1 {
-        return Err(command_line(
-            "--false-alarm-rate",
-            "a detector file has one budget: give one rate",
-        ));
-    }
-    check_outputs(&[(&Some(a.output.clone()), false)])?;
+    uio_fdi::files::check_output(&a.output, false)?;
     let choice = choice(
         &a.observers,
         a.ekf.then_some(&a.ekf_settings),
@@ -828,7 +822,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             };
             let c = calibration(gens)?.on_scenario(&sc, Some(&progress));
             pb.finish_and_clear();
-            (kept(c)?, path.display().to_string())
+            (with_notes(c)?, path.display().to_string())
         }
         (None, false) => {
             let Some(spec) = &a.spec else {
@@ -855,7 +849,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                 .map(|p| Log::read(p, 4, 2, plant.dt))
                 .collect::<Result<_, FileError>>()?;
             let c = calibration(gens)?.on_logs(&logs);
-            (kept(c)?, format!("{} log(s)", logs.len()))
+            (with_notes(c)?, format!("{} log(s)", logs.len()))
         }
         _ => {
             return Err(command_line(
@@ -877,7 +871,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
 }
 
 /// A calibration that broke its budget prints its notes before the error.
-fn kept(c: std::result::Result<Calibrated, evaluate::EvalError>) -> Result<Calibrated> {
+fn with_notes(c: std::result::Result<Calibrated, evaluate::EvalError>) -> Result<Calibrated> {
     if let Err(evaluate::EvalError::BudgetBroken { notes, .. }) = &c {
         for n in notes {
             say(&format!("  note: {n}"));

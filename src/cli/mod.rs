@@ -655,7 +655,8 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
 
 /// The library's messages name its settings (`allow_mismatch`,
 /// `momentum.bound`); the command line names the flags that set them.
-const SETTING_FLAGS: [(&str, &str); 3] = [
+const SETTING_FLAGS: [(&str, &str); 4] = [
+    ("`calibration.false_alarm_rates`", "`--false-alarm-rate`"),
     ("`allow_mismatch`", "`--allow-spec-mismatch`"),
     ("`momentum.bound`", "`--momentum-bound`"),
     ("`design.poles`", "`--poles` (or the spec's `design.poles`)"),

@@ -318,7 +318,7 @@ impl Calibration {
         }
         if self.settings.calibration.false_alarm_rates.len() > 1 {
             return Err(EvalError::Settings(
-                "calibration.false_alarm_rates: a detector file has one budget: give one rate"
+                "`calibration.false_alarm_rates`: a detector file has one budget: give one rate"
                     .into(),
             ));
         }
@@ -428,17 +428,16 @@ pub fn run_log(
         let alarms = det.step(&m);
         tracker.observe(alarms);
         episodes.observe(alarms);
-        if let Some(tr) = &mut trace {
-            tr.alarm.push(alarms.alarm.clone());
-        }
+        let alarm = trace.is_some().then(|| alarms.alarm.clone());
         let r = det.residuals();
         if r.iter().any(|v| !v.is_finite()) {
             return Err(NonFinite { sample: k });
         }
-        if let Some(tr) = &mut trace {
+        if let (Some(tr), Some(alarm)) = (&mut trace, alarm) {
             tr.t.push(log.t0 + k as f64 * log.dt);
             tr.r.push(r.to_vec());
             tr.statistic.push(det.statistic().to_vec());
+            tr.alarm.push(alarm);
         }
     }
     let intervals = tracker
