@@ -408,7 +408,9 @@ impl Detector {
     }
 }
 
-/// The generators of `observers` (paths), the EKF and the momentum observer.
+/// The generators of `observers` (paths), the EKF and the momentum observer
+/// (an empty choice is refused where it matters: by the calibration or the
+/// comparison).
 fn choice(observers: Vec<PathBuf>, ekf: bool, momentum: bool) -> PyResult<GeneratorChoice> {
     let mut c = GeneratorChoice::default();
     for p in &observers {
@@ -419,11 +421,6 @@ fn choice(observers: Vec<PathBuf>, ekf: bool, momentum: bool) -> PyResult<Genera
     }
     if momentum {
         c = c.momentum(MomentumSettings::default());
-    }
-    if c.is_empty() {
-        return Err(input_err(
-            "a detector needs residuals: give observers, ekf=True or momentum=True",
-        ));
     }
     Ok(c)
 }
@@ -518,19 +515,7 @@ fn compare<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let load = |p: &PathBuf| RsScenario::load(p).map_err(py_err);
     let scenarios: Vec<RsScenario> = scenarios.iter().map(load).collect::<PyResult<_>>()?;
-    let mut generators = GeneratorChoice::default();
-    for p in &observers {
-        generators = generators
-            .observer_file(p)
-            .map_err(|e| input_err(e.to_string()))?;
-    }
-    if ekf {
-        generators = generators.ekf();
-    }
-    if momentum {
-        generators = generators.momentum(MomentumSettings::default());
-    }
-    let mut c = Comparison::new(scenarios, generators);
+    let mut c = Comparison::new(scenarios, choice(observers, ekf, momentum)?);
     c.calibrate_on = calibrate_on.as_ref().map(load).transpose()?;
     if let Some(names) = tests {
         c.tests = names
