@@ -13,7 +13,7 @@ use uio_fdi::conditions::{Condition, System, fitness};
 use uio_fdi::design;
 use uio_fdi::model::Discretization;
 use uio_fdi::qp::design_for_f;
-use uio_fdi::settings::{HardSpec, Method};
+use uio_fdi::settings::{HardConditions, Method};
 use uio_fdi::spec::DesignSpec;
 
 fn benches(c: &mut Criterion) {
@@ -49,7 +49,7 @@ fn benches(c: &mut Criterion) {
     for method in [Method::Hybrid, Method::Ga] {
         let mut st = s.clone();
         st.method = method;
-        st.hard = HardSpec::None;
+        st.hard = HardConditions::None;
         g.bench_function(format!("{method}_hard_none"), |b| {
             b.iter(|| design::design(&plant, &st, &|_, _| {}).expect("design"))
         });

@@ -16,7 +16,7 @@ use uio_fdi::conditions::System;
 use uio_fdi::design::ObserverFile;
 use uio_fdi::detection::{Detector, DetectorFile, IsolationSettings, TestKind, TestSettings};
 use uio_fdi::evaluate::{self, CalibrationSettings, EvaluationSettings, calibrate};
-use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement};
+use uio_fdi::observer::{Compensation, GeneratorConfig, Measurement};
 use uio_fdi::scenario::{Scenario, Trace, simulate};
 
 fn per_sample(c: &mut Criterion) {
@@ -24,7 +24,7 @@ fn per_sample(c: &mut Criterion) {
     let sys = System::of(&sc.plant).expect("system");
     let path = Path::new("designs/paper-published.observer.yaml");
     let mut file = ObserverFile::load(path).expect("observer");
-    let plain = GeneratorSpec::Uio {
+    let plain = GeneratorConfig::Uio {
         name: "published".into(),
         params: file.params(&sys).expect("params"),
         C: sys.C.clone(),
@@ -37,7 +37,7 @@ fn per_sample(c: &mut Criterion) {
     let gens = vec![
         plain,
         compensated,
-        GeneratorSpec::ekf(&sc.plant, &sc.noise_variances()).unwrap(),
+        GeneratorConfig::ekf(&sc.plant, &sc.noise_variances()).unwrap(),
     ];
     let plans = evaluate::plans_for(
         &gens,

@@ -11,7 +11,7 @@ use uio_fdi::conditions::System;
 use uio_fdi::design::ObserverFile;
 use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
 use uio_fdi::evaluate::{CalibrationSettings, EvaluationSettings, calibrate, evaluate, plans_for};
-use uio_fdi::observer::GeneratorSpec;
+use uio_fdi::observer::GeneratorConfig;
 use uio_fdi::scenario::Scenario;
 
 fn monte_carlo(c: &mut Criterion) {
@@ -20,13 +20,13 @@ fn monte_carlo(c: &mut Criterion) {
     let file =
         ObserverFile::load(Path::new("designs/paper-published.observer.yaml")).expect("observer");
     let gens = vec![
-        GeneratorSpec::Uio {
+        GeneratorConfig::Uio {
             name: "published".into(),
             params: file.params(&sys).expect("params"),
             C: sys.C.clone(),
             compensation: None,
         },
-        GeneratorSpec::ekf(&sc.plant, &sc.noise_variances()).unwrap(),
+        GeneratorConfig::ekf(&sc.plant, &sc.noise_variances()).unwrap(),
     ];
     let plans = plans_for(
         &gens,

@@ -2,21 +2,21 @@
 //! reader shares (finite numbers, signs, matrices given as lists of rows).
 //!
 //! The lowest layer of the crate: every stage that reads or validates a file
-//! reports through [`SpecError`], so it depends on nothing else here.
+//! reports through [`FieldError`], so it depends on nothing else here.
 
 use nalgebra::DMatrix;
 
 /// A problem in an input file's content: the dotted field path and a message.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{field}: {message}")]
-pub struct SpecError {
+pub struct FieldError {
     /// Dotted path of the offending field, e.g. `structure.Bd` or `faults[2].sensor`.
     pub field: String,
     /// What is wrong with it.
     pub message: String,
 }
 
-impl SpecError {
+impl FieldError {
     /// A new error for `field`.
     pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
         Self {
@@ -43,14 +43,14 @@ pub fn num(x: f64) -> String {
 }
 
 /// Reject non-finite numbers, naming the field.
-pub fn check_finite(field: &str, values: &[f64]) -> Result<(), SpecError> {
+pub fn check_finite(field: &str, values: &[f64]) -> Result<(), FieldError> {
     match values.iter().position(|v| !v.is_finite()) {
         None => Ok(()),
-        Some(i) if values.len() == 1 => Err(SpecError::new(
+        Some(i) if values.len() == 1 => Err(FieldError::new(
             field,
             format!("must be a finite number, got {}", num(values[i])),
         )),
-        Some(i) => Err(SpecError::new(
+        Some(i) => Err(FieldError::new(
             format!("{field}[{i}]"),
             format!("must be a finite number, got {}", num(values[i])),
         )),
@@ -58,11 +58,11 @@ pub fn check_finite(field: &str, values: &[f64]) -> Result<(), SpecError> {
 }
 
 /// Reject negative (or non-finite) numbers, naming the field.
-pub fn check_non_negative(field: &str, values: &[f64]) -> Result<(), SpecError> {
+pub fn check_non_negative(field: &str, values: &[f64]) -> Result<(), FieldError> {
     check_finite(field, values)?;
     match values.iter().position(|v| *v < 0.0) {
         None => Ok(()),
-        Some(i) => Err(SpecError::new(
+        Some(i) => Err(FieldError::new(
             if values.len() == 1 {
                 field.to_string()
             } else {
@@ -82,11 +82,11 @@ pub fn matrix_from_rows(
     rows: &[Vec<f64>],
     expected: (usize, Option<usize>),
     role: &str,
-) -> Result<DMatrix<f64>, SpecError> {
+) -> Result<DMatrix<f64>, FieldError> {
     let nrows = rows.len();
     let ncols = rows.first().map_or(0, Vec::len);
     if let Some((i, r)) = rows.iter().enumerate().find(|(_, r)| r.len() != ncols) {
-        return Err(SpecError::new(
+        return Err(FieldError::new(
             field,
             format!(
                 "row {} has {} entries but row 1 has {ncols}: a matrix is a list of rows of equal length",
@@ -103,7 +103,7 @@ pub fn matrix_from_rows(
             None if ncols > 0 => format!("{er}x{ncols}"),
             None => format!("{er}xk with k >= 1"),
         };
-        return Err(SpecError::new(
+        return Err(FieldError::new(
             field,
             format!("has shape {nrows}x{ncols} but must be {want} ({role})"),
         ));
@@ -111,7 +111,7 @@ pub fn matrix_from_rows(
     for (i, r) in rows.iter().enumerate() {
         for (j, v) in r.iter().enumerate() {
             if !v.is_finite() {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     format!("{field}[{}][{}]", i + 1, j + 1),
                     format!("must be a finite number, got {v}"),
                 ));
@@ -123,12 +123,12 @@ pub fn matrix_from_rows(
 
 /// Reject a matrix whose squared entries overflow: the design squares them
 /// (least squares, ranks), so ‖M‖²_F must be a finite number.
-pub fn check_squares(field: &str, m: &DMatrix<f64>) -> Result<(), SpecError> {
+pub fn check_squares(field: &str, m: &DMatrix<f64>) -> Result<(), FieldError> {
     let sq = m.iter().map(|v| v * v).sum::<f64>();
     if sq.is_finite() {
         Ok(())
     } else {
-        Err(SpecError::new(
+        Err(FieldError::new(
             field,
             format!(
                 "has entries too large to compute with (largest |entry| {:e}; their squares overflow)",

@@ -1,7 +1,7 @@
 //! Reading input files with errors that name the path, bounded YAML parsing,
 //! and atomic writes (one file, or several that land together).
 
-use crate::fields::SpecError;
+use crate::fields::FieldError;
 use crate::limits::{MAX_INPUT_BYTES, MAX_YAML_FLOW_DEPTH, MAX_YAML_NODES};
 use serde::de::{DeserializeOwned, DeserializeSeed, MapAccess, SeqAccess, Visitor};
 use std::cell::Cell;
@@ -41,13 +41,13 @@ pub enum FileError {
         /// The file.
         path: PathBuf,
         /// What is wrong.
-        source: SpecError,
+        source: FieldError,
     },
 }
 
 impl FileError {
     /// An invalid-content error for `path`.
-    pub fn invalid(path: &Path, source: SpecError) -> Self {
+    pub fn invalid(path: &Path, source: FieldError) -> Self {
         FileError::Invalid {
             path: path.to_path_buf(),
             source,
@@ -94,7 +94,7 @@ pub fn read_to_string(path: &Path) -> Result<String> {
 pub fn parse_yaml<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
     let invalid = |message: String| FileError::Invalid {
         path: path.to_path_buf(),
-        source: SpecError::new("YAML", message),
+        source: FieldError::new("YAML", message),
     };
     let (depth, line) = flow_depth(text);
     if depth > MAX_YAML_FLOW_DEPTH {

@@ -13,7 +13,7 @@
 //!    or a plant given by its linear model (`plant: linear`), or a serial
 //!    arm from URDF (`robot: {urdf: …}`); each becomes a [`model::Plant`].
 //!    Its `design:` section is [`settings`]; every reader reports through
-//!    [`fields::SpecError`].
+//!    [`fields::FieldError`].
 //! 2. [`model`]: the nonlinear dynamics M(q) q̈ + C(q, q̇) = τ (eq. 1-4), the
 //!    linear model at rest ẋ = A_c x + B_c u (eq. 5-6) and its discretisation
 //!    x(k+1) = A x(k) + B u(k), y = C x (eq. 7-9); serial arms from URDF

@@ -5,7 +5,7 @@
 //! A log is read into memory once (bounded by [`MAX_LOG_SAMPLES`]) and
 //! replayed as often as a calibration needs.
 
-use crate::fields::SpecError;
+use crate::fields::FieldError;
 use crate::files::{FileError, Result};
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
@@ -72,8 +72,8 @@ impl Log {
         u: Vec<f64>,
         sensors: usize,
         inputs: usize,
-    ) -> std::result::Result<Log, SpecError> {
-        let bad = |field: &str, m: String| Err(SpecError::new(field, m));
+    ) -> std::result::Result<Log, FieldError> {
+        let bad = |field: &str, m: String| Err(FieldError::new(field, m));
         if !(dt.is_finite() && dt > 0.0 && t0.is_finite()) {
             return bad(
                 "dt",
@@ -122,7 +122,7 @@ impl Log {
     pub fn read(path: &Path, sensors: usize, inputs: usize, dt: f64) -> Result<Log> {
         let invalid = |field: String, message: String| FileError::Invalid {
             path: path.to_path_buf(),
-            source: SpecError::new(field, message),
+            source: FieldError::new(field, message),
         };
         let file = std::fs::File::open(path).map_err(|source| FileError::Read {
             path: path.to_path_buf(),

@@ -6,7 +6,7 @@
 //! the observer files that record them).
 
 use crate::conditions::{Condition, Weights};
-use crate::fields::{SpecError, check_finite, check_non_negative, matrix_from_rows};
+use crate::fields::{FieldError, check_finite, check_non_negative, matrix_from_rows};
 use crate::ga::GaSettings;
 use crate::qp::QpSettings;
 use nalgebra::DMatrix;
@@ -48,7 +48,7 @@ impl std::fmt::Display for Method {
 
 /// Which conditions the QP imposes exactly.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
-pub enum HardSpec {
+pub enum HardConditions {
     /// Every condition of (17)-(21) that can hold with a fault response.
     #[default]
     Feasible,
@@ -58,17 +58,17 @@ pub enum HardSpec {
     List(Vec<Condition>),
 }
 
-impl Serialize for HardSpec {
+impl Serialize for HardConditions {
     fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
         match self {
-            HardSpec::Feasible => s.serialize_str("feasible"),
-            HardSpec::None => s.serialize_str("none"),
-            HardSpec::List(v) => v.serialize(s),
+            HardConditions::Feasible => s.serialize_str("feasible"),
+            HardConditions::None => s.serialize_str("none"),
+            HardConditions::List(v) => v.serialize(s),
         }
     }
 }
 
-impl<'de> Deserialize<'de> for HardSpec {
+impl<'de> Deserialize<'de> for HardConditions {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
         #[derive(Deserialize)]
         #[serde(untagged)]
@@ -80,8 +80,8 @@ impl<'de> Deserialize<'de> for HardSpec {
         match Raw::deserialize(d)
             .map_err(|_| serde::de::Error::custom(format!("hard must be {want}")))?
         {
-            Raw::Name(n) if n == "feasible" => Ok(HardSpec::Feasible),
-            Raw::Name(n) if n == "none" => Ok(HardSpec::None),
+            Raw::Name(n) if n == "feasible" => Ok(HardConditions::Feasible),
+            Raw::Name(n) if n == "none" => Ok(HardConditions::None),
             Raw::Name(n) => Err(serde::de::Error::custom(format!(
                 "hard must be {want}, got `{n}`"
             ))),
@@ -89,18 +89,18 @@ impl<'de> Deserialize<'de> for HardSpec {
                 .into_iter()
                 .map(Condition::try_from)
                 .collect::<std::result::Result<Vec<_>, _>>()
-                .map(HardSpec::List)
+                .map(HardConditions::List)
                 .map_err(|e| serde::de::Error::custom(format!("hard: {e}"))),
         }
     }
 }
 
-impl std::str::FromStr for HardSpec {
+impl std::str::FromStr for HardConditions {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
         match s {
-            "feasible" => Ok(HardSpec::Feasible),
-            "none" => Ok(HardSpec::None),
+            "feasible" => Ok(HardConditions::Feasible),
+            "none" => Ok(HardConditions::None),
             list => list
                 .split(',')
                 .map(|c| {
@@ -110,7 +110,7 @@ impl std::str::FromStr for HardSpec {
                     Condition::try_from(n).map_err(|e| format!("`{list}`: {e}"))
                 })
                 .collect::<std::result::Result<Vec<_>, _>>()
-                .map(HardSpec::List),
+                .map(HardConditions::List),
         }
     }
 }
@@ -122,7 +122,7 @@ pub struct DesignSection {
     /// Design method.
     pub method: Method,
     /// Hard conditions of the QP stages.
-    pub hard: HardSpec,
+    pub hard: HardConditions,
     /// Weights of the fitness (24).
     pub weights: Weights,
     /// Target eigenvalue modulus ρ* of the fitness's eigenvalue term.
@@ -175,7 +175,7 @@ impl Default for DesignSection {
     fn default() -> Self {
         Self {
             method: Method::default(),
-            hard: HardSpec::default(),
+            hard: HardConditions::default(),
             weights: Weights::default(),
             rho_star: 0.5,
             f: None,
@@ -193,14 +193,14 @@ impl Default for DesignSection {
 impl DesignSection {
     /// Check every field (prefix `design.` in messages) for a plant with
     /// `n` states.
-    pub fn validate(&self, n: usize) -> Result<(), SpecError> {
+    pub fn validate(&self, n: usize) -> Result<(), FieldError> {
         let w = self.weights.to_array();
         for (i, v) in w.iter().enumerate() {
             check_non_negative(&format!("design.weights.w{}", i + 1), &[*v])?;
         }
         check_finite("design.rho_star", &[self.rho_star])?;
         if !(0.0..1.0).contains(&self.rho_star) {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "design.rho_star",
                 format!(
                     "must be in [0, 1) (a stable eigenvalue modulus), got {}",
@@ -208,11 +208,11 @@ impl DesignSection {
                 ),
             ));
         }
-        if let HardSpec::List(l) = &self.hard
+        if let HardConditions::List(l) = &self.hard
             && let Some(c) = l.iter().find(|c| !(17..=21).contains(&c.number()))
         {
             {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     "design.hard",
                     format!(
                         "condition {c} cannot be hard: only (17)-(21) are equalities; (22)/(23) ask for a non-zero fault response, which the fitness pursues softly"
@@ -221,7 +221,7 @@ impl DesignSection {
             }
         }
         if self.objective == Objective::FaultToNoise && self.method != Method::Hybrid {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "design.objective",
                 format!(
                     "fault_to_noise is searched over F by method hybrid; method {} has no search to steer",
@@ -232,7 +232,7 @@ impl DesignSection {
         if let Some(v) = &self.noise_variance {
             check_non_negative("design.noise_variance", v)?;
             if v.iter().all(|x| *x == 0.0) {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     "design.noise_variance",
                     "is zero on every sensor: a fault-to-noise ratio needs some noise",
                 ));
@@ -240,15 +240,15 @@ impl DesignSection {
         }
         check_non_negative("design.band", &self.band)?;
         if self.band[0] > self.band[1] {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "design.band",
                 format!("[{}, {}] is not [low, high]", self.band[0], self.band[1]),
             ));
         }
         if matches!(self.method, Method::Analytic | Method::Kinematic)
-            && self.hard != HardSpec::Feasible
+            && self.hard != HardConditions::Feasible
         {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "design.hard",
                 format!(
                     "does not apply to method {}: its construction fixes which conditions hold; remove `hard` or choose hybrid, ga or qp",
@@ -264,10 +264,10 @@ impl DesignSection {
                 &format!("n x n: n = {n} states"),
             )?;
             let eigs = crate::conditions::eigenvalues(&m)
-                .map_err(|e| SpecError::new("design.F", e.to_string()))?;
+                .map_err(|e| FieldError::new("design.F", e.to_string()))?;
             let rho = crate::conditions::spectral_radius(&eigs);
             if rho >= 1.0 {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     "design.F",
                     format!("has spectral radius {rho:.4} >= 1: the observer would be unstable"),
                 ));
@@ -277,7 +277,7 @@ impl DesignSection {
             check_finite("design.poles", p)?;
             if self.method == Method::Kinematic {
                 if p.len() != n / 2 {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         "design.poles",
                         format!(
                             "method kinematic needs one pole per joint ({}), got {} (give them as `design.poles`, e.g. [0.999, 0.999])",
@@ -287,7 +287,7 @@ impl DesignSection {
                     ));
                 }
                 if let Some(x) = p.iter().find(|x| !(0.0..1.0).contains(*x)) {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         "design.poles",
                         format!(
                             "{x} is not in [0, 1): method kinematic's poles are real filter poles"
@@ -295,13 +295,13 @@ impl DesignSection {
                     ));
                 }
             } else if p.len() != n {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     "design.poles",
                     format!("needs one pole per state ({n}), got {}", p.len()),
                 ));
             }
             if let Some(x) = p.iter().find(|x| x.abs() >= 1.0) {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     "design.poles",
                     format!("{x} is not inside the unit circle"),
                 ));
@@ -309,10 +309,10 @@ impl DesignSection {
         }
         self.qp
             .validate()
-            .map_err(|m| SpecError::new("design.qp", m))?;
+            .map_err(|m| FieldError::new("design.qp", m))?;
         self.ga
             .validate()
-            .map_err(|m| SpecError::new("design.ga", m))?;
+            .map_err(|m| FieldError::new("design.ga", m))?;
         Ok(())
     }
 

@@ -104,7 +104,7 @@ fn detector_step_does_not_allocate() {
     use uio_fdi::design::ObserverFile;
     use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
     use uio_fdi::evaluate::{CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate};
-    use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement};
+    use uio_fdi::observer::{Compensation, GeneratorConfig, Measurement};
     let sc = Scenario::load(Path::new("designs/scenarios/paper.yaml")).unwrap();
     let mut short = sc.clone();
     short.duration = 30.0;
@@ -116,8 +116,8 @@ fn detector_step_does_not_allocate() {
     let gens = vec![
         file.generator(path, "hybrid".into(), &sc.plant, &sys, false)
             .unwrap(),
-        GeneratorSpec::ekf(&sc.plant, &sc.noise_variances()).unwrap(),
-        GeneratorSpec::momentum(
+        GeneratorConfig::ekf(&sc.plant, &sc.noise_variances()).unwrap(),
+        GeneratorConfig::momentum(
             &sc.plant,
             uio_fdi::observer::MomentumSettings {
                 adapt: Some(Default::default()),

@@ -4,7 +4,7 @@
 use std::path::Path;
 use uio_fdi::conditions::System;
 use uio_fdi::design::ObserverFile;
-use uio_fdi::observer::{Compensation, GeneratorSpec, Measurement};
+use uio_fdi::observer::{Compensation, GeneratorConfig, Measurement};
 use uio_fdi::scenario::{Scenario, samples};
 
 /// RMS and maximum over residuals and samples after 2 s of the residual of
@@ -23,7 +23,7 @@ fn residual_size(
     let sys = System::of(&sc.plant).unwrap();
     let mut file = ObserverFile::load(Path::new(observer)).unwrap();
     file.compensation = compensation;
-    let spec: GeneratorSpec = file
+    let spec: GeneratorConfig = file
         .generator(Path::new(observer), "o".into(), &sc.plant, &sys, false)
         .unwrap();
     let mut g = spec.build();

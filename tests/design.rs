@@ -10,9 +10,9 @@ use uio_fdi::conditions::{Condition, ConditionReport, System, UioParams, fitness
 use uio_fdi::design::ObserverFile;
 use uio_fdi::design::{self, analytic::chen_patton};
 use uio_fdi::qp::{QpSettings, design_for_f};
-use uio_fdi::settings::{DesignSection, HardSpec, Method};
+use uio_fdi::settings::{DesignSection, HardConditions, Method};
 
-fn settings(method: Method, hard: HardSpec) -> DesignSection {
+fn settings(method: Method, hard: HardConditions) -> DesignSection {
     DesignSection {
         method,
         hard,
@@ -20,7 +20,7 @@ fn settings(method: Method, hard: HardSpec) -> DesignSection {
     }
 }
 
-fn run(method: Method, hard: HardSpec) -> design::Design {
+fn run(method: Method, hard: HardConditions) -> design::Design {
     design::design(&paper_plant(), &settings(method, hard), &|_, _| {}).unwrap()
 }
 
@@ -84,7 +84,7 @@ fn analytic_fails_clearly_when_rank_condition_fails() {
 fn reported_hard_conditions_hold_on_the_paper_structure() {
     let sys = System::of(&paper_plant()).unwrap();
     for method in [Method::Qp, Method::Hybrid, Method::Analytic] {
-        let d = run(method, HardSpec::Feasible);
+        let d = run(method, HardConditions::Feasible);
         assert_eq!(d.record.hard, conds(&[17, 18, 19, 20, 21]), "{method}");
         assert_hard_hold(&method.to_string(), &sys, &d.params, &d.record.hard);
         assert!(d.conditions.spectral_radius < 1.0);
@@ -129,7 +129,7 @@ fn hybrid_with_hard_none_beats_the_published_matrices() {
     let paper = file.params(&sys).unwrap();
     let s = paper_spec().design;
     let published = fitness(&sys, &paper, &s.weights, s.rho_star).unwrap().total;
-    let hybrid = run(Method::Hybrid, HardSpec::None);
+    let hybrid = run(Method::Hybrid, HardConditions::None);
     assert!(
         hybrid.fitness.total <= published,
         "{} > {published}",
@@ -148,7 +148,7 @@ fn file_without_wall_time(d: &design::Design) -> String {
 #[test]
 fn ga_methods_are_deterministic_across_thread_counts() {
     for method in [Method::Hybrid, Method::Ga] {
-        let mut s = settings(method, HardSpec::None);
+        let mut s = settings(method, HardConditions::None);
         s.ga.generations = 15;
         let once = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new()
@@ -176,7 +176,7 @@ fn no_design_is_unstable() {
     // return a member strictly inside it.
     for method in [Method::Hybrid, Method::Ga] {
         for seed in 0..3 {
-            let mut s = settings(method, HardSpec::None);
+            let mut s = settings(method, HardConditions::None);
             s.rho_star = 0.98;
             s.seed = seed;
             s.ga.generations = 20;
@@ -196,7 +196,7 @@ fn observer_file_round_trips() {
     let dir = tempfile::tempdir().unwrap();
     let sys = System::of(&paper_plant()).unwrap();
     for method in [Method::Hybrid, Method::Analytic] {
-        let d = run(method, HardSpec::Feasible);
+        let d = run(method, HardConditions::Feasible);
         let path = dir.path().join(format!("{method}.yaml"));
         d.to_file(None).save(&path).unwrap();
         let back = ObserverFile::load(&path).unwrap();
@@ -214,14 +214,17 @@ fn observer_file_round_trips() {
 
 #[test]
 fn hard_setting_parses() {
-    assert_eq!("feasible".parse::<HardSpec>().unwrap(), HardSpec::Feasible);
     assert_eq!(
-        "17,20, 21".parse::<HardSpec>().unwrap(),
-        HardSpec::List(conds(&[17, 20, 21]))
+        "feasible".parse::<HardConditions>().unwrap(),
+        HardConditions::Feasible
     );
-    assert!("some".parse::<HardSpec>().is_err());
+    assert_eq!(
+        "17,20, 21".parse::<HardConditions>().unwrap(),
+        HardConditions::List(conds(&[17, 20, 21]))
+    );
+    assert!("some".parse::<HardConditions>().is_err());
     let s = DesignSection {
-        hard: HardSpec::List(conds(&[17, 22])),
+        hard: HardConditions::List(conds(&[17, 22])),
         ..DesignSection::default()
     };
     assert!(
@@ -237,7 +240,7 @@ fn hybrid_beats_ga_at_an_equal_budget() {
     // Same population and generations (so the same number of fitness
     // evaluations, plus the ga's one QP seed) and the same `hard: none`.
     for seed in [1, 2] {
-        let mut s = settings(Method::Hybrid, HardSpec::None);
+        let mut s = settings(Method::Hybrid, HardConditions::None);
         s.seed = seed;
         s.ga.stall_generations = s.ga.generations;
         let hybrid = design::design(&paper_plant(), &s, &|_, _| {}).unwrap();

@@ -13,10 +13,10 @@ use uio_fdi::detection::{IsolationSettings, TestKind, TestSettings};
 use uio_fdi::evaluate::{
     CalibrationSettings, DetectorPlan, EvaluationSettings, calibrate, check_inputs, evaluate,
 };
-use uio_fdi::observer::GeneratorSpec;
+use uio_fdi::observer::GeneratorConfig;
 use uio_fdi::observer::{Ekf, Measurement, ResidualGenerator, Uio};
 use uio_fdi::scenario::{ClosedLoop, Scenario, samples};
-use uio_fdi::settings::{HardSpec, Method};
+use uio_fdi::settings::{HardConditions, Method};
 
 fn meas<'a>(y: &'a [f64], u: &'a [f64]) -> Measurement<'a> {
     Measurement { y, u, truth: None }
@@ -33,7 +33,7 @@ fn exact_design() -> uio_fdi::conditions::UioParams {
     let spec = paper_spec();
     let s = uio_fdi::settings::DesignSection {
         method: Method::Qp,
-        hard: HardSpec::Feasible,
+        hard: HardConditions::Feasible,
         ..spec.design
     };
     design::design(&spec.plant, &s, &|_, _| {}).unwrap().params
@@ -153,12 +153,12 @@ fn ekf_estimation_error_converges_on_noise_free_data() {
     );
 }
 
-fn ekf(sc: &Scenario) -> GeneratorSpec {
-    GeneratorSpec::ekf(&sc.plant, &sc.noise_variances()).unwrap()
+fn ekf(sc: &Scenario) -> GeneratorConfig {
+    GeneratorConfig::ekf(&sc.plant, &sc.noise_variances()).unwrap()
 }
 
-fn uio(name: &str, params: uio_fdi::conditions::UioParams) -> GeneratorSpec {
-    GeneratorSpec::Uio {
+fn uio(name: &str, params: uio_fdi::conditions::UioParams) -> GeneratorConfig {
+    GeneratorConfig::Uio {
         name: name.into(),
         params,
         C: nalgebra::DMatrix::identity(4, 4),
@@ -166,7 +166,7 @@ fn uio(name: &str, params: uio_fdi::conditions::UioParams) -> GeneratorSpec {
     }
 }
 
-fn plans(gens: &[GeneratorSpec], kinds: &[TestKind]) -> Vec<DetectorPlan> {
+fn plans(gens: &[GeneratorConfig], kinds: &[TestKind]) -> Vec<DetectorPlan> {
     let tests: Vec<TestSettings> = kinds.iter().map(|&k| TestSettings::of(k)).collect();
     uio_fdi::evaluate::plans_for(gens, &tests, IsolationSettings::default())
 }

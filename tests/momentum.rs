@@ -5,7 +5,7 @@
 use std::path::Path;
 use uio_fdi::model::Arm;
 use uio_fdi::observer::{
-    GeneratorSpec, Measurement, Momentum, MomentumSettings, ResidualGenerator, RlsSettings,
+    GeneratorConfig, Measurement, Momentum, MomentumSettings, ResidualGenerator, RlsSettings,
     two_link_theta,
 };
 use uio_fdi::scenario::{Scenario, Trace, simulate};
@@ -61,7 +61,7 @@ fn the_residual_is_zero_on_its_own_model_and_the_torque_mismatch_on_another() {
     let settings = MomentumSettings::default();
     let (sc, own) = run_with([1.0, 1.0, 1.0], 20.0);
     let (_, heavier) = run_with([1.2, 1.0, 1.0], 20.0);
-    let spec = GeneratorSpec::momentum(&sc.plant, settings).unwrap();
+    let spec = GeneratorConfig::momentum(&sc.plant, settings).unwrap();
     let from = 200;
     let on_own = residuals(spec.build().as_mut(), &own);
     let on_heavier = residuals(spec.build().as_mut(), &heavier);
@@ -139,7 +139,7 @@ fn online_estimation_finds_the_true_arm() {
     }
     // Against the fixed model, the residual of the last 20 s shrinks.
     let fixed = residuals(
-        GeneratorSpec::momentum(&sc.plant, MomentumSettings::default())
+        GeneratorConfig::momentum(&sc.plant, MomentumSettings::default())
             .unwrap()
             .build()
             .as_mut(),

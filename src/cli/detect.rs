@@ -14,12 +14,12 @@ use uio_fdi::evaluate::{
     self, Calibrated, Calibration, Comparison, ComparisonError, EkfOverrides, EkfSetting,
     EvaluationSettings, GeneratorChoice, GeneratorError, write_episodes_csv, write_intervals_csv,
 };
-use uio_fdi::fields::SpecError;
+use uio_fdi::fields::FieldError;
 use uio_fdi::files::FileError;
 use uio_fdi::files::OutputSet;
 use uio_fdi::logs::Log;
 use uio_fdi::model::Plant;
-use uio_fdi::observer::{GeneratorSpec, MomentumSettings, RlsSettings, StateBound};
+use uio_fdi::observer::{GeneratorConfig, MomentumSettings, RlsSettings, StateBound};
 use uio_fdi::scenario::Scenario;
 use uio_fdi::spec::DesignSpec;
 
@@ -800,7 +800,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
         a.allow_spec_mismatch,
     )?;
     let name = a.name.clone().unwrap_or_else(|| detector_name(&a.output));
-    let calibration = |gens: Vec<GeneratorSpec>| -> Result<Calibration> {
+    let calibration = |gens: Vec<GeneratorConfig>| -> Result<Calibration> {
         evaluate::check_savable(&gens).map_err(flagged)?;
         Ok(Calibration {
             settings: s.clone(),
@@ -955,7 +955,7 @@ pub struct DetectArgs {
 pub fn run_detect(a: &DetectArgs) -> Result<()> {
     check_outputs(&[(&a.output, false), (&a.plot, false)])?;
     let file = uio_fdi::detection::DetectorFile::load(&a.detector)?;
-    let invalid = |source: SpecError| FileError::Invalid {
+    let invalid = |source: FieldError| FileError::Invalid {
         path: a.detector.clone(),
         source,
     };
@@ -966,7 +966,7 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
         evaluate::run_log(&mut det, &log, &file.rule.threshold, a.plot.is_some()).map_err(|e| {
             FileError::Invalid {
                 path: a.csv.clone(),
-                source: SpecError::new(
+                source: FieldError::new(
                     format!("line {}", e.sample + 2),
                     "the residuals are not finite at this sample",
                 ),

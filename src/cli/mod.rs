@@ -19,7 +19,7 @@ use uio_fdi::files::{self, FileError};
 use uio_fdi::model::{Arm, PlantModel, linear_models, rows};
 use uio_fdi::observer::Compensation;
 use uio_fdi::scenario::{Scenario, simulate_to_csv};
-use uio_fdi::settings::{HardSpec, Method, Objective};
+use uio_fdi::settings::{HardConditions, Method, Objective};
 use uio_fdi::spec::DesignSpec;
 use uio_fdi::study;
 
@@ -121,7 +121,7 @@ enum Command {
         method: Option<MethodArg>,
         /// Hard conditions: feasible, none, or a list such as 17,20,21.
         #[arg(long)]
-        hard: Option<HardSpec>,
+        hard: Option<HardConditions>,
         /// GA seed (default: the spec's design.seed).
         #[arg(long)]
         seed: Option<u64>,
@@ -333,7 +333,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 None => {
                     return Err(FileError::invalid(
                         &observer,
-                        uio_fdi::fields::SpecError::new(
+                        uio_fdi::fields::FieldError::new(
                             "spec",
                             "the observer file names no spec: pass --spec SPEC",
                         ),
@@ -523,7 +523,7 @@ pub(crate) fn to_yaml<T: Serialize>(v: &T) -> String {
 /// Command-line settings laid over the spec's `design:` section.
 struct DesignOverrides {
     method: Option<MethodArg>,
-    hard: Option<HardSpec>,
+    hard: Option<HardConditions>,
     seed: Option<u64>,
     population: Option<usize>,
     generations: Option<usize>,
@@ -537,7 +537,7 @@ struct DesignOverrides {
 pub(crate) fn command_line(field: &str, message: impl Into<String>) -> Error {
     FileError::invalid(
         Path::new("<command line>"),
-        uio_fdi::fields::SpecError::new(field, message),
+        uio_fdi::fields::FieldError::new(field, message),
     )
     .into()
 }

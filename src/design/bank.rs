@@ -18,7 +18,7 @@
 use super::{DesignError, require_success, resolve_hard};
 use crate::conditions::{System, UioParams};
 use crate::qp::{self, QpDesign, QpSettings};
-use crate::settings::HardSpec;
+use crate::settings::HardConditions;
 use nalgebra::DMatrix;
 
 /// The system with fault `i` made an unknown input: B_d ← [B_d, B_f e_i],
@@ -53,7 +53,7 @@ pub struct Member {
 pub fn members(
     sys: &System,
     F0: &DMatrix<f64>,
-    hard: &HardSpec,
+    hard: &HardConditions,
     weights: &crate::conditions::Weights,
     settings: &QpSettings,
 ) -> Result<Vec<Member>, DesignError> {

@@ -36,7 +36,7 @@ use crate::ga::{self, Cost, CostFunction, GaError, History};
 use crate::linalg::LinalgError;
 use crate::model::{Discretization, ModelError, Plant};
 use crate::qp::{self, QpDesign, QpError, QpSettings, QpStatus};
-use crate::settings::{DesignSection, HardSpec, Method, Objective};
+use crate::settings::{DesignSection, HardConditions, Method, Objective};
 use nalgebra::DMatrix;
 pub use observer_file::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 use std::path::PathBuf;
@@ -133,18 +133,18 @@ pub fn check_structure(sys: &System) -> Result<(), DesignError> {
 /// The hard conditions for a `hard` setting, with a note saying why.
 pub fn resolve_hard(
     sys: &System,
-    hard: &HardSpec,
+    hard: &HardConditions,
 ) -> Result<(Vec<Condition>, String), DesignError> {
     Ok(match hard {
-        HardSpec::Feasible => {
+        HardConditions::Feasible => {
             let sel = analysis::select_feasible(sys)?;
             (sel.hard, format!("feasible: {}", sel.note))
         }
-        HardSpec::None => (
+        HardConditions::None => (
             vec![Condition::InputDecoupled],
             "none: every term of (24) is weighted least squares; (17) holds through J = T B".into(),
         ),
-        HardSpec::List(l) => {
+        HardConditions::List(l) => {
             let mut v: Vec<Condition> = l.clone();
             if !v.contains(&Condition::InputDecoupled) {
                 v.push(Condition::InputDecoupled);

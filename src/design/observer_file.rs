@@ -6,14 +6,14 @@
 use crate::conditions::{
     Condition, ConditionReport, System, UioParams, Weights, eigenvalues, spectral_radius,
 };
-use crate::fields::SpecError;
+use crate::fields::FieldError;
 use crate::fields::matrix_from_rows;
 use crate::files;
 use crate::files::{FileError, Result};
 use crate::ga::{History, Termination};
 use crate::limits::MAX_OBSERVER_STATES;
 use crate::model::{Discretization, Plant, State, rows};
-use crate::observer::{Compensation, GeneratorSpec, NonlinearStep};
+use crate::observer::{Compensation, GeneratorConfig, NonlinearStep};
 use crate::qp::QpStatus;
 use crate::settings::DesignSection;
 use serde::{Deserialize, Serialize};
@@ -275,7 +275,7 @@ impl ObserverFile {
         plant: &Plant,
         sys: &System,
         allow_mismatch: bool,
-    ) -> Result<GeneratorSpec> {
+    ) -> Result<GeneratorConfig> {
         let params = self.generator_params(path, plant, sys, allow_mismatch)?;
         let compensation = match self.compensation {
             Compensation::None => None,
@@ -283,7 +283,7 @@ impl ObserverFile {
                 let arm = plant.two_link().ok_or_else(|| {
                     FileError::invalid(
                         path,
-                        SpecError::new(
+                        FieldError::new(
                             "compensation",
                             format!(
                                 "nonlinear compensation integrates the paper's closed-form 2-DOF arm; the plant is {}",
@@ -292,8 +292,9 @@ impl ObserverFile {
                         ),
                     )
                 })?;
-                let (cont, disc) = crate::model::linear_models(plant)
-                    .map_err(|e| FileError::invalid(path, SpecError::new("spec", e.to_string())))?;
+                let (cont, disc) = crate::model::linear_models(plant).map_err(|e| {
+                    FileError::invalid(path, FieldError::new("spec", e.to_string()))
+                })?;
                 Some(Box::new(
                     NonlinearStep::try_new(
                         "compensation",
@@ -313,7 +314,7 @@ impl ObserverFile {
                 ))
             }
         };
-        Ok(GeneratorSpec::Uio {
+        Ok(GeneratorConfig::Uio {
             name,
             params,
             C: sys.C.clone(),
@@ -331,7 +332,7 @@ impl ObserverFile {
     ) -> Result<UioParams> {
         let invalid = |field: &str, message: String| FileError::Invalid {
             path: path.to_path_buf(),
-            source: SpecError::new(field, message),
+            source: FieldError::new(field, message),
         };
         let params = self.params(sys).map_err(|source| FileError::Invalid {
             path: path.to_path_buf(),
@@ -387,14 +388,14 @@ impl ObserverFile {
     /// The parameters, with every shape checked against `sys`.
     ///
     /// At most [`MAX_OBSERVER_STATES`] observer states.
-    pub fn params(&self, sys: &System) -> Result<UioParams, SpecError> {
+    pub fn params(&self, sys: &System) -> Result<UioParams, FieldError> {
         let (n, m, l) = (sys.n(), sys.m(), sys.l());
         // z has q entries (q = n for a full-order observer, k n for a bank
         // of k, n / 2 for the kinematic one) and the residual ρ; both are
         // read off F and L1.
         let q = self.F.len();
         if q == 0 || q > MAX_OBSERVER_STATES {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "F",
                 format!(
                     "has {q} rows; an observer has between 1 and {MAX_OBSERVER_STATES} states (n = {n} for one full-order observer of this spec, k n for a bank of k)"

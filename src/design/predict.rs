@@ -15,7 +15,7 @@
 //! gain sustained): `evaluate` measures what a real test achieves.
 
 use super::{Design, DesignError, System, design_system};
-use crate::fields::SpecError;
+use crate::fields::FieldError;
 use crate::model::Discretization;
 use crate::settings::{DesignSection, Method, Objective};
 
@@ -39,9 +39,9 @@ impl Default for PredictionSettings {
 
 impl PredictionSettings {
     /// Check the settings for sampling period `dt`.
-    pub fn validate(&self, dt: f64) -> Result<(), SpecError> {
+    pub fn validate(&self, dt: f64) -> Result<(), FieldError> {
         if !(self.false_alarm_rate.is_finite() && self.false_alarm_rate > 0.0) {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "false_alarm_rate",
                 format!(
                     "must be a positive rate per hour, got {}",
@@ -50,7 +50,7 @@ impl PredictionSettings {
             ));
         }
         if !(self.within_s.is_finite() && self.within_s >= dt) {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "within_s",
                 format!(
                     "must be at least one sampling period ({dt} s), got {} s",

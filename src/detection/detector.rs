@@ -10,10 +10,10 @@ use super::{
     AlarmRule, AlarmState, Alarms, LevelBank, ResidualTest, Standardizer, TestCalibration,
     TestSettings,
 };
-use crate::fields::SpecError;
+use crate::fields::FieldError;
 use crate::files;
 use crate::files::{FileError, Result};
-use crate::observer::{GeneratorRecord, GeneratorSpec, Measurement, ResidualGenerator};
+use crate::observer::{GeneratorConfig, GeneratorRecord, Measurement, ResidualGenerator};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -531,9 +531,9 @@ pub struct GeneratorSet {
 }
 
 impl GeneratorSet {
-    /// Fresh generators of `specs`.
-    pub fn new(specs: &[GeneratorSpec]) -> Self {
-        let gens: Vec<_> = specs.iter().map(GeneratorSpec::build).collect();
+    /// Fresh generators of `configs`.
+    pub fn new(configs: &[GeneratorConfig]) -> Self {
+        let gens: Vec<_> = configs.iter().map(GeneratorConfig::build).collect();
         let sizes: Vec<usize> = gens.iter().map(|g| g.n_residuals()).collect();
         let n = sizes.iter().sum();
         Self {
@@ -909,7 +909,7 @@ pub struct Detector {
 }
 
 /// Per residual channel of `generators`: whether it is model-based.
-pub fn model_channels<'a>(generators: impl IntoIterator<Item = &'a GeneratorSpec>) -> Vec<bool> {
+pub fn model_channels<'a>(generators: impl IntoIterator<Item = &'a GeneratorConfig>) -> Vec<bool> {
     generators
         .into_iter()
         .flat_map(|g| std::iter::repeat_n(g.model_based(), g.n_residuals()))
@@ -918,9 +918,9 @@ pub fn model_channels<'a>(generators: impl IntoIterator<Item = &'a GeneratorSpec
 
 impl Detector {
     /// A detector of `generators` and a core; `dt` for ramp accommodation.
-    pub fn new(generators: &[GeneratorSpec], core: DetectorCore, dt: f64) -> Self {
+    pub fn new(generators: &[GeneratorConfig], core: DetectorCore, dt: f64) -> Self {
         let gens = GeneratorSet::new(generators);
-        let l = generators.first().map_or(0, GeneratorSpec::n_outputs);
+        let l = generators.first().map_or(0, GeneratorConfig::n_outputs);
         let iso = &core.parts.isolation;
         let replay = iso
             .accommodate
@@ -1206,7 +1206,7 @@ impl DetectorFile {
     }
 
     /// The generators.
-    pub fn generator_specs(&self) -> std::result::Result<Vec<GeneratorSpec>, SpecError> {
+    pub fn generator_configs(&self) -> std::result::Result<Vec<GeneratorConfig>, FieldError> {
         self.generators
             .iter()
             .enumerate()
@@ -1233,30 +1233,30 @@ impl DetectorFile {
             // Generators that do not parse have no channels to weigh;
             // `check` names what is wrong with them.
             model_channels: self
-                .generator_specs()
+                .generator_configs()
                 .map(|g| model_channels(&g))
                 .unwrap_or_default(),
         }
     }
 
     /// Check that everything fits together; the error names the field.
-    pub fn check(&self) -> std::result::Result<(), SpecError> {
+    pub fn check(&self) -> std::result::Result<(), FieldError> {
         if !(self.dt > 0.0 && self.dt.is_finite()) {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "dt",
                 format!("must be positive, got {}", self.dt),
             ));
         }
-        let specs = self.generator_specs()?;
-        if specs.is_empty() {
-            return Err(SpecError::new(
+        let configs = self.generator_configs()?;
+        if configs.is_empty() {
+            return Err(FieldError::new(
                 "generators",
                 "a detector needs at least one",
             ));
         }
-        for (i, g) in specs.iter().enumerate() {
+        for (i, g) in configs.iter().enumerate() {
             if g.n_outputs() != self.sensors {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     format!("generators[{i}]"),
                     format!(
                         "reads {} measurements, the detector {}",
@@ -1265,10 +1265,10 @@ impl DetectorFile {
                     ),
                 ));
             }
-            if let GeneratorSpec::Uio { params, .. } = g
+            if let GeneratorConfig::Uio { params, .. } = g
                 && params.J.ncols() != self.inputs
             {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     format!("generators[{i}].J"),
                     format!(
                         "has {} columns, the detector reads {} inputs",
@@ -1280,10 +1280,10 @@ impl DetectorFile {
         }
         self.test
             .validate(usize::MAX)
-            .map_err(|m| SpecError::new("test", m))?;
-        let channels: usize = specs.iter().map(GeneratorSpec::n_residuals).sum();
+            .map_err(|m| FieldError::new("test", m))?;
+        let channels: usize = configs.iter().map(GeneratorConfig::n_residuals).sum();
         if self.standardizer.len() != channels {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "standardizer",
                 format!(
                     "has {} channels, the generators {channels} residuals",
@@ -1292,24 +1292,24 @@ impl DetectorFile {
             ));
         }
         if self.rule.threshold.iter().any(|h| h.is_nan()) {
-            return Err(SpecError::new("rule.threshold", "has a NaN"));
+            return Err(FieldError::new("rule.threshold", "has a NaN"));
         }
-        DetectorCore::new(self.parts()).map_err(|m| SpecError::new("detector", m))?;
+        DetectorCore::new(self.parts()).map_err(|m| FieldError::new("detector", m))?;
         Ok(())
     }
 
     /// A running detector.
-    pub fn detector(&self) -> std::result::Result<Detector, SpecError> {
-        let specs = self.generator_specs()?;
-        let core = DetectorCore::new(self.parts()).map_err(|m| SpecError::new("detector", m))?;
-        Ok(Detector::new(&specs, core, self.dt))
+    pub fn detector(&self) -> std::result::Result<Detector, FieldError> {
+        let configs = self.generator_configs()?;
+        let core = DetectorCore::new(self.parts()).map_err(|m| FieldError::new("detector", m))?;
+        Ok(Detector::new(&configs, core, self.dt))
     }
 
     /// Whether it can run on recorded data (no generator needs the true state).
-    pub fn runs_on_recorded_data(&self) -> std::result::Result<(), SpecError> {
-        for (i, g) in self.generator_specs()?.iter().enumerate() {
+    pub fn runs_on_recorded_data(&self) -> std::result::Result<(), FieldError> {
+        for (i, g) in self.generator_configs()?.iter().enumerate() {
             if g.needs_truth() {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     format!("generators[{i}]"),
                     format!(
                         "`{}` needs the true state (ekf.residual: state_error), which only a simulation knows",
@@ -1343,7 +1343,7 @@ mod tests {
             T[(i, i)] = 1.0;
             T[(i, 2 + i)] = -dt / 2.0;
         }
-        let spec = GeneratorSpec::Uio {
+        let spec = GeneratorConfig::Uio {
             name: "k".into(),
             params: UioParams {
                 F,

@@ -4,25 +4,25 @@
 
 use super::drive::Data;
 use super::{EvalError, RunId, in_run_order};
-use crate::observer::{BoundFit, GeneratorSpec, Measurement, Momentum, ResidualGenerator};
+use crate::observer::{BoundFit, GeneratorConfig, Measurement, Momentum, ResidualGenerator};
 
 /// `gens` with the bound of every momentum observer that has one fitted
 /// (again) on calibration runs 0..`runs` of `data`, from sample `settle`
 /// on. Without such an observer, `gens` as they are and no run.
 pub(super) fn fit_bounds(
     data: &Data<'_>,
-    gens: &[GeneratorSpec],
+    gens: &[GeneratorConfig],
     runs: usize,
     settle: usize,
     tick: &(dyn Fn() + Sync),
-) -> Result<Vec<GeneratorSpec>, EvalError> {
+) -> Result<Vec<GeneratorConfig>, EvalError> {
     let wanted: Vec<usize> = (0..gens.len()).filter(|&g| bounded(&gens[g])).collect();
     if wanted.is_empty() {
         return Ok(gens.to_vec());
     }
     // The observer as it runs before its bound is known.
     let unbounded = |g: usize| -> Momentum {
-        let GeneratorSpec::Momentum {
+        let GeneratorConfig::Momentum {
             arm, dt, settings, ..
         } = &gens[g]
         else {
@@ -79,7 +79,7 @@ pub(super) fn fit_bounds(
             name: gens[g].name().to_string(),
             message,
         })?;
-        if let GeneratorSpec::Momentum { settings, .. } = &mut out[g] {
+        if let GeneratorConfig::Momentum { settings, .. } = &mut out[g] {
             settings.bound = Some(bound);
         }
     }
@@ -87,6 +87,6 @@ pub(super) fn fit_bounds(
 }
 
 /// Whether `g` is a momentum observer with a bound (fitted or asked for).
-pub(super) fn bounded(g: &GeneratorSpec) -> bool {
-    matches!(g, GeneratorSpec::Momentum { settings, .. } if settings.bound.is_some())
+pub(super) fn bounded(g: &GeneratorConfig) -> bool {
+    matches!(g, GeneratorConfig::Momentum { settings, .. } if settings.bound.is_some())
 }

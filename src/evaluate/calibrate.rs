@@ -15,11 +15,11 @@ use crate::detection::{
     TestCalibration, TestKind, TestSettings,
 };
 use crate::logs::Log;
-use crate::observer::{GeneratorSpec, Measurement};
+use crate::observer::{GeneratorConfig, Measurement};
 use crate::scenario::{Fault, Profile, Scenario};
 
 /// Runs that fit the momentum observers' bounds, if any has one.
-fn bound_fit_runs(gens: &[GeneratorSpec], s: &EvaluationSettings) -> usize {
+fn bound_fit_runs(gens: &[GeneratorConfig], s: &EvaluationSettings) -> usize {
     if gens.iter().any(super::bound_fit::bounded) {
         s.calibration.stats_runs
     } else {
@@ -29,7 +29,7 @@ fn bound_fit_runs(gens: &[GeneratorSpec], s: &EvaluationSettings) -> usize {
 
 /// The runs [`calibrate`] simulates for `gens` on `sc` (the `total` its
 /// progress reports).
-pub fn calibration_runs(sc: &Scenario, gens: &[GeneratorSpec], s: &EvaluationSettings) -> usize {
+pub fn calibration_runs(sc: &Scenario, gens: &[GeneratorConfig], s: &EvaluationSettings) -> usize {
     bound_fit_runs(gens, s)
         + s.calibration.stats_runs
         + threshold_runs(sc, s)
@@ -42,7 +42,7 @@ pub fn calibration_runs(sc: &Scenario, gens: &[GeneratorSpec], s: &EvaluationSet
 /// counts runs.
 pub fn calibrate(
     sc: &Scenario,
-    gens: &[GeneratorSpec],
+    gens: &[GeneratorConfig],
     plans: &[DetectorPlan],
     s: &EvaluationSettings,
     progress: &(dyn Fn(usize, usize) + Sync),
@@ -77,7 +77,7 @@ pub fn calibrate(
 /// are injected into the logs (open loop: the plant does not react).
 pub fn calibrate_on_logs(
     logs: &[Log],
-    gens: &[GeneratorSpec],
+    gens: &[GeneratorConfig],
     plans: &[DetectorPlan],
     s: &EvaluationSettings,
 ) -> Result<Vec<Calibrated>, EvalError> {
@@ -97,7 +97,7 @@ pub fn calibrate_on_logs(
             .generators
             .iter()
             .filter_map(|&g| gens.get(g))
-            .map(GeneratorSpec::n_residuals)
+            .map(GeneratorConfig::n_residuals)
             .sum();
         p.test
             .validate_channels(channels)
@@ -158,7 +158,7 @@ pub fn calibrate_on_logs(
 #[allow(clippy::too_many_arguments)]
 fn calibrate_data(
     data: &Data<'_>,
-    gens: &[GeneratorSpec],
+    gens: &[GeneratorConfig],
     plans: &[DetectorPlan],
     s: &EvaluationSettings,
     stats_runs: usize,
@@ -206,7 +206,7 @@ fn calibrate_data(
 #[allow(clippy::too_many_arguments)]
 fn calibrate_data_blocks(
     data: &Data<'_>,
-    gens: &[GeneratorSpec],
+    gens: &[GeneratorConfig],
     plans: &[DetectorPlan],
     s: &EvaluationSettings,
     stats_runs: usize,
@@ -256,7 +256,7 @@ fn calibrate_data_blocks(
     let mut bands = band_templates.clone();
     // The drift bounds to measure: the slope windows (samples) asked for.
     let slope_windows = auto_drift_windows(plans, dt);
-    let total_channels: usize = gens.iter().map(GeneratorSpec::n_residuals).sum();
+    let total_channels: usize = gens.iter().map(GeneratorConfig::n_residuals).sum();
     let mut slopes: Vec<Vec<f64>> = vec![vec![0.0; total_channels]; slope_windows.len()];
     in_run_order(
         stats_runs as u64,
@@ -761,7 +761,7 @@ fn signature_length(plans: &[DetectorPlan]) -> usize {
 fn assign_signatures(
     cal: &mut [Calibrated],
     plans: &[DetectorPlan],
-    gens: &[GeneratorSpec],
+    gens: &[GeneratorConfig],
     per_gen: &[Vec<Vec<f64>>],
     length: usize,
     dt: f64,
@@ -802,7 +802,7 @@ fn assign_signatures(
 
 fn signatures_from_scenario(
     clean: &Scenario,
-    gens: &[GeneratorSpec],
+    gens: &[GeneratorConfig],
     plans: &[DetectorPlan],
     s: &EvaluationSettings,
     noise_std: &[f64],
@@ -811,7 +811,7 @@ fn signatures_from_scenario(
 ) -> Result<(), EvalError> {
     let length = signature_length(plans);
     let dt = clean.plant.dt;
-    let sensors = gens.first().map_or(0, GeneratorSpec::n_outputs);
+    let sensors = gens.first().map_or(0, GeneratorConfig::n_outputs);
     let runs = s.calibration.signature_runs;
     // Onsets spread over 4 s after the settling time and the references
     // (the shipped reference has a period of 3.6 s), each run at one.
@@ -838,7 +838,7 @@ fn signatures_from_scenario(
         })
         .collect();
     let offs = offsets(gens);
-    let total: Vec<usize> = gens.iter().map(GeneratorSpec::n_residuals).collect();
+    let total: Vec<usize> = gens.iter().map(GeneratorConfig::n_residuals).collect();
     let mut sum: Vec<Vec<Vec<f64>>> = total
         .iter()
         .map(|&c| vec![vec![0.0; length * c]; sensors])
@@ -925,7 +925,7 @@ fn signatures_from_scenario(
 
 fn signatures_from_logs(
     logs: &[Log],
-    gens: &[GeneratorSpec],
+    gens: &[GeneratorConfig],
     plans: &[DetectorPlan],
     s: &EvaluationSettings,
     cal: &mut [Calibrated],

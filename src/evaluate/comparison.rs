@@ -30,7 +30,7 @@ use super::{
     scenario_name,
 };
 use crate::detection::{IsolationSettings, TestKind, TestSettings};
-use crate::observer::GeneratorSpec;
+use crate::observer::GeneratorConfig;
 use crate::scenario::Scenario;
 
 /// What went wrong preparing or running a comparison.
@@ -71,7 +71,7 @@ pub type OnResults<'a, E> = dyn FnMut(&Scenario, &[DetectorResult]) -> Result<()
 #[derive(Debug, Clone)]
 pub struct Unit {
     scenario: usize,
-    generators: Vec<GeneratorSpec>,
+    generators: Vec<GeneratorConfig>,
     plans: Vec<DetectorPlan>,
 }
 

@@ -15,7 +15,7 @@ use crate::detection::{
 use crate::detection::{Alarms, Detector};
 use crate::logs::Log;
 use crate::metrics::{Aggregate, RunAccumulator, SampleContext};
-use crate::observer::{GeneratorSpec, Measurement};
+use crate::observer::{GeneratorConfig, Measurement};
 use crate::scenario::{ChangeSpec, FamilySpec, Run, Sample, Scenario};
 
 /// The false-alarm rates a detector showed on held-out fault-free runs.
@@ -47,7 +47,7 @@ pub struct Calibrated {
     /// Name.
     pub name: String,
     /// Its generators, residuals concatenated in this order.
-    pub generators: Vec<GeneratorSpec>,
+    pub generators: Vec<GeneratorConfig>,
     /// Test settings.
     pub test: TestSettings,
     /// Isolation settings.
@@ -123,7 +123,7 @@ impl Calibrated {
 
     /// The detector file of `rule`; refused for a generator that has no
     /// file form (an EKF on a URDF arm).
-    pub fn file(&self, rule: usize) -> Result<DetectorFile, crate::fields::SpecError> {
+    pub fn file(&self, rule: usize) -> Result<DetectorFile, crate::fields::FieldError> {
         let r = &self.rules[rule];
         Ok(DetectorFile {
             name: self.name.clone(),
@@ -133,7 +133,7 @@ impl Calibrated {
             generators: self
                 .generators
                 .iter()
-                .map(GeneratorSpec::record)
+                .map(GeneratorConfig::record)
                 .collect::<Result<_, _>>()?,
             test: self.test.clone(),
             calibration: self.calibration.clone(),
@@ -172,11 +172,11 @@ impl Calibrated {
 
     /// A calibrated detector read from a file: one rule, its recorded
     /// held-out rate, no ROC levels.
-    pub fn from_file(file: &DetectorFile) -> Result<Calibrated, crate::fields::SpecError> {
+    pub fn from_file(file: &DetectorFile) -> Result<Calibrated, crate::fields::FieldError> {
         let p = &file.provenance;
         Ok(Calibrated {
             name: file.name.clone(),
-            generators: file.generator_specs()?,
+            generators: file.generator_configs()?,
             test: file.test.clone(),
             isolation: file.isolation,
             calibration: file.parts().calibration,
@@ -220,7 +220,7 @@ impl Calibrated {
 }
 
 /// Where each generator's residuals sit in the concatenation of all.
-pub(crate) fn offsets(gens: &[GeneratorSpec]) -> Vec<(usize, usize)> {
+pub(crate) fn offsets(gens: &[GeneratorConfig]) -> Vec<(usize, usize)> {
     let mut at = 0;
     gens.iter()
         .map(|g| {
@@ -321,7 +321,7 @@ pub(super) fn drive_log(
 
 /// A generator's residual was not finite.
 pub(super) fn non_finite(
-    gens: &[GeneratorSpec],
+    gens: &[GeneratorConfig],
     offs: &[(usize, usize)],
     r: &[f64],
     scenario: &str,
@@ -378,7 +378,7 @@ impl Data<'_> {
 /// sample's concatenated residuals to `f` (after checking they are finite).
 pub(super) fn residuals(
     data: &Data<'_>,
-    gens: &[GeneratorSpec],
+    gens: &[GeneratorConfig],
     run: RunId,
     mut f: impl FnMut(&Feed<'_>, &[f64]),
 ) -> Result<(), EvalError> {
@@ -469,8 +469,8 @@ impl Member {
 
 /// The distinct generators of several detectors, and each detector's
 /// indices into them.
-pub(super) fn union(cal: &[Calibrated]) -> (Vec<GeneratorSpec>, Vec<Vec<usize>>) {
-    let mut all: Vec<GeneratorSpec> = Vec::new();
+pub(super) fn union(cal: &[Calibrated]) -> (Vec<GeneratorConfig>, Vec<Vec<usize>>) {
+    let mut all: Vec<GeneratorConfig> = Vec::new();
     let idx = cal
         .iter()
         .map(|c| {
@@ -540,7 +540,7 @@ pub(super) fn slots(ms: &[Member]) -> Vec<(usize, usize)> {
 pub(super) fn run_members(
     sc: &Scenario,
     run: RunId,
-    gens: &[GeneratorSpec],
+    gens: &[GeneratorConfig],
     ms: &mut [Member],
     mut each: impl FnMut(usize, &Feed<'_>, &Alarms, &[f64], &DetectorCore, bool),
 ) -> Result<GeneratorSet, EvalError> {
@@ -601,7 +601,7 @@ pub(crate) fn held_out(
     let dt = clean.plant.dt;
     let settle = super::settle_samples(s, dt);
     let horizon = (s.horizon / dt).round() as usize;
-    let sensors = gens.first().map_or(0, GeneratorSpec::n_outputs);
+    let sensors = gens.first().map_or(0, GeneratorConfig::n_outputs);
     let slots = slots(&members(cal, &idx, true)?);
     let shape: Vec<(usize, usize)> = slots
         .iter()

@@ -55,7 +55,7 @@ use crate::limits::{
 };
 use crate::metrics::FaultWindow;
 use crate::model::ModelError;
-use crate::observer::GeneratorSpec;
+use crate::observer::GeneratorConfig;
 use crate::scenario::Scenario;
 use crate::scenario::SimError;
 use rayon::prelude::*;
@@ -467,7 +467,7 @@ pub(crate) fn check_dt(c: &Calibrated, dt: f64, scenario: &str) -> Result<(), Ev
 /// imply.
 pub fn check_inputs(
     sc: &Scenario,
-    gens: &[GeneratorSpec],
+    gens: &[GeneratorConfig],
     plans: &[DetectorPlan],
     s: &EvaluationSettings,
 ) -> Result<(), EvalError> {
@@ -538,7 +538,7 @@ pub fn check_inputs(
             ));
         }
     }
-    let sensors = gens.first().map_or(0, GeneratorSpec::n_outputs);
+    let sensors = gens.first().map_or(0, GeneratorConfig::n_outputs);
     let runs = (s.runs + s.calibration.stats_runs + thr + held) as u64
         + (s.calibration.signature_runs * (sensors + 1)) as u64;
     let n64 = n as u64;
@@ -547,7 +547,7 @@ pub fn check_inputs(
     } else {
         sc.substeps as u64
     };
-    let per_sample: u64 = truth_steps + gens.iter().map(GeneratorSpec::substeps).sum::<u64>();
+    let per_sample: u64 = truth_steps + gens.iter().map(GeneratorConfig::substeps).sum::<u64>();
     let work = runs * n64 * per_sample;
     if work > MAX_EVALUATION_STEPS {
         return bad(format!(
@@ -560,7 +560,7 @@ pub fn check_inputs(
         ));
     }
     for g in gens {
-        if let GeneratorSpec::Uio {
+        if let GeneratorConfig::Uio {
             name, params, C, ..
         } = g
         {

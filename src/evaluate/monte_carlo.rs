@@ -5,7 +5,7 @@ use super::{EvalError, EvaluationSettings, RunId, fault_windows, in_run_order, s
 use crate::detection::budget::MeasuredRate;
 use crate::detection::{Episode, EpisodeTracker, Interval, IntervalTracker};
 use crate::metrics::{Aggregate, FaultWindow, RunAccumulator, SampleContext, Summary};
-use crate::observer::GeneratorSpec;
+use crate::observer::GeneratorConfig;
 use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 
@@ -172,7 +172,7 @@ pub struct DetectorResult {
     pub detector: String,
     /// Its generators' names.
     pub generators: Vec<String>,
-    /// Their kinds ([`GeneratorSpec::kind`]).
+    /// Their kinds ([`GeneratorConfig::kind`]).
     pub kinds: Vec<String>,
     /// The test's label.
     pub test: String,
@@ -252,7 +252,7 @@ pub fn evaluate(
     let change_labels: Vec<(String, f64)> = sc.change_labels();
     let settle = super::settle_samples(s, dt);
     let horizon = (s.horizon / dt).round() as usize;
-    let sensors = gens.first().map_or(0, GeneratorSpec::n_outputs);
+    let sensors = gens.first().map_or(0, GeneratorConfig::n_outputs);
     let info: Vec<(usize, usize, usize, usize)> = slots(&members(cal, &idx, s.track_roc)?)
         .into_iter()
         .map(|(i, rule)| {
@@ -417,7 +417,7 @@ pub fn evaluate(
         out.push(DetectorResult {
             detector: c.name.clone(),
             generators: c.generators.iter().map(|g| g.name().to_string()).collect(),
-            kinds: c.generators.iter().map(GeneratorSpec::kind).collect(),
+            kinds: c.generators.iter().map(GeneratorConfig::kind).collect(),
             test: c.test.label(),
             rate: r.rate,
             t_beta: r.t_beta,

@@ -3,7 +3,7 @@
 //! Python package and the tests take.
 //!
 //! - [`GeneratorChoice`]: observer files, the EKF and the momentum observer
-//!   → checked [`GeneratorSpec`]s for a plant;
+//!   → checked [`GeneratorConfig`]s for a plant;
 //! - [`plans_for`]: one detector per generator and test (what `evaluate`
 //!   compares);
 //! - [`Calibration`]: one detector over all the generators, one test, one
@@ -40,11 +40,11 @@ use crate::design::ObserverFile;
 use crate::detection::{
     EpisodeTracker, IntervalTracker, IsolationSettings, TestSettings, detector::Detector,
 };
-use crate::fields::SpecError;
+use crate::fields::FieldError;
 use crate::files::FileError;
 use crate::logs::Log;
 use crate::model::{EkfSettings, ModelError, Plant};
-use crate::observer::{GeneratorSpec, Measurement, MomentumSettings};
+use crate::observer::{GeneratorConfig, Measurement, MomentumSettings};
 use crate::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
@@ -69,7 +69,7 @@ pub enum GeneratorError {
     },
     /// The momentum observer cannot be built on this plant.
     #[error("the momentum observer: {}: {}", .0.field, .0.message)]
-    Momentum(SpecError),
+    Momentum(FieldError),
     /// The generators cannot be saved in a detector file.
     #[error("{0}")]
     NotSavable(String),
@@ -169,7 +169,7 @@ impl GeneratorChoice {
         &self,
         plant: &Plant,
         noise_variance: &[f64],
-    ) -> Result<Vec<GeneratorSpec>, GeneratorError> {
+    ) -> Result<Vec<GeneratorConfig>, GeneratorError> {
         self.build_for(plant, noise_variance, None)
     }
 
@@ -180,9 +180,9 @@ impl GeneratorChoice {
         plant: &Plant,
         noise_variance: &[f64],
         context: Option<&Path>,
-    ) -> Result<Vec<GeneratorSpec>, GeneratorError> {
+    ) -> Result<Vec<GeneratorConfig>, GeneratorError> {
         let sys = System::of(plant)?;
-        let mut gens: Vec<GeneratorSpec> = Vec::new();
+        let mut gens: Vec<GeneratorConfig> = Vec::new();
         for (name, path, file) in &self.observers {
             if gens.iter().any(|g| g.name() == name) {
                 return Err(GeneratorError::DuplicateName(name.clone()));
@@ -191,15 +191,17 @@ impl GeneratorChoice {
             gens.push(g.map_err(|e| in_context(e, context))?);
         }
         if let Some(o) = &self.ekf {
-            let mut g = GeneratorSpec::ekf(plant, noise_variance)
+            let mut g = GeneratorConfig::ekf(plant, noise_variance)
                 .map_err(|e| ekf_error(EkfSetting::Plant, e.message))?;
-            if let GeneratorSpec::Ekf { settings, .. } = &mut g {
+            if let GeneratorConfig::Ekf { settings, .. } = &mut g {
                 o.apply(settings)?;
             }
             gens.push(g);
         }
         if let Some(m) = &self.momentum {
-            gens.push(GeneratorSpec::momentum(plant, m.clone()).map_err(GeneratorError::Momentum)?);
+            gens.push(
+                GeneratorConfig::momentum(plant, m.clone()).map_err(GeneratorError::Momentum)?,
+            );
         }
         Ok(gens)
     }
@@ -224,7 +226,7 @@ fn in_context(e: FileError, context: Option<&Path>) -> GeneratorError {
     match (e, context) {
         (FileError::Invalid { path, source }, Some(c)) => FileError::Invalid {
             path,
-            source: SpecError::new(
+            source: FieldError::new(
                 source.field.clone(),
                 format!("{} ({})", source.message, c.display()),
             ),
@@ -235,7 +237,7 @@ fn in_context(e: FileError, context: Option<&Path>) -> GeneratorError {
 }
 
 /// Refuse, before any run, a generator a detector file cannot hold.
-pub fn check_savable(gens: &[GeneratorSpec]) -> Result<(), GeneratorError> {
+pub fn check_savable(gens: &[GeneratorConfig]) -> Result<(), GeneratorError> {
     for g in gens {
         g.record()
             .map_err(|e| GeneratorError::NotSavable(e.message))?;
@@ -245,7 +247,7 @@ pub fn check_savable(gens: &[GeneratorSpec]) -> Result<(), GeneratorError> {
 
 /// One detector per generator and test, named `GENERATOR/TEST`.
 pub fn plans_for(
-    gens: &[GeneratorSpec],
+    gens: &[GeneratorConfig],
     tests: &[TestSettings],
     isolation: IsolationSettings,
 ) -> Vec<DetectorPlan> {
@@ -268,7 +270,7 @@ pub struct Calibration {
     /// The detector's name.
     pub name: String,
     /// Its residual generators.
-    pub generators: Vec<GeneratorSpec>,
+    pub generators: Vec<GeneratorConfig>,
     /// Its test.
     pub test: TestSettings,
     /// Isolation and accommodation.
@@ -281,7 +283,7 @@ pub struct Calibration {
 impl Calibration {
     /// A detector over `generators` with the default test (GLR), isolation
     /// and budget (1 false alarm per hour).
-    pub fn new(name: impl Into<String>, generators: Vec<GeneratorSpec>) -> Self {
+    pub fn new(name: impl Into<String>, generators: Vec<GeneratorConfig>) -> Self {
         Self {
             name: name.into(),
             generators,
@@ -352,7 +354,7 @@ impl Calibration {
     /// Calibrate on recorded fault-free logs (no held-out runs).
     pub fn on_logs(&self, logs: &[Log]) -> Result<Calibrated, EvalError> {
         let plan = self.plan()?;
-        if self.generators.iter().any(GeneratorSpec::needs_truth) {
+        if self.generators.iter().any(GeneratorConfig::needs_truth) {
             return Err(EvalError::Settings(
                 "the EKF's residual is state_error (ekf.residual), which needs the true state: logs do not have it".into(),
             ));

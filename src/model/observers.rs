@@ -5,7 +5,7 @@
 //! its model is integrated, and every generator built for the plant reads
 //! them from there.
 
-use crate::fields::SpecError;
+use crate::fields::FieldError;
 use serde::{Deserialize, Serialize};
 
 /// Which difference the EKF reports as its residual.
@@ -129,9 +129,9 @@ impl Default for CompensationSettings {
 
 impl CompensationSettings {
     /// Check the settings; `field` names them in messages.
-    pub fn validate(&self, field: &str) -> Result<(), SpecError> {
+    pub fn validate(&self, field: &str) -> Result<(), FieldError> {
         if self.substeps == 0 || self.substeps > crate::limits::MAX_EKF_SUBSTEPS {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 format!("{field}.substeps"),
                 format!(
                     "must be between 1 and {}, got {}",

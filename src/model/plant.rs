@@ -9,7 +9,7 @@ use super::{
     CompensationSettings, ContinuousModel, Coulomb, DiscreteModel, Discretization, Dynamics,
     EkfSettings, ModelError, SerialArm, TwoLinkArm,
 };
-use crate::fields::{SpecError, check_finite};
+use crate::fields::{FieldError, check_finite};
 use nalgebra::{DMatrix, DVector, Vector2};
 use serde::{Deserialize, Serialize};
 
@@ -30,7 +30,7 @@ pub struct ReferenceSpec {
 
 impl ReferenceSpec {
     /// Check it (a spec's `reference:` section, or a scenario's override).
-    pub fn validate(&self) -> Result<(), SpecError> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         check_finite("reference.amplitude", &[self.amplitude])?;
         check_finite("reference.omega", &[self.omega])
     }

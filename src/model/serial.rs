@@ -12,7 +12,7 @@
 #![allow(non_snake_case)]
 
 use super::spatial::{RigidInertia, Xform, axis_angle};
-use crate::fields::{SpecError, num};
+use crate::fields::{FieldError, num};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use std::collections::BTreeMap;
 
@@ -64,11 +64,11 @@ pub struct SerialArm {
 
 /// A validated URDF link inertia: mass, centre of mass and rotational
 /// inertia about it, in the link frame.
-fn link_inertia(link: &urdf_rs::Link, moving: bool) -> Result<RigidInertia, SpecError> {
+fn link_inertia(link: &urdf_rs::Link, moving: bool) -> Result<RigidInertia, FieldError> {
     let field = format!("link `{}`", link.name);
     let i = &link.inertial;
     let m = i.mass.value;
-    let bad = |what: String| Err(SpecError::new(field.clone(), what));
+    let bad = |what: String| Err(FieldError::new(field.clone(), what));
     let all = [
         m,
         i.inertia.ixx,
@@ -104,7 +104,7 @@ fn link_inertia(link: &urdf_rs::Link, moving: bool) -> Result<RigidInertia, Spec
     );
     if m > 0.0 {
         let eig = SymmetricEigen::try_new(I, 1e-15, 1000).ok_or_else(|| {
-            SpecError::new(
+            FieldError::new(
                 field.clone(),
                 "the eigenvalues of its inertia tensor did not converge",
             )
@@ -145,7 +145,7 @@ fn rpy(v: &[f64; 3]) -> Matrix3<f64> {
 }
 
 /// The Plücker transform from a parent frame to a frame placed by `origin`.
-fn placement(origin: &urdf_rs::Pose, field: &str) -> Result<Xform<f64>, SpecError> {
+fn placement(origin: &urdf_rs::Pose, field: &str) -> Result<Xform<f64>, FieldError> {
     if let Some(v) = origin
         .xyz
         .0
@@ -153,7 +153,7 @@ fn placement(origin: &urdf_rs::Pose, field: &str) -> Result<Xform<f64>, SpecErro
         .chain(&origin.rpy.0)
         .find(|v| !v.is_finite())
     {
-        return Err(SpecError::new(
+        return Err(FieldError::new(
             field,
             format!("the origin has a non-finite number ({})", num(*v)),
         ));
@@ -169,25 +169,25 @@ impl SerialArm {
     /// joint) anything that is not one chain of revolute, continuous,
     /// prismatic and fixed joints with physical inertias. Gravity and
     /// friction start at zero.
-    pub fn try_from_urdf(text: &str) -> Result<Self, SpecError> {
+    pub fn try_from_urdf(text: &str) -> Result<Self, FieldError> {
         let robot = urdf_rs::read_from_string(text)
-            .map_err(|e| SpecError::new("URDF", format!("cannot be parsed: {e}")))?;
+            .map_err(|e| FieldError::new("URDF", format!("cannot be parsed: {e}")))?;
         Self::try_from_robot(&robot)
     }
 
     /// The chain of a parsed URDF robot (see [`SerialArm::try_from_urdf`]).
-    pub fn try_from_robot(robot: &urdf_rs::Robot) -> Result<Self, SpecError> {
+    pub fn try_from_robot(robot: &urdf_rs::Robot) -> Result<Self, FieldError> {
         let mut links: BTreeMap<&str, &urdf_rs::Link> = BTreeMap::new();
         for l in &robot.links {
             if links.insert(l.name.as_str(), l).is_some() {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     format!("link `{}`", l.name),
                     "is defined twice",
                 ));
             }
         }
         if links.is_empty() {
-            return Err(SpecError::new("URDF", "has no links"));
+            return Err(FieldError::new("URDF", "has no links"));
         }
         let mut child_of: BTreeMap<&str, &urdf_rs::Joint> = BTreeMap::new();
         let mut from: BTreeMap<&str, &urdf_rs::Joint> = BTreeMap::new();
@@ -195,14 +195,14 @@ impl SerialArm {
             let field = format!("joint `{}`", j.name);
             for (role, l) in [("parent", &j.parent.link), ("child", &j.child.link)] {
                 if !links.contains_key(l.as_str()) {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         field,
                         format!("its {role} link `{l}` is not defined"),
                     ));
                 }
             }
             if let Some(other) = child_of.insert(j.child.link.as_str(), j) {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     field,
                     format!(
                         "link `{}` is the child of both joint `{}` and this one: a closed chain, which a serial arm cannot have",
@@ -211,7 +211,7 @@ impl SerialArm {
                 ));
             }
             if let Some(other) = from.insert(j.parent.link.as_str(), j) {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     field,
                     format!(
                         "link `{}` is the parent of both joint `{}` and this one: a branched tree, not a serial chain",
@@ -228,13 +228,13 @@ impl SerialArm {
         let root = match roots.as_slice() {
             [r] => *r,
             [] => {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     "URDF",
                     "every link is some joint's child: the joints form a loop",
                 ));
             }
             _ => {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     "URDF",
                     format!(
                         "links {} are each the root of a chain: a serial arm has one base",
@@ -257,7 +257,7 @@ impl SerialArm {
         while let Some(j) = from.get(link) {
             visited += 1;
             if visited > robot.joints.len() {
-                return Err(SpecError::new("URDF", "the joints form a loop"));
+                return Err(FieldError::new("URDF", "the joints form a loop"));
             }
             let field = format!("joint `{}`", j.name);
             let child = links[j.child.link.as_str()];
@@ -269,7 +269,7 @@ impl SerialArm {
                 urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
                 urdf_rs::JointType::Fixed => None,
                 ref other => {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         field,
                         format!(
                             "has type {}; a serial arm has only revolute, continuous, prismatic and fixed joints",
@@ -282,7 +282,7 @@ impl SerialArm {
                 Some(kind) => {
                     let a = Vector3::from(j.axis.xyz.0);
                     if !a.iter().all(|v| v.is_finite()) || a.norm() < 1e-12 {
-                        return Err(SpecError::new(
+                        return Err(FieldError::new(
                             field,
                             format!(
                                 "its axis {:?} is not a direction (zero, or not finite)",
@@ -291,7 +291,7 @@ impl SerialArm {
                         ));
                     }
                     if bodies.len() == MAX_JOINTS {
-                        return Err(SpecError::new(
+                        return Err(FieldError::new(
                             field,
                             format!("the chain has more than {MAX_JOINTS} moving joints"),
                         ));
@@ -319,7 +319,7 @@ impl SerialArm {
             link = child.name.as_str();
         }
         if bodies.is_empty() {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "URDF",
                 format!("the chain from `{root}` has no moving joint"),
             ));
@@ -347,10 +347,10 @@ impl SerialArm {
 
     /// The same arm with viscous `fd` and Coulomb `fs` friction per joint;
     /// their lengths must be the number of joints.
-    pub fn with_friction(mut self, fd: Vec<f64>, fs: Vec<f64>) -> Result<Self, SpecError> {
+    pub fn with_friction(mut self, fd: Vec<f64>, fs: Vec<f64>) -> Result<Self, FieldError> {
         for (name, v) in [("fd", &fd), ("fs", &fs)] {
             if v.len() != self.dof() {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     name,
                     format!(
                         "has {} entries but the arm has {} joints",

@@ -14,7 +14,7 @@
 
 #![allow(non_snake_case)]
 
-use crate::fields::SpecError;
+use crate::fields::FieldError;
 use crate::model::{CompensationSettings, Coulomb, Input, State, TwoLinkArm, rk4_step};
 use nalgebra::{DMatrix, Matrix4, Matrix4x2};
 use serde::{Deserialize, Serialize};
@@ -81,10 +81,10 @@ impl NonlinearStep {
         A: &DMatrix<f64>,
         B: &DMatrix<f64>,
         C: &DMatrix<f64>,
-    ) -> Result<Self, SpecError> {
+    ) -> Result<Self, FieldError> {
         settings.validate(field)?;
         if C.shape() != (4, 4) || (C - DMatrix::<f64>::identity(4, 4)).amax() > 0.0 {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 field.to_string(),
                 format!(
                     "nonlinear compensation predicts the state from the measurements and needs C = I (4 x 4); this plant's C is {}x{}{}",
@@ -99,7 +99,7 @@ impl NonlinearStep {
             ));
         }
         if A.shape() != (4, 4) || B.shape() != (4, 2) {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 field.to_string(),
                 format!(
                     "needs the 2-DOF arm's A (4 x 4) and B (4 x 2), got {}x{} and {}x{}",
@@ -111,7 +111,7 @@ impl NonlinearStep {
             ));
         }
         if !(coulomb_smoothing.is_finite() && coulomb_smoothing > 0.0 && dt > 0.0) {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 field.to_string(),
                 format!("needs ε > 0 and Δt > 0, got ε = {coulomb_smoothing}, Δt = {dt}"),
             ));

@@ -91,7 +91,7 @@ impl Ekf {
     ///
     /// # Panics
     /// If `noise_variance` or the settings' process noise do not have one
-    /// entry per state ([`crate::observer::GeneratorSpec::ekf`] checks).
+    /// entry per state ([`crate::observer::GeneratorConfig::ekf`] checks).
     pub fn new(
         arm: Arm,
         coulomb: Coulomb,

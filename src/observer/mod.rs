@@ -6,16 +6,16 @@
 
 pub mod bound;
 mod compensation;
+mod config;
 mod ekf;
 mod generator;
 mod momentum;
-mod spec;
 mod uio;
 
 pub use bound::{BoundFit, StateBound};
 pub use compensation::{Compensation, NonlinearStep};
+pub use config::{GeneratorConfig, GeneratorRecord};
 pub use ekf::{Ekf, TwoLinkEkf};
 pub use generator::{Measurement, ResidualGenerator};
 pub use momentum::{Momentum, MomentumSettings, RlsSettings, TWO_LINK_PARAMETERS, two_link_theta};
-pub use spec::{GeneratorRecord, GeneratorSpec};
 pub use uio::Uio;

@@ -277,7 +277,7 @@ impl Layout {
 
 impl Momentum {
     /// An observer of `arm` sampled at `dt`. Online estimation applies to
-    /// the paper's closed-form arm ([`crate::observer::GeneratorSpec`]
+    /// the paper's closed-form arm ([`crate::observer::GeneratorConfig`]
     /// refuses it on another).
     pub fn new(arm: &Arm, dt: f64, settings: MomentumSettings) -> Self {
         let (model, n, theta0) = match arm {

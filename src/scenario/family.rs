@@ -10,7 +10,7 @@
 //! runs see disjoint members, and a run's member does not depend on how
 //! runs are spread over threads. Every range is uniform.
 
-use crate::fields::{SpecError, check_finite, num};
+use crate::fields::{FieldError, check_finite, num};
 use crate::model::Arm;
 use crate::model::spatial::RigidInertia;
 use nalgebra::{Matrix3, Vector3};
@@ -49,12 +49,12 @@ impl Default for TruthScale {
 impl TruthScale {
     /// The spec's arm with these factors applied, checked. Only the paper's
     /// closed-form arm has the parameters p, fd, fs they scale.
-    pub(super) fn apply(&self, arm: &Arm) -> Result<Arm, SpecError> {
+    pub(super) fn apply(&self, arm: &Arm) -> Result<Arm, FieldError> {
         let arm = match arm {
             Arm::TwoLink(a) => a,
             Arm::Serial(_) if *self == TruthScale::default() => return Ok(arm.clone()),
             Arm::Serial(_) => {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     "truth_scale",
                     "scales the paper's closed-form arm's p, fd and fs; a URDF arm's true robot is its own URDF file (edit a copy of it)",
                 ));
@@ -65,7 +65,7 @@ impl TruthScale {
             // Zero friction is a legitimate truth; a zero or negative inertia
             // is not a robot.
             if v < 0.0 || (name == "p" && v == 0.0) {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     format!("truth_scale.{name}"),
                     format!(
                         "must be {}, got {v}",
@@ -213,10 +213,10 @@ impl ChangeSpec {
     }
 }
 
-fn check_range(field: &str, r: Range, min: f64, positive: bool) -> Result<(), SpecError> {
+fn check_range(field: &str, r: Range, min: f64, positive: bool) -> Result<(), FieldError> {
     check_finite(field, &r)?;
     if r[0] > r[1] {
-        return Err(SpecError::new(
+        return Err(FieldError::new(
             field,
             format!(
                 "is [low, high] and low must not exceed high, got [{}, {}]",
@@ -226,7 +226,7 @@ fn check_range(field: &str, r: Range, min: f64, positive: bool) -> Result<(), Sp
         ));
     }
     if r[0] < min || (positive && r[0] <= 0.0) {
-        return Err(SpecError::new(
+        return Err(FieldError::new(
             field,
             format!(
                 "must be {} {}, got [{}, {}]",
@@ -240,16 +240,16 @@ fn check_range(field: &str, r: Range, min: f64, positive: bool) -> Result<(), Sp
     Ok(())
 }
 
-fn check_payload(field: &str, mass: &[f64], offset: &[f64; 3]) -> Result<(), SpecError> {
+fn check_payload(field: &str, mass: &[f64], offset: &[f64; 3]) -> Result<(), FieldError> {
     check_finite(&format!("{field}.offset"), offset)?;
     if mass.iter().any(|m| m.is_nan() || *m > MAX_PAYLOAD_KG) {
-        return Err(SpecError::new(
+        return Err(FieldError::new(
             format!("{field}.mass"),
             format!("must be at most {} kg", num(MAX_PAYLOAD_KG)),
         ));
     }
     if offset.iter().any(|v| v.abs() > 1e3) {
-        return Err(SpecError::new(
+        return Err(FieldError::new(
             format!("{field}.offset"),
             "must be within 1000 m of the last body's frame",
         ));
@@ -265,12 +265,12 @@ impl FamilySpec {
         arm: Option<&Arm>,
         disturbance_ends: &[f64],
         duration: f64,
-    ) -> Result<(), SpecError> {
+    ) -> Result<(), FieldError> {
         let two_link = matches!(arm, Some(Arm::TwoLink(_)));
         let serial = matches!(arm, Some(Arm::Serial(_)));
         if let Some(s) = &self.truth_scale {
             if !two_link {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     "family.truth_scale",
                     "scales the paper's closed-form arm's p, fd and fs; a URDF arm takes family.payload and family.link_mass_scale",
                 ));
@@ -290,7 +290,7 @@ impl FamilySpec {
             ("link_mass_scale", self.link_mass_scale.is_some()),
         ] {
             if present && !serial {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     format!("family.{name}"),
                     "applies to a URDF arm (robot: {urdf: ...}); the closed-form arm takes family.truth_scale",
                 ));
@@ -307,7 +307,7 @@ impl FamilySpec {
             check_range("family.noise_scale", r, 0.0, false)?;
         }
         if self.disturbances.len() > disturbance_ends.len() {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "family.disturbances",
                 format!(
                     "has {} entries; the scenario has {} disturbances (entry i gives the ranges of disturbances[i])",
@@ -324,7 +324,7 @@ impl FamilySpec {
             if let Some(s) = r.start {
                 check_range(&f("start"), s, 0.0, false)?;
                 if s[1] >= duration {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         f("start"),
                         format!(
                             "must end before the end of the run ({} s), got [{}, {}]",
@@ -340,7 +340,7 @@ impl FamilySpec {
             }
             if r.duration.is_none() && r.start.is_some() && end.is_finite() {
                 // The scenario's own end would not follow a drawn start.
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     f("duration"),
                     "a drawn start needs a drawn duration when the disturbance ends",
                 ));
@@ -361,10 +361,15 @@ pub(super) fn add_payload(arm: &mut crate::model::SerialArm, mass: f64, offset: 
 /// A validated change of the true robot.
 impl ChangeSpec {
     /// Check it against the scenario's arm and duration; `field` names it.
-    pub fn validate(&self, field: &str, arm: Option<&Arm>, duration: f64) -> Result<(), SpecError> {
+    pub fn validate(
+        &self,
+        field: &str,
+        arm: Option<&Arm>,
+        duration: f64,
+    ) -> Result<(), FieldError> {
         check_finite(&format!("{field}.at"), &[self.at])?;
         if !(self.at > 0.0 && self.at < duration) {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 format!("{field}.at"),
                 format!(
                     "must be inside the run (0, {}) s, got {}",
@@ -374,7 +379,7 @@ impl ChangeSpec {
             ));
         }
         match (&self.truth_scale, &self.payload, arm) {
-            (Some(_), Some(_), _) | (None, None, _) => Err(SpecError::new(
+            (Some(_), Some(_), _) | (None, None, _) => Err(FieldError::new(
                 field,
                 "a change is either a truth_scale (the closed-form arm) or a payload (a URDF arm)",
             )),
@@ -382,7 +387,7 @@ impl ChangeSpec {
                 for (name, v) in [("p", s.p), ("fd", s.fd), ("fs", s.fs)] {
                     check_finite(&format!("{field}.truth_scale.{name}"), &[v])?;
                     if v < 0.0 || (name == "p" && v == 0.0) {
-                        return Err(SpecError::new(
+                        return Err(FieldError::new(
                             format!("{field}.truth_scale.{name}"),
                             format!("must be positive, got {}", num(v)),
                         ));
@@ -392,18 +397,18 @@ impl ChangeSpec {
             }
             (None, Some(p), Some(Arm::Serial(_))) => {
                 if p.mass.is_nan() || p.mass < 0.0 {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         format!("{field}.payload.mass"),
                         format!("must be non-negative, got {}", num(p.mass)),
                     ));
                 }
                 check_payload(&format!("{field}.payload"), &[p.mass], &p.offset)
             }
-            (Some(_), None, _) => Err(SpecError::new(
+            (Some(_), None, _) => Err(FieldError::new(
                 format!("{field}.truth_scale"),
                 "scales the paper's closed-form arm; a URDF arm's change is a payload",
             )),
-            (None, Some(_), _) => Err(SpecError::new(
+            (None, Some(_), _) => Err(FieldError::new(
                 format!("{field}.payload"),
                 "is carried by a URDF arm; the closed-form arm's change is a truth_scale",
             )),

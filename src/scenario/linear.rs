@@ -5,8 +5,8 @@
 #![allow(non_snake_case)]
 
 use super::SimError;
+use super::file::{Entry, Scenario};
 use super::simulate::{Pid, Sample, Sensors};
-use super::spec::{Entry, Scenario};
 use super::values::Values;
 use crate::model::PlantModel;
 use nalgebra::DVector;

@@ -2,7 +2,7 @@
 //! disturbances, from the scenario's seed mixed with [`FAMILY_SALT`].
 
 use super::family::{FAMILY_SALT, FamilySpec, Range, TruthScale, add_payload};
-use super::spec::Scenario;
+use super::file::Scenario;
 use crate::model::Arm;
 use crate::model::spatial::RigidInertia;
 use rand::rngs::ChaCha8Rng;

@@ -6,24 +6,24 @@
 //! a whole run into a [`Trace`].
 
 mod family;
+mod file;
 mod linear;
 mod members;
 mod simulate;
-mod spec;
 mod values;
 
 pub use family::{
     ChangeSpec, DisturbanceRange, FAMILY_SALT, FamilySpec, MAX_PAYLOAD_KG, Payload, PayloadRange,
     Range, ScaleRanges, TruthScale,
 };
+pub use file::{
+    DEFAULT_SUBSTEPS, Disturbance, DisturbanceSpec, Edges, Entry, Fault, FaultSpec, Profile,
+    Scenario, ScenarioFile, Shape, Truth,
+};
 pub use linear::LinearLoop;
 pub use simulate::{
     ClosedLoop, CsvRunError, Pid, Sample, Sensors, Trace, TrackingError, csv_header, disturbances,
     simulate, simulate_to_csv,
-};
-pub use spec::{
-    DEFAULT_SUBSTEPS, Disturbance, DisturbanceSpec, Edges, Entry, Fault, FaultSpec, Profile,
-    Scenario, ScenarioFile, Shape, Truth,
 };
 pub use values::{CAPACITY, Values};
 

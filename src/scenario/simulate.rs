@@ -1,7 +1,7 @@
 //! The true nonlinear robot under PID control, integrated with RK4.
 
 use super::SimError;
-use super::spec::{Edges, Entry, Scenario};
+use super::file::{Edges, Entry, Scenario};
 use super::values::Values;
 use crate::files;
 use crate::files::Result;

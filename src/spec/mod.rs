@@ -11,7 +11,7 @@
 mod models;
 
 use crate::fields::{
-    SpecError, check_finite, check_non_negative, check_squares, matrix_from_rows, num,
+    FieldError, check_finite, check_non_negative, check_squares, matrix_from_rows, num,
 };
 use crate::files::Result;
 use crate::limits::MAX_STRUCTURE_COLUMNS;
@@ -146,14 +146,14 @@ impl DesignSpec {
 
     /// Check every number and shape and build the [`Plant`] and its design
     /// settings.
-    pub fn validate(&self) -> Result<Spec, SpecError> {
+    pub fn validate(&self) -> Result<Spec, FieldError> {
         let r = &self.robot;
         check_non_negative("robot.p", &r.p)?;
         check_non_negative("robot.fd", &r.fd)?;
         check_non_negative("robot.fs", &r.fs)?;
         check_finite("robot.coulomb_smoothing", &[r.coulomb_smoothing])?;
         if r.coulomb_smoothing <= 0.0 {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "robot.coulomb_smoothing",
                 format!("must be positive, got {}", r.coulomb_smoothing),
             ));
@@ -163,7 +163,7 @@ impl DesignSpec {
         // Written so that an overflow (NaN or ∞) fails the test too.
         let det_min = p1 * p2 - p2 * p2 - p3 * p3;
         if !(p2 > 0.0 && det_min > 0.0 && det_min.is_finite()) {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "robot.p",
                 format!(
                     "the inertia matrix M(q) is not positive definite for every q: need p2 > 0 and p1·p2 − p2² − p3² > 0 (and finite), got p2 = {}, p1·p2 − p2² − p3² = {}",
@@ -180,9 +180,9 @@ impl DesignSpec {
         self.sampling.validate()?;
         check_finite("linearization.q", &self.linearization.q)?;
         self.design.validate(N_STATES)?;
-        self.ekf.validate().map_err(|m| SpecError::new("ekf", m))?;
+        self.ekf.validate().map_err(|m| FieldError::new("ekf", m))?;
         if self.ekf.process_noise.len() != N_STATES {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "ekf.process_noise",
                 format!(
                     "has {} entries; the arm has {N_STATES} states (q1, q2, dq1, dq2)",
@@ -216,7 +216,7 @@ impl DesignSpec {
         // Derived quantities must be finite too: huge but finite parameters
         // can overflow in M(q)⁻¹, A_c or the discretisation.
         let (cont, disc) = crate::model::linear_models(&plant)
-            .map_err(|e| SpecError::new("robot", format!("the linear model is unusable: {e}")))?;
+            .map_err(|e| FieldError::new("robot", format!("the linear model is unusable: {e}")))?;
         check_linear_model(
             "robot",
             &[
@@ -235,10 +235,10 @@ impl DesignSpec {
 
 impl SamplingSpec {
     /// Check the sampling period.
-    pub(crate) fn validate(&self) -> std::result::Result<(), SpecError> {
+    pub(crate) fn validate(&self) -> std::result::Result<(), FieldError> {
         check_finite("sampling.dt", &[self.dt])?;
         if self.dt <= 0.0 {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "sampling.dt",
                 format!("must be positive, got {}", self.dt),
             ));
@@ -250,7 +250,11 @@ impl SamplingSpec {
 impl StructureSpec {
     /// The structure's four matrices for `n` states and `l` sensors, each
     /// checked for its shape, size and finite squares.
-    pub(crate) fn validate(&self, n: usize, l: usize) -> std::result::Result<Structure, SpecError> {
+    pub(crate) fn validate(
+        &self,
+        n: usize,
+        l: usize,
+    ) -> std::result::Result<Structure, FieldError> {
         let Df = matrix_from_rows(
             "structure.Df",
             &self.df,
@@ -297,10 +301,10 @@ impl StructureSpec {
 pub(crate) fn check_linear_model(
     field: &str,
     ms: &[(&str, &nalgebra::DMatrix<f64>)],
-) -> std::result::Result<(), SpecError> {
+) -> std::result::Result<(), FieldError> {
     for (name, m) in ms {
         check_squares(field, m).map_err(|e| {
-            SpecError::new(field, format!("{name} of the linear model: {}", e.message))
+            FieldError::new(field, format!("{name} of the linear model: {}", e.message))
         })?;
     }
     Ok(())
@@ -312,9 +316,9 @@ fn check_columns(
     field: &str,
     m: &nalgebra::DMatrix<f64>,
     what: &str,
-) -> std::result::Result<(), SpecError> {
+) -> std::result::Result<(), FieldError> {
     if m.ncols() > MAX_STRUCTURE_COLUMNS {
-        return Err(SpecError::new(
+        return Err(FieldError::new(
             field,
             format!(
                 "has {} columns ({what}); at most {MAX_STRUCTURE_COLUMNS} are supported (the analysis compares every pair)",

@@ -7,7 +7,7 @@
 #![allow(non_snake_case)]
 
 use super::{SamplingSpec, Spec, StructureSpec, check_linear_model};
-use crate::fields::{SpecError, check_finite, check_non_negative, matrix_from_rows};
+use crate::fields::{FieldError, check_finite, check_non_negative, matrix_from_rows};
 use crate::files::{self, FileError, Result};
 use crate::limits::MAX_PLANT_STATES;
 use crate::model::{
@@ -106,16 +106,16 @@ fn zero_input() -> ReferenceSpec {
 }
 
 /// The number of states of a matrix given as rows, refused above the limit.
-fn states(field: &str, rows: &[Vec<f64>]) -> std::result::Result<usize, SpecError> {
+fn states(field: &str, rows: &[Vec<f64>]) -> std::result::Result<usize, FieldError> {
     let n = rows.len();
     if n == 0 {
-        return Err(SpecError::new(
+        return Err(FieldError::new(
             field,
             "is empty: a plant has at least one state",
         ));
     }
     if n > MAX_PLANT_STATES {
-        return Err(SpecError::new(
+        return Err(FieldError::new(
             field,
             format!(
                 "has {n} rows (states); at most {MAX_PLANT_STATES} are supported (a design's QP stages grow as n⁴)"
@@ -126,7 +126,7 @@ fn states(field: &str, rows: &[Vec<f64>]) -> std::result::Result<usize, SpecErro
 }
 
 impl LinearDesignSpec {
-    fn validate(&self) -> std::result::Result<Spec, SpecError> {
+    fn validate(&self) -> std::result::Result<Spec, FieldError> {
         self.sampling.validate()?;
         check_finite("input.amplitude", &[self.input.amplitude])?;
         check_finite("input.omega", &[self.input.omega])?;
@@ -135,7 +135,7 @@ impl LinearDesignSpec {
             (Some(a), Some(b), None, None) => (true, a, b, "linear.A_c", "linear.B_c"),
             (None, None, Some(a), Some(b)) => (false, a, b, "linear.A", "linear.B"),
             _ => {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     "linear",
                     "give either the continuous model (A_c and B_c) or the discrete one (A and B), not both and not half",
                 ));
@@ -161,7 +161,7 @@ impl LinearDesignSpec {
             &format!("l x n: l sensors, n = {n} states"),
         )?;
         if B.ncols() > MAX_PLANT_STATES {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 b_name,
                 format!(
                     "has {} inputs; at most {MAX_PLANT_STATES} are supported",
@@ -170,7 +170,7 @@ impl LinearDesignSpec {
             ));
         }
         if C.nrows() > MAX_PLANT_STATES {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "linear.C",
                 format!(
                     "has {} sensors; at most {MAX_PLANT_STATES} are supported",
@@ -189,7 +189,7 @@ impl LinearDesignSpec {
                 u_e: DVector::zeros(0),
             };
             let disc = discretize(&cont, self.sampling.dt, self.sampling.discretization)
-                .map_err(|e| SpecError::new("linear", format!("cannot be discretised: {e}")))?;
+                .map_err(|e| FieldError::new("linear", format!("cannot be discretised: {e}")))?;
             (Some(cont), disc)
         } else {
             let disc = DiscreteModel {
@@ -282,7 +282,7 @@ struct UrdfEkfSpec {
 
 impl UrdfEkfSpec {
     /// The settings for an arm of `n` joints, checked.
-    fn settings(&self, n: usize) -> std::result::Result<EkfSettings, SpecError> {
+    fn settings(&self, n: usize) -> std::result::Result<EkfSettings, FieldError> {
         let d = EkfSettings::for_joints(n);
         let e = EkfSettings {
             process_noise: self.process_noise.clone().unwrap_or(d.process_noise),
@@ -293,9 +293,9 @@ impl UrdfEkfSpec {
                 .min_measurement_variance
                 .unwrap_or(d.min_measurement_variance),
         };
-        e.validate().map_err(|m| SpecError::new("ekf", m))?;
+        e.validate().map_err(|m| FieldError::new("ekf", m))?;
         if e.process_noise.len() != 2 * n {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "ekf.process_noise",
                 format!(
                     "has {} entries; the arm has {} states (q and dq of {n} joints)",
@@ -332,12 +332,12 @@ struct UrdfDesignSpec {
 
 /// A URDF spec's failure: its own content, or the URDF file it names.
 enum UrdfSpecError {
-    Spec(SpecError),
+    Spec(FieldError),
     File(FileError),
 }
 
-impl From<SpecError> for UrdfSpecError {
-    fn from(e: SpecError) -> Self {
+impl From<FieldError> for UrdfSpecError {
+    fn from(e: FieldError) -> Self {
         UrdfSpecError::Spec(e)
     }
 }
@@ -347,7 +347,7 @@ impl UrdfDesignSpec {
         let r = &self.robot;
         check_finite("robot.gravity", &r.gravity)?;
         if !(r.coulomb_smoothing.is_finite() && r.coulomb_smoothing > 0.0) {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "robot.coulomb_smoothing",
                 format!("must be positive, got {}", r.coulomb_smoothing),
             )
@@ -360,10 +360,10 @@ impl UrdfDesignSpec {
             .map_err(|e| UrdfSpecError::File(FileError::invalid(&path, e)))?;
         let n = arm.dof();
         let per_joint =
-            |name: &str, v: &Option<Vec<f64>>| -> std::result::Result<Vec<f64>, SpecError> {
+            |name: &str, v: &Option<Vec<f64>>| -> std::result::Result<Vec<f64>, FieldError> {
                 match v {
                     None => Ok(vec![0.0; n]),
-                    Some(v) if v.len() != n => Err(SpecError::new(
+                    Some(v) if v.len() != n => Err(FieldError::new(
                         name,
                         format!("has {} entries but the URDF arm has {n} joints", v.len()),
                     )),
@@ -381,7 +381,7 @@ impl UrdfDesignSpec {
         let q = match &self.linearization.q {
             None => vec![0.0; n],
             Some(q) if q.len() != n => {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     "linearization.q",
                     format!("has {} entries but the URDF arm has {n} joints", q.len()),
                 )
@@ -395,16 +395,16 @@ impl UrdfDesignSpec {
         self.design.validate(2 * n)?;
         let structure = self.structure.validate(2 * n, 2 * n)?;
         let cont = arm.linearize(&DVector::from_vec(q)).map_err(|e| match e {
-            crate::model::ModelError::NonFinite { .. } => SpecError::new(
+            crate::model::ModelError::NonFinite { .. } => FieldError::new(
                 "robot.urdf",
                 format!("the arm's numbers overflow in its dynamics: {e}"),
             ),
-            e => SpecError::new("linearization.q", format!("cannot linearise there: {e}")),
+            e => FieldError::new("linearization.q", format!("cannot linearise there: {e}")),
         })?;
         check_linear_model("robot", &[("A_c", &cont.Ac), ("B_c", &cont.Bc)])?;
         let disc =
             discretize(&cont, self.sampling.dt, self.sampling.discretization).map_err(|e| {
-                SpecError::new(
+                FieldError::new(
                     "robot",
                     format!("the linear model cannot be discretised: {e}"),
                 )
@@ -417,7 +417,7 @@ impl UrdfDesignSpec {
                 let gains = |name: &str, v: &[f64]| {
                     let name = format!("controller.{name}");
                     if v.len() != n {
-                        return Err(SpecError::new(
+                        return Err(FieldError::new(
                             &name,
                             format!("has {} entries but the URDF arm has {n} joints", v.len()),
                         ));
@@ -435,14 +435,14 @@ impl UrdfDesignSpec {
                 })
             }
             (Some(_), None) => {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     "reference",
                     "is missing: a controller needs the reference it tracks",
                 )
                 .into());
             }
             (None, Some(_)) => {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     "controller",
                     "is missing: a reference needs the joint PID that tracks it",
                 )

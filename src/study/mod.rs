@@ -20,14 +20,14 @@ use crate::evaluate::{
     self, Calibrated, CalibrationSettings, DetectorPlan, DetectorResult, EvaluationSettings,
     HeldOut, RocPoint, plans_for,
 };
-use crate::fields::SpecError;
+use crate::fields::FieldError;
 use crate::files::FileError;
 use crate::files::{self, OutputSet};
 use crate::ga::History;
 use crate::metrics::Summary;
-use crate::observer::GeneratorSpec;
+use crate::observer::GeneratorConfig;
 use crate::scenario::{Scenario, Trace, simulate};
-use crate::settings::{HardSpec, Method};
+use crate::settings::{HardConditions, Method};
 use crate::spec::{DesignSpec, Spec};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -526,7 +526,7 @@ pub struct StudyResults {
 }
 
 fn invalid(path: &Path, field: &str, message: String) -> Error {
-    FileError::invalid(path, SpecError::new(field, message)).into()
+    FileError::invalid(path, FieldError::new(field, message)).into()
 }
 
 /// The entries of `dir` that `keep` accepts, sorted.
@@ -675,7 +675,8 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     let mut gens = uio_generators(&designs, &sys, &spec_path)?;
     let ekf_index = gens.len();
     let other_tests = s.other_tests();
-    let named = |gens: &[GeneratorSpec], tests: &[TestSettings]| plans_for(gens, tests, isolation);
+    let named =
+        |gens: &[GeneratorConfig], tests: &[TestSettings]| plans_for(gens, tests, isolation);
 
     // Shipped detectors calibrated on a group's scenario at one of its
     // budgets are rebuilt with that group: they share its runs.
@@ -715,7 +716,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
         let ev_g = group_settings(g[0]);
         gens.truncate(ekf_index);
         gens.push(
-            GeneratorSpec::ekf(&sc.plant, &sc.noise_variances())
+            GeneratorConfig::ekf(&sc.plant, &sc.noise_variances())
                 .map_err(|e| crate::files::FileError::invalid(&sc.spec_path, e))?,
         );
         let mut plans = named(&gens, if g[0] == 0 { &tests } else { &other_tests });
@@ -881,11 +882,11 @@ fn uio_generators(
     designs: &[DesignSummary],
     sys: &System,
     spec_path: &Path,
-) -> Result<Vec<GeneratorSpec>> {
+) -> Result<Vec<GeneratorConfig>> {
     designs
         .iter()
         .map(|d| {
-            Ok(GeneratorSpec::Uio {
+            Ok(GeneratorConfig::Uio {
                 name: d.name.clone(),
                 params: d
                     .file
@@ -956,12 +957,12 @@ fn make_designs(
         file: published,
         history: None,
     });
-    let variants: [(&str, Method, HardSpec); 5] = [
-        ("hybrid", Method::Hybrid, HardSpec::Feasible),
-        ("hybrid-none", Method::Hybrid, HardSpec::None),
-        ("qp", Method::Qp, HardSpec::Feasible),
-        ("ga", Method::Ga, HardSpec::Feasible),
-        ("analytic", Method::Analytic, HardSpec::Feasible),
+    let variants: [(&str, Method, HardConditions); 5] = [
+        ("hybrid", Method::Hybrid, HardConditions::Feasible),
+        ("hybrid-none", Method::Hybrid, HardConditions::None),
+        ("qp", Method::Qp, HardConditions::Feasible),
+        ("ga", Method::Ga, HardConditions::Feasible),
+        ("analytic", Method::Analytic, HardConditions::Feasible),
     ];
     let obs_dir = s.out.join("observers");
     for (name, method, hard) in variants {
@@ -980,9 +981,9 @@ fn make_designs(
             format!(
                 "{method}, hard {}",
                 match hard {
-                    HardSpec::Feasible => "feasible".to_string(),
-                    HardSpec::None => "none".to_string(),
-                    HardSpec::List(l) => format!("{l:?}"),
+                    HardConditions::Feasible => "feasible".to_string(),
+                    HardConditions::None => "none".to_string(),
+                    HardConditions::List(l) => format!("{l:?}"),
                 }
             ),
             &obs_dir,

@@ -23,7 +23,7 @@ use crate::evaluate::plans_for;
 use crate::evaluate::{self, DetectorResult, EvaluationSettings};
 use crate::report::{self, Curve, FigureError, Image, Panel};
 use crate::scenario::{Scenario, Trace, simulate};
-use crate::settings::{HardSpec, Method};
+use crate::settings::{HardConditions, Method};
 use crate::spec::DesignSpec;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -113,7 +113,7 @@ pub fn run(
         for (dname, method) in methods {
             let mut st = spec.design.clone();
             st.method = method;
-            st.hard = HardSpec::Feasible;
+            st.hard = HardConditions::Feasible;
             if s.quick {
                 st.ga.generations = st.ga.generations.min(5);
             }
@@ -139,7 +139,7 @@ pub fn run(
         let urdf = matches!(sc.plant.arm(), Some(crate::model::Arm::Serial(_)));
         if sc.plant.arm().is_some() && !(s.quick && urdf) {
             gens.push(
-                crate::observer::GeneratorSpec::ekf(&sc.plant, &sc.noise_variances())
+                crate::observer::GeneratorConfig::ekf(&sc.plant, &sc.noise_variances())
                     .map_err(|e| crate::files::FileError::invalid(&sc.spec_path, e))?
                     .renamed(&format!("{name}-ekf")),
             );

@@ -5,7 +5,7 @@
 
 use super::{Ekf, Momentum, MomentumSettings, NonlinearStep, ResidualGenerator, TwoLinkEkf, Uio};
 use crate::conditions::UioParams;
-use crate::fields::{SpecError, matrix_from_rows};
+use crate::fields::{FieldError, matrix_from_rows};
 use crate::model::Dynamics;
 use crate::model::{
     Arm, CompensationSettings, Coulomb, EkfResidual, EkfSettings, TwoLinkArm, rows,
@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 /// A residual generator to build, self-contained.
 #[derive(Debug, Clone, PartialEq)]
-pub enum GeneratorSpec {
+pub enum GeneratorConfig {
     /// An observer of eq. (11).
     Uio {
         /// Name in the results.
@@ -56,7 +56,7 @@ pub enum GeneratorSpec {
     },
 }
 
-impl GeneratorSpec {
+impl GeneratorConfig {
     /// The generalized momentum observer named `momentum` on `plant`'s arm:
     /// it needs the joint torques and every angle and rate measured (y =
     /// [q; q̇]); online estimation needs the paper's closed-form arm, whose
@@ -64,9 +64,9 @@ impl GeneratorSpec {
     pub fn momentum(
         plant: &crate::model::Plant,
         settings: MomentumSettings,
-    ) -> Result<Self, SpecError> {
+    ) -> Result<Self, FieldError> {
         let arm = plant.arm().ok_or_else(|| {
-            SpecError::new(
+            FieldError::new(
                 "momentum",
                 format!(
                     "the momentum observer needs a robot arm's model; the plant is {}",
@@ -75,20 +75,20 @@ impl GeneratorSpec {
             )
         })?;
         if plant.n_outputs() != plant.n_states() {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "momentum",
                 "the momentum observer reads every joint angle and rate (C = I)",
             ));
         }
         settings
             .validate()
-            .map_err(|m| SpecError::new("momentum", m))?;
+            .map_err(|m| FieldError::new("momentum", m))?;
         if let Some(b) = &settings.bound {
             b.validate(arm.joints())
-                .map_err(|m| SpecError::new("momentum.bound", m))?;
+                .map_err(|m| FieldError::new("momentum.bound", m))?;
         }
         if settings.adapt.is_some() && !matches!(arm, Arm::TwoLink(_)) {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "momentum.adapt",
                 format!(
                     "online estimation of the base parameters is written for the paper's closed-form arm; {} runs the momentum observer on its nominal model only",
@@ -96,7 +96,7 @@ impl GeneratorSpec {
                 ),
             ));
         }
-        Ok(GeneratorSpec::Momentum {
+        Ok(GeneratorConfig::Momentum {
             name: "momentum".into(),
             arm: arm.clone(),
             dt: plant.dt,
@@ -109,9 +109,9 @@ impl GeneratorSpec {
     ///
     /// The EKF integrates a robot's nonlinear model, every state measured;
     /// on a plant given by its linear model this says so, naming the plant.
-    pub fn ekf(plant: &crate::model::Plant, noise_variance: &[f64]) -> Result<Self, SpecError> {
+    pub fn ekf(plant: &crate::model::Plant, noise_variance: &[f64]) -> Result<Self, FieldError> {
         let arm = plant.arm().ok_or_else(|| {
-            SpecError::new(
+            FieldError::new(
                 "ekf",
                 format!(
                     "the EKF baseline integrates a robot arm's nonlinear model; the plant is {}",
@@ -128,13 +128,13 @@ impl GeneratorSpec {
             ),
         ] {
             if len != n {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     "ekf",
                     format!("the EKF of {} takes {n} {what}, got {len}", plant.kind),
                 ));
             }
         }
-        Ok(GeneratorSpec::Ekf {
+        Ok(GeneratorConfig::Ekf {
             name: "ekf".into(),
             arm: arm.clone(),
             coulomb_smoothing: plant.coulomb_smoothing,
@@ -147,18 +147,18 @@ impl GeneratorSpec {
     /// Its name.
     pub fn name(&self) -> &str {
         match self {
-            GeneratorSpec::Uio { name, .. }
-            | GeneratorSpec::Ekf { name, .. }
-            | GeneratorSpec::Momentum { name, .. } => name,
+            GeneratorConfig::Uio { name, .. }
+            | GeneratorConfig::Ekf { name, .. }
+            | GeneratorConfig::Momentum { name, .. } => name,
         }
     }
 
     /// The same generator under another name.
     pub fn renamed(mut self, new: &str) -> Self {
         match &mut self {
-            GeneratorSpec::Uio { name, .. }
-            | GeneratorSpec::Ekf { name, .. }
-            | GeneratorSpec::Momentum { name, .. } => *name = new.to_string(),
+            GeneratorConfig::Uio { name, .. }
+            | GeneratorConfig::Ekf { name, .. }
+            | GeneratorConfig::Momentum { name, .. } => *name = new.to_string(),
         }
         self
     }
@@ -167,11 +167,11 @@ impl GeneratorSpec {
     /// the EKF reports).
     pub fn kind(&self) -> String {
         match self {
-            GeneratorSpec::Uio { .. } => "UIO".into(),
-            GeneratorSpec::Ekf { settings, .. } => {
+            GeneratorConfig::Uio { .. } => "UIO".into(),
+            GeneratorConfig::Ekf { settings, .. } => {
                 format!("EKF with the {} residual", settings.residual)
             }
-            GeneratorSpec::Momentum { settings, .. } => format!(
+            GeneratorConfig::Momentum { settings, .. } => format!(
                 "generalized momentum observer (K = {} 1/s{}{})",
                 settings.gain,
                 match &settings.adapt {
@@ -192,18 +192,18 @@ impl GeneratorSpec {
     /// Number of residuals it produces.
     pub fn n_residuals(&self) -> usize {
         match self {
-            GeneratorSpec::Uio { params, .. } => params.L1.nrows(),
-            GeneratorSpec::Ekf { noise_variance, .. } => noise_variance.len(),
-            GeneratorSpec::Momentum { arm, .. } => arm.joints(),
+            GeneratorConfig::Uio { params, .. } => params.L1.nrows(),
+            GeneratorConfig::Ekf { noise_variance, .. } => noise_variance.len(),
+            GeneratorConfig::Momentum { arm, .. } => arm.joints(),
         }
     }
 
     /// Number of measurements it reads.
     pub fn n_outputs(&self) -> usize {
         match self {
-            GeneratorSpec::Uio { params, .. } => params.G.ncols(),
-            GeneratorSpec::Ekf { noise_variance, .. } => noise_variance.len(),
-            GeneratorSpec::Momentum { arm, .. } => 2 * arm.joints(),
+            GeneratorConfig::Uio { params, .. } => params.G.ncols(),
+            GeneratorConfig::Ekf { noise_variance, .. } => noise_variance.len(),
+            GeneratorConfig::Momentum { arm, .. } => 2 * arm.joints(),
         }
     }
 
@@ -213,41 +213,41 @@ impl GeneratorSpec {
     /// error reaches): the channels a change of the model can move.
     pub fn model_based(&self) -> bool {
         match self {
-            GeneratorSpec::Uio {
+            GeneratorConfig::Uio {
                 params,
                 C,
                 compensation,
                 ..
             } => compensation.is_some() || !is_kinematic(params, C),
-            GeneratorSpec::Ekf { .. } | GeneratorSpec::Momentum { .. } => true,
+            GeneratorConfig::Ekf { .. } | GeneratorConfig::Momentum { .. } => true,
         }
     }
 
     /// Integration substeps it spends per sample (for the work bound).
     pub fn substeps(&self) -> u64 {
         match self {
-            GeneratorSpec::Uio { compensation, .. } => compensation
+            GeneratorConfig::Uio { compensation, .. } => compensation
                 .as_ref()
                 .map_or(0, |c| c.settings.substeps as u64),
-            GeneratorSpec::Ekf { settings, .. } => settings.substeps as u64,
+            GeneratorConfig::Ekf { settings, .. } => settings.substeps as u64,
             // Its model is evaluated once per sample.
-            GeneratorSpec::Momentum { .. } => 1,
+            GeneratorConfig::Momentum { .. } => 1,
         }
     }
 
     /// Whether its residual needs the true state (simulation only).
     pub fn needs_truth(&self) -> bool {
         match self {
-            GeneratorSpec::Uio { .. } => false,
-            GeneratorSpec::Ekf { settings, .. } => settings.residual == EkfResidual::StateError,
-            GeneratorSpec::Momentum { .. } => false,
+            GeneratorConfig::Uio { .. } => false,
+            GeneratorConfig::Ekf { settings, .. } => settings.residual == EkfResidual::StateError,
+            GeneratorConfig::Momentum { .. } => false,
         }
     }
 
     /// A fresh generator for one run.
     pub fn build(&self) -> Box<dyn ResidualGenerator> {
         match self {
-            GeneratorSpec::Uio {
+            GeneratorConfig::Uio {
                 params,
                 C,
                 compensation,
@@ -259,7 +259,7 @@ impl GeneratorSpec {
                     None => uio,
                 })
             }
-            GeneratorSpec::Ekf {
+            GeneratorConfig::Ekf {
                 arm,
                 coulomb_smoothing,
                 dt,
@@ -288,7 +288,7 @@ impl GeneratorSpec {
                     )),
                 }
             }
-            GeneratorSpec::Momentum {
+            GeneratorConfig::Momentum {
                 arm, dt, settings, ..
             } => Box::new(Momentum::new(arm, *dt, settings.clone())),
         }
@@ -296,9 +296,9 @@ impl GeneratorSpec {
 
     /// The file form of this generator. An EKF on a URDF arm has none
     /// yet (the file would have to carry the arm), and says so.
-    pub fn record(&self) -> Result<GeneratorRecord, SpecError> {
+    pub fn record(&self) -> Result<GeneratorRecord, FieldError> {
         Ok(match self {
-            GeneratorSpec::Uio {
+            GeneratorConfig::Uio {
                 name,
                 params,
                 C,
@@ -324,7 +324,7 @@ impl GeneratorSpec {
                     B: rows(&DMatrix::from_iterator(4, 2, c.B.iter().copied())),
                 }),
             },
-            GeneratorSpec::Ekf {
+            GeneratorConfig::Ekf {
                 name,
                 arm,
                 coulomb_smoothing,
@@ -333,7 +333,7 @@ impl GeneratorSpec {
                 settings,
             } => {
                 let Arm::TwoLink(arm) = arm else {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         name.as_str(),
                         "an EKF on a URDF arm cannot be saved in a detector file yet (the file records the paper's arm by p, fd, fs); it can be evaluated, not saved",
                     ));
@@ -349,14 +349,14 @@ impl GeneratorSpec {
                     settings: settings.clone(),
                 }
             }
-            GeneratorSpec::Momentum {
+            GeneratorConfig::Momentum {
                 name,
                 arm,
                 dt,
                 settings,
             } => {
                 let Arm::TwoLink(arm) = arm else {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         name.as_str(),
                         "a momentum observer on a URDF arm cannot be saved in a detector file yet (the file records the paper's arm by p, fd, fs); it can be evaluated, not saved",
                     ));
@@ -445,7 +445,7 @@ pub enum GeneratorRecord {
 
 impl GeneratorRecord {
     /// The generator, every shape and number checked; `field` prefixes messages.
-    pub fn spec(&self, field: &str) -> Result<GeneratorSpec, SpecError> {
+    pub fn spec(&self, field: &str) -> Result<GeneratorConfig, FieldError> {
         match self {
             GeneratorRecord::Uio {
                 name,
@@ -470,10 +470,10 @@ impl GeneratorRecord {
                 let L1 = matrix_from_rows(&f("L1"), L1, (r, Some(q)), "r x q")?;
                 let L2 = matrix_from_rows(&f("L2"), L2, (r, Some(l)), "r x l")?;
                 let eigs = crate::conditions::eigenvalues(&F)
-                    .map_err(|e| SpecError::new(f("F"), e.to_string()))?;
+                    .map_err(|e| FieldError::new(f("F"), e.to_string()))?;
                 let rho = crate::conditions::spectral_radius(&eigs);
                 if rho.is_nan() || rho >= 1.0 {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         f("F"),
                         format!("spectral radius {rho} >= 1: the observer is unstable"),
                     ));
@@ -482,7 +482,7 @@ impl GeneratorRecord {
                     None => None,
                     Some(c) => Some(Box::new(c.step(&f("compensation"), &C)?)),
                 };
-                Ok(GeneratorSpec::Uio {
+                Ok(GeneratorConfig::Uio {
                     name: name.clone(),
                     params: UioParams { F, G, J, L1, L2, T },
                     C,
@@ -507,7 +507,7 @@ impl GeneratorRecord {
                     ("settings.process_noise", settings.process_noise.len()),
                 ] {
                     if len != 4 {
-                        return Err(SpecError::new(
+                        return Err(FieldError::new(
                             f(what),
                             format!("has {len} entries; the paper's arm has 4 states"),
                         ));
@@ -515,7 +515,7 @@ impl GeneratorRecord {
                 }
                 for (name, v) in [("coulomb_smoothing", *coulomb_smoothing), ("dt", *dt)] {
                     if !(v.is_finite() && v > 0.0) {
-                        return Err(SpecError::new(
+                        return Err(FieldError::new(
                             f(name),
                             format!("must be positive, got {v}"),
                         ));
@@ -523,8 +523,8 @@ impl GeneratorRecord {
                 }
                 settings
                     .validate()
-                    .map_err(|m| SpecError::new(f("settings"), m))?;
-                Ok(GeneratorSpec::Ekf {
+                    .map_err(|m| FieldError::new(f("settings"), m))?;
+                Ok(GeneratorConfig::Ekf {
                     name: name.clone(),
                     arm: Arm::TwoLink(arm),
                     coulomb_smoothing: *coulomb_smoothing,
@@ -544,25 +544,25 @@ impl GeneratorRecord {
                 let f = |m: &str| format!("{field}.{m}");
                 let arm = two_link_record(field, p, fd, fs)?;
                 if !(dt.is_finite() && *dt > 0.0) {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         f("dt"),
                         format!("must be positive, got {dt}"),
                     ));
                 }
                 settings
                     .validate()
-                    .map_err(|m| SpecError::new(f("settings"), m))?;
+                    .map_err(|m| FieldError::new(f("settings"), m))?;
                 if let Some(b) = &settings.bound {
                     b.validate(2)
-                        .map_err(|m| SpecError::new(f("settings.bound"), m))?;
+                        .map_err(|m| FieldError::new(f("settings.bound"), m))?;
                     if b.is_unfitted() {
-                        return Err(SpecError::new(
+                        return Err(FieldError::new(
                             f("settings.bound"),
                             "has no coefficients: a detector file carries a fitted bound (a calibration with `momentum.bound` set fits one)",
                         ));
                     }
                 }
-                Ok(GeneratorSpec::Momentum {
+                Ok(GeneratorConfig::Momentum {
                     name: name.clone(),
                     arm: Arm::TwoLink(arm),
                     dt: *dt,
@@ -581,14 +581,14 @@ fn two_link_record(
     p: &[f64; 3],
     fd: &[f64; 2],
     fs: &[f64; 2],
-) -> Result<TwoLinkArm, SpecError> {
+) -> Result<TwoLinkArm, FieldError> {
     let f = |m: &str| format!("{field}.{m}");
     crate::fields::check_non_negative(&f("p"), p)?;
     crate::fields::check_non_negative(&f("fd"), fd)?;
     crate::fields::check_non_negative(&f("fs"), fs)?;
     let det = p[0] * p[1] - p[1] * p[1] - p[2] * p[2];
     if !(p[1] > 0.0 && det > 0.0 && det.is_finite()) {
-        return Err(SpecError::new(
+        return Err(FieldError::new(
             f("p"),
             "the inertia matrix is not positive definite for every q",
         ));
@@ -623,7 +623,7 @@ pub struct CompensationRecord {
 
 impl CompensationRecord {
     /// The model error, checked; `field` names it in messages.
-    fn step(&self, field: &str, C: &DMatrix<f64>) -> Result<NonlinearStep, SpecError> {
+    fn step(&self, field: &str, C: &DMatrix<f64>) -> Result<NonlinearStep, FieldError> {
         let f = |m: &str| format!("{field}.{m}");
         crate::fields::check_non_negative(&f("p"), &self.p)?;
         crate::fields::check_non_negative(&f("fd"), &self.fd)?;

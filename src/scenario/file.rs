@@ -2,7 +2,7 @@
 //! noise, which faults and disturbances, and how the controller sees them.
 
 use super::family::{ChangeSpec, FamilySpec, TruthScale};
-use crate::fields::SpecError;
+use crate::fields::FieldError;
 use crate::fields::{check_finite, check_non_negative, num};
 use crate::files;
 use crate::files::{FileError, Result};
@@ -401,14 +401,14 @@ impl Scenario {
     }
 }
 
-fn check_interval(field: &str, start: f64, end: Option<f64>) -> Result<f64, SpecError> {
+fn check_interval(field: &str, start: f64, end: Option<f64>) -> Result<f64, FieldError> {
     check_non_negative(&format!("{field}.start"), &[start])?;
     match end {
         None => Ok(f64::INFINITY),
         Some(e) => {
             check_finite(&format!("{field}.end"), &[e])?;
             if e <= start {
-                Err(SpecError::new(
+                Err(FieldError::new(
                     format!("{field}.end"),
                     format!("must be after start ({start} s), got {e} s"),
                 ))
@@ -419,18 +419,18 @@ fn check_interval(field: &str, start: f64, end: Option<f64>) -> Result<f64, Spec
     }
 }
 
-fn positive(field: String, v: f64) -> Result<f64, SpecError> {
+fn positive(field: String, v: f64) -> Result<f64, FieldError> {
     check_finite(&field, &[v])?;
     if v > 0.0 {
         Ok(v)
     } else {
-        Err(SpecError::new(field, format!("must be positive, got {v}")))
+        Err(FieldError::new(field, format!("must be positive, got {v}")))
     }
 }
 
 impl FaultSpec {
     /// Check it against `plant`'s sensors.
-    fn validate(&self, field: &str, plant: &Plant) -> Result<Fault, SpecError> {
+    fn validate(&self, field: &str, plant: &Plant) -> Result<Fault, FieldError> {
         let l = plant.n_outputs();
         if !(1..=l).contains(&self.sensor) {
             let meaning = (0..l.min(4))
@@ -438,7 +438,7 @@ impl FaultSpec {
                 .collect::<Vec<_>>()
                 .join(", ");
             let more = if l > 4 { ", …" } else { "" };
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 format!("{field}.sensor"),
                 format!(
                     "must be a sensor from 1 to {l} ({meaning}{more}), got {}",
@@ -450,7 +450,7 @@ impl FaultSpec {
         let end = check_interval(field, self.start, self.end)?;
         let unused = |name: &str, present: bool| {
             if present {
-                Err(SpecError::new(
+                Err(FieldError::new(
                     format!("{field}.{name}"),
                     format!("is not used by shape {:?}", self.shape).to_lowercase(),
                 ))
@@ -458,13 +458,13 @@ impl FaultSpec {
                 Ok(())
             }
         };
-        let slope = || -> Result<f64, SpecError> {
+        let slope = || -> Result<f64, FieldError> {
             match (self.rate, self.rise_time) {
                 (Some(r), None) => {
                     Ok(positive(format!("{field}.rate"), r)?.copysign(self.magnitude))
                 }
                 (None, Some(t)) => Ok(self.magnitude / positive(format!("{field}.rise_time"), t)?),
-                _ => Err(SpecError::new(
+                _ => Err(FieldError::new(
                     field,
                     "a ramp or drift fault needs exactly one of `rate` (unit/s) or `rise_time` (s)",
                 )),
@@ -492,7 +492,7 @@ impl FaultSpec {
                 unused("rate", self.rate.is_some())?;
                 unused("rise_time", self.rise_time.is_some())?;
                 let (Some(period), Some(duty)) = (self.period, self.duty) else {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         field,
                         "an intermittent fault needs `period` (s) and `duty` (fraction of the period it is on)",
                     ));
@@ -500,7 +500,7 @@ impl FaultSpec {
                 let period = positive(format!("{field}.period"), period)?;
                 let duty = positive(format!("{field}.duty"), duty)?;
                 if duty > 1.0 {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         format!("{field}.duty"),
                         format!("is a fraction of the period and must be in (0, 1], got {duty}"),
                     ));
@@ -528,10 +528,10 @@ impl ScenarioFile {
         plant: Plant,
         path: &Path,
         spec_path: PathBuf,
-    ) -> Result<Scenario, SpecError> {
+    ) -> Result<Scenario, FieldError> {
         check_finite("duration", &[self.duration])?;
         if self.duration < plant.dt {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "duration",
                 format!(
                     "{} s is shorter than the sampling period dt = {} s of the spec",
@@ -544,7 +544,7 @@ impl ScenarioFile {
         // huge duration or tiny dt cannot wrap it to 0.
         let samples = (self.duration / plant.dt + 1e-9).floor() + 1.0;
         if !(samples.is_finite() && samples <= MAX_SAMPLES_PER_RUN as f64) {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "duration",
                 format!(
                     "{} s at dt = {} s is {} samples per run; at most {MAX_SAMPLES_PER_RUN} are allowed",
@@ -556,7 +556,7 @@ impl ScenarioFile {
         }
         let (n, l) = (plant.n_states(), plant.n_outputs());
         if self.noise_variance.len() != l {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "noise_variance",
                 format!(
                     "has {} entries; the plant ({}) has {l} sensors",
@@ -569,7 +569,7 @@ impl ScenarioFile {
         let initial_state = if self.initial_state.is_empty() {
             vec![0.0; n]
         } else if self.initial_state.len() != n {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "initial_state",
                 format!(
                     "has {} entries; the plant ({}) has {n} states",
@@ -583,7 +583,7 @@ impl ScenarioFile {
         check_finite("initial_state", &initial_state)?;
         let is_linear_plant = matches!(plant.model, PlantModel::Linear(_));
         if plant.arm().is_some() && plant.control.is_none() {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "spec",
                 format!(
                     "{} has no `controller:` and `reference:`; a scenario on a robot runs it under its joint PID",
@@ -592,7 +592,7 @@ impl ScenarioFile {
             ));
         }
         if self.substeps == 0 || self.substeps > MAX_SUBSTEPS {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "substeps",
                 format!(
                     "must be between 1 and {MAX_SUBSTEPS}, got {}",
@@ -602,7 +602,7 @@ impl ScenarioFile {
         }
         let steps = samples as u64 * self.substeps as u64;
         if steps > MAX_STEPS_PER_RUN {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "substeps",
                 format!(
                     "{} substeps × {samples} samples = {steps} integration steps per run; at most {MAX_STEPS_PER_RUN} are allowed",
@@ -617,7 +617,7 @@ impl ScenarioFile {
                 let r = plant.structure.n_faults();
                 let j = plant.structure.n_disturbances();
                 if let Some((i, f)) = self.faults.iter().enumerate().find(|(_, f)| f.sensor > r) {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         format!("faults[{i}].sensor"),
                         format!(
                             "with a linear truth (`truth: linear`, or a plant given by its linear model), fault k is column k of Bf/Df; the spec has {r} faults, got {}",
@@ -631,7 +631,7 @@ impl ScenarioFile {
                     .enumerate()
                     .find(|(_, d)| d.entry == Entry::State && d.channel > j)
                 {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         format!("disturbances[{i}].channel"),
                         format!(
                             "with a linear truth (`truth: linear`, or a plant given by its linear model), channel c is column c of Bd/Dd; the spec has {j}, got {}",
@@ -640,7 +640,7 @@ impl ScenarioFile {
                     ));
                 }
                 let disc = crate::model::discrete_model(&plant)
-                    .map_err(|e| SpecError::new("truth", e.to_string()))?;
+                    .map_err(|e| FieldError::new("truth", e.to_string()))?;
                 Some(disc)
             }
         };
@@ -652,7 +652,7 @@ impl ScenarioFile {
             .collect::<Result<Vec<_>, _>>()?;
         for (i, f) in faults.iter().enumerate() {
             if f.start >= self.duration {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     format!("faults[{i}].start"),
                     format!(
                         "{} s is not before the end of the run (duration {} s): the fault would never act",
@@ -667,7 +667,7 @@ impl ScenarioFile {
                 let g = &faults[k];
                 g.sensor == f.sensor && g.start < f.end && f.start < g.end
             }) {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     format!("faults[{i}]"),
                     format!(
                         "overlaps faults[{k}] on the same sensor {} ([{}, {}) s and [{}, {}) s): faults on one sensor must not overlap",
@@ -685,7 +685,7 @@ impl ScenarioFile {
             let field = format!("disturbances[{i}]");
             match plant.arm() {
                 Some(a) if !(1..=a.joints()).contains(&d.channel) => {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         format!("{field}.channel"),
                         format!(
                             "must be a joint from 1 to {}, got {}",
@@ -696,7 +696,7 @@ impl ScenarioFile {
                 }
                 Some(_) => {}
                 None if d.entry == Entry::Torque => {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         format!("{field}.entry"),
                         "a plant given by its linear model has no joint torques: its disturbances enter through the columns of B_d and D_d (entry: state)",
                     ));
@@ -704,7 +704,7 @@ impl ScenarioFile {
                 None => {
                     let j = plant.structure.n_disturbances();
                     if !(1..=j).contains(&d.channel) {
-                        return Err(SpecError::new(
+                        return Err(FieldError::new(
                             format!("{field}.channel"),
                             format!("must be a column of B_d, from 1 to {j}, got {}", d.channel),
                         ));
@@ -714,7 +714,7 @@ impl ScenarioFile {
             check_finite(&format!("{field}.magnitude"), &[d.magnitude])?;
             let end = check_interval(&field, d.start, d.end)?;
             if d.start >= self.duration {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     format!("{field}.start"),
                     format!(
                         "{} s is not before the end of the run (duration {} s)",
@@ -732,7 +732,7 @@ impl ScenarioFile {
             });
         }
         if linear.is_some() && self.truth_scale != TruthScale::default() {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "truth_scale",
                 "scales the nonlinear arm's parameters and has no meaning with `truth: linear` or on a linear plant",
             ));
@@ -744,7 +744,7 @@ impl ScenarioFile {
             match &mut plant.control {
                 Some(c) => c.reference = r,
                 None => {
-                    return Err(SpecError::new(
+                    return Err(FieldError::new(
                         "reference",
                         format!(
                             "{} has no joint reference; its input is the spec's `input:`",
@@ -783,7 +783,7 @@ impl ScenarioFile {
             let field = format!("changes[{i}]");
             c.validate(&field, sc.truth_arm.as_ref(), sc.duration)?;
             if c.at <= last {
-                return Err(SpecError::new(
+                return Err(FieldError::new(
                     format!("{field}.at"),
                     format!(
                         "changes must come in time order, got {} s after {} s",
@@ -795,7 +795,7 @@ impl ScenarioFile {
             last = c.at;
         }
         if sc.linear.is_some() && !sc.changes.is_empty() {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "changes",
                 "change the true robot; a linear truth has no robot to change",
             ));
@@ -803,7 +803,7 @@ impl ScenarioFile {
         let (nf, nd) = sc.sample_dims();
         let m = sc.plant.n_inputs();
         if nf.max(nd).max(m) > super::CAPACITY {
-            return Err(SpecError::new(
+            return Err(FieldError::new(
                 "spec",
                 format!(
                     "has {nf} faults, {nd} disturbances and {m} inputs; a simulation takes at most {} of each",
