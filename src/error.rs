@@ -58,6 +58,16 @@ impl Error {
     }
 }
 
+impl From<crate::design::JobError> for Error {
+    fn from(e: crate::design::JobError) -> Self {
+        match e {
+            crate::design::JobError::File(e) => Error::File(e),
+            crate::design::JobError::Design(e) => Error::Design(e),
+            crate::design::JobError::Conditions(e) => Error::Conditions(e),
+        }
+    }
+}
+
 impl From<crate::scenario::CsvRunError> for Error {
     fn from(e: crate::scenario::CsvRunError) -> Self {
         match e {

@@ -68,6 +68,7 @@ pub mod settings;
 pub mod spec;
 #[cfg(feature = "report")]
 pub mod study;
+pub mod tables;
 
 pub use error::{Error, Result};
 

@@ -740,14 +740,14 @@ fn messages_say_what_is_wrong() {
             "--hard",
             "none",
         ],
-        &["--hard", "does not apply to --method analytic"],
+        &["--hard", "does not apply to method analytic"],
     );
     // The kinematic method: no --hard, one pole per joint, each in [0, 1).
     let torque = repo("designs/manipulator-2dof-torque.yaml");
     for (extra, needles) in [
         (
             &["--hard", "none"][..],
-            &["--hard", "does not apply to --method kinematic"][..],
+            &["--hard", "does not apply to method kinematic"][..],
         ),
         // The torque spec's design.poles are four, for analytic.
         (
@@ -965,7 +965,7 @@ fn channel_tests_and_ekf_settings_are_checked() {
     );
     calibrate(
         &["--isolation-reference", "bogus"],
-        &["--isolation-reference", "level, trend, extrapolated"],
+        &["--isolation-reference", "`level`, `trend`, `extrapolated`"],
     );
     calibrate(
         &["--isolation-reference", "drift"],

@@ -288,6 +288,10 @@ fn find_cycle(g: &Graph) -> Option<Vec<String>> {
 /// Layer of each module: 0 without dependencies, else one above its
 /// highest dependency. Only defined on an acyclic graph.
 fn layers(g: &Graph) -> BTreeMap<String, usize> {
+    // A cycle has no layers (and would recurse forever below).
+    if let Some(c) = find_cycle(g) {
+        panic!("the module graph has a cycle: {}", c.join(" → "));
+    }
     fn layer(g: &Graph, n: &str, memo: &mut BTreeMap<String, usize>) -> usize {
         if let Some(l) = memo.get(n) {
             return *l;

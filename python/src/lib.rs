@@ -8,7 +8,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList};
 use std::path::{Path, PathBuf};
-use uio_fdi::design;
+use uio_fdi::design::{DesignJob, DesignOverrides};
 use uio_fdi::detection::{self, Alarms, DetectorFile, IsolationSettings, TestKind, TestSettings};
 use uio_fdi::error::Error;
 use uio_fdi::evaluate::{
@@ -17,10 +17,9 @@ use uio_fdi::evaluate::{
 };
 use uio_fdi::files;
 use uio_fdi::logs::Log;
-use uio_fdi::observer::{Measurement, MomentumSettings};
+use uio_fdi::observer::{Compensation, Measurement, MomentumSettings};
 use uio_fdi::scenario::{self, Scenario as RsScenario};
 use uio_fdi::settings::Method;
-use uio_fdi::spec::DesignSpec;
 
 pyo3::create_exception!(
     uio_fdi,
@@ -571,29 +570,24 @@ fn design_observer<'py>(
     output: PathBuf,
     method: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let loaded = DesignSpec::load(&spec).map_err(py_err)?;
-    let mut settings = loaded.design.clone();
-    if let Some(m) = method {
-        settings.method = serde_yaml::from_str::<Method>(m).map_err(|_| {
-            input_err(format!(
-                "method: unknown method `{m}`; one of hybrid, ga, qp, analytic, bank, kinematic"
-            ))
-        })?;
-    }
-    let n = loaded.plant.n_states();
-    settings
-        .validate(n)
-        .map_err(|e| input_err(format!("design.{}: {}", e.field, e.message)))?;
-    let d = py
-        .detach(|| design::design(&loaded.plant, &settings, &|_, _| {}))
-        .map_err(py_err)?;
-    let dir = match output.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
+    let mut job = DesignJob::load(&spec).map_err(py_err)?;
+    let overrides = DesignOverrides {
+        method: method
+            .map(|m| {
+                serde_yaml::from_str::<Method>(m).map_err(|_| {
+                    input_err(format!(
+                        "method: unknown method `{m}`; one of hybrid, ga, qp, analytic, bank, kinematic"
+                    ))
+                })
+            })
+            .transpose()?,
+        ..DesignOverrides::default()
     };
-    d.to_file(Some(files::relative_path(&spec, &dir)))
-        .save(&output)
-        .map_err(py_err)?;
+    job.settings = overrides
+        .apply(&job.spec.design, job.system.n())
+        .map_err(|e| input_err(format!("{}: {}", e.field, e.message)))?;
+    let d = py.detach(|| job.run(&|_, _| {})).map_err(py_err)?;
+    job.write(&d, &output, Compensation::None).map_err(py_err)?;
     let out = PyDict::new(py);
     out.set_item("method", d.record.method.to_string())?;
     out.set_item("fitness", d.fitness.total)?;

@@ -1,60 +1,27 @@
 //! `evaluate`, `calibrate` and `detect`: detectors at a false-alarm budget.
 
-use super::{Format, command_line, print_stdout, say, tables, to_yaml};
-use clap::{Args, ValueEnum};
+use super::{Format, command_line, named, print_stdout, say, to_yaml};
+use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use std::io::{IsTerminal, Write};
-use std::path::{Path, PathBuf};
+use std::io::IsTerminal;
+use std::path::PathBuf;
 use uio_fdi::detection::{
-    AutoDrift, ChannelTest, Hypotheses, IsolationSettings, Reference, Spread, TestKind,
+    AutoDrift, ChannelAssignment, Hypotheses, IsolationSettings, Reference, Spread, TestKind,
     TestSettings,
 };
 use uio_fdi::error::{Error, Result};
 use uio_fdi::evaluate::{
     self, Calibrated, Calibration, Comparison, ComparisonError, EkfOverrides, EkfSetting,
-    EvaluationSettings, GeneratorChoice, GeneratorError, write_episodes_csv, write_intervals_csv,
+    EvaluationSettings, GeneratorChoice, GeneratorError, RunFiles, write_episodes_csv,
+    write_intervals_csv,
 };
-use uio_fdi::fields::FieldError;
 use uio_fdi::files::FileError;
 use uio_fdi::files::OutputSet;
 use uio_fdi::logs::Log;
-use uio_fdi::model::Plant;
 use uio_fdi::observer::{GeneratorConfig, MomentumSettings, RlsSettings, StateBound};
 use uio_fdi::scenario::Scenario;
 use uio_fdi::spec::DesignSpec;
-
-/// Spread of the bands.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum SpreadArg {
-    /// Standard deviation.
-    Std,
-    /// Variance, as the paper writes it.
-    Variance,
-}
-
-/// GLR reference.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ReferenceArg {
-    /// A level.
-    Level,
-    /// A line each side of the jump (a change of slope is not a jump).
-    Trend,
-    /// A line before the jump, extrapolated.
-    Extrapolated,
-    /// A line and a jump against the line and a drift of at most --max-drift (GLR only).
-    Drift,
-}
-
-impl From<ReferenceArg> for Reference {
-    fn from(v: ReferenceArg) -> Self {
-        match v {
-            ReferenceArg::Level => Reference::Level,
-            ReferenceArg::Extrapolated => Reference::Extrapolated,
-            ReferenceArg::Trend => Reference::Trend,
-            ReferenceArg::Drift => Reference::Drift,
-        }
-    }
-}
+use uio_fdi::tables;
 
 /// Settings of the EKF over the spec's `ekf:` section.
 #[derive(Debug, Args)]
@@ -106,90 +73,18 @@ pub struct MomentumArgs {
 impl MomentumArgs {
     /// The settings, if the observer was asked for.
     fn settings(&self) -> Option<MomentumSettings> {
-        if !self.momentum {
-            return None;
-        }
         let mut s = MomentumSettings::default();
-        if let Some(k) = self.momentum_gain {
-            s.gain = k;
-        }
-        if let Some(e) = self.momentum_coulomb {
-            s.coulomb_smoothing = e;
-        }
-        if self.momentum_bound {
-            s.bound = Some(StateBound::default());
-        }
-        if self.momentum_adapt {
+        set(&mut s.gain, self.momentum_gain);
+        set(&mut s.coulomb_smoothing, self.momentum_coulomb);
+        s.bound = self.momentum_bound.then(StateBound::default);
+        s.adapt = self.momentum_adapt.then(|| {
             let mut r = RlsSettings::default();
-            if let Some(m) = self.rls_memory {
-                r.memory_s = m;
-            }
-            if let Some(p) = self.rls_prior {
-                r.prior = p;
-            }
-            s.adapt = Some(r);
-        }
-        Some(s)
+            set(&mut r.memory_s, self.rls_memory);
+            set(&mut r.prior, self.rls_prior);
+            r
+        });
+        self.momentum.then_some(s)
     }
-}
-
-/// A `--channel-test` value: channels (1-based), test, GLR reference.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ChannelTestArg {
-    channels: Vec<usize>,
-    kind: TestKind,
-    reference: Option<Reference>,
-}
-
-/// Parse `5,6=cusum` or `1-2=glr:trend`.
-fn parse_channel_test(v: &str) -> std::result::Result<ChannelTestArg, String> {
-    let (chans, test) = v
-        .split_once('=')
-        .ok_or_else(|| format!("`{v}`: expected CHANNELS=TEST, e.g. 5,6=cusum"))?;
-    let mut channels = Vec::new();
-    for part in chans.split(',') {
-        let number = |t: &str| {
-            t.trim()
-                .parse::<usize>()
-                .map_err(|_| format!("`{v}`: `{t}` is not a channel number"))
-        };
-        match part.split_once('-') {
-            Some((a, b)) => {
-                let (a, b) = (number(a)?, number(b)?);
-                if a > b || b - a > 10_000 {
-                    return Err(format!("`{v}`: `{part}` is not a range of channels"));
-                }
-                channels.extend(a..=b);
-            }
-            None => channels.push(number(part)?),
-        }
-    }
-    let (kind, reference) = match test.split_once(':') {
-        Some((k, r)) => (k, Some(r)),
-        None => (test, None),
-    };
-    let kind: TestKind = kind.parse().map_err(|e| format!("`{v}`: {e}"))?;
-    if kind.is_band() {
-        return Err(format!("`{v}`: a channel test must be cusum or glr"));
-    }
-    let reference = match reference {
-        None => None,
-        Some(_) if kind != TestKind::Glr => {
-            return Err(format!("`{v}`: only glr takes a reference"));
-        }
-        Some(r) => Some(
-            ReferenceArg::from_str(r, false)
-                .map_err(|_| {
-                    format!("`{v}`: unknown reference `{r}` (level, trend, extrapolated or drift)")
-                })?
-                .into(),
-        ),
-    };
-    Ok(ChannelTestArg {
-        channels,
-        kind,
-        reference,
-    })
 }
 
 /// A `--max-drift` value: a rate, or measured from the calibration data.
@@ -210,15 +105,6 @@ fn parse_max_drift(v: &str) -> std::result::Result<MaxDrift, String> {
         .map_err(|_| format!("`{v}`: expected a number (residual units per sample) or `auto`"))
 }
 
-/// Hypotheses fitted after an alarm.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum HypothesesArg {
-    /// Steps.
-    Step,
-    /// Steps and ramps.
-    StepAndRamp,
-}
-
 /// Test and isolation settings, each over the library's default.
 #[derive(Debug, Clone, Args)]
 pub struct TestArgs {
@@ -228,18 +114,18 @@ pub struct TestArgs {
     /// Blend weight xi of eq. (29).
     #[arg(long)]
     xi: Option<f64>,
-    /// Spread in the bands.
-    #[arg(long, value_enum)]
-    spread: Option<SpreadArg>,
+    /// Spread in the bands: std (standard deviation) or variance (as the paper writes it).
+    #[arg(long, value_parser = named::<Spread>)]
+    spread: Option<Spread>,
     /// Consecutive samples outside a band before an alarm.
     #[arg(long)]
     debounce: Option<usize>,
     /// CUSUM drift nu (standard deviations of the whitened residual).
     #[arg(long)]
     drift: Option<f64>,
-    /// GLR reference before a jump.
-    #[arg(long, value_enum)]
-    reference: Option<ReferenceArg>,
+    /// GLR reference before a jump: level; trend (a line each side of the jump: a change of slope is not a jump); extrapolated (a line before the jump, extrapolated); drift (a line, and a jump against the line and a drift of at most --max-drift).
+    #[arg(long, value_parser = named::<Reference>)]
+    reference: Option<Reference>,
     /// GLR reference segment (samples, even).
     #[arg(long)]
     reference_length: Option<usize>,
@@ -273,15 +159,15 @@ pub struct TestArgs {
     /// Onsets the hypothesis fit tries: up to this many samples before the alarm.
     #[arg(long)]
     max_onset_lag: Option<usize>,
-    /// The hypothesis fit's reference before an onset.
-    #[arg(long, value_enum)]
-    isolation_reference: Option<ReferenceArg>,
+    /// The hypothesis fit's reference before an onset: level, trend or extrapolated.
+    #[arg(long, value_parser = named::<Reference>)]
+    isolation_reference: Option<Reference>,
     /// Samples before an onset the hypothesis fit's reference is fitted on.
     #[arg(long)]
     isolation_reference_length: Option<usize>,
-    /// Hypotheses fitted after an alarm.
-    #[arg(long, value_enum)]
-    hypotheses: Option<HypothesesArg>,
+    /// Hypotheses fitted after an alarm: step or step-and-ramp.
+    #[arg(long, value_parser = named::<Hypotheses>)]
+    hypotheses: Option<Hypotheses>,
     /// The weight (0-1] of the model-based residuals in the hypothesis fit when some are model-free (default 1): under model error they ring with the arm's real response to a faulty measurement.
     #[arg(long)]
     isolation_model_weight: Option<f64>,
@@ -296,73 +182,39 @@ pub struct TestArgs {
 impl TestArgs {
     fn settings(&self, kind: TestKind) -> TestSettings {
         let mut t = TestSettings::of(kind);
-        if let Some(v) = self.window {
-            t.band.window = v;
-        }
-        if let Some(v) = self.xi {
-            t.band.xi = v;
-        }
-        if let Some(v) = self.spread {
-            t.band.spread = match v {
-                SpreadArg::Std => Spread::Std,
-                SpreadArg::Variance => Spread::Variance,
-            };
-        }
-        if let Some(v) = self.debounce {
-            t.band.debounce = v;
-        }
-        if let Some(v) = self.drift {
-            t.cusum.drift = v;
-        }
-        if let Some(v) = self.reference {
-            t.glr.reference = v.into();
-        }
-        if let Some(v) = self.reference_length {
-            t.glr.reference_length = v;
-        }
-        if let Some(v) = self.max_length {
-            t.glr.max_length = v;
-        }
+        set(&mut t.band.window, self.window);
+        set(&mut t.band.xi, self.xi);
+        set(&mut t.band.spread, self.spread);
+        set(&mut t.band.debounce, self.debounce);
+        set(&mut t.cusum.drift, self.drift);
+        set(&mut t.glr.reference, self.reference);
+        set(&mut t.glr.reference_length, self.reference_length);
+        set(&mut t.glr.max_length, self.max_length);
         match self.max_drift {
             Some(MaxDrift::Rate(v)) => t.glr.max_drift = v,
             Some(MaxDrift::Auto) => {
                 let mut a = AutoDrift::default();
-                if let Some(m) = self.drift_margin {
-                    a.margin = m;
-                }
+                set(&mut a.margin, self.drift_margin);
                 t.glr.auto_drift = Some(a);
             }
             None => {}
         }
-        if let Some(v) = self.drift_weight {
-            t.glr.drift_weight = v;
-        }
-        if let Some(v) = self.ar_order {
-            t.standardize.ar_order = v;
-        }
-        if let Some(v) = self.min_step_gain {
-            t.standardize.min_step_gain = v;
-        }
+        set(&mut t.glr.drift_weight, self.drift_weight);
+        set(&mut t.standardize.ar_order, self.ar_order);
+        set(&mut t.standardize.min_step_gain, self.min_step_gain);
         t
     }
 
     /// The main test (default GLR) with its per-channel tests.
-    fn main_test(&self, kind: Option<TestKind>, channel_tests: &[ChannelTestArg]) -> TestSettings {
+    fn main_test(
+        &self,
+        kind: Option<TestKind>,
+        channel_tests: &[ChannelAssignment],
+    ) -> TestSettings {
         let mut test = self.settings(kind.unwrap_or(TestSettings::default().kind));
         test.channels = channel_tests
             .iter()
-            .map(|c| {
-                let mut t = self.settings(c.kind);
-                if let Some(r) = c.reference {
-                    t.glr.reference = r;
-                }
-                ChannelTest {
-                    channels: c.channels.clone(),
-                    kind: c.kind,
-                    cusum: t.cusum,
-                    glr: t.glr,
-                }
-            })
+            .map(|c| c.test(self.settings(c.kind)))
             .collect();
         test
     }
@@ -374,31 +226,21 @@ impl TestArgs {
             model_change: self.model_change,
             ..IsolationSettings::default()
         };
-        if let Some(v) = self.isolation_window {
-            i.window = v;
-        }
-        if let Some(v) = self.max_onset_lag {
-            i.max_onset_lag = v;
-        }
-        if let Some(v) = self.isolation_reference {
-            i.reference = v.into();
-        }
-        if let Some(v) = self.isolation_reference_length {
-            i.reference_length = v;
-        }
-        if let Some(v) = self.isolation_model_weight {
-            i.model_weight = v;
-        }
-        if let Some(v) = self.model_change_z {
-            i.model_change_z = v;
-        }
-        if let Some(v) = self.hypotheses {
-            i.hypotheses = match v {
-                HypothesesArg::Step => Hypotheses::Step,
-                HypothesesArg::StepAndRamp => Hypotheses::StepAndRamp,
-            };
-        }
+        set(&mut i.window, self.isolation_window);
+        set(&mut i.max_onset_lag, self.max_onset_lag);
+        set(&mut i.reference, self.isolation_reference);
+        set(&mut i.reference_length, self.isolation_reference_length);
+        set(&mut i.model_weight, self.isolation_model_weight);
+        set(&mut i.model_change_z, self.model_change_z);
+        set(&mut i.hypotheses, self.hypotheses);
         i
+    }
+}
+
+/// A flag given overrides the library's default.
+fn set<T>(setting: &mut T, flag: Option<T>) {
+    if let Some(v) = flag {
+        *setting = v;
     }
 }
 
@@ -440,18 +282,10 @@ impl CalibrationArgs {
         c.t_beta = self.t_beta;
         c.hours = self.calibration_hours;
         c.held_out_hours = self.held_out_hours;
-        if let Some(v) = self.stats_runs {
-            c.stats_runs = v;
-        }
-        if let Some(v) = self.min_runs {
-            c.min_runs = v;
-        }
-        if let Some(v) = self.safety {
-            c.safety = v;
-        }
-        if let Some(v) = self.signature_runs {
-            c.signature_runs = v;
-        }
+        set(&mut c.stats_runs, self.stats_runs);
+        set(&mut c.min_runs, self.min_runs);
+        set(&mut c.safety, self.safety);
+        set(&mut c.signature_runs, self.signature_runs);
     }
 }
 
@@ -573,6 +407,7 @@ fn flagged(e: GeneratorError) -> Error {
             let flag = match setting {
                 EkfSetting::Plant => "--ekf",
                 EkfSetting::ProcessNoise => "--ekf-process-noise",
+                EkfSetting::NoiseVariance => "--noise-variance",
                 EkfSetting::Settings => "--ekf-process-noise / --ekf-substeps",
             };
             command_line(flag, message)
@@ -584,49 +419,12 @@ fn flagged(e: GeneratorError) -> Error {
     }
 }
 
-/// A calibrated detector's file, for evaluation as it is.
-fn load_detector(path: &Path) -> Result<Calibrated> {
-    let file = uio_fdi::detection::DetectorFile::load(path)?;
-    Calibrated::from_file(&file).map_err(|source| FileError::invalid(path, source).into())
-}
-
 /// A comparison's error, with the flags of its generators.
 fn compared(e: ComparisonError) -> Error {
     match e {
         ComparisonError::Generator(g) => flagged(g),
         ComparisonError::Eval(e) => e.into(),
     }
-}
-
-/// Stage the per-run CSV files of one scenario's results (--csv-dir, --alarms-dir).
-fn stage_run_csv(
-    a: &EvaluateArgs,
-    out: &mut OutputSet,
-    sc: &Scenario,
-    results: &[evaluate::DetectorResult],
-) -> Result<()> {
-    for r in results {
-        let stem = format!(
-            "{}{}__{}",
-            r.detector.replace('/', "-"),
-            r.rate.map(|v| format!("@{v}")).unwrap_or_default(),
-            r.scenario
-        );
-        if let (Some(dir), Some(tr)) = (&a.csv_dir, &r.trace) {
-            out.add(&dir.join(format!("{stem}.csv")), |w| tr.write_csv_to(w))?;
-        }
-        if let Some(dir) = &a.alarms_dir {
-            let dt = sc.plant.dt;
-            out.add(&dir.join(format!("{stem}.csv")), |w| {
-                if a.raw_alarms {
-                    write_intervals_csv(w, &r.intervals, dt, 0.0, true)
-                } else {
-                    write_episodes_csv(w, &r.episodes, dt, 0.0, true)
-                }
-            })?;
-        }
-    }
-    Ok(())
 }
 
 pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
@@ -685,14 +483,19 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
     c.detectors = a
         .detectors
         .iter()
-        .map(|p| load_detector(p))
-        .collect::<Result<_>>()?;
+        .map(|p| Calibrated::load(p))
+        .collect::<Result<_, FileError>>()?;
     c.settings = s;
     let units = c.prepare().map_err(compared)?;
     let pb = bar(a.quiet, c.total_runs(&units) as u64, "evaluate");
     let mut out = OutputSet::new();
+    let files = RunFiles {
+        traces: a.csv_dir.clone(),
+        alarms: a.alarms_dir.clone(),
+        raw_alarms: a.raw_alarms,
+    };
     let results = c.run(&units, &|| pb.inc(1), &mut |sc, res| {
-        stage_run_csv(a, &mut out, sc, res)
+        Ok::<_, Error>(files.stage(&mut out, sc.plant.dt, res)?)
     })?;
     let s = &c.settings;
     pb.finish_and_clear();
@@ -744,8 +547,8 @@ pub struct CalibrateArgs {
     #[arg(long)]
     test: Option<TestKind>,
     /// Another test on some residual channels, as CHANNELS=TEST[:REFERENCE]: `5,6=cusum`, `5-8=glr:extrapolated` (channels 1-based over the generators' residuals; repeatable; the other flags set its settings).
-    #[arg(long = "channel-test", value_parser = parse_channel_test)]
-    channel_tests: Vec<ChannelTestArg>,
+    #[arg(long = "channel-test", value_parser = str::parse::<ChannelAssignment>)]
+    channel_tests: Vec<ChannelAssignment>,
     #[command(flatten)]
     calibration: CalibrationArgs,
     #[command(flatten)]
@@ -765,16 +568,6 @@ pub struct CalibrateArgs {
     /// No progress bar or summary.
     #[arg(long, short)]
     quiet: bool,
-}
-
-/// A detector file's default name: its file name without `.yaml` and `.detector`.
-fn detector_name(path: &Path) -> String {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let name = name.strip_suffix(".yaml").unwrap_or(&name);
-    name.strip_suffix(".detector").unwrap_or(name).to_string()
 }
 
 pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
@@ -799,7 +592,10 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
         &a.momentum,
         a.allow_spec_mismatch,
     )?;
-    let name = a.name.clone().unwrap_or_else(|| detector_name(&a.output));
+    let name = a
+        .name
+        .clone()
+        .unwrap_or_else(|| evaluate::detector_name(&a.output));
     let calibration = |gens: Vec<GeneratorConfig>| -> Result<Calibration> {
         evaluate::check_savable(&gens).map_err(flagged)?;
         Ok(Calibration {
@@ -832,17 +628,14 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                 ));
             };
             let plant = DesignSpec::load(spec)?.plant;
-            let noise = log_noise(a, &plant)?;
+            // The EKF checks its noise variances; the others take none.
+            let noise = match a.ekf {
+                true => a.noise_variance.clone(),
+                false => vec![0.0; plant.n_outputs()],
+            };
             let gens = choice
                 .build_for(&plant, &noise, Some(spec))
                 .map_err(flagged)?;
-            let block = s.calibration.block_seconds;
-            if !(block.is_finite() && block > plant.dt) {
-                return Err(command_line(
-                    "--block-seconds",
-                    format!("must be longer than dt = {} s, got {block}", plant.dt),
-                ));
-            }
             let logs: Vec<Log> = a
                 .csv
                 .iter()
@@ -862,7 +655,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
     let file = c.file(0).map_err(|e| command_line("--ekf", e.message))?;
     file.save(&a.output)?;
     if !a.quiet {
-        say(&calibration_summary(&a.output, &c, &context));
+        say(&format!("{}: {}", a.output.display(), c.summary(&context)));
         for n in &c.notes {
             say(&format!("  note: {n}"));
         }
@@ -878,59 +671,6 @@ fn with_notes(c: std::result::Result<Calibrated, evaluate::EvalError>) -> Result
         }
     }
     Ok(c?)
-}
-
-/// With --csv: the EKF's noise variances (R), checked; zeros without the EKF.
-fn log_noise(a: &CalibrateArgs, plant: &Plant) -> Result<Vec<f64>> {
-    let l = plant.n_outputs();
-    if !a.ekf {
-        return Ok(vec![0.0; l]);
-    }
-    if a.noise_variance.len() != l {
-        return Err(command_line(
-            "--noise-variance",
-            format!(
-                "the EKF on logs needs the {l} sensors' noise variances, got {}",
-                a.noise_variance.len()
-            ),
-        ));
-    }
-    for v in &a.noise_variance {
-        if !(v.is_finite() && *v >= 0.0) {
-            return Err(command_line(
-                "--noise-variance",
-                format!("must be non-negative numbers, got {v}"),
-            ));
-        }
-    }
-    Ok(a.noise_variance.clone())
-}
-
-/// The line `calibrate` prints of the detector it wrote.
-fn calibration_summary(output: &Path, c: &Calibrated, context: &str) -> String {
-    let held = c
-        .held_out
-        .first()
-        .map(|h| {
-            format!(
-                "held-out false alarms {:.2} per hour [95 % upper bound {:.2}] over {:.2} h",
-                h.false_alarms.per_hour, h.false_alarms.upper_95_per_hour, h.false_alarms.hours
-            )
-        })
-        .unwrap_or_else(|| "no held-out runs".into());
-    format!(
-        "{}: {} on {} channel(s) of {}, calibrated on {context} ({:.2} h{}); {held}",
-        output.display(),
-        c.test.label(),
-        c.standardizer.len(),
-        c.generators
-            .iter()
-            .map(|g| g.name())
-            .collect::<Vec<_>>()
-            .join(" + "),
-        c.hours,
-        if c.extrapolated { ", extrapolated" } else { "" }
-    )
 }
 
 /// `detect`'s arguments.
@@ -954,24 +694,8 @@ pub struct DetectArgs {
 
 pub fn run_detect(a: &DetectArgs) -> Result<()> {
     check_outputs(&[(&a.output, false), (&a.plot, false)])?;
-    let file = uio_fdi::detection::DetectorFile::load(&a.detector)?;
-    let invalid = |source: FieldError| FileError::Invalid {
-        path: a.detector.clone(),
-        source,
-    };
-    file.runs_on_recorded_data().map_err(invalid)?;
-    let mut det = file.detector().map_err(invalid)?;
-    let log = Log::read(&a.csv, file.sensors, file.inputs, file.dt)?;
-    let run =
-        evaluate::run_log(&mut det, &log, &file.rule.threshold, a.plot.is_some()).map_err(|e| {
-            FileError::Invalid {
-                path: a.csv.clone(),
-                source: FieldError::new(
-                    format!("line {}", e.sample + 2),
-                    "the residuals are not finite at this sample",
-                ),
-            }
-        })?;
+    let d = evaluate::detect_csv(&a.detector, &a.csv, a.plot.is_some())?;
+    let (run, log) = (&d.run, &d.log);
     let mut out = OutputSet::new();
     let mut text = Vec::new();
     let written = if a.raw {
@@ -984,7 +708,7 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
         source,
     })?;
     if let (Some(p), Some(trace)) = (&a.plot, &run.trace) {
-        let img = uio_fdi::study::figures::detection_plot(&file.name, trace, &a.csv)
+        let img = uio_fdi::study::figures::detection_plot(&d.file.name, trace, &a.csv)
             .map_err(|e| Error::Report(vec![(p.display().to_string(), e.to_string())]))?;
         let bytes = img
             .to_png()
@@ -998,17 +722,7 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
         }
         None => {
             out.commit()?;
-            let mut o = std::io::stdout().lock();
-            match o.write_all(&text).and_then(|_| o.flush()) {
-                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-                r => r.map_err(|source| {
-                    FileError::Write {
-                        path: PathBuf::from("<stdout>"),
-                        source,
-                    }
-                    .into()
-                }),
-            }
+            print_stdout(&text)
         }
     }
 }

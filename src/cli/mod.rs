@@ -3,25 +3,23 @@
 #![allow(non_snake_case)]
 
 mod detect;
-mod tables;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use uio_fdi::analysis;
-use uio_fdi::conditions::System;
-use uio_fdi::design;
-use uio_fdi::design::ObserverFile;
+use uio_fdi::design::predict::{PredictionSettings, StructureReport};
+use uio_fdi::design::{self, DesignJob, DesignOverrides};
 use uio_fdi::error::{Error, Result};
 use uio_fdi::files::{self, FileError};
-use uio_fdi::model::{Arm, PlantModel, linear_models, rows};
+use uio_fdi::model::Linearization;
 use uio_fdi::observer::Compensation;
 use uio_fdi::scenario::{Scenario, simulate_to_csv};
 use uio_fdi::settings::{HardConditions, Method, Objective};
 use uio_fdi::spec::DesignSpec;
 use uio_fdi::study;
+use uio_fdi::tables;
 
 /// Output format of the reporting commands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -32,46 +30,14 @@ pub(crate) enum Format {
     Yaml,
 }
 
-/// Whether the designed observer compensates the nonlinear model error.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum CompensationArg {
-    /// Eq. (11) as it is.
-    None,
-    /// Eq. (11) plus T φ(y, u): the one-step model error of the linearisation.
-    Nonlinear,
-}
-
-/// What the search over F minimises (overrides the spec's `design.objective`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum ObjectiveArg {
-    /// The paper's fitness (24).
-    Fitness24,
-    /// 1 / the worst fault-to-noise ratio over the band.
-    FaultToNoise,
-}
-
-/// Design method (overrides the spec's `design.method`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum MethodArg {
-    Hybrid,
-    Ga,
-    Qp,
-    Analytic,
-    Bank,
-    Kinematic,
-}
-
-impl From<MethodArg> for Method {
-    fn from(m: MethodArg) -> Method {
-        match m {
-            MethodArg::Hybrid => Method::Hybrid,
-            MethodArg::Ga => Method::Ga,
-            MethodArg::Qp => Method::Qp,
-            MethodArg::Analytic => Method::Analytic,
-            MethodArg::Bank => Method::Bank,
-            MethodArg::Kinematic => Method::Kinematic,
-        }
-    }
+/// A library setting's value as a flag takes it: its file name, with `-`
+/// for `_` (`fault-to-noise`, `step-and-ramp`). An unknown value is refused
+/// with the list of known ones.
+pub(crate) fn named<T: serde::de::DeserializeOwned>(v: &str) -> std::result::Result<T, String> {
+    serde_yaml::from_str(&v.replace('-', "_")).map_err(|e| {
+        let e = e.to_string();
+        e.split(" at line").next().unwrap_or(&e).replace('_', "-")
+    })
 }
 
 /// Unknown input observers for sensor fault detection and isolation on robot manipulators.
@@ -116,9 +82,9 @@ enum Command {
         /// Output observer file.
         #[arg(short, long)]
         output: PathBuf,
-        /// Method (default: the spec's design.method, else hybrid).
-        #[arg(long, value_enum)]
-        method: Option<MethodArg>,
+        /// Method: hybrid, ga, qp, analytic, bank or kinematic (default: the spec's design.method, else hybrid).
+        #[arg(long, value_parser = named::<Method>)]
+        method: Option<Method>,
         /// Hard conditions: feasible, none, or a list such as 17,20,21.
         #[arg(long)]
         hard: Option<HardConditions>,
@@ -134,12 +100,12 @@ enum Command {
         /// Stop after this many generations without improvement (default: the spec's design.ga.stall_generations, else 20).
         #[arg(long)]
         stall_generations: Option<usize>,
-        /// Write the observer with nonlinear compensation (default none); the design itself is the same.
-        #[arg(long, value_enum)]
-        compensation: Option<CompensationArg>,
-        /// Objective of hybrid's search over F (default: the spec's design.objective, else fitness24).
-        #[arg(long, value_enum)]
-        objective: Option<ObjectiveArg>,
+        /// Compensation of the written observer: none (default) or nonlinear (eq. 11 plus T φ(y, u), the one-step model error of the linearisation); the design itself is the same.
+        #[arg(long, value_parser = named::<Compensation>)]
+        compensation: Option<Compensation>,
+        /// Objective of hybrid's search over F: fitness24 (the paper's (24)) or fault-to-noise (1 / the worst fault-to-noise ratio over the band) (default: the spec's design.objective, else fitness24).
+        #[arg(long, value_parser = named::<Objective>)]
+        objective: Option<Objective>,
         /// Band for fault-to-noise, rad/s, as LOW,HIGH (default: the spec's design.band, else DC).
         #[arg(long, value_delimiter = ',')]
         band: Option<Vec<f64>>,
@@ -210,57 +176,12 @@ enum Command {
     },
 }
 
-#[derive(Serialize)]
-struct LinearizeOutput {
-    /// x_e (absent for a plant given by its discrete model).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    equilibrium: Option<Vec<f64>>,
-    /// u_e = g(q_e), the torques that hold a URDF arm at its rest pose
-    /// under gravity (the paper's arm has none, so it is not printed).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    equilibrium_input: Option<Vec<f64>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    Ac: Option<Vec<Vec<f64>>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    Bc: Option<Vec<Vec<f64>>>,
-    A: Vec<Vec<f64>>,
-    B: Vec<Vec<f64>>,
-    C: Vec<Vec<f64>>,
-    dt: f64,
-    discretization: String,
-}
-
 /// Run the parsed command.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Linearize { spec } => {
             let plant = DesignSpec::load(&spec)?.plant;
-            let (cont, disc) = match &plant.model {
-                PlantModel::Linear(l) => (l.continuous.clone(), l.discrete.clone()),
-                PlantModel::Arm(_) => {
-                    let (cont, disc) = linear_models(&plant)?;
-                    (Some(cont), disc)
-                }
-            };
-            // The closed-form arm has no gravity: its u_e is zero, and
-            // its output has always left it out.
-            let arm = matches!(plant.arm(), Some(Arm::Serial(_)));
-            let out = LinearizeOutput {
-                equilibrium: cont.as_ref().map(|c| c.x_e.iter().copied().collect()),
-                equilibrium_input: cont
-                    .as_ref()
-                    .filter(|_| arm)
-                    .map(|c| c.u_e.iter().copied().collect()),
-                Ac: cont.as_ref().map(|c| rows(&c.Ac)),
-                Bc: cont.as_ref().map(|c| rows(&c.Bc)),
-                A: rows(&disc.A),
-                B: rows(&disc.B),
-                C: rows(&disc.C),
-                dt: disc.dt,
-                discretization: disc.method.to_string(),
-            };
-            let text = uio_fdi::files::to_yaml(&out).expect("plain data serialises");
-            print_stdout(&text)
+            print_stdout(to_yaml(&Linearization::of(&plant)?))
         }
         Command::Simulate {
             scenario,
@@ -305,52 +226,41 @@ pub fn run(cli: Cli) -> Result<()> {
             band,
             poles,
             quiet,
-        } => run_design(
-            &spec,
-            &output,
-            DesignOverrides {
+        } => {
+            let band = match band.as_deref() {
+                None => None,
+                Some(&[lo, hi]) => Some([lo, hi]),
+                Some(b) => {
+                    let m = format!(
+                        "takes LOW,HIGH (two numbers, rad/s), got {} values",
+                        b.len()
+                    );
+                    return Err(command_line("--band", m));
+                }
+            };
+            let o = DesignOverrides {
                 method,
                 hard,
                 seed,
                 population,
                 generations,
                 stall_generations,
-                compensation,
                 objective,
                 band,
                 poles,
-            },
-            quiet,
-        ),
+            };
+            let c = compensation.unwrap_or_default();
+            run_design(&spec, &output, o, c, quiet)
+        }
         Command::Check {
             observer,
             spec,
             format,
         } => {
-            let file = ObserverFile::load(&observer)?;
-            let spec_path = match spec.or_else(|| file.spec_path(&observer)) {
-                Some(p) => p,
-                None => {
-                    return Err(FileError::invalid(
-                        &observer,
-                        uio_fdi::fields::FieldError::new(
-                            "spec",
-                            "the observer file names no spec: pass --spec SPEC",
-                        ),
-                    )
-                    .into());
-                }
-            };
-            let spec = DesignSpec::load(&spec_path)?;
-            let sys = System::of(&spec.plant)?;
-            let params = file.params(&sys).map_err(|source| FileError::Invalid {
-                path: observer.clone(),
-                source,
-            })?;
-            let report = design::check(&sys, &params, &spec.design)?;
+            let (spec_path, report) = design::check_file(&observer, spec.as_deref())?;
             match format {
-                Format::Yaml => print_stdout(&to_yaml(&report)),
-                Format::Table => print_stdout(&tables::check(&observer, &spec_path, &report)),
+                Format::Yaml => print_stdout(to_yaml(&report)),
+                Format::Table => print_stdout(tables::check(&observer, &spec_path, &report)),
             }
         }
         Command::Evaluate(a) => detect::run_evaluate(&a),
@@ -439,7 +349,7 @@ fn run_report(
     let results = study::run(&settings, &progress)?;
     if format == Format::Yaml {
         bar.finish_and_clear();
-        return print_stdout(&to_yaml(&results));
+        return print_stdout(to_yaml(&results));
     }
     let outcome = study::write(&results, &progress)?;
     bar.finish_and_clear();
@@ -462,16 +372,11 @@ fn run_analyze(
     within: Option<f64>,
 ) -> Result<()> {
     let loaded = DesignSpec::load(&spec)?;
-    let sys = System::of(&loaded.plant)?;
-    let a = analysis::analyze(&sys)?;
-    let sel = analysis::select_feasible(&sys)?;
-    let defaults = design::predict::PredictionSettings::default();
-    let ps = design::predict::PredictionSettings {
+    let defaults = PredictionSettings::default();
+    let ps = PredictionSettings {
         false_alarm_rate: false_alarm_rate.unwrap_or(defaults.false_alarm_rate),
         within_s: within.unwrap_or(defaults.within_s),
     };
-    // Bad settings are refused; a design that fails leaves the
-    // structural answers standing, with the reason instead.
     ps.validate(loaded.plant.dt).map_err(|e| {
         let flag = match e.field.as_str() {
             "false_alarm_rate" => "--false-alarm-rate",
@@ -479,59 +384,15 @@ fn run_analyze(
         };
         command_line(flag, e.message)
     })?;
-    let prediction = design::predict::predict(
-        &sys,
-        loaded.plant.dt,
-        loaded.plant.discretization,
-        &loaded.design,
-        ps,
-    )
-    .map(|(p, _)| p)
-    .map_err(|e| format!("no prediction: the fault-to-noise design failed: {e}"));
-    #[derive(Serialize)]
-    struct Out<'a> {
-        #[serde(flatten)]
-        analysis: &'a analysis::Analysis,
-        feasible: &'a analysis::FeasibleSelection,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        prediction: Option<&'a design::predict::Prediction>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        prediction_failed: Option<&'a str>,
-    }
+    let r = StructureReport::of(&loaded, ps)?;
     match format {
-        Format::Yaml => print_stdout(&to_yaml(&Out {
-            analysis: &a,
-            feasible: &sel,
-            prediction: prediction.as_ref().ok(),
-            prediction_failed: prediction.as_ref().err().map(String::as_str),
-        })),
-        Format::Table => print_stdout(&format!(
-            "{}{}",
-            tables::analysis(&spec, &a, &sel),
-            match &prediction {
-                Ok(p) => tables::prediction(p),
-                Err(m) => format!("{m}\n"),
-            }
-        )),
+        Format::Yaml => print_stdout(to_yaml(&r)),
+        Format::Table => print_stdout(tables::structure(&spec, &r)),
     }
 }
 
 pub(crate) fn to_yaml<T: Serialize>(v: &T) -> String {
     files::to_yaml(v).expect("plain data serialises")
-}
-
-/// Command-line settings laid over the spec's `design:` section.
-struct DesignOverrides {
-    method: Option<MethodArg>,
-    hard: Option<HardConditions>,
-    seed: Option<u64>,
-    population: Option<usize>,
-    generations: Option<usize>,
-    stall_generations: Option<usize>,
-    compensation: Option<CompensationArg>,
-    objective: Option<ObjectiveArg>,
-    band: Option<Vec<f64>>,
-    poles: Option<Vec<f64>>,
 }
 
 pub(crate) fn command_line(field: &str, message: impl Into<String>) -> Error {
@@ -542,69 +403,37 @@ pub(crate) fn command_line(field: &str, message: impl Into<String>) -> Error {
     .into()
 }
 
-fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Result<()> {
-    let loaded = DesignSpec::load(spec)?;
-    let sys = System::of(&loaded.plant)?;
-    let mut settings = loaded.design.clone();
-    if let Some(m) = o.method {
-        settings.method = m.into();
+/// The flag that sets a design setting, and the spec's key: the value
+/// refused is the flag's, or the spec's where no flag was given.
+fn design_flag(setting: &str) -> String {
+    let flag = setting.strip_prefix("design.").unwrap_or(setting);
+    let flag = format!(
+        "--{}",
+        flag.strip_prefix("ga.").unwrap_or(flag).replace('_', "-")
+    );
+    match setting {
+        "design.hard" => flag, // refused only when the flag gives it
+        _ => format!("{flag} (or the spec's {setting})"),
     }
-    if let Some(h) = o.hard {
-        if matches!(settings.method, Method::Analytic | Method::Kinematic) {
-            return Err(command_line(
-                "--hard",
-                format!(
-                    "does not apply to --method {}: its construction fixes which conditions hold",
-                    settings.method
-                ),
-            ));
-        }
-        settings.hard = h;
-    }
-    if let Some(s) = o.seed {
-        settings.seed = s;
-    }
-    if let Some(p) = o.population {
-        settings.ga.population = p;
-    }
-    if let Some(g) = o.generations {
-        settings.ga.generations = g;
-    }
-    if let Some(g) = o.stall_generations {
-        settings.ga.stall_generations = g;
-    }
-    if let Some(obj) = o.objective {
-        settings.objective = match obj {
-            ObjectiveArg::Fitness24 => Objective::Fitness24,
-            ObjectiveArg::FaultToNoise => Objective::FaultToNoise,
-        };
-    }
-    if let Some(b) = o.band {
-        let [lo, hi] = b[..] else {
-            return Err(command_line(
-                "--band",
-                format!(
-                    "takes LOW,HIGH (two numbers, rad/s), got {} values",
-                    b.len()
-                ),
-            ));
-        };
-        settings.band = [lo, hi];
-    }
-    if let Some(p) = o.poles {
-        settings.poles = Some(p);
-    }
-    settings
-        .validate(sys.n())
-        .map_err(|source| FileError::Invalid {
-            path: PathBuf::from("<command line>"),
-            source,
-        })?;
-    let uses_ga = matches!(settings.method, Method::Hybrid | Method::Ga);
+}
+
+fn run_design(
+    spec: &Path,
+    output: &Path,
+    o: DesignOverrides,
+    c: Compensation,
+    quiet: bool,
+) -> Result<()> {
+    let mut job = DesignJob::load(spec)?;
+    job.settings = o
+        .apply(&job.spec.design, job.system.n())
+        .map_err(|e| command_line(&design_flag(&e.field), e.message))?;
+    let s = &job.settings;
+    let uses_ga = matches!(s.method, Method::Hybrid | Method::Ga);
     let bar = if quiet || !uses_ga || !std::io::stderr().is_terminal() {
         ProgressBar::hidden()
     } else {
-        let b = ProgressBar::new(settings.ga.generations as u64 + 1);
+        let b = ProgressBar::new(s.ga.generations as u64 + 1);
         b.set_style(
             ProgressStyle::with_template(
                 "{prefix} [{bar:30}] gen {pos}/{len} best {msg} ({elapsed})",
@@ -612,31 +441,15 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
             .expect("valid template")
             .progress_chars("=> "),
         );
-        b.set_prefix(format!("design {}", settings.method));
+        b.set_prefix(format!("design {}", s.method));
         b
     };
-    let d = design::design_system(
-        &sys,
-        loaded.plant.dt,
-        loaded.plant.discretization,
-        &settings,
-        &|g, best| {
-            bar.set_position(g as u64 + 1);
-            bar.set_message(format!("{best:.4e}"));
-        },
-    )?;
+    let d = job.run(&|g, best| {
+        bar.set_position(g as u64 + 1);
+        bar.set_message(format!("{best:.4e}"));
+    })?;
     bar.finish_and_clear();
-    let out_dir = match output.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let mut file = d.to_file(Some(files::relative_path(spec, &out_dir)));
-    if o.compensation == Some(CompensationArg::Nonlinear) {
-        file.compensation = Compensation::Nonlinear;
-        // Refuse now, not at the first evaluation, a plant it cannot run on.
-        file.generator(output, String::new(), &loaded.plant, &sys, true)?;
-    }
-    file.save(output)?;
+    job.write(&d, output, c)?;
     if !quiet {
         say(&format!(
             "{}: method {}, hard {:?}, fitness {:.6e}, spectral radius {:.4}, {} evaluations, {:.2} s\n  {}",
@@ -655,7 +468,8 @@ fn run_design(spec: &Path, output: &Path, o: DesignOverrides, quiet: bool) -> Re
 
 /// The library's messages name its settings (`allow_mismatch`,
 /// `momentum.bound`); the command line names the flags that set them.
-const SETTING_FLAGS: [(&str, &str); 4] = [
+const SETTING_FLAGS: [(&str, &str); 5] = [
+    ("path as `spec`", "path with `--spec SPEC`"),
     ("`calibration.false_alarm_rates`", "`--false-alarm-rate`"),
     ("`allow_mismatch`", "`--allow-spec-mismatch`"),
     ("`momentum.bound`", "`--momentum-bound`"),
@@ -678,9 +492,9 @@ pub fn say(text: &str) {
 
 /// Write to stdout. A reader that has gone away (`uio-fdi … | head -1`)
 /// ends the output quietly, as other Unix tools do.
-pub(crate) fn print_stdout(text: &str) -> Result<()> {
+pub(crate) fn print_stdout(text: impl AsRef<[u8]>) -> Result<()> {
     let mut out = std::io::stdout().lock();
-    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+    match out.write_all(text.as_ref()).and_then(|_| out.flush()) {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
         r => r.map_err(|source| {
             FileError::Write {

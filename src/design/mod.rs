@@ -23,6 +23,7 @@
 
 pub mod analytic;
 pub mod bank;
+mod job;
 pub mod kinematic;
 mod observer_file;
 pub mod predict;
@@ -37,6 +38,7 @@ use crate::linalg::LinalgError;
 use crate::model::{Discretization, ModelError, Plant};
 use crate::qp::{self, QpDesign, QpError, QpSettings, QpStatus};
 use crate::settings::{DesignSection, HardConditions, Method, Objective};
+pub use job::{DesignJob, DesignOverrides, JobError, check_file};
 use nalgebra::DMatrix;
 pub use observer_file::{DesignRecord, FitnessRecord, ObserverFile, PlantRecord, StageRecord};
 use std::path::PathBuf;

@@ -149,3 +149,64 @@ pub fn predict(
         d,
     ))
 }
+
+/// What any UIO can achieve for a spec's structure (the `analyze`
+/// command): detectability and isolability, the conditions that can hold,
+/// and the prediction, or why it failed (a failed design leaves the
+/// structural answers standing).
+///
+/// ```
+/// use uio_fdi::design::predict::{PredictionSettings, StructureReport};
+/// let spec = uio_fdi::spec::DesignSpec::load("designs/manipulator-2dof.yaml".as_ref())?;
+/// let r = StructureReport::of(&spec, PredictionSettings::default())?;
+/// assert_eq!(r.analysis.detectable.len(), 4); // one per sensor fault
+/// assert!(r.prediction.is_some());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct StructureReport {
+    /// Ranks, detectability, isolability.
+    #[serde(flatten)]
+    pub analysis: crate::analysis::Analysis,
+    /// The conditions `hard: feasible` selects.
+    pub feasible: crate::analysis::FeasibleSelection,
+    /// The prediction.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prediction: Option<Prediction>,
+    /// Why there is no prediction.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prediction_failed: Option<String>,
+}
+
+impl StructureReport {
+    /// The report for `spec` under `settings` (refused when they are
+    /// invalid: the error names the field).
+    pub fn of(
+        spec: &crate::spec::Spec,
+        settings: PredictionSettings,
+    ) -> Result<Self, super::JobError> {
+        let plant = &spec.plant;
+        settings
+            .validate(plant.dt)
+            .map_err(|e| crate::files::FileError::invalid("<prediction settings>".as_ref(), e))?;
+        let sys = System::of(plant)?;
+        let analysis = crate::analysis::analyze(&sys)?;
+        let feasible = crate::analysis::select_feasible(&sys)?;
+        let p = predict(&sys, plant.dt, plant.discretization, &spec.design, settings);
+        let (prediction, prediction_failed) = match p {
+            Ok((p, _)) => (Some(p), None),
+            Err(e) => (
+                None,
+                Some(format!(
+                    "no prediction: the fault-to-noise design failed: {e}"
+                )),
+            ),
+        };
+        Ok(StructureReport {
+            analysis,
+            feasible,
+            prediction,
+            prediction_failed,
+        })
+    }
+}

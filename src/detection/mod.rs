@@ -381,6 +381,98 @@ impl ChannelTest {
     }
 }
 
+/// A channel test written as text, `CHANNELS=TEST[:REFERENCE]`: `5,6=cusum`,
+/// `5-8=glr:extrapolated` (channels 1-based; a reference for GLR only).
+///
+/// ```
+/// use uio_fdi::detection::{ChannelAssignment, Reference, TestKind, TestSettings};
+/// let a: ChannelAssignment = "5-7,9=glr:trend".parse()?;
+/// assert_eq!(a.channels, [5, 6, 7, 9]);
+/// let t = a.test(TestSettings::of(a.kind));
+/// assert_eq!((t.kind, t.glr.reference), (TestKind::Glr, Reference::Trend));
+/// # Ok::<(), String>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelAssignment {
+    /// Residual channels, 1-based.
+    pub channels: Vec<usize>,
+    /// `cusum` or `glr`.
+    pub kind: TestKind,
+    /// The GLR reference, if given.
+    pub reference: Option<Reference>,
+}
+
+impl ChannelAssignment {
+    /// The channel test with `settings` (those of its kind), its reference
+    /// laid over.
+    pub fn test(&self, settings: TestSettings) -> ChannelTest {
+        let mut glr = settings.glr;
+        glr.reference = self.reference.unwrap_or(glr.reference);
+        ChannelTest {
+            channels: self.channels.clone(),
+            kind: self.kind,
+            cusum: settings.cusum,
+            glr,
+        }
+    }
+}
+
+impl std::str::FromStr for ChannelAssignment {
+    type Err = String;
+
+    fn from_str(v: &str) -> Result<Self, String> {
+        let (chans, test) = v
+            .split_once('=')
+            .ok_or_else(|| format!("`{v}`: expected CHANNELS=TEST, e.g. 5,6=cusum"))?;
+        let channels = channel_list(chans).map_err(|e| format!("`{v}`: {e}"))?;
+        let (kind, reference) = match test.split_once(':') {
+            Some((k, r)) => (k, Some(r)),
+            None => (test, None),
+        };
+        let kind: TestKind = kind.parse().map_err(|e| format!("`{v}`: {e}"))?;
+        if kind.is_band() {
+            return Err(format!("`{v}`: a channel test must be cusum or glr"));
+        }
+        let reference = match reference {
+            None => None,
+            Some(_) if kind != TestKind::Glr => {
+                return Err(format!("`{v}`: only glr takes a reference"));
+            }
+            Some(r) => Some(serde_yaml::from_str::<Reference>(r).map_err(|_| {
+                format!("`{v}`: unknown reference `{r}` (level, trend, extrapolated or drift)")
+            })?),
+        };
+        Ok(ChannelAssignment {
+            channels,
+            kind,
+            reference,
+        })
+    }
+}
+
+/// `5,6` or `1-3,7`: channel numbers and ranges (of at most 10,000).
+fn channel_list(text: &str) -> Result<Vec<usize>, String> {
+    let number = |t: &str| {
+        t.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("`{t}` is not a channel number"))
+    };
+    let mut channels = Vec::new();
+    for part in text.split(',') {
+        match part.split_once('-') {
+            Some((a, b)) => {
+                let (a, b) = (number(a)?, number(b)?);
+                if a > b || b - a > 10_000 {
+                    return Err(format!("`{part}` is not a range of channels"));
+                }
+                channels.extend(a..=b);
+            }
+            None => channels.push(number(part)?),
+        }
+    }
+    Ok(channels)
+}
+
 /// Everything about one test.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -101,6 +101,36 @@ pub struct Calibrated {
 }
 
 impl Calibrated {
+    /// One line of what was calibrated: test, channels, generators, the
+    /// data (`context`: what it was calibrated on) and the held-out false
+    /// alarms.
+    pub fn summary(&self, context: &str) -> String {
+        let held = self
+            .held_out
+            .first()
+            .map(|h| {
+                let f = &h.false_alarms;
+                format!(
+                    "held-out false alarms {:.2} per hour [95 % upper bound {:.2}] over {:.2} h",
+                    f.per_hour, f.upper_95_per_hour, f.hours
+                )
+            })
+            .unwrap_or_else(|| "no held-out runs".into());
+        let names: Vec<_> = self.generators.iter().map(|g| g.name()).collect();
+        format!(
+            "{} on {} channel(s) of {}, calibrated on {context} ({:.2} h{}); {held}",
+            self.test.label(),
+            self.standardizer.len(),
+            names.join(" + "),
+            self.hours,
+            if self.extrapolated {
+                ", extrapolated"
+            } else {
+                ""
+            }
+        )
+    }
+
     /// The core's parts with the thresholds of `rules` (and, with `roc`,
     /// the ROC levels).
     pub fn parts(&self, rules: &[usize], roc: bool) -> CoreParts {
@@ -170,8 +200,15 @@ impl Calibrated {
         })
     }
 
-    /// A calibrated detector read from a file: one rule, its recorded
-    /// held-out rate, no ROC levels.
+    /// Read the detector file at `path` ([`from_file`](Self::from_file)).
+    pub fn load(path: &std::path::Path) -> Result<Calibrated, crate::files::FileError> {
+        let file = DetectorFile::load(path)?;
+        Calibrated::from_file(&file)
+            .map_err(|source| crate::files::FileError::invalid(path, source))
+    }
+
+    /// A calibrated detector from a detector file's content: one rule,
+    /// its recorded held-out rate, no ROC levels.
     pub fn from_file(file: &DetectorFile) -> Result<Calibrated, crate::fields::FieldError> {
         let p = &file.provenance;
         Ok(Calibrated {

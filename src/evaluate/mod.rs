@@ -32,6 +32,7 @@ mod calibrate;
 mod comparison;
 mod drive;
 mod monte_carlo;
+mod on_log;
 mod output;
 mod plan;
 
@@ -42,10 +43,11 @@ pub use monte_carlo::{
     AlarmInterval, DetectorResult, RocPoint, RunEpisode, Trace, evaluate, write_episodes_csv,
     write_intervals_csv,
 };
-pub use output::EvaluationOutput;
+pub use on_log::{LogDetection, LogRun, NonFinite, detect_csv, run_log};
+pub use output::{EvaluationOutput, RunFiles};
 pub use plan::{
-    Calibration, EkfOverrides, EkfSetting, GeneratorChoice, GeneratorError, LogRun, NonFinite,
-    check_savable, observer_name, plans_for, run_log,
+    Calibration, EkfOverrides, EkfSetting, GeneratorChoice, GeneratorError, check_savable,
+    detector_name, observer_name, plans_for,
 };
 
 use crate::conditions::{eigenvalues, spectral_radius};

@@ -101,3 +101,42 @@ impl<'a> EvaluationOutput<'a> {
         }
     }
 }
+
+/// Where per-run CSV files of an evaluation go (each `None` writes none).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunFiles {
+    /// Run 0's residuals, statistics and alarms per (detector, scenario).
+    pub traces: Option<std::path::PathBuf>,
+    /// Every run's alarm episodes per (detector, scenario).
+    pub alarms: Option<std::path::PathBuf>,
+    /// With `alarms`: each residual's raw alarm intervals instead.
+    pub raw_alarms: bool,
+}
+
+impl RunFiles {
+    /// Stage the files of one scenario's `results` (sampled every `dt`
+    /// seconds) in `out`, named `DETECTOR[@BUDGET]__SCENARIO.csv`.
+    pub fn stage(
+        &self,
+        out: &mut crate::files::OutputSet,
+        dt: f64,
+        results: &[DetectorResult],
+    ) -> Result<(), crate::files::FileError> {
+        for r in results {
+            let budget = r.rate.map(|v| format!("@{v}")).unwrap_or_default();
+            let stem = format!("{}{budget}__{}", r.detector.replace('/', "-"), r.scenario);
+            if let (Some(dir), Some(tr)) = (&self.traces, &r.trace) {
+                out.add(&dir.join(format!("{stem}.csv")), |w| tr.write_csv_to(w))?;
+            }
+            if let Some(dir) = &self.alarms {
+                out.add(&dir.join(format!("{stem}.csv")), |w| {
+                    match self.raw_alarms {
+                        true => super::write_intervals_csv(w, &r.intervals, dt, 0.0, true),
+                        false => super::write_episodes_csv(w, &r.episodes, dt, 0.0, true),
+                    }
+                })?;
+            }
+        }
+        Ok(())
+    }
+}

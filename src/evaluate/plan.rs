@@ -32,19 +32,16 @@
 //! ```
 
 use super::{
-    Calibrated, DetectorPlan, EvalError, EvaluationSettings, RunEpisode, Trace, calibrate,
-    calibrate_on_logs,
+    Calibrated, DetectorPlan, EvalError, EvaluationSettings, calibrate, calibrate_on_logs,
 };
 use crate::conditions::System;
 use crate::design::ObserverFile;
-use crate::detection::{
-    EpisodeTracker, IntervalTracker, IsolationSettings, TestSettings, detector::Detector,
-};
+use crate::detection::{IsolationSettings, TestSettings};
 use crate::fields::FieldError;
 use crate::files::FileError;
 use crate::logs::Log;
 use crate::model::{EkfSettings, ModelError, Plant};
-use crate::observer::{GeneratorConfig, Measurement, MomentumSettings};
+use crate::observer::{GeneratorConfig, MomentumSettings};
 use crate::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
@@ -85,6 +82,8 @@ pub enum EkfSetting {
     Plant,
     /// The process-noise override has the wrong length.
     ProcessNoise,
+    /// The sensors' noise variances (R) are missing or invalid.
+    NoiseVariance,
     /// The settings after the overrides are invalid.
     Settings,
 }
@@ -191,6 +190,7 @@ impl GeneratorChoice {
             gens.push(g.map_err(|e| in_context(e, context))?);
         }
         if let Some(o) = &self.ekf {
+            check_noise(plant.n_outputs(), noise_variance)?;
             let mut g = GeneratorConfig::ekf(plant, noise_variance)
                 .map_err(|e| ekf_error(EkfSetting::Plant, e.message))?;
             if let GeneratorConfig::Ekf { settings, .. } = &mut g {
@@ -207,6 +207,27 @@ impl GeneratorChoice {
     }
 }
 
+/// The EKF needs one noise variance per sensor, each finite and >= 0.
+fn check_noise(sensors: usize, noise_variance: &[f64]) -> Result<(), GeneratorError> {
+    if noise_variance.len() != sensors {
+        let m = format!(
+            "the EKF needs the {sensors} sensors' noise variances, got {}",
+            noise_variance.len()
+        );
+        return Err(ekf_error(EkfSetting::NoiseVariance, m));
+    }
+    match noise_variance
+        .iter()
+        .find(|v| !(v.is_finite() && **v >= 0.0))
+    {
+        Some(v) => Err(ekf_error(
+            EkfSetting::NoiseVariance,
+            format!("noise variances must be non-negative numbers, got {v}"),
+        )),
+        None => Ok(()),
+    }
+}
+
 /// An observer's name in results: its file name without `.yaml` (or
 /// `.yml`) and `.observer`.
 pub fn observer_name(path: &Path) -> String {
@@ -219,6 +240,22 @@ pub fn observer_name(path: &Path) -> String {
         .or_else(|| name.strip_suffix(".yml"))
         .unwrap_or(&name);
     name.strip_suffix(".observer").unwrap_or(name).to_string()
+}
+
+/// A detector file's default name: its file name without `.yaml` and
+/// `.detector`.
+///
+/// ```
+/// use std::path::Path;
+/// assert_eq!(uio_fdi::evaluate::detector_name(Path::new("d/arm.detector.yaml")), "arm");
+/// ```
+pub fn detector_name(path: &Path) -> String {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = name.strip_suffix(".yaml").unwrap_or(&name);
+    name.strip_suffix(".detector").unwrap_or(name).to_string()
 }
 
 /// An observer's misfit, with the scenario it was asked for.
@@ -385,74 +422,4 @@ fn kept(mut cal: Vec<Calibrated>) -> Result<Calibrated, EvalError> {
         });
     }
     Ok(c)
-}
-
-/// A detector's alarms over a log.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct LogRun {
-    /// The alarm episodes: consecutive alarms merged, with their diagnosis.
-    pub episodes: Vec<RunEpisode>,
-    /// The raw alarm intervals of each residual.
-    pub intervals: Vec<super::AlarmInterval>,
-    /// Residuals, statistics and alarms per sample, if asked for.
-    pub trace: Option<Trace>,
-}
-
-/// A log's residuals are not finite at `sample` (0-based).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
-#[error("the residuals are not finite at sample {sample}")]
-pub struct NonFinite {
-    /// The sample.
-    pub sample: usize,
-}
-
-/// Run `det` over `log` from its current state; `keep_trace` keeps every
-/// sample's residuals, statistics and alarms (with `threshold` as the
-/// trace's thresholds).
-pub fn run_log(
-    det: &mut Detector,
-    log: &Log,
-    threshold: &[f64],
-    keep_trace: bool,
-) -> Result<LogRun, NonFinite> {
-    let mut tracker = IntervalTracker::new(det.core().channels());
-    let mut episodes = EpisodeTracker::new();
-    let mut trace = keep_trace.then(|| Trace {
-        threshold: threshold.to_vec(),
-        ..Default::default()
-    });
-    for k in 0..log.len() {
-        let m = Measurement {
-            y: log.y(k),
-            u: log.u(k),
-            truth: None,
-        };
-        let alarms = det.step(&m);
-        tracker.observe(alarms);
-        episodes.observe(alarms);
-        let alarm = trace.is_some().then(|| alarms.alarm.clone());
-        let r = det.residuals();
-        if r.iter().any(|v| !v.is_finite()) {
-            return Err(NonFinite { sample: k });
-        }
-        if let (Some(tr), Some(alarm)) = (&mut trace, alarm) {
-            tr.t.push(log.t0 + k as f64 * log.dt);
-            tr.r.push(r.to_vec());
-            tr.statistic.push(det.statistic().to_vec());
-            tr.alarm.push(alarm);
-        }
-    }
-    let intervals = tracker
-        .done
-        .iter()
-        .map(|&interval| super::AlarmInterval { run: 0, interval });
-    let episodes = episodes
-        .done
-        .into_iter()
-        .map(|episode| RunEpisode { run: 0, episode });
-    Ok(LogRun {
-        intervals: intervals.collect(),
-        episodes: episodes.collect(),
-        trace,
-    })
 }

@@ -246,3 +246,70 @@ pub fn rk4_step(x: &State, t: f64, h: f64, g: impl Fn(f64, &State) -> State) -> 
     let k4 = g(t + h, &(x + k3 * h));
     x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
 }
+
+/// A plant's linear models as the `linearize` command prints them: the
+/// equilibrium and continuous model (eq. 5-6) where there is one, and the
+/// discrete model (eq. 7-9).
+///
+/// ```
+/// let plant = uio_fdi::spec::DesignSpec::load("designs/manipulator-2dof.yaml".as_ref())?.plant;
+/// let lin = uio_fdi::model::Linearization::of(&plant)?;
+/// assert_eq!(lin.A.len(), 4);
+/// assert!(lin.equilibrium_input.is_none()); // the paper's arm has no gravity
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Linearization {
+    /// x_e (absent for a plant given by its discrete model).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub equilibrium: Option<Vec<f64>>,
+    /// u_e = g(q_e), the torques that hold a URDF arm at its rest pose
+    /// under gravity (the paper's arm has none, so it is left out).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub equilibrium_input: Option<Vec<f64>>,
+    /// A_c, rows.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub Ac: Option<Vec<Vec<f64>>>,
+    /// B_c, rows.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub Bc: Option<Vec<Vec<f64>>>,
+    /// A, rows.
+    pub A: Vec<Vec<f64>>,
+    /// B, rows.
+    pub B: Vec<Vec<f64>>,
+    /// C, rows.
+    pub C: Vec<Vec<f64>>,
+    /// Sampling period (s).
+    pub dt: f64,
+    /// How A and B were discretised.
+    pub discretization: String,
+}
+
+impl Linearization {
+    /// The linear models of `plant`.
+    pub fn of(plant: &Plant) -> Result<Self, ModelError> {
+        let (cont, disc) = match &plant.model {
+            PlantModel::Linear(l) => (l.continuous.clone(), l.discrete.clone()),
+            PlantModel::Arm(_) => {
+                let (cont, disc) = linear_models(plant)?;
+                (Some(cont), disc)
+            }
+        };
+        // The closed-form arm has no gravity: its u_e is zero, and its
+        // output has always left it out.
+        let serial = matches!(plant.arm(), Some(Arm::Serial(_)));
+        let list = |v: &nalgebra::DVector<f64>| v.iter().copied().collect();
+        Ok(Linearization {
+            equilibrium: cont.as_ref().map(|c| list(&c.x_e)),
+            equilibrium_input: cont.as_ref().filter(|_| serial).map(|c| list(&c.u_e)),
+            Ac: cont.as_ref().map(|c| rows(&c.Ac)),
+            Bc: cont.as_ref().map(|c| rows(&c.Bc)),
+            A: rows(&disc.A),
+            B: rows(&disc.B),
+            C: rows(&disc.C),
+            dt: disc.dt,
+            discretization: disc.method.to_string(),
+        })
+    }
+}

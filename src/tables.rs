@@ -1,11 +1,13 @@
-//! Plain-text tables of the reporting commands.
+//! Plain-text tables of results, for people: what the `evaluate`, `check`
+//! and `analyze` commands print as tables (their YAML is the results serialised).
 
+use crate::analysis::{Analysis, FeasibleSelection};
+use crate::conditions::Condition;
+use crate::design::CheckReport;
+use crate::design::predict::{Prediction, StructureReport};
+use crate::evaluate::{DetectorResult, EvaluationSettings};
 use std::fmt::Write;
 use std::path::Path;
-use uio_fdi::analysis::{Analysis, FeasibleSelection};
-use uio_fdi::conditions::Condition;
-use uio_fdi::design::CheckReport;
-use uio_fdi::evaluate::{DetectorResult, EvaluationSettings};
 
 fn opt(v: Option<f64>) -> String {
     v.map_or("-".into(), |x| format!("{x:.2}"))
@@ -148,7 +150,7 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[DetectorResult]) -> 
     {
         let _ = writeln!(
             s,
-            "note: `{}`: the Gumbel law does not fit the calibration maxima of some residuals; their thresholds are the conservative fallback (`--format yaml`: tail_checks)",
+            "note: `{}`: the Gumbel law does not fit the calibration maxima of some residuals; their thresholds are the conservative fallback (the YAML output's tail_checks say which)",
             p.detector
         );
     }
@@ -256,8 +258,18 @@ fn yes(b: bool) -> &'static str {
     if b { "yes" } else { "no" }
 }
 
-/// The `analyze` table.
-pub fn analysis(spec: &Path, a: &Analysis, f: &FeasibleSelection) -> String {
+/// The `analyze` table of the spec at `spec`.
+pub fn structure(spec: &Path, r: &StructureReport) -> String {
+    let mut s = analysis(spec, &r.analysis, &r.feasible);
+    match (&r.prediction, &r.prediction_failed) {
+        (Some(p), _) => s.push_str(&prediction(p)),
+        (None, Some(m)) => s.push_str(&format!("{m}\n")),
+        (None, None) => {}
+    }
+    s
+}
+
+fn analysis(spec: &Path, a: &Analysis, f: &FeasibleSelection) -> String {
     let mut s = String::new();
     let r = a.detectable.len();
     let _ = writeln!(s, "structure of {}", spec.display());
@@ -309,7 +321,7 @@ pub fn analysis(spec: &Path, a: &Analysis, f: &FeasibleSelection) -> String {
         let _ = writeln!(
             s,
             "warning: {w}: mathematically a yes, but it rests on terms below {:.0e} of the model's scale (O(dt^2) terms, say): a fault would have to be about 1/margin times the noise to be told apart, so it is useless against noise",
-            uio_fdi::analysis::WEAK_MARGIN
+            crate::analysis::WEAK_MARGIN
         );
     }
     let _ = writeln!(
@@ -321,8 +333,7 @@ pub fn analysis(spec: &Path, a: &Analysis, f: &FeasibleSelection) -> String {
     s
 }
 
-/// The detectability prediction of `analyze`.
-pub fn prediction(p: &uio_fdi::design::predict::Prediction) -> String {
+fn prediction(p: &Prediction) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
