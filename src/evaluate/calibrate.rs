@@ -201,6 +201,42 @@ fn calibrate_data(
     Ok(cal)
 }
 
+/// What the two passes over the calibration data share.
+struct Blocks<'a> {
+    data: &'a Data<'a>,
+    gens: &'a [GeneratorConfig],
+    plans: &'a [DetectorPlan],
+    s: &'a EvaluationSettings,
+    /// Each generator's (first channel, channels) in the concatenation.
+    offs: &'a [(usize, usize)],
+    settle: usize,
+    dt: f64,
+    tick: &'a (dyn Fn() + Sync),
+    /// The longest run's samples.
+    n_samples: usize,
+    inputs: usize,
+    /// Lags of the residual statistics (at least the largest AR order).
+    lags: usize,
+}
+
+/// What pass 1 measures: statistics per generator, bands per band plan,
+/// and the steepest slopes per slope window.
+struct Pass1 {
+    stats: Vec<ResidualStats>,
+    bands: Vec<Option<BandCalibrator>>,
+    slope_windows: Vec<usize>,
+    slopes: Vec<Vec<f64>>,
+}
+
+/// What pass 2 measures: per plan and channel the block maxima of the
+/// test statistic and the lag-1 sums of the whitened residual.
+struct Pass2 {
+    maxima: Vec<Vec<Vec<f64>>>,
+    lag: Vec<Vec<(f64, f64)>>,
+    lag_owner: Vec<usize>,
+    tests_wanted: Vec<bool>,
+}
+
 /// Statistics, standardisers and bands (pass 1), then test maxima per
 /// block of `block` samples after the settling time and thresholds (pass 2).
 #[allow(clippy::too_many_arguments)]
@@ -215,22 +251,52 @@ fn calibrate_data_blocks(
     dt: f64,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Vec<Calibrated>, EvalError> {
-    let settle = settle_samples(s, dt);
     let offs = offsets(gens);
-    let lags = plans
-        .iter()
-        .map(|p| p.test.standardize.ar_order)
-        .max()
-        .unwrap_or(0)
-        .max(1);
-    let n_samples = match data {
-        Data::Scenario(sc) => sc.n_samples(),
-        Data::Logs(l) => l.iter().map(Log::len).max().unwrap_or(0),
+    let b = Blocks {
+        data,
+        gens,
+        plans,
+        s,
+        offs: &offs,
+        settle: settle_samples(s, dt),
+        dt,
+        tick,
+        n_samples: match data {
+            Data::Scenario(sc) => sc.n_samples(),
+            Data::Logs(l) => l.iter().map(Log::len).max().unwrap_or(0),
+        },
+        inputs: match data {
+            Data::Scenario(sc) => sc.plant.n_inputs(),
+            Data::Logs(l) => l.first().map_or(0, |l| l.inputs),
+        },
+        lags: plans
+            .iter()
+            .map(|p| p.test.standardize.ar_order)
+            .max()
+            .unwrap_or(0)
+            .max(1),
     };
-    let inputs = match data {
-        Data::Scenario(sc) => sc.plant.n_inputs(),
-        Data::Logs(l) => l.first().map_or(0, |l| l.inputs),
-    };
+    let p1 = pass1(&b, stats_runs)?;
+    let mut cal = calibrated_from(&b, p1);
+    let p2 = pass2(&b, &cal, thr_runs, block)?;
+    set_block_thresholds(&b, &mut cal, &p2, block);
+    Ok(cal)
+}
+
+/// Pass 1 over `stats_runs` calibration runs.
+fn pass1(b: &Blocks<'_>, stats_runs: usize) -> Result<Pass1, EvalError> {
+    let Blocks {
+        data,
+        gens,
+        plans,
+        offs,
+        settle,
+        dt,
+        tick,
+        n_samples,
+        lags,
+        ..
+    } = *b;
     // Pass 1: statistics per generator, bands per band plan.
     let band_templates: Vec<Option<BandCalibrator>> = plans
         .iter()
@@ -286,7 +352,7 @@ fn calibrate_data_blocks(
                 }
                 for (p, rc) in plans.iter().zip(runs.iter_mut()) {
                     if let Some(rc) = rc {
-                        gather(r, &offs, &p.generators, &mut buf);
+                        gather(r, offs, &p.generators, &mut buf);
                         rc.push(&buf);
                     }
                 }
@@ -316,6 +382,33 @@ fn calibrate_data_blocks(
             }
         },
     )?;
+    Ok(Pass1 {
+        stats,
+        bands,
+        slope_windows,
+        slopes,
+    })
+}
+
+/// Each plan's detector from pass 1: standardiser, band calibration and
+/// drift bound; thresholds still to come.
+fn calibrated_from(b: &Blocks<'_>, p1: Pass1) -> Vec<Calibrated> {
+    let Pass1 {
+        stats,
+        bands,
+        slope_windows,
+        slopes,
+    } = p1;
+    let Blocks {
+        gens,
+        plans,
+        s,
+        offs,
+        settle,
+        dt,
+        inputs,
+        ..
+    } = *b;
     let mut cal: Vec<Calibrated> = Vec::with_capacity(plans.len());
     for (p, band) in plans.iter().zip(bands) {
         let parts: Vec<&ResidualStats> = p.generators.iter().map(|&g| &stats[g]).collect();
@@ -327,7 +420,7 @@ fn calibrate_data_blocks(
         let c = standardizer.len();
         let sensors = gens[p.generators[0]].n_outputs();
         let mut notes = vec![];
-        let test = resolve_auto_drift(p, &offs, &slope_windows, &slopes, dt, &mut notes);
+        let test = resolve_auto_drift(p, offs, &slope_windows, &slopes, dt, &mut notes);
         cal.push(Calibrated {
             name: p.name.clone(),
             generators: p.generators.iter().map(|&g| gens[g].clone()).collect(),
@@ -358,6 +451,109 @@ fn calibrate_data_blocks(
         });
     }
 
+    cal
+}
+
+/// One threshold run of pass 2: per plan and channel, the block maxima
+/// and the lag-1 sums.
+#[allow(clippy::type_complexity)]
+fn pass2_run(
+    b: &Blocks<'_>,
+    cal: &[Calibrated],
+    (lag_owner, tests_wanted): (&[usize], &[bool]),
+    i: u64,
+    block: usize,
+) -> Result<(Vec<Vec<Vec<f64>>>, Vec<Vec<(f64, f64)>>), EvalError> {
+    let Blocks {
+        data,
+        gens,
+        plans,
+        offs,
+        settle,
+        ..
+    } = *b;
+    let mut tests: Vec<Box<dyn ResidualTest>> = cal
+        .iter()
+        .map(|c| crate::detection::build_test(&c.test, &c.calibration))
+        .collect();
+    let mut whiten: Vec<Standardizer> = cal.iter().map(|c| c.standardizer.clone()).collect();
+    let mut stat: Vec<Vec<f64>> = cal
+        .iter()
+        .map(|c| vec![0.0; c.standardizer.len()])
+        .collect();
+    let mut z: Vec<Vec<f64>> = stat.clone();
+    let mut zprev: Vec<Vec<f64>> = stat.clone();
+    let mut block_max: Vec<Vec<f64>> = stat
+        .iter()
+        .map(|v| vec![f64::NEG_INFINITY; v.len()])
+        .collect();
+    let mut out: Vec<Vec<Vec<f64>>> = stat.iter().map(|v| vec![vec![]; v.len()]).collect();
+    let mut lags: Vec<Vec<(f64, f64)>> = stat.iter().map(|v| vec![(0.0, 0.0); v.len()]).collect();
+    let mut buf = Vec::new();
+    let mut in_block = 0usize;
+    residuals(data, gens, RunId::Threshold(i), |f, r| {
+        for (j, p) in plans.iter().enumerate() {
+            gather(r, offs, &p.generators, &mut buf);
+            if tests_wanted[j] {
+                tests[j].step(f.k, &buf, &mut stat[j]);
+            }
+            let owner = lag_owner[j] == j;
+            if owner {
+                // The whitened residual: the test's own where it
+                // computes one.
+                match tests[j].whitened().filter(|_| tests_wanted[j]) {
+                    Some(w) => z[j].copy_from_slice(w),
+                    None => whiten[j].whiten(&buf, &mut z[j]),
+                }
+            }
+            if f.k >= settle {
+                for c in 0..stat[j].len() {
+                    if owner {
+                        if f.k > settle {
+                            lags[j][c].0 += z[j][c] * zprev[j][c];
+                        }
+                        lags[j][c].1 += z[j][c] * z[j][c];
+                    }
+                    block_max[j][c] = block_max[j][c].max(stat[j][c]);
+                }
+            }
+            if owner {
+                zprev[j].copy_from_slice(&z[j]);
+            }
+        }
+        if f.k >= settle {
+            in_block += 1;
+            if in_block == block {
+                for (o, b) in out.iter_mut().zip(block_max.iter_mut()) {
+                    for (oc, bc) in o.iter_mut().zip(b.iter_mut()) {
+                        oc.push(*bc);
+                        *bc = f64::NEG_INFINITY;
+                    }
+                }
+                in_block = 0;
+            }
+        }
+    })?;
+    // A partial block at the end of a log counts if it is at least half full.
+    if in_block * 2 >= block && in_block > 0 {
+        for (o, b) in out.iter_mut().zip(&block_max) {
+            for (oc, bc) in o.iter_mut().zip(b) {
+                oc.push(*bc);
+            }
+        }
+    }
+    Ok((out, lags))
+}
+
+/// Pass 2 over `thr_runs` threshold runs: each test's statistic without
+/// alarms, its maxima per block of `block` samples.
+fn pass2(
+    b: &Blocks<'_>,
+    cal: &[Calibrated],
+    thr_runs: usize,
+    block: usize,
+) -> Result<Pass2, EvalError> {
+    let Blocks { plans, s, tick, .. } = *b;
     // Pass 2: each test's statistic without alarms; maxima per block.
     // The lag-1 autocorrelation after whitening belongs to the residuals and
     // the standardisation, not to the test: computed once per such pair,
@@ -392,80 +588,9 @@ fn calibrate_data_blocks(
     in_run_order(
         thr_runs as u64,
         |i| {
-            let mut tests: Vec<Box<dyn ResidualTest>> = cal
-                .iter()
-                .map(|c| crate::detection::build_test(&c.test, &c.calibration))
-                .collect();
-            let mut whiten: Vec<Standardizer> =
-                cal.iter().map(|c| c.standardizer.clone()).collect();
-            let mut stat: Vec<Vec<f64>> = cal
-                .iter()
-                .map(|c| vec![0.0; c.standardizer.len()])
-                .collect();
-            let mut z: Vec<Vec<f64>> = stat.clone();
-            let mut zprev: Vec<Vec<f64>> = stat.clone();
-            let mut block_max: Vec<Vec<f64>> = stat
-                .iter()
-                .map(|v| vec![f64::NEG_INFINITY; v.len()])
-                .collect();
-            let mut out: Vec<Vec<Vec<f64>>> = stat.iter().map(|v| vec![vec![]; v.len()]).collect();
-            let mut lags: Vec<Vec<(f64, f64)>> =
-                stat.iter().map(|v| vec![(0.0, 0.0); v.len()]).collect();
-            let mut buf = Vec::new();
-            let mut in_block = 0usize;
-            residuals(data, gens, RunId::Threshold(i), |f, r| {
-                for (j, p) in plans.iter().enumerate() {
-                    gather(r, &offs, &p.generators, &mut buf);
-                    if tests_wanted[j] {
-                        tests[j].step(f.k, &buf, &mut stat[j]);
-                    }
-                    let owner = lag_owner[j] == j;
-                    if owner {
-                        // The whitened residual: the test's own where it
-                        // computes one.
-                        match tests[j].whitened().filter(|_| tests_wanted[j]) {
-                            Some(w) => z[j].copy_from_slice(w),
-                            None => whiten[j].whiten(&buf, &mut z[j]),
-                        }
-                    }
-                    if f.k >= settle {
-                        for c in 0..stat[j].len() {
-                            if owner {
-                                if f.k > settle {
-                                    lags[j][c].0 += z[j][c] * zprev[j][c];
-                                }
-                                lags[j][c].1 += z[j][c] * z[j][c];
-                            }
-                            block_max[j][c] = block_max[j][c].max(stat[j][c]);
-                        }
-                    }
-                    if owner {
-                        zprev[j].copy_from_slice(&z[j]);
-                    }
-                }
-                if f.k >= settle {
-                    in_block += 1;
-                    if in_block == block {
-                        for (o, b) in out.iter_mut().zip(block_max.iter_mut()) {
-                            for (oc, bc) in o.iter_mut().zip(b.iter_mut()) {
-                                oc.push(*bc);
-                                *bc = f64::NEG_INFINITY;
-                            }
-                        }
-                        in_block = 0;
-                    }
-                }
-            })?;
-            // A partial block at the end of a log counts if it is at least half full.
-            if in_block * 2 >= block && in_block > 0 {
-                for (o, b) in out.iter_mut().zip(&block_max) {
-                    for (oc, bc) in o.iter_mut().zip(b) {
-                        oc.push(*bc);
-                    }
-                }
-            }
+            let run = pass2_run(b, cal, (&lag_owner, &tests_wanted), i, block)?;
             tick();
-            Ok((out, lags))
+            Ok(run)
         },
         |(out, lags)| {
             for (m, o) in maxima.iter_mut().zip(out) {
@@ -481,6 +606,24 @@ fn calibrate_data_blocks(
             }
         },
     )?;
+    Ok(Pass2 {
+        maxima,
+        lag,
+        lag_owner,
+        tests_wanted,
+    })
+}
+
+/// Thresholds from pass 2's block maxima, and the lag-1 autocorrelation
+/// after whitening.
+fn set_block_thresholds(b: &Blocks<'_>, cal: &mut [Calibrated], p2: &Pass2, block: usize) {
+    let Pass2 {
+        maxima,
+        lag,
+        lag_owner,
+        tests_wanted,
+    } = p2;
+    let Blocks { plans, s, dt, .. } = *b;
     let block_s = block as f64 * dt;
     for (j, c) in cal.iter_mut().enumerate() {
         c.lag1_after = lag[lag_owner[j]]
@@ -500,7 +643,6 @@ fn calibrate_data_blocks(
             tests_wanted[j],
         );
     }
-    Ok(cal)
 }
 
 /// The slope windows (samples at `dt`) of every automatic drift bound the

@@ -529,6 +529,62 @@ impl ScenarioFile {
         path: &Path,
         spec_path: PathBuf,
     ) -> Result<Scenario, FieldError> {
+        let samples = self.samples(&plant)?;
+        let initial_state = self.initial_state(&plant)?;
+        self.check_steps(samples)?;
+        let linear = self.linear_truth(&plant)?;
+        let faults = self.faults(&plant)?;
+        let disturbances = self.disturbances(&plant)?;
+        if linear.is_some() && self.truth_scale != TruthScale::default() {
+            return Err(FieldError::new(
+                "truth_scale",
+                "scales the nonlinear arm's parameters and has no meaning with `truth: linear` or on a linear plant",
+            ));
+        }
+        let truth_arm = plant.arm().map(|a| self.truth_scale.apply(a)).transpose()?;
+        let mut plant = plant;
+        if let Some(r) = self.reference {
+            r.validate()?;
+            match &mut plant.control {
+                Some(c) => c.reference = r,
+                None => {
+                    return Err(FieldError::new(
+                        "reference",
+                        format!(
+                            "{} has no joint reference; its input is the spec's `input:`",
+                            plant.kind
+                        ),
+                    ));
+                }
+            }
+        }
+        let sc = Scenario {
+            path: path.to_path_buf(),
+            spec_path,
+            truth_arm,
+            plant,
+            duration: self.duration,
+            seed: self.seed,
+            noise_std: self.noise_variance.iter().map(|v| v.sqrt()).collect(),
+            faults,
+            disturbances,
+            faults_in_loop: self.faults_in_loop,
+            substeps: self.substeps,
+            edges: self.edges,
+            initial_state,
+            truth: self.truth,
+            linear,
+            family: self.family.clone(),
+            changes: self.changes.clone(),
+            changed: vec![],
+        };
+        check_changes(&sc)?;
+        Ok(sc)
+    }
+
+    /// Samples per run: the duration must cover one sampling period, and
+    /// the count stay within the limit.
+    fn samples(&self, plant: &Plant) -> Result<f64, FieldError> {
         check_finite("duration", &[self.duration])?;
         if self.duration < plant.dt {
             return Err(FieldError::new(
@@ -554,6 +610,12 @@ impl ScenarioFile {
                 ),
             ));
         }
+        Ok(samples)
+    }
+
+    /// The initial state (default rest), after the sensors' noise; a
+    /// robot must come with its controller.
+    fn initial_state(&self, plant: &Plant) -> Result<Vec<f64>, FieldError> {
         let (n, l) = (plant.n_states(), plant.n_outputs());
         if self.noise_variance.len() != l {
             return Err(FieldError::new(
@@ -581,7 +643,6 @@ impl ScenarioFile {
             self.initial_state.clone()
         };
         check_finite("initial_state", &initial_state)?;
-        let is_linear_plant = matches!(plant.model, PlantModel::Linear(_));
         if plant.arm().is_some() && plant.control.is_none() {
             return Err(FieldError::new(
                 "spec",
@@ -591,6 +652,11 @@ impl ScenarioFile {
                 ),
             ));
         }
+        Ok(initial_state)
+    }
+
+    /// Substeps within their limit, and the integration steps of a run.
+    fn check_steps(&self, samples: f64) -> Result<(), FieldError> {
         if self.substeps == 0 || self.substeps > MAX_SUBSTEPS {
             return Err(FieldError::new(
                 "substeps",
@@ -610,6 +676,17 @@ impl ScenarioFile {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// The discrete model a linear truth runs on (none for the nonlinear
+    /// arm), after checking that the faults and disturbances are its
+    /// columns.
+    fn linear_truth(
+        &self,
+        plant: &Plant,
+    ) -> Result<Option<crate::model::DiscreteModel>, FieldError> {
+        let is_linear_plant = matches!(plant.model, PlantModel::Linear(_));
         let linear = match self.truth {
             Truth::Nonlinear if !is_linear_plant => None,
             // A plant known by its linear model has no other truth.
@@ -639,16 +716,22 @@ impl ScenarioFile {
                         ),
                     ));
                 }
-                let disc = crate::model::discrete_model(&plant)
+                let disc = crate::model::discrete_model(plant)
                     .map_err(|e| FieldError::new("truth", e.to_string()))?;
                 Some(disc)
             }
         };
+        Ok(linear)
+    }
+
+    /// The faults, each checked, in the run and not overlapping another on
+    /// the same sensor.
+    fn faults(&self, plant: &Plant) -> Result<Vec<Fault>, FieldError> {
         let faults = self
             .faults
             .iter()
             .enumerate()
-            .map(|(i, f)| f.validate(&format!("faults[{i}]"), &plant))
+            .map(|(i, f)| f.validate(&format!("faults[{i}]"), plant))
             .collect::<Result<Vec<_>, _>>()?;
         for (i, f) in faults.iter().enumerate() {
             if f.start >= self.duration {
@@ -680,6 +763,11 @@ impl ScenarioFile {
                 ));
             }
         }
+        Ok(faults)
+    }
+
+    /// The disturbances, each on a channel the plant has, in the run.
+    fn disturbances(&self, plant: &Plant) -> Result<Vec<Disturbance>, FieldError> {
         let mut disturbances = Vec::with_capacity(self.disturbances.len());
         for (i, d) in self.disturbances.iter().enumerate() {
             let field = format!("disturbances[{i}]");
@@ -731,88 +819,51 @@ impl ScenarioFile {
                 entry: d.entry,
             });
         }
-        if linear.is_some() && self.truth_scale != TruthScale::default() {
+        Ok(disturbances)
+    }
+}
+
+/// The family, the changes (in time order, on a robot) and the sizes a
+/// simulation can hold.
+fn check_changes(sc: &Scenario) -> Result<(), FieldError> {
+    if let Some(f) = &sc.family {
+        let ends: Vec<f64> = sc.disturbances.iter().map(|d| d.end).collect();
+        f.validate(sc.truth_arm.as_ref(), &ends, sc.duration)?;
+    }
+    let mut last = 0.0;
+    for (i, c) in sc.changes.iter().enumerate() {
+        let field = format!("changes[{i}]");
+        c.validate(&field, sc.truth_arm.as_ref(), sc.duration)?;
+        if c.at <= last {
             return Err(FieldError::new(
-                "truth_scale",
-                "scales the nonlinear arm's parameters and has no meaning with `truth: linear` or on a linear plant",
-            ));
-        }
-        let truth_arm = plant.arm().map(|a| self.truth_scale.apply(a)).transpose()?;
-        let mut plant = plant;
-        if let Some(r) = self.reference {
-            r.validate()?;
-            match &mut plant.control {
-                Some(c) => c.reference = r,
-                None => {
-                    return Err(FieldError::new(
-                        "reference",
-                        format!(
-                            "{} has no joint reference; its input is the spec's `input:`",
-                            plant.kind
-                        ),
-                    ));
-                }
-            }
-        }
-        let sc = Scenario {
-            path: path.to_path_buf(),
-            spec_path,
-            truth_arm,
-            plant,
-            duration: self.duration,
-            seed: self.seed,
-            noise_std: self.noise_variance.iter().map(|v| v.sqrt()).collect(),
-            faults,
-            disturbances,
-            faults_in_loop: self.faults_in_loop,
-            substeps: self.substeps,
-            edges: self.edges,
-            initial_state,
-            truth: self.truth,
-            linear,
-            family: self.family.clone(),
-            changes: self.changes.clone(),
-            changed: vec![],
-        };
-        if let Some(f) = &sc.family {
-            let ends: Vec<f64> = sc.disturbances.iter().map(|d| d.end).collect();
-            f.validate(sc.truth_arm.as_ref(), &ends, sc.duration)?;
-        }
-        let mut last = 0.0;
-        for (i, c) in sc.changes.iter().enumerate() {
-            let field = format!("changes[{i}]");
-            c.validate(&field, sc.truth_arm.as_ref(), sc.duration)?;
-            if c.at <= last {
-                return Err(FieldError::new(
-                    format!("{field}.at"),
-                    format!(
-                        "changes must come in time order, got {} s after {} s",
-                        num(c.at),
-                        num(last)
-                    ),
-                ));
-            }
-            last = c.at;
-        }
-        if sc.linear.is_some() && !sc.changes.is_empty() {
-            return Err(FieldError::new(
-                "changes",
-                "change the true robot; a linear truth has no robot to change",
-            ));
-        }
-        let (nf, nd) = sc.sample_dims();
-        let m = sc.plant.n_inputs();
-        if nf.max(nd).max(m) > super::CAPACITY {
-            return Err(FieldError::new(
-                "spec",
+                format!("{field}.at"),
                 format!(
-                    "has {nf} faults, {nd} disturbances and {m} inputs; a simulation takes at most {} of each",
-                    super::CAPACITY
+                    "changes must come in time order, got {} s after {} s",
+                    num(c.at),
+                    num(last)
                 ),
             ));
         }
-        Ok(sc)
+        last = c.at;
     }
+    if sc.linear.is_some() && !sc.changes.is_empty() {
+        return Err(FieldError::new(
+            "changes",
+            "change the true robot; a linear truth has no robot to change",
+        ));
+    }
+    let (nf, nd) = sc.sample_dims();
+    let m = sc.plant.n_inputs();
+    if nf.max(nd).max(m) > super::CAPACITY {
+        return Err(FieldError::new(
+            "spec",
+            format!(
+                "has {nf} faults, {nd} disturbances and {m} inputs; a simulation takes at most {} of each",
+                super::CAPACITY
+            ),
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

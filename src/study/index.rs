@@ -85,9 +85,27 @@ fn budget_name(b: f64) -> String {
 /// The page; `figures` are (file, caption) in order.
 pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
     let mut o = String::new();
+    settings_section(&mut o, r);
+    analysis_section(&mut o, r);
+    designs_section(&mut o, r);
+    budget_tables(&mut o, r);
+    every_scenario(&mut o, r);
+    shipped_section(&mut o, r);
+    robustness(&mut o, r);
+    claims_section(&mut o, r);
+    whiteness_section(&mut o, r);
+    let _ = writeln!(o, "\n## Figures\n");
+    for (f, c) in figures {
+        let _ = writeln!(o, "- [{f}]({f}): {c}.");
+    }
+    o
+}
+
+/// The report's section: Settings: the run's command line, budgets, tests, isolation and groups.
+fn settings_section(o: &mut String, r: &StudyResults) {
     let s = &r.settings;
     let ev = &r.evaluation;
-    let cal = &ev.calibration;
+    let cal = &r.evaluation.calibration;
     let _ = writeln!(o, "# uio-fdi report\n");
     let _ = writeln!(
         o,
@@ -172,7 +190,10 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
         let _ = writeln!(o, "- Left out: {l}.");
     }
     let _ = writeln!(o);
+}
 
+/// The report's section: What any UIO can achieve.
+fn analysis_section(o: &mut String, r: &StudyResults) {
     let a = &r.analysis;
     let _ = writeln!(o, "## What any UIO can achieve (`uio-fdi analyze`)\n");
     let det: Vec<String> = a
@@ -218,7 +239,10 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
         a.rank_with_all_faults - a.base_rank
     );
     let _ = writeln!(o, "- `hard: feasible`: {}.\n", r.feasible_note);
+}
 
+/// The report's section: Designs and their conditions.
+fn designs_section(o: &mut String, r: &StudyResults) {
     let _ = writeln!(o, "## Designs and their conditions (`uio-fdi check`)\n");
     let _ = writeln!(
         o,
@@ -258,7 +282,10 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
         "\nGains are the column norms of the transfers from faults and disturbances to the residual at z = {:.4}. The designed observers are in `observers/`.\n",
         r.designs.first().map_or(0.0, |d| d.check.gains.z)
     );
+}
 
+/// The report's section: Detection on the paper scenario, one table per budget.
+fn budget_tables(o: &mut String, r: &StudyResults) {
     let gens = generators(r);
     for &budget in &BUDGETS {
         let _ = writeln!(
@@ -302,7 +329,11 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
         }
         let _ = writeln!(o);
     }
+}
 
+/// The report's section: Every scenario at the smallest budget of its group.
+fn every_scenario(o: &mut String, r: &StudyResults) {
+    let ev = &r.evaluation;
     let _ = writeln!(
         o,
         "## Every scenario at the smallest budget of its group\n\nThe paper scenario's group is compared at {}, the others at {} (a 1-per-hour calibration takes 10 h of fault-free runs per group; `uio-fdi evaluate --false-alarm-rate 1` gives it for any scenario).\n",
@@ -354,7 +385,10 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
         );
     }
     let _ = writeln!(o);
+}
 
+/// The report's section: The shipped detectors, rebuilt.
+fn shipped_section(o: &mut String, r: &StudyResults) {
     if !r.shipped.is_empty() {
         let _ = writeln!(o, "## The shipped detectors\n");
         let _ = writeln!(
@@ -390,15 +424,19 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
         }
         let _ = writeln!(o);
     }
+}
 
-    robustness(&mut o, r);
-
+/// The report's section: What this says about the paper's claims.
+fn claims_section(o: &mut String, r: &StudyResults) {
     let _ = writeln!(o, "## What this says about the paper's claims\n");
     for line in claims(r) {
         let _ = writeln!(o, "- {line}");
     }
     let _ = writeln!(o);
+}
 
+/// The report's section: Residual whiteness, the held-out budget checks and the calibration notes.
+fn whiteness_section(o: &mut String, r: &StudyResults) {
     let _ = writeln!(o, "## Residual whiteness\n");
     let _ = writeln!(
         o,
@@ -476,11 +514,6 @@ pub fn page(r: &StudyResults, figures: &[(String, String)]) -> String {
             let _ = writeln!(o, "- {n}");
         }
     }
-    let _ = writeln!(o, "\n## Figures\n");
-    for (f, c) in figures {
-        let _ = writeln!(o, "- [{f}]({f}): {c}.");
-    }
-    o
 }
 
 /// The paper's claims against the measured numbers at the first budget.
