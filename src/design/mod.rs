@@ -374,202 +374,23 @@ pub fn design_system(
     let start = Instant::now();
     check_structure(sys)?;
     let F0 = s.initial_f(sys.n());
-    let (params, hard, hard_note, solver, evaluations, history, termination) = match s.method {
-        Method::Qp => {
-            let (hard, note) = resolve_hard(sys, &s.hard)?;
-            let d = require_success(qp::design_for_f(sys, &F0, &hard, &s.weights, &s.qp)?)?;
-            let rec = stage_records(&d);
-            (d.params, hard, note, rec, 1, None, None)
-        }
-        Method::Hybrid => {
-            let (hard, note) = resolve_hard(sys, &s.hard)?;
-            let fault_to_noise = match s.objective {
-                Objective::Fitness24 => None,
-                Objective::FaultToNoise => {
-                    let nyquist = std::f64::consts::PI / dt;
-                    if s.band[1] > nyquist {
-                        return Err(DesignError::Settings(format!(
-                            "design.band: {} rad/s is above the Nyquist frequency π/Δt = {nyquist} rad/s",
-                            s.band[1]
-                        )));
-                    }
-                    let noise = s.noise(sys.l());
-                    if noise.len() != sys.l() {
-                        return Err(DesignError::Settings(format!(
-                            "design.noise_variance: {} entries for {} sensors",
-                            noise.len(),
-                            sys.l()
-                        )));
-                    }
-                    Some(FaultToNoiseGoal {
-                        noise,
-                        band: s.band.map(|w| w * dt),
-                        faults: analysis::visible_faults(sys, &generic_F(sys.n()), &hard)?,
-                    })
-                }
-            };
-            let problem = HybridProblem {
-                sys,
-                hard: &hard,
-                weights: s.weights,
-                rho_star: s.rho_star,
-                qp: s.qp,
-                fault_to_noise,
-            };
-            let seeds = vec![
-                F0.iter().copied().collect(),
-                generic_F(sys.n()).iter().copied().collect(),
-            ];
-            let center: Vec<f64> = (DMatrix::identity(sys.n(), sys.n()) * s.rho_star)
-                .iter()
-                .copied()
-                .collect();
-            let r = ga::run(&problem, &s.ga, s.seed, &seeds, &center, on_generation)?;
-            let F = f_from_genes(sys.n(), &r.best);
-            let d = problem.solve(&F).ok_or(DesignError::QpStatus {
-                stage: "stage1/stage2 for the GA's best F",
-                status: QpStatus::Failed,
-                hard_residual: f64::NAN,
-            })?;
-            let d = require_success(d)?;
-            let rec = stage_records(&d);
-            let note = match &problem.fault_to_noise {
-                None => note,
-                Some(goal) => {
-                    let r = crate::fault_to_noise::FaultToNoise::of(
-                        sys,
-                        &d.params,
-                        &goal.noise,
-                        goal.band,
-                        BAND_POINTS,
-                    )?;
-                    format!(
-                        "{note}; objective fault_to_noise (band {:?} rad/s): ratio per fault {}",
-                        s.band,
-                        r.ratio
-                            .iter()
-                            .enumerate()
-                            .map(|(j, v)| format!("f{} {v:.3}", j + 1))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    )
-                }
-            };
-            (
-                d.params,
-                hard,
-                note,
-                rec,
-                r.evaluations,
-                Some(r.history),
-                Some(r.termination),
-            )
-        }
-        Method::Ga => {
-            let (seed_hard, _) = resolve_hard(sys, &s.hard)?;
-            let seed_design =
-                require_success(qp::design_for_f(sys, &F0, &seed_hard, &s.weights, &s.qp)?)?;
-            let problem = FullProblem {
-                sys,
-                weights: s.weights,
-                rho_star: s.rho_star,
-            };
-            let mut center = vec![0.0; problem.dim()];
-            for (c, f) in center
-                .iter_mut()
-                .zip((DMatrix::identity(sys.n(), sys.n()) * s.rho_star).iter())
-            {
-                *c = *f;
-            }
-            let seeds = vec![FullProblem::genes(&seed_design.params)];
-            let r = ga::run(&problem, &s.ga, s.seed, &seeds, &center, on_generation)?;
-            let note = format!(
-                "ga: every term of (24) soft, as in the paper; (17) holds through J = T B; seeded with the QP design at the initial F under hard {:?}",
-                seed_hard
-            );
-            (
-                problem.params(&r.best),
-                vec![Condition::InputDecoupled],
-                note,
-                stage_records(&seed_design),
-                r.evaluations + 1,
-                Some(r.history),
-                Some(r.termination),
-            )
-        }
-        Method::Bank => {
-            // F = ρ* I makes the rows of T decouple, and for a member whose
-            // own fault shares a row with another (f3 and f4 through the
-            // dq coupling of A22) the QP's T then leaves no residual at all;
-            // a generic F keeps every fault that (17)-(21) allow in reach.
-            // The spec's design.F, if given, is used as it is.
-            let F0 = if s.f.is_some() {
-                F0
-            } else {
-                generic_F(sys.n())
-            };
-            let members = bank::members(sys, &F0, &s.hard, &s.weights, &s.qp)?;
-            // The stack holds exactly what every member holds.
-            let hard: Vec<Condition> = DECOUPLING
-                .into_iter()
-                .filter(|c| members.iter().all(|m| m.hard.contains(c)))
-                .collect();
-            let note = format!(
-                "bank of {} observers, observer i decoupled from fault i: {}",
-                members.len(),
-                members
-                    .iter()
-                    .enumerate()
-                    .map(|(i, m)| format!("[{}] {}", i + 1, m.note))
-                    .collect::<Vec<_>>()
-                    .join("; ")
-            );
-            let params: Vec<UioParams> = members.iter().map(|m| m.design.params.clone()).collect();
-            let solver = members
-                .iter()
-                .enumerate()
-                .flat_map(|(i, m)| {
-                    stage_records(&m.design).into_iter().map(move |mut r| {
-                        r.stage = format!("observer {}: {}", i + 1, r.stage);
-                        r
-                    })
-                })
-                .collect();
-            (
-                bank::stack(&params),
-                hard,
-                note,
-                solver,
-                members.len(),
-                None,
-                None,
-            )
-        }
-        Method::Kinematic => {
-            let p = kinematic::observer(sys, dt, &s.poles_of(sys.n() / 2))?;
-            (
-                p,
-                vec![],
-                "kinematic: each q against the trapezoidal integral of its measured rate, model-free (decoupled from whatever enters the accelerations on the arm itself); on the spec's Euler model (17)-(21) hold only to O(dt)".into(),
-                vec![],
-                0,
-                None,
-                None,
-            )
-        }
-        Method::Analytic => {
-            let p = analytic::chen_patton(sys, &s.poles_of(sys.n()))?;
-            (
-                p,
-                DECOUPLING.to_vec(),
-                "analytic: the Chen–Patton construction satisfies (17)-(21) by design".into(),
-                vec![],
-                0,
-                None,
-                None,
-            )
-        }
+    let raw = match s.method {
+        Method::Qp => qp_design(sys, s, F0)?,
+        Method::Hybrid => hybrid_design(sys, s, F0, dt, on_generation)?,
+        Method::Ga => ga_design(sys, s, F0, on_generation)?,
+        Method::Bank => bank_design(sys, s, F0)?,
+        Method::Kinematic => kinematic_design(sys, s, dt)?,
+        Method::Analytic => analytic_design(sys, s)?,
     };
+    let Raw {
+        params,
+        hard,
+        hard_note,
+        solver,
+        evaluations,
+        history,
+        termination,
+    } = raw;
     let conditions = ConditionReport::evaluate(sys, &params)?;
     if conditions.spectral_radius.is_nan() || conditions.spectral_radius >= 1.0 {
         return Err(DesignError::Unstable(conditions.spectral_radius));
@@ -592,6 +413,241 @@ pub fn design_system(
         },
         history,
         designed_for: PlantRecord::new(sys, dt, discretization),
+    })
+}
+
+/// What a method returns before the common checks.
+struct Raw {
+    params: UioParams,
+    hard: Vec<Condition>,
+    hard_note: String,
+    solver: Vec<StageRecord>,
+    evaluations: usize,
+    history: Option<History>,
+    termination: Option<ga::Termination>,
+}
+
+/// The QP stages for the initial F.
+fn qp_design(sys: &System, s: &DesignSection, F0: DMatrix<f64>) -> Result<Raw, DesignError> {
+    let (hard, note) = resolve_hard(sys, &s.hard)?;
+    let d = require_success(qp::design_for_f(sys, &F0, &hard, &s.weights, &s.qp)?)?;
+    let rec = stage_records(&d);
+    Ok(Raw {
+        params: d.params,
+        hard,
+        hard_note: note,
+        solver: rec,
+        evaluations: 1,
+        history: None,
+        termination: None,
+    })
+}
+
+/// A GA over F, each member completed by the QP stages (with the fault-to-noise objective, the goal checked against the band and noise).
+fn hybrid_design(
+    sys: &System,
+    s: &DesignSection,
+    F0: DMatrix<f64>,
+    dt: f64,
+    on_generation: &(dyn Fn(usize, f64) + Sync),
+) -> Result<Raw, DesignError> {
+    let (hard, note) = resolve_hard(sys, &s.hard)?;
+    let fault_to_noise = match s.objective {
+        Objective::Fitness24 => None,
+        Objective::FaultToNoise => {
+            let nyquist = std::f64::consts::PI / dt;
+            if s.band[1] > nyquist {
+                return Err(DesignError::Settings(format!(
+                    "design.band: {} rad/s is above the Nyquist frequency π/Δt = {nyquist} rad/s",
+                    s.band[1]
+                )));
+            }
+            let noise = s.noise(sys.l());
+            if noise.len() != sys.l() {
+                return Err(DesignError::Settings(format!(
+                    "design.noise_variance: {} entries for {} sensors",
+                    noise.len(),
+                    sys.l()
+                )));
+            }
+            Some(FaultToNoiseGoal {
+                noise,
+                band: s.band.map(|w| w * dt),
+                faults: analysis::visible_faults(sys, &generic_F(sys.n()), &hard)?,
+            })
+        }
+    };
+    let problem = HybridProblem {
+        sys,
+        hard: &hard,
+        weights: s.weights,
+        rho_star: s.rho_star,
+        qp: s.qp,
+        fault_to_noise,
+    };
+    let seeds = vec![
+        F0.iter().copied().collect(),
+        generic_F(sys.n()).iter().copied().collect(),
+    ];
+    let center: Vec<f64> = (DMatrix::identity(sys.n(), sys.n()) * s.rho_star)
+        .iter()
+        .copied()
+        .collect();
+    let r = ga::run(&problem, &s.ga, s.seed, &seeds, &center, on_generation)?;
+    let F = f_from_genes(sys.n(), &r.best);
+    let d = problem.solve(&F).ok_or(DesignError::QpStatus {
+        stage: "stage1/stage2 for the GA's best F",
+        status: QpStatus::Failed,
+        hard_residual: f64::NAN,
+    })?;
+    let d = require_success(d)?;
+    let rec = stage_records(&d);
+    let note = match &problem.fault_to_noise {
+        None => note,
+        Some(goal) => {
+            let r = crate::fault_to_noise::FaultToNoise::of(
+                sys,
+                &d.params,
+                &goal.noise,
+                goal.band,
+                BAND_POINTS,
+            )?;
+            format!(
+                "{note}; objective fault_to_noise (band {:?} rad/s): ratio per fault {}",
+                s.band,
+                r.ratio
+                    .iter()
+                    .enumerate()
+                    .map(|(j, v)| format!("f{} {v:.3}", j + 1))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        }
+    };
+    Ok(Raw {
+        params: d.params,
+        hard,
+        hard_note: note,
+        solver: rec,
+        evaluations: r.evaluations,
+        history: Some(r.history),
+        termination: Some(r.termination),
+    })
+}
+
+/// The paper's GA over every matrix, seeded with the QP design at the initial F.
+fn ga_design(
+    sys: &System,
+    s: &DesignSection,
+    F0: DMatrix<f64>,
+    on_generation: &(dyn Fn(usize, f64) + Sync),
+) -> Result<Raw, DesignError> {
+    let (seed_hard, _) = resolve_hard(sys, &s.hard)?;
+    let seed_design = require_success(qp::design_for_f(sys, &F0, &seed_hard, &s.weights, &s.qp)?)?;
+    let problem = FullProblem {
+        sys,
+        weights: s.weights,
+        rho_star: s.rho_star,
+    };
+    let mut center = vec![0.0; problem.dim()];
+    for (c, f) in center
+        .iter_mut()
+        .zip((DMatrix::identity(sys.n(), sys.n()) * s.rho_star).iter())
+    {
+        *c = *f;
+    }
+    let seeds = vec![FullProblem::genes(&seed_design.params)];
+    let r = ga::run(&problem, &s.ga, s.seed, &seeds, &center, on_generation)?;
+    let note = format!(
+        "ga: every term of (24) soft, as in the paper; (17) holds through J = T B; seeded with the QP design at the initial F under hard {:?}",
+        seed_hard
+    );
+    Ok(Raw {
+        params: problem.params(&r.best),
+        hard: vec![Condition::InputDecoupled],
+        hard_note: note,
+        solver: stage_records(&seed_design),
+        evaluations: r.evaluations + 1,
+        history: Some(r.history),
+        termination: Some(r.termination),
+    })
+}
+
+/// One observer per fault, decoupled from it, stacked.
+fn bank_design(sys: &System, s: &DesignSection, F0: DMatrix<f64>) -> Result<Raw, DesignError> {
+    // F = ρ* I makes the rows of T decouple, and for a member whose
+    // own fault shares a row with another (f3 and f4 through the
+    // dq coupling of A22) the QP's T then leaves no residual at all;
+    // a generic F keeps every fault that (17)-(21) allow in reach.
+    // The spec's design.F, if given, is used as it is.
+    let F0 = if s.f.is_some() {
+        F0
+    } else {
+        generic_F(sys.n())
+    };
+    let members = bank::members(sys, &F0, &s.hard, &s.weights, &s.qp)?;
+    // The stack holds exactly what every member holds.
+    let hard: Vec<Condition> = DECOUPLING
+        .into_iter()
+        .filter(|c| members.iter().all(|m| m.hard.contains(c)))
+        .collect();
+    let note = format!(
+        "bank of {} observers, observer i decoupled from fault i: {}",
+        members.len(),
+        members
+            .iter()
+            .enumerate()
+            .map(|(i, m)| format!("[{}] {}", i + 1, m.note))
+            .collect::<Vec<_>>()
+            .join("; ")
+    );
+    let params: Vec<UioParams> = members.iter().map(|m| m.design.params.clone()).collect();
+    let solver = members
+        .iter()
+        .enumerate()
+        .flat_map(|(i, m)| {
+            stage_records(&m.design).into_iter().map(move |mut r| {
+                r.stage = format!("observer {}: {}", i + 1, r.stage);
+                r
+            })
+        })
+        .collect();
+    Ok(Raw {
+        params: bank::stack(&params),
+        hard,
+        hard_note: note,
+        solver,
+        evaluations: members.len(),
+        history: None,
+        termination: None,
+    })
+}
+
+/// Each joint angle against the trapezoidal integral of its measured rate.
+fn kinematic_design(sys: &System, s: &DesignSection, dt: f64) -> Result<Raw, DesignError> {
+    let p = kinematic::observer(sys, dt, &s.poles_of(sys.n() / 2))?;
+    Ok(Raw {
+        params: p,
+        hard: vec![],
+        hard_note: "kinematic: each q against the trapezoidal integral of its measured rate, model-free (decoupled from whatever enters the accelerations on the arm itself); on the spec's Euler model (17)-(21) hold only to O(dt)".into(),
+        solver: vec![],
+        evaluations: 0,
+        history: None,
+        termination: None,
+    })
+}
+
+/// The Chen–Patton construction.
+fn analytic_design(sys: &System, s: &DesignSection) -> Result<Raw, DesignError> {
+    let p = analytic::chen_patton(sys, &s.poles_of(sys.n()))?;
+    Ok(Raw {
+        params: p,
+        hard: DECOUPLING.to_vec(),
+        hard_note: "analytic: the Chen–Patton construction satisfies (17)-(21) by design".into(),
+        solver: vec![],
+        evaluations: 0,
+        history: None,
+        termination: None,
     })
 }
 

@@ -604,11 +604,23 @@ fn groups(scenarios: &[Scenario]) -> Vec<Vec<usize>> {
     out.into_iter().map(|(_, v)| v).collect()
 }
 
-/// Run the study; `progress` is told as each stage starts and as runs
-/// finish. Every input (spec, published observer, scenarios) is read and
-/// checked first. Nothing is written: see [`write()`].
-pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Result<StudyResults> {
-    let stage = |name: &str| progress(Progress::Stage(name));
+/// What the study reads and checks before any work.
+struct Inputs {
+    spec_path: PathBuf,
+    spec: crate::spec::Spec,
+    sys: System,
+    /// The study spec's scenarios with sensor noise.
+    scenarios: Vec<Scenario>,
+    /// The scenarios left out, each with why.
+    left_out: Vec<String>,
+    plant_scenarios: Vec<Scenario>,
+    published: ObserverFile,
+    published_path: PathBuf,
+}
+
+/// Read the spec, the published observer and the scenarios, and sort the
+/// scenarios into the study's and those left out.
+fn inputs(s: &StudySettings) -> Result<Inputs> {
     let spec_path = s.designs.join("manipulator-2dof.yaml");
     let spec = DesignSpec::load(&spec_path)?;
     let plant = &spec.plant;
@@ -660,6 +672,112 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
             "no scenario with sensor noise to evaluate detectors on".into(),
         ));
     }
+    Ok(Inputs {
+        spec_path,
+        spec,
+        sys,
+        scenarios,
+        left_out,
+        plant_scenarios,
+        published,
+        published_path,
+    })
+}
+
+/// What each group's calibration gave, per detector: budgets, thresholds,
+/// held-out rates, whiteness and notes.
+fn calibration_summaries(
+    calibrated: &[(usize, Vec<Calibrated>)],
+    scenarios: &[Scenario],
+) -> Vec<CalibrationSummary> {
+    calibrated
+        .iter()
+        .flat_map(|(first, cal)| {
+            let on = evaluate::scenario_name(&scenarios[*first]);
+            cal.iter().map(move |c| CalibrationSummary {
+                detector: c.name.clone(),
+                generator: c.generators[0].name().to_string(),
+                test: c.test.label(),
+                calibrated_on: on.clone(),
+                calibration_hours: c.hours,
+                extrapolated: c.extrapolated,
+                budgets: c
+                    .rules
+                    .iter()
+                    .enumerate()
+                    .map(|(i, r)| BudgetSummary {
+                        rate_per_hour: r.rate,
+                        thresholds: r.rule.threshold.clone(),
+                        held_out: c.held_out.get(i).copied(),
+                        budget_held: c.budget_held.get(i).copied().flatten(),
+                    })
+                    .collect(),
+                lag1_before: c
+                    .standardizer
+                    .channels
+                    .iter()
+                    .map(|ch| ch.lag1_before)
+                    .collect(),
+                lag1_after: c.lag1_after.clone(),
+                zero_by_design: c.standardizer.channels.iter().map(|ch| ch.zero).collect(),
+                notes: c.notes.clone(),
+            })
+        })
+        .collect()
+}
+
+/// Each shipped detector rebuilt: from its group's calibration and
+/// evaluation where it had one, else alone.
+fn shipped_results(
+    s: &StudySettings,
+    shipped_files: &[ShippedFile],
+    with_group: &[Option<usize>],
+    calibrated: &[(usize, Vec<Calibrated>)],
+    full: &[DetectorResult],
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<Vec<ShippedDetector>> {
+    let mut shipped = Vec::new();
+    for (f, group) in shipped_files.iter().zip(with_group) {
+        shipped.push(match group {
+            Some(gi) => {
+                let (_, cal) = &calibrated[*gi];
+                let Some(c) = cal.iter().find(|c| c.name == f.file.name) else {
+                    return Err(invalid(
+                        &f.path,
+                        "name",
+                        "its rebuild was not calibrated".into(),
+                    ));
+                };
+                let rows = full
+                    .iter()
+                    .filter(|x| x.detector == f.file.name && x.rate == Some(f.rate))
+                    .map(result_row)
+                    .collect();
+                rebuilt(f, c, rows, s.quick)?
+            }
+            None => rebuild_alone(s, f, &|done, total| {
+                progress(Progress::Runs { done, total })
+            })?,
+        });
+    }
+    Ok(shipped)
+}
+
+/// Run the study; `progress` is told as each stage starts and as runs
+/// finish. Every input (spec, published observer, scenarios) is read and
+/// checked first. Nothing is written: see [`write()`].
+pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Result<StudyResults> {
+    let stage = |name: &str| progress(Progress::Stage(name));
+    let Inputs {
+        spec_path,
+        spec,
+        sys,
+        scenarios,
+        left_out,
+        plant_scenarios,
+        published,
+        published_path,
+    } = inputs(s)?;
     let ev = s.evaluation();
     let tests = s.tests();
     let isolation = IsolationSettings::default();
@@ -772,30 +890,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
             full.extend(evaluate::evaluate(sc, detectors, &e, &on_run)?);
         }
     }
-    let mut shipped = Vec::new();
-    for (f, group) in shipped_files.iter().zip(&with_group) {
-        shipped.push(match group {
-            Some(gi) => {
-                let (_, cal) = &calibrated[*gi];
-                let Some(c) = cal.iter().find(|c| c.name == f.file.name) else {
-                    return Err(invalid(
-                        &f.path,
-                        "name",
-                        "its rebuild was not calibrated".into(),
-                    ));
-                };
-                let rows = full
-                    .iter()
-                    .filter(|x| x.detector == f.file.name && x.rate == Some(f.rate))
-                    .map(result_row)
-                    .collect();
-                rebuilt(f, c, rows, s.quick)?
-            }
-            None => rebuild_alone(s, f, &|done, total| {
-                progress(Progress::Runs { done, total })
-            })?,
-        });
-    }
+    let shipped = shipped_results(s, &shipped_files, &with_group, &calibrated, &full, progress)?;
     stage("robustness");
     let robust_scenarios = robust_scenarios(&s.designs)?;
     let robustness = robust::run(
@@ -808,40 +903,7 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     let truth = simulate(&scenarios[0], 0).map_err(Error::from)?;
     stage("plants");
     let plant_study = plants::run(s, plant_scenarios, progress)?;
-    let detectors = calibrated
-        .iter()
-        .flat_map(|(first, cal)| {
-            let on = evaluate::scenario_name(&scenarios[*first]);
-            cal.iter().map(move |c| CalibrationSummary {
-                detector: c.name.clone(),
-                generator: c.generators[0].name().to_string(),
-                test: c.test.label(),
-                calibrated_on: on.clone(),
-                calibration_hours: c.hours,
-                extrapolated: c.extrapolated,
-                budgets: c
-                    .rules
-                    .iter()
-                    .enumerate()
-                    .map(|(i, r)| BudgetSummary {
-                        rate_per_hour: r.rate,
-                        thresholds: r.rule.threshold.clone(),
-                        held_out: c.held_out.get(i).copied(),
-                        budget_held: c.budget_held.get(i).copied().flatten(),
-                    })
-                    .collect(),
-                lag1_before: c
-                    .standardizer
-                    .channels
-                    .iter()
-                    .map(|ch| ch.lag1_before)
-                    .collect(),
-                lag1_after: c.lag1_after.clone(),
-                zero_by_design: c.standardizer.channels.iter().map(|ch| ch.zero).collect(),
-                notes: c.notes.clone(),
-            })
-        })
-        .collect();
+    let detectors = calibration_summaries(&calibrated, &scenarios);
     let results = full.iter().map(result_row).collect();
     let groups = groups_idx
         .iter()
