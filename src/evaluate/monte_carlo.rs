@@ -230,6 +230,125 @@ struct RunOut {
     episodes: Vec<Episode>,
 }
 
+/// What every Monte Carlo run of an evaluation shares.
+struct Runs<'a> {
+    sc: &'a Scenario,
+    cal: &'a [Calibrated],
+    /// Each detector's generators in `gens`.
+    idx: &'a [Vec<usize>],
+    gens: &'a [GeneratorConfig],
+    s: &'a EvaluationSettings,
+    /// Per slot: (detector, rule, channels, ROC levels).
+    info: &'a [(usize, usize, usize, usize)],
+    windows: &'a [FaultWindow],
+    changes: &'a [usize],
+    settle: usize,
+    horizon: usize,
+    sensors: usize,
+}
+
+impl Runs<'_> {
+    /// One run: every slot's aggregates, and its trace and alarms if kept.
+    fn one(&self, run: u64) -> Result<Vec<RunOut>, EvalError> {
+        let Runs {
+            sc,
+            cal,
+            idx,
+            gens,
+            s,
+            info,
+            windows,
+            changes,
+            settle,
+            horizon,
+            sensors,
+        } = *self;
+        let mut ms = members(cal, idx, s.track_roc)?;
+        let keep = s.keep_trace && run == 0;
+        let mut accs: Vec<(RunAccumulator, Vec<RunAccumulator>)> = info
+            .iter()
+            .map(|&(_, _, c, l)| {
+                let acc =
+                    || RunAccumulator::new(c, sensors, windows, changes.len(), settle, horizon);
+                (acc(), (0..l).map(|_| acc()).collect())
+            })
+            .collect();
+        // Run 0's trace of each detector's first set of thresholds.
+        let mut traces: Vec<Option<Trace>> = info
+            .iter()
+            .map(|&(i, rule, _, _)| {
+                (keep && rule == 0).then(|| Trace {
+                    threshold: cal[i].rules[rule].rule.threshold.clone(),
+                    ..Trace::default()
+                })
+            })
+            .collect();
+        let mut trackers: Vec<(IntervalTracker, EpisodeTracker)> = info
+            .iter()
+            .map(|&(_, _, c, _)| (IntervalTracker::new(c), EpisodeTracker::new()))
+            .collect();
+        let mut ctx = SampleContext::new(windows, changes, settle, horizon);
+        let shared = run_members(
+            sc,
+            RunId::Evaluation(run),
+            gens,
+            &mut ms,
+            |j, f, a, r, core, first| {
+                if j == 0 {
+                    ctx.set(f.k, f.disturbed, |i| sc.faults[i].active(f.t));
+                }
+                let (main, levels) = &mut accs[j];
+                main.observe(
+                    &ctx,
+                    a.starts,
+                    a.episode,
+                    Some(&a.alarm),
+                    a.diagnosis.as_ref(),
+                );
+                if first && s.track_roc {
+                    for (l, acc) in levels.iter_mut().enumerate() {
+                        acc.observe(&ctx, core.level_starts(l), false, None, None);
+                    }
+                }
+                if s.keep_intervals {
+                    trackers[j].0.observe(a);
+                    trackers[j].1.observe(a);
+                }
+                if let Some(tr) = traces[j].as_mut() {
+                    tr.t.push(f.t);
+                    tr.r.push(r.to_vec());
+                    tr.statistic.push(core.statistic().to_vec());
+                    tr.alarm.push(a.alarm.clone());
+                    if let Some(d) = a.diagnosis {
+                        tr.diagnoses.push((f.t, d.sensor, d.size));
+                    }
+                }
+            },
+        )?;
+        // Restarts per slot: the member's generators.
+        let restarts: Vec<u64> = ms
+            .iter()
+            .flat_map(|m| std::iter::repeat_n(m.restarts(&shared), m.rules.len()))
+            .collect();
+        Ok(accs
+            .into_iter()
+            .zip(traces)
+            .zip(trackers)
+            .zip(restarts)
+            .map(|((((main, levels), trace), tracker), restarts)| RunOut {
+                main: Aggregate {
+                    restarts,
+                    ..main.finish(&ctx)
+                },
+                levels: levels.into_iter().map(|x| x.finish(&ctx)).collect(),
+                trace,
+                intervals: tracker.0.done,
+                episodes: tracker.1.done,
+            })
+            .collect())
+    }
+}
+
 /// Evaluate calibrated detectors on `scenario`'s Monte Carlo runs; `on_run`
 /// is called as each run finishes.
 pub fn evaluate(
@@ -264,91 +383,23 @@ pub fn evaluate(
             (i, rule, cal[i].standardizer.len(), l)
         })
         .collect();
-    let one_run = |run: u64| -> Result<Vec<RunOut>, EvalError> {
-        let mut ms = members(cal, &idx, s.track_roc)?;
-        let keep = s.keep_trace && run == 0;
-        let mut accs: Vec<(RunAccumulator, Vec<RunAccumulator>)> = info
-            .iter()
-            .map(|&(_, _, c, l)| {
-                let acc =
-                    || RunAccumulator::new(c, sensors, &windows, changes.len(), settle, horizon);
-                (acc(), (0..l).map(|_| acc()).collect())
-            })
-            .collect();
-        // Run 0's trace of each detector's first set of thresholds.
-        let mut traces: Vec<Option<Trace>> = info
-            .iter()
-            .map(|&(i, rule, _, _)| {
-                (keep && rule == 0).then(|| Trace {
-                    threshold: cal[i].rules[rule].rule.threshold.clone(),
-                    ..Trace::default()
-                })
-            })
-            .collect();
-        let mut trackers: Vec<(IntervalTracker, EpisodeTracker)> = info
-            .iter()
-            .map(|&(_, _, c, _)| (IntervalTracker::new(c), EpisodeTracker::new()))
-            .collect();
-        let mut ctx = SampleContext::new(&windows, &changes, settle, horizon);
-        let shared = run_members(
-            &sc,
-            RunId::Evaluation(run),
-            &gens,
-            &mut ms,
-            |j, f, a, r, core, first| {
-                if j == 0 {
-                    ctx.set(f.k, f.disturbed, |i| sc.faults[i].active(f.t));
-                }
-                let (main, levels) = &mut accs[j];
-                main.observe(
-                    &ctx,
-                    a.starts,
-                    a.episode,
-                    Some(&a.alarm),
-                    a.diagnosis.as_ref(),
-                );
-                if first && s.track_roc {
-                    for (l, acc) in levels.iter_mut().enumerate() {
-                        acc.observe(&ctx, core.level_starts(l), false, None, None);
-                    }
-                }
-                if s.keep_intervals {
-                    trackers[j].0.observe(a);
-                    trackers[j].1.observe(a);
-                }
-                if let Some(tr) = traces[j].as_mut() {
-                    tr.t.push(f.t);
-                    tr.r.push(r.to_vec());
-                    tr.statistic.push(core.statistic().to_vec());
-                    tr.alarm.push(a.alarm.clone());
-                    if let Some(d) = a.diagnosis {
-                        tr.diagnoses.push((f.t, d.sensor, d.size));
-                    }
-                }
-            },
-        )?;
+    let runs = Runs {
+        sc: &sc,
+        cal,
+        idx: &idx,
+        gens: &gens,
+        s,
+        info: &info,
+        windows: &windows,
+        changes: &changes,
+        settle,
+        horizon,
+        sensors,
+    };
+    let one_run = |run: u64| {
+        let out = runs.one(run);
         on_run();
-        // Restarts per slot: the member's generators.
-        let restarts: Vec<u64> = ms
-            .iter()
-            .flat_map(|m| std::iter::repeat_n(m.restarts(&shared), m.rules.len()))
-            .collect();
-        Ok(accs
-            .into_iter()
-            .zip(traces)
-            .zip(trackers)
-            .zip(restarts)
-            .map(|((((main, levels), trace), tracker), restarts)| RunOut {
-                main: Aggregate {
-                    restarts,
-                    ..main.finish(&ctx)
-                },
-                levels: levels.into_iter().map(|x| x.finish(&ctx)).collect(),
-                trace,
-                intervals: tracker.0.done,
-                episodes: tracker.1.done,
-            })
-            .collect())
+        out
     };
     let mut totals: Vec<Option<RunOut>> = info.iter().map(|_| None).collect();
     let mut intervals: Vec<(Vec<AlarmInterval>, Vec<RunEpisode>)> =
@@ -369,18 +420,7 @@ pub fn evaluate(
                 }));
                 *t = Some(match t.take() {
                     None => o,
-                    Some(prev) => RunOut {
-                        main: prev.main.merge(o.main),
-                        levels: prev
-                            .levels
-                            .into_iter()
-                            .zip(o.levels)
-                            .map(|(a, b)| a.merge(b))
-                            .collect(),
-                        trace: prev.trace.or(o.trace),
-                        intervals: vec![],
-                        episodes: vec![],
-                    },
+                    Some(prev) => prev.merge(o),
                 });
             }
         },
@@ -390,62 +430,104 @@ pub fn evaluate(
         let Some(total) = total else { continue };
         let c = &cal[i];
         let summary = total.main.summary(dt, &labels, &change_labels);
-        let roc = if rule == 0 && s.track_roc {
-            c.roc
-                .iter()
-                .zip(&total.levels)
-                .enumerate()
-                .map(|(l, ((rate, _), agg))| {
-                    let sm = agg.summary(dt, &labels, &change_labels);
-                    let nf = sm.faults.len().max(1) as f64;
-                    let delays: Vec<f64> =
-                        sm.faults.iter().filter_map(|f| f.mean_delay_s).collect();
-                    RocPoint {
-                        target_per_hour: *rate,
-                        held_out: c.roc_held_out.get(l).copied(),
-                        detection_rate: sm.faults.iter().map(|f| f.detection_rate).sum::<f64>()
-                            / nf,
-                        mean_delay_s: (!delays.is_empty())
-                            .then(|| delays.iter().sum::<f64>() / delays.len() as f64),
-                    }
-                })
-                .collect()
-        } else {
-            vec![]
+        let roc = match rule == 0 && s.track_roc {
+            true => roc_points(c, &total.levels, dt, &labels, &change_labels),
+            false => vec![],
         };
-        let r = &c.rules[rule];
-        out.push(DetectorResult {
-            detector: c.name.clone(),
-            generators: c.generators.iter().map(|g| g.name().to_string()).collect(),
-            kinds: c.generators.iter().map(GeneratorConfig::kind).collect(),
-            test: c.test.label(),
-            rate: r.rate,
-            t_beta: r.t_beta,
-            scenario: name.clone(),
-            family: sc.family.clone(),
-            changes: sc.changes.clone(),
-            summary,
-            aggregate: total.main,
-            held_out: c.held_out.get(rule).copied(),
-            budget_held: c.budget_held.get(rule).copied().flatten(),
-            tail_checks: c.tail_checks.clone(),
-            thresholds: r.rule.threshold.clone(),
-            lag1_before: c
-                .standardizer
-                .channels
-                .iter()
-                .map(|ch| ch.lag1_before)
-                .collect(),
-            lag1_after: c.lag1_after.clone(),
-            zero_by_design: c.standardizer.channels.iter().map(|ch| ch.zero).collect(),
-            roc,
-            trace: total.trace,
-            intervals: iv.0,
-            episodes: iv.1,
-            calibration_hours: c.hours,
-            extrapolated: c.extrapolated,
-            calibration_source: c.source.clone(),
-        });
+        out.push(result_of(c, rule, &sc, &name, total, iv, summary, roc));
     }
     Ok(out)
+}
+
+/// The ROC points of a detector's threshold levels, from their aggregates.
+fn roc_points(
+    c: &Calibrated,
+    levels: &[Aggregate],
+    dt: f64,
+    labels: &[String],
+    change_labels: &[(String, f64)],
+) -> Vec<RocPoint> {
+    c.roc
+        .iter()
+        .zip(levels)
+        .enumerate()
+        .map(|(l, ((rate, _), agg))| {
+            let sm = agg.summary(dt, labels, change_labels);
+            let nf = sm.faults.len().max(1) as f64;
+            let delays: Vec<f64> = sm.faults.iter().filter_map(|f| f.mean_delay_s).collect();
+            RocPoint {
+                target_per_hour: *rate,
+                held_out: c.roc_held_out.get(l).copied(),
+                detection_rate: sm.faults.iter().map(|f| f.detection_rate).sum::<f64>() / nf,
+                mean_delay_s: (!delays.is_empty())
+                    .then(|| delays.iter().sum::<f64>() / delays.len() as f64),
+            }
+        })
+        .collect()
+}
+
+/// One row of the results: detector `c` at its rule `rule` on `sc`.
+#[allow(clippy::too_many_arguments)]
+fn result_of(
+    c: &Calibrated,
+    rule: usize,
+    sc: &Scenario,
+    name: &str,
+    total: RunOut,
+    iv: (Vec<AlarmInterval>, Vec<RunEpisode>),
+    summary: Summary,
+    roc: Vec<RocPoint>,
+) -> DetectorResult {
+    let r = &c.rules[rule];
+    DetectorResult {
+        detector: c.name.clone(),
+        generators: c.generators.iter().map(|g| g.name().to_string()).collect(),
+        kinds: c.generators.iter().map(GeneratorConfig::kind).collect(),
+        test: c.test.label(),
+        rate: r.rate,
+        t_beta: r.t_beta,
+        scenario: name.to_string(),
+        family: sc.family.clone(),
+        changes: sc.changes.clone(),
+        summary,
+        aggregate: total.main,
+        held_out: c.held_out.get(rule).copied(),
+        budget_held: c.budget_held.get(rule).copied().flatten(),
+        tail_checks: c.tail_checks.clone(),
+        thresholds: r.rule.threshold.clone(),
+        lag1_before: c
+            .standardizer
+            .channels
+            .iter()
+            .map(|ch| ch.lag1_before)
+            .collect(),
+        lag1_after: c.lag1_after.clone(),
+        zero_by_design: c.standardizer.channels.iter().map(|ch| ch.zero).collect(),
+        roc,
+        trace: total.trace,
+        intervals: iv.0,
+        episodes: iv.1,
+        calibration_hours: c.hours,
+        extrapolated: c.extrapolated,
+        calibration_source: c.source.clone(),
+    }
+}
+
+impl RunOut {
+    /// Two runs' aggregates as one (the trace is the first run's; the
+    /// intervals and episodes are gathered apart).
+    fn merge(self, o: RunOut) -> RunOut {
+        RunOut {
+            main: self.main.merge(o.main),
+            levels: self
+                .levels
+                .into_iter()
+                .zip(o.levels)
+                .map(|(a, b)| a.merge(b))
+                .collect(),
+            trace: self.trace.or(o.trace),
+            intervals: vec![],
+            episodes: vec![],
+        }
+    }
 }
