@@ -58,63 +58,74 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[DetectorResult]) -> 
         "a/fault"
     );
     for p in results {
-        let m = &p.summary;
-        let faults: Vec<String> = m
-            .faults
-            .iter()
-            .map(|f| {
-                format!(
-                    "{} {:.2}/{}/{:.2}",
-                    f.label,
-                    f.detection_rate,
-                    opt(f.mean_delay_s),
-                    f.isolation_rate
-                )
-            })
-            .collect();
-        let budget = match (p.rate, p.t_beta) {
-            (Some(r), _) => format!("{r}"),
-            (None, Some(t)) => format!("tb{t}"),
-            _ => "-".into(),
-        };
-        let held = p
-            .held_out
-            .map(|h| {
-                format!(
-                    "{:.2} [{:.2}]{}",
-                    h.false_alarms.per_hour,
-                    h.false_alarms.upper_95_per_hour,
-                    if p.budget_held == Some(false) {
-                        "!"
-                    } else {
-                        ""
-                    }
-                )
-            })
-            .unwrap_or_else(|| "-".into());
-        let w = &m.whole_run;
+        row(&mut s, p, dw, sw);
+    }
+    notes(&mut s, results);
+    s
+}
+
+/// One row of the `evaluate` table, with its change lines.
+fn row(s: &mut String, p: &DetectorResult, dw: usize, sw: usize) {
+    let m = &p.summary;
+    let faults: Vec<String> = m
+        .faults
+        .iter()
+        .map(|f| {
+            format!(
+                "{} {:.2}/{}/{:.2}",
+                f.label,
+                f.detection_rate,
+                opt(f.mean_delay_s),
+                f.isolation_rate
+            )
+        })
+        .collect();
+    let budget = match (p.rate, p.t_beta) {
+        (Some(r), _) => format!("{r}"),
+        (None, Some(t)) => format!("tb{t}"),
+        _ => "-".into(),
+    };
+    let held = p
+        .held_out
+        .map(|h| {
+            format!(
+                "{:.2} [{:.2}]{}",
+                h.false_alarms.per_hour,
+                h.false_alarms.upper_95_per_hour,
+                if p.budget_held == Some(false) {
+                    "!"
+                } else {
+                    ""
+                }
+            )
+        })
+        .unwrap_or_else(|| "-".into());
+    let w = &m.whole_run;
+    let _ = writeln!(
+        s,
+        "{:<dw$}{:>6}  {:<sw$}{:>5}{:>22}{:>10.2}{:>10.2}{:>9.2}{:>8}  {}",
+        p.detector,
+        budget,
+        p.scenario,
+        m.runs,
+        held,
+        m.false_alarms_per_hour,
+        w.false_alarms.per_hour,
+        w.disturbance_alarms_per_min,
+        opt(w.alarms_per_detected_fault),
+        faults.join("  ")
+    );
+    for c in &m.changes {
         let _ = writeln!(
             s,
-            "{:<dw$}{:>6}  {:<sw$}{:>5}{:>22}{:>10.2}{:>10.2}{:>9.2}{:>8}  {}",
-            p.detector,
-            budget,
-            p.scenario,
-            m.runs,
-            held,
-            m.false_alarms_per_hour,
-            w.false_alarms.per_hour,
-            w.disturbance_alarms_per_min,
-            opt(w.alarms_per_detected_fault),
-            faults.join("  ")
+            "{:<dw$}        {}: a sensor named in {:.2} of runs, a model change in {:.2}",
+            "", c.label, c.sensor_alarm_run_fraction, c.model_change_run_fraction
         );
-        for c in &m.changes {
-            let _ = writeln!(
-                s,
-                "{:<dw$}        {}: a sensor named in {:.2} of runs, a model change in {:.2}",
-                "", c.label, c.sensor_alarm_run_fraction, c.model_change_run_fraction
-            );
-        }
     }
+}
+
+/// The legend and the notes under the `evaluate` table.
+fn notes(s: &mut String, results: &[DetectorResult]) {
     let mut kinds: Vec<(String, String)> = Vec::new();
     for p in results {
         for (g, k) in p.generators.iter().zip(&p.kinds) {
@@ -161,7 +172,6 @@ pub fn evaluation(settings: &EvaluationSettings, results: &[DetectorResult]) -> 
             p.detector, p.summary.generator_restarts, p.scenario
         );
     }
-    s
 }
 
 const CONDITIONS: [(Condition, &str, &str); 7] = [

@@ -496,40 +496,68 @@ pub fn check_inputs(
     s.calibration.validate().map_err(EvalError::Settings)?;
     let n = sc.n_samples();
     for p in plans {
-        p.test
-            .validate(n)
-            .map_err(|m| EvalError::Settings(format!("{}: {m}", p.name)))?;
-        p.isolation
-            .validate()
-            .map_err(|m| EvalError::Settings(format!("{}: {m}", p.name)))?;
-        if p.generators.is_empty() || p.generators.iter().any(|&g| g >= gens.len()) {
-            return bad(format!("{}: its generators are not in the list", p.name));
-        }
-        if let Some(rates) = &p.rates
-            && (rates.is_empty()
-                || rates.iter().any(|r| {
-                    !(r.is_finite() && *r > 0.0 && s.calibration.false_alarm_rates.contains(r))
-                }))
-        {
-            return bad(format!(
-                "{}: its budgets {rates:?} must be some of the calibration's {:?}",
-                p.name, s.calibration.false_alarm_rates
-            ));
-        }
-        let channels = p.generators.iter().map(|&g| gens[g].n_residuals()).sum();
-        p.test
-            .validate_channels(channels)
-            .map_err(|m| EvalError::Settings(format!("{}: {m}", p.name)))?;
-        let own = p.generators.iter().map(|&g| &gens[g]);
-        p.isolation
-            .check_model_change(&crate::detection::detector::model_channels(own))
-            .map_err(|m| EvalError::Settings(format!("{}: {m}", p.name)))?;
-        if p.test.kind == TestKind::Adaptive && n as u64 > MAX_ADAPTIVE_SAMPLES {
-            return bad(format!(
-                "the adaptive band stores one band per sample; runs of {n} samples exceed its limit of {MAX_ADAPTIVE_SAMPLES}: use the fixed or online band"
-            ));
-        }
+        check_plan(p, gens, s, n)?;
     }
+    check_work(sc, gens, s)?;
+    for g in gens {
+        check_observer(sc, g)?;
+    }
+    Ok(())
+}
+
+/// One plan against its generators and the settings.
+fn check_plan(
+    p: &DetectorPlan,
+    gens: &[GeneratorConfig],
+    s: &EvaluationSettings,
+    n: usize,
+) -> Result<(), EvalError> {
+    let bad = |m: String| Err(EvalError::Settings(m));
+    p.test
+        .validate(n)
+        .map_err(|m| EvalError::Settings(format!("{}: {m}", p.name)))?;
+    p.isolation
+        .validate()
+        .map_err(|m| EvalError::Settings(format!("{}: {m}", p.name)))?;
+    if p.generators.is_empty() || p.generators.iter().any(|&g| g >= gens.len()) {
+        return bad(format!("{}: its generators are not in the list", p.name));
+    }
+    if let Some(rates) = &p.rates
+        && (rates.is_empty()
+            || rates.iter().any(|r| {
+                !(r.is_finite() && *r > 0.0 && s.calibration.false_alarm_rates.contains(r))
+            }))
+    {
+        return bad(format!(
+            "{}: its budgets {rates:?} must be some of the calibration's {:?}",
+            p.name, s.calibration.false_alarm_rates
+        ));
+    }
+    let channels = p.generators.iter().map(|&g| gens[g].n_residuals()).sum();
+    p.test
+        .validate_channels(channels)
+        .map_err(|m| EvalError::Settings(format!("{}: {m}", p.name)))?;
+    let own = p.generators.iter().map(|&g| &gens[g]);
+    p.isolation
+        .check_model_change(&crate::detection::detector::model_channels(own))
+        .map_err(|m| EvalError::Settings(format!("{}: {m}", p.name)))?;
+    if p.test.kind == TestKind::Adaptive && n as u64 > MAX_ADAPTIVE_SAMPLES {
+        return bad(format!(
+            "the adaptive band stores one band per sample; runs of {n} samples exceed its limit of {MAX_ADAPTIVE_SAMPLES}: use the fixed or online band"
+        ));
+    }
+    Ok(())
+}
+
+/// The runs, integration steps and trace the settings ask for, within the
+/// limits.
+fn check_work(
+    sc: &Scenario,
+    gens: &[GeneratorConfig],
+    s: &EvaluationSettings,
+) -> Result<(), EvalError> {
+    let bad = |m: String| Err(EvalError::Settings(m));
+    let n = sc.n_samples();
     let thr = threshold_runs(sc, s);
     let held = held_out_runs(sc, s);
     for (name, r) in [("threshold runs", thr), ("held-out runs", held)] {
@@ -561,50 +589,53 @@ pub fn check_inputs(
             "run 0's residual trace is kept in memory; runs of {n} samples exceed its limit of {MAX_TRACE_SAMPLES}"
         ));
     }
-    for g in gens {
-        if let GeneratorConfig::Uio {
-            name, params, C, ..
-        } = g
-        {
-            let check = || -> Result<(), String> {
-                let (l, nx) = C.shape();
-                let q = params.F.nrows();
-                let shapes = [
-                    ("F", params.F.shape(), (q, q)),
-                    ("G", params.G.shape(), (q, l)),
-                    ("T", params.T.shape(), (q, nx)),
-                    ("L1", params.L1.shape(), (params.L1.nrows(), q)),
-                    ("L2", params.L2.shape(), (params.L1.nrows(), l)),
-                    ("J", params.J.shape(), (q, sc.plant.n_inputs())),
-                ];
-                for (m, got, want) in shapes {
-                    if got != want {
-                        return Err(format!(
-                            "{m} has shape {}x{} but the plant needs {}x{}",
-                            got.0, got.1, want.0, want.1
-                        ));
-                    }
+    Ok(())
+}
+
+/// An observer's shapes against the plant, and its F stable.
+fn check_observer(sc: &Scenario, g: &GeneratorConfig) -> Result<(), EvalError> {
+    if let GeneratorConfig::Uio {
+        name, params, C, ..
+    } = g
+    {
+        let check = || -> Result<(), String> {
+            let (l, nx) = C.shape();
+            let q = params.F.nrows();
+            let shapes = [
+                ("F", params.F.shape(), (q, q)),
+                ("G", params.G.shape(), (q, l)),
+                ("T", params.T.shape(), (q, nx)),
+                ("L1", params.L1.shape(), (params.L1.nrows(), q)),
+                ("L2", params.L2.shape(), (params.L1.nrows(), l)),
+                ("J", params.J.shape(), (q, sc.plant.n_inputs())),
+            ];
+            for (m, got, want) in shapes {
+                if got != want {
+                    return Err(format!(
+                        "{m} has shape {}x{} but the plant needs {}x{}",
+                        got.0, got.1, want.0, want.1
+                    ));
                 }
-                Ok(())
-            };
-            check().map_err(|message| EvalError::Mismatch {
+            }
+            Ok(())
+        };
+        check().map_err(|message| EvalError::Mismatch {
+            name: name.clone(),
+            scenario: scenario_name(sc),
+            message,
+        })?;
+        let rho = eigenvalues(&params.F)
+            .map(|e| spectral_radius(&e))
+            .map_err(|e| EvalError::Mismatch {
                 name: name.clone(),
                 scenario: scenario_name(sc),
-                message,
+                message: e.to_string(),
             })?;
-            let rho = eigenvalues(&params.F)
-                .map(|e| spectral_radius(&e))
-                .map_err(|e| EvalError::Mismatch {
-                    name: name.clone(),
-                    scenario: scenario_name(sc),
-                    message: e.to_string(),
-                })?;
-            if rho.is_nan() || rho >= 1.0 {
-                return Err(EvalError::Unstable {
-                    name: name.clone(),
-                    rho,
-                });
-            }
+        if rho.is_nan() || rho >= 1.0 {
+            return Err(EvalError::Unstable {
+                name: name.clone(),
+                rho,
+            });
         }
     }
     Ok(())

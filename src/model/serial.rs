@@ -177,77 +177,9 @@ impl SerialArm {
 
     /// The chain of a parsed URDF robot (see [`SerialArm::try_from_urdf`]).
     pub fn try_from_robot(robot: &urdf_rs::Robot) -> Result<Self, FieldError> {
-        let mut links: BTreeMap<&str, &urdf_rs::Link> = BTreeMap::new();
-        for l in &robot.links {
-            if links.insert(l.name.as_str(), l).is_some() {
-                return Err(FieldError::new(
-                    format!("link `{}`", l.name),
-                    "is defined twice",
-                ));
-            }
-        }
-        if links.is_empty() {
-            return Err(FieldError::new("URDF", "has no links"));
-        }
-        let mut child_of: BTreeMap<&str, &urdf_rs::Joint> = BTreeMap::new();
-        let mut from: BTreeMap<&str, &urdf_rs::Joint> = BTreeMap::new();
-        for j in &robot.joints {
-            let field = format!("joint `{}`", j.name);
-            for (role, l) in [("parent", &j.parent.link), ("child", &j.child.link)] {
-                if !links.contains_key(l.as_str()) {
-                    return Err(FieldError::new(
-                        field,
-                        format!("its {role} link `{l}` is not defined"),
-                    ));
-                }
-            }
-            if let Some(other) = child_of.insert(j.child.link.as_str(), j) {
-                return Err(FieldError::new(
-                    field,
-                    format!(
-                        "link `{}` is the child of both joint `{}` and this one: a closed chain, which a serial arm cannot have",
-                        j.child.link, other.name
-                    ),
-                ));
-            }
-            if let Some(other) = from.insert(j.parent.link.as_str(), j) {
-                return Err(FieldError::new(
-                    field,
-                    format!(
-                        "link `{}` is the parent of both joint `{}` and this one: a branched tree, not a serial chain",
-                        j.parent.link, other.name
-                    ),
-                ));
-            }
-        }
-        let roots: Vec<&str> = links
-            .keys()
-            .copied()
-            .filter(|l| !child_of.contains_key(l))
-            .collect();
-        let root = match roots.as_slice() {
-            [r] => *r,
-            [] => {
-                return Err(FieldError::new(
-                    "URDF",
-                    "every link is some joint's child: the joints form a loop",
-                ));
-            }
-            _ => {
-                return Err(FieldError::new(
-                    "URDF",
-                    format!(
-                        "links {} are each the root of a chain: a serial arm has one base",
-                        roots
-                            .iter()
-                            .map(|r| format!("`{r}`"))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
-                ));
-            }
-        };
-
+        let links = link_table(robot)?;
+        let (child_of, from) = joint_tables(robot, &links)?;
+        let root = root_link(&links, &child_of)?;
         let mut bodies: Vec<Body> = Vec::new();
         // Transform from the current moving body's frame (or the base's) to
         // the frame of the link reached so far through fixed joints.
@@ -396,5 +328,99 @@ impl SerialArm {
             JointKind::Revolute => super::spatial::Sv::new(a, Vector3::zeros()),
             JointKind::Prismatic => super::spatial::Sv::new(Vector3::zeros(), a),
         }
+    }
+}
+
+/// A URDF robot's links by name, each defined once.
+fn link_table(robot: &urdf_rs::Robot) -> Result<BTreeMap<&str, &urdf_rs::Link>, FieldError> {
+    let mut links: BTreeMap<&str, &urdf_rs::Link> = BTreeMap::new();
+    for l in &robot.links {
+        if links.insert(l.name.as_str(), l).is_some() {
+            return Err(FieldError::new(
+                format!("link `{}`", l.name),
+                "is defined twice",
+            ));
+        }
+    }
+    if links.is_empty() {
+        return Err(FieldError::new("URDF", "has no links"));
+    }
+    Ok(links)
+}
+
+/// Per link, the joint it is the child of and the one it is the parent of
+/// (at most one each: no closed chains, no branches).
+#[allow(clippy::type_complexity)]
+fn joint_tables<'a>(
+    robot: &'a urdf_rs::Robot,
+    links: &BTreeMap<&str, &urdf_rs::Link>,
+) -> Result<
+    (
+        BTreeMap<&'a str, &'a urdf_rs::Joint>,
+        BTreeMap<&'a str, &'a urdf_rs::Joint>,
+    ),
+    FieldError,
+> {
+    let mut child_of: BTreeMap<&str, &urdf_rs::Joint> = BTreeMap::new();
+    let mut from: BTreeMap<&str, &urdf_rs::Joint> = BTreeMap::new();
+    for j in &robot.joints {
+        let field = format!("joint `{}`", j.name);
+        for (role, l) in [("parent", &j.parent.link), ("child", &j.child.link)] {
+            if !links.contains_key(l.as_str()) {
+                return Err(FieldError::new(
+                    field,
+                    format!("its {role} link `{l}` is not defined"),
+                ));
+            }
+        }
+        if let Some(other) = child_of.insert(j.child.link.as_str(), j) {
+            return Err(FieldError::new(
+                field,
+                format!(
+                    "link `{}` is the child of both joint `{}` and this one: a closed chain, which a serial arm cannot have",
+                    j.child.link, other.name
+                ),
+            ));
+        }
+        if let Some(other) = from.insert(j.parent.link.as_str(), j) {
+            return Err(FieldError::new(
+                field,
+                format!(
+                    "link `{}` is the parent of both joint `{}` and this one: a branched tree, not a serial chain",
+                    j.parent.link, other.name
+                ),
+            ));
+        }
+    }
+    Ok((child_of, from))
+}
+
+/// The one link that is no joint's child: the base.
+fn root_link<'a>(
+    links: &BTreeMap<&'a str, &urdf_rs::Link>,
+    child_of: &BTreeMap<&str, &urdf_rs::Joint>,
+) -> Result<&'a str, FieldError> {
+    let roots: Vec<&str> = links
+        .keys()
+        .copied()
+        .filter(|l| !child_of.contains_key(l))
+        .collect();
+    match roots.as_slice() {
+        [r] => Ok(*r),
+        [] => Err(FieldError::new(
+            "URDF",
+            "every link is some joint's child: the joints form a loop",
+        )),
+        _ => Err(FieldError::new(
+            "URDF",
+            format!(
+                "links {} are each the root of a chain: a serial arm has one base",
+                roots
+                    .iter()
+                    .map(|r| format!("`{r}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )),
     }
 }
