@@ -763,6 +763,143 @@ fn shipped_results(
     Ok(shipped)
 }
 
+/// The study's scenario groups: each calibrated on its first scenario,
+/// evaluated on all of its scenarios.
+struct Groups<'a> {
+    s: &'a StudySettings,
+    ev: &'a EvaluationSettings,
+    scenarios: &'a [Scenario],
+    groups: &'a [Vec<usize>],
+    tests: &'a [TestSettings],
+    other_tests: &'a [TestSettings],
+    isolation: IsolationSettings,
+    shipped_files: &'a [ShippedFile],
+    progress: &'a (dyn Fn(Progress<'_>) + Sync),
+}
+
+impl Groups<'_> {
+    /// The settings of the group whose first scenario is `first`: the
+    /// paper scenario's group is compared at every budget.
+    fn settings(&self, first: usize) -> EvaluationSettings {
+        if first != 0 {
+            self.s.other_evaluation()
+        } else {
+            self.ev.clone()
+        }
+    }
+
+    /// Calibrate every group: the designs' generators `uio`, the EKF with
+    /// the group's noise, and the shipped detectors calibrated on its
+    /// scenario. Returns each group's detectors, and per shipped file the
+    /// group that rebuilt it.
+    #[allow(clippy::type_complexity)]
+    fn calibrate(
+        &self,
+        uio: Vec<GeneratorConfig>,
+    ) -> Result<(Vec<(usize, Vec<Calibrated>)>, Vec<Option<usize>>)> {
+        let Groups {
+            scenarios,
+            tests,
+            other_tests,
+            isolation,
+            shipped_files,
+            progress,
+            ..
+        } = *self;
+        let groups_idx = self.groups;
+        let mut gens = uio;
+        let ekf_index = gens.len();
+        let named =
+            |gens: &[GeneratorConfig], tests: &[TestSettings]| plans_for(gens, tests, isolation);
+        let mut with_group: Vec<Option<usize>> = vec![None; shipped_files.len()];
+        let mut calibrated: Vec<(usize, Vec<Calibrated>)> = Vec::new();
+        let runs_of = |first: usize| {
+            let e = self.settings(first);
+            let sc = &scenarios[first];
+            e.calibration.stats_runs
+                + evaluate::threshold_runs(sc, &e)
+                + evaluate::held_out_runs(sc, &e)
+                + e.calibration.signature_runs
+        };
+        let cal_total: usize = groups_idx.iter().map(|g| runs_of(g[0])).sum();
+        let cal_done = std::sync::atomic::AtomicUsize::new(0);
+        for g in groups_idx {
+            let sc = &scenarios[g[0]];
+            // The ROC figures are of the paper scenario: its group alone
+            // tracks the ROC levels, and it alone is compared at every budget.
+            let ev_g = self.settings(g[0]);
+            gens.truncate(ekf_index);
+            gens.push(
+                GeneratorConfig::ekf(&sc.plant, &sc.noise_variances())
+                    .map_err(|e| crate::files::FileError::invalid(&sc.spec_path, e))?,
+            );
+            let mut plans = named(&gens, if g[0] == 0 { tests } else { other_tests });
+            for (i, f) in shipped_files.iter().enumerate() {
+                let settle = (ev_g.settle / sc.plant.dt).round() as usize;
+                if canonical(&f.scenario.path) == canonical(&sc.path)
+                    && ev_g.calibration.false_alarm_rates.contains(&f.rate)
+                    && f.file.settle == settle
+                {
+                    let first = gens.len();
+                    gens.extend(f.from.generators.iter().cloned());
+                    plans.push(shipped_plan(f, first));
+                    with_group[i] = Some(calibrated.len());
+                }
+            }
+            let before = cal_done.load(std::sync::atomic::Ordering::Relaxed);
+            let cal = evaluate::calibrate(sc, &gens, &plans, &ev_g, &|done, _| {
+                progress(Progress::Runs {
+                    done: before + done,
+                    total: cal_total,
+                })
+            })?;
+            cal_done.store(before + runs_of(g[0]), std::sync::atomic::Ordering::Relaxed);
+            calibrated.push((g[0], cal));
+        }
+        Ok((calibrated, with_group))
+    }
+
+    /// Evaluate each group's detectors on its scenarios.
+    fn evaluate(&self, calibrated: &[(usize, Vec<Calibrated>)]) -> Result<Vec<DetectorResult>> {
+        let Groups {
+            ev,
+            scenarios,
+            shipped_files,
+            progress,
+            ..
+        } = *self;
+        let groups_idx = self.groups;
+        let total = ev.runs * scenarios.len();
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let on_run = || {
+            let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress(Progress::Runs { done: d, total });
+        };
+        let mut full: Vec<DetectorResult> = Vec::new();
+        for (g, (first, cal)) in groups_idx.iter().zip(calibrated) {
+            debug_assert_eq!(g[0], *first);
+            // A shipped detector is evaluated on its own scenario only (the
+            // report's time; `evaluate --detector` runs it on any other).
+            let own: Vec<Calibrated> = cal
+                .iter()
+                .filter(|c| !shipped_files.iter().any(|f| f.file.name == c.name))
+                .cloned()
+                .collect();
+            for &i in g {
+                let sc = &scenarios[i];
+                let e = EvaluationSettings {
+                    keep_trace: i == 0,
+                    track_roc: i == 0,
+                    ..self.settings(g[0])
+                };
+                let detectors = if i == g[0] { cal } else { &own };
+                full.extend(evaluate::evaluate(sc, detectors, &e, &on_run)?);
+            }
+        }
+        Ok(full)
+    }
+}
+
 /// Run the study; `progress` is told as each stage starts and as runs
 /// finish. Every input (spec, published observer, scenarios) is read and
 /// checked first. Nothing is written: see [`write()`].
@@ -789,13 +926,6 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
     let analysis = analysis::analyze(&sys)?;
     let feasible = analysis::select_feasible(&sys)?;
 
-    // Generators and plans.
-    let mut gens = uio_generators(&designs, &sys, &spec_path)?;
-    let ekf_index = gens.len();
-    let other_tests = s.other_tests();
-    let named =
-        |gens: &[GeneratorConfig], tests: &[TestSettings]| plans_for(gens, tests, isolation);
-
     // Shipped detectors calibrated on a group's scenario at one of its
     // budgets are rebuilt with that group: they share its runs.
     // A quick study leaves the detectors of families out (their rebuilds
@@ -804,92 +934,25 @@ pub fn run(s: &StudySettings, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Resul
         .into_iter()
         .filter(|f| !(s.quick && f.robust))
         .collect();
-    let mut with_group: Vec<Option<usize>> = vec![None; shipped_files.len()];
-
+    let other_tests = s.other_tests();
     stage("calibration");
     let groups_idx = groups(&scenarios);
-    // Calibration per group; the EKF's R is the group's noise.
-    let mut calibrated: Vec<(usize, Vec<Calibrated>)> = Vec::new();
-    let group_settings = |first: usize| -> EvaluationSettings {
-        if first != 0 {
-            s.other_evaluation()
-        } else {
-            ev.clone()
-        }
+    let g = Groups {
+        s,
+        ev: &ev,
+        scenarios: &scenarios,
+        groups: &groups_idx,
+        tests: &tests,
+        other_tests: &other_tests,
+        isolation,
+        shipped_files: &shipped_files,
+        progress,
     };
-    let runs_of = |first: usize| {
-        let e = group_settings(first);
-        let sc = &scenarios[first];
-        e.calibration.stats_runs
-            + evaluate::threshold_runs(sc, &e)
-            + evaluate::held_out_runs(sc, &e)
-            + e.calibration.signature_runs
-    };
-    let cal_total: usize = groups_idx.iter().map(|g| runs_of(g[0])).sum();
-    let cal_done = std::sync::atomic::AtomicUsize::new(0);
-    for g in &groups_idx {
-        let sc = &scenarios[g[0]];
-        // The ROC figures are of the paper scenario: its group alone
-        // tracks the ROC levels, and it alone is compared at every budget.
-        let ev_g = group_settings(g[0]);
-        gens.truncate(ekf_index);
-        gens.push(
-            GeneratorConfig::ekf(&sc.plant, &sc.noise_variances())
-                .map_err(|e| crate::files::FileError::invalid(&sc.spec_path, e))?,
-        );
-        let mut plans = named(&gens, if g[0] == 0 { &tests } else { &other_tests });
-        for (i, f) in shipped_files.iter().enumerate() {
-            let settle = (ev_g.settle / sc.plant.dt).round() as usize;
-            if canonical(&f.scenario.path) == canonical(&sc.path)
-                && ev_g.calibration.false_alarm_rates.contains(&f.rate)
-                && f.file.settle == settle
-            {
-                let first = gens.len();
-                gens.extend(f.from.generators.iter().cloned());
-                plans.push(shipped_plan(f, first));
-                with_group[i] = Some(calibrated.len());
-            }
-        }
-        let before = cal_done.load(std::sync::atomic::Ordering::Relaxed);
-        let cal = evaluate::calibrate(sc, &gens, &plans, &ev_g, &|done, _| {
-            progress(Progress::Runs {
-                done: before + done,
-                total: cal_total,
-            })
-        })?;
-        cal_done.store(before + runs_of(g[0]), std::sync::atomic::Ordering::Relaxed);
-        calibrated.push((g[0], cal));
-    }
-
+    let uio = uio_generators(&designs, &sys, &spec_path)?;
+    let (calibrated, with_group) = g.calibrate(uio)?;
     stage("evaluation");
-    let total = ev.runs * scenarios.len();
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let on_run = || {
-        let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-        progress(Progress::Runs { done: d, total });
-    };
-    let mut full: Vec<DetectorResult> = Vec::new();
+    let full = g.evaluate(&calibrated)?;
     let paper = evaluate::scenario_name(&scenarios[0]);
-    for (g, (first, cal)) in groups_idx.iter().zip(&calibrated) {
-        debug_assert_eq!(g[0], *first);
-        // A shipped detector is evaluated on its own scenario only (the
-        // report's time; `evaluate --detector` runs it on any other).
-        let own: Vec<Calibrated> = cal
-            .iter()
-            .filter(|c| !shipped_files.iter().any(|f| f.file.name == c.name))
-            .cloned()
-            .collect();
-        for &i in g {
-            let sc = &scenarios[i];
-            let e = EvaluationSettings {
-                keep_trace: i == 0,
-                track_roc: i == 0,
-                ..group_settings(g[0])
-            };
-            let detectors = if i == g[0] { cal } else { &own };
-            full.extend(evaluate::evaluate(sc, detectors, &e, &on_run)?);
-        }
-    }
     let shipped = shipped_results(s, &shipped_files, &with_group, &calibrated, &full, progress)?;
     stage("robustness");
     let robust_scenarios = robust_scenarios(&s.designs)?;
