@@ -27,13 +27,50 @@
 //!    [`analysis`]: what any UIO can achieve for a structure (normal rank).
 //! 5. [`qp`] (clarabel) solves the convex stages for fixed F / T, [`ga`] the
 //!    genetic algorithm, [`design`] orchestrates the methods (hybrid, ga, qp,
-//!    Chen–Patton analytic) and [`observer`] reads and writes observer files.
+//!    Chen–Patton analytic, bank, kinematic) and reads and writes observer
+//!    files ([`design::ObserverFile`]).
+//! 6. [`observer`] holds the residual generators (the UIO, the EKF
+//!    baseline, the generalized momentum observer); [`detection`] the
+//!    residual tests (the bands of eq. (26)-(29), CUSUM, GLR), their
+//!    thresholds and the streaming detector; [`metrics`] detection, delays,
+//!    isolation and false alarms; [`evaluate`] the calibration, the Monte
+//!    Carlo runs and runs over logs; [`tables`] their text tables.
 //!
-//! 6. [`observer`] also holds the residual generators (the UIO and the EKF
-//!    baseline); [`detection`] the residual tests (the bands of eq. (26)-(29),
-//!    CUSUM, GLR), their thresholds and the streaming detector;
-//!    [`metrics`] detection, delays, isolation and false alarms; and
-//!    [`evaluate`] the calibration and Monte Carlo runs.
+//! ## The front door
+//!
+//! | to | call |
+//! |---|---|
+//! | read a spec | [`spec::DesignSpec::load`] |
+//! | design an observer | [`design::DesignJob`] (or [`design::design`]) |
+//! | pick residual generators | [`evaluate::GeneratorChoice`] |
+//! | calibrate a detector at a budget | [`evaluate::Calibration`] |
+//! | run it, sample by sample or over a log | [`detection::Detector::step`], [`evaluate::run_log`] |
+//! | compare generators and tests on scenarios | [`evaluate::Comparison`] |
+//!
+//! ```
+//! use uio_fdi::detection::DetectorFile;
+//! use uio_fdi::evaluate::{run_log, Calibration, GeneratorChoice};
+//! use uio_fdi::{logs::Log, scenario};
+//!
+//! let sc = scenario::Scenario::load("designs/scenarios/paper.yaml".as_ref())?;
+//! // The EKF's residuals under GLR, at one false alarm a minute (0.1 h of runs).
+//! let gens = GeneratorChoice::default().ekf().build(&sc.plant, &sc.noise_variances())?;
+//! let mut cal = Calibration::new("ekf", gens).budget(60.0);
+//! cal.settings.calibration.hours = Some(0.1);
+//! let file: DetectorFile = cal.on_scenario(&sc, None)?.file(0)?;
+//! // Its alarms on run 0 of the scenario, as a log.
+//! let run = scenario::simulate(&sc, 0)?;
+//! let y = run.samples.iter().flat_map(|s| s.y.to_vec()).collect();
+//! let u = run.samples.iter().flat_map(|s| s.u.to_vec()).collect();
+//! let log = Log::from_samples(0.0, sc.plant.dt, y, u, 4, 2)?;
+//! let out = run_log(&mut file.detector()?, &log, &file.rule.threshold, false)?;
+//! assert!(!out.episodes.is_empty());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! Optional parts are cargo features, on by default: `report` (figures and
+//! the study: plotters, png, a font) and `cli` (the binary: clap,
+//! indicatif). `cargo build --no-default-features --lib` builds the core.
 //!
 //! ## Conventions
 //!

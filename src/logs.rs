@@ -65,6 +65,15 @@ impl Log {
     /// sample, `u` with `inputs`, the first sample at `t0`, `dt` apart. The
     /// same checks as [`read`](Self::read): as many samples in both, finite
     /// values, at least one and at most [`MAX_LOG_SAMPLES`] samples.
+    ///
+    /// ```
+    /// use uio_fdi::logs::Log;
+    /// // Three samples of two sensors and one input, 0.01 s apart.
+    /// let log = Log::from_samples(0.0, 0.01, vec![0.0; 6], vec![1.0; 3], 2, 1)?;
+    /// assert_eq!((log.len(), log.y(2), log.u(2)), (3, &[0.0, 0.0][..], &[1.0][..]));
+    /// assert!(Log::from_samples(0.0, 0.01, vec![0.0; 5], vec![1.0; 3], 2, 1).is_err());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     pub fn from_samples(
         t0: f64,
         dt: f64,

@@ -639,7 +639,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             let logs: Vec<Log> = a
                 .csv
                 .iter()
-                .map(|p| Log::read(p, 4, 2, plant.dt))
+                .map(|p| Log::read(p, plant.n_outputs(), plant.n_inputs(), plant.dt))
                 .collect::<Result<_, FileError>>()?;
             let c = calibration(gens)?.on_logs(&logs);
             (with_notes(c)?, format!("{} log(s)", logs.len()))

@@ -350,6 +350,16 @@ fn require_success(d: QpDesign) -> Result<QpDesign, DesignError> {
 /// Design an observer for `plant` with the settings `s` (the spec's design
 /// section after any command-line overrides). `on_generation(g, best)` is
 /// called after each GA generation.
+///
+/// ```
+/// use uio_fdi::settings::Method;
+/// let spec = uio_fdi::spec::DesignSpec::load("designs/manipulator-2dof.yaml".as_ref())?;
+/// let mut s = spec.design.clone();
+/// s.method = Method::Qp; // the convex stages at one F: fast
+/// let d = uio_fdi::design::design(&spec.plant, &s, &|_, _| {})?;
+/// assert!(d.conditions.spectral_radius < 1.0);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn design(
     plant: &Plant,
     s: &DesignSection,

@@ -895,6 +895,22 @@ impl Replay {
 }
 
 /// A complete detector: generators, core and accommodation.
+///
+/// Fed one sample at a time, as on the robot:
+///
+/// ```
+/// use uio_fdi::detection::DetectorFile;
+/// use uio_fdi::observer::Measurement;
+/// let file = DetectorFile::load("designs/detectors/paper.detector.yaml".as_ref())?;
+/// let mut det = file.detector()?;
+/// let (y, u) = ([0.0; 4], [0.0; 2]); // at rest: q, dq and the torques
+/// for _ in 0..100 {
+///     let alarms = det.step(&Measurement { y: &y, u: &u, truth: None });
+///     assert_eq!(alarms.starts, 0); // no alarm started
+/// }
+/// assert_eq!(det.residuals().len(), det.statistic().len());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub struct Detector {
     gens: GeneratorSet,
     core: DetectorCore,

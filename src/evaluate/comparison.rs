@@ -46,6 +46,26 @@ pub enum ComparisonError {
 
 /// Detectors to compare on scenarios. Fields start at the library's
 /// defaults: every test, default isolation and settings.
+///
+/// ```no_run
+/// use std::path::Path;
+/// use uio_fdi::detection::{TestKind, TestSettings};
+/// use uio_fdi::evaluate::{Comparison, EvalError, GeneratorChoice};
+/// let sc = uio_fdi::scenario::Scenario::load(Path::new("designs/scenarios/paper.yaml"))?;
+/// let gens = GeneratorChoice::default()
+///     .observer_file(Path::new("designs/observers/hybrid.observer.yaml"))?
+///     .ekf();
+/// let mut c = Comparison::new(vec![sc], gens);
+/// c.tests = vec![TestSettings::of(TestKind::Glr)];
+/// c.settings.runs = 20;
+/// let units = c.prepare()?; // every input checked before any run
+/// let results = c.run::<EvalError>(&units, &|| {}, &mut |_, _| Ok(()))?;
+/// for r in &results {
+///     println!("{} on {}: {:.2} false alarms per hour", r.detector, r.scenario,
+///              r.summary.false_alarms_per_hour);
+/// }
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Debug, Clone)]
 pub struct Comparison {
     /// The scenarios evaluated.

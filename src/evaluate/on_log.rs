@@ -81,6 +81,21 @@ pub struct NonFinite {
 /// Run `det` over `log` from its current state; `keep_trace` keeps every
 /// sample's residuals, statistics and alarms (with `threshold` as the
 /// trace's thresholds).
+///
+/// ```
+/// use uio_fdi::{detection::DetectorFile, logs::Log, scenario};
+/// let sc = scenario::Scenario::load("designs/scenarios/paper.yaml".as_ref())?;
+/// let run = scenario::simulate(&sc, 0)?; // sensor faults from 15 s on
+/// let y = run.samples.iter().flat_map(|s| s.y.to_vec()).collect();
+/// let u = run.samples.iter().flat_map(|s| s.u.to_vec()).collect();
+/// let log = Log::from_samples(0.0, sc.plant.dt, y, u, 4, 2)?;
+/// let file = DetectorFile::load("designs/detectors/paper.detector.yaml".as_ref())?;
+/// let out = uio_fdi::evaluate::run_log(&mut file.detector()?, &log, &file.rule.threshold, false)?;
+/// let first = &out.episodes[0].episode;
+/// assert_eq!(first.sensor, Some(0)); // f1, on q1
+/// assert!(first.start as f64 * sc.plant.dt >= 15.0);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn run_log(
     det: &mut Detector,
     log: &Log,

@@ -124,6 +124,19 @@ impl EkfOverrides {
 }
 
 /// Which residual generators a detector or an evaluation uses.
+///
+/// ```
+/// use std::path::Path;
+/// use uio_fdi::evaluate::GeneratorChoice;
+/// let sc = uio_fdi::scenario::Scenario::load(Path::new("designs/scenarios/paper.yaml"))?;
+/// let gens = GeneratorChoice::default()
+///     .observer_file(Path::new("designs/observers/hybrid.observer.yaml"))?
+///     .ekf()
+///     .build(&sc.plant, &sc.noise_variances())?;
+/// let names: Vec<_> = gens.iter().map(|g| g.name()).collect();
+/// assert_eq!(names, ["hybrid", "ekf"]);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Debug, Clone, Default)]
 pub struct GeneratorChoice {
     /// Observer files: (name, the file's path, the file).
@@ -302,6 +315,19 @@ pub fn plans_for(
 
 /// One detector: all `generators`' residuals, concatenated, under one test
 /// at one budget. Fields are public and start at the library's defaults.
+///
+/// ```no_run
+/// use std::path::Path;
+/// use uio_fdi::detection::{TestKind, TestSettings};
+/// use uio_fdi::evaluate::{Calibration, GeneratorChoice};
+/// let sc = uio_fdi::scenario::Scenario::load(Path::new("designs/scenarios/paper.yaml"))?;
+/// let gens = GeneratorChoice::default().ekf().build(&sc.plant, &sc.noise_variances())?;
+/// // CUSUM at one false alarm per hour, on 10 h of fault-free runs.
+/// let cal = Calibration::new("ekf-cusum", gens).test(TestSettings::of(TestKind::Cusum));
+/// let detector = cal.on_scenario(&sc, None)?; // refused if it breaks its budget held out
+/// detector.file(0)?.save(Path::new("ekf-cusum.detector.yaml"))?;
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Debug, Clone)]
 pub struct Calibration {
     /// The detector's name.

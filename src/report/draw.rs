@@ -185,6 +185,11 @@ fn check_curves(figure: &str, curves: &[Curve]) -> Result<(), FigureError> {
 }
 
 /// Stacked panels over a shared x axis (time).
+///
+/// Long (135 lines) on purpose: one chart's drawing in plotters' builder
+/// style, each step on the same chart and coordinate system, whose types
+/// (backend, coordinates, series labels) make the steps awkward to pass
+/// to functions of their own.
 pub fn line_panels(
     figure: &str,
     title: &str,

@@ -446,6 +446,14 @@ pub struct Trace {
 }
 
 /// Simulate run `run` of `scenario` to the end.
+///
+/// ```
+/// let sc = uio_fdi::scenario::Scenario::load("designs/scenarios/paper.yaml".as_ref())?;
+/// let run = uio_fdi::scenario::simulate(&sc, 0)?;
+/// assert_eq!(run.samples.len(), sc.n_samples());
+/// assert_eq!(run.samples[0].y.len(), 4); // q1, q2, dq1, dq2 with noise
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn simulate(scenario: &Scenario, run: u64) -> Result<Trace, SimError> {
     let mut samples = Vec::with_capacity(scenario.n_samples());
     for s in super::samples(scenario, run) {

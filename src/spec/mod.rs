@@ -140,6 +140,13 @@ impl DesignSpec {
     /// Read and validate a design spec file of any plant kind: the paper's
     /// closed-form arm (this schema), a URDF arm (`robot: {urdf: …}`) or a
     /// linear plant (`plant: linear`).
+    ///
+    /// ```
+    /// let spec = uio_fdi::spec::DesignSpec::load("designs/manipulator-2dof.yaml".as_ref())?;
+    /// assert_eq!((spec.plant.n_states(), spec.plant.n_outputs()), (4, 4));
+    /// assert_eq!(spec.plant.dt, 0.01);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     pub fn load(path: &Path) -> Result<Spec> {
         models::load(path)
     }
