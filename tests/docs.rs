@@ -142,3 +142,55 @@ fn every_flag_the_docs_show_is_a_flag_of_its_command() {
         "only {checked} flags found in the docs' commands"
     );
 }
+
+/// Copy `from` into `to`, recursively.
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let dest = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_tree(&e.path(), &dest);
+        } else {
+            std::fs::copy(e.path(), &dest).unwrap();
+        }
+    }
+}
+
+/// docs/examples.md runs as written: every command in a sandbox holding a
+/// copy of designs/, each output as shown.
+#[test]
+fn the_examples_in_the_docs_run_with_the_output_shown() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let case = dir.path().join("examples.md");
+    std::fs::copy(root.join("docs/examples.md"), &case).unwrap();
+    copy_tree(&root.join("designs"), &dir.path().join("examples.in/designs"));
+    // An (empty) expected folder makes trycmd run the commands in a sandbox.
+    std::fs::create_dir(dir.path().join("examples.out")).unwrap();
+    trycmd::TestCases::new()
+        .register_bin("uio-fdi", Path::new(env!("CARGO_BIN_EXE_uio-fdi")))
+        .case(&case)
+        .run();
+}
+
+/// The README's three commands are among the examples that run.
+#[test]
+fn the_readme_s_commands_are_run_by_the_examples() {
+    let readme = read("README.md");
+    let examples = read("docs/examples.md");
+    let ran: Vec<String> = examples
+        .lines()
+        .filter_map(|l| l.strip_prefix("$ "))
+        .map(|c| c.split_whitespace().collect::<Vec<_>>().join(" "))
+        .collect();
+    let shown: Vec<String> = commands(&readme)
+        .into_iter()
+        .map(|c| c.split('#').next().unwrap().split_whitespace().collect::<Vec<_>>().join(" "))
+        .filter(|c| ["simulate", "calibrate", "detect"].iter().any(|s| c.starts_with(&format!("uio-fdi {s} "))))
+        .collect();
+    assert!(shown.len() >= 3, "{shown:?}");
+    for c in &shown {
+        assert!(ran.contains(c), "README's `{c}` is not run by docs/examples.md");
+    }
+}
