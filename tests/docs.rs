@@ -165,7 +165,10 @@ fn the_examples_in_the_docs_run_with_the_output_shown() {
     let dir = tempfile::tempdir().unwrap();
     let case = dir.path().join("examples.md");
     std::fs::copy(root.join("docs/examples.md"), &case).unwrap();
-    copy_tree(&root.join("designs"), &dir.path().join("examples.in/designs"));
+    copy_tree(
+        &root.join("designs"),
+        &dir.path().join("examples.in/designs"),
+    );
     // An (empty) expected folder makes trycmd run the commands in a sandbox.
     std::fs::create_dir(dir.path().join("examples.out")).unwrap();
     trycmd::TestCases::new()
@@ -186,11 +189,25 @@ fn the_readme_s_commands_are_run_by_the_examples() {
         .collect();
     let shown: Vec<String> = commands(&readme)
         .into_iter()
-        .map(|c| c.split('#').next().unwrap().split_whitespace().collect::<Vec<_>>().join(" "))
-        .filter(|c| ["simulate", "calibrate", "detect"].iter().any(|s| c.starts_with(&format!("uio-fdi {s} "))))
+        .map(|c| {
+            c.split('#')
+                .next()
+                .unwrap()
+                .split_whitespace()
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .filter(|c| {
+            ["simulate", "calibrate", "detect"]
+                .iter()
+                .any(|s| c.starts_with(&format!("uio-fdi {s} ")))
+        })
         .collect();
     assert!(shown.len() >= 3, "{shown:?}");
     for c in &shown {
-        assert!(ran.contains(c), "README's `{c}` is not run by docs/examples.md");
+        assert!(
+            ran.contains(c),
+            "README's `{c}` is not run by docs/examples.md"
+        );
     }
 }

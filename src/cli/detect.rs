@@ -2,8 +2,7 @@
 
 use super::{Format, command_line, named, print_stdout, say, to_yaml};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
-use std::io::IsTerminal;
+use indicatif::ProgressBar;
 use std::path::PathBuf;
 use uio_fdi::detection::{
     AutoDrift, ChannelAssignment, Hypotheses, IsolationSettings, Reference, Spread, TestKind,
@@ -354,18 +353,8 @@ pub struct EvaluateArgs {
 }
 
 fn bar(quiet: bool, len: u64, label: &str) -> ProgressBar {
-    if quiet || !std::io::stderr().is_terminal() {
-        return ProgressBar::hidden();
-    }
-    let b = ProgressBar::new(len);
-    b.set_style(
-        ProgressStyle::with_template(&format!(
-            "{label} [{{bar:30}}] run {{pos}}/{{len}} ({{elapsed}}, eta {{eta}})"
-        ))
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    b
+    let template = format!("{label} [{{bar:30}}] run {{pos}}/{{len}} ({{elapsed}}, eta {{eta}})");
+    super::progress_bar(quiet, len, &template)
 }
 
 /// Refuse, before any run, outputs that cannot be written: (path, is a folder).
@@ -434,17 +423,13 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
             "nothing to evaluate: give at least one --observer, --ekf, --momentum or --detector",
         ));
     }
-    let mut s = EvaluationSettings::default();
-    if let Some(v) = a.runs {
-        s.runs = v;
-    }
-    s.seed = a.seed;
-    if let Some(v) = a.horizon {
-        s.horizon = v;
-    }
-    if let Some(v) = a.settle {
-        s.settle = v;
-    }
+    let mut s = EvaluationSettings {
+        seed: a.seed,
+        ..EvaluationSettings::default()
+    };
+    set(&mut s.runs, a.runs);
+    set(&mut s.horizon, a.horizon);
+    set(&mut s.settle, a.settle);
     a.calibration.apply(&mut s);
     s.keep_trace = a.csv_dir.is_some();
     s.keep_intervals = a.alarms_dir.is_some();
@@ -503,16 +488,7 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
         Format::Yaml => to_yaml(&evaluate::EvaluationOutput::new(s, &results)),
         Format::Table => tables::evaluation(s, &results),
     };
-    match &a.output {
-        Some(path) => {
-            out.add_bytes(path, text.as_bytes())?;
-            Ok(out.commit()?)
-        }
-        None => {
-            out.commit()?;
-            print_stdout(&text)
-        }
-    }
+    commit(out, a.output.as_deref(), text.as_bytes())
 }
 
 /// `calibrate`'s arguments.
@@ -578,13 +554,9 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
         ));
     }
     let mut s = EvaluationSettings::default();
-    if let Some(v) = a.settle {
-        s.settle = v;
-    }
+    set(&mut s.settle, a.settle);
     a.calibration.apply(&mut s);
-    if let Some(b) = a.block_seconds {
-        s.calibration.block_seconds = b;
-    }
+    set(&mut s.calibration.block_seconds, a.block_seconds);
     uio_fdi::files::check_output(&a.output, false)?;
     let choice = choice(
         &a.observers,
@@ -715,14 +687,20 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
             .map_err(|e| Error::Report(vec![(p.display().to_string(), e)]))?;
         out.add_bytes(p, &bytes)?;
     }
-    match &a.output {
-        Some(p) => {
-            out.add_bytes(p, &text)?;
+    commit(out, a.output.as_deref(), &text)
+}
+
+/// Write the staged files and `text` to `output` (stdout without one),
+/// all or none.
+fn commit(mut out: OutputSet, output: Option<&std::path::Path>, text: &[u8]) -> Result<()> {
+    match output {
+        Some(path) => {
+            out.add_bytes(path, text)?;
             Ok(out.commit()?)
         }
         None => {
             out.commit()?;
-            print_stdout(&text)
+            print_stdout(text)
         }
     }
 }

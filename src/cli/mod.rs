@@ -4,7 +4,7 @@
 
 mod detect;
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::io::{IsTerminal, Write};
@@ -55,79 +55,16 @@ pub struct Cli {
 enum Command {
     /// Linearise the plant of a design spec at rest and discretise it (eq. 5-9); prints YAML.
     #[command(allow_negative_numbers = true)]
-    Linearize {
-        /// Design spec file (e.g. designs/manipulator-2dof.yaml).
-        spec: PathBuf,
-    },
+    Linearize(LinearizeArgs),
     /// Simulate a scenario on the true nonlinear robot and write the run as CSV.
     #[command(allow_negative_numbers = true)]
-    Simulate {
-        /// Scenario file (e.g. designs/scenarios/paper.yaml).
-        scenario: PathBuf,
-        /// Output CSV: t, true state, measurements, inputs, faults, disturbances.
-        #[arg(long)]
-        csv: PathBuf,
-        /// Run index: selects the noise stream derived from the scenario's seed.
-        #[arg(long, default_value_t = 0)]
-        run: u64,
-        /// Override the scenario's seed.
-        #[arg(long)]
-        seed: Option<u64>,
-    },
+    Simulate(SimulateArgs),
     /// Design an observer (eq. 11) for a spec and write it as YAML.
     #[command(allow_negative_numbers = true)]
-    Design {
-        /// Design spec file.
-        spec: PathBuf,
-        /// Output observer file.
-        #[arg(short, long)]
-        output: PathBuf,
-        /// Method: hybrid, ga, qp, analytic, bank or kinematic (default: the spec's design.method, else hybrid).
-        #[arg(long, value_parser = named::<Method>)]
-        method: Option<Method>,
-        /// Hard conditions: feasible, none, or a list such as 17,20,21.
-        #[arg(long)]
-        hard: Option<HardConditions>,
-        /// GA seed (default: the spec's design.seed).
-        #[arg(long)]
-        seed: Option<u64>,
-        /// GA population (default: the spec's design.ga.population, else 32).
-        #[arg(long)]
-        population: Option<usize>,
-        /// GA generation budget (default: the spec's design.ga.generations, else 60).
-        #[arg(long)]
-        generations: Option<usize>,
-        /// Stop after this many generations without improvement (default: the spec's design.ga.stall_generations, else 20).
-        #[arg(long)]
-        stall_generations: Option<usize>,
-        /// Compensation of the written observer: none (default) or nonlinear (eq. 11 plus T φ(y, u), the one-step model error of the linearisation); the design itself is the same.
-        #[arg(long, value_parser = named::<Compensation>)]
-        compensation: Option<Compensation>,
-        /// Objective of hybrid's search over F: fitness24 (the paper's (24)) or fault-to-noise (1 / the worst fault-to-noise ratio over the band) (default: the spec's design.objective, else fitness24).
-        #[arg(long, value_parser = named::<Objective>)]
-        objective: Option<Objective>,
-        /// Band for fault-to-noise, rad/s, as LOW,HIGH (default: the spec's design.band, else DC).
-        #[arg(long, value_delimiter = ',')]
-        band: Option<Vec<f64>>,
-        /// Poles of the analytic design, comma-separated (default: the spec's design.poles, else ρ* each).
-        #[arg(long, value_delimiter = ',')]
-        poles: Option<Vec<f64>>,
-        /// No progress bar and no summary line.
-        #[arg(long, short)]
-        quiet: bool,
-    },
+    Design(DesignArgs),
     /// Evaluate conditions (16)-(23), the fitness (24) and the transfer gains of an observer file.
     #[command(allow_negative_numbers = true)]
-    Check {
-        /// Observer file.
-        observer: PathBuf,
-        /// Design spec (default: the `spec:` named in the observer file).
-        #[arg(long)]
-        spec: Option<PathBuf>,
-        /// Output format.
-        #[arg(long, value_enum, default_value_t = Format::Table)]
-        format: Format,
-    },
+    Check(CheckArgs),
     /// Evaluate detectors (observers and the EKF under each test, or calibrated detector files) on scenarios at a false-alarm budget: held-out false alarms, detection, delays, isolation.
     #[command(allow_negative_numbers = true)]
     Evaluate(detect::EvaluateArgs),
@@ -139,159 +76,192 @@ enum Command {
     Detect(detect::DetectArgs),
     /// The whole study: design with each method, evaluate every design and the EKF on every shipped scenario, draw figures, write an index.
     #[command(allow_negative_numbers = true)]
-    Report {
-        /// Output folder (default reports).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Folder with the spec, the published observer and scenarios/ (default designs).
-        #[arg(long)]
-        designs: Option<PathBuf>,
-        /// Monte Carlo runs per scenario (default 100, 8 with --quick).
-        #[arg(long)]
-        runs: Option<usize>,
-        /// Fewer runs and generations (tests, CI).
-        #[arg(long)]
-        quick: bool,
-        /// Print nothing but errors (no progress bar, stage lines or summary).
-        #[arg(long, short)]
-        quiet: bool,
-        /// `table` writes the figures and index; `yaml` prints the numbers and writes nothing.
-        #[arg(long, value_enum, default_value_t = Format::Table)]
-        format: Format,
-    },
+    Report(ReportArgs),
     /// What any UIO can achieve for the spec's structure: detectability, isolability, feasible conditions.
     #[command(allow_negative_numbers = true)]
-    Analyze {
-        /// Design spec file.
-        spec: PathBuf,
-        /// Output format.
-        #[arg(long, value_enum, default_value_t = Format::Table)]
-        format: Format,
-        /// Budget of the detectability prediction, false alarms per hour (default 1).
-        #[arg(long)]
-        false_alarm_rate: Option<f64>,
-        /// Delay of the detectability prediction, s (default 0.2).
-        #[arg(long)]
-        within: Option<f64>,
-    },
+    Analyze(AnalyzeArgs),
+}
+
+// `linearize`'s arguments.
+#[derive(Debug, Args)]
+pub(crate) struct LinearizeArgs {
+    /// Design spec file (e.g. designs/manipulator-2dof.yaml).
+    spec: PathBuf,
+}
+
+// `simulate`'s arguments.
+#[derive(Debug, Args)]
+pub(crate) struct SimulateArgs {
+    /// Scenario file (e.g. designs/scenarios/paper.yaml).
+    scenario: PathBuf,
+    /// Output CSV: t, true state, measurements, inputs, faults, disturbances.
+    #[arg(long)]
+    csv: PathBuf,
+    /// Run index: selects the noise stream derived from the scenario's seed.
+    #[arg(long, default_value_t = 0)]
+    run: u64,
+    /// Override the scenario's seed.
+    #[arg(long)]
+    seed: Option<u64>,
+}
+
+// `design`'s arguments.
+#[derive(Debug, Args)]
+pub(crate) struct DesignArgs {
+    /// Design spec file.
+    spec: PathBuf,
+    /// Output observer file.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Method: hybrid, ga, qp, analytic, bank or kinematic (default: the spec's design.method, else hybrid).
+    #[arg(long, value_parser = named::<Method>)]
+    method: Option<Method>,
+    /// Hard conditions: feasible, none, or a list such as 17,20,21.
+    #[arg(long)]
+    hard: Option<HardConditions>,
+    /// GA seed (default: the spec's design.seed).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// GA population (default: the spec's design.ga.population, else 32).
+    #[arg(long)]
+    population: Option<usize>,
+    /// GA generation budget (default: the spec's design.ga.generations, else 60).
+    #[arg(long)]
+    generations: Option<usize>,
+    /// Stop after this many generations without improvement (default: the spec's design.ga.stall_generations, else 20).
+    #[arg(long)]
+    stall_generations: Option<usize>,
+    /// Compensation of the written observer: none (default) or nonlinear (eq. 11 plus T φ(y, u), the one-step model error of the linearisation); the design itself is the same.
+    #[arg(long, value_parser = named::<Compensation>)]
+    compensation: Option<Compensation>,
+    /// Objective of hybrid's search over F: fitness24 (the paper's (24)) or fault-to-noise (1 / the worst fault-to-noise ratio over the band) (default: the spec's design.objective, else fitness24).
+    #[arg(long, value_parser = named::<Objective>)]
+    objective: Option<Objective>,
+    /// Band for fault-to-noise, rad/s, as LOW,HIGH (default: the spec's design.band, else DC).
+    #[arg(long, value_parser = parse_band)]
+    band: Option<[f64; 2]>,
+    /// Poles of the analytic design, comma-separated (default: the spec's design.poles, else ρ* each).
+    #[arg(long, value_delimiter = ',')]
+    poles: Option<Vec<f64>>,
+    /// No progress bar and no summary line.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+// `check`'s arguments.
+#[derive(Debug, Args)]
+pub(crate) struct CheckArgs {
+    /// Observer file.
+    observer: PathBuf,
+    /// Design spec (default: the `spec:` named in the observer file).
+    #[arg(long)]
+    spec: Option<PathBuf>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    format: Format,
+}
+
+// `report`'s arguments.
+#[derive(Debug, Args, Clone)]
+pub(crate) struct ReportArgs {
+    /// Output folder (default reports).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Folder with the spec, the published observer and scenarios/ (default designs).
+    #[arg(long)]
+    designs: Option<PathBuf>,
+    /// Monte Carlo runs per scenario (default 100, 8 with --quick).
+    #[arg(long)]
+    runs: Option<usize>,
+    /// Fewer runs and generations (tests, CI).
+    #[arg(long)]
+    quick: bool,
+    /// Print nothing but errors (no progress bar, stage lines or summary).
+    #[arg(long, short)]
+    quiet: bool,
+    /// `table` writes the figures and index; `yaml` prints the numbers and writes nothing.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    format: Format,
+}
+
+// `analyze`'s arguments.
+#[derive(Debug, Args)]
+pub(crate) struct AnalyzeArgs {
+    /// Design spec file.
+    spec: PathBuf,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    format: Format,
+    /// Budget of the detectability prediction, false alarms per hour (default 1).
+    #[arg(long)]
+    false_alarm_rate: Option<f64>,
+    /// Delay of the detectability prediction, s (default 0.2).
+    #[arg(long)]
+    within: Option<f64>,
 }
 
 /// Run the parsed command.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Linearize { spec } => {
-            let plant = DesignSpec::load(&spec)?.plant;
+        Command::Linearize(a) => {
+            let plant = DesignSpec::load(&a.spec)?.plant;
             print_stdout(to_yaml(&Linearization::of(&plant)?))
         }
-        Command::Simulate {
-            scenario,
-            csv,
-            run,
-            seed,
-        } => {
-            let mut sc = Scenario::load(&scenario)?;
-            if let Some(seed) = seed {
-                sc.seed = seed;
-            }
-            let err = simulate_to_csv(&sc, run, &csv)?;
-            eprintln!(
-                "wrote {} samples ({} s, seed {}, run {run}) to {}",
-                err.samples(),
-                sc.duration,
-                sc.seed,
-                csv.display()
-            );
-            let rms = err.rms();
-            if !rms.is_empty() {
-                let joints: Vec<String> = rms
-                    .iter()
-                    .enumerate()
-                    .map(|(j, e)| format!("joint {} {e:.6} rad", j + 1))
-                    .collect();
-                eprintln!("RMS tracking error q - q_d: {}", joints.join(", "));
-            }
-            Ok(())
-        }
-        Command::Design {
-            spec,
-            output,
-            method,
-            hard,
-            seed,
-            population,
-            generations,
-            stall_generations,
-            compensation,
-            objective,
-            band,
-            poles,
-            quiet,
-        } => {
-            let band = match band.as_deref() {
-                None => None,
-                Some(&[lo, hi]) => Some([lo, hi]),
-                Some(b) => {
-                    let m = format!(
-                        "takes LOW,HIGH (two numbers, rad/s), got {} values",
-                        b.len()
-                    );
-                    return Err(command_line("--band", m));
-                }
-            };
-            let o = DesignOverrides {
-                method,
-                hard,
-                seed,
-                population,
-                generations,
-                stall_generations,
-                objective,
-                band,
-                poles,
-            };
-            let c = compensation.unwrap_or_default();
-            run_design(&spec, &output, o, c, quiet)
-        }
-        Command::Check {
-            observer,
-            spec,
-            format,
-        } => {
-            let (spec_path, report) = design::check_file(&observer, spec.as_deref())?;
-            match format {
+        Command::Simulate(a) => run_simulate(&a),
+        Command::Design(a) => run_design(&a),
+        Command::Check(a) => {
+            let (spec_path, report) = design::check_file(&a.observer, a.spec.as_deref())?;
+            match a.format {
                 Format::Yaml => print_stdout(to_yaml(&report)),
-                Format::Table => print_stdout(tables::check(&observer, &spec_path, &report)),
+                Format::Table => print_stdout(tables::check(&a.observer, &spec_path, &report)),
             }
         }
         Command::Evaluate(a) => detect::run_evaluate(&a),
         Command::Calibrate(a) => detect::run_calibrate(&a),
         Command::Detect(a) => detect::run_detect(&a),
-        Command::Report {
-            out,
-            designs,
-            runs,
-            quick,
-            quiet,
-            format,
-        } => run_report(out, designs, runs, quick, quiet, format),
-        Command::Analyze {
-            spec,
-            format,
-            false_alarm_rate,
-            within,
-        } => run_analyze(spec, format, false_alarm_rate, within),
+        Command::Report(a) => run_report(&a),
+        Command::Analyze(a) => run_analyze(&a),
     }
 }
 
+/// `simulate`: one run of a scenario as CSV.
+fn run_simulate(a: &SimulateArgs) -> Result<()> {
+    let mut sc = Scenario::load(&a.scenario)?;
+    sc.seed = a.seed.unwrap_or(sc.seed);
+    let err = simulate_to_csv(&sc, a.run, &a.csv)?;
+    say(&format!(
+        "wrote {} samples ({} s, seed {}, run {}) to {}",
+        err.samples(),
+        sc.duration,
+        sc.seed,
+        a.run,
+        a.csv.display()
+    ));
+    let rms = err.rms();
+    if !rms.is_empty() {
+        let joints: Vec<String> = rms
+            .iter()
+            .enumerate()
+            .map(|(j, e)| format!("joint {} {e:.6} rad", j + 1))
+            .collect();
+        say(&format!(
+            "RMS tracking error q - q_d: {}",
+            joints.join(", ")
+        ));
+    }
+    Ok(())
+}
+
 /// `report`: the whole study, written to `out`.
-fn run_report(
-    out: Option<PathBuf>,
-    designs: Option<PathBuf>,
-    runs: Option<usize>,
-    quick: bool,
-    quiet: bool,
-    format: Format,
-) -> Result<()> {
+fn run_report(a: &ReportArgs) -> Result<()> {
+    let ReportArgs {
+        out,
+        designs,
+        runs,
+        quick,
+        quiet,
+        format,
+    } = a.clone();
     if runs == Some(0) {
         return Err(command_line("--runs", "must be at least 1"));
     }
@@ -306,17 +276,8 @@ fn run_report(
         quick,
     );
     let terminal = std::io::stderr().is_terminal();
-    let bar = if quiet || !terminal {
-        ProgressBar::hidden()
-    } else {
-        let b = ProgressBar::new(study::STAGES.len() as u64);
-        b.set_style(
-            ProgressStyle::with_template("report [{bar:20}] {pos}/{len} {msg} ({elapsed})")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        b
-    };
+    let template = "report [{bar:20}] {pos}/{len} {msg} ({elapsed})";
+    let bar = progress_bar(quiet, study::STAGES.len() as u64, template);
     let start = std::time::Instant::now();
     // Without a terminal (CI logs, pipes) one line per stage, and
     // within the evaluation stage one per tenth of the runs.
@@ -365,17 +326,12 @@ fn run_report(
 }
 
 /// `analyze`: what any UIO can achieve for the spec's structure.
-fn run_analyze(
-    spec: PathBuf,
-    format: Format,
-    false_alarm_rate: Option<f64>,
-    within: Option<f64>,
-) -> Result<()> {
-    let loaded = DesignSpec::load(&spec)?;
+fn run_analyze(a: &AnalyzeArgs) -> Result<()> {
+    let loaded = DesignSpec::load(&a.spec)?;
     let defaults = PredictionSettings::default();
     let ps = PredictionSettings {
-        false_alarm_rate: false_alarm_rate.unwrap_or(defaults.false_alarm_rate),
-        within_s: within.unwrap_or(defaults.within_s),
+        false_alarm_rate: a.false_alarm_rate.unwrap_or(defaults.false_alarm_rate),
+        within_s: a.within.unwrap_or(defaults.within_s),
     };
     ps.validate(loaded.plant.dt).map_err(|e| {
         let flag = match e.field.as_str() {
@@ -385,9 +341,9 @@ fn run_analyze(
         command_line(flag, e.message)
     })?;
     let r = StructureReport::of(&loaded, ps)?;
-    match format {
+    match a.format {
         Format::Yaml => print_stdout(to_yaml(&r)),
-        Format::Table => print_stdout(tables::structure(&spec, &r)),
+        Format::Table => print_stdout(tables::structure(&a.spec, &r)),
     }
 }
 
@@ -401,6 +357,22 @@ pub(crate) fn command_line(field: &str, message: impl Into<String>) -> Error {
         uio_fdi::fields::FieldError::new(field, message),
     )
     .into()
+}
+
+/// `--band LOW,HIGH`.
+fn parse_band(v: &str) -> std::result::Result<[f64; 2], String> {
+    let b: Vec<f64> = v
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| format!("`{v}`: {e}"))?;
+    match b[..] {
+        [lo, hi] => Ok([lo, hi]),
+        _ => Err(format!(
+            "takes LOW,HIGH (two numbers, rad/s), got {} values",
+            b.len()
+        )),
+    }
 }
 
 /// The flag that sets a design setting, and the spec's key: the value
@@ -417,39 +389,36 @@ fn design_flag(setting: &str) -> String {
     }
 }
 
-fn run_design(
-    spec: &Path,
-    output: &Path,
-    o: DesignOverrides,
-    c: Compensation,
-    quiet: bool,
-) -> Result<()> {
+fn run_design(a: &DesignArgs) -> Result<()> {
+    let o = DesignOverrides {
+        method: a.method,
+        hard: a.hard.clone(),
+        seed: a.seed,
+        population: a.population,
+        generations: a.generations,
+        stall_generations: a.stall_generations,
+        objective: a.objective,
+        band: a.band,
+        poles: a.poles.clone(),
+    };
+    let (spec, output, quiet) = (&a.spec, &a.output, a.quiet);
     let mut job = DesignJob::load(spec)?;
     job.settings = o
         .apply(&job.spec.design, job.system.n())
         .map_err(|e| command_line(&design_flag(&e.field), e.message))?;
     let s = &job.settings;
     let uses_ga = matches!(s.method, Method::Hybrid | Method::Ga);
-    let bar = if quiet || !uses_ga || !std::io::stderr().is_terminal() {
-        ProgressBar::hidden()
-    } else {
-        let b = ProgressBar::new(s.ga.generations as u64 + 1);
-        b.set_style(
-            ProgressStyle::with_template(
-                "{prefix} [{bar:30}] gen {pos}/{len} best {msg} ({elapsed})",
-            )
-            .expect("valid template")
-            .progress_chars("=> "),
-        );
-        b.set_prefix(format!("design {}", s.method));
-        b
-    };
+    let template = format!(
+        "design {} [{{bar:30}}] gen {{pos}}/{{len}} best {{msg}} ({{elapsed}})",
+        s.method
+    );
+    let bar = progress_bar(quiet || !uses_ga, s.ga.generations as u64 + 1, &template);
     let d = job.run(&|g, best| {
         bar.set_position(g as u64 + 1);
         bar.set_message(format!("{best:.4e}"));
     })?;
     bar.finish_and_clear();
-    job.write(&d, output, c)?;
+    job.write(&d, output, a.compensation.unwrap_or_default())?;
     if !quiet {
         say(&format!(
             "{}: method {}, hard {:?}, fitness {:.6e}, spectral radius {:.4}, {} evaluations, {:.2} s\n  {}",
@@ -483,6 +452,16 @@ pub fn in_flags(text: &str) -> String {
         .fold(text.to_string(), |t, (setting, flag)| {
             t.replace(setting, flag)
         })
+}
+
+/// A progress bar on stderr with `template` (indicatif's), hidden when
+/// `quiet` or when stderr is no terminal.
+pub(crate) fn progress_bar(quiet: bool, len: u64, template: &str) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let style = ProgressStyle::with_template(template).expect("valid template");
+    ProgressBar::new(len).with_style(style.progress_chars("=> "))
 }
 
 /// One line (or several) to stderr. A closed stderr is not worth a panic.
