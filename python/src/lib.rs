@@ -8,7 +8,8 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList};
 use std::path::{Path, PathBuf};
-use uio_fdi::design::{DesignJob, DesignOverrides};
+use uio_fdi::design::predict::{PredictionSettings, StructureReport};
+use uio_fdi::design::{self, DesignJob, DesignOverrides};
 use uio_fdi::detection::{self, Alarms, DetectorFile, IsolationSettings, TestKind, TestSettings};
 use uio_fdi::error::Error;
 use uio_fdi::evaluate::{
@@ -17,9 +18,11 @@ use uio_fdi::evaluate::{
 };
 use uio_fdi::files;
 use uio_fdi::logs::Log;
+use uio_fdi::model::Linearization;
 use uio_fdi::observer::{Compensation, Measurement, MomentumSettings};
 use uio_fdi::scenario::{self, Scenario as RsScenario};
 use uio_fdi::settings::Method;
+use uio_fdi::spec::DesignSpec;
 
 pyo3::create_exception!(
     uio_fdi,
@@ -560,40 +563,94 @@ fn compare<'py>(
 }
 
 /// Design an observer for the plant of `spec` (a design spec file) with the
-/// spec's `design:` settings, `method` overriding its method, and write it
-/// to `output`. Returns the design's summary.
+/// spec's `design:` settings, `settings` (a dict with the section's keys)
+/// and `method` laid over them, and write it to `output`, with nonlinear
+/// compensation if asked for. Returns the design's summary.
 #[pyfunction(name = "design")]
-#[pyo3(signature = (spec, output, method = None))]
+#[pyo3(signature = (spec, output, method = None, *, settings = None, compensation = "none"))]
 fn design_observer<'py>(
     py: Python<'py>,
     spec: PathBuf,
     output: PathBuf,
     method: Option<&str>,
+    settings: Option<&Bound<'py, PyDict>>,
+    compensation: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut job = DesignJob::load(&spec).map_err(py_err)?;
+    let base = overridden(&job.spec.design, settings, "settings")?;
     let overrides = DesignOverrides {
-        method: method
-            .map(|m| {
-                serde_yaml::from_str::<Method>(m).map_err(|_| {
-                    input_err(format!(
-                        "method: unknown method `{m}`; one of hybrid, ga, qp, analytic, bank, kinematic"
-                    ))
-                })
-            })
-            .transpose()?,
+        method: method.map(|m| named::<Method>("method", m)).transpose()?,
         ..DesignOverrides::default()
     };
     job.settings = overrides
-        .apply(&job.spec.design, job.system.n())
+        .apply(&base, job.system.n())
         .map_err(|e| input_err(format!("{}: {}", e.field, e.message)))?;
+    let compensation = named::<Compensation>("compensation", compensation)?;
     let d = py.detach(|| job.run(&|_, _| {})).map_err(py_err)?;
-    job.write(&d, &output, Compensation::None).map_err(py_err)?;
+    job.write(&d, &output, compensation).map_err(py_err)?;
     let out = PyDict::new(py);
     out.set_item("method", d.record.method.to_string())?;
     out.set_item("fitness", d.fitness.total)?;
     out.set_item("spectral_radius", d.conditions.spectral_radius)?;
     out.set_item("output", output)?;
     Ok(out)
+}
+
+/// A setting's value by its file name (`fault_to_noise`, `nonlinear`).
+fn named<T: serde::de::DeserializeOwned>(what: &str, v: &str) -> PyResult<T> {
+    serde_yaml::from_str(v).map_err(|e| {
+        let e = e.to_string();
+        input_err(format!(
+            "{what}: {}",
+            e.split(" at line").next().unwrap_or(&e)
+        ))
+    })
+}
+
+/// The plant of `spec` linearised and discretised (what `uio-fdi linearize`
+/// prints).
+#[pyfunction]
+fn linearize<'py>(py: Python<'py>, spec: PathBuf) -> PyResult<Bound<'py, PyAny>> {
+    let plant = DesignSpec::load(&spec).map_err(py_err)?.plant;
+    serialised(py, &Linearization::of(&plant).map_err(py_err)?)
+}
+
+/// Conditions (16)-(23), fitness and gains of the observer file `observer`
+/// against `spec` or the spec it names (what `uio-fdi check` prints).
+#[pyfunction]
+#[pyo3(signature = (observer, spec = None))]
+fn check<'py>(
+    py: Python<'py>,
+    observer: PathBuf,
+    spec: Option<PathBuf>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let (_, report) = design::check_file(&observer, spec.as_deref()).map_err(py_err)?;
+    serialised(py, &report)
+}
+
+/// What any UIO can achieve for the structure of `spec`, and the smallest
+/// step detectable `within` seconds at `false_alarm_rate` per hour (what
+/// `uio-fdi analyze` prints).
+#[pyfunction]
+#[pyo3(signature = (spec, *, false_alarm_rate = 1.0, within = 0.2))]
+fn analyze<'py>(
+    py: Python<'py>,
+    spec: PathBuf,
+    false_alarm_rate: f64,
+    within: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let loaded = DesignSpec::load(&spec).map_err(py_err)?;
+    let settings = PredictionSettings {
+        false_alarm_rate,
+        within_s: within,
+    };
+    settings
+        .validate(loaded.plant.dt)
+        .map_err(|e| input_err(format!("{}: {}", e.field, e.message)))?;
+    let r = py
+        .detach(|| StructureReport::of(&loaded, settings))
+        .map_err(py_err)?;
+    serialised(py, &r)
 }
 
 /// The observer name the library gives the file at `path`.
@@ -613,5 +670,8 @@ fn uio_fdi_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(design_observer, m)?)?;
     m.add_function(wrap_pyfunction!(observer_name, m)?)?;
+    m.add_function(wrap_pyfunction!(linearize, m)?)?;
+    m.add_function(wrap_pyfunction!(check, m)?)?;
+    m.add_function(wrap_pyfunction!(analyze, m)?)?;
     Ok(())
 }

@@ -106,7 +106,7 @@ def test_design_writes_an_observer_the_detector_can_use(tmp_path):
     assert out.exists() and uio_fdi.observer_name(out) == "qp"
     det = uio_fdi.calibrate(PAPER, [out], budget=60.0, hours=0.1, test="cusum")
     assert len(det.threshold) > 0
-    with pytest.raises(uio_fdi.InputError, match="unknown method"):
+    with pytest.raises(uio_fdi.InputError, match="method: unknown variant `magic`"):
         uio_fdi.design(DESIGNS / "manipulator-2dof.yaml", out, method="magic")
 
 
@@ -126,3 +126,17 @@ def test_calibrate_takes_test_and_isolation_settings_as_dicts():
         uio_fdi.calibrate(PAPER, test_settings={"glr": {"wavy": 1}}, **kw)
     with pytest.raises(uio_fdi.InputError, match="isolation"):
         uio_fdi.calibrate(PAPER, isolation={"window": "wide"}, **kw)
+
+
+def test_design_takes_the_spec_s_settings_as_a_dict(tmp_path):
+    out = tmp_path / "ga.observer.yaml"
+    d = uio_fdi.design(
+        DESIGNS / "manipulator-2dof.yaml", out, "hybrid",
+        settings={"ga": {"population": 8, "generations": 2}, "seed": 3},
+    )
+    assert d["method"] == "hybrid" and d["spectral_radius"] < 1.0
+    assert uio_fdi.check(out)["stable"]
+    with pytest.raises(uio_fdi.InputError, match="ga.population"):
+        uio_fdi.design(DESIGNS / "manipulator-2dof.yaml", out, settings={"ga": {"population": 0}})
+    with pytest.raises(uio_fdi.InputError, match="compensation"):
+        uio_fdi.design(DESIGNS / "manipulator-2dof.yaml", out, "qp", compensation="some")

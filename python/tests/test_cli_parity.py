@@ -71,3 +71,22 @@ def test_evaluate_calibrates_the_same_detectors(cli):
     )
     assert ours == text
     assert ours.count("detector: ") == 4
+
+
+def test_linearize_check_and_analyze_give_the_command_s_numbers(cli):
+    spec = DESIGNS / "manipulator-2dof.yaml"
+    lin = uio_fdi.linearize(spec)
+    text = cli("linearize", spec)
+    for name in ("A", "B", "C", "Ac", "Bc"):
+        for row in lin[name]:
+            assert "  - [" + ", ".join(repr(x) for x in row) + "]" in text, (name, row)
+    assert lin["dt"] == 0.01 and lin["discretization"] == "euler"
+    observer = DESIGNS / "observers" / "hybrid.observer.yaml"
+    report = uio_fdi.check(observer)
+    text = cli("check", observer, "--format", "yaml")
+    assert f"spectral_radius: {report['spectral_radius']!r}" in text
+    assert report["stable"] and report["spectral_radius"] < 1.0
+    a = uio_fdi.analyze(spec)
+    assert a["detectable"] == [False, False, True, True]
+    text = cli("analyze", spec, "--format", "yaml")
+    assert "ratio: [" + ", ".join(repr(x) for x in a["prediction"]["ratio"]) + "]" in text
