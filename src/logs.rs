@@ -127,7 +127,7 @@ impl Log {
     }
 
     /// Read a log with `sensors` measurement and `inputs` input columns,
-    /// sampled at `dt` (rows must be `dt` apart within 1e-6 relative).
+    /// sampled at `dt` (rows must be `dt` apart, within 1 % of `dt`).
     pub fn read(path: &Path, sensors: usize, inputs: usize, dt: f64) -> Result<Log> {
         let invalid = |field: String, message: String| FileError::Invalid {
             path: path.to_path_buf(),
@@ -163,27 +163,8 @@ impl Log {
             .split(',')
             .map(|s| s.trim().to_string())
             .collect();
-        let col = |name: &str| -> Result<usize> {
-            header
-                .iter()
-                .position(|h| h == name)
-                .ok_or_else(|| {
-                    invalid(
-                        "header".into(),
-                        format!(
-                            "no column `{name}`: a log needs t, y1..y{sensors} and u1..u{inputs} (found {})",
-                            header.join(",")
-                        ),
-                    )
-                })
-        };
-        let t_col = col("t")?;
-        let y_cols: Vec<usize> = (1..=sensors)
-            .map(|i| col(&format!("y{i}")))
-            .collect::<Result<_>>()?;
-        let u_cols: Vec<usize> = (1..=inputs)
-            .map(|i| col(&format!("u{i}")))
-            .collect::<Result<_>>()?;
+        let (t_col, y_cols, u_cols) =
+            columns(&header, sensors, inputs).map_err(|m| invalid("header".into(), m))?;
         let mut log = Log {
             path: path.to_path_buf(),
             t0: 0.0,
@@ -259,6 +240,30 @@ impl Log {
         }
         Ok(log)
     }
+}
+
+/// The columns of t, y1..y`sensors` and u1..u`inputs` in `header`.
+fn columns(
+    header: &[String],
+    sensors: usize,
+    inputs: usize,
+) -> std::result::Result<(usize, Vec<usize>, Vec<usize>), String> {
+    let col = |name: &str| {
+        header.iter().position(|h| h == name).ok_or_else(|| {
+            format!(
+                "no column `{name}`: a log needs t, y1..y{sensors} and u1..u{inputs} (found {})",
+                header.join(",")
+            )
+        })
+    };
+    let t = col("t")?;
+    let y = (1..=sensors)
+        .map(|i| col(&format!("y{i}")))
+        .collect::<Result<_, _>>()?;
+    let u = (1..=inputs)
+        .map(|i| col(&format!("u{i}")))
+        .collect::<Result<_, _>>()?;
+    Ok((t, y, u))
 }
 
 #[cfg(test)]
