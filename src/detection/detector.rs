@@ -1226,7 +1226,7 @@ impl DetectorFile {
         self.generators
             .iter()
             .enumerate()
-            .map(|(i, g)| g.spec(&format!("generators[{i}]")))
+            .map(|(i, g)| g.config(&format!("generators[{i}]")))
             .collect()
     }
 

@@ -445,7 +445,7 @@ pub enum GeneratorRecord {
 
 impl GeneratorRecord {
     /// The generator, every shape and number checked; `field` prefixes messages.
-    pub fn spec(&self, field: &str) -> Result<GeneratorConfig, FieldError> {
+    pub fn config(&self, field: &str) -> Result<GeneratorConfig, FieldError> {
         match self {
             GeneratorRecord::Uio {
                 name,
