@@ -97,6 +97,22 @@ def calibrate(
     test_settings: Optional[dict[str, Any]] = None,
     isolation: Optional[dict[str, Any]] = None,
 ) -> Detector: ...
+def calibrate_logs(
+    spec: StrPath,
+    logs: Sequence[Union[tuple[Array, Array], tuple[Array, Array, float]]],
+    observers: Sequence[StrPath] = (),
+    *,
+    ekf: bool = False,
+    noise_variance: Optional[Sequence[float]] = None,
+    momentum: bool = False,
+    test: str = "glr",
+    budget: float = 1.0,
+    block_seconds: Optional[float] = None,
+    settle: Optional[float] = None,
+    name: str = "detector",
+    test_settings: Optional[dict[str, Any]] = None,
+    isolation: Optional[dict[str, Any]] = None,
+) -> Detector: ...
 def evaluate(
     scenarios: Sequence[StrPath],
     observers: Sequence[StrPath] = ...,

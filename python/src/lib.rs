@@ -488,6 +488,95 @@ fn calibrate(
     Detector::from_file(c.file(0).map_err(|e| input_err(e.to_string()))?)
 }
 
+/// Calibrate a detector on recorded fault-free logs, as `uio-fdi calibrate
+/// --csv` does: `logs` is a list of `(Y, U)` or `(Y, U, t0)` with one row
+/// per sample (the plant's sensors and inputs, sampled at the spec's dt);
+/// the maxima are taken per block of `block_seconds` (default 60). The EKF
+/// needs the sensors' `noise_variance`. The other arguments are those of
+/// [`calibrate`].
+#[pyfunction]
+#[pyo3(signature = (spec, logs, observers = Vec::new(), *, ekf = false, noise_variance = None, momentum = false, test = "glr", budget = 1.0, block_seconds = None, settle = None, name = "detector", test_settings = None, isolation = None))]
+#[allow(clippy::too_many_arguments)]
+fn calibrate_logs(
+    py: Python<'_>,
+    spec: PathBuf,
+    logs: Vec<Bound<'_, PyAny>>,
+    observers: Vec<PathBuf>,
+    ekf: bool,
+    noise_variance: Option<Vec<f64>>,
+    momentum: bool,
+    test: &str,
+    budget: f64,
+    block_seconds: Option<f64>,
+    settle: Option<f64>,
+    name: &str,
+    test_settings: Option<&Bound<'_, PyDict>>,
+    isolation: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Detector> {
+    let plant = DesignSpec::load(&spec).map_err(py_err)?.plant;
+    let (l, m) = (plant.n_outputs(), plant.n_inputs());
+    // The EKF checks its noise variances; the other generators take none.
+    let noise = match ekf {
+        true => noise_variance.unwrap_or_default(),
+        false => vec![0.0; l],
+    };
+    let gens = choice(observers, ekf, momentum)?
+        .build_for(&plant, &noise, Some(&spec))
+        .map_err(|e| input_err(e.to_string()))?;
+    let logs = logs
+        .iter()
+        .enumerate()
+        .map(|(i, log)| log_of(i, log, plant.dt, l, m))
+        .collect::<PyResult<Vec<Log>>>()?;
+    let test = overridden(
+        &TestSettings::of(test_kind(test)?),
+        test_settings,
+        "test_settings",
+    )?;
+    let isolation = overridden(&IsolationSettings::default(), isolation, "isolation")?;
+    let mut cal = Calibration::new(name, gens)
+        .test(test)
+        .isolation(isolation)
+        .budget(budget);
+    if let Some(b) = block_seconds {
+        cal.settings.calibration.block_seconds = b;
+    }
+    if let Some(s) = settle {
+        cal.settings.settle = s;
+    }
+    let c: Calibrated = py.detach(|| cal.on_logs(&logs)).map_err(py_err)?;
+    Detector::from_file(c.file(0).map_err(|e| input_err(e.to_string()))?)
+}
+
+/// Log `i` of a list: `(Y, U)` or `(Y, U, t0)`, `l` sensors and `m` inputs.
+fn log_of(i: usize, log: &Bound<'_, PyAny>, dt: f64, l: usize, m: usize) -> PyResult<Log> {
+    let bad = |what: String| input_err(format!("logs[{i}]: {what}"));
+    let (ya, ua, t0): (PyReadonlyArray2<'_, f64>, PyReadonlyArray2<'_, f64>, f64) =
+        match log.extract::<(PyReadonlyArray2<'_, f64>, PyReadonlyArray2<'_, f64>)>() {
+            Ok((y, u)) => (y, u, 0.0),
+            Err(_) => log
+                .extract()
+                .map_err(|_| bad("expected (Y, U) or (Y, U, t0) with 2-D float arrays".into()))?,
+        };
+    let (y, u) = (ya.as_array(), ua.as_array());
+    if y.dim().1 != l || u.dim().1 != m {
+        return Err(bad(format!(
+            "the plant has {l} sensors and {m} inputs, Y has {} columns and U {}",
+            y.dim().1,
+            u.dim().1
+        )));
+    }
+    Log::from_samples(
+        t0,
+        dt,
+        y.iter().copied().collect(),
+        u.iter().copied().collect(),
+        l,
+        m,
+    )
+    .map_err(|e| bad(e.to_string()))
+}
+
 /// Compare detectors on `scenarios`' Monte Carlo runs, as `uio-fdi evaluate`
 /// does: the generators of `observers` (observer files), the EKF and the
 /// momentum observer, each under every test of `tests` (names; default
@@ -667,6 +756,7 @@ fn uio_fdi_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
     m.add_class::<Detector>()?;
     m.add_function(wrap_pyfunction!(calibrate, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate_logs, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(design_observer, m)?)?;
     m.add_function(wrap_pyfunction!(observer_name, m)?)?;

@@ -4,6 +4,7 @@ same statistics, to the bit, on the same detector and log."""
 import csv
 
 import numpy as np
+import pytest
 
 import uio_fdi
 from conftest import DESIGNS
@@ -90,3 +91,34 @@ def test_linearize_check_and_analyze_give_the_command_s_numbers(cli):
     assert a["detectable"] == [False, False, True, True]
     text = cli("analyze", spec, "--format", "yaml")
     assert "ratio: [" + ", ".join(repr(x) for x in a["prediction"]["ratio"]) + "]" in text
+
+
+def _log(path):
+    with open(path) as f:
+        data = list(csv.DictReader(f))
+    y = np.array([[float(r[f"y{i}"]) for i in range(1, 5)] for r in data])
+    u = np.array([[float(r[f"u{i}"]) for i in range(1, 3)] for r in data])
+    return y, u, float(data[0]["t"])
+
+
+def test_calibrating_on_logs_gives_the_command_s_detector(cli, tmp_path):
+    spec = DESIGNS / "manipulator-2dof.yaml"
+    observer = DESIGNS / "observers" / "hybrid.observer.yaml"
+    free = DESIGNS / "scenarios" / "fault-free.yaml"
+    logs = []
+    for run in (0, 1):
+        cli("simulate", free, "--run", run, "--csv", tmp_path / f"log{run}.csv")
+        logs.append(tmp_path / f"log{run}.csv")
+    out = tmp_path / "logs.detector.yaml"
+    cli("calibrate", "--csv", *logs, "--spec", spec, "--observer", observer,
+        "--block-seconds", 10, "-o", out, "--quiet")
+    det = uio_fdi.calibrate_logs(spec, [_log(p) for p in logs], [observer],
+                                 block_seconds=10, name="logs")
+    assert det.threshold == uio_fdi.Detector.load(out).threshold
+    mine, theirs = det.to_dict(), uio_fdi.Detector.load(out).to_dict()
+    # The same detector; only the logs' names differ (arrays have none).
+    assert mine["provenance"].pop("source").startswith("2 recorded log(s)")
+    theirs["provenance"].pop("source")
+    assert mine == theirs
+    with pytest.raises(uio_fdi.InputError, match=r"logs\[0\]"):
+        uio_fdi.calibrate_logs(spec, [(np.zeros((10, 3)), np.zeros((10, 2)))], [observer])
