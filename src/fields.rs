@@ -167,3 +167,41 @@ mod tests {
         assert_eq!(e.field, "structure.Df[1][2]");
     }
 }
+
+/// `base` with `over` laid over it, as a file's section overrides the
+/// defaults: maps merged key by key, any other value replaced. The result
+/// is read back as a `T`, so an unknown key or a value of the wrong type
+/// is refused (the message is serde's).
+///
+/// ```
+/// use uio_fdi::detection::{TestKind, TestSettings};
+/// let over = serde_yaml::from_str("{band: {window: 40}, glr: {reference: level}}").unwrap();
+/// let t = uio_fdi::fields::overlay(&TestSettings::of(TestKind::Glr), over).unwrap();
+/// assert_eq!((t.band.window, t.glr.reference.to_string().as_str()), (40, "level"));
+/// assert!(uio_fdi::fields::overlay(&t, serde_yaml::from_str("{band: {windw: 4}}").unwrap()).is_err());
+/// ```
+pub fn overlay<T>(base: &T, over: serde_yaml::Value) -> Result<T, String>
+where
+    T: serde::Serialize + serde::de::DeserializeOwned,
+{
+    let base = serde_yaml::to_value(base).map_err(|e| e.to_string())?;
+    serde_yaml::from_value(merged(base, over)).map_err(|e| e.to_string())
+}
+
+/// `base` with the entries of `over` laid over it, nested maps merged.
+fn merged(base: serde_yaml::Value, over: serde_yaml::Value) -> serde_yaml::Value {
+    use serde_yaml::Value;
+    match (base, over) {
+        (Value::Mapping(mut b), Value::Mapping(o)) => {
+            for (k, v) in o {
+                let next = match b.remove(&k) {
+                    Some(old) => merged(old, v),
+                    None => v,
+                };
+                b.insert(k, next);
+            }
+            Value::Mapping(b)
+        }
+        (_, o) => o,
+    }
+}

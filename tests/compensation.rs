@@ -103,11 +103,11 @@ fn a_compensated_generator_survives_its_detector_file_form() {
     let text = serde_yaml::to_string(&g.record().unwrap()).unwrap();
     assert!(text.contains("compensation:"), "{text}");
     let back: uio_fdi::observer::GeneratorRecord = serde_yaml::from_str(&text).unwrap();
-    assert_eq!(back.spec("generators[0]").unwrap(), g);
+    assert_eq!(back.config("generators[0]").unwrap(), g);
     // A broken record names the field.
     let bad = text.replace("coulomb_smoothing: 0.01", "coulomb_smoothing: -1");
     let back: uio_fdi::observer::GeneratorRecord = serde_yaml::from_str(&bad).unwrap();
-    let e = back.spec("generators[0]").unwrap_err();
+    let e = back.config("generators[0]").unwrap_err();
     assert!(
         e.field.contains("generators[0].compensation"),
         "{}",

@@ -117,24 +117,6 @@ fn from_python(v: &Bound<'_, PyAny>) -> PyResult<serde_yaml::Value> {
     )))
 }
 
-/// `base` with the entries of `over` laid over it, nested maps merged.
-fn merged(base: serde_yaml::Value, over: serde_yaml::Value) -> serde_yaml::Value {
-    use serde_yaml::Value;
-    match (base, over) {
-        (Value::Mapping(mut b), Value::Mapping(o)) => {
-            for (k, v) in o {
-                let next = match b.remove(&k) {
-                    Some(old) => merged(old, v),
-                    None => v,
-                };
-                b.insert(k, next);
-            }
-            Value::Mapping(b)
-        }
-        (_, o) => o,
-    }
-}
-
 /// `defaults` with a dict of overrides from Python, checked as a file's
 /// section would be (unknown keys refused); `what` names it in errors.
 fn overridden<T>(defaults: &T, over: Option<&Bound<'_, PyDict>>, what: &str) -> PyResult<T>
@@ -144,9 +126,7 @@ where
     let Some(over) = over else {
         return Ok(defaults.clone());
     };
-    let base =
-        serde_yaml::to_value(defaults).map_err(|e| ComputationError::new_err(e.to_string()))?;
-    serde_yaml::from_value(merged(base, from_python(over.as_any())?))
+    uio_fdi::fields::overlay(defaults, from_python(over.as_any())?)
         .map_err(|e| input_err(format!("{what}: {e}")))
 }
 
