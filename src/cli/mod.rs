@@ -442,7 +442,7 @@ const SETTING_FLAGS: [(&str, &str); 5] = [
     ("`calibration.false_alarm_rates`", "`--false-alarm-rate`"),
     ("`allow_mismatch`", "`--allow-spec-mismatch`"),
     ("`momentum.bound`", "`--momentum-bound`"),
-    ("`design.poles`", "`--poles` (or the spec's `design.poles`)"),
+    ("`design.poles`", "`--poles`"),
 ];
 
 /// `text` with the library's setting names replaced by the flags.
