@@ -138,36 +138,6 @@ pub fn check_squares(field: &str, m: &DMatrix<f64>) -> Result<(), FieldError> {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn ragged_matrix_is_rejected_with_row_number() {
-        let rows = vec![vec![1.0, 0.0], vec![1.0]];
-        let e = matrix_from_rows("structure.Bd", &rows, (2, None), "x").unwrap_err();
-        assert_eq!(e.field, "structure.Bd");
-        assert!(e.message.contains("row 2 has 1 entries"), "{e}");
-    }
-
-    #[test]
-    fn wrong_shape_names_both_shapes() {
-        let rows = vec![vec![1.0, 0.0]; 3];
-        let e = matrix_from_rows("structure.Bd", &rows, (4, Some(2)), "n x j").unwrap_err();
-        assert!(
-            e.message.contains("3x2") && e.message.contains("4x2"),
-            "{e}"
-        );
-    }
-
-    #[test]
-    fn non_finite_entry_is_located() {
-        let rows = vec![vec![1.0, f64::NAN], vec![0.0, 1.0]];
-        let e = matrix_from_rows("structure.Df", &rows, (2, None), "x").unwrap_err();
-        assert_eq!(e.field, "structure.Df[1][2]");
-    }
-}
-
 /// `base` with `over` laid over it, as a file's section overrides the
 /// defaults: maps merged key by key, any other value replaced. The result
 /// is read back as a `T`, so an unknown key or a value of the wrong type
@@ -203,5 +173,35 @@ fn merged(base: serde_yaml::Value, over: serde_yaml::Value) -> serde_yaml::Value
             Value::Mapping(b)
         }
         (_, o) => o,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ragged_matrix_is_rejected_with_row_number() {
+        let rows = vec![vec![1.0, 0.0], vec![1.0]];
+        let e = matrix_from_rows("structure.Bd", &rows, (2, None), "x").unwrap_err();
+        assert_eq!(e.field, "structure.Bd");
+        assert!(e.message.contains("row 2 has 1 entries"), "{e}");
+    }
+
+    #[test]
+    fn wrong_shape_names_both_shapes() {
+        let rows = vec![vec![1.0, 0.0]; 3];
+        let e = matrix_from_rows("structure.Bd", &rows, (4, Some(2)), "n x j").unwrap_err();
+        assert!(
+            e.message.contains("3x2") && e.message.contains("4x2"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn non_finite_entry_is_located() {
+        let rows = vec![vec![1.0, f64::NAN], vec![0.0, 1.0]];
+        let e = matrix_from_rows("structure.Df", &rows, (2, None), "x").unwrap_err();
+        assert_eq!(e.field, "structure.Df[1][2]");
     }
 }
