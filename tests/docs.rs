@@ -211,3 +211,46 @@ fn the_readme_s_commands_are_run_by_the_examples() {
         );
     }
 }
+
+/// The commands docs/evaluation.md gives for the shipped detectors set the
+/// tests and isolation those files hold (the thresholds take minutes to
+/// fit; `report` rebuilds them from the files' own settings).
+#[test]
+fn the_documented_commands_give_the_shipped_detectors_settings() {
+    #[derive(serde::Deserialize)]
+    struct Settings {
+        test: uio_fdi::detection::TestSettings,
+        isolation: uio_fdi::detection::IsolationSettings,
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut checked = 0;
+    for cmd in commands(&read("docs/evaluation.md")) {
+        let words: Vec<&str> = cmd.split_whitespace().collect();
+        let Some(out) = words.windows(2).find(|w| w[0] == "-o").map(|w| w[1]) else {
+            continue;
+        };
+        if words.get(1) != Some(&"calibrate") || !out.starts_with("designs/detectors/") {
+            continue;
+        }
+        let printed = std::process::Command::new(env!("CARGO_BIN_EXE_uio-fdi"))
+            .current_dir(root)
+            .args(&words[1..])
+            .arg("--print-settings")
+            .output()
+            .unwrap();
+        assert!(
+            printed.status.success(),
+            "{cmd}: {}",
+            String::from_utf8_lossy(&printed.stderr)
+        );
+        let s: Settings = serde_yaml::from_slice(&printed.stdout).unwrap();
+        let shipped = uio_fdi::detection::DetectorFile::load(&root.join(out)).unwrap();
+        assert_eq!(s.test, shipped.test, "{out}: the documented command's test");
+        assert_eq!(
+            s.isolation, shipped.isolation,
+            "{out}: the documented command's isolation"
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 3, "the three documented rebuilds");
+}

@@ -544,6 +544,9 @@ pub struct CalibrateArgs {
     /// No progress bar or summary.
     #[arg(long, short)]
     quiet: bool,
+    /// Print the test and isolation settings the flags give (YAML, as a detector file holds them) and stop.
+    #[arg(long)]
+    print_settings: bool,
 }
 
 pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
@@ -552,6 +555,16 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             "--observer / --ekf / --momentum",
             "a detector needs residuals: give at least one --observer, --ekf or --momentum",
         ));
+    }
+    if a.print_settings {
+        #[derive(serde::Serialize)]
+        struct Settings {
+            test: TestSettings,
+            isolation: IsolationSettings,
+        }
+        let test = a.tests.main_test(a.test, &a.channel_tests);
+        let isolation = a.tests.isolation();
+        return print_stdout(to_yaml(&Settings { test, isolation }));
     }
     let mut s = EvaluationSettings::default();
     set(&mut s.settle, a.settle);
