@@ -309,6 +309,16 @@ pub struct Standardizer {
 }
 
 impl Standardizer {
+    /// Each channel's lag-1 autocorrelation before whitening.
+    pub fn lag1_before(&self) -> Vec<f64> {
+        self.channels.iter().map(|c| c.lag1_before).collect()
+    }
+
+    /// Which channels are zero by design (no signal to test).
+    pub fn zero_by_design(&self) -> Vec<bool> {
+        self.channels.iter().map(|c| c.zero).collect()
+    }
+
     /// The identity on `channels` residuals that are already white with
     /// zero mean and unit variance (no filter).
     pub fn unit(channels: usize) -> Self {

@@ -785,7 +785,7 @@ fn set_thresholds(
     rates: &[f64],
     fitted: bool,
 ) {
-    let zero: Vec<bool> = c.standardizer.channels.iter().map(|ch| ch.zero).collect();
+    let zero = c.standardizer.zero_by_design();
     let active = zero.iter().filter(|z| !**z).count().max(1);
     let tails: Vec<Option<Tail>> = maxima
         .iter()

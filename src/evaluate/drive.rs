@@ -186,12 +186,7 @@ impl Calibrated {
                 tail_checks: self.tail_checks.clone(),
                 budget_held: self.budget_held.get(rule).copied().flatten(),
                 held_out: self.held_out.get(rule).map(|h| h.false_alarms),
-                lag1_before: self
-                    .standardizer
-                    .channels
-                    .iter()
-                    .map(|c| c.lag1_before)
-                    .collect(),
+                lag1_before: self.standardizer.lag1_before(),
                 lag1_after: self.lag1_after.clone(),
                 family: self.family.clone(),
                 changes: self.changes.clone(),

@@ -495,14 +495,9 @@ fn result_of(
         budget_held: c.budget_held.get(rule).copied().flatten(),
         tail_checks: c.tail_checks.clone(),
         thresholds: r.rule.threshold.clone(),
-        lag1_before: c
-            .standardizer
-            .channels
-            .iter()
-            .map(|ch| ch.lag1_before)
-            .collect(),
+        lag1_before: c.standardizer.lag1_before(),
         lag1_after: c.lag1_after.clone(),
-        zero_by_design: c.standardizer.channels.iter().map(|ch| ch.zero).collect(),
+        zero_by_design: c.standardizer.zero_by_design(),
         roc,
         trace: total.trace,
         intervals: iv.0,

@@ -712,14 +712,9 @@ fn calibration_summaries(
                         budget_held: c.budget_held.get(i).copied().flatten(),
                     })
                     .collect(),
-                lag1_before: c
-                    .standardizer
-                    .channels
-                    .iter()
-                    .map(|ch| ch.lag1_before)
-                    .collect(),
+                lag1_before: c.standardizer.lag1_before(),
                 lag1_after: c.lag1_after.clone(),
-                zero_by_design: c.standardizer.channels.iter().map(|ch| ch.zero).collect(),
+                zero_by_design: c.standardizer.zero_by_design(),
                 notes: c.notes.clone(),
             })
         })
