@@ -409,6 +409,35 @@ fn calibrate_on_recorded_logs_says_it_extrapolates() {
         &at("logs.detector.yaml"),
     ]));
     assert!(err.contains("extrapolat"), "{err}");
+    // The EKF on logs needs one valid noise variance per sensor.
+    let spec = repo("designs/manipulator-2dof.yaml");
+    let ekf = |noise: &str| {
+        let log = at("log0.csv");
+        let out = at("ekf.detector.yaml");
+        run(&[
+            "calibrate",
+            "--csv",
+            &log,
+            "--spec",
+            &spec,
+            "--ekf",
+            noise,
+            "-o",
+            &out,
+        ])
+    };
+    assert_fails(
+        &ekf("--noise-variance=0.01,0.01,0.01"),
+        &["--noise-variance", "4 sensors' noise variances, got 3"],
+    );
+    assert_fails(
+        &ekf("--noise-variance=0.01,-0.01,0.01,0.01"),
+        &[
+            "--noise-variance",
+            "noise_variance[1]",
+            "must not be negative",
+        ],
+    );
     // The detector runs on a log with a fault.
     ok(&args(&[
         "simulate",

@@ -229,16 +229,8 @@ fn check_noise(sensors: usize, noise_variance: &[f64]) -> Result<(), GeneratorEr
         );
         return Err(ekf_error(EkfSetting::NoiseVariance, m));
     }
-    match noise_variance
-        .iter()
-        .find(|v| !(v.is_finite() && **v >= 0.0))
-    {
-        Some(v) => Err(ekf_error(
-            EkfSetting::NoiseVariance,
-            format!("noise variances must be non-negative numbers, got {v}"),
-        )),
-        None => Ok(()),
-    }
+    crate::fields::check_non_negative("noise_variance", noise_variance)
+        .map_err(|e| ekf_error(EkfSetting::NoiseVariance, e.to_string()))
 }
 
 /// An observer's name in results: its file name without `.yaml` (or
