@@ -138,6 +138,22 @@ pub fn check_squares(field: &str, m: &DMatrix<f64>) -> Result<(), FieldError> {
     }
 }
 
+/// A setting's value by the name files give it (`fault_to_noise`,
+/// `step_and_ramp`; `-` is taken for `_`). An unknown name is refused
+/// with the known ones.
+///
+/// ```
+/// use uio_fdi::detection::Hypotheses;
+/// assert_eq!(uio_fdi::fields::named::<Hypotheses>("step-and-ramp"), Ok(Hypotheses::StepAndRamp));
+/// assert!(uio_fdi::fields::named::<Hypotheses>("ramp").unwrap_err().contains("`step_and_ramp`"));
+/// ```
+pub fn named<T: serde::de::DeserializeOwned>(v: &str) -> Result<T, String> {
+    serde_yaml::from_str(&v.replace('-', "_")).map_err(|e| {
+        let e = e.to_string();
+        e.split(" at line").next().unwrap_or(&e).to_string()
+    })
+}
+
 /// `base` with `over` laid over it, as a file's section overrides the
 /// defaults: maps merged key by key, any other value replaced. The result
 /// is read back as a `T`, so an unknown key or a value of the wrong type

@@ -34,10 +34,7 @@ pub(crate) enum Format {
 /// for `_` (`fault-to-noise`, `step-and-ramp`). An unknown value is refused
 /// with the list of known ones.
 pub(crate) fn named<T: serde::de::DeserializeOwned>(v: &str) -> std::result::Result<T, String> {
-    serde_yaml::from_str(&v.replace('-', "_")).map_err(|e| {
-        let e = e.to_string();
-        e.split(" at line").next().unwrap_or(&e).replace('_', "-")
-    })
+    uio_fdi::fields::named(v).map_err(|e| e.replace('_', "-"))
 }
 
 /// Unknown input observers for sensor fault detection and isolation on robot manipulators.
@@ -438,6 +435,8 @@ fn run_design(a: &DesignArgs) -> Result<()> {
 /// The library's messages name its settings (`allow_mismatch`,
 /// `momentum.bound`); the command line names the flags that set them.
 const SETTING_FLAGS: [(&str, &str); 5] = [
+    // A phrase, not the bare name: serde lists `spec` among the known
+    // fields of an observer file.
     ("path as `spec`", "path with `--spec SPEC`"),
     ("`calibration.false_alarm_rates`", "`--false-alarm-rate`"),
     ("`allow_mismatch`", "`--allow-spec-mismatch`"),

@@ -438,7 +438,7 @@ impl std::str::FromStr for ChannelAssignment {
             Some(_) if kind != TestKind::Glr => {
                 return Err(format!("`{v}`: only glr takes a reference"));
             }
-            Some(r) => Some(serde_yaml::from_str::<Reference>(r).map_err(|_| {
+            Some(r) => Some(crate::fields::named::<Reference>(r).map_err(|_| {
                 format!("`{v}`: unknown reference `{r}` (level, trend, extrapolated or drift)")
             })?),
         };
