@@ -19,7 +19,7 @@ use uio_fdi::evaluate::{
 use uio_fdi::files;
 use uio_fdi::logs::Log;
 use uio_fdi::model::Linearization;
-use uio_fdi::observer::{Compensation, Measurement, MomentumSettings};
+use uio_fdi::observer::{Compensation, GeneratorConfig, Measurement, MomentumSettings};
 use uio_fdi::scenario::{self, Scenario as RsScenario};
 use uio_fdi::settings::Method;
 use uio_fdi::spec::DesignSpec;
@@ -234,15 +234,33 @@ impl Scenario {
 struct Detector {
     file: DetectorFile,
     runtime: detection::Detector,
+    /// Why it cannot run on measurements alone (a generator needs the
+    /// true state), if so: `step` and `run` refuse with it.
+    needs_truth: Option<String>,
 }
 
 impl Detector {
     fn from_file(file: DetectorFile) -> PyResult<Self> {
         let runtime = file.detector().map_err(|e| input_err(e.to_string()))?;
-        Ok(Self { file, runtime })
+        let needs_truth = file.runs_on_recorded_data().err().map(|e| e.to_string());
+        Ok(Self {
+            file,
+            runtime,
+            needs_truth,
+        })
+    }
+
+    /// Refuse a detector that needs the true state, which measurements
+    /// do not carry.
+    fn check_measurements_suffice(&self) -> PyResult<()> {
+        match &self.needs_truth {
+            Some(m) => Err(input_err(m.clone())),
+            None => Ok(()),
+        }
     }
 
     fn check_sample(&self, y: &[f64], u: &[f64]) -> PyResult<()> {
+        self.check_measurements_suffice()?;
         if y.len() != self.file.sensors || u.len() != self.file.inputs {
             return Err(input_err(format!(
                 "the detector reads {} measurements and {} inputs per sample, got {} and {}",
@@ -334,29 +352,10 @@ impl Detector {
         U: PyReadonlyArray2<'py, f64>,
         t0: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let (ny, nu) = (Y.as_array().dim(), U.as_array().dim());
-        let (ny, nu) = ([ny.0, ny.1], [nu.0, nu.1]);
-        if ny[0] != nu[0] {
-            return Err(input_err(format!(
-                "Y has {} samples and U {}: they must have as many",
-                ny[0], nu[0]
-            )));
-        }
-        if ny[1] != self.file.sensors || nu[1] != self.file.inputs {
-            return Err(input_err(format!(
-                "the detector reads {} measurements and {} inputs per sample, Y has {} columns and U {}",
-                self.file.sensors, self.file.inputs, ny[1], nu[1]
-            )));
-        }
-        let log = Log::from_samples(
-            t0,
-            self.file.dt,
-            Y.as_array().iter().copied().collect(),
-            U.as_array().iter().copied().collect(),
-            self.file.sensors,
-            self.file.inputs,
-        )
-        .map_err(|e| input_err(e.to_string()))?;
+        self.check_measurements_suffice()?;
+        let f = &self.file;
+        let log = log_from_arrays(&Y, &U, t0, f.dt, (f.sensors, f.inputs), "the detector")
+            .map_err(input_err)?;
         let threshold = self.file.rule.threshold.clone();
         let run = evaluate::run_log(&mut self.runtime, &log, &threshold, true)
             .map_err(|e| ComputationError::new_err(e.to_string()))?;
@@ -408,16 +407,36 @@ fn choice(observers: Vec<PathBuf>, ekf: bool, momentum: bool) -> PyResult<Genera
 }
 
 fn test_kind(test: &str) -> PyResult<TestKind> {
-    TestKind::ALL
-        .iter()
-        .copied()
-        .find(|k| k.to_string() == test)
-        .ok_or_else(|| {
-            input_err(format!(
-                "test: unknown test `{test}`; one of {}",
-                TestKind::ALL.map(|k| k.to_string()).join(", ")
-            ))
-        })
+    test.parse()
+        .map_err(|e: String| input_err(format!("test: {e}")))
+}
+
+/// A detector over `gens` named `name`: `test` (a name) with
+/// `test_settings` laid over its defaults, `isolation` over the isolation's,
+/// at `budget` false alarms per hour, with `settle` (s) if given.
+fn calibration(
+    name: &str,
+    gens: Vec<GeneratorConfig>,
+    test: &str,
+    test_settings: Option<&Bound<'_, PyDict>>,
+    isolation: Option<&Bound<'_, PyDict>>,
+    budget: f64,
+    settle: Option<f64>,
+) -> PyResult<Calibration> {
+    let test = overridden(
+        &TestSettings::of(test_kind(test)?),
+        test_settings,
+        "test_settings",
+    )?;
+    let isolation = overridden(&IsolationSettings::default(), isolation, "isolation")?;
+    let mut cal = Calibration::new(name, gens)
+        .test(test)
+        .isolation(isolation)
+        .budget(budget);
+    if let Some(s) = settle {
+        cal.settings.settle = s;
+    }
+    Ok(cal)
 }
 
 /// Calibrate a detector on `scenario`'s fault-free runs (faults removed,
@@ -449,21 +468,9 @@ fn calibrate(
     let gens = choice(observers, ekf, momentum)?
         .build_for(&sc.plant, &sc.noise_variances(), Some(&scenario))
         .map_err(|e| input_err(e.to_string()))?;
-    let test = overridden(
-        &TestSettings::of(test_kind(test)?),
-        test_settings,
-        "test_settings",
-    )?;
-    let isolation = overridden(&IsolationSettings::default(), isolation, "isolation")?;
-    let mut cal = Calibration::new(name, gens)
-        .test(test)
-        .isolation(isolation)
-        .budget(budget);
+    let mut cal = calibration(name, gens, test, test_settings, isolation, budget, settle)?;
     cal.settings.calibration.hours = hours;
     cal.settings.calibration.held_out_hours = held_out_hours;
-    if let Some(s) = settle {
-        cal.settings.settle = s;
-    }
     let c: Calibrated = py.detach(|| cal.on_scenario(&sc, None)).map_err(py_err)?;
     Detector::from_file(c.file(0).map_err(|e| input_err(e.to_string()))?)
 }
@@ -508,21 +515,9 @@ fn calibrate_logs(
         .enumerate()
         .map(|(i, log)| log_of(i, log, plant.dt, l, m))
         .collect::<PyResult<Vec<Log>>>()?;
-    let test = overridden(
-        &TestSettings::of(test_kind(test)?),
-        test_settings,
-        "test_settings",
-    )?;
-    let isolation = overridden(&IsolationSettings::default(), isolation, "isolation")?;
-    let mut cal = Calibration::new(name, gens)
-        .test(test)
-        .isolation(isolation)
-        .budget(budget);
+    let mut cal = calibration(name, gens, test, test_settings, isolation, budget, settle)?;
     if let Some(b) = block_seconds {
         cal.settings.calibration.block_seconds = b;
-    }
-    if let Some(s) = settle {
-        cal.settings.settle = s;
     }
     let c: Calibrated = py.detach(|| cal.on_logs(&logs)).map_err(py_err)?;
     Detector::from_file(c.file(0).map_err(|e| input_err(e.to_string()))?)
@@ -538,23 +533,36 @@ fn log_of(i: usize, log: &Bound<'_, PyAny>, dt: f64, l: usize, m: usize) -> PyRe
                 .extract()
                 .map_err(|_| bad("expected (Y, U) or (Y, U, t0) with 2-D float arrays".into()))?,
         };
-    let (y, u) = (ya.as_array(), ua.as_array());
-    if y.dim().1 != l || u.dim().1 != m {
-        return Err(bad(format!(
-            "the plant has {l} sensors and {m} inputs, Y has {} columns and U {}",
-            y.dim().1,
-            u.dim().1
-        )));
+    log_from_arrays(&ya, &ua, t0, dt, (l, m), "the spec's plant").map_err(bad)
+}
+
+/// A log from `Y` and `U` (one row per sample) as `reader` reads them:
+/// `l` measurements and `m` inputs per sample, `dt` apart from `t0`.
+fn log_from_arrays(
+    y: &PyReadonlyArray2<'_, f64>,
+    u: &PyReadonlyArray2<'_, f64>,
+    t0: f64,
+    dt: f64,
+    (l, m): (usize, usize),
+    reader: &str,
+) -> Result<Log, String> {
+    let (y, u) = (y.as_array(), u.as_array());
+    if y.nrows() != u.nrows() {
+        return Err(format!(
+            "Y has {} samples and U {}: they must have as many",
+            y.nrows(),
+            u.nrows()
+        ));
     }
-    Log::from_samples(
-        t0,
-        dt,
-        y.iter().copied().collect(),
-        u.iter().copied().collect(),
-        l,
-        m,
-    )
-    .map_err(|e| bad(e.to_string()))
+    if y.ncols() != l || u.ncols() != m {
+        return Err(format!(
+            "{reader} reads {l} measurements and {m} inputs per sample, Y has {} columns and U {}",
+            y.ncols(),
+            u.ncols()
+        ));
+    }
+    let (y, u) = (y.iter().copied().collect(), u.iter().copied().collect());
+    Log::from_samples(t0, dt, y, u, l, m).map_err(|e| e.to_string())
 }
 
 /// Compare detectors on `scenarios`' Monte Carlo runs, as `uio-fdi evaluate`
@@ -667,13 +675,7 @@ fn design_observer<'py>(
 
 /// A setting's value by its file name (`fault_to_noise`, `nonlinear`).
 fn named<T: serde::de::DeserializeOwned>(what: &str, v: &str) -> PyResult<T> {
-    serde_yaml::from_str(v).map_err(|e| {
-        let e = e.to_string();
-        input_err(format!(
-            "{what}: {}",
-            e.split(" at line").next().unwrap_or(&e)
-        ))
-    })
+    uio_fdi::fields::named(v).map_err(|e| input_err(format!("{what}: {e}")))
 }
 
 /// The plant of `spec` linearised and discretised (what `uio-fdi linearize`

@@ -140,3 +140,15 @@ def test_design_takes_the_spec_s_settings_as_a_dict(tmp_path):
         uio_fdi.design(DESIGNS / "manipulator-2dof.yaml", out, settings={"ga": {"population": 0}})
     with pytest.raises(uio_fdi.InputError, match="compensation"):
         uio_fdi.design(DESIGNS / "manipulator-2dof.yaml", out, "qp", compensation="some")
+
+
+def test_a_detector_that_needs_the_true_state_refuses_measurements(run0, tmp_path):
+    text = PAPER_DETECTOR.read_text()
+    assert "residual: innovation" in text
+    truth = tmp_path / "truth.detector.yaml"
+    truth.write_text(text.replace("residual: innovation", "residual: state_error"))
+    det = uio_fdi.Detector.load(truth)
+    with pytest.raises(uio_fdi.InputError, match="needs the true state"):
+        det.step(run0["y"][0], run0["u"][0])
+    with pytest.raises(uio_fdi.InputError, match="needs the true state"):
+        det.run(run0["y"], run0["u"])
