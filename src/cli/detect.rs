@@ -86,6 +86,45 @@ impl MomentumArgs {
     }
 }
 
+/// The residual generators, shared by `evaluate` and `calibrate`.
+#[derive(Debug, Args)]
+pub struct GeneratorArgs {
+    /// Observer files: each becomes a residual generator (`calibrate` concatenates their residuals into one test; `evaluate` tests each by every --test).
+    #[arg(long = "observer", num_args = 1..)]
+    observers: Vec<PathBuf>,
+    /// Also the EKF baseline's residuals.
+    #[arg(long)]
+    ekf: bool,
+    #[command(flatten)]
+    ekf_settings: EkfArgs,
+    #[command(flatten)]
+    momentum: MomentumArgs,
+    /// Run observers on scenarios or a plant that differ (dt, dimensions, structure, model) from the one they were designed for.
+    #[arg(long)]
+    allow_spec_mismatch: bool,
+}
+
+impl GeneratorArgs {
+    /// Whether any generator was asked for.
+    fn any(&self) -> bool {
+        !self.observers.is_empty() || self.ekf || self.momentum.momentum
+    }
+
+    /// The residual generators the flags ask for.
+    fn choice(&self) -> Result<GeneratorChoice> {
+        let mut c = GeneratorChoice {
+            ekf: self.ekf.then(|| self.ekf_settings.overrides()),
+            momentum: self.momentum.settings(),
+            allow_mismatch: self.allow_spec_mismatch,
+            ..GeneratorChoice::default()
+        };
+        for p in &self.observers {
+            c = c.observer_file(p).map_err(flagged)?;
+        }
+        Ok(c)
+    }
+}
+
 /// A `--max-drift` value: a rate, or measured from the calibration data.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum MaxDrift {
@@ -294,16 +333,8 @@ pub struct EvaluateArgs {
     /// Scenario files (one or more).
     #[arg(long = "scenario", required = true, num_args = 1..)]
     scenarios: Vec<PathBuf>,
-    /// Observer files: each becomes a residual generator, tested by every --test.
-    #[arg(long = "observer", num_args = 1..)]
-    observers: Vec<PathBuf>,
-    /// Also the EKF baseline.
-    #[arg(long)]
-    ekf: bool,
     #[command(flatten)]
-    ekf_settings: EkfArgs,
-    #[command(flatten)]
-    momentum: MomentumArgs,
+    generators: GeneratorArgs,
     /// Calibrated detector files (`uio-fdi calibrate`), evaluated as they are.
     #[arg(long = "detector", num_args = 1..)]
     detectors: Vec<PathBuf>,
@@ -344,9 +375,6 @@ pub struct EvaluateArgs {
     /// With --alarms-dir: write the raw alarm intervals of each residual instead of the episodes.
     #[arg(long, requires = "alarms_dir")]
     raw_alarms: bool,
-    /// Run observers on scenarios whose plant (dt, dimensions, structure, model) differs from the one they were designed for.
-    #[arg(long)]
-    allow_spec_mismatch: bool,
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
@@ -365,25 +393,6 @@ fn check_outputs(outputs: &[(&Option<PathBuf>, bool)]) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// The residual generators the flags ask for.
-fn choice(
-    observers: &[PathBuf],
-    ekf: Option<&EkfArgs>,
-    momentum: &MomentumArgs,
-    allow_mismatch: bool,
-) -> Result<GeneratorChoice> {
-    let mut c = GeneratorChoice {
-        ekf: ekf.map(EkfArgs::overrides),
-        momentum: momentum.settings(),
-        allow_mismatch,
-        ..GeneratorChoice::default()
-    };
-    for p in observers {
-        c = c.observer_file(p).map_err(flagged)?;
-    }
-    Ok(c)
 }
 
 /// A generator error, with the flag that asked for the generator.
@@ -417,7 +426,7 @@ fn compared(e: ComparisonError) -> Error {
 }
 
 pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
-    if a.observers.is_empty() && !a.ekf && !a.momentum.momentum && a.detectors.is_empty() {
+    if !a.generators.any() && a.detectors.is_empty() {
         return Err(command_line(
             "--observer / --ekf / --momentum / --detector",
             "nothing to evaluate: give at least one --observer, --ekf, --momentum or --detector",
@@ -451,12 +460,7 @@ pub fn run_evaluate(a: &EvaluateArgs) -> Result<()> {
         .iter()
         .map(|p| Scenario::load(p))
         .collect::<Result<_, FileError>>()?;
-    let generators = choice(
-        &a.observers,
-        a.ekf.then_some(&a.ekf_settings),
-        &a.momentum,
-        a.allow_spec_mismatch,
-    )?;
+    let generators = a.generators.choice()?;
     let mut c = Comparison::new(scenarios, generators);
     c.calibrate_on = a
         .calibration_scenario
@@ -509,16 +513,8 @@ pub struct CalibrateArgs {
     /// With --csv: length of the blocks whose maxima are fitted (s; default 60).
     #[arg(long)]
     block_seconds: Option<f64>,
-    /// Observer files: their residuals, concatenated, feed one test.
-    #[arg(long = "observer", num_args = 1..)]
-    observers: Vec<PathBuf>,
-    /// Also the EKF's residuals.
-    #[arg(long)]
-    ekf: bool,
     #[command(flatten)]
-    ekf_settings: EkfArgs,
-    #[command(flatten)]
-    momentum: MomentumArgs,
+    generators: GeneratorArgs,
     /// The test (default glr).
     #[arg(long)]
     test: Option<TestKind>,
@@ -538,9 +534,6 @@ pub struct CalibrateArgs {
     /// Output detector file (`*.detector.yaml`).
     #[arg(short, long)]
     output: PathBuf,
-    /// Run observers on a plant that differs from the one they were designed for.
-    #[arg(long)]
-    allow_spec_mismatch: bool,
     /// No progress bar or summary.
     #[arg(long, short)]
     quiet: bool,
@@ -550,7 +543,7 @@ pub struct CalibrateArgs {
 }
 
 pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
-    if a.observers.is_empty() && !a.ekf && !a.momentum.momentum {
+    if !a.generators.any() {
         return Err(command_line(
             "--observer / --ekf / --momentum",
             "a detector needs residuals: give at least one --observer, --ekf or --momentum",
@@ -571,12 +564,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
     a.calibration.apply(&mut s);
     set(&mut s.calibration.block_seconds, a.block_seconds);
     uio_fdi::files::check_output(&a.output, false)?;
-    let choice = choice(
-        &a.observers,
-        a.ekf.then_some(&a.ekf_settings),
-        &a.momentum,
-        a.allow_spec_mismatch,
-    )?;
+    let choice = a.generators.choice()?;
     let name = a
         .name
         .clone()
@@ -614,7 +602,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             };
             let plant = DesignSpec::load(spec)?.plant;
             // The EKF checks its noise variances; the others take none.
-            let noise = match a.ekf {
+            let noise = match a.generators.ekf {
                 true => a.noise_variance.clone(),
                 false => vec![0.0; plant.n_outputs()],
             };
