@@ -4,7 +4,7 @@
 //! - DEVELOPERS.md shows the module graph as it is (`UIO_FDI_WRITE_GRAPH=1
 //!   cargo test --test tidy` writes it there);
 //! - only `qp` uses clarabel, only `report` plotters, only the URDF loader
-//!   (`model/serial.rs`) urdf_rs;
+//!   (`model/urdf.rs`) urdf_rs;
 //! - the detector's runtime (`observer`, `detection`) never imports the
 //!   design layer or the solvers (`design`, `qp`, `ga`), and `observer`
 //!   reaches none of them through other modules either;
@@ -426,7 +426,7 @@ fn only_their_own_module_uses_the_solver_the_plotter_and_the_urdf_parser() {
     for (name, allowed) in [
         ("clarabel", &["qp/"][..]),
         ("plotters", &["report/"][..]),
-        ("urdf_rs", &["model/serial.rs"][..]),
+        ("urdf_rs", &["model/urdf.rs"][..]),
     ] {
         let bad = users_of(name, allowed);
         assert!(

@@ -17,6 +17,7 @@ mod rnea;
 mod serial;
 mod serial_dynamics;
 pub mod spatial;
+mod urdf;
 
 pub use aba::AbaWorkspace;
 pub use discretize::{DiscreteModel, Discretization, discretize, expm};
@@ -29,6 +30,7 @@ pub use plant::{
 };
 pub use serial::{Body, JointKind, MAX_JOINTS, SerialArm};
 pub use serial_dynamics::SerialWorkspace;
+pub use urdf::ChainSelection;
 
 use nalgebra::{DMatrix, Vector2, Vector4};
 

@@ -1,20 +1,18 @@
-//! A serial-chain arm of revolute and prismatic joints, read from URDF.
+//! A serial-chain arm of revolute and prismatic joints (read from URDF by
+//! [`super::urdf`]).
 //!
-//! Bodies are numbered 1..n from the base; body i moves with joint i. The
-//! chain's geometry is the URDF's: a joint's `origin` places its frame in
-//! the parent link's frame, its `axis` (in its own frame) is the motion
-//! direction, and the child link's frame is the joint frame moved by q.
-//! Links attached by `fixed` joints are lumped into the moving body they
-//! hang from (a tool, a flange), or ignored when they hang from the base.
-//! Gravity and friction are not in URDF's inertial model: they are
-//! settings of the arm ([`SerialArm::with_gravity`], [`SerialArm::with_friction`]).
+//! Bodies are numbered 1..n from the base; body i moves with joint i. A
+//! joint's `tree` transform places its frame in the previous body's frame,
+//! its `axis` (in its own frame) is the motion direction, and the body's
+//! frame is the joint frame moved by q. Gravity and friction are not in
+//! URDF's inertial model: they are settings of the arm
+//! ([`SerialArm::with_gravity`], [`SerialArm::with_friction`]).
 
 #![allow(non_snake_case)]
 
 use super::spatial::{RigidInertia, Xform, axis_angle};
-use crate::fields::{FieldError, num};
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
-use std::collections::BTreeMap;
+use crate::fields::FieldError;
+use nalgebra::{Matrix3, Vector3};
 
 /// The largest number of moving joints an arm may have: two states each,
 /// within [`crate::limits::MAX_PLANT_STATES`].
@@ -42,8 +40,12 @@ pub struct Body {
     pub axis: Vector3<f64>,
     /// From the previous body's frame (or the base) to this joint's frame at q = 0.
     pub tree: Xform<f64>,
-    /// The body's inertia in its own frame, fixed links lumped in.
+    /// The body's inertia in its own frame, with every link fixed or
+    /// locked to it lumped in.
     pub inertia: RigidInertia,
+    /// The URDF's position limits [lower, upper], where it states them
+    /// (not for `continuous` joints).
+    pub limits: Option<[f64; 2]>,
 }
 
 /// A serial-chain arm: the bodies from the base outwards, gravity, and
@@ -60,212 +62,12 @@ pub struct SerialArm {
     pub fd: Vec<f64>,
     /// Coulomb friction per joint (N m or N).
     pub fs: Vec<f64>,
-}
-
-/// A validated URDF link inertia: mass, centre of mass and rotational
-/// inertia about it, in the link frame.
-fn link_inertia(link: &urdf_rs::Link, moving: bool) -> Result<RigidInertia, FieldError> {
-    let field = format!("link `{}`", link.name);
-    let i = &link.inertial;
-    let m = i.mass.value;
-    let bad = |what: String| Err(FieldError::new(field.clone(), what));
-    let all = [
-        m,
-        i.inertia.ixx,
-        i.inertia.ixy,
-        i.inertia.ixz,
-        i.inertia.iyy,
-        i.inertia.iyz,
-        i.inertia.izz,
-    ]
-    .into_iter()
-    .chain(i.origin.xyz.0)
-    .chain(i.origin.rpy.0);
-    if let Some(v) = all.into_iter().find(|v| !v.is_finite()) {
-        return bad(format!(
-            "the inertial element has a non-finite number ({})",
-            num(v)
-        ));
-    }
-    if m < 0.0 || (moving && m == 0.0) {
-        return bad(format!(
-            "mass must be positive{}, got {}",
-            if moving {
-                " (it is moved by a joint)"
-            } else {
-                ""
-            },
-            num(m)
-        ));
-    }
-    let t = &i.inertia;
-    let I = Matrix3::new(
-        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
-    );
-    if m > 0.0 {
-        let eig = SymmetricEigen::try_new(I, 1e-15, 1000).ok_or_else(|| {
-            FieldError::new(
-                field.clone(),
-                "the eigenvalues of its inertia tensor did not converge",
-            )
-        })?;
-        let mut p: Vec<f64> = eig.eigenvalues.iter().copied().collect();
-        p.sort_by(f64::total_cmp);
-        let scale = p[2].abs().max(f64::MIN_POSITIVE);
-        if p[0] <= 1e-12 * scale {
-            return bad(format!(
-                "the inertia tensor is not positive definite (principal moments {}, {}, {})",
-                num(p[0]),
-                num(p[1]),
-                num(p[2])
-            ));
-        }
-        // A real mass distribution has I1 + I2 ≥ I3 for its principal moments.
-        if p[0] + p[1] < p[2] * (1.0 - 1e-9) {
-            return bad(format!(
-                "the principal moments {}, {}, {} break the triangle inequality I1 + I2 >= I3: no mass distribution has them",
-                num(p[0]),
-                num(p[1]),
-                num(p[2])
-            ));
-        }
-    }
-    let R = rpy(&i.origin.rpy.0);
-    Ok(RigidInertia::new(
-        m,
-        Vector3::from(i.origin.xyz.0),
-        R * I * R.transpose(),
-    ))
-}
-
-/// URDF's rpy: R = R_z(yaw) R_y(pitch) R_x(roll).
-fn rpy(v: &[f64; 3]) -> Matrix3<f64> {
-    let [r, p, y] = *v;
-    axis_angle(&Vector3::z(), y) * axis_angle(&Vector3::y(), p) * axis_angle(&Vector3::x(), r)
-}
-
-/// The Plücker transform from a parent frame to a frame placed by `origin`.
-fn placement(origin: &urdf_rs::Pose, field: &str) -> Result<Xform<f64>, FieldError> {
-    if let Some(v) = origin
-        .xyz
-        .0
-        .iter()
-        .chain(&origin.rpy.0)
-        .find(|v| !v.is_finite())
-    {
-        return Err(FieldError::new(
-            field,
-            format!("the origin has a non-finite number ({})", num(*v)),
-        ));
-    }
-    Ok(Xform {
-        E: rpy(&origin.rpy.0).transpose(),
-        r: Vector3::from(origin.xyz.0),
-    })
+    /// The URDF joints off the chain that move, and the positions they are
+    /// locked at (their links are lumped into the chain).
+    pub locked: Vec<(String, f64)>,
 }
 
 impl SerialArm {
-    /// Read a serial chain from URDF text. Refuses (naming the link or
-    /// joint) anything that is not one chain of revolute, continuous,
-    /// prismatic and fixed joints with physical inertias. Gravity and
-    /// friction start at zero.
-    pub fn try_from_urdf(text: &str) -> Result<Self, FieldError> {
-        let robot = urdf_rs::read_from_string(text)
-            .map_err(|e| FieldError::new("URDF", format!("cannot be parsed: {e}")))?;
-        Self::try_from_robot(&robot)
-    }
-
-    /// The chain of a parsed URDF robot (see [`SerialArm::try_from_urdf`]).
-    pub fn try_from_robot(robot: &urdf_rs::Robot) -> Result<Self, FieldError> {
-        let links = link_table(robot)?;
-        let (child_of, from) = joint_tables(robot, &links)?;
-        let root = root_link(&links, &child_of)?;
-        let mut bodies: Vec<Body> = Vec::new();
-        // Transform from the current moving body's frame (or the base's) to
-        // the frame of the link reached so far through fixed joints.
-        let mut pending = Xform::identity();
-        let mut link = root;
-        let mut visited = 0;
-        while let Some(j) = from.get(link) {
-            visited += 1;
-            if visited > robot.joints.len() {
-                return Err(FieldError::new("URDF", "the joints form a loop"));
-            }
-            let field = format!("joint `{}`", j.name);
-            let child = links[j.child.link.as_str()];
-            let place = placement(&j.origin, &field)?;
-            let kind = match j.joint_type {
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
-                    Some(JointKind::Revolute)
-                }
-                urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
-                urdf_rs::JointType::Fixed => None,
-                ref other => {
-                    return Err(FieldError::new(
-                        field,
-                        format!(
-                            "has type {}; a serial arm has only revolute, continuous, prismatic and fixed joints",
-                            format!("{other:?}").to_lowercase()
-                        ),
-                    ));
-                }
-            };
-            match kind {
-                Some(kind) => {
-                    let a = Vector3::from(j.axis.xyz.0);
-                    if !a.iter().all(|v| v.is_finite()) || a.norm() < 1e-12 {
-                        return Err(FieldError::new(
-                            field,
-                            format!(
-                                "its axis {:?} is not a direction (zero, or not finite)",
-                                j.axis.xyz.0
-                            ),
-                        ));
-                    }
-                    if bodies.len() == MAX_JOINTS {
-                        return Err(FieldError::new(
-                            field,
-                            format!("the chain has more than {MAX_JOINTS} moving joints"),
-                        ));
-                    }
-                    bodies.push(Body {
-                        joint: j.name.clone(),
-                        link: child.name.clone(),
-                        kind,
-                        axis: a.normalize(),
-                        tree: pending.then(&place),
-                        inertia: link_inertia(child, true)?,
-                    });
-                    pending = Xform::identity();
-                }
-                None => {
-                    pending = pending.then(&place);
-                    let lumped = link_inertia(child, false)?;
-                    // A fixed link's inertia in the moving body's frame: the
-                    // body frame sees the link through `pending`.
-                    if let Some(b) = bodies.last_mut() {
-                        b.inertia = b.inertia.plus(&lumped.to_parent(&pending));
-                    }
-                }
-            }
-            link = child.name.as_str();
-        }
-        if bodies.is_empty() {
-            return Err(FieldError::new(
-                "URDF",
-                format!("the chain from `{root}` has no moving joint"),
-            ));
-        }
-        let n = bodies.len();
-        Ok(Self {
-            name: robot.name.clone(),
-            bodies,
-            gravity: Vector3::zeros(),
-            fd: vec![0.0; n],
-            fs: vec![0.0; n],
-        })
-    }
-
     /// Number of moving joints.
     pub fn dof(&self) -> usize {
         self.bodies.len()
@@ -306,16 +108,7 @@ impl SerialArm {
             E: b.tree.E.map(T::from_real),
             r: b.tree.r.map(T::from_real),
         };
-        let joint = match b.kind {
-            JointKind::Revolute => Xform {
-                E: axis_angle(&b.axis, q).transpose(),
-                r: Vector3::zeros(),
-            },
-            JointKind::Prismatic => Xform {
-                E: Matrix3::identity(),
-                r: b.axis.map(T::from_real) * q,
-            },
-        };
+        let joint = motion(b.kind, &b.axis, q);
         tree.then(&joint)
     }
 
@@ -331,96 +124,22 @@ impl SerialArm {
     }
 }
 
-/// A URDF robot's links by name, each defined once.
-fn link_table(robot: &urdf_rs::Robot) -> Result<BTreeMap<&str, &urdf_rs::Link>, FieldError> {
-    let mut links: BTreeMap<&str, &urdf_rs::Link> = BTreeMap::new();
-    for l in &robot.links {
-        if links.insert(l.name.as_str(), l).is_some() {
-            return Err(FieldError::new(
-                format!("link `{}`", l.name),
-                "is defined twice",
-            ));
-        }
-    }
-    if links.is_empty() {
-        return Err(FieldError::new("URDF", "has no links"));
-    }
-    Ok(links)
-}
-
-/// Per link, the joint it is the child of and the one it is the parent of
-/// (at most one each: no closed chains, no branches).
-#[allow(clippy::type_complexity)]
-fn joint_tables<'a>(
-    robot: &'a urdf_rs::Robot,
-    links: &BTreeMap<&str, &urdf_rs::Link>,
-) -> Result<
-    (
-        BTreeMap<&'a str, &'a urdf_rs::Joint>,
-        BTreeMap<&'a str, &'a urdf_rs::Joint>,
-    ),
-    FieldError,
-> {
-    let mut child_of: BTreeMap<&str, &urdf_rs::Joint> = BTreeMap::new();
-    let mut from: BTreeMap<&str, &urdf_rs::Joint> = BTreeMap::new();
-    for j in &robot.joints {
-        let field = format!("joint `{}`", j.name);
-        for (role, l) in [("parent", &j.parent.link), ("child", &j.child.link)] {
-            if !links.contains_key(l.as_str()) {
-                return Err(FieldError::new(
-                    field,
-                    format!("its {role} link `{l}` is not defined"),
-                ));
-            }
-        }
-        if let Some(other) = child_of.insert(j.child.link.as_str(), j) {
-            return Err(FieldError::new(
-                field,
-                format!(
-                    "link `{}` is the child of both joint `{}` and this one: a closed chain, which a serial arm cannot have",
-                    j.child.link, other.name
-                ),
-            ));
-        }
-        if let Some(other) = from.insert(j.parent.link.as_str(), j) {
-            return Err(FieldError::new(
-                field,
-                format!(
-                    "link `{}` is the parent of both joint `{}` and this one: a branched tree, not a serial chain",
-                    j.parent.link, other.name
-                ),
-            ));
-        }
-    }
-    Ok((child_of, from))
-}
-
-/// The one link that is no joint's child: the base.
-fn root_link<'a>(
-    links: &BTreeMap<&'a str, &urdf_rs::Link>,
-    child_of: &BTreeMap<&str, &urdf_rs::Joint>,
-) -> Result<&'a str, FieldError> {
-    let roots: Vec<&str> = links
-        .keys()
-        .copied()
-        .filter(|l| !child_of.contains_key(l))
-        .collect();
-    match roots.as_slice() {
-        [r] => Ok(*r),
-        [] => Err(FieldError::new(
-            "URDF",
-            "every link is some joint's child: the joints form a loop",
-        )),
-        _ => Err(FieldError::new(
-            "URDF",
-            format!(
-                "links {} are each the root of a chain: a serial arm has one base",
-                roots
-                    .iter()
-                    .map(|r| format!("`{r}`"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        )),
+/// The motion of a joint of `kind` about or along `axis` by q: from the
+/// joint frame to the child's frame.
+#[inline]
+pub(crate) fn motion<T: super::spatial::Real>(
+    kind: JointKind,
+    axis: &Vector3<f64>,
+    q: T,
+) -> Xform<T> {
+    match kind {
+        JointKind::Revolute => Xform {
+            E: axis_angle(axis, q).transpose(),
+            r: Vector3::zeros(),
+        },
+        JointKind::Prismatic => Xform {
+            E: Matrix3::identity(),
+            r: axis.map(T::from_real) * q,
+        },
     }
 }
