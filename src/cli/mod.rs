@@ -13,11 +13,12 @@ use uio_fdi::design::predict::{PredictionSettings, StructureReport};
 use uio_fdi::design::{self, DesignJob, DesignOverrides};
 use uio_fdi::error::{Error, Result};
 use uio_fdi::files::{self, FileError};
-use uio_fdi::model::Linearization;
+use uio_fdi::model::{ChainSelection, Linearization};
 use uio_fdi::observer::Compensation;
 use uio_fdi::scenario::{Scenario, simulate_to_csv};
 use uio_fdi::settings::{HardConditions, Method, Objective};
-use uio_fdi::spec::DesignSpec;
+use uio_fdi::spec::init::{InitSettings, init};
+use uio_fdi::spec::{DesignSpec, DisturbanceShorthand, FaultShorthand};
 use uio_fdi::study;
 use uio_fdi::tables;
 
@@ -50,6 +51,9 @@ pub struct Cli {
 // argument".
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Write a design spec and a scenario for a URDF arm: the chain from the base to the tip, joints off it locked, PID gains for a bandwidth, faults and disturbances by shorthand.
+    #[command(allow_negative_numbers = true)]
+    Init(InitArgs),
     /// Linearise the plant of a design spec at rest and discretise it (eq. 5-9); prints YAML.
     #[command(allow_negative_numbers = true)]
     Linearize(LinearizeArgs),
@@ -77,6 +81,41 @@ enum Command {
     /// What any UIO can achieve for the spec's structure: detectability, isolability, feasible conditions.
     #[command(allow_negative_numbers = true)]
     Analyze(AnalyzeArgs),
+}
+
+// `init`'s arguments.
+#[derive(Debug, Args)]
+pub(crate) struct InitArgs {
+    /// The arm's URDF file.
+    #[arg(long)]
+    urdf: PathBuf,
+    /// Output design spec; the scenario goes next to it as NAME.scenario.yaml.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// The link the arm is mounted on (default: the URDF's root).
+    #[arg(long)]
+    base: Option<String>,
+    /// The arm's last link (default: where the moving joints stop branching).
+    #[arg(long)]
+    tip: Option<String>,
+    /// Lock a joint off the chain at a position, JOINT=VALUE (repeatable; default 0, or its nearest limit).
+    #[arg(long, value_parser = parse_lock)]
+    lock: Vec<(String, f64)>,
+    /// The rest pose, one value per joint, comma-separated (default zeros).
+    #[arg(long, value_delimiter = ',')]
+    rest: Option<Vec<f64>>,
+    /// Each joint's closed-loop bandwidth, rad/s (default 30; at most 0.5 / dt).
+    #[arg(long)]
+    bandwidth: Option<f64>,
+    /// Sampling period, s (default 0.01).
+    #[arg(long)]
+    dt: Option<f64>,
+    /// Which sensors can fail: sensors, joint-positions or joint-rates (default sensors).
+    #[arg(long, value_parser = named::<FaultShorthand>)]
+    faults: Option<FaultShorthand>,
+    /// Where disturbances enter: joint-torques or joint-positions (default joint-torques).
+    #[arg(long, value_parser = named::<DisturbanceShorthand>)]
+    disturbances: Option<DisturbanceShorthand>,
 }
 
 // `linearize`'s arguments.
@@ -200,6 +239,7 @@ pub(crate) struct AnalyzeArgs {
 /// Run the parsed command.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Init(a) => run_init(&a),
         Command::Linearize(a) => {
             let plant = DesignSpec::load(&a.spec)?.plant;
             print_stdout(to_yaml(&Linearization::of(&plant)?))
@@ -247,6 +287,80 @@ fn run_simulate(a: &SimulateArgs) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// `init`: a spec and a scenario for a URDF arm.
+fn run_init(a: &InitArgs) -> Result<()> {
+    let d = InitSettings::default();
+    let s = InitSettings {
+        selection: ChainSelection {
+            base: a.base.clone(),
+            tip: a.tip.clone(),
+            lock: a.lock.iter().cloned().collect(),
+        },
+        rest: a.rest.clone(),
+        bandwidth: a.bandwidth.unwrap_or(d.bandwidth),
+        dt: a.dt.unwrap_or(d.dt),
+        faults: a.faults.unwrap_or(d.faults),
+        disturbances: a.disturbances.unwrap_or(d.disturbances),
+        ..d
+    };
+    s.validate()
+        .map_err(|e| command_line(&format!("--{}", e.field.replace('_', "-")), e.message))?;
+    let files = init(&a.urdf, &a.output, &s).map_err(|e| match e {
+        FileError::Invalid { source, .. } if is_selection(&source.field) => {
+            command_line(&selection_flag(&source.field), source.message)
+        }
+        // The library names a spec's keys; here the flags set them.
+        FileError::Invalid { path, mut source } => {
+            source.message = source
+                .message
+                .replace("(a spec's robot.tip)", "(--tip)")
+                .replace("(robot.lock)", "(--lock JOINT=VALUE)");
+            FileError::Invalid { path, source }.into()
+        }
+        e => e.into(),
+    })?;
+    files::check_output(&files.spec.0, false)?;
+    files::check_output(&files.scenario.0, false)?;
+    files.write()?;
+    let arm = &files.arm;
+    say(&format!(
+        "wrote {} ({}: {} joints, {} to {}) and {}",
+        files.spec.0.display(),
+        arm.name,
+        arm.dof(),
+        arm.bodies[0].joint,
+        arm.bodies[arm.dof() - 1].joint,
+        files.scenario.0.display()
+    ));
+    for (j, v) in &arm.locked {
+        say(&format!("  locked {j} at {v}"));
+    }
+    Ok(())
+}
+
+/// The chain selection's own fields, which the flags set.
+fn is_selection(field: &str) -> bool {
+    ["base", "tip", "lock."]
+        .iter()
+        .any(|f| field.starts_with(f))
+}
+
+fn selection_flag(field: &str) -> String {
+    match field.split_once('.') {
+        Some((_, joint)) => format!("--lock {joint}"),
+        None => format!("--{field}"),
+    }
+}
+
+/// `--lock JOINT=VALUE`.
+fn parse_lock(v: &str) -> std::result::Result<(String, f64), String> {
+    let (j, x) = v
+        .split_once('=')
+        .ok_or_else(|| format!("`{v}`: takes JOINT=VALUE"))?;
+    let x = x.trim().parse::<f64>().map_err(|e| format!("`{v}`: {e}"))?;
+    Ok((j.trim().to_string(), x))
 }
 
 /// `report`: the whole study, written to `out`.

@@ -52,8 +52,10 @@ pub struct PidGains {
 pub struct Control {
     /// PID gains, one per joint.
     pub pid: PidGains,
-    /// The joint reference q_d(t) = amplitude · sin(omega · t), every joint.
+    /// The joint reference q_d(t) = centre + amplitude · sin(omega · t).
     pub reference: ReferenceSpec,
+    /// The reference's centre per joint (rad or m; zero unless a spec says).
+    pub center: DVector<f64>,
 }
 
 /// The robot of a robot plant.
@@ -238,10 +240,14 @@ impl Plant {
         }
     }
 
-    /// Reference angle and rate at time t (at rest without a controller).
-    pub fn reference_at(&self, t: f64) -> (f64, f64) {
+    /// Reference angle and rate of joint `j` (0-based) at time t (at rest
+    /// without a controller).
+    pub fn reference_at(&self, t: f64, j: usize) -> (f64, f64) {
         match &self.control {
-            Some(c) => c.reference.at(t),
+            Some(c) => {
+                let (q, dq) = c.reference.at(t);
+                (c.center.get(j).copied().unwrap_or(0.0) + q, dq)
+            }
             None => (0.0, 0.0),
         }
     }

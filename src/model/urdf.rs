@@ -48,6 +48,36 @@ pub struct ChainSelection {
     pub lock: BTreeMap<String, f64>,
 }
 
+impl ChainSelection {
+    /// This selection with a lock for every moving joint off the chain that
+    /// has none and follows no `<mimic>`: at 0, or the limit nearest it.
+    /// What `init` writes, so that a spec states every locked position.
+    pub fn completed(&self, text: &str) -> Result<Self, FieldError> {
+        let robot = urdf_rs::read_from_string(text)
+            .map_err(|e| FieldError::new("URDF", format!("cannot be parsed: {e}")))?;
+        let tree = Tree::new(&robot)?;
+        let base = tree.base(self)?;
+        let mut out = self.clone();
+        // Without a tip the chain is where the unlocked joints lead; lock
+        // nothing that would decide it.
+        let tip = match &self.tip {
+            Some(t) => tree.link(t, "tip")?,
+            None => tree.default_tip(base, self)?,
+        };
+        let chain = tree.path(base, tip)?;
+        for j in tree.joints.values() {
+            let on_chain = chain.iter().any(|c| c.name == j.name);
+            if on_chain || kind_of(j)?.is_none() || j.mimic.is_some() || !tree.carried(j, &chain) {
+                continue;
+            }
+            out.lock
+                .entry(j.name.clone())
+                .or_insert_with(|| limits(j).map_or(0.0, |[lo, hi]| 0.0f64.clamp(lo, hi)));
+        }
+        Ok(out)
+    }
+}
+
 impl SerialArm {
     /// Read a serial chain from URDF text: the whole URDF must be one chain
     /// of moving joints (fixed branches are lumped or ignored). See

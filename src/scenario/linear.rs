@@ -90,7 +90,7 @@ impl Iterator for LinearLoop<'_> {
         let mut u = Values::zeros(m);
         match (&mut self.pid, &sc.plant.model) {
             (_, PlantModel::Linear(lp)) => u.fill(lp.input.at(t).0),
-            (Some(pid), _) => pid.control(sc.plant.reference_at(t), &seen, &mut u),
+            (Some(pid), _) => pid.control(super::simulate::reference(&sc.plant, t), &seen, &mut u),
             (None, _) => {}
         }
         let sample = Sample {

@@ -163,6 +163,7 @@ impl<'a, D: Dynamics> ClosedLoop<'a, D> {
 #[derive(Debug, Clone)]
 pub struct Pid {
     gains: crate::model::PidGains,
+    center: Vec<f64>,
     integral: Vec<f64>,
     dt: f64,
 }
@@ -174,24 +175,34 @@ impl Pid {
         Some(Self {
             integral: vec![0.0; c.pid.kp.len()],
             gains: c.pid.clone(),
+            center: c.center.iter().copied().collect(),
             dt: plant.dt,
         })
     }
 
     /// u = K_p e + K_d ė + K_i ∫e with e = q_d − y_q, ė = dq_d/dt − y_dq,
-    /// per joint, into `u`; `seen` is [y_q; y_dq].
+    /// per joint, into `u`; `seen` is [y_q; y_dq], `reference` the sinusoid
+    /// the joints' centres are added to.
     #[inline]
     pub fn control(&mut self, reference: (f64, f64), seen: &[f64], u: &mut [f64]) {
         let (qd, dqd) = reference;
         let n = self.integral.len();
         let g = &self.gains;
         for j in 0..n {
-            let e = qd - seen[j];
+            let e = self.center[j] + qd - seen[j];
             let de = dqd - seen[n + j];
             self.integral[j] += e * self.dt;
             u[j] = g.kp[j] * e + g.kd[j] * de + g.ki[j] * self.integral[j];
         }
     }
+}
+
+/// The sinusoid every joint's reference follows about its centre.
+pub(crate) fn reference(plant: &crate::model::Plant, t: f64) -> (f64, f64) {
+    plant
+        .control
+        .as_ref()
+        .map_or((0.0, 0.0), |c| c.reference.at(t))
 }
 
 /// Sensor faults and noise of a scenario.
@@ -285,7 +296,7 @@ impl<D: Dynamics> ClosedLoop<'_, D> {
             };
         }
         self.pid
-            .control(plant.reference_at(t), &self.seen, &mut self.u);
+            .control(reference(plant, t), &self.seen, &mut self.u);
 
         disturbances(sc, t, &mut self.rate, &mut self.torque);
         out.d.zero_to(joints);
@@ -514,8 +525,8 @@ impl TrackingError {
     }
     /// Add one sample.
     pub fn add(&mut self, scenario: &Scenario, s: &Sample) {
-        let (qd, _) = scenario.plant.reference_at(s.t);
         for (j, acc) in self.sum.iter_mut().enumerate() {
+            let (qd, _) = scenario.plant.reference_at(s.t, j);
             *acc += (s.x[j] - qd).powi(2);
         }
         self.n += 1;

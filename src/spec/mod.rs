@@ -8,6 +8,7 @@
 
 #![allow(non_snake_case)]
 
+pub mod init;
 mod models;
 
 use crate::fields::{
@@ -109,22 +110,60 @@ fn default_discretization() -> Discretization {
     Discretization::Euler
 }
 
-/// Fault and disturbance matrices of eq. (10), as lists of rows.
+/// Fault and disturbance matrices of eq. (10), as lists of rows, or
+/// shorthands for the usual structures of an arm.
+///
+/// ```yaml
+/// structure:
+///   faults: sensors              # or Bf and Df
+///   disturbances: joint_torques  # or Bd and Dd
+/// ```
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StructureSpec {
+    /// Which sensors can fail, instead of `Bf` and `Df`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faults: Option<FaultShorthand>,
+    /// Where the disturbances enter, instead of `Bd` and `Dd`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disturbances: Option<DisturbanceShorthand>,
     /// Fault entry into the state equation (n × r).
-    #[serde(rename = "Bf")]
-    pub bf: Vec<Vec<f64>>,
+    #[serde(rename = "Bf", default, skip_serializing_if = "Option::is_none")]
+    pub bf: Option<Vec<Vec<f64>>>,
     /// Fault entry into the output equation (l × r).
-    #[serde(rename = "Df")]
-    pub df: Vec<Vec<f64>>,
+    #[serde(rename = "Df", default, skip_serializing_if = "Option::is_none")]
+    pub df: Option<Vec<Vec<f64>>>,
     /// Disturbance entry into the state equation (n × j).
-    #[serde(rename = "Bd")]
-    pub bd: Vec<Vec<f64>>,
+    #[serde(rename = "Bd", default, skip_serializing_if = "Option::is_none")]
+    pub bd: Option<Vec<Vec<f64>>>,
     /// Disturbance entry into the output equation (l × j).
-    #[serde(rename = "Dd")]
-    pub dd: Vec<Vec<f64>>,
+    #[serde(rename = "Dd", default, skip_serializing_if = "Option::is_none")]
+    pub dd: Option<Vec<Vec<f64>>>,
+}
+
+/// Sensor faults by shorthand: an additive fault on each sensor named
+/// (`Df` its columns of the identity, `Bf = 0`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FaultShorthand {
+    /// Every sensor.
+    Sensors,
+    /// An arm's joint position sensors (the first half of y = [q; q̇]).
+    JointPositions,
+    /// An arm's joint rate sensors (the second half of y = [q; q̇]).
+    JointRates,
+}
+
+/// Disturbances by shorthand, one per joint of an arm with x = [q; q̇].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DisturbanceShorthand {
+    /// An unknown torque on each joint: `Bd = [0; I]`, whose span is the
+    /// input matrix's (M(q) is invertible).
+    JointTorques,
+    /// An unknown rate on each joint angle, as the paper's `B_d` for the
+    /// 2-DOF arm: `Bd = [I; 0]`.
+    JointPositions,
 }
 
 /// Operating point of the linearisation: joint angles; velocities are zero.
@@ -199,7 +238,7 @@ impl DesignSpec {
         }
         self.compensation.validate("compensation")?;
 
-        let structure = self.structure.validate(N_STATES, N_OUTPUTS)?;
+        let structure = self.structure.validate(N_STATES, N_OUTPUTS, true)?;
 
         let plant = Plant {
             model: PlantModel::Arm(Arm::TwoLink(TwoLinkArm::new(r.p, r.fd, r.fs))),
@@ -212,6 +251,7 @@ impl DesignSpec {
                     ki: DVector::from_column_slice(&c.ki),
                 },
                 reference: self.reference,
+                center: DVector::zeros(2),
             }),
             dt: self.sampling.dt,
             discretization: self.sampling.discretization,
@@ -261,10 +301,13 @@ impl StructureSpec {
         &self,
         n: usize,
         l: usize,
+        arm: bool,
     ) -> std::result::Result<Structure, FieldError> {
+        let (df, bf) = self.fault_rows(n, l, arm)?;
+        let (bd, dd) = self.disturbance_rows(n, l, arm)?;
         let Df = matrix_from_rows(
             "structure.Df",
-            &self.df,
+            &df,
             (l, None),
             &format!("l x r: l = {l} sensors, r faults"),
         )?;
@@ -272,13 +315,13 @@ impl StructureSpec {
         let r = Df.ncols();
         let Bf = matrix_from_rows(
             "structure.Bf",
-            &self.bf,
+            &bf,
             (n, Some(r)),
             &format!("n x r: n = {n} states, r = {r} faults from Df"),
         )?;
         let Bd = matrix_from_rows(
             "structure.Bd",
-            &self.bd,
+            &bd,
             (n, None),
             &format!("n x j: n = {n} states, j disturbances"),
         )?;
@@ -286,7 +329,7 @@ impl StructureSpec {
         let j = Bd.ncols();
         let Dd = matrix_from_rows(
             "structure.Dd",
-            &self.dd,
+            &dd,
             (l, Some(j)),
             &format!("l x j: l = {l} sensors, j = {j} disturbances from Bd"),
         )?;
@@ -299,6 +342,79 @@ impl StructureSpec {
             check_squares(field, m)?;
         }
         Ok(Structure { Bf, Df, Bd, Dd })
+    }
+
+    /// `Df` and `Bf`, as written or from the shorthand.
+    fn fault_rows(
+        &self,
+        n: usize,
+        l: usize,
+        arm: bool,
+    ) -> std::result::Result<(Rows, Rows), FieldError> {
+        let given = (self.df.clone(), self.bf.clone());
+        let Some(f) = self.faults else {
+            return match given {
+                (Some(df), Some(bf)) => Ok((df, bf)),
+                _ => Err(FieldError::new(
+                    "structure",
+                    "needs the faults: `faults: sensors` (or joint_positions, joint_rates), or the matrices Df and Bf",
+                )),
+            };
+        };
+        if given.0.is_some() || given.1.is_some() {
+            return Err(FieldError::new(
+                "structure.faults",
+                "is a shorthand for Df and Bf: give one or the other",
+            ));
+        }
+        let sensors: Vec<usize> = match f {
+            FaultShorthand::Sensors => (0..l).collect(),
+            FaultShorthand::JointPositions => {
+                (0..arm_joints(n, l, arm, "structure.faults")?).collect()
+            }
+            FaultShorthand::JointRates => {
+                let k = arm_joints(n, l, arm, "structure.faults")?;
+                (k..2 * k).collect()
+            }
+        };
+        let df = (0..l)
+            .map(|i| sensors.iter().map(|&s| unit(s == i)).collect())
+            .collect();
+        Ok((df, vec![vec![0.0; sensors.len()]; n]))
+    }
+
+    /// `Bd` and `Dd`, as written or from the shorthand.
+    fn disturbance_rows(
+        &self,
+        n: usize,
+        l: usize,
+        arm: bool,
+    ) -> std::result::Result<(Rows, Rows), FieldError> {
+        let given = (self.bd.clone(), self.dd.clone());
+        let Some(d) = self.disturbances else {
+            return match given {
+                (Some(bd), Some(dd)) => Ok((bd, dd)),
+                _ => Err(FieldError::new(
+                    "structure",
+                    "needs the disturbances: `disturbances: joint_torques` (or joint_positions), or the matrices Bd and Dd",
+                )),
+            };
+        };
+        if given.0.is_some() || given.1.is_some() {
+            return Err(FieldError::new(
+                "structure.disturbances",
+                "is a shorthand for Bd and Dd: give one or the other",
+            ));
+        }
+        let k = arm_joints(n, l, arm, "structure.disturbances")?;
+        let first = match d {
+            DisturbanceShorthand::JointPositions => 0,
+            DisturbanceShorthand::JointTorques => k,
+        };
+        let bd = (0..n)
+            .map(|i| (0..k).map(|j| unit(i == first + j)).collect())
+            .collect();
+        Ok((bd, vec![vec![0.0; k]; l]))
     }
 }
 
@@ -319,6 +435,33 @@ pub(crate) fn check_linear_model(
 
 /// Refuse a structure matrix with more columns (faults or disturbances)
 /// than [`MAX_STRUCTURE_COLUMNS`]: the analysis compares every pair.
+/// A matrix as a list of rows.
+type Rows = Vec<Vec<f64>>;
+
+/// 1 where an identity has a one.
+fn unit(one: bool) -> f64 {
+    if one { 1.0 } else { 0.0 }
+}
+
+/// The joints of an arm whose states and sensors are [q; q̇]: the
+/// shorthands that name joints need one.
+fn arm_joints(
+    n: usize,
+    l: usize,
+    arm: bool,
+    field: &str,
+) -> std::result::Result<usize, FieldError> {
+    if arm && n % 2 == 0 && n == l && n > 0 {
+        return Ok(n / 2);
+    }
+    Err(FieldError::new(
+        field,
+        format!(
+            "names joints, so it needs an arm whose {n} states and {l} sensors are its joint positions and rates"
+        ),
+    ))
+}
+
 fn check_columns(
     field: &str,
     m: &nalgebra::DMatrix<f64>,

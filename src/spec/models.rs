@@ -11,12 +11,14 @@ use crate::fields::{FieldError, check_finite, check_non_negative, matrix_from_ro
 use crate::files::{self, FileError, Result};
 use crate::limits::MAX_PLANT_STATES;
 use crate::model::{
-    Arm, CompensationSettings, ContinuousModel, Control, DiscreteModel, EkfResidual, EkfSettings,
-    LinearPlant, PidGains, Plant, PlantModel, ReferenceSpec, SerialArm, discretize,
+    Arm, ChainSelection, CompensationSettings, ContinuousModel, Control, DiscreteModel,
+    EkfResidual, EkfSettings, LinearPlant, PidGains, Plant, PlantModel, ReferenceSpec, SerialArm,
+    discretize,
 };
 use crate::settings::DesignSection;
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::Deserialize;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Read and validate a spec file of any plant kind; the kind is read from
@@ -180,7 +182,7 @@ impl LinearDesignSpec {
         }
         check_linear_model("linear", &[(a_name, &A), (b_name, &B), ("linear.C", &C)])?;
         self.design.validate(n)?;
-        let structure = self.structure.validate(n, C.nrows())?;
+        let structure = self.structure.validate(n, C.nrows(), false)?;
         let (continuous, mut discrete) = if continuous {
             let cont = ContinuousModel {
                 Ac: A,
@@ -235,6 +237,15 @@ impl LinearDesignSpec {
 struct UrdfRobotSpec {
     /// The URDF file, relative to the spec's folder.
     urdf: PathBuf,
+    /// The link the arm is mounted on (default: the URDF's root).
+    #[serde(default)]
+    base: Option<String>,
+    /// The arm's last link (default: where the moving joints stop).
+    #[serde(default)]
+    tip: Option<String>,
+    /// Positions of the moving joints off the chain (fingers), by name.
+    #[serde(default)]
+    lock: BTreeMap<String, f64>,
     /// Gravitational acceleration in the base frame (m/s²; default none).
     #[serde(default)]
     gravity: [f64; 3],
@@ -257,6 +268,17 @@ struct UrdfLinearization {
     /// Joint positions q_e (default all zero).
     #[serde(default)]
     q: Option<Vec<f64>>,
+}
+
+/// The joint reference of a URDF arm: q_d = center + amplitude sin(omega t).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UrdfReferenceSpec {
+    amplitude: f64,
+    omega: f64,
+    /// Per joint (default all zero).
+    #[serde(default)]
+    center: Option<Vec<f64>>,
 }
 
 /// The joint PID gains of a URDF arm, one per joint.
@@ -318,7 +340,7 @@ struct UrdfDesignSpec {
     controller: Option<UrdfControllerSpec>,
     /// The joint reference, every joint.
     #[serde(default)]
-    reference: Option<ReferenceSpec>,
+    reference: Option<UrdfReferenceSpec>,
     /// Settings of the EKF baseline, each over [`EkfSettings::for_joints`].
     #[serde(default)]
     ekf: UrdfEkfSpec,
@@ -356,8 +378,23 @@ impl UrdfDesignSpec {
         self.sampling.validate()?;
         let path = dir.join(&r.urdf);
         let text = files::read_to_string(&path).map_err(UrdfSpecError::File)?;
-        let arm = SerialArm::try_from_urdf(&text)
-            .map_err(|e| UrdfSpecError::File(FileError::invalid(&path, e)))?;
+        let sel = ChainSelection {
+            base: r.base.clone(),
+            tip: r.tip.clone(),
+            lock: r.lock.clone(),
+        };
+        let arm = SerialArm::try_from_urdf_with(&text, &sel).map_err(|e| {
+            // The selection's own fields are the spec's; the rest, the URDF's.
+            match ["base", "tip", "lock."]
+                .iter()
+                .any(|f| e.field.starts_with(f))
+            {
+                true => {
+                    UrdfSpecError::Spec(FieldError::new(format!("robot.{}", e.field), e.message))
+                }
+                false => UrdfSpecError::File(FileError::invalid(&path, e)),
+            }
+        })?;
         let n = arm.dof();
         let per_joint =
             |name: &str, v: &Option<Vec<f64>>| -> std::result::Result<Vec<f64>, FieldError> {
@@ -393,7 +430,7 @@ impl UrdfDesignSpec {
             }
         };
         self.design.validate(2 * n)?;
-        let structure = self.structure.validate(2 * n, 2 * n)?;
+        let structure = self.structure.validate(2 * n, 2 * n, true)?;
         let cont = arm.linearize(&DVector::from_vec(q)).map_err(|e| match e {
             crate::model::ModelError::NonFinite { .. } => FieldError::new(
                 "robot.urdf",
@@ -413,7 +450,25 @@ impl UrdfDesignSpec {
         let control = match (&self.controller, &self.reference) {
             (None, None) => None,
             (Some(c), Some(r)) => {
-                r.validate()?;
+                let reference = ReferenceSpec {
+                    amplitude: r.amplitude,
+                    omega: r.omega,
+                };
+                reference.validate()?;
+                let center = match &r.center {
+                    None => vec![0.0; n],
+                    Some(v) if v.len() != n => {
+                        return Err(FieldError::new(
+                            "reference.center",
+                            format!("has {} entries but the URDF arm has {n} joints", v.len()),
+                        )
+                        .into());
+                    }
+                    Some(v) => {
+                        check_finite("reference.center", v)?;
+                        v.clone()
+                    }
+                };
                 let gains = |name: &str, v: &[f64]| {
                     let name = format!("controller.{name}");
                     if v.len() != n {
@@ -431,7 +486,8 @@ impl UrdfDesignSpec {
                         kd: gains("kd", &c.kd)?,
                         ki: gains("ki", &c.ki)?,
                     },
-                    reference: *r,
+                    reference,
+                    center: DVector::from_vec(center),
                 })
             }
             (Some(_), None) => {
