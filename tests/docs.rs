@@ -157,24 +157,26 @@ fn copy_tree(from: &Path, to: &Path) {
     }
 }
 
-/// docs/examples.md runs as written: every command in a sandbox holding a
-/// copy of designs/, each output as shown.
+/// docs/examples.md and docs/robot.md run as written: every command in a
+/// sandbox holding a copy of `designs/`, with the output shown.
 #[test]
 fn the_examples_in_the_docs_run_with_the_output_shown() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = tempfile::tempdir().unwrap();
-    let case = dir.path().join("examples.md");
-    std::fs::copy(root.join("docs/examples.md"), &case).unwrap();
-    copy_tree(
-        &root.join("designs"),
-        &dir.path().join("examples.in/designs"),
-    );
-    // An (empty) expected folder makes trycmd run the commands in a sandbox.
-    std::fs::create_dir(dir.path().join("examples.out")).unwrap();
-    trycmd::TestCases::new()
-        .register_bin("uio-fdi", Path::new(env!("CARGO_BIN_EXE_uio-fdi")))
-        .case(&case)
-        .run();
+    let cases = trycmd::TestCases::new();
+    cases.register_bin("uio-fdi", Path::new(env!("CARGO_BIN_EXE_uio-fdi")));
+    for page in ["examples", "robot"] {
+        let case = dir.path().join(format!("{page}.md"));
+        std::fs::copy(root.join(format!("docs/{page}.md")), &case).unwrap();
+        copy_tree(
+            &root.join("designs"),
+            &dir.path().join(format!("{page}.in/designs")),
+        );
+        // An (empty) expected folder makes trycmd run the commands in a sandbox.
+        std::fs::create_dir(dir.path().join(format!("{page}.out"))).unwrap();
+        cases.case(&case);
+    }
+    cases.run();
 }
 
 /// The README's three commands are among the examples that run.
