@@ -451,7 +451,7 @@ fn arm_joints(
     arm: bool,
     field: &str,
 ) -> std::result::Result<usize, FieldError> {
-    if arm && n % 2 == 0 && n == l && n > 0 {
+    if arm && n.is_multiple_of(2) && n == l && n > 0 {
         return Ok(n / 2);
     }
     Err(FieldError::new(
