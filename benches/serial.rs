@@ -40,6 +40,13 @@ fn puma(c: &mut Criterion) {
         b.iter(|| arm.inverse_dynamics(black_box(&q), black_box(&qd), black_box(&tau)))
     });
     g.bench_function("crba", |b| b.iter(|| arm.mass_matrix(black_box(&q))));
+    let mut M = nalgebra::DMatrix::zeros(6, 6);
+    g.bench_function("crba_into", |b| {
+        b.iter(|| {
+            arm.mass_matrix_into(black_box(q.as_slice()), &mut M);
+            black_box(M[(0, 0)])
+        })
+    });
     g.bench_function("state_jacobians", |b| {
         b.iter(|| {
             arm.state_jacobians(

@@ -616,3 +616,43 @@ fn fixed_joints_before_the_first_moving_joint_only_place_the_chain() {
         assert!((mounted.bias(&q, &qd) - arm.bias(&q, &qd)).amax() < 1e-12);
     }
 }
+
+/// The PUMA with its base `offset` (m) from the base frame's origin.
+fn puma_at(offset: Vector3<f64>) -> SerialArm {
+    let mut arm = puma();
+    arm.bodies[0].tree.r += offset;
+    arm
+}
+
+#[test]
+fn aba_is_as_accurate_a_kilometre_from_the_origin() {
+    // Within 1e-14 relative of M⁻¹ (τ − bias) (CRBA and RNEA, in link
+    // coordinates) at the origin, 10 m and 1 km away; about one common
+    // point ABA lost digits to the distance (2e-6 relative at 1 km) and to
+    // the wrist's inertia about the shoulder (5e-13 at the origin).
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for d in [0.0, 10.0, 1e3] {
+        let (far, home) = (puma_at(Vector3::new(d, -0.7 * d, 0.3 * d)), puma());
+        let mut worst = 0.0f64;
+        for _ in 0..200 {
+            let (q, qd, tau) = (
+                random(&mut rng, 6, 3.0),
+                random(&mut rng, 6, 3.0),
+                random(&mut rng, 6, 50.0),
+            );
+            let qdd = far.forward_dynamics(&q, &qd, &tau);
+            let direct = far
+                .mass_matrix(&q)
+                .cholesky()
+                .unwrap()
+                .solve(&(&tau - far.bias(&q, &qd)));
+            worst = worst.max((&qdd - &direct).amax() / direct.amax());
+            assert_eq!(
+                qdd,
+                home.forward_dynamics(&q, &qd, &tau),
+                "a translation of the base changes nothing"
+            );
+        }
+        assert!(worst < 1e-14, "{d} m away: {worst:e}");
+    }
+}

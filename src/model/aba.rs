@@ -1,18 +1,21 @@
 //! The articulated-body algorithm: forward dynamics q̈ = M(q)⁻¹ (τ − c − g)
 //! of a serial arm in O(n) (Featherstone 2008, §7.3), without friction.
 //!
-//! It runs in base coordinates (Featherstone's "absolute coordinates",
-//! §7.3's remark): each body's inertia is moved to the base once, so the
-//! backward pass adds articulated inertias without transforming them, and
-//! velocities and accelerations add without transforms. In link
-//! coordinates each step of the backward pass moves a 6 × 6 articulated
-//! inertia to the parent frame, the costliest step of the algorithm. The
-//! work arrays live in an [`AbaWorkspace`], so that a simulator that keeps
-//! one calls [`SerialArm::forward_dynamics_in`] without allocating.
+//! It runs in base-aligned coordinates about each body's own joint origin:
+//! every spatial quantity of body i has the base's axes, so nothing is
+//! rotated between bodies, but is taken about p_i, the origin of joint i,
+//! so that a body's inertia is never expressed about a distant point. (About
+//! one common point, Featherstone's "absolute coordinates" of §7.3, the
+//! m p² terms of the wrist's inertia about the shoulder, or about a base a
+//! kilometre away, swamp its own inertia and cost it digits: 5e-13 relative
+//! on the PUMA at the origin, 2e-6 a kilometre away.) Moving a quantity to
+//! the parent's point is then a translation only, a few 3 × 3 products per
+//! joint. The work arrays live in an [`AbaWorkspace`], so that a simulator
+//! that keeps one calls [`SerialArm::forward_dynamics_in`] without
+//! allocating.
 
 #![allow(non_snake_case)]
 
-use super::JointKind;
 use super::SerialArm;
 use super::spatial::{RigidInertia, Sv, skew};
 use nalgebra::{DVector, Matrix3, Vector3};
@@ -42,39 +45,34 @@ impl Blocks {
     }
 
     /// The rigid inertia `I` of a body whose frame has rotation `R` (body
-    /// to base coordinates) and origin `p` in the base: the same inertia in
-    /// base coordinates, about the base's origin.
+    /// to base coordinates): the same inertia in base-aligned axes about the
+    /// body's own origin, with its mass and first moment h.
     #[inline]
-    /// Also returns its mass and first moment h in the base.
-    fn rigid_in_base(
-        I: &RigidInertia,
-        R: &Matrix3<f64>,
-        p: &Vector3<f64>,
-    ) -> (Self, f64, Vector3<f64>) {
-        // Ī_O = R Ī Rᵀ − m p× p× − p× h× − h× p× with h = R h_body, by the
-        // parallel-axis theorem; a× b× = b aᵀ − (a·b) 1 writes it without
-        // the cross-product matrices.
+    fn rigid_in_base(I: &RigidInertia, R: &Matrix3<f64>) -> (Self, f64, Vector3<f64>) {
         let h = R * I.h;
-        let m = I.m;
-        let ph = p.dot(&h);
-        let mut A = R * I.Ibar * R.transpose()
-            - (p * p.transpose()) * m
-            - h * p.transpose()
-            - p * h.transpose();
-        let diag = m * p.dot(p) + 2.0 * ph;
-        for k in 0..3 {
-            A[(k, k)] += diag;
-        }
-        let hO = p * m + h;
         (
             Self {
-                A,
-                B: skew(&hO),
-                C: Matrix3::from_diagonal_element(m),
+                A: R * I.Ibar * R.transpose(),
+                B: skew(&h),
+                C: Matrix3::from_diagonal_element(I.m),
             },
-            m,
-            hO,
+            I.m,
+            h,
         )
+    }
+
+    /// The same inertia about a point `d` from the present one (same
+    /// axes): with D = d×, A' = A + B D − D Bᵀ − D C D, B' = B − D C.
+    #[inline]
+    fn moved_by(&self, d: &Vector3<f64>) -> Self {
+        let D = skew(d);
+        let BD = self.B * D;
+        let DC = D * self.C;
+        Self {
+            A: self.A + BD + BD.transpose() - DC * D,
+            B: self.B - DC,
+            C: self.C,
+        }
     }
 
     #[inline]
@@ -95,6 +93,7 @@ pub struct AbaWorkspace {
     u_col: Vec<Sv<f64>>,
     d: Vec<f64>,
     u: Vec<f64>,
+    r: Vec<Vector3<f64>>,
 }
 
 impl AbaWorkspace {
@@ -108,6 +107,7 @@ impl AbaWorkspace {
             u_col: vec![Sv::zero(); n],
             d: vec![0.0; n],
             u: vec![0.0; n],
+            r: vec![Vector3::zeros(); n],
         }
     }
 }
@@ -157,40 +157,26 @@ impl SerialArm {
             "the workspace is for {} joints, not {n}",
             ws.d.len()
         );
-        // Body i's frame in the base: rotation R (body to base coordinates)
-        // and origin p; everything below is in base coordinates.
+        // Body i's frame: rotation R (body to base coordinates); its origin
+        // p_i is where body i's quantities are taken, and ws.r[i] = p_i −
+        // p_{i−1} (from the base's origin for the first body, which only
+        // the base sees).
         let mut R = Matrix3::<f64>::identity();
-        let mut p = Vector3::<f64>::zeros();
         let mut v = Sv::<f64>::zero();
         for i in 0..n {
             let b = &self.bodies[i];
-            // The joint frame at q = 0 (M: its rotation to base coordinates),
-            // then the joint's motion in it: for a revolute joint
-            // Rot(a, q) = c 1 + s a× + (1 − c) a aᵀ, and Rot a = a.
-            p += R * b.tree.r;
-            let M = R * b.tree.E.transpose();
-            let Ma = M * b.axis;
-            let s = match b.kind {
-                JointKind::Revolute => {
-                    let (sn, cs) = q[i].sin_cos();
-                    R = M * cs + (M * skew(&b.axis)) * sn + (Ma * (1.0 - cs)) * b.axis.transpose();
-                    Sv::new(Ma, p.cross(&Ma))
-                }
-                JointKind::Prismatic => {
-                    R = M;
-                    p += Ma * q[i];
-                    Sv::new(Vector3::zeros(), Ma)
-                }
-            };
+            let (Ri, r, s) = self.joint_in_base(i, &R, q[i]);
+            R = Ri;
             let vj = s.scale(qd[i]);
-            v = v + vj;
+            v = moved(&v, &r) + vj;
             ws.c[i] = v.cross_motion(&vj);
-            let (I, m, h) = Blocks::rigid_in_base(&b.inertia, &R, &p);
+            let (I, m, h) = Blocks::rigid_in_base(&b.inertia, &R);
             // I v for a rigid body: (Ī ω + h × v, m v − h × ω).
             let Iv = Sv::new(I.A * v.ang + h.cross(&v.lin), v.lin * m - h.cross(&v.ang));
             ws.pa[i] = v.cross_force(&Iv);
             ws.ia[i] = I;
             ws.s[i] = s;
+            ws.r[i] = r;
         }
         for i in (0..n).rev() {
             let s = ws.s[i];
@@ -201,7 +187,8 @@ impl SerialArm {
             ws.d[i] = D;
             ws.u[i] = u;
             if i > 0 {
-                // Iᵃ = I − U Uᵀ / D, blockwise.
+                // Iᵃ = I − U Uᵀ / D, blockwise, then moved to the parent's
+                // point p_{i−1} = p_i − r_i.
                 let ia = &ws.ia[i];
                 let Ia = Blocks {
                     A: ia.A - U.ang * (U.ang.transpose() / D),
@@ -209,17 +196,29 @@ impl SerialArm {
                     C: ia.C - U.lin * (U.lin.transpose() / D),
                 };
                 let pa = ws.pa[i] + Ia.apply(&ws.c[i]) + U.scale(u / D);
-                ws.ia[i - 1].add(&Ia);
-                ws.pa[i - 1] = ws.pa[i - 1] + pa;
+                let d = -ws.r[i];
+                ws.ia[i - 1].add(&Ia.moved_by(&d));
+                // A force moved by d: the moment n − d × f.
+                ws.pa[i - 1] = ws.pa[i - 1] + Sv::new(pa.ang - d.cross(&pa.lin), pa.lin);
             }
         }
+        // Gravity as the base's upward acceleration: uniform, the same
+        // about any point.
         let mut a = Sv::new(Vector3::zeros(), -self.gravity);
         for (i, out) in qdd.iter_mut().enumerate() {
-            let a1 = a + ws.c[i];
+            let a1 = moved(&a, &ws.r[i]) + ws.c[i];
             *out = (ws.u[i] - dot(&ws.u_col[i], &a1)) / ws.d[i];
             a = a1 + ws.s[i].scale(*out);
         }
     }
+}
+
+/// A motion vector (velocity, acceleration) taken about a point `d` from
+/// the present one: the linear part of the body-fixed point there,
+/// v + ω × d.
+#[inline]
+fn moved(m: &Sv<f64>, d: &Vector3<f64>) -> Sv<f64> {
+    Sv::new(m.ang, m.lin + m.ang.cross(d))
 }
 
 #[cfg(test)]
@@ -228,7 +227,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_rigid_inertia_in_base_coordinates_is_its_parallel_axis_transform() {
+    fn a_rigid_inertia_rotated_then_moved_is_its_parallel_axis_transform() {
         // ᴮX_A = (E, r) puts the body's frame at origin r with rotation Eᵀ.
         let x = Xform {
             E: axis_angle(&Vector3::new(0.2, 0.9, -0.4).normalize(), 1.3),
@@ -240,9 +239,12 @@ mod tests {
             Matrix3::new(0.3, 0.01, -0.02, 0.01, 0.2, 0.03, -0.02, 0.03, 0.25),
         );
         let want = I.to_parent(&x);
-        let (got, m, h) = Blocks::rigid_in_base(&I, &x.E.transpose(), &x.r);
+        // Rotated into the parent's axes about the body's origin, then moved
+        // to the parent's origin, −r from it.
+        let (rotated, m, h) = Blocks::rigid_in_base(&I, &x.E.transpose());
         assert_eq!(m, 2.5);
-        assert!((h - want.h).amax() < 1e-14);
+        assert!((h - x.E.transpose() * I.h).amax() < 1e-15);
+        let got = rotated.moved_by(&-x.r);
         assert!(
             (got.A - want.Ibar).amax() < 1e-14,
             "{}",

@@ -46,6 +46,16 @@ pub struct Body {
     /// The URDF's position limits [lower, upper], where it states them
     /// (not for `continuous` joints).
     pub limits: Option<[f64; 2]>,
+    /// Where `axis` is ±e_k exactly: (k, ±1), for the kinematics' fast path.
+    pub principal: Option<(usize, f64)>,
+}
+
+/// (k, ±1) where `a` is ±e_k exactly.
+pub(crate) fn principal(a: &Vector3<f64>) -> Option<(usize, f64)> {
+    (0..3).find_map(|k| {
+        let others = (0..3).filter(|&j| j != k).all(|j| a[j] == 0.0);
+        (others && a[k].abs() == 1.0).then_some((k, a[k]))
+    })
 }
 
 /// A serial-chain arm: the bodies from the base outwards, gravity, and
@@ -110,6 +120,48 @@ impl SerialArm {
         };
         let joint = motion(b.kind, &b.axis, q);
         tree.then(&joint)
+    }
+
+    /// Joint i at q in base-aligned axes, given `R`, the rotation of body
+    /// i−1 (body to base coordinates): body i's rotation, the offset of its
+    /// origin from body i−1's (base axes), and its motion subspace about its
+    /// own origin. For a revolute joint Rot(a, q) = c 1 + s a× + (1 − c) a aᵀ
+    /// is applied to the joint frame's rotation M, and Rot a = a.
+    #[inline]
+    pub(crate) fn joint_in_base(
+        &self,
+        i: usize,
+        R: &Matrix3<f64>,
+        q: f64,
+    ) -> (Matrix3<f64>, Vector3<f64>, super::spatial::Sv<f64>) {
+        let b = &self.bodies[i];
+        let r = R * b.tree.r;
+        let M = R * b.tree.E.transpose();
+        let Ma = M * b.axis;
+        match b.kind {
+            JointKind::Revolute => {
+                let (sn, cs) = q.sin_cos();
+                let Ri = match b.principal {
+                    // About ±e_k only two columns of M turn (URDF axes are
+                    // mostly principal).
+                    Some((k, sign)) => {
+                        let (i1, i2, sn) = ((k + 1) % 3, (k + 2) % 3, sign * sn);
+                        let (c1, c2) = (M.column(i1).into_owned(), M.column(i2).into_owned());
+                        let mut Ri = M;
+                        Ri.set_column(i1, &(c1 * cs + c2 * sn));
+                        Ri.set_column(i2, &(c2 * cs - c1 * sn));
+                        Ri
+                    }
+                    None => {
+                        M * cs
+                            + (M * super::spatial::skew(&b.axis)) * sn
+                            + (Ma * (1.0 - cs)) * b.axis.transpose()
+                    }
+                };
+                (Ri, r, super::spatial::Sv::new(Ma, Vector3::zeros()))
+            }
+            JointKind::Prismatic => (M, r + Ma * q, super::spatial::Sv::new(Vector3::zeros(), Ma)),
+        }
     }
 
     /// The motion subspace S_i of joint i: [axis; 0] or [0; axis].

@@ -123,8 +123,8 @@ impl<T: Real> Xform<T> {
     /// [`Xform::motion`]).
     #[inline]
     pub fn force_back(&self, f: &Sv<T>) -> Sv<T> {
-        let n = self.E.transpose() * f.ang;
-        let fl = self.E.transpose() * f.lin;
+        let n = self.E.tr_mul(&f.ang);
+        let fl = self.E.tr_mul(&f.lin);
         Sv::new(n + self.r.cross(&fl), fl)
     }
 
@@ -133,7 +133,7 @@ impl<T: Real> Xform<T> {
     pub fn then(&self, then: &Self) -> Self {
         Self {
             E: then.E * self.E,
-            r: self.r + self.E.transpose() * then.r,
+            r: self.r + self.E.tr_mul(&then.r),
         }
     }
 
@@ -209,22 +209,45 @@ impl RigidInertia {
 
     /// The same body's inertia in frame A, given ᴮX_A with `self` in B.
     pub fn to_parent(&self, x: &Xform<f64>) -> Self {
-        // Mass is invariant; the centre of mass moves with the frame; the
-        // rotational inertia about the new origin follows from the one about
-        // the centre of mass by the parallel-axis theorem.
-        if self.m == 0.0 {
-            return Self {
-                m: 0.0,
-                h: Vector3::zeros(),
-                Ibar: x.E.transpose() * self.Ibar * x.E,
-            };
+        // Rotated into the parent's axes about the body's origin (h' = Eᵀ h),
+        // then moved to the parent's origin, −r from it, by the parallel-axis
+        // theorem written without cross-product matrices:
+        // Ī_O = Ī' + m (r·r 1 − r rᵀ) + 2 (r·h') 1 − r h'ᵀ − h' rᵀ.
+        let (E, r, m) = (&x.E, &x.r, self.m);
+        let h = E.tr_mul(&self.h);
+        let mut Ibar = E.tr_mul(&(self.Ibar * E))
+            - (r * r.transpose()) * m
+            - r * h.transpose()
+            - h * r.transpose();
+        let diag = m * r.dot(r) + 2.0 * r.dot(&h);
+        for k in 0..3 {
+            Ibar[(k, k)] += diag;
         }
-        let c_b = self.h / self.m;
-        let cx = skew(&c_b);
-        let Ic_b = self.Ibar + cx * cx * self.m;
-        let Ic_a = x.E.transpose() * Ic_b * x.E;
-        let c_a = x.E.transpose() * c_b + x.r;
-        Self::new(self.m, c_a, Ic_a)
+        Self {
+            m,
+            h: h + r * m,
+            Ibar,
+        }
+    }
+
+    /// The same inertia about a point `d` from the frame's origin, in the
+    /// same axes (a translation of the frame by d).
+    #[inline]
+    pub fn moved_by(&self, d: &Vector3<f64>) -> Self {
+        // The parallel-axis theorem with r = −d, the old origin seen from
+        // the new one.
+        let (m, h) = (self.m, self.h);
+        let r = -d;
+        let mut Ibar = self.Ibar - (r * r.transpose()) * m - r * h.transpose() - h * r.transpose();
+        let diag = m * r.dot(&r) + 2.0 * r.dot(&h);
+        for k in 0..3 {
+            Ibar[(k, k)] += diag;
+        }
+        Self {
+            m,
+            h: h + r * m,
+            Ibar,
+        }
     }
 
     /// The sum of two bodies' inertias in the same frame.

@@ -588,7 +588,10 @@ impl Lumping<'_, '_> {
             tree,
             inertia: link_inertia(child)?,
             limits: limits(j),
+            principal: None,
         });
+        let b = self.bodies.last_mut().expect("just pushed");
+        b.principal = super::serial::principal(&b.axis);
         Ok(())
     }
 }
@@ -629,7 +632,10 @@ fn axis(j: &urdf_rs::Joint, field: &str) -> Result<Vector3<f64>, FieldError> {
 
 /// Every body the chain moves carries mass.
 fn check_masses(bodies: &[Body]) -> Result<(), FieldError> {
-    match bodies.iter().find(|b| b.inertia.m.is_nan() || b.inertia.m <= 0.0) {
+    match bodies
+        .iter()
+        .find(|b| b.inertia.m.is_nan() || b.inertia.m <= 0.0)
+    {
         None => Ok(()),
         Some(b) => Err(FieldError::new(
             format!("link `{}`", b.link),

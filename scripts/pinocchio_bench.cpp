@@ -1,0 +1,60 @@
+// Pinocchio's ABA, CRBA and RNEA on the PUMA 560, timed as benches/serial.rs
+// times ours (same URDF, state and torques), for the side-by-side figures in
+// docs/performance.md. Not built by cargo; with Pinocchio 4.1 from PyPI:
+//
+//   python3 -m venv /tmp/fx && /tmp/fx/bin/pip install pin==4.1.0 cmeel-eigen
+//   P=/tmp/fx/lib/python3.11/site-packages/cmeel.prefix
+//   g++ -O3 -march=native -DNDEBUG -std=c++17 -I$P/include -I$P/include/eigen3 \
+//       scripts/pinocchio_bench.cpp -L$P/lib -lpinocchio_default -lpinocchio_parsers \
+//       -Wl,-rpath,$P/lib -o /tmp/pinocchio_bench && /tmp/pinocchio_bench
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/parsers/urdf.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <chrono>
+#include <cstdio>
+#include <vector>
+
+template <class F> double ns_per_call(F f) {
+  const int n = 200000;
+  std::vector<double> reps;
+  for (int r = 0; r < 15; ++r) {
+    auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < n; ++i) f();
+    auto t1 = std::chrono::steady_clock::now();
+    reps.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() / n);
+  }
+  std::sort(reps.begin(), reps.end());
+  return reps[reps.size() / 2];
+}
+
+int main() {
+  pinocchio::Model model;
+  pinocchio::urdf::buildModel("designs/robots/puma560-akb.urdf", model);
+  model.gravity.linear(Eigen::Vector3d(0, 0, -9.81));
+  pinocchio::Data data(model);
+  Eigen::VectorXd theta(6), v(6), tau(6);
+  theta << 0.1, -0.7, 0.4, 1.0, -0.5, 0.3;
+  // URDF `continuous` joints are unbounded in Pinocchio: q holds (cos, sin).
+  Eigen::VectorXd q(model.nq);
+  for (int j = 1; j < model.njoints; ++j) {
+    const int iq = model.idx_qs[j], iv = model.idx_vs[j];
+    if (model.nqs[j] == 2) {
+      q[iq] = std::cos(theta[iv]);
+      q[iq + 1] = std::sin(theta[iv]);
+    } else {
+      q[iq] = theta[iv];
+    }
+  }
+  v << 0.8, -0.6, 1.1, 2.0, -1.5, 3.0;
+  tau << 1.0, 20.0, 5.0, 0.1, 0.2, 0.05;
+  double sink = 0;
+  double aba = ns_per_call([&] { sink += pinocchio::aba(model, data, q, v, tau)[0]; });
+  double crba = ns_per_call([&] { sink += pinocchio::crba(model, data, q)(0, 0); });
+  double rnea = ns_per_call([&] { sink += pinocchio::rnea(model, data, q, v, tau)[0]; });
+  std::printf("pinocchio aba %.0f ns, crba %.0f ns, rnea %.0f ns (median of 15 x 200000; %g)\n",
+              aba, crba, rnea, sink > 0 ? 1.0 : 0.0);
+}
