@@ -40,11 +40,11 @@ fn puma(c: &mut Criterion) {
         b.iter(|| arm.inverse_dynamics(black_box(&q), black_box(&qd), black_box(&tau)))
     });
     g.bench_function("crba", |b| b.iter(|| arm.mass_matrix(black_box(&q))));
-    let mut M = nalgebra::DMatrix::zeros(6, 6);
+    let mut mass = nalgebra::DMatrix::zeros(6, 6);
     g.bench_function("crba_into", |b| {
         b.iter(|| {
-            arm.mass_matrix_into(black_box(q.as_slice()), &mut M);
-            black_box(M[(0, 0)])
+            arm.mass_matrix_into(black_box(q.as_slice()), &mut mass);
+            black_box(mass[(0, 0)])
         })
     });
     g.bench_function("state_jacobians", |b| {
