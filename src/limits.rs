@@ -66,6 +66,10 @@ pub const MAX_WINDOW: usize = 1_000_000;
 /// observers of the 4-state arm).
 pub const MAX_OBSERVER_STATES: usize = 1024;
 
+/// Most links a URDF may have: the tree loader walks it recursively (a
+/// humanoid has about a hundred).
+pub const MAX_URDF_LINKS: usize = 1024;
+
 /// Most states a plant may have: the QP stages of a design hold dense maps
 /// of n² rows by about 2 n² unknowns, so their memory and time grow as n⁴
 /// (32 states: about 16 MB per condition and minutes per design).

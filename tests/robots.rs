@@ -233,3 +233,37 @@ fn a_named_base_and_tip_select_part_of_the_arm() {
         "{gw} {gp}"
     );
 }
+
+/// A chain of `links` links: two revolute joints, then fixed ones.
+fn long_chain(links: usize) -> String {
+    let link = |i: usize| {
+        format!(
+            r#"<link name="l{i}"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>"#
+        )
+    };
+    let mut t = String::from(r#"<robot name="long"><link name="l0"/>"#);
+    for i in 1..links {
+        let kind = if i <= 2 { "revolute" } else { "fixed" };
+        t += &link(i);
+        t += &format!(
+            r#"<joint name="j{i}" type="{kind}"><parent link="l{}"/><child link="l{i}"/><origin xyz="0 0 0.001"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>"#,
+            i - 1
+        );
+    }
+    t + "</robot>"
+}
+
+#[test]
+fn a_thousand_links_load_and_more_are_refused() {
+    // On a test thread's small stack: the loader's walk is recursive.
+    let arm = SerialArm::try_from_urdf(&long_chain(1024)).unwrap();
+    assert_eq!(arm.dof(), 2);
+    assert!(
+        (arm.bodies[1].inertia.m - 1022.0).abs() < 1e-9,
+        "every fixed link lumped"
+    );
+    let e = SerialArm::try_from_urdf(&long_chain(1025))
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("URDF") && e.contains("at most 1024"), "{e}");
+}

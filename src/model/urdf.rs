@@ -744,6 +744,17 @@ fn placement(origin: &urdf_rs::Pose, field: &str) -> Result<Xform<f64>, FieldErr
 
 /// A URDF robot's links by name, each defined once.
 fn link_table(robot: &urdf_rs::Robot) -> Result<BTreeMap<&str, &urdf_rs::Link>, FieldError> {
+    let max = crate::limits::MAX_URDF_LINKS;
+    if robot.links.len() > max || robot.joints.len() > max {
+        return Err(FieldError::new(
+            "URDF",
+            format!(
+                "has {} links and {} joints; at most {max} of each are supported",
+                robot.links.len(),
+                robot.joints.len()
+            ),
+        ));
+    }
     let mut links: BTreeMap<&str, &urdf_rs::Link> = BTreeMap::new();
     for l in &robot.links {
         if links.insert(l.name.as_str(), l).is_some() {
