@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 pub const MAX_LOG_SAMPLES: usize = 20_000_000;
 
 /// Longest line accepted (bytes).
-const MAX_LINE: usize = 1 << 16;
+pub(crate) const MAX_LINE: usize = 1 << 16;
 
 /// A recorded log: measurements and inputs per sample.
 #[derive(Debug, Clone, PartialEq)]
@@ -158,13 +158,8 @@ impl Log {
         if !read_line(&mut line, 1)? {
             return Err(invalid("header".into(), "the file is empty".into()));
         }
-        let header: Vec<String> = line
-            .trim()
-            .split(',')
-            .map(|s| s.trim().to_string())
-            .collect();
-        let (t_col, y_cols, u_cols) =
-            columns(&header, sensors, inputs).map_err(|m| invalid("header".into(), m))?;
+        let mut rows =
+            RowReader::new(&line, sensors, inputs, dt).map_err(|e| invalid(e.field, e.message))?;
         let mut log = Log {
             path: path.to_path_buf(),
             t0: 0.0,
@@ -177,68 +172,130 @@ impl Log {
         let mut row = 1;
         while read_line(&mut line, row + 1)? {
             row += 1;
-            let text = line.trim();
-            if text.is_empty() {
-                continue;
-            }
-            let fields: Vec<&str> = text.split(',').collect();
-            if fields.len() != header.len() {
-                return Err(invalid(
-                    format!("line {row}"),
-                    format!("has {} fields, the header {}", fields.len(), header.len()),
-                ));
-            }
-            let num = |c: usize, name: &str| -> Result<f64> {
-                let v: f64 = fields[c].trim().parse().map_err(|_| {
-                    invalid(
-                        format!("line {row}, column {name}"),
-                        format!("`{}` is not a number", fields[c].trim()),
-                    )
-                })?;
-                if v.is_finite() {
-                    Ok(v)
-                } else {
-                    Err(invalid(
-                        format!("line {row}, column {name}"),
-                        format!("must be finite, got {v}"),
-                    ))
-                }
-            };
-            let k = log.len();
-            if k >= MAX_LOG_SAMPLES {
+            if log.len() >= MAX_LOG_SAMPLES && !line.trim().is_empty() {
                 return Err(invalid(
                     format!("line {row}"),
                     format!("a log may have at most {MAX_LOG_SAMPLES} samples"),
                 ));
             }
-            let t = num(t_col, "t")?;
-            if k == 0 {
-                log.t0 = t;
-            } else {
-                let want = log.t0 + k as f64 * dt;
-                // Jitter of up to 1 % of dt is tolerated; a missing or
-                // repeated sample is not.
-                if (t - want).abs() > 0.01 * dt {
-                    return Err(invalid(
-                        format!("line {row}, column t"),
-                        format!(
-                            "t = {t} s, but samples must be dt = {dt} s apart from t = {} s: expected {want} s",
-                            log.t0
-                        ),
-                    ));
+            let read = rows
+                .row(&line, row)
+                .map_err(|e| invalid(e.field, e.message))?;
+            if let Some(t) = read {
+                if log.is_empty() {
+                    log.t0 = t;
                 }
-            }
-            for (i, &c) in y_cols.iter().enumerate() {
-                log.y.push(num(c, &format!("y{}", i + 1))?);
-            }
-            for (i, &c) in u_cols.iter().enumerate() {
-                log.u.push(num(c, &format!("u{}", i + 1))?);
+                log.y.extend_from_slice(&rows.y);
+                log.u.extend_from_slice(&rows.u);
             }
         }
         if log.is_empty() {
             return Err(invalid("rows".into(), "the log has no sample".into()));
         }
         Ok(log)
+    }
+}
+
+/// Rows of a log read one at a time, as a file or a stream delivers them:
+/// the header's columns, and the spacing of t checked against `dt`
+/// (within 1 % of `dt`; a missing or repeated sample is refused).
+#[derive(Debug, Clone)]
+pub struct RowReader {
+    fields: usize,
+    t_col: usize,
+    y_cols: Vec<usize>,
+    u_cols: Vec<usize>,
+    dt: f64,
+    t0: Option<f64>,
+    k: usize,
+    /// The last row's measurements y1..yl.
+    pub y: Vec<f64>,
+    /// The last row's inputs u1..um.
+    pub u: Vec<f64>,
+}
+
+impl RowReader {
+    /// The reader for the columns `header` (a CSV line) names.
+    pub fn new(
+        header: &str,
+        sensors: usize,
+        inputs: usize,
+        dt: f64,
+    ) -> std::result::Result<Self, FieldError> {
+        let header: Vec<String> = header
+            .trim()
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .collect();
+        let (t_col, y_cols, u_cols) =
+            columns(&header, sensors, inputs).map_err(|m| FieldError::new("header", m))?;
+        Ok(Self {
+            fields: header.len(),
+            t_col,
+            y_cols,
+            u_cols,
+            dt,
+            t0: None,
+            k: 0,
+            y: vec![0.0; sensors],
+            u: vec![0.0; inputs],
+        })
+    }
+
+    /// Samples read so far.
+    pub fn samples(&self) -> usize {
+        self.k
+    }
+
+    /// Read line number `row` (1-based, the header being line 1) into `y`
+    /// and `u`: its time t, or None for a blank line.
+    pub fn row(&mut self, line: &str, row: usize) -> std::result::Result<Option<f64>, FieldError> {
+        let text = line.trim();
+        if text.is_empty() {
+            return Ok(None);
+        }
+        let fields: Vec<&str> = text.split(',').collect();
+        if fields.len() != self.fields {
+            return Err(FieldError::new(
+                format!("line {row}"),
+                format!("has {} fields, the header {}", fields.len(), self.fields),
+            ));
+        }
+        let num = |c: usize, name: &str| -> std::result::Result<f64, FieldError> {
+            let field = || format!("line {row}, column {name}");
+            let v: f64 = fields[c].trim().parse().map_err(|_| {
+                FieldError::new(field(), format!("`{}` is not a number", fields[c].trim()))
+            })?;
+            match v.is_finite() {
+                true => Ok(v),
+                false => Err(FieldError::new(field(), format!("must be finite, got {v}"))),
+            }
+        };
+        let t = num(self.t_col, "t")?;
+        if let Some(t0) = self.t0 {
+            let want = t0 + self.k as f64 * self.dt;
+            // Jitter of up to 1 % of dt is tolerated; a missing or
+            // repeated sample is not.
+            if (t - want).abs() > 0.01 * self.dt {
+                return Err(FieldError::new(
+                    format!("line {row}, column t"),
+                    format!(
+                        "t = {t} s, but samples must be dt = {} s apart from t = {t0} s: expected {want} s",
+                        self.dt
+                    ),
+                ));
+            }
+        } else {
+            self.t0 = Some(t);
+        }
+        for (i, &c) in self.y_cols.iter().enumerate() {
+            self.y[i] = num(c, &format!("y{}", i + 1))?;
+        }
+        for (i, &c) in self.u_cols.iter().enumerate() {
+            self.u[i] = num(c, &format!("u{}", i + 1))?;
+        }
+        self.k += 1;
+        Ok(Some(t))
     }
 }
 

@@ -333,3 +333,90 @@ fn outputs_that_cannot_be_written_are_refused_before_the_work() {
     }
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep");
 }
+
+/// `detect --follow` with `input` on stdin: (exit status, stdout, stderr).
+fn follow(detector: &str, input: &[u8]) -> (std::process::ExitStatus, String, String) {
+    use std::io::Write;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_uio-fdi"))
+        .args(["detect", detector, "--follow"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(input).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let text = |b: Vec<u8>| String::from_utf8(b).unwrap();
+    (out.status, text(out.stdout), text(out.stderr))
+}
+
+#[test]
+fn follow_ends_each_episode_on_the_row_detect_writes() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("run.csv").display().to_string();
+    common::assert_ok(run(&[
+        "simulate",
+        &repo("designs/scenarios/paper.yaml").display().to_string(),
+        "--csv",
+        &csv,
+    ]));
+    let det = repo("designs/detectors/paper.detector.yaml")
+        .display()
+        .to_string();
+    let batch = common::assert_ok(run(&["detect", &det, "--csv", &csv]));
+    let batch = String::from_utf8(batch.stdout).unwrap();
+    let (status, streamed, err) = follow(&det, &std::fs::read(&csv).unwrap());
+    assert!(status.success(), "{err}");
+    // The last row of each start, in order of the starts.
+    let mut last: Vec<(String, String)> = Vec::new();
+    for line in streamed.lines().skip(1) {
+        let start = line.split(',').next().unwrap().to_string();
+        match last.iter_mut().find(|(s, _)| *s == start) {
+            Some(entry) => entry.1 = line.to_string(),
+            None => last.push((start, line.to_string())),
+        }
+    }
+    let rows: Vec<&str> = batch.lines().collect();
+    assert_eq!(streamed.lines().next(), rows.first().copied());
+    assert!(last.len() >= 4, "{streamed}");
+    assert_eq!(
+        last.iter().map(|(_, l)| l.as_str()).collect::<Vec<_>>(),
+        rows[1..]
+    );
+    // Each episode was written when raised, before its diagnosis.
+    assert!(
+        last.iter()
+            .all(|(s, _)| streamed.contains(&format!("{s},,,,,"))),
+        "{streamed}"
+    );
+}
+
+#[test]
+fn a_broken_stream_is_refused_naming_the_line() {
+    let det = repo("designs/detectors/paper.detector.yaml")
+        .display()
+        .to_string();
+    let good = "t,y1,y2,y3,y4,u1,u2\n0,0,0,0,0,0,0\n0.01,0,0,0,0,0,0\n";
+    for (tail, needle) in [
+        ("0.02,0,0,x,0,0,0\n", "line 4, column y3"),
+        ("0.05,0,0,0,0,0,0\n", "line 4, column t"),
+        ("0.02,0,0,0,0,0\n", "line 4"),
+        ("0.02,0,0,NaN,0,0,0\n", "must be finite"),
+    ] {
+        let (status, _, err) = follow(&det, format!("{good}{tail}").as_bytes());
+        assert_eq!(status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("<stdin>") && err.contains(needle),
+            "{needle}: {err}"
+        );
+    }
+    let (status, _, err) = follow(&det, b"");
+    assert_eq!(status.code(), Some(2));
+    assert!(err.contains("header"), "{err}");
+    let (status, out, _) = follow(&det, good.as_bytes());
+    assert!(status.success());
+    assert_eq!(
+        out, "start,end,sensor,size,diagnosis,channels\n",
+        "a closed input ends it cleanly"
+    );
+}

@@ -652,8 +652,11 @@ pub struct DetectArgs {
     /// Detector file (`uio-fdi calibrate`).
     detector: PathBuf,
     /// The log to run on (columns t, y1..yl, u1..um as the detector reads them; others ignored).
-    #[arg(long)]
-    csv: PathBuf,
+    #[arg(long, required_unless_present = "follow")]
+    csv: Option<PathBuf>,
+    /// Read the log from stdin as it arrives (the same CSV, header first) and write each episode's row the moment it is raised, diagnosed or ends; a closed input ends it.
+    #[arg(long, conflicts_with_all = ["csv", "output", "raw", "plot"])]
+    follow: bool,
     /// Write the alarm episodes here (default stdout): consecutive alarms merged into one, with its diagnosis.
     #[arg(short, long)]
     output: Option<PathBuf>,
@@ -666,8 +669,11 @@ pub struct DetectArgs {
 }
 
 pub fn run_detect(a: &DetectArgs) -> Result<()> {
+    let Some(csv) = &a.csv else {
+        return follow(&a.detector);
+    };
     check_outputs(&[(&a.output, false), (&a.plot, false)])?;
-    let d = evaluate::detect_csv(&a.detector, &a.csv, a.plot.is_some())?;
+    let d = evaluate::detect_csv(&a.detector, csv, a.plot.is_some())?;
     let (run, log) = (&d.run, &d.log);
     let mut out = OutputSet::new();
     let mut text = Vec::new();
@@ -681,7 +687,7 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
         source,
     })?;
     if let (Some(p), Some(trace)) = (&a.plot, &run.trace) {
-        let img = uio_fdi::study::figures::detection_plot(&d.file.name, trace, &a.csv)
+        let img = uio_fdi::study::figures::detection_plot(&d.file.name, trace, csv)
             .map_err(|e| Error::Report(vec![(p.display().to_string(), e.to_string())]))?;
         let bytes = img
             .to_png()
@@ -689,6 +695,23 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
         out.add_bytes(p, &bytes)?;
     }
     commit(out, a.output.as_deref(), &text)
+}
+
+/// `detect --follow`: stdin to stdout, row by row.
+fn follow(detector: &std::path::Path) -> Result<()> {
+    let file = uio_fdi::detection::DetectorFile::load(detector)?;
+    // The detector's own refusals name its file, before any input is read.
+    let invalid = |e| FileError::invalid(detector, e);
+    file.runs_on_recorded_data().map_err(invalid)?;
+    file.detector().map_err(invalid)?;
+    let (stdin, stdout) = (std::io::stdin(), std::io::stdout());
+    match evaluate::Follower::run(&file, &mut stdin.lock(), &mut stdout.lock()) {
+        // A reader that has gone away ends it, as other Unix tools do.
+        Err(e) if e.field == "output" => Ok(()),
+        r => r
+            .map(|_| ())
+            .map_err(|e| FileError::invalid(std::path::Path::new("<stdin>"), e).into()),
+    }
 }
 
 /// Write the staged files and `text` to `output` (stdout without one),

@@ -31,6 +31,7 @@ mod bound_fit;
 mod calibrate;
 mod comparison;
 mod drive;
+mod follow;
 mod monte_carlo;
 mod on_log;
 mod output;
@@ -39,9 +40,10 @@ mod plan;
 pub use calibrate::{calibrate, calibrate_on_logs, calibration_runs};
 pub use comparison::{Comparison, ComparisonError, OnResults, Unit};
 pub use drive::{Calibrated, HeldOut};
+pub use follow::Follower;
 pub use monte_carlo::{
-    AlarmInterval, DetectorResult, RocPoint, RunEpisode, Trace, evaluate, write_episodes_csv,
-    write_intervals_csv,
+    AlarmInterval, DetectorResult, RocPoint, RunEpisode, Trace, evaluate, write_episode_row,
+    write_episodes_csv, write_intervals_csv,
 };
 pub use on_log::{LogDetection, LogRun, NonFinite, detect_csv, run_log};
 pub use output::{EvaluationOutput, RunFiles};

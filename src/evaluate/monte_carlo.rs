@@ -125,31 +125,40 @@ pub fn write_episodes_csv(
     }
     writeln!(w, "start,end,sensor,size,diagnosis,channels")?;
     for e in episodes {
-        let ep = &e.episode;
         if with_run {
             write!(w, "{},", e.run)?;
         }
-        let end = ep
-            .end
-            .map(|k| format!("{}", sample_time(t0, k, dt)))
-            .unwrap_or_default();
-        let sensor = ep.sensor.map(|s| (s + 1).to_string()).unwrap_or_default();
-        let size = ep.size.map(|s| s.to_string()).unwrap_or_default();
-        let diagnosis = match (ep.diagnosed, ep.model_change, ep.sensor) {
-            (false, _, _) => "",
-            (true, true, _) => "model change",
-            (true, false, Some(_)) => "sensor",
-            (true, false, None) => "none",
-        };
-        let channels: Vec<String> = ep.channels.iter().map(|c| format!("r{}", c + 1)).collect();
-        writeln!(
-            w,
-            "{},{end},{sensor},{size},{diagnosis},{}",
-            sample_time(t0, ep.start, dt),
-            channels.join(" ")
-        )?;
+        write_episode_row(w, &e.episode, dt, t0)?;
     }
     Ok(())
+}
+
+/// One episode as a row of [`write_episodes_csv`] (without its run).
+pub fn write_episode_row(
+    w: &mut dyn std::io::Write,
+    ep: &Episode,
+    dt: f64,
+    t0: f64,
+) -> std::io::Result<()> {
+    let end = ep
+        .end
+        .map(|k| format!("{}", sample_time(t0, k, dt)))
+        .unwrap_or_default();
+    let sensor = ep.sensor.map(|s| (s + 1).to_string()).unwrap_or_default();
+    let size = ep.size.map(|s| s.to_string()).unwrap_or_default();
+    let diagnosis = match (ep.diagnosed, ep.model_change, ep.sensor) {
+        (false, _, _) => "",
+        (true, true, _) => "model change",
+        (true, false, Some(_)) => "sensor",
+        (true, false, None) => "none",
+    };
+    let channels: Vec<String> = ep.channels.iter().map(|c| format!("r{}", c + 1)).collect();
+    writeln!(
+        w,
+        "{},{end},{sensor},{size},{diagnosis},{}",
+        sample_time(t0, ep.start, dt),
+        channels.join(" ")
+    )
 }
 
 /// A point of a ROC curve: one threshold level.
