@@ -31,7 +31,13 @@ use std::io::BufRead as _;
 ///     f.feed(&format!("{t},{y1},0,0,0,0,0"), k + 2, &mut out)?;
 /// }
 /// let text = String::from_utf8(out)?;
-/// assert!(text.lines().next().is_some_and(|l| l.starts_with("2,,")), "{text}");
+/// // Raised at 2.01 s (no end, no diagnosis yet), then ended, then named:
+/// // sensor 1, about 0.5.
+/// let rows: Vec<Vec<&str>> = text.lines().map(|l| l.split(',').collect()).collect();
+/// assert_eq!((rows[0][0], rows[0][1], rows[0][4]), ("2.01", "", ""));
+/// let last = rows.last().unwrap();
+/// assert_eq!((last[0], last[2], last[4]), ("2.01", "1", "sensor"));
+/// assert!((last[3].parse::<f64>()? - 0.5).abs() < 0.01);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub struct Follower {
