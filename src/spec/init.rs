@@ -158,12 +158,13 @@ pub fn init(urdf: &Path, spec_path: &Path, s: &InitSettings) -> files::Result<In
         .map_or("arm".into(), |f| f.to_string_lossy().into_owned());
     let dir = spec_path.parent().unwrap_or(Path::new(""));
     let scenario_path = dir.join(format!("{stem}.scenario.yaml"));
-    let urdf_rel = relative(dir, urdf)?;
-    let spec = spec_text(&arm, &sel, &urdf_rel, &rest, s);
+    let urdf_rel = files::relative_path(urdf, dir);
+    let gains = Gains::of(&arm, &rest, s);
+    let spec = spec_text(&arm, &sel, &urdf_rel, &rest, &gains, s);
     let spec_name = spec_path
         .file_name()
         .map_or("arm.yaml".into(), |f| f.to_string_lossy().into_owned());
-    let scenario = scenario_text(&arm, &spec_name, &rest, s);
+    let scenario = scenario_text(&arm, &spec_name, &rest, &gains, s);
     Ok(InitFiles {
         spec: (spec_path.to_path_buf(), spec),
         scenario: (scenario_path, scenario),
@@ -171,33 +172,7 @@ pub fn init(urdf: &Path, spec_path: &Path, s: &InitSettings) -> files::Result<In
     })
 }
 
-/// `to` as a path relative to folder `from` (both made absolute).
-fn relative(from: &Path, to: &Path) -> files::Result<PathBuf> {
-    let abs = |p: &Path| -> files::Result<PathBuf> {
-        let p = if p.as_os_str().is_empty() {
-            Path::new(".")
-        } else {
-            p
-        };
-        std::path::absolute(p).map_err(|source| FileError::Read {
-            path: p.to_path_buf(),
-            source,
-        })
-    };
-    let (from, to) = (abs(from)?, abs(to)?);
-    let (f, t): (Vec<_>, Vec<_>) = (from.components().collect(), to.components().collect());
-    let common = f.iter().zip(&t).take_while(|(a, b)| a == b).count();
-    let mut out = PathBuf::new();
-    for _ in common..f.len() {
-        out.push("..");
-    }
-    for c in &t[common..] {
-        out.push(c);
-    }
-    Ok(out)
-}
-
-/// A list of numbers in YAML flow form, to 4 significant digits.
+/// A list of numbers in YAML flow form, to 5 significant digits.
 fn list(v: &[f64]) -> String {
     let items: Vec<String> = v
         .iter()
@@ -295,11 +270,11 @@ fn spec_text(
     sel: &ChainSelection,
     urdf: &Path,
     rest: &[f64],
+    k: &Gains,
     s: &InitSettings,
 ) -> String {
     let n = arm.dof();
     let g = arm.gravity_torques(&DVector::from_column_slice(rest));
-    let k = Gains::of(arm, rest, s);
     let joints: Vec<&str> = arm.bodies.iter().map(|b| b.joint.as_str()).collect();
     let mut chain = String::new();
     for (key, v) in [("base", &sel.base), ("tip", &sel.tip)] {
@@ -392,7 +367,13 @@ fn shorthand<T: serde::Serialize>(v: &T) -> String {
     files::to_yaml(v).map_or_else(|_| String::new(), |y| y.trim().to_string())
 }
 
-fn scenario_text(arm: &SerialArm, spec: &str, rest: &[f64], s: &InitSettings) -> String {
+fn scenario_text(
+    arm: &SerialArm,
+    spec: &str,
+    rest: &[f64],
+    gains: &Gains,
+    s: &InitSettings,
+) -> String {
     let n = arm.dof();
     let noise: Vec<f64> = (0..2 * n)
         .map(|i| {
@@ -405,11 +386,7 @@ fn scenario_text(arm: &SerialArm, spec: &str, rest: &[f64], s: &InitSettings) ->
         .collect();
     // Faults on the sensors the structure lets fail: a step on the second
     // and a ramp three quarters along (1-based, as scenarios count).
-    let sensors: Vec<usize> = match s.faults {
-        FaultShorthand::Sensors => (0..2 * n).collect(),
-        FaultShorthand::JointPositions => (0..n).collect(),
-        FaultShorthand::JointRates => (n..2 * n).collect(),
-    };
+    let sensors = s.faults.sensors(2 * n, n);
     let step = sensors[1.min(sensors.len() - 1)];
     let ramp = sensors[sensors.len() * 3 / 4];
     let size = |i: usize| match i < n {
@@ -421,9 +398,7 @@ fn scenario_text(arm: &SerialArm, spec: &str, rest: &[f64], s: &InitSettings) ->
         false => format!("dq{}", i + 1 - n),
     };
     let (entry, d, unit) = match s.disturbances {
-        DisturbanceShorthand::JointTorques => {
-            ("torque", Gains::of(arm, rest, s).kp[0] * 0.01, "N m")
-        }
+        DisturbanceShorthand::JointTorques => ("torque", gains.kp[0] * 0.01, "N m"),
         DisturbanceShorthand::JointPositions => ("state", 0.05, "rad/s"),
     };
     format!(

@@ -351,32 +351,22 @@ impl StructureSpec {
         l: usize,
         arm: bool,
     ) -> std::result::Result<(Rows, Rows), FieldError> {
-        let given = (self.df.clone(), self.bf.clone());
-        let Some(f) = self.faults else {
-            return match given {
-                (Some(df), Some(bf)) => Ok((df, bf)),
-                _ => Err(FieldError::new(
-                    "structure",
-                    "needs the faults: `faults: sensors` (or joint_positions, joint_rates), or the matrices Df and Bf",
-                )),
-            };
+        let need = "needs the faults: `faults: sensors` (or joint_positions, joint_rates), or the matrices Df and Bf";
+        let f = match written_or(
+            self.faults,
+            [&self.df, &self.bf],
+            "faults",
+            "Df and Bf",
+            need,
+        )? {
+            Ok(written) => return Ok(written),
+            Err(f) => f,
         };
-        if given.0.is_some() || given.1.is_some() {
-            return Err(FieldError::new(
-                "structure.faults",
-                "is a shorthand for Df and Bf: give one or the other",
-            ));
-        }
-        let sensors: Vec<usize> = match f {
-            FaultShorthand::Sensors => (0..l).collect(),
-            FaultShorthand::JointPositions => {
-                (0..arm_joints(n, l, arm, "structure.faults")?).collect()
-            }
-            FaultShorthand::JointRates => {
-                let k = arm_joints(n, l, arm, "structure.faults")?;
-                (k..2 * k).collect()
-            }
+        let joints = match f {
+            FaultShorthand::Sensors => 0,
+            _ => arm_joints(n, l, arm, "structure.faults")?,
         };
+        let sensors = f.sensors(l, joints);
         let df = (0..l)
             .map(|i| sensors.iter().map(|&s| unit(s == i)).collect())
             .collect();
@@ -390,22 +380,17 @@ impl StructureSpec {
         l: usize,
         arm: bool,
     ) -> std::result::Result<(Rows, Rows), FieldError> {
-        let given = (self.bd.clone(), self.dd.clone());
-        let Some(d) = self.disturbances else {
-            return match given {
-                (Some(bd), Some(dd)) => Ok((bd, dd)),
-                _ => Err(FieldError::new(
-                    "structure",
-                    "needs the disturbances: `disturbances: joint_torques` (or joint_positions), or the matrices Bd and Dd",
-                )),
-            };
+        let need = "needs the disturbances: `disturbances: joint_torques` (or joint_positions), or the matrices Bd and Dd";
+        let d = match written_or(
+            self.disturbances,
+            [&self.bd, &self.dd],
+            "disturbances",
+            "Bd and Dd",
+            need,
+        )? {
+            Ok(written) => return Ok(written),
+            Err(d) => d,
         };
-        if given.0.is_some() || given.1.is_some() {
-            return Err(FieldError::new(
-                "structure.disturbances",
-                "is a shorthand for Bd and Dd: give one or the other",
-            ));
-        }
         let k = arm_joints(n, l, arm, "structure.disturbances")?;
         let first = match d {
             DisturbanceShorthand::JointPositions => 0,
@@ -415,6 +400,39 @@ impl StructureSpec {
             .map(|i| (0..k).map(|j| unit(i == first + j)).collect())
             .collect();
         Ok((bd, vec![vec![0.0; k]; l]))
+    }
+}
+
+impl FaultShorthand {
+    /// The sensors (0-based) it lets fail among `l`; for the joint
+    /// shorthands, of an arm of `joints` joints with y = [q; q̇].
+    pub fn sensors(self, l: usize, joints: usize) -> Vec<usize> {
+        match self {
+            FaultShorthand::Sensors => (0..l).collect(),
+            FaultShorthand::JointPositions => (0..joints).collect(),
+            FaultShorthand::JointRates => (joints..2 * joints).collect(),
+        }
+    }
+}
+
+/// Exactly one of a shorthand (`Err`: to be expanded) and the pair of
+/// matrices it stands for (`Ok`: as written); `need` says what is missing
+/// when neither is given.
+fn written_or<S: Copy>(
+    short: Option<S>,
+    [a, b]: [&Option<Rows>; 2],
+    key: &str,
+    matrices: &str,
+    need: &str,
+) -> std::result::Result<std::result::Result<(Rows, Rows), S>, FieldError> {
+    match (short, a, b) {
+        (None, Some(a), Some(b)) => Ok(Ok((a.clone(), b.clone()))),
+        (None, _, _) => Err(FieldError::new("structure", need)),
+        (Some(s), None, None) => Ok(Err(s)),
+        (Some(_), _, _) => Err(FieldError::new(
+            format!("structure.{key}"),
+            format!("is a shorthand for {matrices}: give one or the other"),
+        )),
     }
 }
 
