@@ -308,7 +308,7 @@ fn run_init(a: &InitArgs) -> Result<()> {
     s.validate()
         .map_err(|e| command_line(&format!("--{}", e.field.replace('_', "-")), e.message))?;
     let files = init(&a.urdf, &a.output, &s).map_err(|e| match e {
-        FileError::Invalid { source, .. } if is_selection(&source.field) => {
+        FileError::Invalid { source, .. } if ChainSelection::names(&source.field) => {
             command_line(&selection_flag(&source.field), source.message)
         }
         // The library names a spec's keys; here the flags set them.
@@ -338,13 +338,6 @@ fn run_init(a: &InitArgs) -> Result<()> {
         say(&format!("  locked {j} at {v}"));
     }
     Ok(())
-}
-
-/// The chain selection's own fields, which the flags set.
-fn is_selection(field: &str) -> bool {
-    ["base", "tip", "lock."]
-        .iter()
-        .any(|f| field.starts_with(f))
 }
 
 fn selection_flag(field: &str) -> String {

@@ -53,28 +53,33 @@ impl ChainSelection {
     /// has none and follows no `<mimic>`: at 0, or the limit nearest it.
     /// What `init` writes, so that a spec states every locked position.
     pub fn completed(&self, text: &str) -> Result<Self, FieldError> {
-        let robot = urdf_rs::read_from_string(text)
-            .map_err(|e| FieldError::new("URDF", format!("cannot be parsed: {e}")))?;
+        let robot = parse(text)?;
         let tree = Tree::new(&robot)?;
-        let base = tree.base(self)?;
-        let mut out = self.clone();
         // Without a tip the chain is where the unlocked joints lead; lock
         // nothing that would decide it.
-        let tip = match &self.tip {
-            Some(t) => tree.link(t, "tip")?,
-            None => tree.default_tip(base, self)?,
-        };
-        let chain = tree.path(base, tip)?;
+        let (_, _, chain) = tree.chain(self)?;
+        let mut out = self.clone();
         for j in tree.joints.values() {
-            let on_chain = chain.iter().any(|c| c.name == j.name);
-            if on_chain || kind_of(j)?.is_none() || j.mimic.is_some() || !tree.carried(j, &chain) {
+            if on(&chain, &j.name)
+                || kind_of(j)?.is_none()
+                || j.mimic.is_some()
+                || !tree.carried(j, &chain)
+            {
                 continue;
             }
             out.lock
                 .entry(j.name.clone())
-                .or_insert_with(|| limits(j).map_or(0.0, |[lo, hi]| 0.0f64.clamp(lo, hi)));
+                .or_insert_with(|| default_lock(j));
         }
         Ok(out)
+    }
+
+    /// Whether a [`FieldError`] of the loader names this selection's own
+    /// settings (`base`, `tip`, `lock.JOINT`) rather than the URDF.
+    pub fn names(field: &str) -> bool {
+        ["base", "tip", "lock."]
+            .iter()
+            .any(|f| field.starts_with(f))
     }
 }
 
@@ -94,9 +99,7 @@ impl SerialArm {
     /// missing, unknown or outside the joint's limits; `<mimic>` on the
     /// chain.
     pub fn try_from_urdf_with(text: &str, sel: &ChainSelection) -> Result<Self, FieldError> {
-        let robot = urdf_rs::read_from_string(text)
-            .map_err(|e| FieldError::new("URDF", format!("cannot be parsed: {e}")))?;
-        Self::try_from_robot(&robot, sel)
+        Self::try_from_robot(&parse(text)?, sel)
     }
 
     /// The chain `sel` selects from a parsed URDF robot.
@@ -105,12 +108,7 @@ impl SerialArm {
         sel: &ChainSelection,
     ) -> Result<Self, FieldError> {
         let tree = Tree::new(robot)?;
-        let base = tree.base(sel)?;
-        let tip = match &sel.tip {
-            Some(t) => tree.link(t, "tip")?,
-            None => tree.default_tip(base, sel)?,
-        };
-        let chain = tree.path(base, tip)?;
+        let (base, tip, chain) = tree.chain(sel)?;
         let locked = tree.locks(base, &chain, sel)?;
         let mut lump = Lumping {
             tree: &tree,
@@ -140,6 +138,22 @@ impl SerialArm {
                 .collect(),
         })
     }
+}
+
+fn parse(text: &str) -> Result<urdf_rs::Robot, FieldError> {
+    urdf_rs::read_from_string(text)
+        .map_err(|e| FieldError::new("URDF", format!("cannot be parsed: {e}")))
+}
+
+/// Whether joint `name` is on `chain`.
+fn on(chain: &[&urdf_rs::Joint], name: &str) -> bool {
+    chain.iter().any(|c| c.name == name)
+}
+
+/// Where an off-chain joint is locked unless a position is stated: at 0,
+/// or the limit nearest it.
+fn default_lock(j: &urdf_rs::Joint) -> f64 {
+    limits(j).map_or(0.0, |[lo, hi]| 0.0f64.clamp(lo, hi))
 }
 
 /// A URDF's links and joints as a tree.
@@ -222,6 +236,28 @@ impl<'a> Tree<'a> {
         }
     }
 
+    /// The joints above `link`, nearest first (the tree has no loop:
+    /// [`Tree::check_connected`]).
+    fn ancestors(&self, link: &str) -> impl Iterator<Item = &'a urdf_rs::Joint> + '_ {
+        std::iter::successors(self.parent.get(link).copied(), |j| {
+            self.parent.get(j.parent.link.as_str()).copied()
+        })
+    }
+
+    /// The base, the tip and the joints between them that `sel` selects.
+    #[allow(clippy::type_complexity)]
+    fn chain(
+        &self,
+        sel: &ChainSelection,
+    ) -> Result<(&'a str, &'a str, Vec<&'a urdf_rs::Joint>), FieldError> {
+        let base = self.base(sel)?;
+        let tip = match &sel.tip {
+            Some(t) => self.link(t, "tip")?,
+            None => self.default_tip(base, sel)?,
+        };
+        Ok((base, tip, self.path(base, tip)?))
+    }
+
     fn children_of(&self, link: &str) -> &[&'a urdf_rs::Joint] {
         self.children.get(link).map_or(&[], Vec::as_slice)
     }
@@ -239,8 +275,7 @@ impl<'a> Tree<'a> {
             Some(b) => self.link(b, "base")?,
             None => return Ok(self.root),
         };
-        let mut l = base;
-        while let Some(j) = self.parent.get(l) {
+        for j in self.ancestors(base) {
             if kind_of(j)?.is_some() {
                 return Err(FieldError::new(
                     format!("joint `{}`", j.name),
@@ -249,7 +284,6 @@ impl<'a> Tree<'a> {
                     ),
                 ));
             }
-            l = j.parent.link.as_str();
         }
         Ok(base)
     }
@@ -301,20 +335,21 @@ impl<'a> Tree<'a> {
 
     /// The joints from `base` down to `tip`, base first.
     fn path(&self, base: &str, tip: &'a str) -> Result<Vec<&'a urdf_rs::Joint>, FieldError> {
-        let mut path = Vec::new();
-        let mut l = tip;
-        while l != base {
-            let Some(j) = self.parent.get(l) else {
-                return Err(FieldError::new(
-                    "tip",
-                    format!("link `{tip}` is not below the base link `{base}`"),
-                ));
-            };
-            path.push(*j);
-            l = j.parent.link.as_str();
+        if tip == base {
+            return Ok(Vec::new());
         }
-        path.reverse();
-        Ok(path)
+        let mut path = Vec::new();
+        for j in self.ancestors(tip) {
+            path.push(j);
+            if j.parent.link == base {
+                path.reverse();
+                return Ok(path);
+            }
+        }
+        Err(FieldError::new(
+            "tip",
+            format!("link `{tip}` is not below the base link `{base}`"),
+        ))
     }
 
     /// The positions of the moving joints below `base` that are off the
@@ -325,7 +360,7 @@ impl<'a> Tree<'a> {
         chain: &[&urdf_rs::Joint],
         sel: &ChainSelection,
     ) -> Result<Vec<(&'a str, f64)>, FieldError> {
-        let on_chain = |name: &str| chain.iter().any(|c| c.name == name);
+        let on_chain = |name: &str| on(chain, name);
         for j in chain {
             if let Some(m) = &j.mimic {
                 return Err(FieldError::new(
@@ -435,28 +470,13 @@ impl<'a> Tree<'a> {
     /// Whether joint `j` hangs from a body the chain moves (else it is
     /// fixed to the base, and where it stands does not matter).
     fn carried(&self, j: &urdf_rs::Joint, chain: &[&urdf_rs::Joint]) -> bool {
-        let mut l = j.parent.link.as_str();
-        while let Some(p) = self.parent.get(l) {
-            if chain.iter().any(|c| c.name == p.name) && kind_of(p).ok().flatten().is_some() {
-                return true;
-            }
-            l = p.parent.link.as_str();
-        }
-        false
+        self.ancestors(&j.parent.link)
+            .any(|p| on(chain, &p.name) && kind_of(p).ok().flatten().is_some())
     }
 
     /// Whether `link` is `base` or below it.
     fn below(&self, link: &str, base: &str) -> bool {
-        let mut l = link;
-        loop {
-            if l == base {
-                return true;
-            }
-            match self.parent.get(l) {
-                Some(j) => l = j.parent.link.as_str(),
-                None => return false,
-            }
-        }
+        link == base || self.ancestors(link).any(|j| j.parent.link == base)
     }
 }
 
@@ -466,13 +486,7 @@ fn missing_locks(missing: &[&urdf_rs::Joint]) -> FieldError {
     let names: Vec<String> = missing.iter().map(|j| format!("`{}`", j.name)).collect();
     let suggestion: Vec<String> = missing
         .iter()
-        .map(|j| {
-            format!(
-                "{}: {}",
-                j.name,
-                num(limits(j).map_or(0.0, |[lo, hi]| 0.0f64.clamp(lo, hi)))
-            )
-        })
+        .map(|j| format!("{}: {}", j.name, num(default_lock(j))))
         .collect();
     FieldError::new(
         format!("joint `{}`", missing[0].name),
@@ -540,7 +554,7 @@ impl Lumping<'_, '_> {
             let place = to_link.then(&placement(&j.origin, &field)?);
             let kind = kind_of(j)?;
             let child = self.tree.links[j.child.link.as_str()];
-            let on_chain = self.chain.iter().any(|c| c.name == j.name);
+            let on_chain = on(self.chain, &j.name);
             if let (true, Some(kind)) = (on_chain, kind) {
                 self.body(j, kind, place, child)?;
                 self.walk(

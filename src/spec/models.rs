@@ -385,10 +385,7 @@ impl UrdfDesignSpec {
         };
         let arm = SerialArm::try_from_urdf_with(&text, &sel).map_err(|e| {
             // The selection's own fields are the spec's; the rest, the URDF's.
-            match ["base", "tip", "lock."]
-                .iter()
-                .any(|f| e.field.starts_with(f))
-            {
+            match ChainSelection::names(&e.field) {
                 true => {
                     UrdfSpecError::Spec(FieldError::new(format!("robot.{}", e.field), e.message))
                 }
