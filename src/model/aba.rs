@@ -49,15 +49,15 @@ impl Blocks {
     /// body's own origin, with its mass and first moment h.
     #[inline]
     fn rigid_in_base(I: &RigidInertia, R: &Matrix3<f64>) -> (Self, f64, Vector3<f64>) {
-        let h = R * I.h;
+        let I = I.rotated(R);
         (
             Self {
-                A: R * I.Ibar * R.transpose(),
-                B: skew(&h),
+                A: I.Ibar,
+                B: skew(&I.h),
                 C: Matrix3::from_diagonal_element(I.m),
             },
             I.m,
-            h,
+            I.h,
         )
     }
 

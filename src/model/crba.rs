@@ -36,12 +36,7 @@ impl SerialArm {
             let (Ri, ri, si) = self.joint_in_base(i, &R, q[i]);
             R = Ri;
             (r[i], s[i]) = (ri, si);
-            let I = &b.inertia;
-            ic[i] = RigidInertia {
-                m: I.m,
-                h: R * I.h,
-                Ibar: R * I.Ibar * R.transpose(),
-            };
+            ic[i] = b.inertia.rotated(&R);
         }
         // Composite inertias: each body with everything outboard of it.
         for i in (1..n).rev() {

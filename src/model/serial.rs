@@ -46,12 +46,11 @@ pub struct Body {
     /// The URDF's position limits [lower, upper], where it states them
     /// (not for `continuous` joints).
     pub limits: Option<[f64; 2]>,
-    /// Where `axis` is ±e_k exactly: (k, ±1), for the kinematics' fast path.
-    pub principal: Option<(usize, f64)>,
 }
 
 /// (k, ±1) where `a` is ±e_k exactly.
-pub(crate) fn principal(a: &Vector3<f64>) -> Option<(usize, f64)> {
+#[inline]
+fn principal(a: &Vector3<f64>) -> Option<(usize, f64)> {
     (0..3).find_map(|k| {
         let others = (0..3).filter(|&j| j != k).all(|j| a[j] == 0.0);
         (others && a[k].abs() == 1.0).then_some((k, a[k]))
@@ -141,7 +140,7 @@ impl SerialArm {
         match b.kind {
             JointKind::Revolute => {
                 let (sn, cs) = q.sin_cos();
-                let Ri = match b.principal {
+                let Ri = match principal(&b.axis) {
                     // About ±e_k only two columns of M turn (URDF axes are
                     // mostly principal).
                     Some((k, sign)) => {

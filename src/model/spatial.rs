@@ -213,20 +213,23 @@ impl RigidInertia {
         // then moved to the parent's origin, −r from it, by the parallel-axis
         // theorem written without cross-product matrices:
         // Ī_O = Ī' + m (r·r 1 − r rᵀ) + 2 (r·h') 1 − r h'ᵀ − h' rᵀ.
-        let (E, r, m) = (&x.E, &x.r, self.m);
-        let h = E.tr_mul(&self.h);
-        let mut Ibar = E.tr_mul(&(self.Ibar * E))
-            - (r * r.transpose()) * m
-            - r * h.transpose()
-            - h * r.transpose();
-        let diag = m * r.dot(r) + 2.0 * r.dot(&h);
-        for k in 0..3 {
-            Ibar[(k, k)] += diag;
-        }
+        let E = &x.E;
+        let rotated = Self {
+            m: self.m,
+            h: E.tr_mul(&self.h),
+            Ibar: E.tr_mul(&(self.Ibar * E)),
+        };
+        rotated.moved_by(&-x.r)
+    }
+
+    /// The same inertia in axes rotated by `R` (from its frame's axes to
+    /// the new ones), about the same origin: R Ī Rᵀ and R h.
+    #[inline]
+    pub fn rotated(&self, R: &Matrix3<f64>) -> Self {
         Self {
-            m,
-            h: h + r * m,
-            Ibar,
+            m: self.m,
+            h: R * self.h,
+            Ibar: R * self.Ibar * R.transpose(),
         }
     }
 

@@ -602,10 +602,7 @@ impl Lumping<'_, '_> {
             tree,
             inertia: link_inertia(child)?,
             limits: limits(j),
-            principal: None,
         });
-        let b = self.bodies.last_mut().expect("just pushed");
-        b.principal = super::serial::principal(&b.axis);
         Ok(())
     }
 }
