@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 pub const MAX_LOG_SAMPLES: usize = 20_000_000;
 
 /// Longest line accepted (bytes).
-pub(crate) const MAX_LINE: usize = 1 << 16;
+const MAX_LINE: usize = 1 << 16;
 
 /// A recorded log: measurements and inputs per sample.
 #[derive(Debug, Clone, PartialEq)]
@@ -140,20 +140,13 @@ impl Log {
         let mut lines = std::io::BufReader::new(file);
         let mut line = String::new();
         let mut read_line = |line: &mut String, row: usize| -> Result<bool> {
-            line.clear();
-            let n = std::io::Read::take(&mut lines, MAX_LINE as u64 + 1)
-                .read_line(line)
-                .map_err(|source| FileError::Read {
+            read_bounded_line(&mut lines, line, row).map_err(|e| match e {
+                LineError::Io(source) => FileError::Read {
                     path: path.to_path_buf(),
                     source,
-                })?;
-            if n > MAX_LINE {
-                return Err(invalid(
-                    format!("line {row}"),
-                    format!("longer than {MAX_LINE} bytes"),
-                ));
-            }
-            Ok(n > 0)
+                },
+                LineError::Long(e) => invalid(e.field, e.message),
+            })
         };
         if !read_line(&mut line, 1)? {
             return Err(invalid("header".into(), "the file is empty".into()));
@@ -181,18 +174,63 @@ impl Log {
             let read = rows
                 .row(&line, row)
                 .map_err(|e| invalid(e.field, e.message))?;
-            if let Some(t) = read {
-                if log.is_empty() {
-                    log.t0 = t;
-                }
+            if read.is_some() {
                 log.y.extend_from_slice(&rows.y);
                 log.u.extend_from_slice(&rows.u);
             }
         }
+        log.t0 = rows.t0().unwrap_or(0.0);
         if log.is_empty() {
             return Err(invalid("rows".into(), "the log has no sample".into()));
         }
         Ok(log)
+    }
+}
+
+/// Why a line could not be read.
+#[derive(Debug)]
+pub(crate) enum LineError {
+    /// The reader failed.
+    Io(std::io::Error),
+    /// The line is longer than [`MAX_LINE`] bytes.
+    Long(FieldError),
+}
+
+/// Read line number `row` into `line` (cleared first), at most
+/// [`MAX_LINE`] bytes of it: false at the end of the input.
+pub(crate) fn read_bounded_line(
+    input: &mut dyn std::io::BufRead,
+    line: &mut String,
+    row: usize,
+) -> std::result::Result<bool, LineError> {
+    line.clear();
+    let n = std::io::Read::take(input, MAX_LINE as u64 + 1)
+        .read_line(line)
+        .map_err(LineError::Io)?;
+    if n > MAX_LINE {
+        return Err(LineError::Long(FieldError::new(
+            format!("line {row}"),
+            format!("longer than {MAX_LINE} bytes"),
+        )));
+    }
+    Ok(n > 0)
+}
+
+/// A column of a log, named in messages only.
+#[derive(Clone, Copy)]
+enum Column {
+    T,
+    Y(usize),
+    U(usize),
+}
+
+impl std::fmt::Display for Column {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Column::T => write!(f, "t"),
+            Column::Y(i) => write!(f, "y{}", i + 1),
+            Column::U(i) => write!(f, "u{}", i + 1),
+        }
     }
 }
 
@@ -247,6 +285,11 @@ impl RowReader {
         self.k
     }
 
+    /// The first sample's time, once there is one.
+    pub fn t0(&self) -> Option<f64> {
+        self.t0
+    }
+
     /// Read line number `row` (1-based, the header being line 1) into `y`
     /// and `u`: its time t, or None for a blank line.
     pub fn row(&mut self, line: &str, row: usize) -> std::result::Result<Option<f64>, FieldError> {
@@ -261,7 +304,9 @@ impl RowReader {
                 format!("has {} fields, the header {}", fields.len(), self.fields),
             ));
         }
-        let num = |c: usize, name: &str| -> std::result::Result<f64, FieldError> {
+        // The column's name is formatted only for a message: rows are read
+        // by the million.
+        let num = |c: usize, name: Column| -> std::result::Result<f64, FieldError> {
             let field = || format!("line {row}, column {name}");
             let v: f64 = fields[c].trim().parse().map_err(|_| {
                 FieldError::new(field(), format!("`{}` is not a number", fields[c].trim()))
@@ -271,7 +316,7 @@ impl RowReader {
                 false => Err(FieldError::new(field(), format!("must be finite, got {v}"))),
             }
         };
-        let t = num(self.t_col, "t")?;
+        let t = num(self.t_col, Column::T)?;
         if let Some(t0) = self.t0 {
             let want = t0 + self.k as f64 * self.dt;
             // Jitter of up to 1 % of dt is tolerated; a missing or
@@ -289,10 +334,10 @@ impl RowReader {
             self.t0 = Some(t);
         }
         for (i, &c) in self.y_cols.iter().enumerate() {
-            self.y[i] = num(c, &format!("y{}", i + 1))?;
+            self.y[i] = num(c, Column::Y(i))?;
         }
         for (i, &c) in self.u_cols.iter().enumerate() {
-            self.u[i] = num(c, &format!("u{}", i + 1))?;
+            self.u[i] = num(c, Column::U(i))?;
         }
         self.k += 1;
         Ok(Some(t))

@@ -9,12 +9,11 @@
 //!
 //! [`write_episodes_csv`]: super::write_episodes_csv
 
-use super::monte_carlo::write_episode_row;
+use super::monte_carlo::{EPISODES_HEADER, write_episode_row};
 use crate::detection::{Detector, DetectorFile, EpisodeTracker};
 use crate::fields::FieldError;
-use crate::logs::RowReader;
+use crate::logs::{LineError, RowReader, read_bounded_line};
 use crate::observer::Measurement;
-use std::io::BufRead as _;
 
 /// A detector fed a CSV stream row by row.
 ///
@@ -45,7 +44,6 @@ pub struct Follower {
     rows: RowReader,
     episodes: EpisodeTracker,
     dt: f64,
-    t0: Option<f64>,
     /// Per episode kept, by its start: what was last written of it
     /// (diagnosed, end, channels).
     written: Vec<(usize, bool, Option<usize>, usize)>,
@@ -66,7 +64,6 @@ impl Follower {
             rows: RowReader::new(header, file.sensors, file.inputs, file.dt)?,
             episodes: EpisodeTracker::new(),
             dt: file.dt,
-            t0: None,
             written: Vec::new(),
         })
     }
@@ -83,17 +80,10 @@ impl Follower {
     ) -> Result<usize, FieldError> {
         let mut line = String::new();
         let mut read = |line: &mut String, row: usize| -> Result<bool, FieldError> {
-            line.clear();
-            let n = std::io::Read::take(&mut *input, crate::logs::MAX_LINE as u64 + 1)
-                .read_line(line)
-                .map_err(|e| FieldError::new("input", format!("cannot be read: {e}")))?;
-            if n > crate::logs::MAX_LINE {
-                return Err(FieldError::new(
-                    format!("line {row}"),
-                    format!("longer than {} bytes", crate::logs::MAX_LINE),
-                ));
-            }
-            Ok(n > 0)
+            read_bounded_line(&mut *input, line, row).map_err(|e| match e {
+                LineError::Io(e) => FieldError::new("input", format!("cannot be read: {e}")),
+                LineError::Long(e) => e,
+            })
         };
         if !read(&mut line, 1)? {
             return Err(FieldError::new(
@@ -102,7 +92,7 @@ impl Follower {
             ));
         }
         let mut f = Follower::new(file, &line)?;
-        writeln!(out, "start,end,sensor,size,diagnosis,channels")
+        writeln!(out, "{EPISODES_HEADER}")
             .and_then(|_| out.flush())
             .map_err(|e| FieldError::new("output", format!("cannot be written: {e}")))?;
         let mut row = 1;
@@ -126,10 +116,10 @@ impl Follower {
         row: usize,
         out: &mut dyn std::io::Write,
     ) -> Result<(), FieldError> {
-        let Some(t) = self.rows.row(line, row)? else {
+        if self.rows.row(line, row)?.is_none() {
             return Ok(());
-        };
-        let t0 = *self.t0.get_or_insert(t);
+        }
+        let t0 = self.rows.t0().expect("a row was read");
         let m = Measurement {
             y: &self.rows.y,
             u: &self.rows.u,

@@ -123,7 +123,7 @@ pub fn write_episodes_csv(
     if with_run {
         write!(w, "run,")?;
     }
-    writeln!(w, "start,end,sensor,size,diagnosis,channels")?;
+    writeln!(w, "{EPISODES_HEADER}")?;
     for e in episodes {
         if with_run {
             write!(w, "{},", e.run)?;
@@ -132,6 +132,9 @@ pub fn write_episodes_csv(
     }
     Ok(())
 }
+
+/// The header of [`write_episodes_csv`] (without its run column).
+pub(crate) const EPISODES_HEADER: &str = "start,end,sensor,size,diagnosis,channels";
 
 /// One episode as a row of [`write_episodes_csv`] (without its run).
 pub fn write_episode_row(
