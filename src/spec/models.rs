@@ -393,39 +393,17 @@ impl UrdfDesignSpec {
             }
         })?;
         let n = arm.dof();
-        let per_joint =
-            |name: &str, v: &Option<Vec<f64>>| -> std::result::Result<Vec<f64>, FieldError> {
-                match v {
-                    None => Ok(vec![0.0; n]),
-                    Some(v) if v.len() != n => Err(FieldError::new(
-                        name,
-                        format!("has {} entries but the URDF arm has {n} joints", v.len()),
-                    )),
-                    Some(v) => {
-                        check_non_negative(name, v)?;
-                        Ok(v.clone())
-                    }
-                }
-            };
-        let fd = per_joint("robot.fd", &r.fd)?;
-        let fs = per_joint("robot.fs", &r.fs)?;
+        let fd = per_joint("robot.fd", r.fd.as_deref(), n, check_non_negative)?;
+        let fs = per_joint("robot.fs", r.fs.as_deref(), n, check_non_negative)?;
         let arm = arm
             .with_gravity(Vector3::from(r.gravity))
             .with_friction(fd, fs)?;
-        let q = match &self.linearization.q {
-            None => vec![0.0; n],
-            Some(q) if q.len() != n => {
-                return Err(FieldError::new(
-                    "linearization.q",
-                    format!("has {} entries but the URDF arm has {n} joints", q.len()),
-                )
-                .into());
-            }
-            Some(q) => {
-                check_finite("linearization.q", q)?;
-                q.clone()
-            }
-        };
+        let q = per_joint(
+            "linearization.q",
+            self.linearization.q.as_deref(),
+            n,
+            check_finite,
+        )?;
         self.design.validate(2 * n)?;
         let structure = self.structure.validate(2 * n, 2 * n, true)?;
         let cont = arm.linearize(&DVector::from_vec(q)).map_err(|e| match e {
@@ -444,64 +422,7 @@ impl UrdfDesignSpec {
                 )
             })?;
         check_linear_model("robot", &[("A", &disc.A), ("B", &disc.B)])?;
-        let control = match (&self.controller, &self.reference) {
-            (None, None) => None,
-            (Some(c), Some(r)) => {
-                let reference = ReferenceSpec {
-                    amplitude: r.amplitude,
-                    omega: r.omega,
-                };
-                reference.validate()?;
-                let center = match &r.center {
-                    None => vec![0.0; n],
-                    Some(v) if v.len() != n => {
-                        return Err(FieldError::new(
-                            "reference.center",
-                            format!("has {} entries but the URDF arm has {n} joints", v.len()),
-                        )
-                        .into());
-                    }
-                    Some(v) => {
-                        check_finite("reference.center", v)?;
-                        v.clone()
-                    }
-                };
-                let gains = |name: &str, v: &[f64]| {
-                    let name = format!("controller.{name}");
-                    if v.len() != n {
-                        return Err(FieldError::new(
-                            &name,
-                            format!("has {} entries but the URDF arm has {n} joints", v.len()),
-                        ));
-                    }
-                    check_non_negative(&name, v)?;
-                    Ok(DVector::from_column_slice(v))
-                };
-                Some(Control {
-                    pid: PidGains {
-                        kp: gains("kp", &c.kp)?,
-                        kd: gains("kd", &c.kd)?,
-                        ki: gains("ki", &c.ki)?,
-                    },
-                    reference,
-                    center: DVector::from_vec(center),
-                })
-            }
-            (Some(_), None) => {
-                return Err(FieldError::new(
-                    "reference",
-                    "is missing: a controller needs the reference it tracks",
-                )
-                .into());
-            }
-            (None, Some(_)) => {
-                return Err(FieldError::new(
-                    "controller",
-                    "is missing: a reference needs the joint PID that tracks it",
-                )
-                .into());
-            }
-        };
+        let control = self.control(n)?;
         let ekf = self.ekf.settings(n)?;
         Ok(Spec {
             plant: Plant {
@@ -519,4 +440,68 @@ impl UrdfDesignSpec {
             design: self.design.clone(),
         })
     }
+    /// The joint PID and its reference: both or neither.
+    fn control(&self, n: usize) -> std::result::Result<Option<Control>, FieldError> {
+        let (c, r) = match (&self.controller, &self.reference) {
+            (None, None) => return Ok(None),
+            (Some(c), Some(r)) => (c, r),
+            (Some(_), None) => {
+                return Err(FieldError::new(
+                    "reference",
+                    "is missing: a controller needs the reference it tracks",
+                ));
+            }
+            (None, Some(_)) => {
+                return Err(FieldError::new(
+                    "controller",
+                    "is missing: a reference needs the joint PID that tracks it",
+                ));
+            }
+        };
+        let reference = ReferenceSpec {
+            amplitude: r.amplitude,
+            omega: r.omega,
+        };
+        reference.validate()?;
+        let center = per_joint("reference.center", r.center.as_deref(), n, check_finite)?;
+        let gains = |name: &str, v: &[f64]| {
+            let v = per_joint(
+                &format!("controller.{name}"),
+                Some(v),
+                n,
+                check_non_negative,
+            )?;
+            Ok::<_, FieldError>(DVector::from_vec(v))
+        };
+        Ok(Some(Control {
+            pid: PidGains {
+                kp: gains("kp", &c.kp)?,
+                kd: gains("kd", &c.kd)?,
+                ki: gains("ki", &c.ki)?,
+            },
+            reference,
+            center: DVector::from_vec(center),
+        }))
+    }
+}
+
+/// A per-joint vector of a URDF spec: `n` entries that pass `check`, or
+/// zeros when the key is absent.
+fn per_joint(
+    name: &str,
+    v: Option<&[f64]>,
+    n: usize,
+    check: fn(&str, &[f64]) -> std::result::Result<(), FieldError>,
+) -> std::result::Result<Vec<f64>, FieldError> {
+    let Some(v) = v else {
+        return Ok(vec![0.0; n]);
+    };
+    if v.len() != n {
+        return Err(FieldError::new(
+            name,
+            format!("has {} entries but the URDF arm has {n} joints", v.len()),
+        ));
+    }
+    check(name, v)?;
+    Ok(v.to_vec())
 }
