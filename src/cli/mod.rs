@@ -17,7 +17,7 @@ use uio_fdi::model::{ChainSelection, Linearization};
 use uio_fdi::observer::Compensation;
 use uio_fdi::scenario::{Scenario, simulate_to_csv};
 use uio_fdi::settings::{HardConditions, Method, Objective};
-use uio_fdi::spec::init::{InitSettings, init};
+use uio_fdi::spec::init::{self, InitSettings};
 use uio_fdi::spec::{DesignSpec, DisturbanceShorthand, FaultShorthand};
 use uio_fdi::study;
 use uio_fdi::tables;
@@ -305,18 +305,16 @@ fn run_init(a: &InitArgs) -> Result<()> {
         disturbances: a.disturbances.unwrap_or(d.disturbances),
         ..d
     };
-    s.validate()
-        .map_err(|e| command_line(&format!("--{}", e.field.replace('_', "-")), e.message))?;
-    let files = init(&a.urdf, &a.output, &s).map_err(|e| match e {
+    let files = init::init(&a.urdf, &a.output, &s).map_err(|e| match e {
+        FileError::Invalid { path, source } if path == Path::new(init::SETTINGS) => command_line(
+            &format!("--{}", source.field.replace('_', "-")),
+            source.message,
+        ),
         FileError::Invalid { source, .. } if ChainSelection::names(&source.field) => {
             command_line(&selection_flag(&source.field), source.message)
         }
-        // The library names a spec's keys; here the flags set them.
         FileError::Invalid { path, mut source } => {
-            source.message = source
-                .message
-                .replace("(a spec's robot.tip)", "(--tip)")
-                .replace("(robot.lock)", "(--lock JOINT=VALUE)");
+            source.message = replaced(&source.message, &INIT_FLAGS);
             FileError::Invalid { path, source }.into()
         }
         e => e.into(),
@@ -551,13 +549,22 @@ const SETTING_FLAGS: [(&str, &str); 5] = [
     ("`design.poles`", "`--poles`"),
 ];
 
+/// The URDF loader names a spec's keys; for `init`, flags set them.
+const INIT_FLAGS: [(&str, &str); 2] = [
+    ("(a spec's robot.tip)", "(--tip)"),
+    ("(robot.lock)", "(--lock JOINT=VALUE)"),
+];
+
 /// `text` with the library's setting names replaced by the flags.
 pub fn in_flags(text: &str) -> String {
-    SETTING_FLAGS
+    replaced(text, &SETTING_FLAGS)
+}
+
+/// `text` with each `(from, to)` of `table` replaced.
+fn replaced(text: &str, table: &[(&str, &str)]) -> String {
+    table
         .iter()
-        .fold(text.to_string(), |t, (setting, flag)| {
-            t.replace(setting, flag)
-        })
+        .fold(text.to_string(), |t, (from, to)| t.replace(from, to))
 }
 
 /// A progress bar on stderr with `template` (indicatif's), hidden when

@@ -95,6 +95,10 @@ impl InitSettings {
     }
 }
 
+/// The path [`init`]'s errors name when an [`InitSettings`] field, not
+/// the URDF, is wrong.
+pub const SETTINGS: &str = "<init settings>";
+
 /// The two files `init` writes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InitFiles {
@@ -131,7 +135,7 @@ impl InitFiles {
 /// ```
 pub fn init(urdf: &Path, spec_path: &Path, s: &InitSettings) -> files::Result<InitFiles> {
     s.validate()
-        .map_err(|e| FileError::invalid(Path::new("<init settings>"), e))?;
+        .map_err(|e| FileError::invalid(Path::new(SETTINGS), e))?;
     let text = files::read_to_string(urdf)?;
     let sel = s
         .selection
@@ -150,7 +154,7 @@ pub fn init(urdf: &Path, spec_path: &Path, s: &InitSettings) -> files::Result<In
             "rest",
             format!("has {} entries; the arm has {n} joints", rest.len()),
         );
-        return Err(FileError::invalid(Path::new("<init settings>"), e));
+        return Err(FileError::invalid(Path::new(SETTINGS), e));
     }
     let arm = arm.with_gravity(Vector3::from(s.gravity));
     let stem = spec_path
