@@ -21,9 +21,11 @@ pub struct InitSettings {
     /// each joint's range in the URDF, 0 where it states none).
     pub rest: Option<Vec<f64>>,
     /// Closed-loop bandwidth ω of each joint's PID (rad/s; default 30, at
-    /// most 0.5 / dt); the gains it gives are in [`Gains`]. CHOSEN: on the
-    /// UR5 and the Panda specs `init` writes, 30 rad/s tracks the reference
-    /// to 0.016 and 0.05 rad RMS at worst; 10 rad/s leaves 0.18 and 1.4.
+    /// most 0.5 / dt); the gains it gives are in [`Gains`]. CHOSEN on the
+    /// UR5 and the Panda, where 30 rad/s tracks the reference to 0.016 and
+    /// 0.052 rad RMS at the worst joint and 10 rad/s leaves 0.18 and 1.39
+    /// (the same to 3 digits on three seeds). On arms it was not chosen on,
+    /// 30 rad/s gives 0.010 rad (PUMA 560) and 0.008 rad (the paper's arm).
     pub bandwidth: f64,
     /// Sampling period (s; default 0.01).
     pub dt: f64,
