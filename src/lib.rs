@@ -82,6 +82,8 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+#[cfg(feature = "bags")]
+pub mod bag;
 pub mod conditions;
 pub mod design;
 pub mod detection;

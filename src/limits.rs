@@ -78,3 +78,8 @@ pub const MAX_PLANT_STATES: usize = 32;
 /// Most faults (columns of D_f) or disturbances (columns of B_d) a
 /// structure may have: the analysis tests every pair of faults.
 pub const MAX_STRUCTURE_COLUMNS: usize = 64;
+
+/// Largest bag file (one `.mcap` or `.db3`) read, in bytes: an MCAP file is
+/// read into memory whole. rosbag2 splits longer recordings into several
+/// files, each read in turn.
+pub const MAX_BAG_FILE_BYTES: u64 = 2 << 30;

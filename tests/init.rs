@@ -210,7 +210,10 @@ fn trees_init_cannot_hold_are_refused_naming_the_joint() {
             vec!["--bandwidth", "90", "--tip", "panda_hand"],
             "--bandwidth",
         ),
-        (vec!["--rest", "0,0", "--tip", "panda_hand"], "--rest: has 2"),
+        (
+            vec!["--rest", "0,0", "--tip", "panda_hand"],
+            "--rest: has 2",
+        ),
         (vec![], "--tip"),
     ];
     for (extra, needle) in flags {

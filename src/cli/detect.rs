@@ -1,5 +1,6 @@
 //! `evaluate`, `calibrate` and `detect`: detectors at a false-alarm budget.
 
+use super::bag::{self, BagArgs};
 use super::{Format, command_line, named, print_stdout, say, to_yaml};
 use clap::Args;
 use indicatif::ProgressBar;
@@ -502,9 +503,14 @@ pub struct CalibrateArgs {
     #[arg(long, conflicts_with = "csv")]
     scenario: Option<PathBuf>,
     /// Or on recorded fault-free logs (columns t, y1..yl, u1..um).
-    #[arg(long, num_args = 1..)]
+    #[arg(long, num_args = 1.., conflicts_with = "bag")]
     csv: Vec<PathBuf>,
-    /// With --csv: the design spec (sampling, and the arm for --ekf).
+    /// Or on ROS 2 bags of normal operation (rosbag2 folders, .mcap or .db3 files; each gap restarts a log).
+    #[arg(long, num_args = 1..)]
+    bag: Vec<PathBuf>,
+    #[command(flatten)]
+    bag_reading: BagArgs,
+    /// With --csv or --bag: the design spec (sampling, the arm for --ekf, the joints of a bag).
     #[arg(long)]
     spec: Option<PathBuf>,
     /// With --csv and --ekf: the sensors' noise variances (R), comma-separated.
@@ -578,8 +584,9 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
                 .isolation(a.tests.isolation())
         })
     };
-    let (c, context) = match (&a.scenario, a.csv.is_empty()) {
-        (Some(path), true) => {
+    let recorded = !(a.csv.is_empty() && a.bag.is_empty());
+    let (c, context) = match (&a.scenario, recorded) {
+        (Some(path), false) => {
             let sc = Scenario::load(path)?;
             let gens = choice
                 .build_for(&sc.plant, &sc.noise_variances(), Some(path))
@@ -593,14 +600,16 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             pb.finish_and_clear();
             (with_notes(c)?, path.display().to_string())
         }
-        (None, false) => {
+        (None, true) => {
             let Some(spec) = &a.spec else {
                 return Err(command_line(
                     "--spec",
                     "calibrating on logs needs the design spec (its sampling period, and the arm for --ekf)",
                 ));
             };
-            let plant = DesignSpec::load(spec)?.plant;
+            let design = DesignSpec::load(spec)?;
+            let logs = recorded_logs(a, &design)?;
+            let plant = design.plant;
             // The EKF checks its noise variances; the others take none.
             let noise = match a.generators.ekf {
                 true => a.noise_variance.clone(),
@@ -609,18 +618,13 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
             let gens = choice
                 .build_for(&plant, &noise, Some(spec))
                 .map_err(flagged)?;
-            let logs: Vec<Log> = a
-                .csv
-                .iter()
-                .map(|p| Log::read(p, plant.n_outputs(), plant.n_inputs(), plant.dt))
-                .collect::<Result<_, FileError>>()?;
             let c = calibration(gens)?.on_logs(&logs);
             (with_notes(c)?, format!("{} log(s)", logs.len()))
         }
         _ => {
             return Err(command_line(
-                "--scenario / --csv",
-                "give a scenario or recorded logs (--csv FILE...) to calibrate on",
+                "--scenario / --csv / --bag",
+                "give a scenario or recorded logs (--csv FILE... or --bag BAG...) to calibrate on",
             ));
         }
     };
@@ -634,6 +638,29 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The logs of `--csv` or `--bag`, read at the spec's sampling period.
+fn recorded_logs(a: &CalibrateArgs, spec: &uio_fdi::spec::Spec) -> Result<Vec<Log>> {
+    let plant = &spec.plant;
+    let (l, m, dt) = (plant.n_outputs(), plant.n_inputs(), plant.dt);
+    if a.bag.is_empty() {
+        return Ok(a
+            .csv
+            .iter()
+            .map(|p| Log::read(p, l, m, dt))
+            .collect::<Result<_, FileError>>()?);
+    }
+    let s = a.bag_reading.settings(Some(spec))?;
+    let mut logs = Vec::new();
+    for path in &a.bag {
+        let bag = uio_fdi::bag::read_bag(path, &s, dt, l, m)?;
+        if !a.quiet {
+            bag::summary(&bag).iter().for_each(|l| say(l));
+        }
+        logs.extend(bag.segments);
+    }
+    Ok(logs)
 }
 
 /// A calibration that broke its budget prints its notes before the error.
@@ -652,8 +679,16 @@ pub struct DetectArgs {
     /// Detector file (`uio-fdi calibrate`).
     detector: PathBuf,
     /// The log to run on (columns t, y1..yl, u1..um as the detector reads them; others ignored).
-    #[arg(long, required_unless_present = "follow")]
+    #[arg(long, required_unless_present_any = ["follow", "bag"])]
     csv: Option<PathBuf>,
+    /// Or a ROS 2 bag (a rosbag2 folder, .mcap or .db3 file); the detector restarts at each gap, and the output's `run` column counts the restarts.
+    #[arg(long, conflicts_with_all = ["csv", "follow", "plot"])]
+    bag: Option<PathBuf>,
+    #[command(flatten)]
+    bag_reading: BagArgs,
+    /// With --bag: the design spec whose URDF arm names the joints (else --joints).
+    #[arg(long, requires = "bag")]
+    spec: Option<PathBuf>,
     /// Read the log from stdin as it arrives (the same CSV, header first) and write each episode's row the moment it is raised, diagnosed or ends; a closed input ends it.
     #[arg(long, conflicts_with_all = ["csv", "output", "raw", "plot"])]
     follow: bool,
@@ -669,6 +704,9 @@ pub struct DetectArgs {
 }
 
 pub fn run_detect(a: &DetectArgs) -> Result<()> {
+    if let Some(bag) = &a.bag {
+        return detect_bag(a, bag);
+    }
     let Some(csv) = &a.csv else {
         return follow(&a.detector);
     };
@@ -695,6 +733,27 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
         out.add_bytes(p, &bytes)?;
     }
     commit(out, a.output.as_deref(), &text)
+}
+
+/// `detect --bag`: the episodes (or intervals) of every run between gaps.
+fn detect_bag(a: &DetectArgs, bag: &std::path::Path) -> Result<()> {
+    check_outputs(&[(&a.output, false)])?;
+    let spec = a.spec.as_deref().map(DesignSpec::load).transpose()?;
+    let s = a.bag_reading.settings(spec.as_ref())?;
+    let d = evaluate::detect_bag(&a.detector, bag, &s)?;
+    bag::summary(&d.bag).iter().for_each(|l| say(l));
+    let mut text = Vec::new();
+    let dt = d.file.dt;
+    let written = if a.raw {
+        write_intervals_csv(&mut text, &d.run.intervals, dt, 0.0, true)
+    } else {
+        write_episodes_csv(&mut text, &d.run.episodes, dt, 0.0, true)
+    };
+    written.map_err(|source| FileError::Write {
+        path: PathBuf::from("<memory>"),
+        source,
+    })?;
+    commit(OutputSet::new(), a.output.as_deref(), &text)
 }
 
 /// `detect --follow`: stdin to stdout, row by row.

@@ -2,6 +2,7 @@
 
 #![allow(non_snake_case)]
 
+mod bag;
 mod detect;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};

@@ -45,6 +45,8 @@ pub use monte_carlo::{
     AlarmInterval, DetectorResult, RocPoint, RunEpisode, Trace, evaluate, write_episode_row,
     write_episodes_csv, write_intervals_csv,
 };
+#[cfg(feature = "bags")]
+pub use on_log::{BagDetection, detect_bag};
 pub use on_log::{LogDetection, LogRun, NonFinite, detect_csv, run_log};
 pub use output::{EvaluationOutput, RunFiles};
 pub use plan::{

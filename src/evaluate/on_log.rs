@@ -143,3 +143,80 @@ pub fn run_log(
         trace,
     })
 }
+
+/// A detector file run over a ROS 2 bag: one run per segment between gaps.
+#[cfg(feature = "bags")]
+#[derive(Debug, Clone)]
+pub struct BagDetection {
+    /// The detector file.
+    pub file: DetectorFile,
+    /// The bag as read.
+    pub bag: crate::bag::BagLog,
+    /// What the detector raised: each episode's and interval's `run` is
+    /// its segment (the detector restarts at every gap), and its samples
+    /// count from the bag's first sample.
+    pub run: LogRun,
+}
+
+/// Run the detector file at `detector` over the bag at `bag`, read under
+/// `settings` at the detector's sampling period; the detector restarts at
+/// each gap. Errors name the file and, for a non-finite residual, the time.
+///
+/// ```
+/// use uio_fdi::bag::BagSettings;
+/// let s = BagSettings::for_joints(&["joint1", "joint2"]);
+/// let d = uio_fdi::evaluate::detect_bag(
+///     "designs/detectors/paper.detector.yaml".as_ref(),
+///     "tests/fixtures/bags/faulty-mcap".as_ref(),
+///     &s,
+/// )?;
+/// // 5 samples are missing at 5 s: two runs, the q1 step found in the second.
+/// assert_eq!((d.bag.segments.len(), d.bag.gaps[0].missing), (2, 5));
+/// let first = &d.run.episodes[0];
+/// assert_eq!((first.run, first.episode.sensor), (1, Some(0)));
+/// # Ok::<(), uio_fdi::files::FileError>(())
+/// ```
+#[cfg(feature = "bags")]
+pub fn detect_bag(
+    detector: &Path,
+    bag: &Path,
+    settings: &crate::bag::BagSettings,
+) -> Result<BagDetection, FileError> {
+    let file = DetectorFile::load(detector)?;
+    let invalid = |e: FieldError| FileError::invalid(detector, e);
+    file.runs_on_recorded_data().map_err(invalid)?;
+    file.detector().map_err(invalid)?;
+    let read = crate::bag::read_bag(bag, settings, file.dt, file.sensors, file.inputs)?;
+    let mut run = LogRun::default();
+    for (i, log) in read.segments.iter().enumerate() {
+        let mut det = file.detector().map_err(invalid)?;
+        let seg = run_log(&mut det, log, &file.rule.threshold, false).map_err(|e| {
+            let t = log.t0 + e.sample as f64 * log.dt;
+            FileError::invalid(
+                bag,
+                FieldError::new(
+                    format!("{t} s"),
+                    "the residuals are not finite at this sample",
+                ),
+            )
+        })?;
+        let k0 = (log.t0 / log.dt).round() as usize;
+        run.episodes.extend(seg.episodes.into_iter().map(|mut e| {
+            e.run = i as u64;
+            e.episode.start += k0;
+            e.episode.end = e.episode.end.map(|k| k + k0);
+            e
+        }));
+        run.intervals.extend(seg.intervals.into_iter().map(|mut e| {
+            e.run = i as u64;
+            e.interval.start += k0;
+            e.interval.end = e.interval.end.map(|k| k + k0);
+            e
+        }));
+    }
+    Ok(BagDetection {
+        file,
+        bag: read,
+        run,
+    })
+}

@@ -1,0 +1,355 @@
+//! Decoded messages onto the detector's sampling grid (the policy is in
+//! the module doc of `bag`).
+
+use super::storage::Raw;
+use super::{BagLog, BagSettings, FLOAT64_MULTI_ARRAY, JOINT_STATE, Stamps, cdr};
+use crate::fields::FieldError;
+use crate::logs::{Log, MAX_LOG_SAMPLES};
+use std::path::PathBuf;
+
+/// Samples missing between two segments.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gap {
+    /// Time of the last sample before it (s after the bag's start).
+    pub after: f64,
+    /// Grid points without a sample.
+    pub missing: usize,
+}
+
+/// One topic's decoded samples: time and values, row-major.
+#[derive(Default)]
+struct Series {
+    t: Vec<i64>,
+    values: Vec<f64>,
+    /// The joint indices of the last message's names (reused while the
+    /// names repeat, as they do).
+    names: Vec<String>,
+    index: Vec<usize>,
+}
+
+/// Collects a bag's messages, then aligns them.
+pub struct Collector<'a> {
+    s: &'a BagSettings,
+    states: Series,
+    commands: Series,
+}
+
+/// `topic` at time `t` (ns), for messages.
+fn at(topic: &str, t: i64, first: Option<i64>) -> String {
+    let t0 = first.unwrap_or(t);
+    format!("{topic} at {:.6} s (time {t} ns)", seconds(t - t0))
+}
+
+fn seconds(ns: i64) -> f64 {
+    ns as f64 * 1e-9
+}
+
+impl<'a> Collector<'a> {
+    pub fn new(s: &'a BagSettings) -> Self {
+        Collector {
+            s,
+            states: Series::default(),
+            commands: Series::default(),
+        }
+    }
+
+    /// Decode and keep one stored message.
+    pub fn message(&mut self, m: Raw) -> Result<(), FieldError> {
+        let command = m.topic != self.s.topic;
+        let first = self.states.t.first().copied();
+        let known = |t| at(m.topic, t, first);
+        let wanted = match command {
+            false => &[JOINT_STATE][..],
+            true => &[JOINT_STATE, FLOAT64_MULTI_ARRAY][..],
+        };
+        if !wanted.contains(&m.kind) {
+            return Err(FieldError::new(
+                m.topic,
+                format!("is of type `{}`, not {}", m.kind, wanted.join(" or ")),
+            ));
+        }
+        let cdr_error = |e: cdr::CdrError| {
+            FieldError::new(
+                format!("{}, field {}", known(m.log_time_ns), e.field),
+                format!("cannot be decoded: {}", e.message),
+            )
+        };
+        let n = self.s.joints.len();
+        if m.kind == FLOAT64_MULTI_ARRAY {
+            let data = cdr::float64_multi_array(m.data).map_err(cdr_error)?;
+            let t = m.log_time_ns;
+            if data.len() != n {
+                return Err(FieldError::new(
+                    format!("{}, field data", known(t)),
+                    format!("has {} values; the {n} joints need one each", data.len()),
+                ));
+            }
+            return push(&mut self.commands, m.topic, t, first, &data, &self.s.joints);
+        }
+        let js = cdr::joint_state(m.data).map_err(cdr_error)?;
+        let t = match self.s.stamps {
+            Stamps::Header => js.stamp_ns,
+            Stamps::Log => m.log_time_ns,
+        };
+        let series = if command {
+            &mut self.commands
+        } else {
+            &mut self.states
+        };
+        if series.names != js.name {
+            series.index = joint_index(&js.name, &self.s.joints)
+                .map_err(|e| FieldError::new(format!("{}, field name", known(t)), e))?;
+            series.names = js.name.clone();
+        }
+        let mut fields: Vec<(&str, &[f64])> = Vec::with_capacity(3);
+        if !command {
+            fields.push(("position", &js.position));
+            fields.push(("velocity", &js.velocity));
+        }
+        if command || self.s.command_topic.is_none() {
+            fields.push(("effort", &js.effort));
+        }
+        let mut row = Vec::with_capacity(3 * n);
+        for (field, v) in fields {
+            if v.len() != js.name.len() {
+                return Err(FieldError::new(
+                    format!("{}, field {field}", known(t)),
+                    match field {
+                        "effort" if !command && v.is_empty() => "is empty: the inputs are the joints' efforts (or a command topic's, if the settings name one)".to_string(),
+                        _ => format!("has {} values for {} names", v.len(), js.name.len()),
+                    },
+                ));
+            }
+            row.extend(series.index.iter().map(|&i| v[i]));
+        }
+        let names = &self.s.joints;
+        let series = if command {
+            &mut self.commands
+        } else {
+            &mut self.states
+        };
+        push(series, m.topic, t, first, &row, names)
+    }
+
+    /// The samples on the grid of period `dt`, cut at gaps.
+    pub fn finish(self, dt: f64) -> Result<BagLog, FieldError> {
+        let n = self.s.joints.len();
+        let Some(&t0) = self.states.t.first() else {
+            return Err(FieldError::new(
+                &self.s.topic,
+                "has no message in the bag (is the topic's name right?)",
+            ));
+        };
+        if let (Some(topic), true) = (&self.s.command_topic, self.commands.t.is_empty()) {
+            return Err(FieldError::new(
+                topic,
+                "has no message in the bag (is the topic's name right?)",
+            ));
+        }
+        let width = match self.s.command_topic {
+            Some(_) => 2 * n,
+            None => 3 * n,
+        };
+        let period = dt * 1e9;
+        let tol = self.s.tolerance * period;
+        let phase = phase(&self.states.t, period);
+        let mut out = Grid::new(n, dt);
+        let mut cmd = 0usize;
+        for (i, &t) in self.states.t.iter().enumerate() {
+            let rel = (t - t0) as f64 - phase;
+            let k = (rel / period).round();
+            let off = rel - k * period;
+            let here = || format!("{}, field time", at(&self.s.topic, t, Some(t0)));
+            out.max_jitter = out.max_jitter.max(off.abs() * 1e-9);
+            if off.abs() > tol {
+                return Err(FieldError::new(
+                    here(),
+                    format!(
+                        "is {:.3} ms from the {dt} s grid, beyond the tolerance of {:.3} ms",
+                        off * 1e-6,
+                        tol * 1e-6
+                    ),
+                ));
+            }
+            let row = &self.states.values[i * width..(i + 1) * width];
+            let u = match self.s.command_topic {
+                None => Some(&row[2 * n..]),
+                Some(_) => held(&self.commands, &mut cmd, t, period + tol, tol, n),
+            };
+            out.push(k as u64, &row[..2 * n], u)
+                .map_err(|m| FieldError::new(here(), m))?;
+        }
+        out.finish(
+            &self.s.topic,
+            t0 + phase.round() as i64,
+            self.states.t.len(),
+        )
+    }
+}
+
+/// Where the grid lies relative to the first sample (ns): the mean
+/// offset of the first 100 samples from a grid through the first, so
+/// that the first sample's own jitter does not shift the grid for all.
+fn phase(t: &[i64], period: f64) -> f64 {
+    let first = &t[..t.len().min(100)];
+    let offset = |&ti: &i64| {
+        let rel = (ti - t[0]) as f64;
+        rel - (rel / period).round() * period
+    };
+    first.iter().map(offset).sum::<f64>() / first.len() as f64
+}
+
+/// The newest command stamped at most `tol` after `t` and less than
+/// `max_age` before it; `next` walks forward through the commands.
+fn held<'v>(
+    c: &'v Series,
+    next: &mut usize,
+    t: i64,
+    max_age: f64,
+    tol: f64,
+    n: usize,
+) -> Option<&'v [f64]> {
+    while *next < c.t.len() && (c.t[*next] - t) as f64 <= tol {
+        *next += 1;
+    }
+    let i = next.checked_sub(1)?;
+    (((t - c.t[i]) as f64) < max_age).then(|| &c.values[i * n..(i + 1) * n])
+}
+
+/// Where each of `joints` is among a message's `names`.
+fn joint_index(names: &[String], joints: &[String]) -> Result<Vec<usize>, String> {
+    joints
+        .iter()
+        .map(|j| {
+            names
+                .iter()
+                .position(|x| x == j)
+                .ok_or_else(|| format!("has no joint `{j}` (it names {})", names.join(", ")))
+        })
+        .collect()
+}
+
+/// Append a decoded row: time must go forward, values be finite.
+fn push(
+    s: &mut Series,
+    topic: &str,
+    t: i64,
+    first: Option<i64>,
+    row: &[f64],
+    joints: &[String],
+) -> Result<(), FieldError> {
+    if let Some(&last) = s.t.last()
+        && t <= last
+    {
+        return Err(FieldError::new(
+            format!("{}, field time", at(topic, t, first)),
+            format!(
+                "does not come after the message before ({} ms earlier or equal)",
+                (last - t) as f64 * 1e-6
+            ),
+        ));
+    }
+    if let Some(i) = row.iter().position(|v| !v.is_finite()) {
+        let n = joints.len();
+        let field = ["position", "velocity", "effort"][(i / n).min(2)];
+        return Err(FieldError::new(
+            format!("{}, field {field}", at(topic, t, first)),
+            format!("is {} for joint `{}`", row[i], joints[i % n]),
+        ));
+    }
+    if s.t.len() >= MAX_LOG_SAMPLES {
+        return Err(FieldError::new(
+            topic,
+            format!("has more than {MAX_LOG_SAMPLES} messages: refused"),
+        ));
+    }
+    s.t.push(t);
+    s.values.extend_from_slice(row);
+    Ok(())
+}
+
+/// Samples placed on the grid, in segments.
+struct Grid {
+    n: usize,
+    dt: f64,
+    segments: Vec<Log>,
+    gaps: Vec<super::Gap>,
+    start: u64,
+    /// The last grid point with a sample, and with a message.
+    last: Option<u64>,
+    seen: Option<u64>,
+    y: Vec<f64>,
+    u: Vec<f64>,
+    max_jitter: f64,
+}
+
+impl Grid {
+    fn new(n: usize, dt: f64) -> Self {
+        Grid {
+            n,
+            dt,
+            segments: Vec::new(),
+            gaps: Vec::new(),
+            start: 0,
+            last: None,
+            seen: None,
+            y: Vec::new(),
+            u: Vec::new(),
+            max_jitter: 0.0,
+        }
+    }
+
+    /// Sample `k`; without inputs it is missing (a gap).
+    fn push(&mut self, k: u64, y: &[f64], u: Option<&[f64]>) -> Result<(), String> {
+        if self.seen == Some(k) {
+            return Err("is a second message for one grid point (two within one period)".into());
+        }
+        self.seen = Some(k);
+        let Some(u) = u else {
+            return Ok(());
+        };
+        if self.last.is_none_or(|last| k != last + 1) {
+            if let Some(last) = self.last {
+                self.cut();
+                self.gaps.push(super::Gap {
+                    after: last as f64 * self.dt,
+                    missing: (k - last - 1) as usize,
+                });
+            }
+            self.start = k;
+        }
+        self.y.extend_from_slice(y);
+        self.u.extend_from_slice(u);
+        self.last = Some(k);
+        Ok(())
+    }
+
+    fn cut(&mut self) {
+        if self.y.is_empty() {
+            return;
+        }
+        let (y, u) = (std::mem::take(&mut self.y), std::mem::take(&mut self.u));
+        let t0 = self.start as f64 * self.dt;
+        let log = Log::from_samples(t0, self.dt, y, u, 2 * self.n, self.n)
+            .expect("finite, whole samples");
+        self.segments.push(log);
+    }
+
+    fn finish(mut self, topic: &str, start_ns: i64, messages: usize) -> Result<BagLog, FieldError> {
+        self.cut();
+        if self.segments.is_empty() {
+            return Err(FieldError::new(
+                topic,
+                "has no sample with a command: every joint state is more than a period from the newest command",
+            ));
+        }
+        Ok(BagLog {
+            path: PathBuf::new(),
+            start_ns,
+            segments: self.segments,
+            gaps: self.gaps,
+            messages,
+            max_jitter: self.max_jitter,
+        })
+    }
+}

@@ -1,0 +1,266 @@
+//! A small decoder of ROS 2's CDR (the XCDR1 plain encoding rosbag2 stores):
+//! a 4-byte encapsulation header (byte 1 says little or big endian), then
+//! the fields in order, each primitive aligned to its size counted from the
+//! end of the header. Sequences are a `uint32` count, then the elements;
+//! an empty sequence of doubles is not padded to 8 (as Fast-CDR and
+//! rosbags write it). Only the two messages the bag reader needs are
+//! decoded; every read is bounds-checked, and counts are checked against
+//! the bytes left before anything is allocated.
+
+use std::fmt;
+
+/// What went wrong decoding a message: the field and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CdrError {
+    /// The field (`header.stamp.sec`, `position`, …).
+    pub field: &'static str,
+    /// Why.
+    pub message: String,
+}
+
+impl fmt::Display for CdrError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.field, self.message)
+    }
+}
+
+/// `sensor_msgs/msg/JointState`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointState {
+    /// `header.stamp` (ns since the epoch).
+    pub stamp_ns: i64,
+    /// Joint names.
+    pub name: Vec<String>,
+    /// Positions (empty or one per name).
+    pub position: Vec<f64>,
+    /// Rates.
+    pub velocity: Vec<f64>,
+    /// Efforts (torques).
+    pub effort: Vec<f64>,
+}
+
+/// A cursor over one message's payload.
+struct Reader<'a> {
+    data: &'a [u8],
+    pos: usize,
+    little: bool,
+}
+
+type Res<T> = Result<T, CdrError>;
+
+fn err(field: &'static str, message: impl Into<String>) -> CdrError {
+    CdrError {
+        field,
+        message: message.into(),
+    }
+}
+
+impl<'a> Reader<'a> {
+    /// The payload after its encapsulation header.
+    fn new(bytes: &'a [u8]) -> Res<Self> {
+        let [_, kind, _, _, ..] = *bytes else {
+            return Err(err(
+                "encapsulation",
+                format!("{} bytes: shorter than the 4-byte CDR header", bytes.len()),
+            ));
+        };
+        // 0x00 0x00: CDR big endian, 0x00 0x01: little endian (XCDR1).
+        let little = match (bytes[0], kind) {
+            (0, 1) => true,
+            (0, 0) => false,
+            (a, b) => {
+                return Err(err(
+                    "encapsulation",
+                    format!("{a:#04x} {b:#04x} is not plain CDR (00 00 or 00 01)"),
+                ));
+            }
+        };
+        Ok(Reader {
+            data: &bytes[4..],
+            pos: 0,
+            little,
+        })
+    }
+
+    fn take(&mut self, field: &'static str, n: usize, align: usize) -> Res<&'a [u8]> {
+        let start = self.pos.next_multiple_of(align);
+        match start.checked_add(n) {
+            Some(end) if end <= self.data.len() => {
+                self.pos = end;
+                Ok(&self.data[start..end])
+            }
+            _ => Err(err(
+                field,
+                format!(
+                    "the message ends at byte {} of {n} needed at {start}",
+                    self.data.len()
+                ),
+            )),
+        }
+    }
+
+    fn u32(&mut self, field: &'static str) -> Res<u32> {
+        let b: [u8; 4] = self.take(field, 4, 4)?.try_into().expect("4 bytes");
+        Ok(if self.little {
+            u32::from_le_bytes(b)
+        } else {
+            u32::from_be_bytes(b)
+        })
+    }
+
+    fn f64(&mut self, field: &'static str) -> Res<f64> {
+        let b: [u8; 8] = self.take(field, 8, 8)?.try_into().expect("8 bytes");
+        Ok(if self.little {
+            f64::from_le_bytes(b)
+        } else {
+            f64::from_be_bytes(b)
+        })
+    }
+
+    /// A count of elements of `size` bytes each, checked against the bytes
+    /// left, so that a corrupt count cannot ask for gigabytes.
+    fn count(&mut self, field: &'static str, size: usize) -> Res<usize> {
+        let n = self.u32(field)? as usize;
+        let left = self.data.len() - self.pos;
+        if n.saturating_mul(size) > left {
+            return Err(err(
+                field,
+                format!("claims {n} elements but {left} bytes are left"),
+            ));
+        }
+        Ok(n)
+    }
+
+    /// A string: its length with the terminating NUL, then the bytes.
+    fn string(&mut self, field: &'static str) -> Res<String> {
+        let n = self.count(field, 1)?;
+        let bytes = self.take(field, n, 1)?;
+        let text = match bytes.split_last() {
+            Some((0, text)) => text,
+            _ => return Err(err(field, "a string without its terminating NUL")),
+        };
+        String::from_utf8(text.to_vec()).map_err(|_| err(field, "a string that is not UTF-8"))
+    }
+
+    fn strings(&mut self, field: &'static str) -> Res<Vec<String>> {
+        // Each string takes at least its 4-byte length and its NUL.
+        let n = self.count(field, 5)?;
+        (0..n).map(|_| self.string(field)).collect()
+    }
+
+    fn doubles(&mut self, field: &'static str) -> Res<Vec<f64>> {
+        let n = self.count(field, 8)?;
+        (0..n).map(|_| self.f64(field)).collect()
+    }
+
+    fn stamp(&mut self) -> Res<i64> {
+        let sec = self.u32("header.stamp.sec")? as i32;
+        let nanosec = self.u32("header.stamp.nanosec")?;
+        if nanosec >= 1_000_000_000 {
+            return Err(err(
+                "header.stamp.nanosec",
+                format!("{nanosec} is not below 10^9"),
+            ));
+        }
+        Ok(i64::from(sec) * 1_000_000_000 + i64::from(nanosec))
+    }
+}
+
+/// Decode a `sensor_msgs/msg/JointState`.
+pub fn joint_state(bytes: &[u8]) -> Result<JointState, CdrError> {
+    let mut r = Reader::new(bytes)?;
+    let stamp_ns = r.stamp()?;
+    r.string("header.frame_id")?;
+    Ok(JointState {
+        stamp_ns,
+        name: r.strings("name")?,
+        position: r.doubles("position")?,
+        velocity: r.doubles("velocity")?,
+        effort: r.doubles("effort")?,
+    })
+}
+
+/// Decode a `std_msgs/msg/Float64MultiArray`'s `data` (its layout is read
+/// past, not used).
+pub fn float64_multi_array(bytes: &[u8]) -> Result<Vec<f64>, CdrError> {
+    let mut r = Reader::new(bytes)?;
+    // layout.dim: MultiArrayDimension[] {string label, uint32 size, uint32 stride}
+    let dims = r.count("layout.dim", 13)?;
+    for _ in 0..dims {
+        r.string("layout.dim.label")?;
+        r.u32("layout.dim.size")?;
+        r.u32("layout.dim.stride")?;
+    }
+    r.u32("layout.data_offset")?;
+    r.doubles("data")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A JointState written by hand, little endian, with the padding
+    /// Fast-CDR writes.
+    fn joint_state_bytes(velocity: &[f64]) -> Vec<u8> {
+        let mut b = vec![0, 1, 0, 0];
+        let mut body: Vec<u8> = Vec::new();
+        let pad = |body: &mut Vec<u8>, a: usize| {
+            while !body.len().is_multiple_of(a) {
+                body.push(0);
+            }
+        };
+        body.extend(7i32.to_le_bytes());
+        body.extend(5u32.to_le_bytes());
+        body.extend(4u32.to_le_bytes());
+        body.extend(b"arm\0");
+        body.extend(2u32.to_le_bytes());
+        for s in ["j1", "j22"] {
+            pad(&mut body, 4);
+            body.extend((s.len() as u32 + 1).to_le_bytes());
+            body.extend(s.as_bytes());
+            body.push(0);
+        }
+        for v in [&[1.5, -2.0][..], velocity, &[]] {
+            pad(&mut body, 4);
+            body.extend((v.len() as u32).to_le_bytes());
+            if !v.is_empty() {
+                pad(&mut body, 8);
+            }
+            for x in v {
+                body.extend(x.to_le_bytes());
+            }
+        }
+        b.extend(body);
+        b
+    }
+
+    #[test]
+    fn decodes_a_joint_state_with_and_without_padding() {
+        for velocity in [&[0.25, 4.0][..], &[]] {
+            let m = joint_state(&joint_state_bytes(velocity)).unwrap();
+            assert_eq!(m.stamp_ns, 7_000_000_005);
+            assert_eq!(m.name, ["j1", "j22"]);
+            assert_eq!(m.position, [1.5, -2.0]);
+            assert_eq!(m.velocity, velocity);
+            assert!(m.effort.is_empty());
+        }
+    }
+
+    #[test]
+    fn a_truncated_or_corrupt_message_names_its_field() {
+        let full = joint_state_bytes(&[0.25, 4.0]);
+        for cut in 0..full.len() {
+            let e = joint_state(&full[..cut]).unwrap_err();
+            assert!(!e.message.is_empty(), "{cut}: {e}");
+        }
+        let mut huge = full.clone();
+        // The name count: a corrupt 2^32 - 1 is refused before allocating.
+        huge[4 + 16..4 + 20].copy_from_slice(&u32::MAX.to_le_bytes());
+        let e = joint_state(&huge).unwrap_err();
+        assert_eq!(e.field, "name", "{e}");
+        assert!(e.message.contains("4294967295 elements"), "{e}");
+        let mut xcdr2 = full;
+        xcdr2[1] = 7;
+        assert_eq!(joint_state(&xcdr2).unwrap_err().field, "encapsulation");
+    }
+}
