@@ -6,6 +6,9 @@ rosbag2 writer, the `rosbags` package (0.11.9 wrote the committed files).
     cargo build --release
     /tmp/rb/bin/python scripts/bag_fixtures.py
 
+`--check-alarms FILE.mcap` decodes the alarms `detect --bag --alarms-mcap`
+wrote, with `mcap` and `mcap-ros2-support` from PyPI (see check_alarms).
+
 The samples come from `uio-fdi simulate` on the two scenarios in
 tests/fixtures/bags/ (the paper arm, 20 s at 100 Hz); the script keeps
 their t, y1..y4, u1, u2 as CSV (what `--csv` reads) and records the same
@@ -198,5 +201,22 @@ def broken(rows, rng):
     shutil.rmtree(OUT / "broken-cut")
 
 
+def check_alarms(path):
+    """Decode an alarms MCAP of `detect --bag --alarms-mcap` with another
+    independent implementation (pip install mcap mcap-ros2-support, which
+    parses the file's own ros2msg schema) and print its messages."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, msg in reader.iter_decoded_messages():
+            for s in msg.status:
+                values = {kv.key: kv.value for kv in s.values}
+                print(channel.topic, schema.name, message.log_time, s.level, s.message, values)
+
+
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["--check-alarms"]:
+        sys.exit(check_alarms(sys.argv[2]))
     sys.exit(main())

@@ -324,3 +324,44 @@ fn a_bag_reads_as_the_samples_it_recorded_bit_for_bit() {
         }
     }
 }
+
+#[test]
+fn alarms_go_into_an_mcap_file_in_the_bag_s_time() {
+    use uio_fdi::bag::{BagSettings, read_alarms_mcap, read_bag};
+    let dir = tempfile::tempdir().unwrap();
+    let mcap = dir.path().join("alarms.mcap").display().to_string();
+    let det = repo("designs/detectors/paper.detector.yaml");
+    let faulty = bag("faulty-mcap");
+    let csv = stdout(run(&[
+        "detect",
+        &det,
+        "--bag",
+        &faulty,
+        JOINTS,
+        "--alarms-mcap",
+        &mcap,
+    ]));
+    let (rows, _) = rows_and_runs(&csv);
+    let s = BagSettings::for_joints(&["joint1", "joint2"]);
+    let start = read_bag(faulty.as_ref(), &s, 0.01, 4, 2).unwrap().start_ns;
+    let alarms = read_alarms_mcap(&std::fs::read(&mcap).unwrap()).unwrap();
+    // One message when each episode is raised (ERROR), one when it ends (OK).
+    assert_eq!(alarms.len(), 2 * rows.len(), "{rows:?}");
+    for (row, pair) in rows.iter().zip(alarms.chunks(2)) {
+        let f: Vec<&str> = row.split(',').collect();
+        let ns = |s: &str| start + (s.parse::<f64>().unwrap() * 1e9).round() as i64;
+        let ((t0, raised), (t1, ended)) = (&pair[0], &pair[1]);
+        assert_eq!(
+            (*t0, raised.level, *t1, ended.level),
+            (ns(f[0]), 2, ns(f[1]), 0)
+        );
+        assert_eq!(raised.message, "sensor fault: joint1 position");
+        assert!(raised.values.contains(&("size".into(), f[3].into())));
+    }
+    // A refused output leaves nothing behind; --alarms-mcap needs a bag.
+    let csv_in = bag("faulty-1.csv");
+    assert_fails(
+        &run(&["detect", &det, "--csv", &csv_in, "--alarms-mcap", &mcap]),
+        &["--bag"],
+    );
+}

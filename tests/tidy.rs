@@ -5,7 +5,7 @@
 //!   cargo test --test tidy` writes it there);
 //! - only `qp` uses clarabel, only `report` plotters, only the URDF loader
 //!   (`model/urdf.rs`) urdf_rs, only the bag storage (`bag/storage.rs`)
-//!   mcap and rusqlite;
+//!   rusqlite, and it and the alarm writer (`bag/alarms.rs`) mcap;
 //! - the detector's runtime (`observer`, `detection`) never imports the
 //!   design layer or the solvers (`design`, `qp`, `ga`), and `observer`
 //!   reaches none of them through other modules either;
@@ -428,7 +428,7 @@ fn only_their_own_module_uses_the_solver_the_plotter_and_the_urdf_parser() {
         ("clarabel", &["qp/"][..]),
         ("plotters", &["report/"][..]),
         ("urdf_rs", &["model/urdf.rs"][..]),
-        ("mcap", &["bag/storage.rs"][..]),
+        ("mcap", &["bag/storage.rs", "bag/alarms.rs"][..]),
         ("rusqlite", &["bag/storage.rs"][..]),
     ] {
         let bad = users_of(name, allowed);

@@ -195,6 +195,103 @@ pub fn float64_multi_array(bytes: &[u8]) -> Result<Vec<f64>, CdrError> {
     r.doubles("data")
 }
 
+/// A `diagnostic_msgs/msg/DiagnosticStatus`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DiagnosticStatus {
+    /// 0 OK, 1 WARN, 2 ERROR, 3 STALE.
+    pub level: u8,
+    /// What it is about.
+    pub name: String,
+    /// What happened.
+    pub message: String,
+    /// Where.
+    pub hardware_id: String,
+    /// Key-value pairs.
+    pub values: Vec<(String, String)>,
+}
+
+/// A little-endian CDR writer, aligned as [`Reader`] reads.
+struct Writer(Vec<u8>);
+
+impl Writer {
+    fn align(&mut self, a: usize) {
+        // Alignment counts from the end of the 4-byte header.
+        while !(self.0.len() - 4).is_multiple_of(a) {
+            self.0.push(0);
+        }
+    }
+
+    fn u32(&mut self, v: u32) {
+        self.align(4);
+        self.0.extend(v.to_le_bytes());
+    }
+
+    fn string(&mut self, s: &str) {
+        self.u32(s.len() as u32 + 1);
+        self.0.extend(s.as_bytes());
+        self.0.push(0);
+    }
+}
+
+/// Encode a `diagnostic_msgs/msg/DiagnosticArray` stamped at `stamp_ns`
+/// (little endian, as ROS 2 writes it).
+pub fn diagnostic_array(stamp_ns: i64, frame_id: &str, status: &[DiagnosticStatus]) -> Vec<u8> {
+    let mut w = Writer(vec![0, 1, 0, 0]);
+    let (sec, nanosec) = (
+        stamp_ns.div_euclid(1_000_000_000),
+        stamp_ns.rem_euclid(1_000_000_000),
+    );
+    w.u32(sec as i32 as u32);
+    w.u32(nanosec as u32);
+    w.string(frame_id);
+    w.u32(status.len() as u32);
+    for s in status {
+        w.0.push(s.level);
+        w.string(&s.name);
+        w.string(&s.message);
+        w.string(&s.hardware_id);
+        w.u32(s.values.len() as u32);
+        for (k, v) in &s.values {
+            w.string(k);
+            w.string(v);
+        }
+    }
+    w.0
+}
+
+/// Decode a `diagnostic_msgs/msg/DiagnosticArray`: its stamp and statuses.
+pub fn decode_diagnostic_array(bytes: &[u8]) -> Result<(i64, Vec<DiagnosticStatus>), CdrError> {
+    let mut r = Reader::new(bytes)?;
+    let stamp = r.stamp()?;
+    r.string("header.frame_id")?;
+    // Each status takes at least a byte and three empty strings.
+    let n = r.count("status", 16)?;
+    let mut out = Vec::with_capacity(n);
+    for _ in 0..n {
+        let level = r.take("status.level", 1, 1)?[0];
+        let name = r.string("status.name")?;
+        let message = r.string("status.message")?;
+        let hardware_id = r.string("status.hardware_id")?;
+        let m = r.count("status.values", 10)?;
+        let values = (0..m)
+            .map(|_| {
+                Ok((
+                    r.string("status.values.key")?,
+                    r.string("status.values.value")?,
+                ))
+            })
+            .collect::<Res<_>>()?;
+        out.push(DiagnosticStatus {
+            level,
+            name,
+            message,
+            hardware_id,
+            values,
+        });
+    }
+    Ok((stamp, out))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -244,6 +341,34 @@ mod tests {
             assert_eq!(m.velocity, velocity);
             assert!(m.effort.is_empty());
         }
+    }
+
+    #[test]
+    fn a_diagnostic_array_decodes_as_it_was_encoded() {
+        let status = vec![
+            DiagnosticStatus {
+                level: 2,
+                name: "uio-fdi: paper".into(),
+                message: "sensor fault".into(),
+                hardware_id: String::new(),
+                values: vec![
+                    ("sensor".into(), "y1".into()),
+                    ("size".into(), "0.2".into()),
+                ],
+            },
+            DiagnosticStatus {
+                level: 0,
+                name: "x".into(),
+                message: String::new(),
+                hardware_id: "arm".into(),
+                values: vec![],
+            },
+        ];
+        let bytes = diagnostic_array(-1_500_000_000, "base", &status);
+        assert_eq!(
+            decode_diagnostic_array(&bytes).unwrap(),
+            (-1_500_000_000, status)
+        );
     }
 
     #[test]

@@ -35,6 +35,7 @@
 //! # Ok::<(), uio_fdi::files::FileError>(())
 //! ```
 
+mod alarms;
 mod align;
 pub mod cdr;
 mod storage;
@@ -45,6 +46,7 @@ use crate::logs::Log;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+pub use alarms::{ALARMS_TOPIC, alarms_mcap, read_alarms_mcap};
 pub use align::Gap;
 
 /// The ROS 2 type of joint states.
@@ -153,6 +155,15 @@ pub struct BagLog {
     pub messages: usize,
     /// Largest distance of a sample from its grid point (s).
     pub max_jitter: f64,
+}
+
+impl BagSettings {
+    /// The measurements' names: each joint's position, then each rate.
+    pub fn sensor_names(&self) -> Vec<String> {
+        let pos = self.joints.iter().map(|j| format!("{j} position"));
+        pos.chain(self.joints.iter().map(|j| format!("{j} velocity")))
+            .collect()
+    }
 }
 
 /// Read the bag at `path` as logs of `sensors` measurements and `inputs`

@@ -37,6 +37,23 @@ pub struct BagArgs {
 }
 
 impl BagArgs {
+    /// The first bag flag given, if any: an error where no bag is read
+    /// (clap's `requires` is bypassed when the bag conflicts with a given
+    /// flag, clap-rs/clap#4520).
+    pub fn refuse_without_bag(&self, extra: &[(&str, bool)]) -> Result<()> {
+        let given = [
+            ("--topic", self.topic.is_some()),
+            ("--command-topic", self.command_topic.is_some()),
+            ("--joints", !self.joints.is_empty()),
+            ("--stamps", self.stamps.is_some()),
+            ("--bag-tolerance", self.bag_tolerance.is_some()),
+        ];
+        match given.iter().chain(extra).find(|(_, g)| *g) {
+            Some((flag, _)) => Err(command_line(flag, "reads a bag: it needs --bag")),
+            None => Ok(()),
+        }
+    }
+
     /// The settings the flags give; the joints from `--joints`, else from
     /// the spec's URDF arm.
     pub fn settings(&self, spec: Option<&Spec>) -> Result<BagSettings> {

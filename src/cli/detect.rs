@@ -587,6 +587,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<()> {
     let recorded = !(a.csv.is_empty() && a.bag.is_empty());
     let (c, context) = match (&a.scenario, recorded) {
         (Some(path), false) => {
+            a.bag_reading.refuse_without_bag(&[])?;
             let sc = Scenario::load(path)?;
             let gens = choice
                 .build_for(&sc.plant, &sc.noise_variances(), Some(path))
@@ -645,6 +646,7 @@ fn recorded_logs(a: &CalibrateArgs, spec: &uio_fdi::spec::Spec) -> Result<Vec<Lo
     let plant = &spec.plant;
     let (l, m, dt) = (plant.n_outputs(), plant.n_inputs(), plant.dt);
     if a.bag.is_empty() {
+        a.bag_reading.refuse_without_bag(&[])?;
         return Ok(a
             .csv
             .iter()
@@ -689,6 +691,9 @@ pub struct DetectArgs {
     /// With --bag: the design spec whose URDF arm names the joints (else --joints).
     #[arg(long, requires = "bag")]
     spec: Option<PathBuf>,
+    /// With --bag: also write the alarm episodes to this MCAP file, as diagnostic_msgs/msg/DiagnosticArray on /uio_fdi/alarms in the bag's time (open it beside the bag in Foxglove).
+    #[arg(long, requires = "bag")]
+    alarms_mcap: Option<PathBuf>,
     /// Read the log from stdin as it arrives (the same CSV, header first) and write each episode's row the moment it is raised, diagnosed or ends; a closed input ends it.
     #[arg(long, conflicts_with_all = ["csv", "output", "raw", "plot"])]
     follow: bool,
@@ -707,6 +712,11 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
     if let Some(bag) = &a.bag {
         return detect_bag(a, bag);
     }
+    let with_bag = [
+        ("--spec", a.spec.is_some()),
+        ("--alarms-mcap", a.alarms_mcap.is_some()),
+    ];
+    a.bag_reading.refuse_without_bag(&with_bag)?;
     let Some(csv) = &a.csv else {
         return follow(&a.detector);
     };
@@ -737,7 +747,7 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
 
 /// `detect --bag`: the episodes (or intervals) of every run between gaps.
 fn detect_bag(a: &DetectArgs, bag: &std::path::Path) -> Result<()> {
-    check_outputs(&[(&a.output, false)])?;
+    check_outputs(&[(&a.output, false), (&a.alarms_mcap, false)])?;
     let spec = a.spec.as_deref().map(DesignSpec::load).transpose()?;
     let s = a.bag_reading.settings(spec.as_ref())?;
     let d = evaluate::detect_bag(&a.detector, bag, &s)?;
@@ -753,7 +763,15 @@ fn detect_bag(a: &DetectArgs, bag: &std::path::Path) -> Result<()> {
         path: PathBuf::from("<memory>"),
         source,
     })?;
-    commit(OutputSet::new(), a.output.as_deref(), &text)
+    let mut out = OutputSet::new();
+    if let Some(path) = &a.alarms_mcap {
+        let episodes: Vec<_> = d.run.episodes.iter().map(|e| (e.run, &e.episode)).collect();
+        let names = s.sensor_names();
+        let bytes = uio_fdi::bag::alarms_mcap(&episodes, d.bag.start_ns, dt, &d.file.name, &names)
+            .map_err(|e| Error::Report(vec![(path.display().to_string(), e)]))?;
+        out.add_bytes(path, &bytes)?;
+    }
+    commit(out, a.output.as_deref(), &text)
 }
 
 /// `detect --follow`: stdin to stdout, row by row.
