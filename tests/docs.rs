@@ -172,6 +172,10 @@ fn the_examples_in_the_docs_run_with_the_output_shown() {
             &root.join("designs"),
             &dir.path().join(format!("{page}.in/designs")),
         );
+        if page == "robot" {
+            let bags = root.join("tests/fixtures/bags");
+            copy_tree(&bags, &dir.path().join("robot.in/bags"));
+        }
         // An (empty) expected folder makes trycmd run the commands in a sandbox.
         std::fs::create_dir(dir.path().join(format!("{page}.out"))).unwrap();
         cases.case(&case);
