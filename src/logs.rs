@@ -368,6 +368,77 @@ fn columns(
     Ok((t, y, u))
 }
 
+/// A file read as it grows (as `tail -f` does): at its end, a read waits
+/// for more, polling every `poll`, and reports the end only when nothing
+/// has been appended for `idle` (never, without one). A file that shrinks
+/// (truncated or replaced) is an error, not a silent restart.
+///
+/// ```
+/// use std::io::{BufRead, BufReader, Write};
+/// use std::time::Duration;
+/// let dir = tempfile::tempdir()?;
+/// let path = dir.path().join("log.csv");
+/// std::fs::write(&path, "t,y1\n")?;
+/// let file = uio_fdi::logs::GrowingFile::open(&path, Some(Duration::from_millis(300)))?;
+/// let writer = std::thread::spawn({
+///     let path = path.clone();
+///     move || {
+///         std::thread::sleep(Duration::from_millis(50));
+///         let mut f = std::fs::OpenOptions::new().append(true).open(path).unwrap();
+///         f.write_all(b"0,1\n").unwrap();
+///     }
+/// });
+/// let lines: Vec<String> = BufReader::new(file).lines().collect::<Result<_, _>>()?;
+/// writer.join().unwrap();
+/// assert_eq!(lines, ["t,y1", "0,1"]); // the appended line, then the end after 300 ms idle
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub struct GrowingFile {
+    file: std::fs::File,
+    read: u64,
+    idle: Option<std::time::Duration>,
+    poll: std::time::Duration,
+}
+
+impl GrowingFile {
+    /// Open `path` to follow, ending after `idle` without new bytes.
+    pub fn open(path: &Path, idle: Option<std::time::Duration>) -> std::io::Result<Self> {
+        let file = std::fs::File::open(path)?;
+        if file.metadata()?.is_dir() {
+            return Err(std::io::Error::other("is a directory, not a file"));
+        }
+        Ok(GrowingFile {
+            file,
+            read: 0,
+            idle,
+            poll: std::time::Duration::from_millis(5),
+        })
+    }
+}
+
+impl std::io::Read for GrowingFile {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let since = std::time::Instant::now();
+        loop {
+            let n = self.file.read(buf)?;
+            if n > 0 {
+                self.read += n as u64;
+                return Ok(n);
+            }
+            if self.file.metadata()?.len() < self.read {
+                return Err(std::io::Error::other(format!(
+                    "the file shrank below the {} bytes already read (truncated or replaced)",
+                    self.read
+                )));
+            }
+            if self.idle.is_some_and(|idle| since.elapsed() >= idle) {
+                return Ok(0);
+            }
+            std::thread::sleep(self.poll);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -420,3 +420,66 @@ fn a_broken_stream_is_refused_naming_the_line() {
         "a closed input ends it cleanly"
     );
 }
+
+#[test]
+fn follow_reads_a_file_as_it_grows() {
+    use std::io::Write;
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("run.csv");
+    let sc = repo("designs/scenarios/paper.yaml").display().to_string();
+    let full = dir.path().join("full.csv").display().to_string();
+    common::assert_ok(run(&["simulate", &sc, "--csv", &full]));
+    let det = repo("designs/detectors/paper.detector.yaml")
+        .display()
+        .to_string();
+    let text = std::fs::read_to_string(&full).unwrap();
+    // The first half is there when it starts; the rest comes in pieces, a
+    // piece cut mid-line, while it follows.
+    let half = text.len() / 2;
+    std::fs::write(&csv, &text[..half]).unwrap();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_uio-fdi"))
+        .args(["detect", &det, "--follow", "--csv"])
+        .arg(&csv)
+        .args(["--idle-timeout", "5"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut f = std::fs::OpenOptions::new().append(true).open(&csv).unwrap();
+    for piece in text.as_bytes()[half..].chunks(text.len() / 7) {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        f.write_all(piece).unwrap();
+        f.flush().unwrap();
+    }
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (_, streamed, _) = follow(&det, text.as_bytes());
+    assert_eq!(String::from_utf8(out.stdout).unwrap(), streamed);
+    // A file that shrinks under it is an error, not a restart.
+    // (The idle timeout bounds the test: a stall of 5 s between two
+    // appends would end the follow early.)
+    std::fs::write(&csv, &text[..half]).unwrap();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_uio-fdi"))
+        .args(["detect", &det, "--follow", "--csv"])
+        .arg(&csv)
+        .args(["--idle-timeout", "5"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Once it has read the header (and written its own), cut the file.
+    let mut child = child;
+    let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());
+    let mut header = String::new();
+    std::io::BufRead::read_line(&mut stdout, &mut header).unwrap();
+    assert!(header.starts_with("start,end"), "{header}");
+    std::fs::write(&csv, "t\n").unwrap();
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("shrank"), "{err}");
+}

@@ -694,9 +694,12 @@ pub struct DetectArgs {
     /// With --bag: also write the alarm episodes to this MCAP file, as diagnostic_msgs/msg/DiagnosticArray on /uio_fdi/alarms in the bag's time (open it beside the bag in Foxglove).
     #[arg(long, requires = "bag")]
     alarms_mcap: Option<PathBuf>,
-    /// Read the log from stdin as it arrives (the same CSV, header first) and write each episode's row the moment it is raised, diagnosed or ends; a closed input ends it.
-    #[arg(long, conflicts_with_all = ["csv", "output", "raw", "plot"])]
+    /// Read the log as it arrives, from stdin (the same CSV, header first) or, with --csv, from that file as it grows, and write each episode's row the moment it is raised, diagnosed or ends; a closed input (or --idle-timeout) ends it.
+    #[arg(long, conflicts_with_all = ["output", "raw", "plot"])]
     follow: bool,
+    /// With --follow --csv: end when the file has not grown for this long (s; default: follow until interrupted).
+    #[arg(long, requires = "follow")]
+    idle_timeout: Option<f64>,
     /// Write the alarm episodes here (default stdout): consecutive alarms merged into one, with its diagnosis.
     #[arg(short, long)]
     output: Option<PathBuf>,
@@ -717,8 +720,17 @@ pub fn run_detect(a: &DetectArgs) -> Result<()> {
         ("--alarms-mcap", a.alarms_mcap.is_some()),
     ];
     a.bag_reading.refuse_without_bag(&with_bag)?;
+    if a.follow {
+        return follow(&a.detector, a.csv.as_deref(), a.idle_timeout);
+    }
+    if a.idle_timeout.is_some() {
+        return Err(command_line(
+            "--idle-timeout",
+            "follows a file: it needs --follow",
+        ));
+    }
     let Some(csv) = &a.csv else {
-        return follow(&a.detector);
+        return Err(command_line("--csv", "give the log to run on"));
     };
     check_outputs(&[(&a.output, false), (&a.plot, false)])?;
     let d = evaluate::detect_csv(&a.detector, csv, a.plot.is_some())?;
@@ -774,20 +786,54 @@ fn detect_bag(a: &DetectArgs, bag: &std::path::Path) -> Result<()> {
     commit(out, a.output.as_deref(), &text)
 }
 
-/// `detect --follow`: stdin to stdout, row by row.
-fn follow(detector: &std::path::Path) -> Result<()> {
+/// `detect --follow`: stdin (or a growing file) to stdout, row by row.
+fn follow(
+    detector: &std::path::Path,
+    csv: Option<&std::path::Path>,
+    idle: Option<f64>,
+) -> Result<()> {
     let file = uio_fdi::detection::DetectorFile::load(detector)?;
     // The detector's own refusals name its file, before any input is read.
     let invalid = |e| FileError::invalid(detector, e);
     file.runs_on_recorded_data().map_err(invalid)?;
     file.detector().map_err(invalid)?;
-    let (stdin, stdout) = (std::io::stdin(), std::io::stdout());
-    match evaluate::Follower::run(&file, &mut stdin.lock(), &mut stdout.lock()) {
+    let idle = match idle {
+        Some(s) if !(s.is_finite() && s > 0.0 && s <= 1e9) => {
+            return Err(command_line(
+                "--idle-timeout",
+                format!("must be a positive number of seconds, got {s}"),
+            ));
+        }
+        s => s.map(std::time::Duration::from_secs_f64),
+    };
+    let stdout = std::io::stdout();
+    let (name, ran) = match csv {
+        None => {
+            let stdin = std::io::stdin();
+            (
+                "<stdin>".into(),
+                evaluate::Follower::run(&file, &mut stdin.lock(), &mut stdout.lock()),
+            )
+        }
+        Some(path) => {
+            let grow =
+                uio_fdi::logs::GrowingFile::open(path, idle).map_err(|source| FileError::Read {
+                    path: path.to_path_buf(),
+                    source,
+                })?;
+            let mut input = std::io::BufReader::new(grow);
+            (
+                path.to_path_buf(),
+                evaluate::Follower::run(&file, &mut input, &mut stdout.lock()),
+            )
+        }
+    };
+    match ran {
         // A reader that has gone away ends it, as other Unix tools do.
         Err(e) if e.field == "output" => Ok(()),
         r => r
             .map(|_| ())
-            .map_err(|e| FileError::invalid(std::path::Path::new("<stdin>"), e).into()),
+            .map_err(|e| FileError::invalid(&name, e).into()),
     }
 }
 
