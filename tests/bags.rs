@@ -200,7 +200,11 @@ fn broken_bags_exit_2_naming_topic_time_and_field() {
         ),
         (
             "broken-cut.mcap",
-            &["broken-cut.mcap", "MCAP", "after 57 messages"],
+            &[
+                "broken-cut.mcap",
+                "MCAP, after message 57 (/joint_states at log time 17660000005",
+                "ended in the middle of a record",
+            ],
         ),
         ("nothere", &["cannot read", "nothere"]),
         ("free.csv", &["free.csv", "neither a rosbag2 folder"]),

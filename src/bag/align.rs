@@ -243,10 +243,13 @@ fn push(
     {
         return Err(FieldError::new(
             format!("{}, field time", at(topic, t, first)),
-            format!(
-                "does not come after the message before ({} ms earlier or equal)",
-                (last - t) as f64 * 1e-6
-            ),
+            match t == last {
+                true => "is the same as the message before's: header stamps that do not advance are not filled in by the publisher; place messages at their log times instead".to_string(),
+                false => format!(
+                    "does not come after the message before ({} ms earlier)",
+                    (last - t) as f64 * 1e-6
+                ),
+            },
         ));
     }
     if let Some(i) = row.iter().position(|v| !v.is_finite()) {
@@ -351,5 +354,101 @@ impl Grid {
             messages,
             max_jitter: self.max_jitter,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DT: i64 = 10_000_000;
+
+    /// Joint states of joints a and b at `stamps` (ns), sample i's values i.
+    fn collect(s: &BagSettings, stamps: &[i64]) -> Result<BagLog, FieldError> {
+        let mut c = Collector::new(s);
+        for (i, &t) in stamps.iter().enumerate() {
+            let v = i as f64;
+            let m = cdr::JointState {
+                stamp_ns: t,
+                name: vec!["b".into(), "a".into()],
+                position: vec![-v, v],
+                velocity: vec![0.5, 0.25],
+                effort: vec![2.0, 1.0],
+            };
+            let data = cdr::encode_joint_state(&m, "base");
+            c.message(Raw {
+                topic: "/joint_states",
+                kind: JOINT_STATE,
+                log_time_ns: t,
+                data: &data,
+            })?;
+        }
+        c.finish(0.01)
+    }
+
+    #[test]
+    fn samples_land_on_the_grid_and_gaps_cut_segments() {
+        let s = BagSettings::for_joints(&["a", "b"]);
+        // Grid points 0, 1, 2, then 6, 7: jittered by up to 2 ms.
+        let stamps = [
+            0,
+            DT + 2_000_000,
+            2 * DT - 1_000_000,
+            6 * DT,
+            7 * DT + 500_000,
+        ];
+        let bag = collect(&s, &stamps).unwrap();
+        assert_eq!(bag.segments.len(), 2);
+        assert_eq!(
+            bag.gaps,
+            [Gap {
+                after: 0.02,
+                missing: 3
+            }]
+        );
+        let (first, second) = (&bag.segments[0], &bag.segments[1]);
+        assert_eq!((first.len(), second.len(), second.t0), (3, 2, 0.06));
+        // y = [q_a, q_b, dq_a, dq_b], u = [τ_a, τ_b], matched by name.
+        assert_eq!(first.y(1), [1.0, -1.0, 0.25, 0.5]);
+        assert_eq!(second.u(0), [1.0, 2.0]);
+        // The grid lies at the mean offset of the first samples, 0.3 ms:
+        // the largest distance from it is 2 - 0.3 ms.
+        assert!(
+            (bag.max_jitter - 1.7e-3).abs() < 1e-12,
+            "{}",
+            bag.max_jitter
+        );
+    }
+
+    #[test]
+    fn off_grid_repeated_and_backward_stamps_are_refused() {
+        let s = BagSettings::for_joints(&["a", "b"]);
+        // Ten samples on the grid, then the one that breaks a rule.
+        let with = |tail: &[i64]| -> Vec<i64> {
+            (0..10)
+                .map(|k| k * DT)
+                .chain(tail.iter().copied())
+                .collect()
+        };
+        let cases: [(Vec<i64>, &str); 4] = [
+            (with(&[10 * DT + 3_000_000]), "beyond the tolerance"),
+            (with(&[9 * DT]), "header stamps that do not advance"),
+            (with(&[9 * DT - 1]), "does not come after"),
+            // Both within the tolerance of grid point 10, and 4 ms apart.
+            (
+                with(&[10 * DT - 2_000_000, 10 * DT + 2_000_000]),
+                "a second message for one grid point",
+            ),
+        ];
+        for (stamps, needle) in cases {
+            let e = collect(&s, &stamps).unwrap_err();
+            assert!(e.message.contains(needle), "{needle}: {e}");
+            assert!(e.field.starts_with("/joint_states at 0."), "{e}");
+        }
+        let wide = BagSettings {
+            tolerance: 0.4,
+            ..s
+        };
+        assert!(collect(&wide, &with(&[10 * DT + 3_000_000])).is_ok());
     }
 }

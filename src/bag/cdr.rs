@@ -259,6 +259,25 @@ pub fn diagnostic_array(stamp_ns: i64, frame_id: &str, status: &[DiagnosticStatu
     w.0
 }
 
+/// Encode a JointState (for the tests of the readers above it).
+#[cfg(test)]
+pub(crate) fn encode_joint_state(m: &JointState, frame_id: &str) -> Vec<u8> {
+    let mut w = Writer(vec![0, 1, 0, 0]);
+    w.u32(m.stamp_ns.div_euclid(1_000_000_000) as i32 as u32);
+    w.u32(m.stamp_ns.rem_euclid(1_000_000_000) as u32);
+    w.string(frame_id);
+    w.u32(m.name.len() as u32);
+    m.name.iter().for_each(|n| w.string(n));
+    for v in [&m.position, &m.velocity, &m.effort] {
+        w.u32(v.len() as u32);
+        if !v.is_empty() {
+            w.align(8);
+        }
+        v.iter().for_each(|x| w.0.extend(x.to_le_bytes()));
+    }
+    w.0
+}
+
 /// Decode a `diagnostic_msgs/msg/DiagnosticArray`: its stamp and statuses.
 pub fn decode_diagnostic_array(bytes: &[u8]) -> Result<(i64, Vec<DiagnosticStatus>), CdrError> {
     let mut r = Reader::new(bytes)?;
@@ -329,6 +348,14 @@ mod tests {
         }
         b.extend(body);
         b
+    }
+
+    #[test]
+    fn the_test_encoder_writes_what_the_hand_written_bytes_hold() {
+        for velocity in [&[0.25, 4.0][..], &[]] {
+            let m = joint_state(&joint_state_bytes(velocity)).unwrap();
+            assert_eq!(encode_joint_state(&m, "arm"), joint_state_bytes(velocity));
+        }
     }
 
     #[test]

@@ -157,9 +157,17 @@ fn mcap_messages(
     let invalid = |e: FieldError| FileError::invalid(path, e);
     let stream = mcap::MessageStream::new(&bytes)
         .map_err(|e| invalid(FieldError::new("MCAP", e.to_string())))?;
+    // Where a broken file breaks: after which message, of which topic, when.
+    let mut last: Option<(String, u64)> = None;
     for (i, m) in stream.enumerate() {
-        let m =
-            m.map_err(|e| invalid(FieldError::new("MCAP", format!("after {i} messages: {e}"))))?;
+        let m = m.map_err(|e| {
+            let field = match &last {
+                Some((topic, t)) => format!("MCAP, after message {i} ({topic} at log time {t} ns)"),
+                None => "MCAP, before its first message".to_string(),
+            };
+            invalid(FieldError::new(field, e.to_string()))
+        })?;
+        last = Some((m.channel.topic.clone(), m.log_time));
         let topic = m.channel.topic.as_str();
         if !topics.contains(&topic) {
             continue;
