@@ -135,6 +135,16 @@ def design(
     settings: Optional[dict[str, Any]] = None,
     compensation: str = "none",
 ) -> dict[str, Any]: ...
+def read_bag(
+    path: StrPath,
+    joints: Sequence[str],
+    dt: float,
+    *,
+    topic: str = "/joint_states",
+    command_topic: Optional[str] = None,
+    stamps: str = "header",
+    tolerance: float = 0.25,
+) -> dict[str, Any]: ...
 def linearize(spec: StrPath) -> dict[str, Any]: ...
 def check(observer: StrPath, spec: Optional[StrPath] = None) -> dict[str, Any]: ...
 def analyze(spec: StrPath, *, false_alarm_rate: float = 1.0, within: float = 0.2) -> dict[str, Any]: ...

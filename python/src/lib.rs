@@ -8,6 +8,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList};
 use std::path::{Path, PathBuf};
+use uio_fdi::bag::{self, BagSettings};
 use uio_fdi::design::predict::{PredictionSettings, StructureReport};
 use uio_fdi::design::{self, DesignJob, DesignOverrides};
 use uio_fdi::detection::{self, Alarms, DetectorFile, IsolationSettings, TestKind, TestSettings};
@@ -724,6 +725,64 @@ fn analyze<'py>(
     serialised(py, &r)
 }
 
+/// A ROS 2 bag (a rosbag2 folder, `.mcap` or `.db3`) as logs at `dt`, as
+/// `uio-fdi calibrate --bag` and `detect --bag` read it: the JointState
+/// messages of `topic`, the `joints` matched by name, Y = their positions
+/// then rates, U = their efforts (or the torques of `command_topic`),
+/// placed on the grid at `stamps` ("header" or "log") within `tolerance`
+/// periods. Returns a dict: `segments` (a list of `(Y, U, t0)`, cut at the
+/// gaps, ready for `calibrate_logs` and `Detector.run`), `gaps` (`after`
+/// in s, `missing` samples), `start_ns` (the grid's origin, ns since the
+/// epoch), `messages` and `max_jitter` (s).
+#[pyfunction]
+#[pyo3(signature = (path, joints, dt, *, topic = "/joint_states", command_topic = None, stamps = "header", tolerance = 0.25))]
+#[allow(clippy::too_many_arguments)]
+fn read_bag<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    joints: Vec<String>,
+    dt: f64,
+    topic: &str,
+    command_topic: Option<String>,
+    stamps: &str,
+    tolerance: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let s = BagSettings {
+        topic: topic.to_string(),
+        command_topic,
+        joints,
+        stamps: named("stamps", stamps)?,
+        tolerance,
+    };
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(input_err(format!("dt: must be positive, got {dt}")));
+    }
+    let n = s.joints.len();
+    let bag = py
+        .detach(|| bag::read_bag(&path, &s, dt, 2 * n, n))
+        .map_err(py_err)?;
+    let out = PyDict::new(py);
+    let segments = PyList::empty(py);
+    for log in &bag.segments {
+        let y = matrix(py, log.y.clone(), log.sensors)?;
+        let u = matrix(py, log.u.clone(), log.inputs)?;
+        segments.append((y, u, log.t0))?;
+    }
+    out.set_item("segments", segments)?;
+    let gaps = PyList::empty(py);
+    for g in &bag.gaps {
+        let d = PyDict::new(py);
+        d.set_item("after", g.after)?;
+        d.set_item("missing", g.missing)?;
+        gaps.append(d)?;
+    }
+    out.set_item("gaps", gaps)?;
+    out.set_item("start_ns", bag.start_ns)?;
+    out.set_item("messages", bag.messages)?;
+    out.set_item("max_jitter", bag.max_jitter)?;
+    Ok(out)
+}
+
 /// The observer name the library gives the file at `path`.
 #[pyfunction]
 fn observer_name(path: PathBuf) -> String {
@@ -745,5 +804,6 @@ fn uio_fdi_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(linearize, m)?)?;
     m.add_function(wrap_pyfunction!(check, m)?)?;
     m.add_function(wrap_pyfunction!(analyze, m)?)?;
+    m.add_function(wrap_pyfunction!(read_bag, m)?)?;
     Ok(())
 }

@@ -152,3 +152,28 @@ def test_a_detector_that_needs_the_true_state_refuses_measurements(run0, tmp_pat
         det.step(run0["y"][0], run0["u"][0])
     with pytest.raises(uio_fdi.InputError, match="needs the true state"):
         det.run(run0["y"], run0["u"])
+
+
+BAGS = DESIGNS.parent / "tests" / "fixtures" / "bags"
+
+
+def test_a_bag_reads_as_the_csv_it_recorded_and_runs_as_detect_bag(cli):
+    bag = uio_fdi.read_bag(BAGS / "faulty-mcap", ["joint1", "joint2"], 0.01)
+    assert bag["gaps"] == [{"after": 4.99, "missing": 5}]
+    pieces = [np.loadtxt(BAGS / f"faulty-{i}.csv", delimiter=",", skiprows=1) for i in (1, 2)]
+    for (Y, U, t0), csv in zip(bag["segments"], pieces):
+        assert np.array_equal(Y, csv[:, 1:5]) and np.array_equal(U, csv[:, 5:7])
+        assert t0 == pytest.approx(csv[0, 0], abs=1e-9)
+    # One run per segment, as `detect --bag` restarts the detector.
+    rows = []
+    for run, (Y, U, t0) in enumerate(bag["segments"]):
+        det = uio_fdi.Detector.load(PAPER_DETECTOR)
+        for e in det.run(Y, U, t0)["episodes"]:
+            rows.append((run, round(t0 + e["start"] * det.dt, 9), e["sensor"]))
+    out = cli("detect", PAPER_DETECTOR, "--bag", BAGS / "faulty-mcap", "--joints", "joint1,joint2")
+    expected = [(int(r[0]), float(r[1]), int(r[3]) - 1) for r in (l.split(",") for l in out.splitlines()[1:])]
+    assert rows == expected and rows, out
+    with pytest.raises(uio_fdi.InputError, match="no joint `joint3`"):
+        uio_fdi.read_bag(BAGS / "free-sqlite", ["joint1", "joint3"], 0.01)
+    with pytest.raises(uio_fdi.InputError, match="stamps"):
+        uio_fdi.read_bag(BAGS / "free-sqlite", ["joint1", "joint2"], 0.01, stamps="wall")
