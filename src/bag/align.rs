@@ -34,6 +34,17 @@ pub struct Collector<'a> {
     commands: Series,
 }
 
+/// A decoded message: its time (ns), its row, and the field of each block
+/// of one value per joint in the row.
+type Decoded = (i64, Vec<f64>, &'static [&'static str]);
+
+fn cdr_error(m: &Raw, t: i64, first: Option<i64>, e: cdr::CdrError) -> FieldError {
+    FieldError::new(
+        format!("{}, field {}", at(m.topic, t, first), e.field),
+        format!("cannot be decoded: {}", e.message),
+    )
+}
+
 /// `topic` at time `t` (ns), for messages.
 fn at(topic: &str, t: i64, first: Option<i64>) -> String {
     let t0 = first.unwrap_or(t);
@@ -56,8 +67,6 @@ impl<'a> Collector<'a> {
     /// Decode and keep one stored message.
     pub fn message(&mut self, m: Raw) -> Result<(), FieldError> {
         let command = m.topic != self.s.topic;
-        let first = self.states.t.first().copied();
-        let known = |t| at(m.topic, t, first);
         let wanted = match command {
             false => &[JOINT_STATE][..],
             true => &[JOINT_STATE, FLOAT64_MULTI_ARRAY][..],
@@ -68,67 +77,80 @@ impl<'a> Collector<'a> {
                 format!("is of type `{}`, not {}", m.kind, wanted.join(" or ")),
             ));
         }
-        let cdr_error = |e: cdr::CdrError| {
-            FieldError::new(
-                format!("{}, field {}", known(m.log_time_ns), e.field),
-                format!("cannot be decoded: {}", e.message),
-            )
+        let first = self.states.t.first().copied();
+        let (t, row, labels) = match m.kind == FLOAT64_MULTI_ARRAY {
+            true => self.float_array(&m, first)?,
+            false => self.joint_state(&m, command, first)?,
         };
+        let joints = &self.s.joints;
+        let series = match command {
+            true => &mut self.commands,
+            false => &mut self.states,
+        };
+        push(series, m.topic, t, first, &row, joints, labels)
+    }
+
+    /// A Float64MultiArray command: its log time and data.
+    fn float_array(&self, m: &Raw, first: Option<i64>) -> Result<Decoded, FieldError> {
+        let t = m.log_time_ns;
+        let data = cdr::float64_multi_array(m.data).map_err(|e| cdr_error(m, t, first, e))?;
         let n = self.s.joints.len();
-        if m.kind == FLOAT64_MULTI_ARRAY {
-            let data = cdr::float64_multi_array(m.data).map_err(cdr_error)?;
-            let t = m.log_time_ns;
-            if data.len() != n {
-                return Err(FieldError::new(
-                    format!("{}, field data", known(t)),
-                    format!("has {} values; the {n} joints need one each", data.len()),
-                ));
-            }
-            return push(&mut self.commands, m.topic, t, first, &data, &self.s.joints);
+        if data.len() != n {
+            return Err(FieldError::new(
+                format!("{}, field data", at(m.topic, t, first)),
+                format!("has {} values; the {n} joints need one each", data.len()),
+            ));
         }
-        let js = cdr::joint_state(m.data).map_err(cdr_error)?;
+        Ok((t, data, &["data"]))
+    }
+
+    /// A JointState: its time and the joints' fields this topic gives
+    /// (positions and rates, and efforts unless a command topic does).
+    fn joint_state(
+        &mut self,
+        m: &Raw,
+        command: bool,
+        first: Option<i64>,
+    ) -> Result<Decoded, FieldError> {
+        let js = cdr::joint_state(m.data).map_err(|e| cdr_error(m, m.log_time_ns, first, e))?;
         let t = match self.s.stamps {
             Stamps::Header => js.stamp_ns,
             Stamps::Log => m.log_time_ns,
         };
-        let series = if command {
-            &mut self.commands
-        } else {
-            &mut self.states
+        let here = |field: &str| format!("{}, field {field}", at(m.topic, t, first));
+        let joints = &self.s.joints;
+        let with_effort = command || self.s.command_topic.is_none();
+        let series = match command {
+            true => &mut self.commands,
+            false => &mut self.states,
         };
         if series.names != js.name {
-            series.index = joint_index(&js.name, &self.s.joints)
-                .map_err(|e| FieldError::new(format!("{}, field name", known(t)), e))?;
+            series.index =
+                joint_index(&js.name, joints).map_err(|e| FieldError::new(here("name"), e))?;
             series.names = js.name.clone();
         }
-        let mut fields: Vec<(&str, &[f64])> = Vec::with_capacity(3);
-        if !command {
-            fields.push(("position", &js.position));
-            fields.push(("velocity", &js.velocity));
-        }
-        if command || self.s.command_topic.is_none() {
-            fields.push(("effort", &js.effort));
-        }
-        let mut row = Vec::with_capacity(3 * n);
-        for (field, v) in fields {
+        let labels: &'static [&'static str] = match (command, with_effort) {
+            (true, _) => &["effort"],
+            (false, true) => &["position", "velocity", "effort"],
+            (false, false) => &["position", "velocity"],
+        };
+        let mut row = Vec::with_capacity(labels.len() * joints.len());
+        for &field in labels {
+            let v = match field {
+                "position" => &js.position,
+                "velocity" => &js.velocity,
+                _ => &js.effort,
+            };
             if v.len() != js.name.len() {
-                return Err(FieldError::new(
-                    format!("{}, field {field}", known(t)),
-                    match field {
-                        "effort" if !command && v.is_empty() => "is empty: the inputs are the joints' efforts (or a command topic's, if the settings name one)".to_string(),
-                        _ => format!("has {} values for {} names", v.len(), js.name.len()),
-                    },
-                ));
+                let message = match (field, command, v.is_empty()) {
+                    ("effort", false, true) => "is empty: the inputs are the joints' efforts (or a command topic's, if the settings name one)".to_string(),
+                    _ => format!("has {} values for {} names", v.len(), js.name.len()),
+                };
+                return Err(FieldError::new(here(field), message));
             }
             row.extend(series.index.iter().map(|&i| v[i]));
         }
-        let names = &self.s.joints;
-        let series = if command {
-            &mut self.commands
-        } else {
-            &mut self.states
-        };
-        push(series, m.topic, t, first, &row, names)
+        Ok((t, row, labels))
     }
 
     /// The samples on the grid of period `dt`, cut at gaps.
@@ -229,7 +251,8 @@ fn joint_index(names: &[String], joints: &[String]) -> Result<Vec<usize>, String
         .collect()
 }
 
-/// Append a decoded row: time must go forward, values be finite.
+/// Append a decoded row (`labels[b]` names its b-th block of one value
+/// per joint): time must go forward, values be finite.
 fn push(
     s: &mut Series,
     topic: &str,
@@ -237,6 +260,7 @@ fn push(
     first: Option<i64>,
     row: &[f64],
     joints: &[String],
+    labels: &[&str],
 ) -> Result<(), FieldError> {
     if let Some(&last) = s.t.last()
         && t <= last
@@ -254,9 +278,8 @@ fn push(
     }
     if let Some(i) = row.iter().position(|v| !v.is_finite()) {
         let n = joints.len();
-        let field = ["position", "velocity", "effort"][(i / n).min(2)];
         return Err(FieldError::new(
-            format!("{}, field {field}", at(topic, t, first)),
+            format!("{}, field {}", at(topic, t, first), labels[i / n]),
             format!("is {} for joint `{}`", row[i], joints[i % n]),
         ));
     }
@@ -417,6 +440,70 @@ mod tests {
             (bag.max_jitter - 1.7e-3).abs() < 1e-12,
             "{}",
             bag.max_jitter
+        );
+    }
+
+    #[test]
+    fn a_command_topic_is_held_and_its_fields_named() {
+        let s = BagSettings {
+            command_topic: Some("/cmd".into()),
+            ..BagSettings::for_joints(&["a", "b"])
+        };
+        let state = |t: i64| cdr::JointState {
+            stamp_ns: t,
+            name: vec!["a".into(), "b".into()],
+            position: vec![0.0, 0.0],
+            velocity: vec![0.0, 0.0],
+            effort: vec![],
+        };
+        let command = |t: i64, effort: Vec<f64>| cdr::JointState {
+            stamp_ns: t,
+            name: vec!["b".into(), "a".into()],
+            position: vec![],
+            velocity: vec![],
+            effort,
+        };
+        let feed = |msgs: &[(&str, cdr::JointState)]| {
+            let mut c = Collector::new(&s);
+            for (topic, m) in msgs {
+                let data = cdr::encode_joint_state(m, "");
+                c.message(Raw {
+                    topic,
+                    kind: JOINT_STATE,
+                    log_time_ns: m.stamp_ns,
+                    data: &data,
+                })?;
+            }
+            c.finish(0.01)
+        };
+        // Commands at 0 and 1.5 periods: sample 1 holds the first, sample 2
+        // takes the second; sample 3 has none younger than a period and
+        // a quarter (a gap), sample 4 a new one.
+        let bag = feed(&[
+            ("/cmd", command(0, vec![2.0, 1.0])),
+            ("/joint_states", state(0)),
+            ("/joint_states", state(DT)),
+            ("/cmd", command(DT + DT / 2, vec![4.0, 3.0])),
+            ("/joint_states", state(2 * DT)),
+            ("/joint_states", state(3 * DT)),
+            ("/cmd", command(4 * DT, vec![6.0, 5.0])),
+            ("/joint_states", state(4 * DT)),
+        ])
+        .unwrap();
+        let u: Vec<&[f64]> = (0..3).map(|k| bag.segments[0].u(k)).collect();
+        assert_eq!(u, [[1.0, 2.0], [1.0, 2.0], [3.0, 4.0]]);
+        assert_eq!(
+            bag.gaps,
+            [Gap {
+                after: 0.02,
+                missing: 1
+            }]
+        );
+        assert_eq!(bag.segments[1].u(0), [5.0, 6.0]);
+        let e = feed(&[("/cmd", command(0, vec![f64::NAN, 1.0]))]).unwrap_err();
+        assert!(
+            e.field.ends_with("field effort") && e.message.contains("`b`"),
+            "{e}"
         );
     }
 
