@@ -369,3 +369,23 @@ fn alarms_go_into_an_mcap_file_in_the_bag_s_time() {
         &["--bag"],
     );
 }
+
+#[test]
+fn a_urdf_spec_names_the_joints() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("arm.yaml").display().to_string();
+    let urdf = repo("designs/robots/paper-2dof.urdf");
+    assert_ok(run(&["init", "--urdf", &urdf, "-o", &spec]));
+    let det = repo("designs/detectors/paper.detector.yaml");
+    let faulty = bag("faulty-mcap");
+    let named = stdout(run(&["detect", &det, "--bag", &faulty, JOINTS]));
+    let from_spec = stdout(run(&["detect", &det, "--bag", &faulty, "--spec", &spec]));
+    assert_eq!(from_spec, named);
+    assert!(named.lines().count() > 1, "{named}");
+    // A spec without joint names (the paper's closed-form arm) does not.
+    let paper = repo("designs/manipulator-2dof.yaml");
+    assert_fails(
+        &run(&["detect", &det, "--bag", &faulty, "--spec", &paper]),
+        &["--joints", "name the joints"],
+    );
+}
