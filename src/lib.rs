@@ -89,6 +89,7 @@ pub mod design;
 pub mod detection;
 pub mod error;
 pub mod evaluate;
+pub mod export;
 pub mod fault_to_noise;
 pub mod fields;
 pub mod files;

@@ -457,7 +457,8 @@ fn reach(g: &Graph, module: &str) -> BTreeSet<String> {
 fn the_detector_runtime_never_imports_the_design_layer_or_the_solvers() {
     let g = graph();
     let forbidden = ["design", "qp", "ga"];
-    for runtime in ["observer", "detection"] {
+    // `export` writes the runtime as C: it reads detector files only.
+    for runtime in ["observer", "detection", "export"] {
         let direct: Vec<&String> = g[runtime]
             .iter()
             .filter(|d| forbidden.contains(&d.as_str()))

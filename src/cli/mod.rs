@@ -82,6 +82,32 @@ enum Command {
     /// What any UIO can achieve for the spec's structure: detectability, isolability, feasible conditions.
     #[command(allow_negative_numbers = true)]
     Analyze(AnalyzeArgs),
+    /// Export a detector file as dependency-free C99 (NAME.h and NAME.c: no heap, no global state, libm only) for a controller's loop.
+    #[command(allow_negative_numbers = true)]
+    Export(ExportArgs),
+}
+
+/// Languages `export` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum Lang {
+    /// C99: NAME.h and NAME.c.
+    C,
+}
+
+// `export`'s arguments.
+#[derive(Debug, Args)]
+pub(crate) struct ExportArgs {
+    /// Detector file (e.g. designs/detectors/torque-paper.detector.yaml).
+    detector: PathBuf,
+    /// The language.
+    #[arg(long, value_enum, default_value = "c")]
+    lang: Lang,
+    /// Output folder (created if missing); NAME.h and NAME.c land together.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// The files' stem and the identifiers' prefix (default: the detector's name as a C identifier).
+    #[arg(long)]
+    name: Option<String>,
 }
 
 // `init`'s arguments.
@@ -259,7 +285,33 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Detect(a) => detect::run_detect(&a),
         Command::Report(a) => run_report(&a),
         Command::Analyze(a) => run_analyze(&a),
+        Command::Export(a) => run_export(&a),
     }
+}
+
+/// `export`: a detector file as C.
+fn run_export(a: &ExportArgs) -> Result<()> {
+    let Lang::C = a.lang;
+    let file = uio_fdi::detection::DetectorFile::load(&a.detector)?;
+    let settings = uio_fdi::export::ExportSettings {
+        name: a.name.clone(),
+    };
+    let c = uio_fdi::export::to_c(&file, &settings).map_err(|e| match e.field.as_str() {
+        "name" => command_line("--name", e.message),
+        _ => FileError::invalid(&a.detector, e).into(),
+    })?;
+    c.write(&a.output)?;
+    let [h, src] = c.paths(&a.output);
+    say(&format!(
+        "wrote {} and {} ({}: {} measurements, {} inputs, {} residuals)",
+        h.display(),
+        src.display(),
+        file.name,
+        file.sensors,
+        file.inputs,
+        file.standardizer.len()
+    ));
+    Ok(())
 }
 
 /// `simulate`: one run of a scenario as CSV.

@@ -130,7 +130,7 @@ impl CoreParts {
     /// real response to a faulty measurement rings in the model-based
     /// ones as model error), so `c` weighs `isolation.model_weight` in the
     /// hypothesis fit and does not judge a verified correction.
-    fn discounted(&self, c: usize) -> bool {
+    pub(crate) fn discounted(&self, c: usize) -> bool {
         let m = &self.model_channels;
         m.get(c).copied().unwrap_or(false) && m.iter().any(|b| !b)
     }
@@ -143,7 +143,7 @@ impl CoreParts {
     }
 
     /// The hypothesis fit's weight per channel (empty: all 1).
-    fn fit_weights(&self) -> Vec<f64> {
+    pub(crate) fn fit_weights(&self) -> Vec<f64> {
         self.discounted_mask()
             .into_iter()
             .map(|d| if d { self.isolation.model_weight } else { 1.0 })
@@ -336,6 +336,17 @@ impl DetectorCore {
             }
         }
         self.levels.reset();
+    }
+
+    /// The responses the hypothesis fit regresses on (for the C export,
+    /// which carries them as constants).
+    pub(crate) fn responses(&self) -> &hypothesis::Responses {
+        &self.responses
+    }
+
+    /// Whether accommodation replays the test (for the C export).
+    pub(crate) fn rewindable(&self) -> bool {
+        self.rewindable
     }
 
     /// The parts it was made of.

@@ -79,60 +79,60 @@ pub fn length_grid(max: usize) -> Vec<usize> {
 /// One candidate post-jump length L with everything about it that does
 /// not change from sample to sample.
 #[derive(Debug, Clone, Copy)]
-struct Candidate {
+pub(crate) struct Candidate {
     /// L.
-    l: usize,
+    pub(crate) l: usize,
     /// 1 / L.
-    inv_l: f64,
+    pub(crate) inv_l: f64,
     /// 1 / Var(δ̂) (the same for every channel and sample).
-    inv_var: f64,
+    pub(crate) inv_var: f64,
     /// Extrapolated reference: the factor that carries the reference line
     /// to the centre of the post segment.
-    ext: f64,
+    pub(crate) ext: f64,
     /// Trend reference: the post halves' length a = ⌊L/2⌋, its inverse,
     /// and the position u of j − ½ in spacings of the post line.
-    a: usize,
-    inv_a: f64,
-    u: f64,
+    pub(crate) a: usize,
+    pub(crate) inv_a: f64,
+    pub(crate) u: f64,
 }
 
 /// The GLR test during a run.
 #[derive(Debug, Clone)]
 pub struct Glr {
-    standardizer: Standardizer,
-    reference: Reference,
-    p: usize,
-    candidates: Vec<Candidate>,
+    pub(crate) standardizer: Standardizer,
+    pub(crate) reference: Reference,
+    pub(crate) p: usize,
+    pub(crate) candidates: Vec<Candidate>,
     /// Ring positions are `i & mask` (the ring's length is a power of two).
-    mask: usize,
-    seen: usize,
+    pub(crate) mask: usize,
+    pub(crate) seen: usize,
     /// Prefix sums, row-major samples × channels: the row at ring position
     /// i holds C(i − 1) = Σ_{m < i} z_m, so that position 0 starts as
     /// C(−1) = 0 and no row needs a special case. A row per sample, so that
     /// the channels of one candidate are computed side by side.
-    buf: Vec<f64>,
+    pub(crate) buf: Vec<f64>,
     /// The running sum per channel.
-    total: Vec<f64>,
-    z: Vec<f64>,
+    pub(crate) total: Vec<f64>,
+    pub(crate) z: Vec<f64>,
     /// The drift bound b per channel in whitened units per sample (empty
     /// without `max_drift`).
-    drift: Vec<f64>,
+    pub(crate) drift: Vec<f64>,
     /// Like `buf`, T(i − 1) = Σ_{m < i} m z_m (only with a drift).
-    tbuf: Vec<f64>,
+    pub(crate) tbuf: Vec<f64>,
     /// The running Σ m z_m per channel.
-    ttotal: Vec<f64>,
+    pub(crate) ttotal: Vec<f64>,
     /// Drift starts τ = j − m tried, m ≥ 0 (up to P).
-    before: Vec<usize>,
+    pub(crate) before: Vec<usize>,
     /// Drift starts τ = j + m tried, m ≥ 1 (up to `max_length` − 2).
-    after: Vec<usize>,
+    pub(crate) after: Vec<usize>,
     /// κ of the drift statistic min(J, κ (J − D)).
-    weight: f64,
+    pub(crate) weight: f64,
     /// The longest post-jump segment.
-    max_length: usize,
+    pub(crate) max_length: usize,
     /// Per channel (drift only): the candidate that gave the statistic at
     /// the last sample, tried first at the next: a high maximum early lets
     /// the others stop sooner. The maximum is the same in any order.
-    last_best: Vec<usize>,
+    pub(crate) last_best: Vec<usize>,
 }
 
 impl Glr {

@@ -152,34 +152,34 @@ impl Signatures {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Responses {
     /// Samples per response.
-    length: usize,
+    pub(crate) length: usize,
     /// Residual channels.
-    channels: usize,
+    pub(crate) channels: usize,
     /// Per sensor: the response to a unit step, row-major `length × channels`.
-    step: Vec<Vec<f64>>,
+    pub(crate) step: Vec<Vec<f64>>,
     /// Per sensor: the response to a unit ramp (per second).
-    ramp: Vec<Vec<f64>>,
+    pub(crate) ramp: Vec<Vec<f64>>,
     /// Per sensor, of `step` and of `ramp`: running sums over the first
     /// samples, what lets a fit subtract a reference line and normalise
     /// without another pass over the response.
-    step_sums: Vec<Sums>,
-    ramp_sums: Vec<Sums>,
+    pub(crate) step_sums: Vec<Sums>,
+    pub(crate) ramp_sums: Vec<Sums>,
     /// Per channel: whether it is model-based (empty: not known).
-    model: Vec<bool>,
+    pub(crate) model: Vec<bool>,
     /// Per channel: its weight in the fit (empty: all 1).
-    weights: Vec<f64>,
+    pub(crate) weights: Vec<f64>,
 }
 
 /// Running sums of one response v(τ) (row-major `length × channels`),
 /// indexed by the number of samples n summed over (0 ..= length).
 #[derive(Debug, Clone, PartialEq, Default)]
-struct Sums {
+pub(crate) struct Sums {
     /// Σ_{τ<n} v_c(τ), row-major `(length + 1) × channels`.
-    s0: Vec<f64>,
+    pub(crate) s0: Vec<f64>,
     /// Σ_{τ<n} τ v_c(τ), same layout.
-    s1: Vec<f64>,
+    pub(crate) s1: Vec<f64>,
     /// Σ_{τ<n} Σ_c v_c(τ)².
-    energy: Vec<f64>,
+    pub(crate) energy: Vec<f64>,
 }
 
 impl Sums {

@@ -19,3 +19,4 @@ pub use ekf::{Ekf, TwoLinkEkf};
 pub use generator::{Measurement, ResidualGenerator};
 pub use momentum::{Momentum, MomentumSettings, RlsSettings, TWO_LINK_PARAMETERS, two_link_theta};
 pub use uio::Uio;
+pub(crate) use uio::start_map;

@@ -31,12 +31,8 @@ impl Uio {
     /// A generator for `p` with output matrix `C`.
     pub fn new(p: UioParams, C: &DMatrix<f64>) -> Self {
         let n = p.F.nrows();
-        let c_pinv = C
-            .clone()
-            .pseudo_inverse(1e-12)
-            .unwrap_or_else(|_| DMatrix::zeros(C.ncols(), C.nrows()));
         Self {
-            z0_map: &p.T * c_pinv,
+            z0_map: start_map(&p, C),
             z: DVector::zeros(n),
             z_next: DVector::zeros(n),
             y: DVector::zeros(p.G.ncols()),
@@ -53,6 +49,15 @@ impl Uio {
         self.compensation = Some(step);
         self
     }
+}
+
+/// T C⁺, the map from the first measurement to the observer's start z(0).
+pub(crate) fn start_map(p: &UioParams, C: &DMatrix<f64>) -> DMatrix<f64> {
+    let c_pinv = C
+        .clone()
+        .pseudo_inverse(1e-12)
+        .unwrap_or_else(|_| DMatrix::zeros(C.ncols(), C.nrows()));
+    &p.T * c_pinv
 }
 
 impl ResidualGenerator for Uio {
