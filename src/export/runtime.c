@@ -107,9 +107,6 @@ static void test_reset(PFX_state *s)
 }
 
 #if TEST_GLR
-/* C(i - 1 - back) of channel c: the row `back` positions before the newest. */
-#define ROW(back) (s->ring[(((i) - (back)) & GLR_MASK) * NR + c])
-
 static double drift_stat(const PFX_state *s, int64_t i, int c, int64_t l, double floor_)
 {
     const PFX_test *t = &s->test;
@@ -175,58 +172,78 @@ done:
     }
 }
 
-static double glr_channel(PFX_state *s, int64_t i, int c)
+/* The drift statistic of channel c: the largest over the candidates, the
+ * one that won at the last sample tried first (the maximum is the same in
+ * any order; a high one early lets the others stop sooner). */
+static double glr_drift_channel(PFX_state *s, int64_t i, int c, int n)
 {
     double st = 0.0;
-    int j, n = 0;
-    double now = ROW(0);
-    for (j = 0; j < GLR_NCAND && i >= GLR_CAND[j].l + GLR_P; j++) n++;
-    if (GLR_REFERENCE == REF_DRIFT) {
-        int first, best, pass;
-        if (n == 0) return 0.0;
-        first = s->last_best[c] < n - 1 ? (int)s->last_best[c] : n - 1;
-        best = first;
-        for (pass = -1; pass < n; pass++) {
-            double v;
-            int jj = pass < 0 ? first : pass;
-            if (pass >= 0 && pass == first) continue;
-            v = drift_stat(s, i, c, GLR_CAND[jj].l, st);
-            if (v > st) {
-                st = v;
-                best = jj;
-            }
+    int first, best, pass;
+    if (n == 0) return 0.0;
+    first = s->last_best[c] < n - 1 ? (int)s->last_best[c] : n - 1;
+    best = first;
+    for (pass = -1; pass < n; pass++) {
+        double v;
+        int jj = pass < 0 ? first : pass;
+        if (pass >= 0 && pass == first) continue;
+        v = drift_stat(s, i, c, GLR_CAND[jj].l, st);
+        if (v > st) {
+            st = v;
+            best = jj;
         }
-        s->last_best[c] = best;
-        return st;
+    }
+    s->last_best[c] = best;
+    return st;
+}
+
+/* The statistic of every channel: per candidate, the channels side by
+ * side (the rows of the ring are contiguous), the largest delta^2/Var. */
+static void glr_all(PFX_state *s, int64_t i, double *stat)
+{
+    int j, c, n = 0;
+    const double *now = s->ring + (i & GLR_MASK) * NR;
+    const int64_t h = GLR_P / 2;
+    for (j = 0; j < GLR_NCAND && i >= GLR_CAND[j].l + GLR_P; j++) n++;
+    for (c = 0; c < NR; c++) stat[c] = 0.0;
+    if (GLR_REFERENCE == REF_DRIFT) {
+        for (c = 0; c < NR; c++) {
+            if (!STD_ZERO[c]) stat[c] = glr_drift_channel(s, i, c, n);
+        }
+        return;
     }
     for (j = 0; j < n; j++) {
         const glr_candidate *cd = &GLR_CAND[j];
-        int64_t l = cd->l, a = cd->a, h = GLR_P / 2;
-        double delta, v;
-        double aj = ROW(l), aj0 = ROW(l + GLR_P);
-        if (GLR_REFERENCE == REF_LEVEL) {
-            delta = (now - aj) * cd->inv_l - (aj - aj0) * (1.0 / (double)GLR_P);
-        } else if (GLR_REFERENCE == REF_EXTRAPOLATED) {
-            double ajh = ROW(l + h);
-            double post = (now - aj) * cd->inv_l;
-            double mb = (aj - ajh) * (1.0 / (double)h);
-            double ma = (ajh - aj0) * (1.0 / (double)h);
-            delta = post - mb - (mb - ma) * cd->ext;
-        } else {
-            double ajh = ROW(l + h), aja = ROW(l - a), ajb = ROW(a);
-            double ma = (ajh - aj0) * (1.0 / (double)h);
-            double mb = (aj - ajh) * (1.0 / (double)h);
-            double m1 = (aja - aj) * cd->inv_a;
-            double m2 = (now - ajb) * cd->inv_a;
-            double post = m1 + (m2 - m1) * cd->u;
-            delta = post - (1.5 * mb - 0.5 * ma);
+        const int64_t l = cd->l, a = cd->a;
+        const double *aj = s->ring + ((i - l) & GLR_MASK) * NR;
+        const double *aj0 = s->ring + ((i - l - GLR_P) & GLR_MASK) * NR;
+        const double *ajh = s->ring + ((i - l - h) & GLR_MASK) * NR;
+        const double *aja = s->ring + ((i - (l - a)) & GLR_MASK) * NR;
+        const double *ajb = s->ring + ((i - a) & GLR_MASK) * NR;
+        for (c = 0; c < NR; c++) {
+            double delta, v;
+            if (GLR_REFERENCE == REF_LEVEL) {
+                delta = (now[c] - aj[c]) * cd->inv_l - (aj[c] - aj0[c]) * (1.0 / (double)GLR_P);
+            } else if (GLR_REFERENCE == REF_EXTRAPOLATED) {
+                double post = (now[c] - aj[c]) * cd->inv_l;
+                double mb = (aj[c] - ajh[c]) * (1.0 / (double)h);
+                double ma = (ajh[c] - aj0[c]) * (1.0 / (double)h);
+                delta = post - mb - (mb - ma) * cd->ext;
+            } else {
+                double ma = (ajh[c] - aj0[c]) * (1.0 / (double)h);
+                double mb = (aj[c] - ajh[c]) * (1.0 / (double)h);
+                double m1 = (aja[c] - aj[c]) * cd->inv_a;
+                double m2 = (now[c] - ajb[c]) * cd->inv_a;
+                double post = m1 + (m2 - m1) * cd->u;
+                delta = post - (1.5 * mb - 0.5 * ma);
+            }
+            v = delta * delta * cd->inv_var;
+            stat[c] = v > stat[c] ? v : stat[c];
         }
-        v = delta * delta * cd->inv_var;
-        st = v > st ? v : st;
     }
-    return st;
+    for (c = 0; c < NR; c++) {
+        if (STD_ZERO[c]) stat[c] = 0.0;
+    }
 }
-#undef ROW
 #endif
 
 static void test_step(PFX_state *s, const double *r, double *stat)
@@ -248,7 +265,7 @@ static void test_step(PFX_state *s, const double *r, double *stat)
         if (GLR_REFERENCE == REF_DRIFT) {
             for (c = 0; c < NR; c++) s->tring[(i & GLR_MASK) * NR + c] = t->ttotal[c];
         }
-        for (c = 0; c < NR; c++) stat[c] = STD_ZERO[c] ? 0.0 : glr_channel(s, i, c);
+        glr_all(s, i, stat);
     }
 #else
     for (c = 0; c < NR; c++) {
@@ -343,7 +360,25 @@ static PFX_diagnosis fit(PFX_state *s, int64_t have, int64_t alarm_k, int64_t no
         }
         prev_first = first;
         post = hist + (first + ISO_P) * NR;
-        for (v = 0; v < NRESP; v++) {
+        /* Four responses side by side: four independent sums, each in
+         * the order it would run alone. */
+        for (v = 0; v + 4 <= NRESP; v += 4) {
+            const double *w0 = RESP_V + (long)v * SIG_LEN * NR, *w1 = w0 + SIG_LEN * NR;
+            const double *w2 = w1 + SIG_LEN * NR, *w3 = w2 + SIG_LEN * NR;
+            double a0 = -0.0, a1 = -0.0, a2 = -0.0, a3 = -0.0;
+            int64_t j;
+            for (j = 0; j < len * NR; j++) {
+                a0 += post[j] * w0[j];
+                a1 += post[j] * w1[j];
+                a2 += post[j] * w2[j];
+                a3 += post[j] * w3[j];
+            }
+            s->dots[v] = a0;
+            s->dots[v + 1] = a1;
+            s->dots[v + 2] = a2;
+            s->dots[v + 3] = a3;
+        }
+        for (; v < NRESP; v++) {
             const double *w = RESP_V + (long)v * SIG_LEN * NR;
             double acc = -0.0;
             int64_t j;
