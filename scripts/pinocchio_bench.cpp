@@ -2,11 +2,19 @@
 // times ours (same URDF, state and torques), for the side-by-side figures in
 // docs/performance.md. Not built by cargo; with Pinocchio 4.1 from PyPI:
 //
-//   python3 -m venv /tmp/fx && /tmp/fx/bin/pip install pin==4.1.0 cmeel-eigen
+//   python3 -m venv /tmp/fx && /tmp/fx/bin/pip install pin==4.1.0 cmeel-eigen cmeel-urdfdom-headers
 //   P=/tmp/fx/lib/python3.11/site-packages/cmeel.prefix
-//   g++ -O3 -march=native -DNDEBUG -std=c++17 -I$P/include -I$P/include/eigen3 \
-//       scripts/pinocchio_bench.cpp -L$P/lib -lpinocchio_default -lpinocchio_parsers \
-//       -Wl,-rpath,$P/lib -o /tmp/pinocchio_bench && /tmp/pinocchio_bench
+//   g++ -O3 -DNDEBUG -std=c++17 -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS \
+//       -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 -DBOOST_FUSION_INVOKE_MAX_ARITY=12 \
+//       -DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION -DPINOCCHIO_WITH_URDFDOM \
+//       -DPINOCCHIO_URDFDOM_HEADERS_MAJOR_VERSION=3 -DPINOCCHIO_URDFDOM_HEADERS_MINOR_VERSION=0 \
+//       -DPINOCCHIO_URDFDOM_HEADERS_PATCH_VERSION=0 -I$P/include -I$P/include/eigen3 \
+//       -I$P/include/urdfdom_headers scripts/pinocchio_bench.cpp -L$P/lib -lpinocchio_default \
+//       -lpinocchio_parsers -Wl,-rpath,$P/lib -o /tmp/pinocchio_bench && /tmp/pinocchio_bench
+//
+// (the definitions are those of Pinocchio's CMake targets; the algorithms
+// come instantiated from its library; -march=native would change Eigen's
+// alignment against the library's and crash)
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>

@@ -4,7 +4,7 @@
 #![allow(non_snake_case)]
 
 use super::spatial::{RigidInertia, Sv};
-use super::{MAX_JOINTS, SerialArm};
+use super::{JointKind, MAX_JOINTS, SerialArm};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 impl SerialArm {
@@ -25,17 +25,33 @@ impl SerialArm {
         let n = self.dof();
         assert_eq!(q.len(), n, "mass_matrix: q must have {n} entries");
         assert_eq!(M.shape(), (n, n), "mass_matrix: M must be {n} x {n}");
-        // On the stack: an arm has at most MAX_JOINTS bodies. r[i] = p_i −
-        // p_{i−1}; s[i] the motion subspace about p_i.
-        let mut r = [Vector3::<f64>::zeros(); MAX_JOINTS];
-        let mut s = [Sv::<f64>::zero(); MAX_JOINTS];
-        let mut ic = [RigidInertia::zero(); MAX_JOINTS];
+        // The work arrays on the stack, sized for the arm: zeroing arrays
+        // for MAX_JOINTS bodies cost more than a 6-joint arm's products.
+        match n {
+            0..=2 => self.crba::<2>(q, M),
+            3..=4 => self.crba::<4>(q, M),
+            5..=6 => self.crba::<6>(q, M),
+            7..=8 => self.crba::<8>(q, M),
+            _ => self.crba::<MAX_JOINTS>(q, M),
+        }
+    }
+
+    /// The CRBA with work arrays for up to N bodies (N ≥ the arm's).
+    #[inline(always)]
+    fn crba<const N: usize>(&self, q: &[f64], M: &mut DMatrix<f64>) {
+        let n = self.dof();
+        // r[i] = p_i − p_{i−1}; s[i] the motion subspace about p_i.
+        let mut r = [Vector3::<f64>::zeros(); N];
+        let mut s = [Sv::<f64>::zero(); N];
+        let mut ic = [RigidInertia::zero(); N];
+        let mut revolute = [false; N];
         let mut R = Matrix3::<f64>::identity();
         for i in 0..n {
             let b = &self.bodies[i];
             let (Ri, ri, si) = self.joint_in_base(i, &R, q[i]);
             R = Ri;
             (r[i], s[i]) = (ri, si);
+            revolute[i] = b.kind == JointKind::Revolute;
             ic[i] = b.inertia.rotated(&R);
         }
         // Composite inertias: each body with everything outboard of it.
@@ -44,12 +60,26 @@ impl SerialArm {
             ic[i - 1] = ic[i - 1].plus(&moved);
         }
         for i in 0..n {
-            let mut f = ic[i].apply(&s[i]);
-            M[(i, i)] = s[i].dot(&f);
+            // A revolute joint's subspace has no linear part: I s and the
+            // pairings s·f drop its products by zero (the same values).
+            let mut f = if revolute[i] {
+                let a = &s[i].ang;
+                Sv::new(ic[i].Ibar * a, -ic[i].h.cross(a))
+            } else {
+                ic[i].apply(&s[i])
+            };
+            let pair = |j: usize, f: &Sv<f64>| {
+                if revolute[j] {
+                    s[j].ang.dot(&f.ang)
+                } else {
+                    s[j].dot(f)
+                }
+            };
+            M[(i, i)] = pair(i, &f);
             for j in (0..i).rev() {
                 // The force moved from p_{j+1} to p_j = p_{j+1} − r_{j+1}.
                 f.ang += r[j + 1].cross(&f.lin);
-                let v = s[j].dot(&f);
+                let v = pair(j, &f);
                 M[(i, j)] = v;
                 M[(j, i)] = v;
             }
@@ -59,5 +89,57 @@ impl SerialArm {
     /// Kinetic energy ½ q̇ᵀ M(q) q̇.
     pub fn kinetic_energy(&self, q: &DVector<f64>, qd: &DVector<f64>) -> f64 {
         0.5 * qd.dot(&(self.mass_matrix(q) * qd))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A chain of `n` links, joints alternating revolute about tilted axes
+    /// and prismatic, every link's inertia off its axes.
+    fn chain(n: usize) -> SerialArm {
+        let mut text = String::from("<robot name=\"chain\"><link name=\"l0\"/>");
+        for i in 1..=n {
+            let kind = if i % 3 == 2 { "prismatic" } else { "revolute" };
+            let axis = ["0 0 1", "0.6 0 0.8", "0 1 0", "0.48 0.6 0.64"][i % 4];
+            text += &format!(
+                r#"<link name="l{i}"><inertial><origin xyz="0.05 {} 0.1" rpy="0.1 0.2 0.3"/>
+                <mass value="{}"/><inertia ixx="0.03" ixy="0.002" ixz="0.001" iyy="0.02" iyz="0.003" izz="0.025"/></inertial></link>
+                <joint name="j{i}" type="{kind}"><parent link="l{}"/><child link="l{i}"/>
+                <origin xyz="0.1 0.02 0.3" rpy="0.3 -0.2 0.1"/><axis xyz="{axis}"/>
+                <limit lower="-3" upper="3" effort="100" velocity="5"/></joint>"#,
+                0.01 * i as f64,
+                1.0 + 0.1 * i as f64,
+                i - 1
+            );
+        }
+        text += "</robot>";
+        SerialArm::try_from_urdf(&text)
+            .expect("a valid chain")
+            .with_gravity(Vector3::zeros())
+    }
+
+    #[test]
+    fn every_work_array_size_gives_the_mass_matrix_rnea_gives() {
+        // One arm in each of the sizes the work arrays come in (2, 4, 6, 8
+        // and MAX_JOINTS), column j of M being τ for q̈ = e_j at rest.
+        for n in [1, 2, 3, 5, 6, 7, 8, 9, 12] {
+            let arm = chain(n);
+            let q = DVector::from_fn(n, |i, _| 0.3 + 0.4 * i as f64 - 0.1 * (i * i) as f64);
+            let M = arm.mass_matrix(&q);
+            let zero = DVector::zeros(n);
+            let mut worst: f64 = 0.0;
+            for j in 0..n {
+                let col =
+                    arm.inverse_dynamics(&q, &zero, &DVector::from_fn(n, |i, _| f64::from(i == j)));
+                worst = worst.max((M.column(j) - col).amax());
+            }
+            assert!(worst < 1e-12 * M.amax(), "{n} joints: {worst:e} off");
+            assert!(
+                (&M - M.transpose()).amax() == 0.0,
+                "{n} joints: not symmetric"
+            );
+        }
     }
 }

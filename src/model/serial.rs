@@ -126,7 +126,7 @@ impl SerialArm {
     /// origin from body i−1's (base axes), and its motion subspace about its
     /// own origin. For a revolute joint Rot(a, q) = c 1 + s a× + (1 − c) a aᵀ
     /// is applied to the joint frame's rotation M, and Rot a = a.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn joint_in_base(
         &self,
         i: usize,
@@ -136,11 +136,17 @@ impl SerialArm {
         let b = &self.bodies[i];
         let r = R * b.tree.r;
         let M = R * b.tree.E.transpose();
-        let Ma = M * b.axis;
+        let axis = principal(&b.axis);
+        // About ±e_k, M a is ± M's column k: the same value without the
+        // products by zero.
+        let Ma = match axis {
+            Some((k, sign)) => M.column(k) * sign,
+            None => M * b.axis,
+        };
         match b.kind {
             JointKind::Revolute => {
                 let (sn, cs) = q.sin_cos();
-                let Ri = match principal(&b.axis) {
+                let Ri = match axis {
                     // About ±e_k only two columns of M turn (URDF axes are
                     // mostly principal).
                     Some((k, sign)) => {

@@ -226,10 +226,20 @@ impl RigidInertia {
     /// the new ones), about the same origin: R Ī Rᵀ and R h.
     #[inline]
     pub fn rotated(&self, R: &Matrix3<f64>) -> Self {
+        // R Ī Rᵀ is symmetric: its upper triangle from R Ī, mirrored.
+        let A = R * self.Ibar;
+        let mut Ibar = Matrix3::zeros();
+        for k in 0..3 {
+            for l in k..3 {
+                let v = A[(k, 0)] * R[(l, 0)] + A[(k, 1)] * R[(l, 1)] + A[(k, 2)] * R[(l, 2)];
+                Ibar[(k, l)] = v;
+                Ibar[(l, k)] = v;
+            }
+        }
         Self {
             m: self.m,
             h: R * self.h,
-            Ibar: R * self.Ibar * R.transpose(),
+            Ibar,
         }
     }
 
@@ -241,9 +251,16 @@ impl RigidInertia {
         // the new one.
         let (m, h) = (self.m, self.h);
         let r = -d;
-        let mut Ibar = self.Ibar - (r * r.transpose()) * m - r * h.transpose() - h * r.transpose();
+        // Ī − m r rᵀ − r hᵀ − h rᵀ + (m r·r + 2 r·h) 1, symmetric: the
+        // upper triangle, mirrored.
         let diag = m * r.dot(&r) + 2.0 * r.dot(&h);
+        let mut Ibar = self.Ibar;
         for k in 0..3 {
+            for l in k..3 {
+                let v = self.Ibar[(k, l)] - r[k] * r[l] * m - r[k] * h[l] - h[k] * r[l];
+                Ibar[(k, l)] = v;
+                Ibar[(l, k)] = v;
+            }
             Ibar[(k, k)] += diag;
         }
         Self {
