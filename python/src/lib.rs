@@ -783,6 +783,31 @@ fn read_bag<'py>(
     Ok(out)
 }
 
+/// The detector file `detector` as dependency-free C99 in the folder
+/// `output` (what `uio-fdi export --lang c` writes): `NAME.h` and `NAME.c`,
+/// NAME being `name` or the detector's name as a C identifier. Returns a
+/// dict: `name`, `header` and `source` (the two paths).
+#[pyfunction]
+#[pyo3(signature = (detector, output, *, name = None))]
+fn export_c<'py>(
+    py: Python<'py>,
+    detector: PathBuf,
+    output: PathBuf,
+    name: Option<String>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let file = DetectorFile::load(&detector).map_err(py_err)?;
+    let settings = uio_fdi::export::ExportSettings { name };
+    let c = uio_fdi::export::to_c(&file, &settings)
+        .map_err(|e| py_err(uio_fdi::files::FileError::invalid(&detector, e)))?;
+    c.write(&output).map_err(py_err)?;
+    let [h, src] = c.paths(&output);
+    let out = PyDict::new(py);
+    out.set_item("name", &c.name)?;
+    out.set_item("header", h)?;
+    out.set_item("source", src)?;
+    Ok(out)
+}
+
 /// The observer name the library gives the file at `path`.
 #[pyfunction]
 fn observer_name(path: PathBuf) -> String {
@@ -805,5 +830,6 @@ fn uio_fdi_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check, m)?)?;
     m.add_function(wrap_pyfunction!(analyze, m)?)?;
     m.add_function(wrap_pyfunction!(read_bag, m)?)?;
+    m.add_function(wrap_pyfunction!(export_c, m)?)?;
     Ok(())
 }
