@@ -288,6 +288,10 @@ fn the_c_has_no_heap_no_mutable_global_and_names_what_it_cannot_export() {
     let e = to_c(&band, &ExportSettings::default()).unwrap_err();
     assert_eq!(e.field, "test.kind");
     assert!(e.message.contains("adaptive"), "{}", e.message);
+    let mut model_change = load("torque-paper");
+    model_change.isolation.model_change = true;
+    let e = to_c(&model_change, &ExportSettings::default()).unwrap_err();
+    assert_eq!(e.field, "isolation.model_change");
     let mut mixed = load("torque-paper");
     let mut grouped = load("paper");
     mixed.test.channels = std::mem::take(&mut grouped.test.channels);

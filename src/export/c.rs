@@ -22,6 +22,14 @@ pub fn to_c(file: &DetectorFile, settings: &ExportSettings) -> Result<CSource, F
     let name = settings.name_for(file)?;
     let gens = uio_generators(file)?;
     let std = exported_test(file)?;
+    if file.isolation.model_change {
+        // It needs model-based and model-free UIOs side by side, which no
+        // detector the tests compare has: refused rather than untested.
+        return Err(FieldError::new(
+            "isolation.model_change",
+            "telling a model change from a sensor fault is not exported to C",
+        ));
+    }
     let parts = file.parts();
     let core = DetectorCore::new(parts.clone()).map_err(|m| FieldError::new("detector", m))?;
     let mut c = Consts::default();
@@ -50,22 +58,20 @@ pub fn to_c(file: &DetectorFile, settings: &ExportSettings) -> Result<CSource, F
     c.define("ISO_P", iso.reference_length);
     c.define("ISO_REFERENCE", reference_code(iso.reference));
     c.define_f("ISO_MIN_GAIN", iso.min_gain);
-    c.define("ISO_MODEL_CHANGE", usize::from(iso.model_change));
-    c.define_f("ISO_MODEL_CHANGE_Z", iso.model_change_z);
     c.define("ACCOMMODATE", usize::from(iso.accommodate));
     c.define("REWINDABLE", usize::from(core.rewindable()));
     c.define("SPAN", span);
     c.define("ROWS_CAP", 2 * span + 2);
     c.define("HIST", iso.history().max(1));
     let discounted: Vec<f64> = (0..nr).map(|i| flag(parts.discounted(i))).collect();
-    if iso.accommodate || iso.model_change {
+    if iso.accommodate {
         c.array("DISCOUNTED", &discounted);
     }
     if iso.accommodate {
         let model: Vec<f64> = parts.model_channels.iter().map(|m| flag(*m)).collect();
         c.array("MODEL_CHANNEL", &model);
     }
-    let nresp = responses(&mut c, &core, file, nr);
+    let nresp = responses(&mut c, &core, file);
     let sizes = Sizes {
         ny,
         nu: file.inputs,
@@ -383,7 +389,7 @@ fn test(
 
 /// The hypothesis fit's responses (whitened and weighted as the detector
 /// holds them) and their running sums; the number of responses.
-fn responses(c: &mut Consts, core: &DetectorCore, file: &DetectorFile, nr: usize) -> usize {
+fn responses(c: &mut Consts, core: &DetectorCore, file: &DetectorFile) -> usize {
     let Some(sig) = &file.signatures else {
         c.define("HAVE_SIGNATURES", 0);
         return 0;
@@ -419,16 +425,6 @@ fn responses(c: &mut Consts, core: &DetectorCore, file: &DetectorFile, nr: usize
     c.array("RESP_ENERGY", &energy);
     let ramp_flags: Vec<String> = ramp.iter().map(|s| s.to_string()).collect();
     c.values("int", "RESP_RAMP", &ramp_flags);
-    if file.isolation.model_change {
-        let model: Vec<f64> = (0..nr)
-            .map(|i| flag(r.model.get(i).copied().unwrap_or(false)))
-            .collect();
-        let weights: Vec<f64> = (0..nr)
-            .map(|i| r.weights.get(i).copied().unwrap_or(1.0))
-            .collect();
-        c.array("RESP_MODEL", &model);
-        c.array("RESP_WEIGHT", &weights);
-    }
     n
 }
 

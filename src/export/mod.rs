@@ -8,10 +8,11 @@
 //! What the C carries: UIO generators (eq. 11) without nonlinear
 //! compensation, a GLR (every reference) or CUSUM test on the whole
 //! residual, fixed thresholds, the hypothesis fit and accommodation with
-//! its replay. A detector with anything else (an EKF, a momentum observer,
-//! compensation, band tests, a test per channel group) is refused naming
-//! the field: those need the arm's dynamics or the band calibration in C,
-//! which the export does not write.
+//! its replay (verified or not). A detector with anything else (an EKF, a
+//! momentum observer, compensation, band tests, a test per channel group,
+//! the model-change test) is refused naming the field: the first three
+//! need the arm's dynamics in C, the band tests their calibration, and
+//! none is written yet.
 //!
 //! ```
 //! use uio_fdi::detection::DetectorFile;

@@ -410,61 +410,6 @@ static PFX_diagnosis fit(PFX_state *s, int64_t have, int64_t alarm_k, int64_t no
     return best;
 }
 
-#if ISO_MODEL_CHANGE
-/* What diagnosis d's fault leaves on the model-based channels; 0 if there
- * is nothing to measure (then *terms is 0). */
-static int model_misfit(const PFX_state *s, int64_t have, const PFX_diagnosis *d, double *rss,
-                        int64_t *terms)
-{
-    const double *hist = s->fit, *v;
-    int64_t len, back_ref, first, tau;
-    double pf = (double)ISO_P, xm = (pf - 1.0) / 2.0;
-    int c;
-    if (d->sensor < 0 || d->decided_k < d->onset_k) return 0;
-    len = d->decided_k - d->onset_k + 1;
-    back_ref = len - 1 + ISO_P;
-    if (len > SIG_LEN || back_ref >= have) return 0;
-    first = have - 1 - back_ref;
-    v = RESP_V + (long)(d->sensor * NSHAPES + (d->ramp ? 1 : 0)) * SIG_LEN * NR;
-    *rss = 0.0;
-    *terms = 0;
-    for (c = 0; c < NR; c++) {
-        double sy, sxy, mean, slope;
-        if (!RESP_MODEL[c]) continue;
-        reference_sums(hist, first, c, &sy, &sxy);
-        reference_line(sy, sxy, &mean, &slope);
-        for (tau = 0; tau < len; tau++) {
-            double line = mean + slope * (pf + (double)tau - xm);
-            double e = hist[(first + ISO_P + tau) * NR + c] - line
-                       - d->size * v[tau * NR + c] / RESP_WEIGHT[c];
-            *rss += e * e;
-            *terms += 1;
-        }
-    }
-    return 1;
-}
-
-static PFX_diagnosis model_change(const PFX_state *s, int64_t have, PFX_diagnosis d)
-{
-    int c, any = 0, model_only = 1;
-    double rss, n;
-    int64_t terms;
-    for (c = 0; c < NR; c++) {
-        if (s->episode_ch[c]) {
-            any = 1;
-            if (!DISCOUNTED[c]) model_only = 0;
-        }
-    }
-    if (!(any && model_only)) return d;
-    if (!model_misfit(s, have, &d, &rss, &terms)) return d;
-    n = (double)terms;
-    if (rss > n + ISO_MODEL_CHANGE_Z * sqrt(2.0 * n)) {
-        d.sensor = -1;
-        d.model_change = 1;
-    }
-    return d;
-}
-#endif
 #endif
 
 /* ---- the core: test, thresholds, episodes, diagnoses ---- */
@@ -555,9 +500,6 @@ static void core_step(PFX_state *s, const double *r)
         {
             int64_t have = history_copy(s);
             s->diagnosis = fit(s, have, alarm_k, k);
-#if ISO_MODEL_CHANGE
-            s->diagnosis = model_change(s, have, s->diagnosis);
-#endif
         }
 #else
         s->diagnosis.alarm_k = alarm_k;
