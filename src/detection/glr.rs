@@ -99,28 +99,28 @@ pub(crate) struct Candidate {
 /// The GLR test during a run.
 #[derive(Debug, Clone)]
 pub struct Glr {
-    pub(crate) standardizer: Standardizer,
+    standardizer: Standardizer,
     pub(crate) reference: Reference,
     pub(crate) p: usize,
     pub(crate) candidates: Vec<Candidate>,
     /// Ring positions are `i & mask` (the ring's length is a power of two).
     pub(crate) mask: usize,
-    pub(crate) seen: usize,
+    seen: usize,
     /// Prefix sums, row-major samples × channels: the row at ring position
     /// i holds C(i − 1) = Σ_{m < i} z_m, so that position 0 starts as
     /// C(−1) = 0 and no row needs a special case. A row per sample, so that
     /// the channels of one candidate are computed side by side.
-    pub(crate) buf: Vec<f64>,
+    buf: Vec<f64>,
     /// The running sum per channel.
-    pub(crate) total: Vec<f64>,
-    pub(crate) z: Vec<f64>,
+    total: Vec<f64>,
+    z: Vec<f64>,
     /// The drift bound b per channel in whitened units per sample (empty
     /// without `max_drift`).
     pub(crate) drift: Vec<f64>,
     /// Like `buf`, T(i − 1) = Σ_{m < i} m z_m (only with a drift).
-    pub(crate) tbuf: Vec<f64>,
+    tbuf: Vec<f64>,
     /// The running Σ m z_m per channel.
-    pub(crate) ttotal: Vec<f64>,
+    ttotal: Vec<f64>,
     /// Drift starts τ = j − m tried, m ≥ 0 (up to P).
     pub(crate) before: Vec<usize>,
     /// Drift starts τ = j + m tried, m ≥ 1 (up to `max_length` − 2).
@@ -128,11 +128,11 @@ pub struct Glr {
     /// κ of the drift statistic min(J, κ (J − D)).
     pub(crate) weight: f64,
     /// The longest post-jump segment.
-    pub(crate) max_length: usize,
+    max_length: usize,
     /// Per channel (drift only): the candidate that gave the statistic at
     /// the last sample, tried first at the next: a high maximum early lets
     /// the others stop sooner. The maximum is the same in any order.
-    pub(crate) last_best: Vec<usize>,
+    last_best: Vec<usize>,
 }
 
 impl Glr {

@@ -154,7 +154,7 @@ pub struct Responses {
     /// Samples per response.
     pub(crate) length: usize,
     /// Residual channels.
-    pub(crate) channels: usize,
+    channels: usize,
     /// Per sensor: the response to a unit step, row-major `length × channels`.
     pub(crate) step: Vec<Vec<f64>>,
     /// Per sensor: the response to a unit ramp (per second).
@@ -165,9 +165,9 @@ pub struct Responses {
     pub(crate) step_sums: Vec<Sums>,
     pub(crate) ramp_sums: Vec<Sums>,
     /// Per channel: whether it is model-based (empty: not known).
-    pub(crate) model: Vec<bool>,
+    model: Vec<bool>,
     /// Per channel: its weight in the fit (empty: all 1).
-    pub(crate) weights: Vec<f64>,
+    weights: Vec<f64>,
 }
 
 /// Running sums of one response v(τ) (row-major `length × channels`),
