@@ -61,6 +61,23 @@ pub type Result<T, E = FileError> = std::result::Result<T, E>;
 /// Read a whole input file as UTF-8, naming the path on failure. Files
 /// larger than [`MAX_INPUT_BYTES`] are refused before they are read.
 pub fn read_to_string(path: &Path) -> Result<String> {
+    let refusal = format!(
+        "larger than {} MiB: input files are refused beyond that size",
+        MAX_INPUT_BYTES >> 20
+    );
+    let bytes = read_bounded(path, MAX_INPUT_BYTES, &refusal)?;
+    String::from_utf8(bytes).map_err(|_| FileError::Read {
+        path: path.to_path_buf(),
+        source: std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "stream did not contain valid UTF-8",
+        ),
+    })
+}
+
+/// Read a whole file of at most `limit` bytes, naming the path on failure;
+/// a larger one is refused with `refusal` (the reader's own words).
+pub fn read_bounded(path: &Path, limit: u64, refusal: &str) -> Result<Vec<u8>> {
     let err = |source| FileError::Read {
         path: path.to_path_buf(),
         source,
@@ -72,17 +89,12 @@ pub fn read_to_string(path: &Path) -> Result<String> {
     }
     // Read one byte past the limit, so that a file that grows while it is
     // read (or a device that reports no length) is caught as well.
-    let mut text = String::new();
-    file.take(MAX_INPUT_BYTES + 1)
-        .read_to_string(&mut text)
-        .map_err(err)?;
-    if text.len() as u64 > MAX_INPUT_BYTES {
-        return Err(err(std::io::Error::other(format!(
-            "larger than {} MiB: input files are refused beyond that size",
-            MAX_INPUT_BYTES >> 20
-        ))));
+    let mut bytes = Vec::new();
+    file.take(limit + 1).read_to_end(&mut bytes).map_err(err)?;
+    if bytes.len() as u64 > limit {
+        return Err(err(std::io::Error::other(refusal.to_string())));
     }
-    Ok(text)
+    Ok(bytes)
 }
 
 /// Parse YAML text into `T`; errors carry the file's path, line and column.

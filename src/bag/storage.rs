@@ -7,7 +7,6 @@
 use crate::fields::FieldError;
 use crate::files::{self, FileError};
 use crate::limits::MAX_BAG_FILE_BYTES;
-use std::io::Read;
 use std::path::{Path, PathBuf};
 
 /// One message of a wanted topic, as stored.
@@ -130,22 +129,11 @@ pub fn for_each_message(
 }
 
 fn read_bytes(path: &Path) -> Result<Vec<u8>, FileError> {
-    let err = |source| FileError::Read {
-        path: path.to_path_buf(),
-        source,
-    };
-    let file = std::fs::File::open(path).map_err(err)?;
-    let mut bytes = Vec::new();
-    file.take(MAX_BAG_FILE_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(err)?;
-    if bytes.len() as u64 > MAX_BAG_FILE_BYTES {
-        return Err(err(std::io::Error::other(format!(
-            "larger than {} GiB: bag files are refused beyond that size (rosbag2 can split a recording into several files)",
-            MAX_BAG_FILE_BYTES >> 30
-        ))));
-    }
-    Ok(bytes)
+    let refusal = format!(
+        "larger than {} GiB: bag files are refused beyond that size (rosbag2 can split a recording into several files)",
+        MAX_BAG_FILE_BYTES >> 30
+    );
+    files::read_bounded(path, MAX_BAG_FILE_BYTES, &refusal)
 }
 
 fn mcap_messages(
