@@ -137,6 +137,13 @@ impl BagSettings {
         }
         Ok(())
     }
+
+    /// The measurements' names: each joint's position, then each rate.
+    pub fn sensor_names(&self) -> Vec<String> {
+        let pos = self.joints.iter().map(|j| format!("{j} position"));
+        pos.chain(self.joints.iter().map(|j| format!("{j} velocity")))
+            .collect()
+    }
 }
 
 /// A bag read as logs.
@@ -155,15 +162,6 @@ pub struct BagLog {
     pub messages: usize,
     /// Largest distance of a sample from its grid point (s).
     pub max_jitter: f64,
-}
-
-impl BagSettings {
-    /// The measurements' names: each joint's position, then each rate.
-    pub fn sensor_names(&self) -> Vec<String> {
-        let pos = self.joints.iter().map(|j| format!("{j} position"));
-        pos.chain(self.joints.iter().map(|j| format!("{j} velocity")))
-            .collect()
-    }
 }
 
 /// Read the bag at `path` as logs of `sensors` measurements and `inputs`

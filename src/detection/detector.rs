@@ -237,8 +237,7 @@ impl DetectorCore {
         let history = History::new(c, parts.isolation.history());
         let mut test = test;
         let rewindable = parts.isolation.verify && {
-            // A rewind goes back at most two checkpoint spans.
-            test.allow_rewind(2 * parts.isolation.signature_length() + 2);
+            test.allow_rewind(parts.isolation.rewind_samples());
             test.save_state(&mut Vec::new())
         };
         let deciders = parts

@@ -409,6 +409,12 @@ impl IsolationSettings {
         self.reference_length + self.max_onset_lag + self.window + 1
     }
 
+    /// Samples a rewound test reads again at most: a rewind goes back two
+    /// checkpoint spans of [`signature_length`](Self::signature_length).
+    pub fn rewind_samples(&self) -> usize {
+        2 * self.signature_length() + 2
+    }
+
     /// Samples of signature the fit needs.
     pub fn signature_length(&self) -> usize {
         self.max_onset_lag + self.window + 1

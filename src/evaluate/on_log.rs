@@ -185,11 +185,12 @@ pub fn detect_bag(
     let file = DetectorFile::load(detector)?;
     let invalid = |e: FieldError| FileError::invalid(detector, e);
     file.runs_on_recorded_data().map_err(invalid)?;
-    file.detector().map_err(invalid)?;
+    let mut det = file.detector().map_err(invalid)?;
     let read = crate::bag::read_bag(bag, settings, file.dt, file.sensors, file.inputs)?;
     let mut run = LogRun::default();
     for (i, log) in read.segments.iter().enumerate() {
-        let mut det = file.detector().map_err(invalid)?;
+        // Each segment is a run of its own: the detector starts afresh.
+        det.reset();
         let seg = run_log(&mut det, log, &file.rule.threshold, false).map_err(|e| {
             let t = log.t0 + e.sample as f64 * log.dt;
             FileError::invalid(

@@ -30,8 +30,8 @@ pub fn to_c(file: &DetectorFile, settings: &ExportSettings) -> Result<CSource, F
             "telling a model change from a sensor fault is not exported to C",
         ));
     }
-    let parts = file.parts();
-    let core = DetectorCore::new(parts.clone()).map_err(|m| FieldError::new("detector", m))?;
+    let core = DetectorCore::new(file.parts()).map_err(|m| FieldError::new("detector", m))?;
+    let parts = core.parts();
     let mut c = Consts::default();
     let ny = file.sensors;
     let nr: usize = gens.iter().map(|g| g.L1.nrows()).sum();
@@ -48,8 +48,8 @@ pub fn to_c(file: &DetectorFile, settings: &ExportSettings) -> Result<CSource, F
     c.define("REF_EXTRAPOLATED", 2);
     c.define("REF_DRIFT", 3);
     let layout = generators(&mut c, &gens, ny);
-    standardizer(&mut c, &std);
-    let glr = test(&mut c, file, &std, core.rewindable(), span);
+    let ar_ring = standardizer(&mut c, &std);
+    let (ring, tring) = test(&mut c, file, &std, core.rewindable());
     c.array("RULE_THRESHOLD", &file.rule.threshold);
     c.define_f("RULE_RELEASE", file.rule.release);
     c.define("RULE_DEBOUNCE", file.rule.debounce);
@@ -61,13 +61,12 @@ pub fn to_c(file: &DetectorFile, settings: &ExportSettings) -> Result<CSource, F
     c.define("ACCOMMODATE", usize::from(iso.accommodate));
     c.define("REWINDABLE", usize::from(core.rewindable()));
     c.define("SPAN", span);
-    c.define("ROWS_CAP", 2 * span + 2);
+    // The rows from the older checkpoint on: at most two spans.
+    c.define("ROWS_CAP", iso.rewind_samples());
     c.define("HIST", iso.history().max(1));
-    let discounted: Vec<f64> = (0..nr).map(|i| flag(parts.discounted(i))).collect();
     if iso.accommodate {
+        let discounted: Vec<f64> = (0..nr).map(|i| flag(parts.discounted(i))).collect();
         c.array("DISCOUNTED", &discounted);
-    }
-    if iso.accommodate {
         let model: Vec<f64> = parts.model_channels.iter().map(|m| flag(*m)).collect();
         c.array("MODEL_CHANNEL", &model);
     }
@@ -78,18 +77,13 @@ pub fn to_c(file: &DetectorFile, settings: &ExportSettings) -> Result<CSource, F
         nr,
         gen_state: layout.state,
         max_z: layout.max_z,
-        ar_ring: std
-            .channels
-            .iter()
-            .map(|ch| ch.ar.len())
-            .max()
-            .unwrap_or(0)
-            .max(1),
-        ring: glr.map_or(1, |cap| cap * nr),
+        ar_ring,
+        ring: ring * nr,
+        tring: tring * nr,
         hist: iso.history().max(1) * nr,
         nresp: nresp.max(1),
         rows: if iso.accommodate {
-            (2 * span + 2) * (ny + file.inputs)
+            iso.rewind_samples() * (ny + file.inputs)
         } else {
             1
         },
@@ -186,6 +180,7 @@ struct Sizes {
     max_z: usize,
     ar_ring: usize,
     ring: usize,
+    tring: usize,
     hist: usize,
     nresp: usize,
     rows: usize,
@@ -293,7 +288,8 @@ fn generators(c: &mut Consts, gens: &[Uio], ny: usize) -> Layout {
     Layout { state: at, max_z }
 }
 
-fn standardizer(c: &mut Consts, s: &Standardizer) {
+/// The standardiser's constants; the length of its filters' ring.
+fn standardizer(c: &mut Consts, s: &Standardizer) -> usize {
     let ring = s.channels.iter().map(|ch| ch.ar.len()).max().unwrap_or(0);
     c.define("AR_ORDER", ring);
     c.define("AR_RING", ring.max(1));
@@ -318,26 +314,28 @@ fn standardizer(c: &mut Consts, s: &Standardizer) {
         ar[i * ring.max(1)..i * ring.max(1) + ch.ar.len()].copy_from_slice(&ch.ar);
     }
     c.array("STD_AR", &ar);
+    ring.max(1)
 }
 
-/// The test's constants; for a GLR test, its ring's rows.
+/// The test's constants; the rows of the GLR's rings of sums (and of
+/// time-weighted sums, which only the drift reference reads), 1 where
+/// there is none.
 fn test(
     c: &mut Consts,
     file: &DetectorFile,
     std: &Standardizer,
     rewindable: bool,
-    span: usize,
-) -> Option<usize> {
+) -> (usize, usize) {
     if file.test.kind == TestKind::Cusum {
         c.define("TEST_GLR", 0);
         c.define_f("CUSUM_DRIFT", file.test.cusum.drift);
-        return None;
+        return (1, 1);
     }
     c.define("TEST_GLR", 1);
     // The test as the detector builds it, ring and all.
     let mut g = Glr::new(std.clone().restored(), file.test.glr);
     if rewindable {
-        crate::detection::ResidualTest::allow_rewind(&mut g, 2 * span + 2);
+        crate::detection::ResidualTest::allow_rewind(&mut g, file.isolation.rewind_samples());
     }
     c.define("GLR_REFERENCE", reference_code(g.reference));
     c.define("GLR_P", g.p);
@@ -384,7 +382,15 @@ fn test(
     c.ints("GLR_BEFORE", &g.before);
     c.ints("GLR_AFTER", &g.after);
     c.define_f("GLR_WEIGHT", g.weight);
-    Some(g.mask + 1)
+    let rows = g.mask + 1;
+    (
+        rows,
+        if g.reference == Reference::Drift {
+            rows
+        } else {
+            1
+        },
+    )
 }
 
 /// The hypothesis fit's responses (whitened and weighted as the detector
@@ -497,7 +503,7 @@ typedef struct {{
 typedef struct {{
     double gen[{gen}], gen_next[{maxz}], r[{nr}];
     {name}_test test;
-    double ring[{ring}], tring[{ring}];
+    double ring[{ring}], tring[{tring}];
     int64_t last_best[{nr}];
     double stat[{nr}];
     int64_t above[{nr}];
@@ -540,6 +546,7 @@ size_t {name}_state_size(void);
         gen = z.gen_state.max(1),
         maxz = z.max_z,
         ring = z.ring,
+        tring = z.tring,
         hist = z.hist,
         nresp = z.nresp,
         rows = z.rows,
