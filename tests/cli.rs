@@ -437,14 +437,17 @@ fn follow_reads_a_file_as_it_grows() {
     // piece cut mid-line, while it follows.
     let half = text.len() / 2;
     std::fs::write(&csv, &text[..half]).unwrap();
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_uio-fdi"))
-        .args(["detect", &det, "--follow", "--csv"])
-        .arg(&csv)
-        .args(["--idle-timeout", "5"])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let follow_file = || {
+        std::process::Command::new(env!("CARGO_BIN_EXE_uio-fdi"))
+            .args(["detect", &det, "--follow", "--csv"])
+            .arg(&csv)
+            .args(["--idle-timeout", "5"])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let child = follow_file();
     let mut f = std::fs::OpenOptions::new().append(true).open(&csv).unwrap();
     for piece in text.as_bytes()[half..].chunks(text.len() / 7) {
         std::thread::sleep(std::time::Duration::from_millis(50));
@@ -463,14 +466,7 @@ fn follow_reads_a_file_as_it_grows() {
     // (The idle timeout bounds the test: a stall of 5 s between two
     // appends would end the follow early.)
     std::fs::write(&csv, &text[..half]).unwrap();
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_uio-fdi"))
-        .args(["detect", &det, "--follow", "--csv"])
-        .arg(&csv)
-        .args(["--idle-timeout", "5"])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = follow_file();
     // Once it has read the header (and written its own), cut the file.
     let mut child = child;
     let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());

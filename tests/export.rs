@@ -58,22 +58,29 @@ fn build(c: &CSource, dir: &Path) -> PathBuf {
     c.write(dir).unwrap();
     std::fs::write(dir.join("main.c"), driver(&c.name)).unwrap();
     let exe = dir.join("run");
+    let source = dir.join(format!("{}.c", c.name));
+    cc(&[
+        "-o".as_ref(),
+        exe.as_os_str(),
+        source.as_os_str(),
+        dir.join("main.c").as_os_str(),
+        "-lm".as_ref(),
+    ]);
+    exe
+}
+
+/// `cc` with [`FLAGS`] and `args`; fails the test with the compiler's words.
+fn cc(args: &[&std::ffi::OsStr]) {
     let out = Command::new("cc")
         .args(FLAGS)
-        .arg("-o")
-        .arg(&exe)
-        .arg(dir.join(format!("{}.c", c.name)))
-        .arg(dir.join("main.c"))
-        .arg("-lm")
+        .args(args)
         .output()
         .expect("a C compiler (cc)");
     assert!(
         out.status.success(),
-        "cc failed on {}:\n{}",
-        c.name,
+        "cc {args:?} failed:\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    exe
 }
 
 /// One sample: y and u.
@@ -319,19 +326,13 @@ fn the_docs_c_example_compiles_against_the_export() {
     let c = to_c(&load("torque-paper"), &ExportSettings::default()).unwrap();
     c.write(dir.path()).unwrap();
     std::fs::write(dir.path().join("loop.c"), &page[start..end]).unwrap();
-    let out = Command::new("cc")
-        .args(FLAGS)
-        .arg("-c")
-        .arg("-o")
-        .arg(dir.path().join("loop.o"))
-        .arg(dir.path().join("loop.c"))
-        .output()
-        .expect("a C compiler (cc)");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let (obj, src) = (dir.path().join("loop.o"), dir.path().join("loop.c"));
+    cc(&[
+        "-c".as_ref(),
+        "-o".as_ref(),
+        obj.as_os_str(),
+        src.as_os_str(),
+    ]);
 }
 
 #[test]
