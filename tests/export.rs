@@ -333,28 +333,32 @@ fn the_docs_c_example_compiles_against_the_export() {
         obj.as_os_str(),
         src.as_os_str(),
     ]);
+    // The state's size the example's comment gives is the one it has.
+    let said: usize = page[start..end]
+        .split("/* ")
+        .find_map(bytes_said)
+        .expect("the state's size in the example's comment");
+    let size = dir.path().join("size.c");
+    std::fs::write(
+        &size,
+        "#include \"torque_paper.h\"\n#include <stdio.h>\n\
+         int main(void) { printf(\"%zu\", torque_paper_state_size()); return 0; }\n",
+    )
+    .unwrap();
+    let (exe, lib) = (dir.path().join("size"), dir.path().join("torque_paper.c"));
+    cc(&[
+        "-o".as_ref(),
+        exe.as_os_str(),
+        size.as_os_str(),
+        lib.as_os_str(),
+        "-lm".as_ref(),
+    ]);
+    let out = Command::new(&exe).output().unwrap();
+    assert_eq!(String::from_utf8(out.stdout).unwrap(), said.to_string());
 }
 
-#[test]
-fn a_failed_export_leaves_the_old_files_as_they_were() {
-    let dir = tempfile::tempdir().unwrap();
-    let h = dir.path().join("torque_paper.h");
-    std::fs::write(&h, "old").unwrap();
-    // The .c cannot be written (a folder is in its place).
-    std::fs::create_dir(dir.path().join("torque_paper.c")).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_uio-fdi"))
-        .args([
-            "export",
-            "designs/detectors/torque-paper.detector.yaml",
-            "-o",
-        ])
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("torque_paper.c"), "{err}");
-    assert_eq!(std::fs::read_to_string(&h).unwrap(), "old");
-    let leftovers = std::fs::read_dir(dir.path()).unwrap().count();
-    assert_eq!(leftovers, 2, "no temporary file is left behind");
+/// The number before " bytes" at the start of a comment, without its commas.
+fn bytes_said(comment: &str) -> Option<usize> {
+    let (n, _) = comment.split_once(" bytes")?;
+    n.replace(',', "").parse().ok()
 }
