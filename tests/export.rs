@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use uio_fdi::detection::{DetectorFile, Reference, TestKind};
 use uio_fdi::export::{CSource, ExportSettings, to_c};
-use uio_fdi::observer::Measurement;
+use uio_fdi::observer::{CompensationRecord, GeneratorRecord, Measurement, StateBound};
 use uio_fdi::scenario::{self, Scenario};
 
 const FLAGS: &[&str] = &[
@@ -111,9 +111,19 @@ fn close(a: f64, b: f64) -> bool {
     a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-3)
 }
 
-/// Run the C and the library on the same samples; how many alarms
-/// started and diagnoses were made (both sides agree on every one).
-fn compare(file: &DetectorFile, scenario: &str, run: u64, tag: &str) -> (usize, usize) {
+/// What a comparison covered (both sides agree on every one).
+#[derive(Debug, Default, Clone, Copy)]
+struct Covered {
+    /// Alarms started.
+    starts: usize,
+    /// Diagnoses made.
+    diagnoses: usize,
+    /// Diagnoses of a model change.
+    model_changes: usize,
+}
+
+/// Run the C and the library on the same samples; what they agreed on.
+fn compare(file: &DetectorFile, scenario: &str, run: u64, tag: &str) -> Covered {
     let c = to_c(file, &ExportSettings::default()).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let exe = build(&c, dir.path());
@@ -136,7 +146,7 @@ fn compare(file: &DetectorFile, scenario: &str, run: u64, tag: &str) -> (usize, 
     assert_eq!(lines.len(), rows.len(), "{tag}: one line per sample");
     let mut det = file.detector().unwrap();
     let nr = det.statistic().len();
-    let (mut starts, mut diagnoses) = (0, 0);
+    let mut covered = Covered::default();
     for (k, ((y, u), line)) in rows.iter().zip(&lines).enumerate() {
         let a = det.step(&Measurement { y, u, truth: None }).clone();
         let f: Vec<&str> = line.split(' ').collect();
@@ -156,12 +166,13 @@ fn compare(file: &DetectorFile, scenario: &str, run: u64, tag: &str) -> (usize, 
                 "{tag}: statistic {ch} at {k}: C {cs}, Rust {rs}"
             );
         }
-        starts += a.starts;
+        covered.starts += a.starts;
         let rest = &f[3 + 2 * nr..];
         match a.diagnosis {
             None => assert!(rest.is_empty(), "{tag}: C diagnosed at {k}, Rust did not"),
             Some(d) => {
-                diagnoses += 1;
+                covered.diagnoses += 1;
+                covered.model_changes += usize::from(d.model_change);
                 assert_eq!(rest.len(), 9, "{tag}: Rust diagnosed at {k}, C did not");
                 let n = |i: usize| rest[i].parse::<i64>().unwrap();
                 assert_eq!(n(1), d.alarm_k as i64, "{tag}: alarm_k at {k}");
@@ -189,32 +200,62 @@ fn compare(file: &DetectorFile, scenario: &str, run: u64, tag: &str) -> (usize, 
             }
         }
     }
-    (starts, diagnoses)
+    covered
 }
+
+/// The shipped detectors.
+const SHIPPED: [&str; 6] = [
+    "paper",
+    "paper-robust",
+    "torque-encoder",
+    "torque-paper",
+    "torque-robust",
+    "puma560-robust",
+];
 
 fn load(name: &str) -> DetectorFile {
     DetectorFile::load(format!("designs/detectors/{name}.detector.yaml").as_ref()).unwrap()
 }
 
 #[test]
-fn shipped_uio_detectors_in_c_raise_the_alarms_and_diagnoses_detect_does() {
-    for (name, scenario) in [
-        ("torque-paper", "designs/scenarios/torque-paper.yaml"),
-        ("torque-robust", "designs/scenarios/torque-paper.yaml"),
+fn shipped_detectors_in_c_raise_the_alarms_and_diagnoses_detect_does() {
+    for (name, scenario, run) in [
+        ("paper", "designs/scenarios/paper.yaml", 0),
+        (
+            "paper-robust",
+            "designs/scenarios/robust/paper-robust.yaml",
+            1,
+        ),
+        ("torque-encoder", "designs/scenarios/torque-encoder.yaml", 0),
+        ("torque-paper", "designs/scenarios/torque-paper.yaml", 0),
+        ("torque-robust", "designs/scenarios/torque-paper.yaml", 0),
         (
             "puma560-robust",
             "designs/scenarios/robust/puma560-robust.yaml",
+            0,
         ),
     ] {
-        let (starts, diagnoses) = compare(&load(name), scenario, 0, name);
-        eprintln!("{name}: {starts} alarms, {diagnoses} diagnoses");
+        let c = compare(&load(name), scenario, run, name);
+        eprintln!("{name}: {c:?}");
         // The runs have faults: the comparison covers alarms, the fit and
         // the accommodation's replay, not only quiet samples.
-        assert!(
-            starts >= 2 && diagnoses >= 2,
-            "{name}: {starts} alarms, {diagnoses} diagnoses"
-        );
+        assert!(c.starts >= 2 && c.diagnoses >= 2, "{name}: {c:?}");
     }
+}
+
+#[test]
+fn a_payload_picked_up_is_a_model_change_in_c_too() {
+    // paper-robust tells a model change from a sensor fault, and its
+    // momentum observer then starts its parameter estimate over: the
+    // pickup scenario's runs reach both.
+    let c = compare(
+        &load("paper-robust"),
+        "designs/scenarios/robust/paper-pickup.yaml",
+        0,
+        "paper-robust, pickup",
+    );
+    eprintln!("paper-robust, pickup: {c:?}");
+    assert!(c.model_changes >= 1, "{c:?}");
 }
 
 #[test]
@@ -259,58 +300,126 @@ fn variants_cover_cusum_every_glr_reference_ramps_and_verified_accommodation() {
         } else {
             sc
         };
-        let (starts, diag) = compare(&f, sc, 1, &tag);
-        eprintln!("{tag}: {starts} alarms, {diag} diagnoses");
-        assert!(starts >= 2, "{tag}: {starts} alarms");
+        let c = compare(&f, sc, 1, &tag);
+        eprintln!("{tag}: {c:?}");
+        assert!(c.starts >= 2, "{tag}: {c:?}");
+    }
+}
+
+/// `m` as rows.
+fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
+    m.row_iter().map(|r| r.iter().copied().collect()).collect()
+}
+
+#[test]
+fn variants_cover_compensation_ekf_and_momentum_settings_and_channel_groups() {
+    let mut variants = vec![];
+    // torque-paper's UIO with the nonlinear compensation of its plant.
+    let plant = uio_fdi::spec::DesignSpec::load("designs/manipulator-2dof-torque.yaml".as_ref())
+        .unwrap()
+        .plant;
+    let (cont, disc) = uio_fdi::model::linear_models(&plant).unwrap();
+    let arm = *plant.two_link().unwrap();
+    let mut compensated = load("torque-paper");
+    let GeneratorRecord::Uio { compensation, .. } = &mut compensated.generators[0] else {
+        panic!("torque-paper's generator is a UIO");
+    };
+    *compensation = Some(CompensationRecord {
+        p: arm.p,
+        fd: arm.fd,
+        fs: arm.fs,
+        coulomb_smoothing: plant.coulomb_smoothing,
+        dt: plant.dt,
+        settings: Default::default(),
+        x_e: std::array::from_fn(|i| cont.x_e[i]),
+        A: rows(&disc.A),
+        B: rows(&disc.B),
+    });
+    variants.push(("compensated UIO", compensated, "torque-paper.yaml"));
+    let mut posterior = load("torque-encoder");
+    let GeneratorRecord::Ekf { settings, .. } = &mut posterior.generators[0] else {
+        panic!("torque-encoder's generator is an EKF");
+    };
+    settings.residual = uio_fdi::model::EkfResidual::Posterior;
+    variants.push(("EKF posterior residual", posterior, "torque-encoder.yaml"));
+    for (tag, adapt, bound) in [
+        ("momentum without estimation", false, false),
+        ("momentum with a fitted bound", true, true),
+    ] {
+        let mut f = load("paper-robust");
+        let GeneratorRecord::Momentum { settings, .. } = &mut f.generators[1] else {
+            panic!("paper-robust's second generator is a momentum observer");
+        };
+        if !adapt {
+            settings.adapt = None;
+        }
+        if bound {
+            settings.bound = Some(StateBound {
+                c: vec![0.5, 0.2],
+                acc: vec![0.02, 0.01],
+                vel: vec![0.3, 0.1],
+            });
+        }
+        variants.push((tag, f, "robust/paper-robust.yaml"));
+    }
+    // The paper's groups the other way round: CUSUM on the UIO's
+    // channels, the GLR on the EKF's.
+    let mut swapped = load("paper");
+    let glr = swapped.test.glr;
+    swapped.test.kind = TestKind::Cusum;
+    let group = &mut swapped.test.channels[0];
+    group.kind = TestKind::Glr;
+    group.glr = glr;
+    swapped.rule.threshold[..2].fill(12.0);
+    variants.push(("cusum main, glr group", swapped, "paper.yaml"));
+    for (tag, f, scenario) in variants {
+        f.check().unwrap();
+        let c = compare(&f, &format!("designs/scenarios/{scenario}"), 1, tag);
+        eprintln!("{tag}: {c:?}");
+        assert!(c.starts >= 2, "{tag}: {c:?}");
     }
 }
 
 #[test]
 fn the_c_has_no_heap_no_mutable_global_and_names_what_it_cannot_export() {
-    let c = to_c(&load("puma560-robust"), &ExportSettings::default()).unwrap();
-    for word in ["malloc", "calloc", "realloc", "free(", "#include <stdio.h>"] {
-        assert!(
-            !c.source.contains(word) && !c.header.contains(word),
-            "{word}"
-        );
+    for name in SHIPPED {
+        let c = to_c(&load(name), &ExportSettings::default()).unwrap();
+        for word in ["malloc", "calloc", "realloc", "free(", "#include <stdio.h>"] {
+            assert!(
+                !c.source.contains(word) && !c.header.contains(word),
+                "{name}: {word}"
+            );
+        }
+        // Every file-scope `static` object is const (functions aside).
+        for line in c.source.lines().filter(|l| l.starts_with("static ")) {
+            assert!(
+                line.starts_with("static const") || line.contains('('),
+                "{name}: a mutable global: {line}"
+            );
+        }
     }
-    // Every file-scope `static` object is const (functions aside).
-    for line in c.source.lines().filter(|l| l.starts_with("static ")) {
-        assert!(
-            line.starts_with("static const") || line.contains('('),
-            "a mutable global: {line}"
-        );
-    }
-    for (name, field, what) in [
-        ("paper", "generators[1]", "EKF"),
-        ("paper-robust", "generators[1]", "momentum"),
-        ("torque-encoder", "generators[0]", "EKF"),
-    ] {
-        let e = to_c(&load(name), &ExportSettings::default()).unwrap_err();
-        assert_eq!(e.field, field, "{name}");
-        assert!(e.message.contains(what), "{name}: {}", e.message);
-    }
+    // Every shipped detector exports; what a detector file can hold but C
+    // does not run is refused naming the field.
+    let mut truth = load("torque-encoder");
+    let GeneratorRecord::Ekf { settings, .. } = &mut truth.generators[0] else {
+        panic!("torque-encoder's generator is an EKF");
+    };
+    settings.residual = uio_fdi::model::EkfResidual::StateError;
+    let e = to_c(&truth, &ExportSettings::default()).unwrap_err();
+    assert_eq!(e.field, "generators[0]");
+    assert!(e.message.contains("true state"), "{}", e.message);
     let mut band = load("torque-paper");
     band.test.kind = TestKind::Adaptive;
     let e = to_c(&band, &ExportSettings::default()).unwrap_err();
     assert_eq!(e.field, "test.kind");
     assert!(e.message.contains("adaptive"), "{}", e.message);
-    let mut model_change = load("torque-paper");
-    model_change.isolation.model_change = true;
-    let e = to_c(&model_change, &ExportSettings::default()).unwrap_err();
-    assert_eq!(e.field, "isolation.model_change");
-    let mut mixed = load("torque-paper");
-    let mut grouped = load("paper");
-    mixed.test.channels = std::mem::take(&mut grouped.test.channels);
-    mixed
-        .test
-        .channels
-        .iter_mut()
-        .for_each(|c| c.channels = vec![1]);
-    assert_eq!(
-        to_c(&mixed, &ExportSettings::default()).unwrap_err().field,
-        "test.channels"
-    );
+    // Two GLRs with different settings: the C carries one.
+    let mut two = load("paper");
+    two.test.channels[0].kind = TestKind::Glr;
+    two.test.channels[0].glr.reference = Reference::Level;
+    let e = to_c(&two, &ExportSettings::default()).unwrap_err();
+    assert_eq!(e.field, "test.channels[0]");
+    assert!(e.message.contains("second GLR"), "{}", e.message);
     let bad = ExportSettings {
         name: Some("9lives".into()),
     };

@@ -30,7 +30,12 @@ def test_export_c_writes_what_the_command_writes(cli, tmp_path):
 
 
 def test_export_c_names_what_it_cannot_export(tmp_path):
-    with pytest.raises(uio_fdi.InputError, match=r"generators\[1\].*EKF"):
-        uio_fdi.export_c(DESIGNS / "detectors" / "paper.detector.yaml", tmp_path)
+    # The paper's EKF made to report the state error, which only a
+    # simulation knows.
+    text = (DESIGNS / "detectors" / "paper.detector.yaml").read_text()
+    truth = tmp_path / "truth.detector.yaml"
+    truth.write_text(text.replace("residual: innovation", "residual: state_error"))
+    with pytest.raises(uio_fdi.InputError, match=r"generators\[1\].*true state"):
+        uio_fdi.export_c(truth, tmp_path / "out")
     with pytest.raises(uio_fdi.InputError, match="not a C identifier"):
         uio_fdi.export_c(DETECTOR, tmp_path, name="9lives")

@@ -143,7 +143,7 @@ impl CoreParts {
     }
 
     /// The hypothesis fit's weight per channel (empty: all 1).
-    fn fit_weights(&self) -> Vec<f64> {
+    pub(crate) fn fit_weights(&self) -> Vec<f64> {
         self.discounted_mask()
             .into_iter()
             .map(|d| if d { self.isolation.model_weight } else { 1.0 })

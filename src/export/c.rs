@@ -11,7 +11,11 @@ use crate::detection::{
     DetectorCore, DetectorFile, Reference, Standardizer, TestCalibration, TestKind,
 };
 use crate::fields::FieldError;
-use crate::observer::GeneratorConfig;
+use crate::model::{Arm, Coulomb, EkfResidual};
+use crate::observer::{
+    GeneratorConfig, Momentum, MomentumConstants, NonlinearStep, ResidualGenerator, TwoLinkEkf,
+    TwoLinkEkfConstants,
+};
 use nalgebra::DMatrix;
 use std::fmt::Write;
 
@@ -20,21 +24,13 @@ const RUNTIME: &str = include_str!("runtime.c");
 /// The C of `file`, or the field it cannot export.
 pub fn to_c(file: &DetectorFile, settings: &ExportSettings) -> Result<CSource, FieldError> {
     let name = settings.name_for(file)?;
-    let gens = uio_generators(file)?;
-    let std = exported_test(file)?;
-    if file.isolation.model_change {
-        // It needs model-based and model-free UIOs side by side, which no
-        // detector the tests compare has: refused rather than untested.
-        return Err(FieldError::new(
-            "isolation.model_change",
-            "telling a model change from a sensor fault is not exported to C",
-        ));
-    }
+    let gens = exported_generators(file)?;
+    let nr: usize = gens.iter().map(Gen::residuals).sum();
+    let plan = exported_test(file, nr)?;
     let core = DetectorCore::new(file.parts()).map_err(|m| FieldError::new("detector", m))?;
     let parts = core.parts();
     let mut c = Consts::default();
     let ny = file.sensors;
-    let nr: usize = gens.iter().map(|g| g.L1.nrows()).sum();
     let iso = &file.isolation;
     let span = iso.signature_length().max(1);
     c.define("NY", ny);
@@ -48,8 +44,8 @@ pub fn to_c(file: &DetectorFile, settings: &ExportSettings) -> Result<CSource, F
     c.define("REF_EXTRAPOLATED", 2);
     c.define("REF_DRIFT", 3);
     let layout = generators(&mut c, &gens, ny);
-    let ar_ring = standardizer(&mut c, &std);
-    let (ring, tring) = test(&mut c, file, &std, core.rewindable());
+    let ar_ring = standardizer(&mut c, &plan.std);
+    let (ring, tring) = test(&mut c, file, &plan, core.rewindable());
     c.array("RULE_THRESHOLD", &file.rule.threshold);
     c.define_f("RULE_RELEASE", file.rule.release);
     c.define("RULE_DEBOUNCE", file.rule.debounce);
@@ -64,11 +60,20 @@ pub fn to_c(file: &DetectorFile, settings: &ExportSettings) -> Result<CSource, F
     // The rows from the older checkpoint on: at most two spans.
     c.define("ROWS_CAP", iso.rewind_samples());
     c.define("HIST", iso.history().max(1));
-    if iso.accommodate {
+    // The model-change test reads the fit's history: with signatures only.
+    let model_change = iso.model_change && file.signatures.is_some();
+    c.define("MODEL_CHANGE", usize::from(model_change));
+    if iso.accommodate || model_change {
         let discounted: Vec<f64> = (0..nr).map(|i| flag(parts.discounted(i))).collect();
         c.array("DISCOUNTED", &discounted);
+    }
+    if iso.accommodate {
         let model: Vec<f64> = parts.model_channels.iter().map(|m| flag(*m)).collect();
         c.array("MODEL_CHANNEL", &model);
+    }
+    if model_change {
+        c.define_f("MODEL_CHANGE_Z", iso.model_change_z);
+        c.array("FIT_WEIGHT", &parts.fit_weights());
     }
     let nresp = responses(&mut c, &core, file);
     let sizes = Sizes {
@@ -97,63 +102,170 @@ pub fn to_c(file: &DetectorFile, settings: &ExportSettings) -> Result<CSource, F
     })
 }
 
-/// The UIO parameters of every generator, or the first one C cannot run.
-fn uio_generators(file: &DetectorFile) -> Result<Vec<Uio>, FieldError> {
+/// What C runs of every generator, or the first one it cannot run.
+fn exported_generators(file: &DetectorFile) -> Result<Vec<Gen>, FieldError> {
     let configs = file.generator_configs()?;
     configs
         .iter()
         .enumerate()
         .map(|(i, g)| {
-            let refuse = |what: &str| {
+            let refuse = |what: String| {
                 Err(FieldError::new(
                     format!("generators[{i}]"),
-                    format!("{what}: the C export carries UIO generators (eq. 11) without nonlinear compensation only"),
+                    format!(
+                        "{what}: the C export carries the UIO (eq. 11, with or without nonlinear compensation), the EKF and the momentum observer on the paper's closed-form arm"
+                    ),
                 ))
             };
+            let name = g.name();
             match g {
                 GeneratorConfig::Uio {
                     params,
                     C,
-                    compensation: None,
+                    compensation,
                     ..
-                } => Ok(Uio {
+                } => Ok(Gen::Uio(Box::new(Uio {
                     F: params.F.clone(),
                     G: params.G.clone(),
                     J: params.J.clone(),
                     L1: params.L1.clone(),
                     L2: params.L2.clone(),
                     z0: crate::observer::start_map(params, C),
-                }),
-                GeneratorConfig::Uio { name, .. } => {
-                    refuse(&format!("`{name}` has nonlinear compensation, which needs the arm's dynamics"))
-                }
-                GeneratorConfig::Ekf { name, .. } => {
-                    refuse(&format!("`{name}` is an EKF, which needs the arm's dynamics"))
-                }
-                GeneratorConfig::Momentum { name, .. } => refuse(&format!(
-                    "`{name}` is a momentum observer, which needs the arm's dynamics"
+                    compensation: compensation
+                        .as_ref()
+                        .map(|c| ((**c).clone(), params.T.clone())),
+                }))),
+                GeneratorConfig::Ekf { arm: Arm::Serial(_), .. }
+                | GeneratorConfig::Momentum { arm: Arm::Serial(_), .. } => refuse(format!(
+                    "`{name}` runs on a URDF arm, whose dynamics the C does not carry"
                 )),
+                GeneratorConfig::Ekf {
+                    arm: Arm::TwoLink(a),
+                    coulomb_smoothing,
+                    dt,
+                    noise_variance,
+                    settings,
+                    ..
+                } => {
+                    if settings.residual == EkfResidual::StateError {
+                        return refuse(format!(
+                            "`{name}` reports the state error, which needs the true state"
+                        ));
+                    }
+                    let coulomb = Coulomb::Smooth {
+                        eps: *coulomb_smoothing,
+                    };
+                    let ekf = TwoLinkEkf::new(*a, coulomb, *dt, noise_variance, settings.clone());
+                    Ok(Gen::Ekf(ekf.constants(), ekf.state_len()))
+                }
+                GeneratorConfig::Momentum {
+                    arm: arm @ Arm::TwoLink(_),
+                    dt,
+                    settings,
+                    ..
+                } => {
+                    let m = Momentum::new(arm, *dt, settings.clone());
+                    Ok(Gen::Momentum(Mom {
+                        eps: settings.coulomb_smoothing,
+                        dt: *dt,
+                        c: m.constants(),
+                        state: m.state_len(),
+                    }))
+                }
             }
         })
         .collect()
 }
 
-/// The standardiser of an exportable test (GLR or CUSUM on every channel).
-fn exported_test(file: &DetectorFile) -> Result<Standardizer, FieldError> {
+/// The test as C runs it: the standardiser, the GLR's settings if some
+/// channels are under a GLR, and the drift of the CUSUM of each channel a
+/// CUSUM tests. Channel groups (`test.channels`) keep the detector's
+/// standardisation, and both tests are per channel, so one GLR over every
+/// channel and one CUSUM with a drift per channel compute what the groups
+/// do; two GLRs with different settings would need two, and are refused.
+struct TestPlan {
+    std: Standardizer,
+    glr: Option<crate::detection::GlrSettings>,
+    cusum: Vec<Option<f64>>,
+}
+
+/// The plan of an exportable test (GLR and CUSUM, on all channels or in
+/// groups).
+fn exported_test(file: &DetectorFile, channels: usize) -> Result<TestPlan, FieldError> {
     let t = &file.test;
-    if !t.channels.is_empty() {
-        return Err(FieldError::new(
-            "test.channels",
-            "a test per group of channels is not exported to C (one GLR or CUSUM test on every channel is)",
-        ));
+    let std = match (&file.calibration, t.kind) {
+        (TestCalibration::Standardized(s), TestKind::Glr | TestKind::Cusum) => s.clone(),
+        _ => {
+            return Err(FieldError::new(
+                "test.kind",
+                format!("a {} test is not exported to C (GLR and CUSUM are)", t.kind),
+            ));
+        }
+    };
+    let owner = t.channel_owner(channels);
+    let mut glr = None;
+    let mut cusum = vec![None; channels];
+    for (c, who) in owner.iter().enumerate() {
+        let (field, kind, g, drift) = match who {
+            None => ("test".to_string(), t.kind, t.glr, t.cusum.drift),
+            Some(i) => {
+                let ch = &t.channels[*i];
+                (
+                    format!("test.channels[{i}]"),
+                    ch.kind,
+                    ch.glr,
+                    ch.cusum.drift,
+                )
+            }
+        };
+        match kind {
+            TestKind::Cusum => cusum[c] = Some(drift),
+            TestKind::Glr => match glr {
+                None => glr = Some(g),
+                Some(other) if other == g => {}
+                Some(_) => {
+                    return Err(FieldError::new(
+                        field,
+                        "a second GLR with other settings than the first is not exported to C (one GLR and CUSUMs are)",
+                    ));
+                }
+            },
+            k => {
+                return Err(FieldError::new(
+                    format!("{field}.kind"),
+                    format!("a {k} test is not exported to C (GLR and CUSUM are)"),
+                ));
+            }
+        }
     }
-    match (&file.calibration, t.kind) {
-        (TestCalibration::Standardized(s), TestKind::Glr | TestKind::Cusum) => Ok(s.clone()),
-        _ => Err(FieldError::new(
-            "test.kind",
-            format!("a {} test is not exported to C (GLR and CUSUM are)", t.kind),
-        )),
+    Ok(TestPlan { std, glr, cusum })
+}
+
+/// A generator as C runs it.
+enum Gen {
+    Uio(Box<Uio>),
+    /// Its constants and the length of its state.
+    Ekf(TwoLinkEkfConstants, usize),
+    Momentum(Mom),
+}
+
+impl Gen {
+    fn residuals(&self) -> usize {
+        match self {
+            Gen::Uio(u) => u.L1.nrows(),
+            Gen::Ekf(..) => 4,
+            Gen::Momentum(_) => 2,
+        }
     }
+}
+
+/// A momentum observer of the paper's arm.
+struct Mom {
+    eps: f64,
+    dt: f64,
+    c: MomentumConstants,
+    /// The length of its state (the runtime's MOM_LEN checks it).
+    state: usize,
 }
 
 struct Uio {
@@ -163,6 +275,8 @@ struct Uio {
     L1: DMatrix<f64>,
     L2: DMatrix<f64>,
     z0: DMatrix<f64>,
+    /// The model error φ and the T it enters by.
+    compensation: Option<(NonlinearStep, DMatrix<f64>)>,
 }
 
 /// Where the generators' running states lie.
@@ -249,43 +363,178 @@ impl Consts {
     }
 }
 
-/// Each generator's matrices (column-major, as nalgebra holds them and
-/// the step reads them) and its entry in `GENS`.
-fn generators(c: &mut Consts, gens: &[Uio], ny: usize) -> Layout {
+/// Each generator's constants and its entry in `GENS` (kind, index in its
+/// kind's table, offset of its state, residuals).
+fn generators(c: &mut Consts, gens: &[Gen], ny: usize) -> Layout {
     let mut entries = vec![];
+    let (mut uios, mut ekfs, mut moms, mut comps) = (vec![], vec![], vec![], vec![]);
     let (mut at, mut max_z) = (0, 1);
     for (i, g) in gens.iter().enumerate() {
-        for (m, a) in [
-            ("F", &g.F),
-            ("G", &g.G),
-            ("J", &g.J),
-            ("L1", &g.L1),
-            ("L2", &g.L2),
-            ("Z0", &g.z0),
-        ] {
-            c.array(&format!("GEN{i}_{m}"), a.as_slice());
-        }
-        let nz = g.F.nrows();
-        debug_assert_eq!(g.z0.ncols(), ny);
-        entries.push(format!(
-            "    {{{nz}, {}, {at}, GEN{i}_F, GEN{i}_G, GEN{i}_J, GEN{i}_L1, GEN{i}_L2, GEN{i}_Z0}},",
-            g.L1.nrows()
-        ));
-        at += nz + 1;
-        max_z = max_z.max(nz);
+        let (kind, index, len) = match g {
+            Gen::Uio(u) => {
+                for (m, a) in [
+                    ("F", &u.F),
+                    ("G", &u.G),
+                    ("J", &u.J),
+                    ("L1", &u.L1),
+                    ("L2", &u.L2),
+                    ("Z0", &u.z0),
+                ] {
+                    // Column-major, as nalgebra holds them and the step reads them.
+                    c.array(&format!("GEN{i}_{m}"), a.as_slice());
+                }
+                let nz = u.F.nrows();
+                debug_assert_eq!(u.z0.ncols(), ny);
+                let comp = match &u.compensation {
+                    None => "0".to_string(),
+                    Some((step, T)) => {
+                        c.array(&format!("GEN{i}_T"), T.as_slice());
+                        comps.push(format!(
+                            "    {{{}, {}, {}, {{{}}}, {{{}}}, {{{}}}, GEN{i}_T}},",
+                            arm(&step.arm, step.coulomb_smoothing),
+                            lit(step.substep()),
+                            step.settings.substeps,
+                            list(step.x_e.as_slice()),
+                            list(step.A.as_slice()),
+                            list(step.B.as_slice()),
+                        ));
+                        format!("&COMPS[{}]", comps.len() - 1)
+                    }
+                };
+                uios.push(format!(
+                    "    {{{nz}, {}, GEN{i}_F, GEN{i}_G, GEN{i}_J, GEN{i}_L1, GEN{i}_L2, GEN{i}_Z0, {comp}}},",
+                    u.L1.nrows()
+                ));
+                max_z = max_z.max(nz);
+                ("GEN_UIO", uios.len() - 1, nz + 1)
+            }
+            Gen::Ekf(e, state) => {
+                ekfs.push(format!(
+                    "    {{{}, {}, {}, {{{}}}, {{{}}}, {}, {}}},",
+                    arm(&e.arm, e.eps),
+                    lit(e.h),
+                    e.substeps,
+                    list(&e.q),
+                    list(&e.r),
+                    lit(e.p0),
+                    usize::from(e.residual == EkfResidual::Posterior),
+                ));
+                // x, P and whether it started (the runtime checks 21).
+                ("GEN_EKF", ekfs.len() - 1, *state)
+            }
+            Gen::Momentum(m) => {
+                let k = &m.c;
+                let b = k.bound.clone().unwrap_or_default();
+                let or_zero = |v: &[f64]| {
+                    if v.is_empty() {
+                        list(&[0.0, 0.0])
+                    } else {
+                        list(v)
+                    }
+                };
+                moms.push(format!(
+                    "    {{{}, {}, {}, {}, {}, {{{}}}, {{{}}}, {}, {{{}}}, {{{}}}, {{{}}}}},",
+                    lit(m.eps),
+                    lit(k.a),
+                    lit(m.dt),
+                    usize::from(k.forgetting.is_some()),
+                    lit(k.forgetting.unwrap_or(1.0)),
+                    list(&k.theta0),
+                    list(&k.prior_std),
+                    usize::from(k.bound.is_some()),
+                    or_zero(&b.c),
+                    or_zero(&b.acc),
+                    or_zero(&b.vel),
+                ));
+                ("GEN_MOMENTUM", moms.len() - 1, m.state)
+            }
+        };
+        entries.push(format!("    {{{kind}, {index}, {at}, {}}},", g.residuals()));
+        at += len;
     }
-    let _ = writeln!(
-        c.text,
-        "typedef struct {{\n    int nz, nr, at;\n    const double *F, *G, *J, *L1, *L2, *z0;\n}} uio_constants;"
+    c.define("GEN_UIO", 0);
+    c.define("GEN_EKF", 1);
+    c.define("GEN_MOMENTUM", 2);
+    c.define("NUIO", uios.len());
+    c.define("NEKF", ekfs.len());
+    c.define("NMOM", moms.len());
+    c.define("NCOMP", comps.len());
+    c.define(
+        "HAVE_ARM",
+        usize::from(!ekfs.is_empty() || !comps.is_empty()),
     );
-    let _ = writeln!(
-        c.text,
-        "static const uio_constants GENS[{}] = {{\n{}\n}};",
-        gens.len(),
-        entries.join("\n")
+    // The library's state lengths, which the runtime's layouts must match.
+    if let Some(Gen::Ekf(_, n)) = gens.iter().find(|g| matches!(g, Gen::Ekf(..))) {
+        c.define("EKF_STATE", *n);
+    }
+    if let Some(Gen::Momentum(m)) = gens.iter().find(|g| matches!(g, Gen::Momentum(_))) {
+        c.define("MOM_STATE", m.state);
+    }
+    let mut table = |ty: &str, name: &str, fields: &str, rows: &[String]| {
+        let _ = writeln!(c.text, "typedef struct {{\n{fields}\n}} {ty};");
+        if !rows.is_empty() {
+            let _ = writeln!(
+                c.text,
+                "static const {ty} {name}[{}] = {{\n{}\n}};",
+                rows.len(),
+                rows.join("\n")
+            );
+        }
+    };
+    table(
+        "arm_constants",
+        "",
+        "    double p[3], fd[2], fs[2], eps;",
+        &[],
+    );
+    table(
+        "compensation_constants",
+        "COMPS",
+        "    arm_constants arm;\n    double h;\n    int substeps;\n    double x_e[4], A[16], B[8];\n    const double *T;",
+        &comps,
+    );
+    table(
+        "uio_constants",
+        "UIOS",
+        "    int nz, nr;\n    const double *F, *G, *J, *L1, *L2, *z0;\n    const compensation_constants *comp;",
+        &uios,
+    );
+    table(
+        "ekf_constants",
+        "EKFS",
+        "    arm_constants arm;\n    double h;\n    int substeps;\n    double Q[4], R[4], p0;\n    int posterior;",
+        &ekfs,
+    );
+    table(
+        "momentum_constants",
+        "MOMS",
+        "    double eps, a, dt;\n    int adapt;\n    double forgetting, theta0[7], prior_std[7];\n    int bounded;\n    double bound_c[2], bound_acc[2], bound_vel[2];",
+        &moms,
+    );
+    table(
+        "gen_entry",
+        "GENS",
+        "    int kind, index, at, nr;",
+        &entries,
     );
     c.define("GEN_STATE", at);
     Layout { state: at, max_z }
+}
+
+/// An `arm_constants` initialiser: the paper's arm and its Coulomb width.
+fn arm(a: &crate::model::TwoLinkArm, eps: f64) -> String {
+    format!(
+        "{{{{{}}}, {{{}}}, {{{}}}, {}}}",
+        list(&a.p),
+        list(&a.fd),
+        list(&a.fs),
+        lit(eps)
+    )
+}
+
+/// `a, b, c` of C literals.
+fn list(v: &[f64]) -> String {
+    v.iter().map(|x| lit(*x)).collect::<Vec<_>>().join(", ")
 }
 
 /// The standardiser's constants; the length of its filters' ring.
@@ -320,20 +569,27 @@ fn standardizer(c: &mut Consts, s: &Standardizer) -> usize {
 /// The test's constants; the rows of the GLR's rings of sums (and of
 /// time-weighted sums, which only the drift reference reads), 1 where
 /// there is none.
-fn test(
-    c: &mut Consts,
-    file: &DetectorFile,
-    std: &Standardizer,
-    rewindable: bool,
-) -> (usize, usize) {
-    if file.test.kind == TestKind::Cusum {
-        c.define("TEST_GLR", 0);
-        c.define_f("CUSUM_DRIFT", file.test.cusum.drift);
-        return (1, 1);
+fn test(c: &mut Consts, file: &DetectorFile, plan: &TestPlan, rewindable: bool) -> (usize, usize) {
+    let have_cusum = plan.cusum.iter().any(Option::is_some);
+    c.define("HAVE_CUSUM", usize::from(have_cusum));
+    if have_cusum {
+        let flags: Vec<usize> = plan
+            .cusum
+            .iter()
+            .map(|d| usize::from(d.is_some()))
+            .collect();
+        c.ints("CH_CUSUM", &flags);
+        let drift: Vec<f64> = plan.cusum.iter().map(|d| d.unwrap_or(0.0)).collect();
+        c.array("CH_DRIFT", &drift);
     }
+    let Some(settings) = plan.glr else {
+        c.define("TEST_GLR", 0);
+        return (1, 1);
+    };
     c.define("TEST_GLR", 1);
-    // The test as the detector builds it, ring and all.
-    let mut g = Glr::new(std.clone().restored(), file.test.glr);
+    // The test as the detector builds it, ring and all, over every channel
+    // (the CUSUM channels' entries are not read).
+    let mut g = Glr::new(plan.std.clone().restored(), settings);
     if rewindable {
         crate::detection::ResidualTest::allow_rewind(&mut g, file.isolation.rewind_samples());
     }
@@ -372,7 +628,7 @@ fn test(
         }
     );
     let drift = if g.drift.is_empty() {
-        vec![0.0; std.len()]
+        vec![0.0; plan.std.len()]
     } else {
         g.drift.clone()
     };

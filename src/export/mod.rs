@@ -5,14 +5,16 @@
 //! does the arithmetic of [`Detector::step`](crate::detection::Detector::step)
 //! in the same order. No heap, no global state, libm only.
 //!
-//! What the C carries: UIO generators (eq. 11) without nonlinear
-//! compensation, a GLR (every reference) or CUSUM test on the whole
-//! residual, fixed thresholds, the hypothesis fit and accommodation with
-//! its replay (verified or not). A detector with anything else (an EKF, a
-//! momentum observer, compensation, band tests, a test per channel group,
-//! the model-change test) is refused naming the field: the first three
-//! need the arm's dynamics in C, the band tests their calibration, and
-//! none is written yet.
+//! What the C carries: every generator a detector file holds (UIOs of
+//! eq. 11 with or without nonlinear compensation; the EKF and the
+//! momentum observer, with its online estimate and bound, on the paper's
+//! closed-form arm, whose dynamics, Jacobians and RK4 it writes out), a
+//! GLR (every reference) or CUSUM test on every channel or per channel
+//! group (one GLR's settings and any CUSUMs), fixed thresholds, the
+//! hypothesis fit, the model-change test and accommodation with its
+//! replay (verified or not). What it does not carry is refused naming the
+//! field: an EKF reporting the state error (it needs the true state), band
+//! tests (their calibration) and a second GLR with other settings.
 //!
 //! ```
 //! use uio_fdi::detection::DetectorFile;
@@ -22,10 +24,13 @@
 //! assert_eq!(c.name, "torque_paper");
 //! assert!(c.header.contains("int torque_paper_step(torque_paper_state *s"));
 //! assert!(!c.source.contains("malloc"));
-//! // The EKF's detector needs the arm's dynamics, which the C does not carry.
+//! // The EKF's detector: its arm's dynamics are written out in C.
 //! let ekf = DetectorFile::load("designs/detectors/torque-encoder.detector.yaml".as_ref())?;
-//! let refused = to_c(&ekf, &ExportSettings::default()).unwrap_err();
-//! assert_eq!(refused.field, "generators[0]");
+//! assert!(to_c(&ekf, &ExportSettings::default())?.source.contains("ekf_step"));
+//! // A band test's calibration is not carried: refused, naming the field.
+//! let mut band = file.clone();
+//! band.test.kind = uio_fdi::detection::TestKind::Adaptive;
+//! assert_eq!(to_c(&band, &ExportSettings::default()).unwrap_err().field, "test.kind");
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

@@ -7,6 +7,7 @@
 
 /* ---- the generators: z(k+1) = F z + G y + J u, r = L1 z + L2 y ---- */
 
+#if NUIO > 0
 /* out (+)= A x, A column-major rows x cols: the order nalgebra forms it. */
 static void mul_add(double *out, int rows, const double *a, const double *x, int cols,
                     int accumulate)
@@ -25,6 +26,396 @@ static void mul_add(double *out, int rows, const double *a, const double *x, int
     }
 }
 
+#endif
+
+#if HAVE_ARM || NMOM > 0
+/* The Coulomb term tanh(v / eps) and its derivative (src/model/mod.rs). */
+static double coulomb(double v, double eps, double *slope)
+{
+    double th = tanh(v / eps);
+    if (slope) *slope = (1.0 - th * th) / eps;
+    return th;
+}
+#endif
+
+#if HAVE_ARM
+/* ---- the paper's arm (src/model/manipulator.rs): x = [q1, q2, dq1, dq2] ---- */
+
+/* f(x, u) from sin q2, cos q2 and the Coulomb terms. */
+static void arm_rate(const arm_constants *e, const double *x, const double *u, double s,
+                     double c, double sg1, double sg2, double *f)
+{
+    double p1 = e->p[0], p2 = e->p[1], p3 = e->p[2], dq1 = x[2], dq2 = x[3];
+    double r1 = u[0] - (-p3 * s * (2.0 * dq1 * dq2 + dq2 * dq2) + e->fd[0] * dq1 + e->fs[0] * sg1);
+    double r2 = u[1] - (p3 * s * dq1 * dq1 + e->fd[1] * dq2 + e->fs[1] * sg2);
+    double m11 = p1 + 2.0 * p3 * c, m12 = p2 + p3 * c;
+    double inv_det = 1.0 / (m11 * p2 - m12 * m12);
+    f[0] = dq1;
+    f[1] = dq2;
+    f[2] = (p2 * r1 - m12 * r2) * inv_det;
+    f[3] = (m11 * r2 - m12 * r1) * inv_det;
+}
+
+static void arm_rate_at(const arm_constants *e, const double *x, const double *u, double *f)
+{
+    arm_rate(e, x, u, sin(x[1]), cos(x[1]), coulomb(x[2], e->eps, 0), coulomb(x[3], e->eps, 0), f);
+}
+
+/* The rest of one RK4 step of h from x whose first stage k1 is given. */
+static void arm_rk4_rest(const arm_constants *e, double *x, const double *u, double h,
+                         const double *k1)
+{
+    double k2[4], k3[4], k4[4], xs[4];
+    int i;
+    for (i = 0; i < 4; i++) xs[i] = x[i] + k1[i] * (0.5 * h);
+    arm_rate_at(e, xs, u, k2);
+    for (i = 0; i < 4; i++) xs[i] = x[i] + k2[i] * (0.5 * h);
+    arm_rate_at(e, xs, u, k3);
+    for (i = 0; i < 4; i++) xs[i] = x[i] + k3[i] * h;
+    arm_rate_at(e, xs, u, k4);
+    for (i = 0; i < 4; i++) x[i] = x[i] + (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]) * (h / 6.0);
+}
+#endif
+
+#if NCOMP > 0
+/* ---- nonlinear compensation (src/observer/compensation.rs): the
+ * one-step prediction of the arm from the measured state less the linear
+ * model's, phi = x+(y, u) - (x_e + A (y - x_e) + B u). ---- */
+static void compensation_phi(const compensation_constants *c, const double *y, const double *u,
+                             double *phi)
+{
+    double x[4], k1[4], d[4], lin[4];
+    int n, i, j;
+    for (i = 0; i < 4; i++) x[i] = y[i];
+    for (n = 0; n < c->substeps; n++) {
+        arm_rate_at(&c->arm, x, u, k1);
+        arm_rk4_rest(&c->arm, x, u, c->h, k1);
+    }
+    for (i = 0; i < 4; i++) d[i] = y[i] - c->x_e[i];
+    for (i = 0; i < 4; i++) {
+        double a = c->A[i] * d[0], b;
+        for (j = 1; j < 4; j++) a += c->A[i + 4 * j] * d[j];
+        b = c->B[i] * u[0] + c->B[i + 4] * u[1];
+        lin[i] = c->x_e[i] + a + b;
+    }
+    for (i = 0; i < 4; i++) phi[i] = x[i] - lin[i];
+}
+#endif
+
+#if NEKF > 0
+/* ---- the EKF on the paper's arm (src/observer/ekf.rs, TwoLinkEkf).
+ * 4 x 4 matrices column-major. ---- */
+
+/* f(x, u) and its Jacobian A = df/dx at one point. */
+static void arm_rate_jacobian(const arm_constants *e, const double *x, const double *u,
+                              double *f, double *a)
+{
+    double p1 = e->p[0], p2 = e->p[1], p3 = e->p[2], dq1 = x[2], dq2 = x[3];
+    double s = sin(x[1]), c = cos(x[1]), dsg1, dsg2;
+    double sg1 = coulomb(x[2], e->eps, &dsg1), sg2 = coulomb(x[3], e->eps, &dsg2);
+    double m11 = p1 + 2.0 * p3 * c, m12 = p2 + p3 * c, m21 = p2 + p3 * c, m22 = p2;
+    double det = m11 * m22 - m12 * m21;
+    double i11 = m22 / det, i12 = -m12 / det, i21 = -m21 / det, i22 = m11 / det;
+    double b1 = -p3 * s * (2.0 * dq1 * dq2 + dq2 * dq2) + e->fd[0] * dq1 + e->fs[0] * sg1;
+    double b2 = p3 * s * dq1 * dq1 + e->fd[1] * dq2 + e->fs[1] * sg2;
+    double v1 = u[0] - b1, v2 = u[1] - b2;
+    double qdd1 = i11 * v1 + i12 * v2, qdd2 = i21 * v1 + i22 * v2;
+    /* -dM/dq2 = -[[-2 p3 s, -p3 s], [-p3 s, 0]], dC/dq2, dC/d(dq). */
+    double n11 = -(-2.0 * p3 * s), n12 = -(-p3 * s), n21 = -(-p3 * s), n22 = -0.0;
+    double w1 = n11 * qdd1 + n12 * qdd2 - (-p3 * c * (2.0 * dq1 * dq2 + dq2 * dq2));
+    double w2 = n21 * qdd1 + n22 * qdd2 - p3 * c * dq1 * dq1;
+    double c11 = -2.0 * p3 * s * dq2 + e->fd[0] + e->fs[0] * dsg1;
+    double c12 = -2.0 * p3 * s * (dq1 + dq2);
+    double c21 = 2.0 * p3 * s * dq1;
+    double c22 = e->fd[1] + e->fs[1] * dsg2;
+    int i;
+    for (i = 0; i < 16; i++) a[i] = 0.0;
+    a[0 + 4 * 2] = 1.0;
+    a[1 + 4 * 3] = 1.0;
+    a[2 + 4 * 1] = i11 * w1 + i12 * w2;
+    a[3 + 4 * 1] = i21 * w1 + i22 * w2;
+    a[2 + 4 * 2] = -i11 * c11 + -i12 * c21;
+    a[3 + 4 * 2] = -i21 * c11 + -i22 * c21;
+    a[2 + 4 * 3] = -i11 * c12 + -i12 * c22;
+    a[3 + 4 * 3] = -i21 * c12 + -i22 * c22;
+    arm_rate(e, x, u, s, c, sg1, sg2, f);
+}
+
+/* out = a b (4 x 4, column-major; out distinct from a and b). */
+static void mul4(const double *a, const double *b, double *out)
+{
+    int i, j, k;
+    for (j = 0; j < 4; j++) {
+        for (i = 0; i < 4; i++) {
+            double acc = a[i] * b[4 * j];
+            for (k = 1; k < 4; k++) acc += a[i + 4 * k] * b[k + 4 * j];
+            out[i + 4 * j] = acc;
+        }
+    }
+}
+
+/* out = a b^T. */
+static void mul4_t(const double *a, const double *b, double *out)
+{
+    int i, j, k;
+    for (j = 0; j < 4; j++) {
+        for (i = 0; i < 4; i++) {
+            double acc = a[i] * b[j];
+            for (k = 1; k < 4; k++) acc += a[i + 4 * k] * b[j + 4 * k];
+            out[i + 4 * j] = acc;
+        }
+    }
+}
+
+/* The library's state length is this layout's (a compile-time check). */
+typedef char ekf_layout_check[EKF_STATE == 21 ? 1 : -1];
+
+/* The state: x (4), P (16, column-major), started. */
+static void ekf_reset(const ekf_constants *e, double *st)
+{
+    int i;
+    for (i = 0; i < 21; i++) st[i] = 0.0;
+    for (i = 0; i < 4; i++) st[4 + 5 * i] = e->p0;
+}
+
+/* x over one period by RK4 substeps, P by Phi = prod (I + h A). */
+static void ekf_predict(const ekf_constants *e, double *st, const double *u)
+{
+    double phi[16], step[16], t[16], a[16], k1[4], x[4];
+    double *P = st + 4, h = e->h;
+    int n, i;
+    for (i = 0; i < 16; i++) phi[i] = i % 5 == 0 ? 1.0 : 0.0;
+    for (i = 0; i < 4; i++) x[i] = st[i];
+    for (n = 0; n < e->substeps; n++) {
+        /* The Jacobian and RK4's first stage at the same point. */
+        arm_rate_jacobian(&e->arm, x, u, k1, a);
+        for (i = 0; i < 16; i++) step[i] = (i % 5 == 0 ? 1.0 : 0.0) + a[i] * h;
+        mul4(step, phi, t);
+        memcpy(phi, t, sizeof t);
+        arm_rk4_rest(&e->arm, x, u, h, k1);
+    }
+    for (i = 0; i < 4; i++) st[i] = x[i];
+    mul4(phi, P, t);
+    mul4_t(t, phi, step);
+    for (i = 0; i < 16; i++) P[i] = step[i] + (i % 5 == 0 ? e->Q[i / 5] : 0.0);
+}
+
+/* The gain K = P S^-1, S = P + R, by Cholesky; 0 if S is not positive
+ * definite. */
+static int ekf_gain(const ekf_constants *e, const double *P, double *k)
+{
+    double l[16], inv[16];
+    int i, j, c;
+    for (i = 0; i < 16; i++) l[i] = P[i] + (i % 5 == 0 ? e->R[i / 5] : 0.0);
+    for (j = 0; j < 4; j++) {
+        double d;
+        for (c = 0; c < j; c++) {
+            double f = -l[j + 4 * c];
+            for (i = j; i < 4; i++) l[i + 4 * j] = f * l[i + 4 * c] + l[i + 4 * j];
+        }
+        d = l[j + 4 * j];
+        if (d == 0.0 || !(d >= 0.0)) return 0;
+        d = sqrt(d);
+        l[j + 4 * j] = d;
+        for (i = j + 1; i < 4; i++) l[i + 4 * j] /= d;
+    }
+    for (c = 0; c < 4; c++) {
+        double *b = inv + 4 * c;
+        for (i = 0; i < 4; i++) b[i] = i == c ? 1.0 : 0.0;
+        for (i = 0; i < 4; i++) {
+            double coeff = b[i] / l[i + 4 * i];
+            b[i] = coeff;
+            for (j = i + 1; j < 4; j++) b[j] = -coeff * l[j + 4 * i] + b[j];
+        }
+        for (i = 3; i >= 0; i--) {
+            double dot = 0.0;
+            for (j = i + 1; j < 4; j++) dot += l[j + 4 * i] * b[j];
+            b[i] = (b[i] - dot) / l[i + 4 * i];
+        }
+    }
+    mul4(P, inv, k);
+    return 1;
+}
+
+static void ekf_step(const ekf_constants *e, double *st, const double *y, const double *u,
+                     double *r)
+{
+    double k[16], step[16], t1[16], t2[16], t3[16], kr[16], innovation[4];
+    double *x = st, *P = st + 4;
+    int i, j;
+    if (st[20] == 0.0) {
+        for (i = 0; i < 4; i++) x[i] = y[i];
+        st[20] = 1.0;
+    }
+    for (i = 0; i < 4; i++) innovation[i] = y[i] - x[i];
+    if (!ekf_gain(e, P, k)) {
+        ekf_reset(e, st);
+        for (i = 0; i < 4; i++) x[i] = y[i];
+        st[20] = 1.0;
+        for (i = 0; i < 16; i++) k[i] = 0.0;
+    }
+    for (i = 0; i < 4; i++) {
+        double g = k[i] * innovation[0];
+        for (j = 1; j < 4; j++) g += k[i + 4 * j] * innovation[j];
+        x[i] += g;
+    }
+    /* Joseph: (I - K) P (I - K)^T + K R K^T. */
+    for (i = 0; i < 16; i++) step[i] = (i % 5 == 0 ? 1.0 : 0.0) - k[i];
+    mul4(step, P, t1);
+    mul4_t(t1, step, t2);
+    for (j = 0; j < 4; j++) {
+        for (i = 0; i < 4; i++) kr[i + 4 * j] = k[i + 4 * j] * e->R[j];
+    }
+    mul4_t(kr, k, t3);
+    for (i = 0; i < 16; i++) P[i] = t2[i] + t3[i];
+    for (i = 0; i < 4; i++) r[i] = e->posterior ? y[i] - x[i] : innovation[i];
+    ekf_predict(e, st, u);
+    for (i = 0; i < 4; i++) {
+        if (!(x[i] - x[i] == 0.0)) {
+            ekf_reset(e, st);
+            break;
+        }
+    }
+}
+#endif
+
+#if NMOM > 0
+/* ---- the generalized momentum observer on the paper's arm, with its
+ * optional online estimate of the 7 base parameters
+ * (src/observer/momentum.rs). The state's layout is the library's. ---- */
+
+#define MOM_NP 7
+#define MOM_U 1
+#define MOM_TF (MOM_U + 2)
+#define MOM_S (MOM_TF + 2)
+#define MOM_P (MOM_S + 2)
+#define MOM_B (MOM_P + 2)
+#define MOM_YP (MOM_B + 2)
+#define MOM_YB (MOM_YP + 2 * MOM_NP)
+#define MOM_W (MOM_YB + 2 * MOM_NP)
+#define MOM_THETA (MOM_W + 2 * MOM_NP)
+#define MOM_COV (MOM_THETA + MOM_NP)
+#define MOM_RATES (MOM_COV + MOM_NP * MOM_NP)
+#define MOM_LEN (MOM_RATES + 2)
+typedef char momentum_layout_check[MOM_STATE == MOM_LEN ? 1 : -1];
+
+static double dot(const double *a, const double *b, int n)
+{
+    double acc = -0.0;
+    int i;
+    for (i = 0; i < n; i++) acc += a[i] * b[i];
+    return acc;
+}
+
+static void momentum_relearn(const momentum_constants *m, double *st)
+{
+    int i;
+    for (i = 0; i < MOM_NP * MOM_NP; i++) st[MOM_COV + i] = 0.0;
+    for (i = 0; i < MOM_NP; i++) st[MOM_COV + i * MOM_NP + i] = m->prior_std[i] * m->prior_std[i];
+}
+
+static void momentum_reset(const momentum_constants *m, double *st)
+{
+    int i;
+    for (i = 0; i < MOM_LEN; i++) st[i] = 0.0;
+    for (i = 0; i < MOM_NP; i++) st[MOM_THETA + i] = m->theta0[i];
+    momentum_relearn(m, st);
+}
+
+/* One RLS step per joint's row of W on the filtered torque. */
+static void momentum_rls(double *st, double forgetting)
+{
+    double pw[MOM_NP];
+    int i, r, c;
+    for (i = 0; i < 2; i++) {
+        const double *w = st + MOM_W + i * MOM_NP;
+        double *theta = st + MOM_THETA, *cov = st + MOM_COV;
+        double y = st[MOM_TF + i], lam = i == 0 ? forgetting : 1.0, denom, err;
+        for (r = 0; r < MOM_NP; r++) pw[r] = dot(cov + r * MOM_NP, w, MOM_NP);
+        denom = lam + dot(w, pw, MOM_NP);
+        if (!(denom - denom == 0.0 && denom > 0.0)) return;
+        err = y - dot(w, theta, MOM_NP);
+        for (r = 0; r < MOM_NP; r++) theta[r] += pw[r] * err / denom;
+        for (r = 0; r < MOM_NP; r++) {
+            for (c = 0; c < MOM_NP; c++) {
+                cov[r * MOM_NP + c] = (cov[r * MOM_NP + c] - pw[r] * pw[c] / denom) / lam;
+            }
+        }
+    }
+}
+
+static void momentum_step(const momentum_constants *m, double *st, const double *y,
+                          const double *u, double *r)
+{
+    double yp[2 * MOM_NP], yb[2 * MOM_NP], p[2], beta[2], before[2];
+    double s = sin(y[1]), c = cos(y[1]), d1 = y[2], d2 = y[3];
+    double sg1 = coulomb(d1, m->eps, 0), sg2 = coulomb(d2, m->eps, 0);
+    double k = st[0], a = m->a, dt = m->dt, acc = 0.0, vel = 0.0;
+    int i, j, first;
+    /* The regressors: p = Y_p theta, beta = Y_beta theta (2 x 7, row-major). */
+    for (i = 0; i < 2 * MOM_NP; i++) yp[i] = yb[i] = 0.0;
+    yp[0] = d1;
+    yp[1] = d2;
+    yp[2] = c * (2.0 * d1 + d2);
+    yp[MOM_NP + 1] = d1 + d2;
+    yp[MOM_NP + 2] = c * d1;
+    yb[3] = d1;
+    yb[5] = sg1;
+    yb[MOM_NP + 2] = s * d1 * (d1 + d2);
+    yb[MOM_NP + 4] = d2;
+    yb[MOM_NP + 6] = sg2;
+    for (i = 0; i < 2; i++) {
+        p[i] = dot(yp + i * MOM_NP, st + MOM_THETA, MOM_NP);
+        beta[i] = dot(yb + i * MOM_NP, st + MOM_THETA, MOM_NP);
+    }
+    if (k > 0.0) {
+        for (i = 0; i < 2; i++) {
+            double model = (p[i] - st[MOM_P + i]) / dt + 0.5 * (beta[i] + st[MOM_B + i]);
+            st[MOM_S + i] = a * st[MOM_S + i] + (1.0 - a) * model;
+            st[MOM_TF + i] = a * st[MOM_TF + i] + (1.0 - a) * st[MOM_U + i];
+            for (j = 0; j < MOM_NP; j++) {
+                int at = i * MOM_NP + j;
+                double v = (yp[at] - st[MOM_YP + at]) / dt + 0.5 * (yb[at] + st[MOM_YB + at]);
+                st[MOM_W + at] = a * st[MOM_W + at] + (1.0 - a) * v;
+            }
+        }
+        if (m->adapt) {
+            for (i = 0; i < 2; i++) {
+                r[i] = dot(st + MOM_W + i * MOM_NP, st + MOM_THETA, MOM_NP) - st[MOM_TF + i];
+            }
+            momentum_rls(st, m->forgetting);
+        } else {
+            for (i = 0; i < 2; i++) r[i] = st[MOM_S + i] - st[MOM_TF + i];
+        }
+    } else {
+        r[0] = 0.0;
+        r[1] = 0.0;
+    }
+    /* The rates low-passed by the residual's own filter, and the bound. */
+    first = st[0] == 0.0;
+    for (i = 0; i < 2; i++) {
+        double *f = st + MOM_RATES + i;
+        before[i] = *f;
+        *f = first ? y[2 + i] : a * *f + (1.0 - a) * y[2 + i];
+        acc += ((*f - before[i]) / dt) * ((*f - before[i]) / dt);
+        vel += *f * *f;
+    }
+    if (m->bounded) {
+        double fa = first ? 0.0 : sqrt(acc), fv = sqrt(vel);
+        for (i = 0; i < 2; i++) r[i] /= 1.0 + (m->bound_acc[i] * fa + m->bound_vel[i] * fv) / m->bound_c[i];
+    }
+    for (i = 0; i < 2; i++) {
+        st[MOM_P + i] = p[i];
+        st[MOM_B + i] = beta[i];
+        st[MOM_U + i] = u[i];
+    }
+    memcpy(st + MOM_YP, yp, sizeof yp);
+    memcpy(st + MOM_YB, yb, sizeof yb);
+    st[0] = k + 1.0;
+}
+#endif
+
+#if NUIO > 0
 static void uio_step(const uio_constants *g, double *st, double *next, const double *y,
                      const double *u, double *r)
 {
@@ -39,24 +430,86 @@ static void uio_step(const uio_constants *g, double *st, double *next, const dou
     mul_add(next, g->nz, g->F, z, g->nz, 0);
     mul_add(next, g->nz, g->G, y, NY, 1);
     mul_add(next, g->nz, g->J, u, NU, 1);
+#if NCOMP > 0
+    if (g->comp) {
+        double phi[4];
+        compensation_phi(g->comp, y, u, phi);
+        mul_add(next, g->nz, g->comp->T, phi, 4, 1);
+    }
+#endif
     for (i = 0; i < g->nz; i++) z[i] = next[i];
 }
+#endif
 
 static void generators_reset(PFX_state *s)
 {
     int g;
     for (g = 0; g < NGEN; g++) {
-        int i;
         double *st = s->gen + GENS[g].at;
-        for (i = 0; i <= GENS[g].nz; i++) st[i] = 0.0;
+        switch (GENS[g].kind) {
+#if NUIO > 0
+        case GEN_UIO: {
+            int i;
+            for (i = 0; i <= UIOS[GENS[g].index].nz; i++) st[i] = 0.0;
+            break;
+        }
+#endif
+#if NEKF > 0
+        case GEN_EKF:
+            ekf_reset(&EKFS[GENS[g].index], st);
+            break;
+#endif
+#if NMOM > 0
+        case GEN_MOMENTUM:
+            momentum_reset(&MOMS[GENS[g].index], st);
+            break;
+#endif
+        default:
+            break;
+        }
     }
 }
+
+#if ACCOMMODATE
+/* The detector diagnosed a change of the arm: the momentum observers
+ * start their parameter estimate over. */
+static void generators_model_changed(PFX_state *s)
+{
+#if NMOM > 0
+    int g;
+    for (g = 0; g < NGEN; g++) {
+        if (GENS[g].kind == GEN_MOMENTUM) momentum_relearn(&MOMS[GENS[g].index], s->gen + GENS[g].at);
+    }
+#else
+    (void)s;
+#endif
+}
+#endif
 
 static const double *generators_step(PFX_state *s, const double *y, const double *u)
 {
     int g, r = 0;
     for (g = 0; g < NGEN; g++) {
-        uio_step(&GENS[g], s->gen + GENS[g].at, s->gen_next, y, u, s->r + r);
+        double *st = s->gen + GENS[g].at;
+        switch (GENS[g].kind) {
+#if NUIO > 0
+        case GEN_UIO:
+            uio_step(&UIOS[GENS[g].index], st, s->gen_next, y, u, s->r + r);
+            break;
+#endif
+#if NEKF > 0
+        case GEN_EKF:
+            ekf_step(&EKFS[GENS[g].index], st, y, u, s->r + r);
+            break;
+#endif
+#if NMOM > 0
+        case GEN_MOMENTUM:
+            momentum_step(&MOMS[GENS[g].index], st, y, u, s->r + r);
+            break;
+#endif
+        default:
+            break;
+        }
         r += GENS[g].nr;
     }
     return s->r;
@@ -207,6 +660,9 @@ static void glr_all(PFX_state *s, int64_t i, double *stat)
     for (c = 0; c < NR; c++) stat[c] = 0.0;
     if (GLR_REFERENCE == REF_DRIFT) {
         for (c = 0; c < NR; c++) {
+#if HAVE_CUSUM
+            if (CH_CUSUM[c]) continue;
+#endif
             if (!STD_ZERO[c]) stat[c] = glr_drift_channel(s, i, c, n);
         }
         return;
@@ -267,13 +723,16 @@ static void test_step(PFX_state *s, const double *r, double *stat)
         }
         glr_all(s, i, stat);
     }
-#else
+#endif
+#if HAVE_CUSUM
+    /* The channels a CUSUM tests (all, or those test.channels gives it). */
     for (c = 0; c < NR; c++) {
+        if (!CH_CUSUM[c]) continue;
         if (STD_ZERO[c]) {
             stat[c] = 0.0;
         } else {
-            double up = t->up[c] + t->z[c] - CUSUM_DRIFT;
-            double down = t->down[c] - t->z[c] - CUSUM_DRIFT;
+            double up = t->up[c] + t->z[c] - CH_DRIFT[c];
+            double down = t->down[c] - t->z[c] - CH_DRIFT[c];
             t->up[c] = up > 0.0 ? up : 0.0;
             t->down[c] = down > 0.0 ? down : 0.0;
             stat[c] = t->up[c] > t->down[c] ? t->up[c] : t->down[c];
@@ -410,6 +869,62 @@ static PFX_diagnosis fit(PFX_state *s, int64_t have, int64_t alarm_k, int64_t no
     return best;
 }
 
+#if MODEL_CHANGE
+/* What diagnosis d's fault leaves of the model-based channels on the
+ * fit's history: the sum of squares about their reference line less the
+ * fault's response (the responses are stored weighted), and its number
+ * of terms; 0 without a sensor or enough history. */
+static int model_misfit(const PFX_state *s, int64_t have, const PFX_diagnosis *d, double *rss,
+                        int64_t *terms)
+{
+    const double *hist = s->fit, *v;
+    double pf = (double)ISO_P, xm = (pf - 1.0) / 2.0;
+    int64_t len, back_ref, first, tau;
+    int c;
+    if (d->sensor < 0 || d->decided_k < d->onset_k) return 0;
+    len = d->decided_k - d->onset_k + 1;
+    back_ref = len - 1 + ISO_P;
+    if (len > SIG_LEN || back_ref >= have) return 0;
+    first = have - 1 - back_ref;
+    v = RESP_V + (long)(d->sensor * NSHAPES + d->ramp) * SIG_LEN * NR;
+    *rss = 0.0;
+    *terms = 0;
+    for (c = 0; c < NR; c++) {
+        double sy, sxy, mean, slope;
+        if (!DISCOUNTED[c]) continue;
+        reference_sums(hist, first, c, &sy, &sxy);
+        reference_line(sy, sxy, &mean, &slope);
+        for (tau = 0; tau < len; tau++) {
+            double line = mean + slope * (pf + (double)tau - xm);
+            double e = hist[(first + ISO_P + tau) * NR + c] - line
+                       - d->size * v[tau * NR + c] / FIT_WEIGHT[c];
+            *rss += e * e;
+            *terms += 1;
+        }
+    }
+    return 1;
+}
+
+/* A model change instead of sensor d->sensor: only model-based channels
+ * alarmed and that sensor's fault does not explain them (what it leaves
+ * is above n + z sqrt(2 n)). */
+static void model_change(const PFX_state *s, int64_t have, PFX_diagnosis *d)
+{
+    int c, any = 0, model_only = 1;
+    double rss;
+    int64_t terms;
+    for (c = 0; c < NR; c++) {
+        any |= s->episode_ch[c];
+        if (s->episode_ch[c] && !DISCOUNTED[c]) model_only = 0;
+    }
+    if (!(any && model_only) || !model_misfit(s, have, d, &rss, &terms)) return;
+    if (rss > (double)terms + MODEL_CHANGE_Z * sqrt(2.0 * (double)terms)) {
+        d->sensor = -1;
+        d->model_change = 1;
+    }
+}
+#endif
+
 #endif
 
 /* ---- the core: test, thresholds, episodes, diagnoses ---- */
@@ -500,6 +1015,9 @@ static void core_step(PFX_state *s, const double *r)
         {
             int64_t have = history_copy(s);
             s->diagnosis = fit(s, have, alarm_k, k);
+#if MODEL_CHANGE
+            model_change(s, have, &s->diagnosis);
+#endif
         }
 #else
         s->diagnosis.alarm_k = alarm_k;
@@ -594,6 +1112,7 @@ static void unexplained(PFX_state *s, PFX_diagnosis d)
             if (s->episode_ch[c] && !MODEL_CHANNEL[c]) model = 0;
         }
     }
+    if (model) generators_model_changed(s);
     d.sensor = -1;
     d.model_change = model;
     s->diagnosis = d;

@@ -127,9 +127,14 @@ impl NonlinearStep {
         })
     }
 
+    /// The RK4 substep of the prediction.
+    pub fn substep(&self) -> f64 {
+        self.dt / self.settings.substeps as f64
+    }
+
     /// The nonlinear one-step prediction from state `x` with input `u`.
     pub fn predict(&self, x: &State, u: &Input) -> State {
-        let h = self.dt / self.settings.substeps as f64;
+        let h = self.substep();
         let coulomb = Coulomb::Smooth {
             eps: self.coulomb_smoothing,
         };

@@ -327,6 +327,19 @@ pub struct TwoLinkEkf {
     restarts: u64,
 }
 
+/// The constants of a [`TwoLinkEkf`] (see [`TwoLinkEkf::constants`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TwoLinkEkfConstants {
+    pub arm: crate::model::TwoLinkArm,
+    pub eps: f64,
+    pub h: f64,
+    pub substeps: usize,
+    pub q: [f64; 4],
+    pub r: [f64; 4],
+    pub p0: f64,
+    pub residual: EkfResidual,
+}
+
 impl TwoLinkEkf {
     /// As [`Ekf::new`] on the closed-form arm.
     ///
@@ -361,6 +374,27 @@ impl TwoLinkEkf {
             settings,
             started: false,
             restarts: 0,
+        }
+    }
+
+    /// What the C export carries of the filter: the arm, the Coulomb
+    /// width, the substep h, the diagonals of Q and R (R floored as the
+    /// filter holds it), P(0)'s scale and the residual.
+    pub(crate) fn constants(&self) -> TwoLinkEkfConstants {
+        let eps = match self.coulomb {
+            Coulomb::Smooth { eps } => eps,
+            // `GeneratorConfig::build` always smooths.
+            Coulomb::Sign | Coulomb::Off => f64::NAN,
+        };
+        TwoLinkEkfConstants {
+            arm: self.arm,
+            eps,
+            h: self.dt / self.settings.substeps as f64,
+            substeps: self.settings.substeps,
+            q: std::array::from_fn(|i| self.Q[(i, i)]),
+            r: std::array::from_fn(|i| self.R[(i, i)]),
+            p0: self.settings.initial_covariance,
+            residual: self.settings.residual,
         }
     }
 

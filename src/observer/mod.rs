@@ -14,9 +14,11 @@ mod uio;
 
 pub use bound::{BoundFit, StateBound};
 pub use compensation::{Compensation, NonlinearStep};
-pub use config::{GeneratorConfig, GeneratorRecord};
+pub use config::{CompensationRecord, GeneratorConfig, GeneratorRecord};
+pub(crate) use ekf::TwoLinkEkfConstants;
 pub use ekf::{Ekf, TwoLinkEkf};
 pub use generator::{Measurement, ResidualGenerator};
+pub(crate) use momentum::MomentumConstants;
 pub use momentum::{Momentum, MomentumSettings, RlsSettings, TWO_LINK_PARAMETERS, two_link_theta};
 pub use uio::Uio;
 pub(crate) use uio::start_map;

@@ -201,6 +201,18 @@ impl Model {
     }
 }
 
+/// The constants of a [`Momentum`] (see [`Momentum::constants`]).
+#[derive(Debug, Clone)]
+pub(crate) struct MomentumConstants {
+    pub a: f64,
+    /// With online estimation: λ.
+    pub forgetting: Option<f64>,
+    pub theta0: Vec<f64>,
+    pub prior_std: Vec<f64>,
+    /// A fitted bound the residuals are divided by.
+    pub bound: Option<StateBound>,
+}
+
 /// The generalized momentum observer during a run.
 pub struct Momentum {
     model: Model,
@@ -312,6 +324,19 @@ impl Momentum {
         };
         m.reset();
         m
+    }
+
+    /// What the C export carries of an observer of the paper's arm: the
+    /// filter's pole a, the forgetting factor, θ of the model and the
+    /// prior standard deviations, as this observer computes them.
+    pub(crate) fn constants(&self) -> MomentumConstants {
+        MomentumConstants {
+            a: self.a,
+            forgetting: self.settings.adapt.map(|rls| 1.0 - self.dt / rls.memory_s),
+            theta0: self.theta0.clone(),
+            prior_std: self.prior_std.clone(),
+            bound: self.settings.bound.clone().filter(|b| !b.is_unfitted()),
+        }
     }
 
     /// The current parameter estimate θ̂ (the model's θ without online
