@@ -1,7 +1,7 @@
 //! Per-sample cost of an exported detector's C step against the Rust
 //! `Detector::step` it mirrors, on run 0 of the detector's own scenario
 //! (faults, diagnoses and accommodation's replays included): each shipped
-//! detector the export carries, reset before every run of the samples.
+//! detector, reset before every run of the samples.
 //! Goal (issue 23): the C step costs at most the Rust step.
 //!
 //! The C is compiled here by the system compiler (`cc -std=c99 -O2
@@ -96,7 +96,11 @@ impl CDetector {
 fn exported(c: &mut Criterion) {
     let mut g = c.benchmark_group("export");
     for (name, scenario) in [
+        ("paper", "designs/scenarios/paper.yaml"),
+        ("paper-robust", "designs/scenarios/robust/paper-robust.yaml"),
+        ("torque-encoder", "designs/scenarios/torque-encoder.yaml"),
         ("torque-paper", "designs/scenarios/torque-paper.yaml"),
+        ("torque-robust", "designs/scenarios/torque-paper.yaml"),
         (
             "puma560-robust",
             "designs/scenarios/robust/puma560-robust.yaml",
