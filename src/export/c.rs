@@ -414,8 +414,8 @@ fn generators(c: &mut Consts, gens: &[Gen], ny: usize) -> Layout {
                     arm(&e.arm, e.eps),
                     lit(e.h),
                     e.substeps,
-                    list(&e.q),
-                    list(&e.r),
+                    list(&diagonal(&e.q)),
+                    list(&diagonal(&e.r)),
                     lit(e.p0),
                     usize::from(e.residual == EkfResidual::Posterior),
                 ));
@@ -502,7 +502,7 @@ fn generators(c: &mut Consts, gens: &[Gen], ny: usize) -> Layout {
     table(
         "ekf_constants",
         "EKFS",
-        "    arm_constants arm;\n    double h;\n    int substeps;\n    double Q[4], R[4], p0;\n    int posterior;",
+        "    arm_constants arm;\n    double h;\n    int substeps;\n    double Q[16], R[16], p0;\n    int posterior;",
         &ekfs,
     );
     table(
@@ -519,6 +519,11 @@ fn generators(c: &mut Consts, gens: &[Gen], ny: usize) -> Layout {
     );
     c.define("GEN_STATE", at);
     Layout { state: at, max_z }
+}
+
+/// The 4 × 4 matrix of diagonal `d`, column-major.
+fn diagonal(d: &[f64; 4]) -> [f64; 16] {
+    std::array::from_fn(|i| if i % 5 == 0 { d[i / 5] } else { 0.0 })
 }
 
 /// An `arm_constants` initialiser: the paper's arm and its Coulomb width.

@@ -141,29 +141,37 @@ static void arm_rate_jacobian(const arm_constants *e, const double *x, const dou
     arm_rate(e, x, u, s, c, sg1, sg2, f);
 }
 
-/* out = a b (4 x 4, column-major; out distinct from a and b). */
+/* The 4 x 4 identity (column-major, as every matrix here). */
+static const double I4[16] = {1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
+                              0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0};
+
+/* out = a b (4 x 4, column-major; out distinct from a and b): column j of
+ * out is the sum over k of a's column k times b[k][j], k in order (each
+ * entry's sum in the order nalgebra forms it), four rows at a time. */
 static void mul4(const double *a, const double *b, double *out)
 {
     int i, j, k;
     for (j = 0; j < 4; j++) {
-        for (i = 0; i < 4; i++) {
-            double acc = a[i] * b[4 * j];
-            for (k = 1; k < 4; k++) acc += a[i + 4 * k] * b[k + 4 * j];
-            out[i + 4 * j] = acc;
+        double col[4];
+        for (i = 0; i < 4; i++) col[i] = a[i] * b[4 * j];
+        for (k = 1; k < 4; k++) {
+            for (i = 0; i < 4; i++) col[i] += a[i + 4 * k] * b[k + 4 * j];
         }
+        for (i = 0; i < 4; i++) out[i + 4 * j] = col[i];
     }
 }
 
-/* out = a b^T. */
+/* out = a b^T, in the same way. */
 static void mul4_t(const double *a, const double *b, double *out)
 {
     int i, j, k;
     for (j = 0; j < 4; j++) {
-        for (i = 0; i < 4; i++) {
-            double acc = a[i] * b[j];
-            for (k = 1; k < 4; k++) acc += a[i + 4 * k] * b[j + 4 * k];
-            out[i + 4 * j] = acc;
+        double col[4];
+        for (i = 0; i < 4; i++) col[i] = a[i] * b[j];
+        for (k = 1; k < 4; k++) {
+            for (i = 0; i < 4; i++) col[i] += a[i + 4 * k] * b[j + 4 * k];
         }
+        for (i = 0; i < 4; i++) out[i + 4 * j] = col[i];
     }
 }
 
@@ -175,29 +183,45 @@ static void ekf_reset(const ekf_constants *e, double *st)
 {
     int i;
     for (i = 0; i < 21; i++) st[i] = 0.0;
-    for (i = 0; i < 4; i++) st[4 + 5 * i] = e->p0;
+    for (i = 0; i < 16; i++) st[4 + i] = I4[i] * e->p0;
 }
 
 /* x over one period by RK4 substeps, P by Phi = prod (I + h A). */
+/* phi <- (I + h A) phi, A = df/dx of the arm: its rows 0 and 1 are
+ * [0 0 1 0] and [0 0 0 1] and its column 0 is zero, so (I + h A)'s
+ * products by its zeros (each adds a signed zero) are left out; the other
+ * terms are summed in the order of the dense product. */
+static void phi_step(double *phi, const double *a, double h)
+{
+    double s21 = a[2 + 4 * 1] * h, s22 = 1.0 + a[2 + 4 * 2] * h, s23 = a[2 + 4 * 3] * h;
+    double s31 = a[3 + 4 * 1] * h, s32 = a[3 + 4 * 2] * h, s33 = 1.0 + a[3 + 4 * 3] * h;
+    int j;
+    for (j = 0; j < 4; j++) {
+        double *c = phi + 4 * j, p0 = c[0], p1 = c[1], p2 = c[2], p3 = c[3];
+        c[0] = p0 + h * p2;
+        c[1] = p1 + h * p3;
+        c[2] = s21 * p1 + s22 * p2 + s23 * p3;
+        c[3] = s31 * p1 + s32 * p2 + s33 * p3;
+    }
+}
+
 static void ekf_predict(const ekf_constants *e, double *st, const double *u)
 {
     double phi[16], step[16], t[16], a[16], k1[4], x[4];
     double *P = st + 4, h = e->h;
     int n, i;
-    for (i = 0; i < 16; i++) phi[i] = i % 5 == 0 ? 1.0 : 0.0;
+    memcpy(phi, I4, sizeof phi);
     for (i = 0; i < 4; i++) x[i] = st[i];
     for (n = 0; n < e->substeps; n++) {
         /* The Jacobian and RK4's first stage at the same point. */
         arm_rate_jacobian(&e->arm, x, u, k1, a);
-        for (i = 0; i < 16; i++) step[i] = (i % 5 == 0 ? 1.0 : 0.0) + a[i] * h;
-        mul4(step, phi, t);
-        memcpy(phi, t, sizeof t);
+        phi_step(phi, a, h);
         arm_rk4_rest(&e->arm, x, u, h, k1);
     }
     for (i = 0; i < 4; i++) st[i] = x[i];
     mul4(phi, P, t);
     mul4_t(t, phi, step);
-    for (i = 0; i < 16; i++) P[i] = step[i] + (i % 5 == 0 ? e->Q[i / 5] : 0.0);
+    for (i = 0; i < 16; i++) P[i] = step[i] + e->Q[i];
 }
 
 /* The gain K = P S^-1, S = P + R, by Cholesky; 0 if S is not positive
@@ -206,7 +230,7 @@ static int ekf_gain(const ekf_constants *e, const double *P, double *k)
 {
     double l[16], inv[16];
     int i, j, c;
-    for (i = 0; i < 16; i++) l[i] = P[i] + (i % 5 == 0 ? e->R[i / 5] : 0.0);
+    for (i = 0; i < 16; i++) l[i] = P[i] + e->R[i];
     for (j = 0; j < 4; j++) {
         double d;
         for (c = 0; c < j; c++) {
@@ -260,11 +284,11 @@ static void ekf_step(const ekf_constants *e, double *st, const double *y, const 
         x[i] += g;
     }
     /* Joseph: (I - K) P (I - K)^T + K R K^T. */
-    for (i = 0; i < 16; i++) step[i] = (i % 5 == 0 ? 1.0 : 0.0) - k[i];
+    for (i = 0; i < 16; i++) step[i] = I4[i] - k[i];
     mul4(step, P, t1);
     mul4_t(t1, step, t2);
     for (j = 0; j < 4; j++) {
-        for (i = 0; i < 4; i++) kr[i + 4 * j] = k[i + 4 * j] * e->R[j];
+        for (i = 0; i < 4; i++) kr[i + 4 * j] = k[i + 4 * j] * e->R[5 * j];
     }
     mul4_t(kr, k, t3);
     for (i = 0; i < 16; i++) P[i] = t2[i] + t3[i];
