@@ -219,23 +219,23 @@ fn load(name: &str) -> DetectorFile {
 
 #[test]
 fn shipped_detectors_in_c_raise_the_alarms_and_diagnoses_detect_does() {
-    for (name, scenario, run) in [
-        ("paper", "designs/scenarios/paper.yaml", 0),
-        (
-            "paper-robust",
-            "designs/scenarios/robust/paper-robust.yaml",
-            1,
-        ),
-        ("torque-encoder", "designs/scenarios/torque-encoder.yaml", 0),
-        ("torque-paper", "designs/scenarios/torque-paper.yaml", 0),
-        ("torque-robust", "designs/scenarios/torque-paper.yaml", 0),
-        (
-            "puma560-robust",
-            "designs/scenarios/robust/puma560-robust.yaml",
-            0,
-        ),
-    ] {
-        let c = compare(&load(name), scenario, run, name);
+    for name in SHIPPED {
+        // A faulty run of the detector's own scenario (paper-robust's run 0
+        // has one diagnosis only).
+        let (scenario, run) = match name {
+            "paper" => ("paper.yaml", 0),
+            "paper-robust" => ("robust/paper-robust.yaml", 1),
+            "torque-encoder" => ("torque-encoder.yaml", 0),
+            "torque-paper" | "torque-robust" => ("torque-paper.yaml", 0),
+            "puma560-robust" => ("robust/puma560-robust.yaml", 0),
+            other => panic!("no scenario for {other}"),
+        };
+        let c = compare(
+            &load(name),
+            &format!("designs/scenarios/{scenario}"),
+            run,
+            name,
+        );
         eprintln!("{name}: {c:?}");
         // The runs have faults: the comparison covers alarms, the fit and
         // the accommodation's replay, not only quiet samples.
@@ -382,6 +382,18 @@ fn variants_cover_compensation_ekf_and_momentum_settings_and_channel_groups() {
 
 #[test]
 fn the_c_has_no_heap_no_mutable_global_and_names_what_it_cannot_export() {
+    // SHIPPED is every detector designs/detectors holds.
+    let mut on_disk: Vec<String> = std::fs::read_dir("designs/detectors")
+        .unwrap()
+        .filter_map(|e| {
+            let name = e.unwrap().file_name().into_string().unwrap();
+            name.strip_suffix(".detector.yaml").map(str::to_string)
+        })
+        .collect();
+    on_disk.sort();
+    let mut shipped: Vec<String> = SHIPPED.iter().map(|s| s.to_string()).collect();
+    shipped.sort();
+    assert_eq!(on_disk, shipped);
     for name in SHIPPED {
         let c = to_c(&load(name), &ExportSettings::default()).unwrap();
         for word in ["malloc", "calloc", "realloc", "free(", "#include <stdio.h>"] {

@@ -106,9 +106,11 @@ static void compensation_phi(const compensation_constants *c, const double *y, c
 /* ---- the EKF on the paper's arm (src/observer/ekf.rs, TwoLinkEkf).
  * 4 x 4 matrices column-major. ---- */
 
-/* f(x, u) and its Jacobian A = df/dx at one point. */
+/* f(x, u) and the entries of its Jacobian A = df/dx that are neither 0
+ * nor 1 (its rows 0 and 1 are [0 0 1 0] and [0 0 0 1], its column 0 is
+ * zero): j = A[2][1], A[3][1], A[2][2], A[3][2], A[2][3], A[3][3]. */
 static void arm_rate_jacobian(const arm_constants *e, const double *x, const double *u,
-                              double *f, double *a)
+                              double *f, double *j)
 {
     double p1 = e->p[0], p2 = e->p[1], p3 = e->p[2], dq1 = x[2], dq2 = x[3];
     double s = sin(x[1]), c = cos(x[1]), dsg1, dsg2;
@@ -128,16 +130,12 @@ static void arm_rate_jacobian(const arm_constants *e, const double *x, const dou
     double c12 = -2.0 * p3 * s * (dq1 + dq2);
     double c21 = 2.0 * p3 * s * dq1;
     double c22 = e->fd[1] + e->fs[1] * dsg2;
-    int i;
-    for (i = 0; i < 16; i++) a[i] = 0.0;
-    a[0 + 4 * 2] = 1.0;
-    a[1 + 4 * 3] = 1.0;
-    a[2 + 4 * 1] = i11 * w1 + i12 * w2;
-    a[3 + 4 * 1] = i21 * w1 + i22 * w2;
-    a[2 + 4 * 2] = -i11 * c11 + -i12 * c21;
-    a[3 + 4 * 2] = -i21 * c11 + -i22 * c21;
-    a[2 + 4 * 3] = -i11 * c12 + -i12 * c22;
-    a[3 + 4 * 3] = -i21 * c12 + -i22 * c22;
+    j[0] = i11 * w1 + i12 * w2;
+    j[1] = i21 * w1 + i22 * w2;
+    j[2] = -i11 * c11 + -i12 * c21;
+    j[3] = -i21 * c11 + -i22 * c21;
+    j[4] = -i11 * c12 + -i12 * c22;
+    j[5] = -i21 * c12 + -i22 * c22;
     arm_rate(e, x, u, s, c, sg1, sg2, f);
 }
 
@@ -187,14 +185,14 @@ static void ekf_reset(const ekf_constants *e, double *st)
 }
 
 /* x over one period by RK4 substeps, P by Phi = prod (I + h A). */
-/* phi <- (I + h A) phi, A = df/dx of the arm: its rows 0 and 1 are
- * [0 0 1 0] and [0 0 0 1] and its column 0 is zero, so (I + h A)'s
- * products by its zeros (each adds a signed zero) are left out; the other
- * terms are summed in the order of the dense product. */
+/* phi <- (I + h A) phi for the arm's A (j its entries, as
+ * arm_rate_jacobian gives them): (I + h A)'s products by its zeros (each
+ * adds a signed zero) are left out; the other terms are summed in the
+ * order of the dense product. */
 static void phi_step(double *phi, const double *a, double h)
 {
-    double s21 = a[2 + 4 * 1] * h, s22 = 1.0 + a[2 + 4 * 2] * h, s23 = a[2 + 4 * 3] * h;
-    double s31 = a[3 + 4 * 1] * h, s32 = a[3 + 4 * 2] * h, s33 = 1.0 + a[3 + 4 * 3] * h;
+    double s21 = a[0] * h, s22 = 1.0 + a[2] * h, s23 = a[4] * h;
+    double s31 = a[1] * h, s32 = a[3] * h, s33 = 1.0 + a[5] * h;
     int j;
     for (j = 0; j < 4; j++) {
         double *c = phi + 4 * j, p0 = c[0], p1 = c[1], p2 = c[2], p3 = c[3];
@@ -207,7 +205,7 @@ static void phi_step(double *phi, const double *a, double h)
 
 static void ekf_predict(const ekf_constants *e, double *st, const double *u)
 {
-    double phi[16], step[16], t[16], a[16], k1[4], x[4];
+    double phi[16], step[16], t[16], a[6], k1[4], x[4];
     double *P = st + 4, h = e->h;
     int n, i;
     memcpy(phi, I4, sizeof phi);
