@@ -63,6 +63,23 @@ int main() {
   double aba = ns_per_call([&] { sink += pinocchio::aba(model, data, q, v, tau)[0]; });
   double crba = ns_per_call([&] { sink += pinocchio::crba(model, data, q)(0, 0); });
   double rnea = ns_per_call([&] { sink += pinocchio::rnea(model, data, q, v, tau)[0]; });
-  std::printf("pinocchio aba %.0f ns, crba %.0f ns, rnea %.0f ns (median of 15 x 200000; %g)\n",
-              aba, crba, rnea, sink > 0 ? 1.0 : 0.0);
+  // M from the joint angles, what ours is handed: the (cos, sin) of each
+  // continuous joint formed first, as a caller holding angles must.
+  Eigen::VectorXd angles = theta;
+  double crba_angles = ns_per_call([&] {
+    angles[0] += 1e-12;
+    for (int j = 1; j < model.njoints; ++j) {
+      const int iq = model.idx_qs[j], iv = model.idx_vs[j];
+      if (model.nqs[j] == 2) {
+        q[iq] = std::cos(angles[iv]);
+        q[iq + 1] = std::sin(angles[iv]);
+      } else {
+        q[iq] = angles[iv];
+      }
+    }
+    sink += pinocchio::crba(model, data, q)(0, 0);
+  });
+  std::printf("pinocchio aba %.0f ns, crba %.0f ns, rnea %.0f ns, crba from angles %.0f ns "
+              "(median of 15 x 200000; %g)\n",
+              aba, crba, rnea, crba_angles, sink > 0 ? 1.0 : 0.0);
 }

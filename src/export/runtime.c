@@ -30,7 +30,7 @@ static void mul_add(double *out, int rows, const double *a, const double *x, int
 
 #if HAVE_ARM || NMOM > 0
 /* The Coulomb term tanh(v / eps) and its derivative (src/model/mod.rs). */
-static double coulomb(double v, double eps, double *slope)
+static inline double coulomb(double v, double eps, double *slope)
 {
     double th = tanh(v / eps);
     if (slope) *slope = (1.0 - th * th) / eps;
@@ -42,7 +42,7 @@ static double coulomb(double v, double eps, double *slope)
 /* ---- the paper's arm (src/model/manipulator.rs): x = [q1, q2, dq1, dq2] ---- */
 
 /* f(x, u) from sin q2, cos q2 and the Coulomb terms. */
-static void arm_rate(const arm_constants *e, const double *x, const double *u, double s,
+static inline void arm_rate(const arm_constants *e, const double *x, const double *u, double s,
                      double c, double sg1, double sg2, double *f)
 {
     double p1 = e->p[0], p2 = e->p[1], p3 = e->p[2], dq1 = x[2], dq2 = x[3];
@@ -56,24 +56,35 @@ static void arm_rate(const arm_constants *e, const double *x, const double *u, d
     f[3] = (m11 * r2 - m12 * r1) * inv_det;
 }
 
-static void arm_rate_at(const arm_constants *e, const double *x, const double *u, double *f)
+static inline void arm_rate_at(const arm_constants *e, const double *x, const double *u, double *f)
 {
     arm_rate(e, x, u, sin(x[1]), cos(x[1]), coulomb(x[2], e->eps, 0), coulomb(x[3], e->eps, 0), f);
 }
 
-/* The rest of one RK4 step of h from x whose first stage k1 is given. */
-static void arm_rk4_rest(const arm_constants *e, double *x, const double *u, double h,
-                         const double *k1)
+/* out = x + a k, written out (this runs three times per RK4 step). */
+static inline void axpy4(double *out, const double *x, const double *k, double a)
 {
-    double k2[4], k3[4], k4[4], xs[4];
-    int i;
-    for (i = 0; i < 4; i++) xs[i] = x[i] + k1[i] * (0.5 * h);
+    out[0] = x[0] + k[0] * a;
+    out[1] = x[1] + k[1] * a;
+    out[2] = x[2] + k[2] * a;
+    out[3] = x[3] + k[3] * a;
+}
+
+/* The rest of one RK4 step of h from x whose first stage k1 is given. */
+static inline void arm_rk4_rest(const arm_constants *e, double *x, const double *u, double h,
+                                const double *k1)
+{
+    double k2[4], k3[4], k4[4], xs[4], w = h / 6.0;
+    axpy4(xs, x, k1, 0.5 * h);
     arm_rate_at(e, xs, u, k2);
-    for (i = 0; i < 4; i++) xs[i] = x[i] + k2[i] * (0.5 * h);
+    axpy4(xs, x, k2, 0.5 * h);
     arm_rate_at(e, xs, u, k3);
-    for (i = 0; i < 4; i++) xs[i] = x[i] + k3[i] * h;
+    axpy4(xs, x, k3, h);
     arm_rate_at(e, xs, u, k4);
-    for (i = 0; i < 4; i++) x[i] = x[i] + (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]) * (h / 6.0);
+    x[0] = x[0] + (k1[0] + k2[0] * 2.0 + k3[0] * 2.0 + k4[0]) * w;
+    x[1] = x[1] + (k1[1] + k2[1] * 2.0 + k3[1] * 2.0 + k4[1]) * w;
+    x[2] = x[2] + (k1[2] + k2[2] * 2.0 + k3[2] * 2.0 + k4[2]) * w;
+    x[3] = x[3] + (k1[3] + k2[3] * 2.0 + k3[3] * 2.0 + k4[3]) * w;
 }
 #endif
 
@@ -184,7 +195,6 @@ static void ekf_reset(const ekf_constants *e, double *st)
     for (i = 0; i < 16; i++) st[4 + i] = I4[i] * e->p0;
 }
 
-/* x over one period by RK4 substeps, P by Phi = prod (I + h A). */
 /* phi <- (I + h A) phi for the arm's A (j its entries, as
  * arm_rate_jacobian gives them): (I + h A)'s products by its zeros (each
  * adds a signed zero) are left out; the other terms are summed in the
@@ -203,6 +213,7 @@ static void phi_step(double *phi, const double *a, double h)
     }
 }
 
+/* x over one period by RK4 substeps, P by Phi = prod (I + h A). */
 static void ekf_predict(const ekf_constants *e, double *st, const double *u)
 {
     double phi[16], step[16], t[16], a[6], k1[4], x[4];
@@ -222,38 +233,64 @@ static void ekf_predict(const ekf_constants *e, double *st, const double *u)
     for (i = 0; i < 16; i++) P[i] = step[i] + e->Q[i];
 }
 
-/* The gain K = P S^-1, S = P + R, by Cholesky; 0 if S is not positive
- * definite. */
+/* The Cholesky factor's diagonal entry from what is left of it: 0 where
+ * nalgebra's factorisation fails (zero, negative or not a number). */
+static inline double chol_root(double d)
+{
+    return d == 0.0 || !(d >= 0.0) ? 0.0 : sqrt(d);
+}
+
+/* Solve L L^T x = b in place, L lower triangular (column-major): the
+ * forward and back substitutions in nalgebra's order, written out. */
+static void chol_solve4(const double *l, double *b)
+{
+    double c0, c1, c2, c3;
+    c0 = b[0] / l[0];
+    b[1] = -c0 * l[1] + b[1];
+    b[2] = -c0 * l[2] + b[2];
+    b[3] = -c0 * l[3] + b[3];
+    c1 = b[1] / l[5];
+    b[2] = -c1 * l[6] + b[2];
+    b[3] = -c1 * l[7] + b[3];
+    c2 = b[2] / l[10];
+    b[3] = -c2 * l[11] + b[3];
+    c3 = b[3] / l[15];
+    b[3] = (c3 - 0.0) / l[15];
+    b[2] = (c2 - (0.0 + l[11] * b[3])) / l[10];
+    b[1] = (c1 - (0.0 + l[6] * b[2] + l[7] * b[3])) / l[5];
+    b[0] = (c0 - (0.0 + l[1] * b[1] + l[2] * b[2] + l[3] * b[3])) / l[0];
+}
+
+/* The gain K = P S^-1, S = P + R, by Cholesky (nalgebra's column order,
+ * written out); 0 if S is not positive definite. */
 static int ekf_gain(const ekf_constants *e, const double *P, double *k)
 {
     double l[16], inv[16];
-    int i, j, c;
+    int i, c;
     for (i = 0; i < 16; i++) l[i] = P[i] + e->R[i];
-    for (j = 0; j < 4; j++) {
-        double d;
-        for (c = 0; c < j; c++) {
-            double f = -l[j + 4 * c];
-            for (i = j; i < 4; i++) l[i + 4 * j] = f * l[i + 4 * c] + l[i + 4 * j];
-        }
-        d = l[j + 4 * j];
-        if (d == 0.0 || !(d >= 0.0)) return 0;
-        d = sqrt(d);
-        l[j + 4 * j] = d;
-        for (i = j + 1; i < 4; i++) l[i + 4 * j] /= d;
-    }
+    if ((l[0] = chol_root(l[0])) == 0.0) return 0;
+    l[1] /= l[0];
+    l[2] /= l[0];
+    l[3] /= l[0];
+    l[5] = -l[1] * l[1] + l[5];
+    l[6] = -l[1] * l[2] + l[6];
+    l[7] = -l[1] * l[3] + l[7];
+    if ((l[5] = chol_root(l[5])) == 0.0) return 0;
+    l[6] /= l[5];
+    l[7] /= l[5];
+    l[10] = -l[2] * l[2] + l[10];
+    l[11] = -l[2] * l[3] + l[11];
+    l[10] = -l[6] * l[6] + l[10];
+    l[11] = -l[6] * l[7] + l[11];
+    if ((l[10] = chol_root(l[10])) == 0.0) return 0;
+    l[11] /= l[10];
+    l[15] = -l[3] * l[3] + l[15];
+    l[15] = -l[7] * l[7] + l[15];
+    l[15] = -l[11] * l[11] + l[15];
+    if ((l[15] = chol_root(l[15])) == 0.0) return 0;
     for (c = 0; c < 4; c++) {
-        double *b = inv + 4 * c;
-        for (i = 0; i < 4; i++) b[i] = i == c ? 1.0 : 0.0;
-        for (i = 0; i < 4; i++) {
-            double coeff = b[i] / l[i + 4 * i];
-            b[i] = coeff;
-            for (j = i + 1; j < 4; j++) b[j] = -coeff * l[j + 4 * i] + b[j];
-        }
-        for (i = 3; i >= 0; i--) {
-            double dot = 0.0;
-            for (j = i + 1; j < 4; j++) dot += l[j + 4 * i] * b[j];
-            b[i] = (b[i] - dot) / l[i + 4 * i];
-        }
+        memcpy(inv + 4 * c, I4 + 4 * c, 4 * sizeof(double));
+        chol_solve4(l, inv + 4 * c);
     }
     mul4(P, inv, k);
     return 1;
