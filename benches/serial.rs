@@ -47,6 +47,15 @@ fn puma(c: &mut Criterion) {
             black_box(mass[(0, 0)])
         })
     });
+    // Pinocchio's input for the PUMA's `continuous` joints: (sin, cos)
+    // given, no trigonometry (scripts/pinocchio_bench.cpp times both).
+    let sin_cos: Vec<(f64, f64)> = q.iter().map(|a| a.sin_cos()).collect();
+    g.bench_function("crba_sin_cos_into", |b| {
+        b.iter(|| {
+            arm.mass_matrix_sin_cos_into(black_box(q.as_slice()), black_box(&sin_cos), &mut mass);
+            black_box(mass[(0, 0)])
+        })
+    });
     g.bench_function("state_jacobians", |b| {
         b.iter(|| {
             arm.state_jacobians(

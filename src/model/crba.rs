@@ -25,20 +25,69 @@ impl SerialArm {
         let n = self.dof();
         assert_eq!(q.len(), n, "mass_matrix: q must have {n} entries");
         assert_eq!(M.shape(), (n, n), "mass_matrix: M must be {n} x {n}");
+        self.crba_sized(q, |i| q[i].sin_cos(), M);
+    }
+
+    /// [`mass_matrix_into`](Self::mass_matrix_into) with each revolute
+    /// joint's angle given by its sine and cosine, `sin_cos[i] = (sin q_i,
+    /// cos q_i)`, as Pinocchio takes a `continuous` joint's configuration:
+    /// no trigonometry (a caller that has them, from a simulation or a
+    /// previous call, skips six `sincos` on a 6-joint arm). `q` still gives
+    /// the prismatic joints' positions; the revolute joints' entries of `q`
+    /// and the prismatic joints' of `sin_cos` are not read. With
+    /// `sin_cos[i] = q[i].sin_cos()` M is the same to the bit.
+    ///
+    /// ```
+    /// # use nalgebra::DMatrix;
+    /// let urdf = std::fs::read_to_string("designs/robots/puma560-akb.urdf")?;
+    /// let arm = uio_fdi::model::SerialArm::try_from_urdf(&urdf)?;
+    /// let q = [0.1, -0.7, 0.4, 1.0, -0.5, 0.3];
+    /// let sc: Vec<(f64, f64)> = q.iter().map(|a| a.sin_cos()).collect();
+    /// let (mut a, mut b) = (DMatrix::zeros(6, 6), DMatrix::zeros(6, 6));
+    /// arm.mass_matrix_into(&q, &mut a);
+    /// arm.mass_matrix_sin_cos_into(&q, &sc, &mut b);
+    /// assert_eq!(a, b);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn mass_matrix_sin_cos_into(
+        &self,
+        q: &[f64],
+        sin_cos: &[(f64, f64)],
+        M: &mut DMatrix<f64>,
+    ) {
+        let n = self.dof();
+        assert_eq!(q.len(), n, "mass_matrix: q must have {n} entries");
+        assert_eq!(
+            sin_cos.len(),
+            n,
+            "mass_matrix: sin_cos must have {n} entries"
+        );
+        assert_eq!(M.shape(), (n, n), "mass_matrix: M must be {n} x {n}");
+        self.crba_sized(q, |i| sin_cos[i], M);
+    }
+
+    /// The CRBA with work arrays sized for the arm.
+    #[inline(always)]
+    fn crba_sized(&self, q: &[f64], sin_cos: impl Fn(usize) -> (f64, f64), M: &mut DMatrix<f64>) {
         // The work arrays on the stack, sized for the arm: zeroing arrays
         // for MAX_JOINTS bodies cost more than a 6-joint arm's products.
-        match n {
-            0..=2 => self.crba::<2>(q, M),
-            3..=4 => self.crba::<4>(q, M),
-            5..=6 => self.crba::<6>(q, M),
-            7..=8 => self.crba::<8>(q, M),
-            _ => self.crba::<MAX_JOINTS>(q, M),
+        match self.dof() {
+            0..=2 => self.crba::<2>(q, sin_cos, M),
+            3..=4 => self.crba::<4>(q, sin_cos, M),
+            5..=6 => self.crba::<6>(q, sin_cos, M),
+            7..=8 => self.crba::<8>(q, sin_cos, M),
+            _ => self.crba::<MAX_JOINTS>(q, sin_cos, M),
         }
     }
 
     /// The CRBA with work arrays for up to N bodies (N ≥ the arm's).
     #[inline(always)]
-    fn crba<const N: usize>(&self, q: &[f64], M: &mut DMatrix<f64>) {
+    fn crba<const N: usize>(
+        &self,
+        q: &[f64],
+        sin_cos: impl Fn(usize) -> (f64, f64),
+        M: &mut DMatrix<f64>,
+    ) {
         let n = self.dof();
         // r[i] = p_i − p_{i−1}; s[i] the motion subspace about p_i.
         let mut r = [Vector3::<f64>::zeros(); N];
@@ -48,7 +97,7 @@ impl SerialArm {
         let mut R = Matrix3::<f64>::identity();
         for i in 0..n {
             let b = &self.bodies[i];
-            let (Ri, ri, si) = self.joint_in_base(i, &R, q[i]);
+            let (Ri, ri, si) = self.joint_in_base_with(i, &R, q[i], || sin_cos(i));
             R = Ri;
             (r[i], s[i]) = (ri, si);
             revolute[i] = b.kind == JointKind::Revolute;
@@ -140,6 +189,17 @@ mod tests {
                 (&M - M.transpose()).amax() == 0.0,
                 "{n} joints: not symmetric"
             );
+            // Given (sin, cos) the same M to the bit; a prismatic joint's
+            // entry is not read (NaN there changes nothing).
+            let sc: Vec<(f64, f64)> = (0..n)
+                .map(|i| match arm.bodies[i].kind {
+                    JointKind::Revolute => q[i].sin_cos(),
+                    JointKind::Prismatic => (f64::NAN, f64::NAN),
+                })
+                .collect();
+            let mut from_sc = DMatrix::zeros(n, n);
+            arm.mass_matrix_sin_cos_into(q.as_slice(), &sc, &mut from_sc);
+            assert_eq!(from_sc, M, "{n} joints: from (sin, cos)");
         }
     }
 }

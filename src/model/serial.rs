@@ -133,6 +133,19 @@ impl SerialArm {
         R: &Matrix3<f64>,
         q: f64,
     ) -> (Matrix3<f64>, Vector3<f64>, super::spatial::Sv<f64>) {
+        self.joint_in_base_with(i, R, q, || q.sin_cos())
+    }
+
+    /// [`joint_in_base`](Self::joint_in_base) with a revolute joint's
+    /// (sin q, cos q) from `sin_cos` (called for revolute joints only).
+    #[inline(always)]
+    pub(crate) fn joint_in_base_with(
+        &self,
+        i: usize,
+        R: &Matrix3<f64>,
+        q: f64,
+        sin_cos: impl FnOnce() -> (f64, f64),
+    ) -> (Matrix3<f64>, Vector3<f64>, super::spatial::Sv<f64>) {
         let b = &self.bodies[i];
         let r = R * b.tree.r;
         let M = R * b.tree.E.transpose();
@@ -145,7 +158,7 @@ impl SerialArm {
         };
         match b.kind {
             JointKind::Revolute => {
-                let (sn, cs) = q.sin_cos();
+                let (sn, cs) = sin_cos();
                 let Ri = match axis {
                     // About ±e_k only two columns of M turn (URDF axes are
                     // mostly principal).
