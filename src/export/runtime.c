@@ -1,11 +1,12 @@
 /* The detector's step, the same arithmetic in the same order as the Rust
- * library's `Detector::step` (uio-fdi src/detection, src/observer/uio.rs):
- * the generators, the prewhitening, the test, the thresholds, the
+ * library's `Detector::step` (uio-fdi src/detection, src/observer): the
+ * generators (UIOs with or without compensation, the EKF and the momentum
+ * observer on the paper's arm), the prewhitening, the test, the thresholds, the
  * hypothesis fit and the accommodation that replays the generators (and,
  * with verification, the test) from a checkpoint. Every constant is above;
  * every running value is in the caller's state. No heap, no global state. */
 
-/* ---- the generators: z(k+1) = F z + G y + J u, r = L1 z + L2 y ---- */
+/* ---- the generators (a UIO: z(k+1) = F z + G y + J u, r = L1 z + L2 y) ---- */
 
 #if NUIO > 0
 /* out (+)= A x, A column-major rows x cols: the order nalgebra forms it. */
