@@ -40,6 +40,7 @@ int main(void) {{
         if ({name}_step(&s, y, u, &out) != {u}_OK) return 2;
         printf("%lld %d %d", (long long)out.k, out.starts, out.episode);
         for (i = 0; i < {u}_NR; i++) printf(" %d", out.alarm[i]);
+        for (i = 0; i < {u}_NR; i++) printf(" %d", out.started[i]);
         for (i = 0; i < {u}_NR; i++) printf(" %.17g", out.statistic[i]);
         if (out.diagnosed)
             printf(" D %lld %lld %lld %d %d %d %.17g %.17g", (long long)out.diagnosis.alarm_k,
@@ -107,6 +108,24 @@ fn samples(sc: &Scenario, run: u64) -> (Vec<Row>, String) {
     (rows, text)
 }
 
+/// The driver's output for the samples `text` (y then u per row).
+fn run_c(exe: &Path, text: String, tag: &str) -> String {
+    let mut child = Command::new(exe)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let feeder = std::thread::spawn(move || {
+        use std::io::Write;
+        stdin.write_all(text.as_bytes()).unwrap();
+    });
+    let out = child.wait_with_output().unwrap();
+    feeder.join().unwrap();
+    assert!(out.status.success(), "{tag}: the C driver failed");
+    String::from_utf8(out.stdout).unwrap()
+}
+
 fn close(a: f64, b: f64) -> bool {
     a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-3)
 }
@@ -129,20 +148,8 @@ fn compare(file: &DetectorFile, scenario: &str, run: u64, tag: &str) -> Covered 
     let exe = build(&c, dir.path());
     let sc = Scenario::load(scenario.as_ref()).unwrap();
     let (rows, text) = samples(&sc, run);
-    let mut child = Command::new(&exe)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stdin = child.stdin.take().unwrap();
-    let feeder = std::thread::spawn(move || {
-        use std::io::Write;
-        stdin.write_all(text.as_bytes()).unwrap();
-    });
-    let out = child.wait_with_output().unwrap();
-    feeder.join().unwrap();
-    assert!(out.status.success(), "{tag}: the C driver failed");
-    let lines: Vec<&str> = std::str::from_utf8(&out.stdout).unwrap().lines().collect();
+    let out = run_c(&exe, text, tag);
+    let lines: Vec<&str> = out.lines().collect();
     assert_eq!(lines.len(), rows.len(), "{tag}: one line per sample");
     let mut det = file.detector().unwrap();
     let nr = det.statistic().len();
@@ -160,14 +167,19 @@ fn compare(file: &DetectorFile, scenario: &str, run: u64, tag: &str) -> Covered 
         assert_eq!(f[2] == "1", a.episode, "{tag}: episode at {k}");
         for ch in 0..nr {
             assert_eq!(f[3 + ch] == "1", a.alarm[ch], "{tag}: alarm {ch} at {k}");
-            let (cs, rs) = (at(3 + nr + ch), det.statistic()[ch]);
+            assert_eq!(
+                f[3 + nr + ch] == "1",
+                a.started[ch],
+                "{tag}: start {ch} at {k}"
+            );
+            let (cs, rs) = (at(3 + 2 * nr + ch), det.statistic()[ch]);
             assert!(
                 close(cs, rs),
                 "{tag}: statistic {ch} at {k}: C {cs}, Rust {rs}"
             );
         }
         covered.starts += a.starts;
-        let rest = &f[3 + 2 * nr..];
+        let rest = &f[3 + 3 * nr..];
         match a.diagnosis {
             None => assert!(rest.is_empty(), "{tag}: C diagnosed at {k}, Rust did not"),
             Some(d) => {
@@ -240,6 +252,127 @@ fn shipped_detectors_in_c_raise_the_alarms_and_diagnoses_detect_does() {
         // The runs have faults: the comparison covers alarms, the fit and
         // the accommodation's replay, not only quiet samples.
         assert!(c.starts >= 2 && c.diagnoses >= 2, "{name}: {c:?}");
+    }
+}
+
+/// The C's per-sample output as the library's alarms (k, alarms, starts,
+/// episode, diagnosis), for the episode tracker `detect` writes from.
+fn alarms_of(line: &str, nr: usize) -> uio_fdi::detection::Alarms {
+    use uio_fdi::detection::hypothesis::Shape;
+    let f: Vec<&str> = line.split(' ').collect();
+    let mut a = uio_fdi::detection::Alarms::new(nr);
+    a.k = f[0].parse().unwrap();
+    a.starts = f[1].parse().unwrap();
+    a.episode = f[2] == "1";
+    for ch in 0..nr {
+        a.alarm[ch] = f[3 + ch] == "1";
+        a.started[ch] = f[3 + nr + ch] == "1";
+    }
+    let rest = &f[3 + 3 * nr..];
+    if !rest.is_empty() {
+        let n = |i: usize| rest[i].parse::<i64>().unwrap();
+        a.diagnosis = Some(uio_fdi::detection::Diagnosis {
+            alarm_k: n(1) as usize,
+            decided_k: n(2) as usize,
+            onset_k: n(3) as usize,
+            sensor: (n(4) >= 0).then(|| n(4) as usize),
+            shape: if n(5) == 1 { Shape::Ramp } else { Shape::Step },
+            model_change: n(6) == 1,
+            size: rest[7].parse().unwrap(),
+            gain: rest[8].parse().unwrap(),
+        });
+    }
+    a
+}
+
+#[test]
+fn the_c_on_a_log_writes_the_episodes_detect_writes() {
+    // The commands themselves: `simulate --csv` writes a log, `detect
+    // --csv` its episodes; the C, fed the same log, gives the same rows
+    // (sizes within 1e-9 relative).
+    let exe = env!("CARGO_BIN_EXE_uio-fdi");
+    for (name, scenario) in [
+        ("paper", "paper.yaml"),
+        ("paper-robust", "robust/paper-pickup.yaml"),
+        ("torque-encoder", "torque-encoder.yaml"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let (log, episodes) = (dir.path().join("log.csv"), dir.path().join("ep.csv"));
+        let detector = format!("designs/detectors/{name}.detector.yaml");
+        for args in [
+            vec![
+                "simulate".to_string(),
+                format!("designs/scenarios/{scenario}"),
+                "--csv".into(),
+                log.display().to_string(),
+            ],
+            vec![
+                "detect".into(),
+                detector.clone(),
+                "--csv".into(),
+                log.display().to_string(),
+                "-o".into(),
+                episodes.display().to_string(),
+            ],
+        ] {
+            let out = Command::new(exe).args(&args).output().unwrap();
+            assert!(
+                out.status.success(),
+                "{args:?}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        let file = load(name);
+        let data = uio_fdi::logs::Log::read(&log, file.sensors, file.inputs, file.dt).unwrap();
+        let mut text = String::new();
+        let rows = data.y.len() / file.sensors;
+        for k in 0..rows {
+            let y = &data.y[k * file.sensors..(k + 1) * file.sensors];
+            let u = &data.u[k * file.inputs..(k + 1) * file.inputs];
+            let v: Vec<String> = y.iter().chain(u).map(|x| format!("{x:?}")).collect();
+            text.push_str(&v.join(" "));
+            text.push('\n');
+        }
+        let c = to_c(&file, &ExportSettings::default()).unwrap();
+        let built = tempfile::tempdir().unwrap();
+        let out = run_c(&build(&c, built.path()), text, name);
+        let nr = file.rule.threshold.len();
+        let mut tracker = uio_fdi::detection::EpisodeTracker::new();
+        for line in out.lines() {
+            tracker.observe(&alarms_of(line, nr));
+        }
+        let episodes_c: Vec<_> = tracker
+            .done
+            .into_iter()
+            .map(|episode| uio_fdi::evaluate::RunEpisode { run: 0, episode })
+            .collect();
+        let mut ours = Vec::new();
+        uio_fdi::evaluate::write_episodes_csv(&mut ours, &episodes_c, data.dt, data.t0, false)
+            .unwrap();
+        let ours = String::from_utf8(ours).unwrap();
+        let theirs = std::fs::read_to_string(&episodes).unwrap();
+        let (ours, theirs): (Vec<&str>, Vec<&str>) =
+            (ours.lines().collect(), theirs.lines().collect());
+        assert_eq!(
+            ours.len(),
+            theirs.len(),
+            "{name}: episodes\n{ours:?}\n{theirs:?}"
+        );
+        assert!(ours.len() >= 3, "{name}: {} episodes", ours.len() - 1);
+        assert_eq!(ours[0], theirs[0], "{name}: header");
+        for (a, b) in ours.iter().zip(&theirs).skip(1) {
+            let (fa, fb): (Vec<&str>, Vec<&str>) = (a.split(',').collect(), b.split(',').collect());
+            assert_eq!(fa.len(), fb.len(), "{name}: {a} / {b}");
+            for (i, (x, y)) in fa.iter().zip(&fb).enumerate() {
+                if i == 3 && !x.is_empty() && !y.is_empty() {
+                    let (x, y): (f64, f64) = (x.parse().unwrap(), y.parse().unwrap());
+                    assert!(close(x, y), "{name}: size {x} / {y}");
+                } else {
+                    assert_eq!(x, y, "{name}: {a} / {b}");
+                }
+            }
+        }
+        eprintln!("{name}: {} episodes as detect writes them", ours.len() - 1);
     }
 }
 
