@@ -41,7 +41,7 @@ impl SerialArm {
     /// # use nalgebra::DMatrix;
     /// let urdf = std::fs::read_to_string("designs/robots/puma560-akb.urdf")?;
     /// let arm = uio_fdi::model::SerialArm::try_from_urdf(&urdf)?;
-    /// let q = [0.1, -0.7, 0.4, 1.0, -0.5, 0.3];
+    /// let q: [f64; 6] = [0.1, -0.7, 0.4, 1.0, -0.5, 0.3];
     /// let sc: Vec<(f64, f64)> = q.iter().map(|a| a.sin_cos()).collect();
     /// let (mut a, mut b) = (DMatrix::zeros(6, 6), DMatrix::zeros(6, 6));
     /// arm.mass_matrix_into(&q, &mut a);
