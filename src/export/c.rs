@@ -124,17 +124,7 @@ fn exported_generators(file: &DetectorFile) -> Result<Vec<Gen>, FieldError> {
                     C,
                     compensation,
                     ..
-                } => Ok(Gen::Uio(Box::new(Uio {
-                    F: params.F.clone(),
-                    G: params.G.clone(),
-                    J: params.J.clone(),
-                    L1: params.L1.clone(),
-                    L2: params.L2.clone(),
-                    z0: crate::observer::start_map(params, C),
-                    compensation: compensation
-                        .as_ref()
-                        .map(|c| ((**c).clone(), params.T.clone())),
-                }))),
+                } => Ok(Gen::Uio(Box::new(Uio::of(params, C, compensation.as_deref())))),
                 GeneratorConfig::Ekf { arm: Arm::Serial(_), .. }
                 | GeneratorConfig::Momentum { arm: Arm::Serial(_), .. } => refuse(format!(
                     "`{name}` runs on a URDF arm, whose dynamics the C does not carry"
@@ -239,6 +229,26 @@ fn exported_test(file: &DetectorFile, channels: usize) -> Result<TestPlan, Field
         }
     }
     Ok(TestPlan { std, glr, cusum })
+}
+
+impl Uio {
+    /// The matrices of `params` (with the plant's `C` for the start map)
+    /// and its compensation.
+    fn of(
+        params: &crate::conditions::UioParams,
+        C: &DMatrix<f64>,
+        compensation: Option<&NonlinearStep>,
+    ) -> Self {
+        Uio {
+            F: params.F.clone(),
+            G: params.G.clone(),
+            J: params.J.clone(),
+            L1: params.L1.clone(),
+            L2: params.L2.clone(),
+            z0: crate::observer::start_map(params, C),
+            compensation: compensation.map(|c| (c.clone(), params.T.clone())),
+        }
+    }
 }
 
 /// A generator as C runs it.
@@ -363,106 +373,53 @@ impl Consts {
     }
 }
 
+/// The generators' tables: one row per generator of each kind, and the
+/// entry of every generator in `GENS`.
+#[derive(Default)]
+struct Tables {
+    uios: Vec<String>,
+    ekfs: Vec<String>,
+    moms: Vec<String>,
+    comps: Vec<String>,
+    entries: Vec<String>,
+}
+
 /// Each generator's constants and its entry in `GENS` (kind, index in its
 /// kind's table, offset of its state, residuals).
 fn generators(c: &mut Consts, gens: &[Gen], ny: usize) -> Layout {
-    let mut entries = vec![];
-    let (mut uios, mut ekfs, mut moms, mut comps) = (vec![], vec![], vec![], vec![]);
+    let mut t = Tables::default();
     let (mut at, mut max_z) = (0, 1);
     for (i, g) in gens.iter().enumerate() {
         let (kind, index, len) = match g {
             Gen::Uio(u) => {
-                for (m, a) in [
-                    ("F", &u.F),
-                    ("G", &u.G),
-                    ("J", &u.J),
-                    ("L1", &u.L1),
-                    ("L2", &u.L2),
-                    ("Z0", &u.z0),
-                ] {
-                    // Column-major, as nalgebra holds them and the step reads them.
-                    c.array(&format!("GEN{i}_{m}"), a.as_slice());
-                }
-                let nz = u.F.nrows();
-                debug_assert_eq!(u.z0.ncols(), ny);
-                let comp = match &u.compensation {
-                    None => "0".to_string(),
-                    Some((step, T)) => {
-                        c.array(&format!("GEN{i}_T"), T.as_slice());
-                        comps.push(format!(
-                            "    {{{}, {}, {}, {{{}}}, {{{}}}, {{{}}}, GEN{i}_T}},",
-                            arm(&step.arm, step.coulomb_smoothing),
-                            lit(step.substep()),
-                            step.settings.substeps,
-                            list(step.x_e.as_slice()),
-                            list(step.A.as_slice()),
-                            list(step.B.as_slice()),
-                        ));
-                        format!("&COMPS[{}]", comps.len() - 1)
-                    }
-                };
-                uios.push(format!(
-                    "    {{{nz}, {}, GEN{i}_F, GEN{i}_G, GEN{i}_J, GEN{i}_L1, GEN{i}_L2, GEN{i}_Z0, {comp}}},",
-                    u.L1.nrows()
-                ));
-                max_z = max_z.max(nz);
-                ("GEN_UIO", uios.len() - 1, nz + 1)
+                let row = uio_row(c, i, u, ny, &mut t.comps);
+                t.uios.push(row);
+                max_z = max_z.max(u.F.nrows());
+                ("GEN_UIO", t.uios.len() - 1, u.F.nrows() + 1)
             }
             Gen::Ekf(e, state) => {
-                ekfs.push(format!(
-                    "    {{{}, {}, {}, {{{}}}, {{{}}}, {}, {}}},",
-                    arm(&e.arm, e.eps),
-                    lit(e.h),
-                    e.substeps,
-                    list(&diagonal(&e.q)),
-                    list(&diagonal(&e.r)),
-                    lit(e.p0),
-                    usize::from(e.residual == EkfResidual::Posterior),
-                ));
+                t.ekfs.push(ekf_row(e));
                 // x, P and whether it started (the runtime checks 21).
-                ("GEN_EKF", ekfs.len() - 1, *state)
+                ("GEN_EKF", t.ekfs.len() - 1, *state)
             }
             Gen::Momentum(m) => {
-                let k = &m.c;
-                let b = k.bound.clone().unwrap_or_default();
-                let or_zero = |v: &[f64]| {
-                    if v.is_empty() {
-                        list(&[0.0, 0.0])
-                    } else {
-                        list(v)
-                    }
-                };
-                moms.push(format!(
-                    "    {{{}, {}, {}, {}, {}, {{{}}}, {{{}}}, {}, {{{}}}, {{{}}}, {{{}}}}},",
-                    lit(m.eps),
-                    lit(k.a),
-                    lit(m.dt),
-                    usize::from(k.forgetting.is_some()),
-                    lit(k.forgetting.unwrap_or(1.0)),
-                    list(&k.theta0),
-                    list(&k.prior_std),
-                    usize::from(k.bound.is_some()),
-                    or_zero(&b.c),
-                    or_zero(&b.acc),
-                    or_zero(&b.vel),
-                ));
-                ("GEN_MOMENTUM", moms.len() - 1, m.state)
+                t.moms.push(momentum_row(m));
+                ("GEN_MOMENTUM", t.moms.len() - 1, m.state)
             }
         };
-        entries.push(format!("    {{{kind}, {index}, {at}, {}}},", g.residuals()));
+        t.entries
+            .push(format!("    {{{kind}, {index}, {at}, {}}},", g.residuals()));
         at += len;
     }
     c.define("GEN_UIO", 0);
     c.define("GEN_EKF", 1);
     c.define("GEN_MOMENTUM", 2);
-    c.define("NUIO", uios.len());
-    c.define("NEKF", ekfs.len());
-    c.define("NMOM", moms.len());
-    c.define("NCOMP", comps.len());
-    c.define(
-        "HAVE_ARM",
-        usize::from(!ekfs.is_empty() || !comps.is_empty()),
-    );
+    c.define("NUIO", t.uios.len());
+    c.define("NEKF", t.ekfs.len());
+    c.define("NMOM", t.moms.len());
+    c.define("NCOMP", t.comps.len());
+    let arm = !t.ekfs.is_empty() || !t.comps.is_empty();
+    c.define("HAVE_ARM", usize::from(arm));
     // The library's state lengths, which the runtime's layouts must match.
     if let Some(Gen::Ekf(_, n)) = gens.iter().find(|g| matches!(g, Gen::Ekf(..))) {
         c.define("EKF_STATE", *n);
@@ -470,6 +427,93 @@ fn generators(c: &mut Consts, gens: &[Gen], ny: usize) -> Layout {
     if let Some(Gen::Momentum(m)) = gens.iter().find(|g| matches!(g, Gen::Momentum(_))) {
         c.define("MOM_STATE", m.state);
     }
+    tables(c, &t);
+    c.define("GEN_STATE", at);
+    Layout { state: at, max_z }
+}
+
+/// A UIO's matrices (column-major, as nalgebra holds them and the step
+/// reads them) and its row of `UIOS`; its compensation's row of `COMPS`.
+fn uio_row(c: &mut Consts, i: usize, u: &Uio, ny: usize, comps: &mut Vec<String>) -> String {
+    for (m, a) in [
+        ("F", &u.F),
+        ("G", &u.G),
+        ("J", &u.J),
+        ("L1", &u.L1),
+        ("L2", &u.L2),
+        ("Z0", &u.z0),
+    ] {
+        c.array(&format!("GEN{i}_{m}"), a.as_slice());
+    }
+    debug_assert_eq!(u.z0.ncols(), ny);
+    let comp = match &u.compensation {
+        None => "0".to_string(),
+        Some((step, T)) => {
+            c.array(&format!("GEN{i}_T"), T.as_slice());
+            comps.push(format!(
+                "    {{{}, {}, {}, {{{}}}, {{{}}}, {{{}}}, GEN{i}_T}},",
+                arm(&step.arm, step.coulomb_smoothing),
+                lit(step.substep()),
+                step.settings.substeps,
+                list(step.x_e.as_slice()),
+                list(step.A.as_slice()),
+                list(step.B.as_slice()),
+            ));
+            format!("&COMPS[{}]", comps.len() - 1)
+        }
+    };
+    format!(
+        "    {{{}, {}, GEN{i}_F, GEN{i}_G, GEN{i}_J, GEN{i}_L1, GEN{i}_L2, GEN{i}_Z0, {comp}}},",
+        u.F.nrows(),
+        u.L1.nrows()
+    )
+}
+
+/// An EKF's row of `EKFS`.
+fn ekf_row(e: &TwoLinkEkfConstants) -> String {
+    format!(
+        "    {{{}, {}, {}, {{{}}}, {{{}}}, {}, {}}},",
+        arm(&e.arm, e.eps),
+        lit(e.h),
+        e.substeps,
+        list(&diagonal(&e.q)),
+        list(&diagonal(&e.r)),
+        lit(e.p0),
+        usize::from(e.residual == EkfResidual::Posterior),
+    )
+}
+
+/// A momentum observer's row of `MOMS` (a bound's coefficients 0 where
+/// it has none: not read then).
+fn momentum_row(m: &Mom) -> String {
+    let k = &m.c;
+    let b = k.bound.clone().unwrap_or_default();
+    let or_zero = |v: &[f64]| {
+        if v.is_empty() {
+            list(&[0.0, 0.0])
+        } else {
+            list(v)
+        }
+    };
+    format!(
+        "    {{{}, {}, {}, {}, {}, {{{}}}, {{{}}}, {}, {{{}}}, {{{}}}, {{{}}}}},",
+        lit(m.eps),
+        lit(k.a),
+        lit(m.dt),
+        usize::from(k.forgetting.is_some()),
+        lit(k.forgetting.unwrap_or(1.0)),
+        list(&k.theta0),
+        list(&k.prior_std),
+        usize::from(k.bound.is_some()),
+        or_zero(&b.c),
+        or_zero(&b.acc),
+        or_zero(&b.vel),
+    )
+}
+
+/// The generators' types, and their tables where there are rows (C has
+/// no empty arrays).
+fn tables(c: &mut Consts, t: &Tables) {
     let mut table = |ty: &str, name: &str, fields: &str, rows: &[String]| {
         let _ = writeln!(c.text, "typedef struct {{\n{fields}\n}} {ty};");
         if !rows.is_empty() {
@@ -491,34 +535,32 @@ fn generators(c: &mut Consts, gens: &[Gen], ny: usize) -> Layout {
         "compensation_constants",
         "COMPS",
         "    arm_constants arm;\n    double h;\n    int substeps;\n    double x_e[4], A[16], B[8];\n    const double *T;",
-        &comps,
+        &t.comps,
     );
     table(
         "uio_constants",
         "UIOS",
         "    int nz, nr;\n    const double *F, *G, *J, *L1, *L2, *z0;\n    const compensation_constants *comp;",
-        &uios,
+        &t.uios,
     );
     table(
         "ekf_constants",
         "EKFS",
         "    arm_constants arm;\n    double h;\n    int substeps;\n    double Q[16], R[16], p0;\n    int posterior;",
-        &ekfs,
+        &t.ekfs,
     );
     table(
         "momentum_constants",
         "MOMS",
         "    double eps, a, dt;\n    int adapt;\n    double forgetting, theta0[7], prior_std[7];\n    int bounded;\n    double bound_c[2], bound_acc[2], bound_vel[2];",
-        &moms,
+        &t.moms,
     );
     table(
         "gen_entry",
         "GENS",
         "    int kind, index, at, nr;",
-        &entries,
+        &t.entries,
     );
-    c.define("GEN_STATE", at);
-    Layout { state: at, max_z }
 }
 
 /// The 4 × 4 matrix of diagonal `d`, column-major.
