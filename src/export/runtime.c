@@ -196,7 +196,7 @@ static void ekf_reset(const ekf_constants *e, double *st)
     for (i = 0; i < 16; i++) st[4 + i] = I4[i] * e->p0;
 }
 
-/* phi <- (I + h A) phi for the arm's A (j its entries, as
+/* phi <- (I + h A) phi for the arm's A (a its free entries, as
  * arm_rate_jacobian gives them): (I + h A)'s products by its zeros (each
  * adds a signed zero) are left out; the other terms are summed in the
  * order of the dense product. */
