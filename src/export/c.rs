@@ -25,7 +25,7 @@ const RUNTIME: &str = include_str!("runtime.c");
 pub fn to_c(file: &DetectorFile, settings: &ExportSettings) -> Result<CSource, FieldError> {
     let name = settings.name_for(file)?;
     let gens = exported_generators(file)?;
-    let nr: usize = gens.iter().map(Gen::residuals).sum();
+    let nr: usize = gens.iter().map(|g| g.residuals).sum();
     let plan = exported_test(file, nr)?;
     let core = DetectorCore::new(file.parts()).map_err(|m| FieldError::new("detector", m))?;
     let parts = core.parts();
@@ -103,7 +103,7 @@ pub fn to_c(file: &DetectorFile, settings: &ExportSettings) -> Result<CSource, F
 }
 
 /// What C runs of every generator, or the first one it cannot run.
-fn exported_generators(file: &DetectorFile) -> Result<Vec<Gen>, FieldError> {
+fn exported_generators(file: &DetectorFile) -> Result<Vec<Exported>, FieldError> {
     let configs = file.generator_configs()?;
     configs
         .iter()
@@ -118,13 +118,26 @@ fn exported_generators(file: &DetectorFile) -> Result<Vec<Gen>, FieldError> {
                 ))
             };
             let name = g.name();
+            let residuals = g.n_residuals();
+            let exported = |what: Gen, state: usize| {
+                Ok(Exported {
+                    what,
+                    residuals,
+                    state,
+                })
+            };
             match g {
                 GeneratorConfig::Uio {
                     params,
                     C,
                     compensation,
                     ..
-                } => Ok(Gen::Uio(Box::new(Uio::of(params, C, compensation.as_deref())))),
+                } => {
+                    let uio = Uio::of(params, C, compensation.as_deref());
+                    // z and whether it started (the library's Uio::state_len).
+                    let state = uio.F.nrows() + 1;
+                    exported(Gen::Uio(Box::new(uio)), state)
+                }
                 GeneratorConfig::Ekf { arm: Arm::Serial(_), .. }
                 | GeneratorConfig::Momentum { arm: Arm::Serial(_), .. } => refuse(format!(
                     "`{name}` runs on a URDF arm, whose dynamics the C does not carry"
@@ -146,7 +159,11 @@ fn exported_generators(file: &DetectorFile) -> Result<Vec<Gen>, FieldError> {
                         eps: *coulomb_smoothing,
                     };
                     let ekf = TwoLinkEkf::new(*a, coulomb, *dt, noise_variance, settings.clone());
-                    Ok(Gen::Ekf(ekf.constants(), ekf.state_len()))
+                    let what = Gen::Ekf {
+                        c: ekf.constants(),
+                        eps: *coulomb_smoothing,
+                    };
+                    exported(what, ekf.state_len())
                 }
                 GeneratorConfig::Momentum {
                     arm: arm @ Arm::TwoLink(_),
@@ -155,12 +172,12 @@ fn exported_generators(file: &DetectorFile) -> Result<Vec<Gen>, FieldError> {
                     ..
                 } => {
                     let m = Momentum::new(arm, *dt, settings.clone());
-                    Ok(Gen::Momentum(Mom {
+                    let what = Gen::Momentum(Mom {
                         eps: settings.coulomb_smoothing,
                         dt: *dt,
                         c: m.constants(),
-                        state: m.state_len(),
-                    }))
+                    });
+                    exported(what, m.state_len())
                 }
             }
         })
@@ -251,22 +268,23 @@ impl Uio {
     }
 }
 
-/// A generator as C runs it.
-enum Gen {
-    Uio(Box<Uio>),
-    /// Its constants and the length of its state.
-    Ekf(TwoLinkEkfConstants, usize),
-    Momentum(Mom),
+/// A generator as C runs it, with its residuals and the length of its
+/// running state (the library's).
+struct Exported {
+    what: Gen,
+    residuals: usize,
+    state: usize,
 }
 
-impl Gen {
-    fn residuals(&self) -> usize {
-        match self {
-            Gen::Uio(u) => u.L1.nrows(),
-            Gen::Ekf(..) => 4,
-            Gen::Momentum(_) => 2,
-        }
-    }
+/// What C runs of a generator.
+enum Gen {
+    Uio(Box<Uio>),
+    /// The filter's constants and its Coulomb width.
+    Ekf {
+        c: TwoLinkEkfConstants,
+        eps: f64,
+    },
+    Momentum(Mom),
 }
 
 /// A momentum observer of the paper's arm.
@@ -274,8 +292,6 @@ struct Mom {
     eps: f64,
     dt: f64,
     c: MomentumConstants,
-    /// The length of its state (the runtime's MOM_LEN checks it).
-    state: usize,
 }
 
 struct Uio {
@@ -386,30 +402,29 @@ struct Tables {
 
 /// Each generator's constants and its entry in `GENS` (kind, index in its
 /// kind's table, offset of its state, residuals).
-fn generators(c: &mut Consts, gens: &[Gen], ny: usize) -> Layout {
+fn generators(c: &mut Consts, gens: &[Exported], ny: usize) -> Layout {
     let mut t = Tables::default();
     let (mut at, mut max_z) = (0, 1);
     for (i, g) in gens.iter().enumerate() {
-        let (kind, index, len) = match g {
+        let (kind, index) = match &g.what {
             Gen::Uio(u) => {
                 let row = uio_row(c, i, u, ny, &mut t.comps);
                 t.uios.push(row);
                 max_z = max_z.max(u.F.nrows());
-                ("GEN_UIO", t.uios.len() - 1, u.F.nrows() + 1)
+                ("GEN_UIO", t.uios.len() - 1)
             }
-            Gen::Ekf(e, state) => {
-                t.ekfs.push(ekf_row(e));
-                // x, P and whether it started (the runtime checks 21).
-                ("GEN_EKF", t.ekfs.len() - 1, *state)
+            Gen::Ekf { c: e, eps } => {
+                t.ekfs.push(ekf_row(e, *eps));
+                ("GEN_EKF", t.ekfs.len() - 1)
             }
             Gen::Momentum(m) => {
                 t.moms.push(momentum_row(m));
-                ("GEN_MOMENTUM", t.moms.len() - 1, m.state)
+                ("GEN_MOMENTUM", t.moms.len() - 1)
             }
         };
         t.entries
-            .push(format!("    {{{kind}, {index}, {at}, {}}},", g.residuals()));
-        at += len;
+            .push(format!("    {{{kind}, {index}, {at}, {}}},", g.residuals));
+        at += g.state;
     }
     c.define("GEN_UIO", 0);
     c.define("GEN_EKF", 1);
@@ -421,11 +436,11 @@ fn generators(c: &mut Consts, gens: &[Gen], ny: usize) -> Layout {
     let arm = !t.ekfs.is_empty() || !t.comps.is_empty();
     c.define("HAVE_ARM", usize::from(arm));
     // The library's state lengths, which the runtime's layouts must match.
-    if let Some(Gen::Ekf(_, n)) = gens.iter().find(|g| matches!(g, Gen::Ekf(..))) {
-        c.define("EKF_STATE", *n);
+    if let Some(g) = gens.iter().find(|g| matches!(g.what, Gen::Ekf { .. })) {
+        c.define("EKF_STATE", g.state);
     }
-    if let Some(Gen::Momentum(m)) = gens.iter().find(|g| matches!(g, Gen::Momentum(_))) {
-        c.define("MOM_STATE", m.state);
+    if let Some(g) = gens.iter().find(|g| matches!(g.what, Gen::Momentum(_))) {
+        c.define("MOM_STATE", g.state);
     }
     tables(c, &t);
     c.define("GEN_STATE", at);
@@ -470,14 +485,14 @@ fn uio_row(c: &mut Consts, i: usize, u: &Uio, ny: usize, comps: &mut Vec<String>
 }
 
 /// An EKF's row of `EKFS`.
-fn ekf_row(e: &TwoLinkEkfConstants) -> String {
+fn ekf_row(e: &TwoLinkEkfConstants, eps: f64) -> String {
     format!(
         "    {{{}, {}, {}, {{{}}}, {{{}}}, {}, {}}},",
-        arm(&e.arm, e.eps),
+        arm(&e.arm, eps),
         lit(e.h),
         e.substeps,
-        list(&diagonal(&e.q)),
-        list(&diagonal(&e.r)),
+        list(&e.q),
+        list(&e.r),
         lit(e.p0),
         usize::from(e.residual == EkfResidual::Posterior),
     )
@@ -561,11 +576,6 @@ fn tables(c: &mut Consts, t: &Tables) {
         "    int kind, index, at, nr;",
         &t.entries,
     );
-}
-
-/// The 4 × 4 matrix of diagonal `d`, column-major.
-fn diagonal(d: &[f64; 4]) -> [f64; 16] {
-    std::array::from_fn(|i| if i % 5 == 0 { d[i / 5] } else { 0.0 })
 }
 
 /// An `arm_constants` initialiser: the paper's arm and its Coulomb width.

@@ -78,6 +78,11 @@ impl Work {
     }
 }
 
+/// The RK4 substep of the prediction over a sampling period `dt`.
+fn substep(dt: f64, s: &EkfSettings) -> f64 {
+    dt / s.substeps as f64
+}
+
 /// δ_ij, so that I ± M is formed entry by entry as `I[i][j] ± M[i][j]`
 /// (the same bits as adding an identity matrix, signed zeros included).
 #[inline]
@@ -147,7 +152,7 @@ impl Ekf {
     /// Φ = Π (I + h ∂f/∂x): P ← Φ P Φᵀ + Q.
     fn predict(&mut self, u: &[f64]) {
         let n = self.n();
-        let h = self.dt / self.settings.substeps as f64;
+        let h = substep(self.dt, &self.settings);
         let Self {
             arm,
             ws,
@@ -327,15 +332,15 @@ pub struct TwoLinkEkf {
     restarts: u64,
 }
 
-/// The constants of a [`TwoLinkEkf`] (see [`TwoLinkEkf::constants`]).
+/// The constants of a [`TwoLinkEkf`] (see [`TwoLinkEkf::constants`]);
+/// Q and R column-major, as the filter holds them.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct TwoLinkEkfConstants {
     pub arm: crate::model::TwoLinkArm,
-    pub eps: f64,
     pub h: f64,
     pub substeps: usize,
-    pub q: [f64; 4],
-    pub r: [f64; 4],
+    pub q: [f64; 16],
+    pub r: [f64; 16],
     pub p0: f64,
     pub residual: EkfResidual,
 }
@@ -377,22 +382,16 @@ impl TwoLinkEkf {
         }
     }
 
-    /// What the C export carries of the filter: the arm, the Coulomb
-    /// width, the substep h, the diagonals of Q and R (R floored as the
-    /// filter holds it), P(0)'s scale and the residual.
+    /// What the C export carries of the filter: the arm, the substep h, Q
+    /// and R (R floored as the filter holds it), P(0)'s scale and the
+    /// residual. The Coulomb width is the caller's (it built the filter).
     pub(crate) fn constants(&self) -> TwoLinkEkfConstants {
-        let eps = match self.coulomb {
-            Coulomb::Smooth { eps } => eps,
-            // `GeneratorConfig::build` always smooths.
-            Coulomb::Sign | Coulomb::Off => f64::NAN,
-        };
         TwoLinkEkfConstants {
             arm: self.arm,
-            eps,
-            h: self.dt / self.settings.substeps as f64,
+            h: substep(self.dt, &self.settings),
             substeps: self.settings.substeps,
-            q: std::array::from_fn(|i| self.Q[(i, i)]),
-            r: std::array::from_fn(|i| self.R[(i, i)]),
+            q: std::array::from_fn(|i| self.Q.as_slice()[i]),
+            r: std::array::from_fn(|i| self.R.as_slice()[i]),
             p0: self.settings.initial_covariance,
             residual: self.settings.residual,
         }
@@ -405,7 +404,7 @@ impl TwoLinkEkf {
     }
 
     fn predict(&mut self, u: &crate::model::Input) {
-        let h = self.dt / self.settings.substeps as f64;
+        let h = substep(self.dt, &self.settings);
         let mut phi = nalgebra::Matrix4::identity();
         let mut x = self.x;
         let (arm, coulomb) = (self.arm, self.coulomb);

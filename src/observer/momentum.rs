@@ -332,11 +332,21 @@ impl Momentum {
     pub(crate) fn constants(&self) -> MomentumConstants {
         MomentumConstants {
             a: self.a,
-            forgetting: self.settings.adapt.map(|rls| 1.0 - self.dt / rls.memory_s),
+            forgetting: self.forgetting(),
             theta0: self.theta0.clone(),
             prior_std: self.prior_std.clone(),
-            bound: self.settings.bound.clone().filter(|b| !b.is_unfitted()),
+            bound: self.fitted_bound().cloned(),
         }
+    }
+
+    /// The RLS forgetting factor λ = 1 − Δt/T, with online estimation.
+    fn forgetting(&self) -> Option<f64> {
+        self.settings.adapt.map(|rls| 1.0 - self.dt / rls.memory_s)
+    }
+
+    /// The bound the residuals are divided by, once fitted.
+    fn fitted_bound(&self) -> Option<&StateBound> {
+        self.settings.bound.as_ref().filter(|b| !b.is_unfitted())
     }
 
     /// The current parameter estimate θ̂ (the model's θ without online
@@ -402,7 +412,7 @@ impl Momentum {
         }
         let (acc, vel) = features(&self.rates_before, h, self.dt);
         self.features = (if first { 0.0 } else { acc }, vel);
-        let Some(b) = self.settings.bound.as_ref().filter(|b| !b.is_unfitted()) else {
+        let Some(b) = self.fitted_bound() else {
             return;
         };
         for (i, ri) in r.iter_mut().enumerate().take(self.n) {
@@ -491,14 +501,14 @@ impl ResidualGenerator for Momentum {
                     st[l.w + at] = a * st[l.w + at] + (1.0 - a) * v;
                 }
             }
-            if let Some(rls) = self.settings.adapt {
+            if let Some(forgetting) = self.forgetting() {
                 // The residual is the a-priori error, before this sample
                 // updates the estimate.
                 for (i, ri) in r.iter_mut().enumerate().take(n) {
                     let w = &self.state[l.w + i * np..l.w + (i + 1) * np];
                     *ri = dot(w, &self.state[l.theta..l.theta + np]) - self.state[l.tf + i];
                 }
-                self.rls_update(1.0 - dt / rls.memory_s);
+                self.rls_update(forgetting);
             } else {
                 for (i, ri) in r.iter_mut().enumerate().take(n) {
                     *ri = self.state[l.s + i] - self.state[l.tf + i];
