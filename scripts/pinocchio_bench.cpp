@@ -48,15 +48,18 @@ int main() {
   theta << 0.1, -0.7, 0.4, 1.0, -0.5, 0.3;
   // URDF `continuous` joints are unbounded in Pinocchio: q holds (cos, sin).
   Eigen::VectorXd q(model.nq);
-  for (int j = 1; j < model.njoints; ++j) {
-    const int iq = model.idx_qs[j], iv = model.idx_vs[j];
-    if (model.nqs[j] == 2) {
-      q[iq] = std::cos(theta[iv]);
-      q[iq + 1] = std::sin(theta[iv]);
-    } else {
-      q[iq] = theta[iv];
+  auto set_q = [&](const Eigen::VectorXd &angles) {
+    for (int j = 1; j < model.njoints; ++j) {
+      const int iq = model.idx_qs[j], iv = model.idx_vs[j];
+      if (model.nqs[j] == 2) {
+        q[iq] = std::cos(angles[iv]);
+        q[iq + 1] = std::sin(angles[iv]);
+      } else {
+        q[iq] = angles[iv];
+      }
     }
-  }
+  };
+  set_q(theta);
   v << 0.8, -0.6, 1.1, 2.0, -1.5, 3.0;
   tau << 1.0, 20.0, 5.0, 0.1, 0.2, 0.05;
   double sink = 0;
@@ -68,15 +71,7 @@ int main() {
   Eigen::VectorXd angles = theta;
   double crba_angles = ns_per_call([&] {
     angles[0] += 1e-12;
-    for (int j = 1; j < model.njoints; ++j) {
-      const int iq = model.idx_qs[j], iv = model.idx_vs[j];
-      if (model.nqs[j] == 2) {
-        q[iq] = std::cos(angles[iv]);
-        q[iq + 1] = std::sin(angles[iv]);
-      } else {
-        q[iq] = angles[iv];
-      }
-    }
+    set_q(angles);
     sink += pinocchio::crba(model, data, q)(0, 0);
   });
   std::printf("pinocchio aba %.0f ns, crba %.0f ns, rnea %.0f ns, crba from angles %.0f ns "

@@ -451,17 +451,23 @@ static void momentum_step(const momentum_constants *m, double *st, const double 
         r[0] = 0.0;
         r[1] = 0.0;
     }
-    /* The rates low-passed by the residual's own filter, and the bound. */
+    /* The rates low-passed by the residual's own filter; with a bound,
+     * the residuals divided by it at (|q''|, |q'|) of the filtered rates. */
     first = st[0] == 0.0;
     for (i = 0; i < 2; i++) {
         double *f = st + MOM_RATES + i;
         before[i] = *f;
         *f = first ? y[2 + i] : a * *f + (1.0 - a) * y[2 + i];
-        acc += ((*f - before[i]) / dt) * ((*f - before[i]) / dt);
-        vel += *f * *f;
     }
     if (m->bounded) {
-        double fa = first ? 0.0 : sqrt(acc), fv = sqrt(vel);
+        const double *f = st + MOM_RATES;
+        double fa, fv;
+        for (i = 0; i < 2; i++) {
+            acc += ((f[i] - before[i]) / dt) * ((f[i] - before[i]) / dt);
+            vel += f[i] * f[i];
+        }
+        fa = first ? 0.0 : sqrt(acc);
+        fv = sqrt(vel);
         for (i = 0; i < 2; i++) r[i] /= 1.0 + (m->bound_acc[i] * fa + m->bound_vel[i] * fv) / m->bound_c[i];
     }
     for (i = 0; i < 2; i++) {
