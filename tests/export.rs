@@ -87,6 +87,18 @@ fn cc(args: &[&std::ffi::OsStr]) {
 /// One sample: y and u.
 type Row = (Vec<f64>, Vec<f64>);
 
+/// Samples as the driver reads them: y then u per row, each value in its
+/// shortest round-trip form.
+fn text_of(rows: &[Row]) -> String {
+    let mut text = String::new();
+    for (y, u) in rows {
+        let v: Vec<String> = y.iter().chain(u).map(|x| format!("{x:?}")).collect();
+        text.push_str(&v.join(" "));
+        text.push('\n');
+    }
+    text
+}
+
 /// The samples of a run of `scenario`, and as text (y then u per row).
 fn samples(sc: &Scenario, run: u64) -> (Vec<Row>, String) {
     let r = scenario::simulate(sc, run).unwrap();
@@ -95,16 +107,7 @@ fn samples(sc: &Scenario, run: u64) -> (Vec<Row>, String) {
         .iter()
         .map(|s| (s.y.iter().copied().collect(), s.u.iter().copied().collect()))
         .collect();
-    let mut text = String::new();
-    for (y, u) in &rows {
-        let v: Vec<String> = y
-            .iter()
-            .chain(u.iter())
-            .map(|x: &f64| format!("{x:?}"))
-            .collect();
-        text.push_str(&v.join(" "));
-        text.push('\n');
-    }
+    let text = text_of(&rows);
     (rows, text)
 }
 
@@ -156,60 +159,51 @@ fn compare(file: &DetectorFile, scenario: &str, run: u64, tag: &str) -> Covered 
     let mut covered = Covered::default();
     for (k, ((y, u), line)) in rows.iter().zip(&lines).enumerate() {
         let a = det.step(&Measurement { y, u, truth: None }).clone();
-        let f: Vec<&str> = line.split(' ').collect();
-        let at = |i: usize| f[i].parse::<f64>().unwrap();
-        assert_eq!(f[0].parse::<usize>().unwrap(), a.k, "{tag}: sample {k}");
-        assert_eq!(
-            f[1].parse::<usize>().unwrap(),
-            a.starts,
-            "{tag}: starts at {k}"
-        );
-        assert_eq!(f[2] == "1", a.episode, "{tag}: episode at {k}");
-        for ch in 0..nr {
-            assert_eq!(f[3 + ch] == "1", a.alarm[ch], "{tag}: alarm {ch} at {k}");
-            assert_eq!(
-                f[3 + nr + ch] == "1",
-                a.started[ch],
-                "{tag}: start {ch} at {k}"
-            );
-            let (cs, rs) = (at(3 + 2 * nr + ch), det.statistic()[ch]);
+        let (c, stat) = parse_line(line, nr);
+        assert_eq!(c.k, a.k, "{tag}: sample {k}");
+        assert_eq!(c.starts, a.starts, "{tag}: starts at {k}");
+        assert_eq!(c.episode, a.episode, "{tag}: episode at {k}");
+        assert_eq!(c.alarm, a.alarm, "{tag}: alarms at {k}");
+        assert_eq!(c.started, a.started, "{tag}: starts per channel at {k}");
+        for (ch, (cs, rs)) in stat.iter().zip(det.statistic()).enumerate() {
             assert!(
-                close(cs, rs),
+                close(*cs, *rs),
                 "{tag}: statistic {ch} at {k}: C {cs}, Rust {rs}"
             );
         }
         covered.starts += a.starts;
-        let rest = &f[3 + 3 * nr..];
-        match a.diagnosis {
-            None => assert!(rest.is_empty(), "{tag}: C diagnosed at {k}, Rust did not"),
-            Some(d) => {
+        match (c.diagnosis, a.diagnosis) {
+            (None, None) => {}
+            (Some(cd), Some(d)) => {
                 covered.diagnoses += 1;
                 covered.model_changes += usize::from(d.model_change);
-                assert_eq!(rest.len(), 9, "{tag}: Rust diagnosed at {k}, C did not");
-                let n = |i: usize| rest[i].parse::<i64>().unwrap();
-                assert_eq!(n(1), d.alarm_k as i64, "{tag}: alarm_k at {k}");
-                assert_eq!(n(2), d.decided_k as i64, "{tag}: decided_k at {k}");
-                assert_eq!(n(3), d.onset_k as i64, "{tag}: onset at {k}");
+                assert_eq!(cd.alarm_k, d.alarm_k, "{tag}: alarm_k at {k}");
+                assert_eq!(cd.decided_k, d.decided_k, "{tag}: decided_k at {k}");
+                assert_eq!(cd.onset_k, d.onset_k, "{tag}: onset at {k}");
+                assert_eq!(cd.sensor, d.sensor, "{tag}: sensor at {k}");
+                assert_eq!(cd.shape, d.shape, "{tag}: shape at {k}");
                 assert_eq!(
-                    n(4),
-                    d.sensor.map_or(-1, |s| s as i64),
-                    "{tag}: sensor at {k}"
+                    cd.model_change, d.model_change,
+                    "{tag}: model change at {k}"
                 );
-                let ramp = d.shape == uio_fdi::detection::hypothesis::Shape::Ramp;
-                assert_eq!(n(5) == 1, ramp, "{tag}: shape at {k}");
-                assert_eq!(n(6) == 1, d.model_change, "{tag}: model change at {k}");
-                let (size, gain) = (rest[7].parse().unwrap(), rest[8].parse().unwrap());
                 assert!(
-                    close(size, d.size),
-                    "{tag}: size at {k}: C {size}, Rust {}",
+                    close(cd.size, d.size),
+                    "{tag}: size at {k}: C {}, Rust {}",
+                    cd.size,
                     d.size
                 );
                 assert!(
-                    close(gain, d.gain),
-                    "{tag}: gain at {k}: C {gain}, Rust {}",
+                    close(cd.gain, d.gain),
+                    "{tag}: gain at {k}: C {}, Rust {}",
+                    cd.gain,
                     d.gain
                 );
             }
+            (cd, d) => panic!(
+                "{tag}: at {k} the C diagnosed: {}, the Rust: {}",
+                cd.is_some(),
+                d.is_some()
+            ),
         }
     }
     covered
@@ -255,9 +249,9 @@ fn shipped_detectors_in_c_raise_the_alarms_and_diagnoses_detect_does() {
     }
 }
 
-/// The C's per-sample output as the library's alarms (k, alarms, starts,
-/// episode, diagnosis), for the episode tracker `detect` writes from.
-fn alarms_of(line: &str, nr: usize) -> uio_fdi::detection::Alarms {
+/// One line of the driver's output: the library's alarms (k, starts,
+/// episode, alarms and starts per channel, diagnosis) and the statistics.
+fn parse_line(line: &str, nr: usize) -> (uio_fdi::detection::Alarms, Vec<f64>) {
     use uio_fdi::detection::hypothesis::Shape;
     let f: Vec<&str> = line.split(' ').collect();
     let mut a = uio_fdi::detection::Alarms::new(nr);
@@ -268,8 +262,12 @@ fn alarms_of(line: &str, nr: usize) -> uio_fdi::detection::Alarms {
         a.alarm[ch] = f[3 + ch] == "1";
         a.started[ch] = f[3 + nr + ch] == "1";
     }
+    let stat = (0..nr)
+        .map(|ch| f[3 + 2 * nr + ch].parse().unwrap())
+        .collect();
     let rest = &f[3 + 3 * nr..];
     if !rest.is_empty() {
+        assert_eq!(rest.len(), 9, "a diagnosis of 9 fields: {line}");
         let n = |i: usize| rest[i].parse::<i64>().unwrap();
         a.diagnosis = Some(uio_fdi::detection::Diagnosis {
             alarm_k: n(1) as usize,
@@ -282,7 +280,7 @@ fn alarms_of(line: &str, nr: usize) -> uio_fdi::detection::Alarms {
             gain: rest[8].parse().unwrap(),
         });
     }
-    a
+    (a, stat)
 }
 
 #[test]
@@ -324,22 +322,20 @@ fn the_c_on_a_log_writes_the_episodes_detect_writes() {
         }
         let file = load(name);
         let data = uio_fdi::logs::Log::read(&log, file.sensors, file.inputs, file.dt).unwrap();
-        let mut text = String::new();
-        let rows = data.y.len() / file.sensors;
-        for k in 0..rows {
-            let y = &data.y[k * file.sensors..(k + 1) * file.sensors];
-            let u = &data.u[k * file.inputs..(k + 1) * file.inputs];
-            let v: Vec<String> = y.iter().chain(u).map(|x| format!("{x:?}")).collect();
-            text.push_str(&v.join(" "));
-            text.push('\n');
-        }
+        let rows: Vec<Row> = data
+            .y
+            .chunks(file.sensors)
+            .zip(data.u.chunks(file.inputs))
+            .map(|(y, u)| (y.to_vec(), u.to_vec()))
+            .collect();
+        let text = text_of(&rows);
         let c = to_c(&file, &ExportSettings::default()).unwrap();
         let built = tempfile::tempdir().unwrap();
         let out = run_c(&build(&c, built.path()), text, name);
         let nr = file.rule.threshold.len();
         let mut tracker = uio_fdi::detection::EpisodeTracker::new();
         for line in out.lines() {
-            tracker.observe(&alarms_of(line, nr));
+            tracker.observe(&parse_line(line, nr).0);
         }
         let episodes_c: Vec<_> = tracker
             .done
