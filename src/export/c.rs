@@ -17,6 +17,7 @@ use crate::observer::{
     TwoLinkEkfConstants,
 };
 use nalgebra::DMatrix;
+use std::borrow::Cow;
 use std::fmt::Write;
 
 const RUNTIME: &str = include_str!("runtime.c");
@@ -213,23 +214,19 @@ fn exported_test(file: &DetectorFile, channels: usize) -> Result<TestPlan, Field
     let mut glr = None;
     let mut cusum = vec![None; channels];
     for (c, who) in owner.iter().enumerate() {
-        let (field, kind, g, drift) = match who {
-            None => ("test".to_string(), t.kind, t.glr, t.cusum.drift),
-            Some(i) => {
-                let ch = &t.channels[*i];
-                (
-                    format!("test.channels[{i}]"),
-                    ch.kind,
-                    ch.glr,
-                    ch.cusum.drift,
-                )
-            }
+        // The settings of the test the channel is under, as Mixed builds it.
+        let (field, s) = match who {
+            None => ("test".to_string(), Cow::Borrowed(t)),
+            Some(i) => (
+                format!("test.channels[{i}]"),
+                Cow::Owned(t.channels[*i].settings(t)),
+            ),
         };
-        match kind {
-            TestKind::Cusum => cusum[c] = Some(drift),
+        match s.kind {
+            TestKind::Cusum => cusum[c] = Some(s.cusum.drift),
             TestKind::Glr => match glr {
-                None => glr = Some(g),
-                Some(other) if other == g => {}
+                None => glr = Some(s.glr),
+                Some(other) if other == s.glr => {}
                 Some(_) => {
                     return Err(FieldError::new(
                         field,
